@@ -1,0 +1,334 @@
+//! One control tick: command in → joint angles, joint velocities, servo goals, foot
+//! positions and swing/stance flags out, without allocation.
+//!
+//! A [`Command`] is checked as a whole before anything is applied: a rejected command
+//! returns an error naming the field, the value and the allowed range, and leaves the
+//! controller exactly as it was.
+
+use crate::cpg::{CpgNetwork, CpgParams, DT_RANGE_S};
+use crate::error::{in_range, Error, Result};
+use crate::gait::Gait;
+use crate::kinematics::{IkReport, RobotGeometry};
+use crate::servo::{ServoClamp, ServoGoal, ServoMap};
+use crate::trajectory::{
+    foot, heading_target, offset_for_height, step_point, turn_direction, Heading, LegOscillator,
+    TrajectoryParams,
+};
+use crate::{JOINTS_PER_LEG, NUM_JOINTS, NUM_LEGS};
+use nalgebra::Vector3;
+
+/// What the robot should do. Ranges: [`CommandLimits`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Command {
+    /// The gait; a change starts the CPG's smooth transition.
+    pub gait: Gait,
+    /// Per-leg step size (stride length, the oscillator amplitude `A_i`) [m].
+    pub step_size_m: [f64; NUM_LEGS],
+    /// Per-leg step height (`h_i`, through the offset `C_i`) [m].
+    pub step_height_m: [f64; NUM_LEGS],
+    /// Direction of travel in the body frame, from +x towards +y [rad]. Any finite value.
+    pub direction_rad: f64,
+    /// Turn: 0 straight, +1 turn left on the spot, −1 turn right on the spot; values in
+    /// between blend each leg's heading between the direction and its turning tangent.
+    pub turn: f64,
+    /// Stepping frequency ν [Hz].
+    pub frequency_hz: f64,
+}
+
+impl Default for Command {
+    /// Standing in tripod at 1 Hz with zero step size and height.
+    fn default() -> Self {
+        Command {
+            gait: Gait::tripod(),
+            step_size_m: [0.0; NUM_LEGS],
+            step_height_m: [0.0; NUM_LEGS],
+            direction_rad: 0.0,
+            turn: 0.0,
+            frequency_hz: 1.0,
+        }
+    }
+}
+
+/// Allowed ranges of a [`Command`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CommandLimits {
+    /// Largest step size [m] (Fig. 8 goes to 70 mm).
+    pub max_step_size_m: f64,
+    /// Stepping frequency range [Hz].
+    pub frequency_range_hz: (f64, f64),
+}
+
+impl Default for CommandLimits {
+    fn default() -> Self {
+        CommandLimits {
+            max_step_size_m: 0.08,
+            frequency_range_hz: (0.1, 3.0),
+        }
+    }
+}
+
+/// Everything tunable of a controller. `Default` is the paper's values.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ControllerParams {
+    /// The CPG network.
+    pub cpg: CpgParams,
+    /// The trajectory generator.
+    pub trajectory: TrajectoryParams,
+    /// Command ranges.
+    pub limits: CommandLimits,
+}
+
+/// The result of one tick, written into a caller-owned buffer.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TickOutput {
+    /// Controller time after the tick [s].
+    pub time_s: f64,
+    /// Joint angles per leg (coxa, femur, tibia) [rad].
+    pub joint_angles_rad: [[f64; JOINTS_PER_LEG]; NUM_LEGS],
+    /// Joint velocities per leg [rad/s] (analytic Jacobian).
+    pub joint_velocities_rad_s: [[f64; JOINTS_PER_LEG]; NUM_LEGS],
+    /// Servo goals, leg-major (index `3 · leg + joint`).
+    pub servo_goals: [ServoGoal; NUM_JOINTS],
+    /// Foot targets in the body frame [m] (eq. 25).
+    pub foot_positions_m: [Vector3<f64>; NUM_LEGS],
+    /// Foot target velocities in the body frame [m/s].
+    pub foot_velocities_m_s: [Vector3<f64>; NUM_LEGS],
+    /// Swing (true) or stance per leg.
+    pub swing: [bool; NUM_LEGS],
+    /// What the IK clamped per leg.
+    pub ik: [IkReport; NUM_LEGS],
+    /// What the servo encoding clamped per joint.
+    pub servo_clamped: [ServoClamp; NUM_JOINTS],
+}
+
+impl Default for TickOutput {
+    fn default() -> Self {
+        TickOutput {
+            time_s: 0.0,
+            joint_angles_rad: [[0.0; JOINTS_PER_LEG]; NUM_LEGS],
+            joint_velocities_rad_s: [[0.0; JOINTS_PER_LEG]; NUM_LEGS],
+            servo_goals: [ServoGoal::default(); NUM_JOINTS],
+            foot_positions_m: [Vector3::zeros(); NUM_LEGS],
+            foot_velocities_m_s: [Vector3::zeros(); NUM_LEGS],
+            swing: [false; NUM_LEGS],
+            ik: [IkReport::default(); NUM_LEGS],
+            servo_clamped: [ServoClamp::default(); NUM_JOINTS],
+        }
+    }
+}
+
+impl TickOutput {
+    /// Number of joints whose command was clamped (IK limits or servo encoding).
+    pub fn clamp_count(&self) -> usize {
+        self.servo_clamped
+            .iter()
+            .filter(|c| c.position || c.speed)
+            .count()
+            + self.ik.iter().filter(|r| r.clamped()).count()
+    }
+}
+
+/// The locomotion controller: CPG + trajectory + IK + servo encoding.
+#[derive(Debug, Clone)]
+pub struct Controller {
+    params: ControllerParams,
+    geometry: RobotGeometry,
+    servos: ServoMap,
+    neutral: [Vector3<f64>; NUM_LEGS],
+    tangent: [f64; NUM_LEGS],
+    cpg: CpgNetwork,
+    heading: [Heading; NUM_LEGS],
+    command: Command,
+    height_ratio: [f64; NUM_LEGS],
+}
+
+impl Controller {
+    /// A controller for `geometry` and `servos`, standing (the default command) at rest.
+    pub fn new(geometry: RobotGeometry, servos: ServoMap, params: ControllerParams) -> Result<Self> {
+        geometry.validate()?;
+        servos.validate()?;
+        params.cpg.validate()?;
+        params.trajectory.validate()?;
+        let l = params.limits;
+        in_range(|| "limits.max_step_size_m".into(), l.max_step_size_m, 0.0, 1.0)?;
+        in_range(
+            || "limits.frequency_range_hz.0".into(),
+            l.frequency_range_hz.0,
+            crate::cpg::FREQUENCY_RANGE_HZ.0,
+            crate::cpg::FREQUENCY_RANGE_HZ.1,
+        )?;
+        in_range(
+            || "limits.frequency_range_hz.1".into(),
+            l.frequency_range_hz.1,
+            l.frequency_range_hz.0,
+            crate::cpg::FREQUENCY_RANGE_HZ.1,
+        )?;
+        let command = Command::default();
+        let mut neutral = [Vector3::zeros(); NUM_LEGS];
+        let mut tangent = [0.0; NUM_LEGS];
+        for leg in 0..NUM_LEGS {
+            neutral[leg] = geometry.neutral_foot(leg);
+            tangent[leg] = turn_direction(&neutral[leg]);
+        }
+        let mut cpg = CpgNetwork::new(params.cpg, command.gait, command.frequency_hz)?;
+        cpg.set_amplitudes([0.0; NUM_LEGS])?;
+        cpg.set_offsets([0.0; NUM_LEGS])?;
+        cpg.settle_amplitude_and_offset();
+        let mut c = Controller {
+            params,
+            geometry,
+            servos,
+            neutral,
+            tangent,
+            cpg,
+            heading: [Heading::at(0.0); NUM_LEGS],
+            command,
+            height_ratio: [0.0; NUM_LEGS],
+        };
+        c.set_command(&command)?;
+        Ok(c)
+    }
+
+    /// The paper's robot with default servos and parameters.
+    pub fn paper() -> Result<Self> {
+        let g = RobotGeometry::paper();
+        let s = ServoMap::for_geometry(&g);
+        Self::new(g, s, ControllerParams::default())
+    }
+
+    /// Checks a command against the limits without applying it.
+    pub fn check_command(&self, cmd: &Command) -> Result<()> {
+        let l = &self.params.limits;
+        let h_max = self.params.trajectory.max_step_height_m;
+        for leg in 0..NUM_LEGS {
+            in_range(
+                || format!("command.step_size_m[{leg}]"),
+                cmd.step_size_m[leg],
+                0.0,
+                l.max_step_size_m,
+            )?;
+            in_range(
+                || format!("command.step_height_m[{leg}]"),
+                cmd.step_height_m[leg],
+                0.0,
+                h_max,
+            )?;
+        }
+        if !cmd.direction_rad.is_finite() {
+            return Err(Error::NotFinite {
+                field: "command.direction_rad".into(),
+                value: cmd.direction_rad,
+            });
+        }
+        in_range(|| "command.turn".into(), cmd.turn, -1.0, 1.0)?;
+        in_range(
+            || "command.frequency_hz".into(),
+            cmd.frequency_hz,
+            l.frequency_range_hz.0,
+            l.frequency_range_hz.1,
+        )?;
+        Ok(())
+    }
+
+    /// Applies a command (checked first; on error nothing changes).
+    pub fn set_command(&mut self, cmd: &Command) -> Result<()> {
+        self.check_command(cmd)?;
+        let h_max = self.params.trajectory.max_step_height_m;
+        let mut offsets = [0.0; NUM_LEGS];
+        let mut ratio = [0.0; NUM_LEGS];
+        for leg in 0..NUM_LEGS {
+            offsets[leg] = offset_for_height(cmd.step_height_m[leg], cmd.step_size_m[leg], h_max);
+            ratio[leg] = cmd.step_height_m[leg] / h_max;
+        }
+        // Apply to a copy, then commit: the network is plain data, so this allocates nothing.
+        let mut cpg = self.cpg.clone();
+        cpg.set_gait(cmd.gait);
+        cpg.set_frequency(cmd.frequency_hz)?;
+        cpg.set_amplitudes(cmd.step_size_m)?;
+        cpg.set_offsets(offsets)?;
+        self.cpg = cpg;
+        for leg in 0..NUM_LEGS {
+            let t = heading_target(cmd.direction_rad, cmd.turn, self.tangent[leg]);
+            self.heading[leg].set_target(t);
+        }
+        self.height_ratio = ratio;
+        self.command = *cmd;
+        Ok(())
+    }
+
+    /// Advances by `dt` [s] and writes the tick's outputs into `out`.
+    pub fn tick(&mut self, dt: f64, out: &mut TickOutput) -> Result<()> {
+        in_range(|| "dt".into(), dt, DT_RANGE_S.0, DT_RANGE_S.1)?;
+        self.cpg.step(dt)?;
+        let n = (dt / self.params.cpg.max_substep_s - 1e-9).ceil().max(1.0) as u32;
+        for h in self.heading.iter_mut() {
+            h.step(&self.params.trajectory, dt, n);
+        }
+        self.evaluate(out);
+        Ok(())
+    }
+
+    /// Writes the outputs for the current state without advancing time.
+    pub fn evaluate(&self, out: &mut TickOutput) {
+        let cpg = &self.cpg;
+        let psi_rate = cpg.psi_rate();
+        for leg in 0..NUM_LEGS {
+            let osc = LegOscillator {
+                theta: cpg.phase()[leg],
+                theta_rate: cpg.phase_rate()[leg],
+                a: cpg.amplitude()[leg],
+                a_rate: cpg.amplitude_rate()[leg],
+                c: cpg.offset()[leg],
+                c_rate: cpg.offset_rate()[leg],
+                psi: cpg.psi()[leg],
+                psi_rate: psi_rate[leg],
+                height_ratio_fallback: self.height_ratio[leg],
+            };
+            let sp = step_point(&self.params.trajectory, &osc);
+            let (p, v) = foot(&self.neutral[leg], &self.heading[leg], &sp);
+            let (q, trig, report) = self.geometry.solve(leg, &p);
+            let qd = self.geometry.velocities(&trig, &v);
+            out.foot_positions_m[leg] = p;
+            out.foot_velocities_m_s[leg] = v;
+            out.swing[leg] = sp.swing;
+            out.ik[leg] = report;
+            out.joint_angles_rad[leg] = q;
+            out.joint_velocities_rad_s[leg] = qd;
+            for j in 0..JOINTS_PER_LEG {
+                let k = leg * JOINTS_PER_LEG + j;
+                let (goal, clamp) = self.servos.encode(k, q[j], qd[j]);
+                out.servo_goals[k] = goal;
+                out.servo_clamped[k] = clamp;
+            }
+        }
+        out.time_s = cpg.time_s();
+    }
+
+    /// The command in force.
+    pub fn command(&self) -> &Command {
+        &self.command
+    }
+    /// The CPG network (read-only).
+    pub fn cpg(&self) -> &CpgNetwork {
+        &self.cpg
+    }
+    /// The geometry.
+    pub fn geometry(&self) -> &RobotGeometry {
+        &self.geometry
+    }
+    /// The servo map.
+    pub fn servos(&self) -> &ServoMap {
+        &self.servos
+    }
+    /// The parameters.
+    pub fn params(&self) -> &ControllerParams {
+        &self.params
+    }
+    /// Each leg's heading state (eq. 24).
+    pub fn headings(&self) -> &[Heading; NUM_LEGS] {
+        &self.heading
+    }
+}
+
+#[cfg(test)]
+mod tests;
