@@ -23,18 +23,23 @@
 //! # Integration and its accuracy
 //! A fixed-step explicit Runge–Kutta method ([`Integrator`], classic RK4 by default) with the
 //! targets held over the step; a step `dt` is cut into `ceil(dt / max_substep_s)` equal
-//! substeps (default `max_substep_s` = 5 ms, so 1 ms and 5 ms ticks take one substep and a
-//! 50 ms tick takes ten). In steady state (`D_i = 0`) the phase advances exactly `2πν dt`
-//! for any step. Measured over a wave→tripod transition at 3 Hz followed for 3 s
-//! (`cpg::tests::result_does_not_depend_on_the_step`), the largest phase difference from a
-//! 0.1 ms reference is below 1e-6 rad for 1 ms, 10 ms, 20 ms and 50 ms ticks with RK4; that
-//! test asserts 1e-6 rad. Phases are kept in `[0, 2π)` after every step, so accuracy does
-//! not decay over long runs.
+//! substeps (default `max_substep_s` = 5 ms, so a 1 ms or 5 ms tick takes one substep and a
+//! 50 ms tick takes ten). Measured by `cpg::tests::result_does_not_depend_on_the_step` over
+//! all 12 ordered gait pairs at 1 and 3 Hz, against a 0.1 ms reference:
+//! - in steady state (`D_i = 0`) the phase advances exactly `2πν dt` for any step;
+//! - ticks of 5, 10, 20 and 50 ms run the same 5 ms substeps and give the same bits;
+//! - during a transition, phases stay within 0.03 rad of the reference (1 ms ticks: within
+//!   0.005 rad). The residual comes from the jump of eq. (17) at ±π, which a fixed step
+//!   cannot locate; RK4's order holds between jumps;
+//! - once the new gait has settled, every tick size agrees with the reference within 1e-6 rad.
+//!
+//! Phases are kept in `[0, 2π)` after every substep, so accuracy does not decay over long runs.
 //!
 //! The pair terms of eq. (17) are evaluated without per-pair trigonometry: `sin x` and
 //! `cos x` of `x = θ_j − θ_i − Δφ_ij` come from the angle-addition formulas applied to the
 //! six `sin θ_i, cos θ_i` and the cached `sin Δφ, cos Δφ`, and `sin(x/2)` from the exact
-//! half-angle identities. At `x = ±π` exactly (the wrap's ambiguous point) the term is +1.
+//! half-angle identities. Pair errors within [`WRAP_TIE`] of ±π count as +π, so a follower
+//! facing an exactly opposite target always speeds up (see [`half_angle_sin`]).
 
 use crate::error::{in_range, Error, Result};
 use crate::gait::Gait;
@@ -563,8 +568,19 @@ fn substeps(dt: f64, max: f64) -> u32 {
     }
 }
 
-/// `sin(wrap(x)/2)` from `sin x`, `cos x` with `wrap(x) ∈ [−π, π]`: exact half-angle
-/// identities, without cancellation near `x = 0`.
+/// Phase errors within this distance of ±π [rad] count as +π (see [`half_angle_sin`]).
+pub const WRAP_TIE: f64 = 1e-9;
+
+/// `sin(wrap(x)/2)` from `sin x`, `cos x`: exact half-angle identities, without
+/// cancellation near `x = 0`.
+///
+/// The wrap interval of eq. (17) is taken as `(−π + WRAP_TIE, π + WRAP_TIE]`. Eq. (17) is
+/// discontinuous at ±π (the term jumps from +1 to −1), and the built-in gaits put some pair
+/// errors exactly there when a transition starts (e.g. wave → tetrapod). With a plain
+/// `[−π, π)` the side a follower takes would be decided by the rounding of `sin x ≈ ±1e-16`,
+/// which differs between step sizes and turns one leg the other way around (a π difference
+/// between runs at 10 ms and 20 ms). With the tie broken towards +π the follower always
+/// speeds up, whatever the step.
 #[inline]
 fn half_angle_sin(sx: f64, cx: f64) -> f64 {
     if cx > 0.0 {
@@ -572,7 +588,7 @@ fn half_angle_sin(sx: f64, cx: f64) -> f64 {
         sx / (2.0 * (1.0 + cx)).sqrt()
     } else {
         let m = (0.5 * (1.0 - cx)).max(0.0).sqrt();
-        if sx >= 0.0 {
+        if sx >= -WRAP_TIE {
             m
         } else {
             -m
