@@ -1,1 +1,207 @@
 use super::*;
+use crate::LEG_NAMES;
+
+fn geo() -> RobotGeometry {
+    RobotGeometry::paper()
+}
+
+#[test]
+fn notes_example_reach_120_mm_foot_80_mm_below() {
+    // NOTES.md: reach (d − L1) 120 mm, foot 80 mm below the hip: θ2 ≈ 10.9°, θ3 ≈ −71.0°.
+    let g = geo();
+    for leg in 0..6 {
+        let th0 = g.mount_angles_rad[leg];
+        let d = g.coxa_m + 0.120;
+        let p = g.hip(leg) + Vector3::new(d * th0.cos(), d * th0.sin(), -0.080);
+        let (q, report) = g.inverse(leg, &p);
+        assert!(!report.clamped(), "{report:?}");
+        assert!(q[0].abs() < 1e-12, "{}: θ1 {}", LEG_NAMES[leg], q[0]);
+        assert!((q[1].to_degrees() - 10.87).abs() < 0.01, "θ2 {}", q[1].to_degrees());
+        assert!((q[2].to_degrees() + 71.05).abs() < 0.01, "θ3 {}", q[2].to_degrees());
+        assert!((g.forward(leg, &q) - p).norm() < 1e-12);
+    }
+}
+
+/// FK∘IK over a Cartesian grid around every leg: every target the IK reports reachable is
+/// reached within 1e-9 m (the middle legs point along ±y, where the printed eq. 9–10 would
+/// divide by cos(θ0 + θ1) = 0).
+#[test]
+fn fk_of_ik_round_trip_over_the_workspace() {
+    let g = geo();
+    let mut checked = 0;
+    for leg in 0..6 {
+        let hip = g.hip(leg);
+        let (s0, c0) = libm::sincos(g.mount_angles_rad[leg]);
+        for i in 0..=20 {
+            for j in -10..=10 {
+                for k in -10..=10 {
+                    let radial = g.coxa_m + 0.01 * i as f64;
+                    let lateral = 0.012 * j as f64;
+                    let z = 0.015 * k as f64;
+                    let p = hip
+                        + Vector3::new(radial * c0 - lateral * s0, radial * s0 + lateral * c0, z);
+                    let (q, report) = g.inverse(leg, &p);
+                    assert!(q.iter().all(|x| x.is_finite()));
+                    if report.clamped() {
+                        // Clamped: the reported error is the true distance.
+                        let reached = g.forward(leg, &q);
+                        assert!(((reached - p).norm() - report.error_m).abs() < 1e-12);
+                        assert!(report.error_m > 0.0 || report.limit_clamped);
+                        continue;
+                    }
+                    let err = (g.forward(leg, &q) - p).norm();
+                    assert!(err < 1e-9, "leg {leg} {p:?}: {err}");
+                    assert_eq!(report.error_m, 0.0);
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert!(checked > 20_000, "only {checked} reachable grid points");
+}
+
+/// IK∘FK over a grid of joint space inside the limits gives back the angles.
+#[test]
+fn ik_of_fk_recovers_the_joint_angles() {
+    let g = geo();
+    let [c, f, t] = g.joint_limits_rad;
+    for leg in 0..6 {
+        for a in 0..=8 {
+            for b in 0..=8 {
+                for e in 1..=8 {
+                    let q = [
+                        c[0] + (c[1] - c[0]) * a as f64 / 8.0,
+                        f[0] + (f[1] - f[0]) * b as f64 / 8.0,
+                        // θ3 ≤ 0 branch, away from the straight knee.
+                        t[0] + (0.0 - 0.05 - t[0]) * e as f64 / 8.0,
+                    ];
+                    let p = g.forward(leg, &q);
+                    let (back, report) = g.inverse(leg, &p);
+                    if report.clamped() {
+                        continue;
+                    }
+                    for m in 0..3 {
+                        assert!((back[m] - q[m]).abs() < 1e-8, "leg {leg} q {q:?} back {back:?}");
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn jacobian_matches_finite_differences_of_fk() {
+    let g = geo();
+    let h = 1e-6;
+    for leg in 0..6 {
+        for q in [[0.1, 0.3, -1.2], [-0.5, -0.4, -0.6], [0.7, 1.0, -2.0], [0.0, 0.0, -0.3]] {
+            let j = g.jacobian(leg, &q);
+            for col in 0..3 {
+                let mut qp = q;
+                let mut qm = q;
+                qp[col] += h;
+                qm[col] -= h;
+                let fd = (g.forward(leg, &qp) - g.forward(leg, &qm)) / (2.0 * h);
+                for row in 0..3 {
+                    assert!((j[(row, col)] - fd[row]).abs() < 1e-8, "leg {leg} {q:?} ({row},{col})");
+                }
+            }
+        }
+    }
+}
+
+/// Joint velocities from the Jacobian equal finite differences of the IK along a foot
+/// velocity, including the sideways middle legs.
+#[test]
+fn joint_velocities_match_finite_differences_of_ik() {
+    let g = geo();
+    let h = 1e-7;
+    for leg in 0..6 {
+        let p0 = g.neutral_foot(leg);
+        for v in [
+            Vector3::new(0.1, 0.0, 0.0),
+            Vector3::new(0.0, -0.2, 0.05),
+            Vector3::new(-0.05, 0.07, -0.3),
+        ] {
+            for offset in [Vector3::zeros(), Vector3::new(0.03, -0.02, 0.02)] {
+                let p = p0 + offset;
+                let (q, _) = g.inverse(leg, &p);
+                let qd = g.joint_velocities(leg, &q, &v);
+                let (qp, _) = g.inverse(leg, &(p + v * h));
+                let (qm, _) = g.inverse(leg, &(p - v * h));
+                for m in 0..3 {
+                    let fd = (qp[m] - qm[m]) / (2.0 * h);
+                    assert!((qd[m] - fd).abs() < 1e-6 * (1.0 + fd.abs()), "leg {leg} j{m}: {} vs {fd}", qd[m]);
+                }
+                // And J q̇ gives back the foot velocity.
+                let back = g.jacobian(leg, &q) * Vector3::new(qd[0], qd[1], qd[2]);
+                assert!((back - v).norm() < 1e-12);
+            }
+        }
+    }
+}
+
+#[test]
+fn unreachable_targets_are_clamped_reported_and_finite() {
+    let g = geo();
+    let far = Vector3::new(1.0, 1.0, -1.0);
+    let (q, r) = g.inverse(0, &far);
+    assert!(r.workspace_clamped);
+    assert!(q.iter().all(|x| x.is_finite()));
+    assert!((r.error_m - (g.forward(0, &q) - far).norm()).abs() < 1e-12);
+    // The clamped foot lies on the shell L2 + L3 from the femur axis (when no limit hit).
+    for p in [
+        Vector3::zeros(),
+        g.hip(1),
+        g.hip(1) + Vector3::new(0.0, g.coxa_m, 0.0),
+        Vector3::new(0.0, 0.3, 0.3),
+        Vector3::new(1e9, -1e9, 1e9),
+    ] {
+        let (q, r) = g.inverse(1, &p);
+        assert!(q.iter().all(|x| x.is_finite()), "{p:?}");
+        assert!(r.clamped(), "{p:?}");
+        assert!(r.error_m.is_finite());
+        let qd = g.joint_velocities(1, &q, &Vector3::new(1.0, 1.0, 1.0));
+        assert!(qd.iter().all(|x| x.is_finite()), "{p:?} {qd:?}");
+    }
+    // Joint limits hold for any clamped output.
+    for leg in 0..6 {
+        let (q, _) = g.inverse(leg, &Vector3::new(-0.5, 0.0, 0.5));
+        for (m, lim) in g.joint_limits_rad.iter().enumerate() {
+            assert!(q[m] >= lim[0] && q[m] <= lim[1]);
+        }
+    }
+}
+
+#[test]
+fn singular_straight_knee_gives_finite_velocities() {
+    let g = geo();
+    let q = [0.0, 0.2, 0.0]; // straight knee: det = L2 L3 sin θ3 = 0
+    let qd = g.joint_velocities(2, &q, &Vector3::new(0.0, 0.0, 0.1));
+    assert!(qd.iter().all(|x| x.is_finite() && x.abs() < 1e4), "{qd:?}");
+}
+
+#[test]
+fn geometry_toml_round_trip_and_errors() {
+    let g = geo();
+    let text = g.to_toml_string().unwrap();
+    assert_eq!(RobotGeometry::from_toml_str(&text).unwrap(), g);
+    // Missing fields take the paper's values.
+    let partial = RobotGeometry::from_toml_str("tibia_m = 0.110\n").unwrap();
+    assert_eq!(partial.tibia_m, 0.110);
+    assert_eq!(partial.femur_m, 0.068);
+    let e = RobotGeometry::from_toml_str("tibia_m = \"long\"").unwrap_err();
+    assert!(matches!(e, Error::Toml(_)), "{e}");
+    let e = RobotGeometry::from_toml_str("tibai_m = 0.1").unwrap_err();
+    assert!(e.to_string().contains("tibai_m"), "{e}");
+    let e = RobotGeometry::from_toml_str("femur_m = -0.068").unwrap_err();
+    assert!(e.to_string().contains("geometry.femur_m = -0.068"), "{e}");
+    let e = RobotGeometry::from_toml_str("body_height_m = nan").unwrap_err();
+    assert!(e.to_string().contains("geometry.body_height_m = NaN"), "{e}");
+    let e = RobotGeometry::from_toml_str("neutral_reach_m = 0.5").unwrap_err();
+    assert!(e.to_string().contains("not reachable"), "{e}");
+    let e = RobotGeometry::from_toml_str("joint_limits_rad = [[-1.0, 1.0], [1.0, -1.0], [-2.0, 0.3]]").unwrap_err();
+    assert!(e.to_string().contains("joint_limits_rad[1] (femur) max"), "{e}");
+    let e = RobotGeometry::from_toml_file(std::path::Path::new("/nonexistent/robot.toml")).unwrap_err();
+    assert!(matches!(e, Error::Io { .. }), "{e}");
+}
