@@ -31,9 +31,8 @@ fn main() -> Result<(), hexapod_core::Error> {
                     // needed shift per leg relative to leg 1
                     let mut bound: f64 = 0.0;
                     for i in 0..6 {
-                        let need = wrap_pi(
-                            (net.phase()[i] - net.phase()[0]) - g1.phase_difference(0, i),
-                        );
+                        let need =
+                            wrap_pi((net.phase()[i] - net.phase()[0]) - g1.phase_difference(0, i));
                         bound = bound.max(need.abs() / (PI * nu));
                     }
                     let dt = 1e-3;

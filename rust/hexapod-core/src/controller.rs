@@ -11,8 +11,8 @@ use crate::gait::Gait;
 use crate::kinematics::{IkReport, RobotGeometry};
 use crate::servo::{ServoClamp, ServoGoal, ServoMap};
 use crate::trajectory::{
-    foot, heading_target, offset_for_height, step_point, turn_direction, Heading, LegOscillator,
-    TrajectoryParams,
+    foot, heading_target, offset_for_height, step_point_trig, turn_direction, Heading,
+    LegOscillator, TrajectoryParams,
 };
 use crate::{JOINTS_PER_LEG, NUM_JOINTS, NUM_LEGS};
 use nalgebra::Vector3;
@@ -136,6 +136,8 @@ pub struct Controller {
     servos: ServoMap,
     neutral: [Vector3<f64>; NUM_LEGS],
     tangent: [f64; NUM_LEGS],
+    /// `(sin θ0, cos θ0)` per leg.
+    mount: [(f64, f64); NUM_LEGS],
     cpg: CpgNetwork,
     heading: [Heading; NUM_LEGS],
     command: Command,
@@ -144,13 +146,22 @@ pub struct Controller {
 
 impl Controller {
     /// A controller for `geometry` and `servos`, standing (the default command) at rest.
-    pub fn new(geometry: RobotGeometry, servos: ServoMap, params: ControllerParams) -> Result<Self> {
+    pub fn new(
+        geometry: RobotGeometry,
+        servos: ServoMap,
+        params: ControllerParams,
+    ) -> Result<Self> {
         geometry.validate()?;
         servos.validate()?;
         params.cpg.validate()?;
         params.trajectory.validate()?;
         let l = params.limits;
-        in_range(|| "limits.max_step_size_m".into(), l.max_step_size_m, 0.0, 1.0)?;
+        in_range(
+            || "limits.max_step_size_m".into(),
+            l.max_step_size_m,
+            0.0,
+            1.0,
+        )?;
         in_range(
             || "limits.frequency_range_hz.0".into(),
             l.frequency_range_hz.0,
@@ -166,9 +177,11 @@ impl Controller {
         let command = Command::default();
         let mut neutral = [Vector3::zeros(); NUM_LEGS];
         let mut tangent = [0.0; NUM_LEGS];
+        let mut mount = [(0.0, 1.0); NUM_LEGS];
         for leg in 0..NUM_LEGS {
             neutral[leg] = geometry.neutral_foot(leg);
             tangent[leg] = turn_direction(&neutral[leg]);
+            mount[leg] = libm::sincos(geometry.mount_angles_rad[leg]);
         }
         let mut cpg = CpgNetwork::new(params.cpg, command.gait, command.frequency_hz)?;
         cpg.set_amplitudes([0.0; NUM_LEGS])?;
@@ -180,6 +193,7 @@ impl Controller {
             servos,
             neutral,
             tangent,
+            mount,
             cpg,
             heading: [Heading::at(0.0); NUM_LEGS],
             command,
@@ -272,6 +286,8 @@ impl Controller {
     pub fn evaluate(&self, out: &mut TickOutput) {
         let cpg = &self.cpg;
         let psi_rate = cpg.psi_rate();
+        let (sin_t, cos_t) = cpg.phase_sin_cos();
+        let (sin_p, cos_p) = cpg.psi_sin_cos();
         for leg in 0..NUM_LEGS {
             let osc = LegOscillator {
                 theta: cpg.phase()[leg],
@@ -284,9 +300,10 @@ impl Controller {
                 psi_rate: psi_rate[leg],
                 height_ratio_fallback: self.height_ratio[leg],
             };
-            let sp = step_point(&self.params.trajectory, &osc);
+            let trig = [sin_t[leg], cos_t[leg], sin_p[leg], cos_p[leg]];
+            let sp = step_point_trig(&self.params.trajectory, &osc, trig);
             let (p, v) = foot(&self.neutral[leg], &self.heading[leg], &sp);
-            let (q, trig, report) = self.geometry.solve(leg, &p);
+            let (q, trig, report) = self.geometry.solve(leg, self.mount[leg], &p);
             let qd = self.geometry.velocities(&trig, &v);
             out.foot_positions_m[leg] = p;
             out.foot_velocities_m_s[leg] = v;

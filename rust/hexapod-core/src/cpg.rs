@@ -41,6 +41,7 @@
 //! half-angle identities. Pair errors within [`WRAP_TIE`] of ±π count as +π, so a follower
 //! facing an exactly opposite target always speeds up (see [`half_angle_sin`]).
 
+use crate::angle::wrap_2pi;
 use crate::error::{in_range, Error, Result};
 use crate::gait::Gait;
 use crate::NUM_LEGS;
@@ -150,7 +151,12 @@ impl CpgParams {
         in_range(|| "cpg.mu_a".into(), self.mu_a, 1.0e-3, 1.0e3)?;
         in_range(|| "cpg.mu_c".into(), self.mu_c, 1.0e-3, 1.0e3)?;
         in_range(|| "cpg.damping".into(), self.damping, 1.0e-3, 10.0)?;
-        in_range(|| "cpg.max_substep_s".into(), self.max_substep_s, 1.0e-5, 0.1)?;
+        in_range(
+            || "cpg.max_substep_s".into(),
+            self.max_substep_s,
+            1.0e-5,
+            0.1,
+        )?;
         Ok(())
     }
 }
@@ -181,6 +187,14 @@ impl State {
     }
 }
 
+/// By-products of a derivative evaluation kept for the current state.
+#[derive(Debug, Clone, Copy, Default)]
+struct Extras {
+    coupling: [f64; NUM_LEGS],
+    sin_theta: [f64; NUM_LEGS],
+    cos_theta: [f64; NUM_LEGS],
+}
+
 /// The CPG network of six oscillators.
 #[derive(Debug, Clone)]
 pub struct CpgNetwork {
@@ -201,6 +215,12 @@ pub struct CpgNetwork {
     rate: State,
     /// `D_i` of eq. (17) (or the traditional coupling sum) at the current time.
     coupling_term: [f64; NUM_LEGS],
+    /// `sin θ_i`, `cos θ_i` at the current time.
+    sin_theta: [f64; NUM_LEGS],
+    cos_theta: [f64; NUM_LEGS],
+    /// `sin ψ_i`, `cos ψ_i`.
+    sin_psi: [f64; NUM_LEGS],
+    cos_psi: [f64; NUM_LEGS],
     time_s: f64,
 }
 
@@ -232,11 +252,16 @@ impl CpgNetwork {
             },
             rate: State::default(),
             coupling_term: [0.0; NUM_LEGS],
+            sin_theta: [0.0; NUM_LEGS],
+            cos_theta: [1.0; NUM_LEGS],
+            sin_psi: [0.0; NUM_LEGS],
+            cos_psi: [1.0; NUM_LEGS],
             time_s: 0.0,
         };
+        net.cache_psi_trig();
         net.cache_phase_differences();
         for i in 0..NUM_LEGS {
-            net.state.theta[i] = gait.phases()[i].rem_euclid(TAU);
+            net.state.theta[i] = wrap_2pi(gait.phases()[i]);
         }
         net.refresh_rate();
         Ok(net)
@@ -309,7 +334,12 @@ impl CpgNetwork {
     /// Sets each leg's offset target `C_i` (eq. 19); checked before applied.
     pub fn set_offsets(&mut self, offset: [f64; NUM_LEGS]) -> Result<()> {
         for (i, x) in offset.iter().enumerate() {
-            in_range(|| format!("cpg.offset[{i}]"), *x, -TARGET_LIMIT, TARGET_LIMIT)?;
+            in_range(
+                || format!("cpg.offset[{i}]"),
+                *x,
+                -TARGET_LIMIT,
+                TARGET_LIMIT,
+            )?;
         }
         if offset != self.offset_target {
             self.offset_target = offset;
@@ -325,7 +355,7 @@ impl CpgNetwork {
             crate::error::finite(|| format!("cpg.phases[{i}]"), *p)?;
         }
         for (t, p) in self.state.theta.iter_mut().zip(phases) {
-            *t = p.rem_euclid(TAU);
+            *t = wrap_2pi(p);
         }
         self.refresh_rate();
         Ok(())
@@ -348,15 +378,23 @@ impl CpgNetwork {
         for _ in 0..n {
             self.substep(h);
         }
+        let mut psi_moved = false;
         for i in 0..NUM_LEGS {
             // ψ ramp (piecewise linear, exact for any step).
             let d = self.psi_target[i] - self.psi[i];
+            if d == 0.0 {
+                continue;
+            }
             let max_move = self.psi_rate[i] * dt;
             self.psi[i] = if d.abs() <= max_move {
                 self.psi_target[i]
             } else {
                 self.psi[i] + max_move.copysign(d)
             };
+            psi_moved = true;
+        }
+        if psi_moved {
+            self.cache_psi_trig();
         }
         self.time_s += dt;
         Ok(())
@@ -382,8 +420,7 @@ impl CpgNetwork {
                     macro_rules! rk {
                         ($f:ident) => {
                             out.$f[i] = y.$f[i]
-                                + h / 6.0
-                                    * (k1.$f[i] + 2.0 * k2.$f[i] + 2.0 * k3.$f[i] + k4.$f[i]);
+                                + h / 6.0 * (k1.$f[i] + 2.0 * k2.$f[i] + 2.0 * k3.$f[i] + k4.$f[i]);
                         };
                     }
                     rk!(theta);
@@ -397,21 +434,31 @@ impl CpgNetwork {
         };
         self.state = next;
         for t in self.state.theta.iter_mut() {
-            *t = t.rem_euclid(TAU);
+            *t = wrap_2pi(*t);
         }
         self.refresh_rate();
     }
 
+    fn cache_psi_trig(&mut self) {
+        for i in 0..NUM_LEGS {
+            let (s, c) = libm::sincos(self.psi[i]);
+            self.sin_psi[i] = s;
+            self.cos_psi[i] = c;
+        }
+    }
+
     fn refresh_rate(&mut self) {
         let y = self.state;
-        let mut d = [0.0; NUM_LEGS];
-        self.rate = self.derivative(&y, Some(&mut d));
-        self.coupling_term = d;
+        let mut extra = Extras::default();
+        self.rate = self.derivative(&y, Some(&mut extra));
+        self.coupling_term = extra.coupling;
+        self.sin_theta = extra.sin_theta;
+        self.cos_theta = extra.cos_theta;
     }
 
     /// The right-hand side of eq. (15), (18), (19) (or the traditional network).
     #[inline]
-    fn derivative(&self, y: &State, coupling_out: Option<&mut [f64; NUM_LEGS]>) -> State {
+    fn derivative(&self, y: &State, extras: Option<&mut Extras>) -> State {
         let p = &self.params;
         let mut sin_t = [0.0; NUM_LEGS];
         let mut cos_t = [0.0; NUM_LEGS];
@@ -451,11 +498,13 @@ impl CpgNetwork {
             k.da[i] = p.mu_a * p.mu_a * (self.amplitude_target[i] - y.a[i])
                 - p.damping * p.mu_a * y.da[i];
             k.c[i] = y.dc[i];
-            k.dc[i] = p.mu_c * p.mu_c * (self.offset_target[i] - y.c[i])
-                - p.damping * p.mu_c * y.dc[i];
+            k.dc[i] =
+                p.mu_c * p.mu_c * (self.offset_target[i] - y.c[i]) - p.damping * p.mu_c * y.dc[i];
         }
-        if let Some(out) = coupling_out {
-            *out = coupling;
+        if let Some(out) = extras {
+            out.coupling = coupling;
+            out.sin_theta = sin_t;
+            out.cos_theta = cos_t;
         }
         k
     }
@@ -522,6 +571,14 @@ impl CpgNetwork {
     pub fn psi(&self) -> &[f64; NUM_LEGS] {
         &self.psi
     }
+    /// `sin θ_i` and `cos θ_i` of the current phases.
+    pub fn phase_sin_cos(&self) -> (&[f64; NUM_LEGS], &[f64; NUM_LEGS]) {
+        (&self.sin_theta, &self.cos_theta)
+    }
+    /// `sin ψ_i` and `cos ψ_i` of the current swing/stance angles.
+    pub fn psi_sin_cos(&self) -> (&[f64; NUM_LEGS], &[f64; NUM_LEGS]) {
+        (&self.sin_psi, &self.cos_psi)
+    }
     /// `dψ_i/dt` [rad/s]: nonzero only while a ramp runs.
     pub fn psi_rate(&self) -> [f64; NUM_LEGS] {
         let mut out = [0.0; NUM_LEGS];
@@ -537,7 +594,7 @@ impl CpgNetwork {
     pub fn output(&self) -> [f64; NUM_LEGS] {
         let mut r = [0.0; NUM_LEGS];
         for (i, ri) in r.iter_mut().enumerate() {
-            *ri = self.state.a[i] * libm::sin(self.state.theta[i]) + self.state.c[i];
+            *ri = self.state.a[i] * self.sin_theta[i] + self.state.c[i];
         }
         r
     }

@@ -88,7 +88,12 @@ pub(crate) fn finite(field: impl FnOnce() -> String, value: f64) -> Result<f64> 
 
 /// Rejects a value outside `min ..= max`; NaN and infinities fail the comparison and are
 /// reported with the range too.
-pub(crate) fn in_range(field: impl FnOnce() -> String, value: f64, min: f64, max: f64) -> Result<f64> {
+pub(crate) fn in_range(
+    field: impl FnOnce() -> String,
+    value: f64,
+    min: f64,
+    max: f64,
+) -> Result<f64> {
     if value >= min && value <= max {
         Ok(value)
     } else {

@@ -77,15 +77,30 @@ pub const GROUP_TOLERANCE_RAD: f64 = 1e-6;
 impl Gait {
     /// Wave gait of Table 2.
     pub fn wave() -> Self {
-        Self::table(GaitKind::Wave, [0.0, -2.0, -4.0, -1.0, -3.0, -5.0], PI / 3.0, 6)
+        Self::table(
+            GaitKind::Wave,
+            [0.0, -2.0, -4.0, -1.0, -3.0, -5.0],
+            PI / 3.0,
+            6,
+        )
     }
     /// Tetrapod gait of Table 2.
     pub fn tetrapod() -> Self {
-        Self::table(GaitKind::Tetrapod, [0.0, -3.0, -2.0, 0.0, -1.0, -2.0], FRAC_PI_2, 4)
+        Self::table(
+            GaitKind::Tetrapod,
+            [0.0, -3.0, -2.0, 0.0, -1.0, -2.0],
+            FRAC_PI_2,
+            4,
+        )
     }
     /// Rice gait of Table 2.
     pub fn rice() -> Self {
-        Self::table(GaitKind::Rice, [0.0, -2.0, -1.0, 0.0, -2.0, -1.0], TAU / 3.0, 3)
+        Self::table(
+            GaitKind::Rice,
+            [0.0, -2.0, -1.0, 0.0, -2.0, -1.0],
+            TAU / 3.0,
+            3,
+        )
     }
     /// Tripod gait of Table 2.
     pub fn tripod() -> Self {

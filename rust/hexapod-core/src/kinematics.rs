@@ -122,14 +122,34 @@ impl RobotGeometry {
     /// Checks every field: finite positive lengths, limits ordered and inside the
     /// AX-12A's travel, and every neutral foot reachable within the joint limits.
     pub fn validate(&self) -> Result<()> {
-        in_range(|| "geometry.hip_radius_m".into(), self.hip_radius_m, 0.0, 2.0)?;
+        in_range(
+            || "geometry.hip_radius_m".into(),
+            self.hip_radius_m,
+            0.0,
+            2.0,
+        )?;
         in_range(|| "geometry.coxa_m".into(), self.coxa_m, 0.0, 1.0)?;
         in_range(|| "geometry.femur_m".into(), self.femur_m, 1e-3, 1.0)?;
         in_range(|| "geometry.tibia_m".into(), self.tibia_m, 1e-3, 1.0)?;
-        in_range(|| "geometry.body_height_m".into(), self.body_height_m, 0.0, 2.0)?;
-        in_range(|| "geometry.neutral_reach_m".into(), self.neutral_reach_m, 0.0, 2.0)?;
+        in_range(
+            || "geometry.body_height_m".into(),
+            self.body_height_m,
+            0.0,
+            2.0,
+        )?;
+        in_range(
+            || "geometry.neutral_reach_m".into(),
+            self.neutral_reach_m,
+            0.0,
+            2.0,
+        )?;
         for (i, a) in self.mount_angles_rad.iter().enumerate() {
-            in_range(|| format!("geometry.mount_angles_rad[{i}]"), *a, -2.0 * PI, 2.0 * PI)?;
+            in_range(
+                || format!("geometry.mount_angles_rad[{i}]"),
+                *a,
+                -2.0 * PI,
+                2.0 * PI,
+            )?;
         }
         for (j, [lo, hi]) in self.joint_limits_rad.iter().enumerate() {
             let name = crate::JOINT_NAMES[j];
@@ -149,7 +169,12 @@ impl RobotGeometry {
         if let Some(feet) = &self.neutral_feet_m {
             for (i, p) in feet.iter().enumerate() {
                 for (k, v) in p.iter().enumerate() {
-                    in_range(|| format!("geometry.neutral_feet_m[{i}][{k}]"), *v, -2.0, 2.0)?;
+                    in_range(
+                        || format!("geometry.neutral_feet_m[{i}][{k}]"),
+                        *v,
+                        -2.0,
+                        2.0,
+                    )?;
                 }
             }
         }
@@ -238,14 +263,20 @@ impl RobotGeometry {
     /// joint angles for a foot target in the body frame, clamped to the workspace and the
     /// joint limits, with a report of what was clamped.
     pub fn inverse(&self, leg: usize, target: &Vector3<f64>) -> ([f64; 3], IkReport) {
-        let (q, _, report) = self.solve(leg, target);
+        let mount = libm::sincos(self.mount_angles_rad[leg % NUM_LEGS]);
+        let (q, _, report) = self.solve(leg, mount, target);
         (q, report)
     }
 
     /// Joint velocities `q̇ = J⁻¹ ṗ` [rad/s] for a foot velocity `ṗ` [m/s] at joint angles
     /// `q`; near a singularity (straight knee or foot over the coxa axis) a damped
     /// least-squares inverse with damping [`SINGULARITY_DAMPING_M`] keeps them finite.
-    pub fn joint_velocities(&self, leg: usize, q: &[f64; 3], foot_velocity: &Vector3<f64>) -> [f64; 3] {
+    pub fn joint_velocities(
+        &self,
+        leg: usize,
+        q: &[f64; 3],
+        foot_velocity: &Vector3<f64>,
+    ) -> [f64; 3] {
         let (s01, c01) = libm::sincos(self.mount_angles_rad[leg % NUM_LEGS] + q[0]);
         let (s2, c2) = libm::sincos(q[1]);
         let (s23, c23) = libm::sincos(q[1] + q[2]);
@@ -281,7 +312,10 @@ impl RobotGeometry {
         let m22 = l3 * t.c23;
         let det = m11 * m22 - m12 * m21; // = L2 L3 sin θ3
         let (dq2, dq3) = if det.abs() >= SINGULARITY_DAMPING_M * (l2 + l3) {
-            ((m22 * v_r - m12 * v.z) / det, (-m21 * v_r + m11 * v.z) / det)
+            (
+                (m22 * v_r - m12 * v.z) / det,
+                (-m21 * v_r + m11 * v.z) / det,
+            )
         } else {
             // q̇ = Mᵀ (M Mᵀ + λ² I)⁻¹ v.
             let a = m11 * m11 + m12 * m12 + lam2;
@@ -295,12 +329,18 @@ impl RobotGeometry {
         [dq1, dq2, dq3]
     }
 
-    /// IK and the trigonometry the Jacobian needs, in one pass (the controller's hot path).
-    pub(crate) fn solve(&self, leg: usize, target: &Vector3<f64>) -> ([f64; 3], LegTrig, IkReport) {
+    /// IK and the trigonometry the Jacobian needs, in one pass (the controller's hot path),
+    /// with `mount` = `(sin θ0, cos θ0)` of the leg.
+    pub(crate) fn solve(
+        &self,
+        leg: usize,
+        mount: (f64, f64),
+        target: &Vector3<f64>,
+    ) -> ([f64; 3], LegTrig, IkReport) {
         let leg = leg % NUM_LEGS;
         let (l1, l2, l3) = (self.coxa_m, self.femur_m, self.tibia_m);
         let theta0 = self.mount_angles_rad[leg];
-        let (s0, c0) = libm::sincos(theta0);
+        let (s0, c0) = mount;
         // (6)–(7): direction and horizontal distance from the coxa axis.
         let dx = target.x - self.hip_radius_m * c0;
         let dy = target.y - self.hip_radius_m * s0;
@@ -368,7 +408,11 @@ impl RobotGeometry {
             }
         } else {
             let n = (s2n * s2n + c2n * c2n).sqrt();
-            let (s2, c2) = if n > 0.0 { (s2n / n, c2n / n) } else { (0.0, 1.0) };
+            let (s2, c2) = if n > 0.0 {
+                (s2n / n, c2n / n)
+            } else {
+                (0.0, 1.0)
+            };
             LegTrig {
                 s01,
                 c01,

@@ -148,8 +148,18 @@ impl ServoMap {
                 AX12_HALF_TRAVEL_RAD,
             )?;
             let [lo, hi] = j.limits_rad;
-            in_range(|| format!("servo.joints[{k}].limits_rad[0]"), lo, -2.0 * PI, 2.0 * PI)?;
-            in_range(|| format!("servo.joints[{k}].limits_rad[1]"), hi, lo, 2.0 * PI)?;
+            in_range(
+                || format!("servo.joints[{k}].limits_rad[0]"),
+                lo,
+                -2.0 * PI,
+                2.0 * PI,
+            )?;
+            in_range(
+                || format!("servo.joints[{k}].limits_rad[1]"),
+                hi,
+                lo,
+                2.0 * PI,
+            )?;
             for (end, v) in [("min", lo), ("max", hi)] {
                 let servo = j.sign * v + j.offset_rad;
                 in_range(
@@ -166,7 +176,12 @@ impl ServoMap {
                 f64::from(MAX_SPEED_UNITS) * RAD_S_PER_SPEED_UNIT,
             )?;
         }
-        in_range(|| "servo.params.speed_scale".into(), self.params.speed_scale, 0.0, 100.0)?;
+        in_range(
+            || "servo.params.speed_scale".into(),
+            self.params.speed_scale,
+            0.0,
+            100.0,
+        )?;
         if self.params.min_speed_units == 0 || self.params.min_speed_units > MAX_SPEED_UNITS {
             return Err(Error::OutOfRange {
                 field: "servo.params.min_speed_units".into(),
@@ -233,7 +248,11 @@ impl ServoMap {
     pub fn speed_from_present(&self, k: usize, raw: u16) -> f64 {
         let j = &self.joints[k % NUM_JOINTS];
         let magnitude = f64::from(raw & 0x3FF) * RAD_S_PER_SPEED_UNIT;
-        let servo = if raw & 0x400 != 0 { -magnitude } else { magnitude };
+        let servo = if raw & 0x400 != 0 {
+            -magnitude
+        } else {
+            magnitude
+        };
         servo * j.sign
     }
 }
@@ -285,7 +304,10 @@ mod tests {
         assert_eq!(m.encode(0, 0.0, 1.0).0.speed, 87);
         assert_eq!(m.encode(0, 0.0, -1.0).0.speed, 87);
         let (g, c) = m.encode(0, 0.0, 100.0);
-        assert_eq!(g.speed, (NO_LOAD_SPEED_RAD_S / RAD_S_PER_SPEED_UNIT).floor() as u16);
+        assert_eq!(
+            g.speed,
+            (NO_LOAD_SPEED_RAD_S / RAD_S_PER_SPEED_UNIT).floor() as u16
+        );
         assert!(c.speed);
         let (g, c) = m.encode(0, f64::NAN, f64::INFINITY);
         assert!(c.position && c.speed);
@@ -315,14 +337,22 @@ mod tests {
     fn bad_maps_are_rejected() {
         let mut m = map();
         m.joints[3].id = 1;
-        assert!(m.validate().unwrap_err().to_string().contains("joints[3].id"));
+        assert!(m
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("joints[3].id"));
         let mut m = map();
         m.joints[0].sign = 0.5;
         assert!(m.validate().unwrap_err().to_string().contains("sign"));
         let mut m = map();
         m.joints[0].offset_rad = 2.0;
         m.joints[0].limits_rad = [-1.0, 1.0];
-        assert!(m.validate().unwrap_err().to_string().contains("max limit as servo angle"));
+        assert!(m
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("max limit as servo angle"));
         let mut m = map();
         m.params.min_speed_units = 0;
         assert!(m.validate().is_err());

@@ -104,7 +104,12 @@ impl TrajectoryParams {
             0.5,
         )?;
         in_range(|| "trajectory.mu_yaw".into(), self.mu_yaw, 1e-3, 1e3)?;
-        in_range(|| "trajectory.yaw_damping".into(), self.yaw_damping, 1e-3, 10.0)?;
+        in_range(
+            || "trajectory.yaw_damping".into(),
+            self.yaw_damping,
+            1e-3,
+            10.0,
+        )?;
         Ok(())
     }
 }
@@ -152,12 +157,23 @@ pub struct StepPoint {
 
 /// Eq. (20)–(23) for one leg, with the analytic time derivatives.
 pub fn step_point(p: &TrajectoryParams, o: &LegOscillator) -> StepPoint {
-    let (s, cos_t) = libm::sincos(o.theta);
+    let (s, c) = libm::sincos(o.theta);
+    let (sp, cp) = libm::sincos(o.psi);
+    step_point_trig(p, o, [s, c, sp, cp])
+}
+
+/// [`step_point`] with `[sin θ, cos θ, sin ψ, cos ψ]` already known (the controller's hot
+/// path takes them from the CPG's caches).
+pub(crate) fn step_point_trig(
+    p: &TrajectoryParams,
+    o: &LegOscillator,
+    trig: [f64; 4],
+) -> StepPoint {
+    let [s, cos_t, sin_psi, cos_psi] = trig;
     let sigma = if cos_t >= 0.0 { 1.0 } else { -1.0 };
     let t = asin_sin(o.theta);
     let t_rate = sigma * o.theta_rate;
     let psi = o.psi;
-    let (sin_psi, cos_psi) = libm::sincos(psi);
     let half_a = 0.5 * o.a;
     let half_a_rate = 0.5 * o.a_rate;
     if t > psi {
@@ -223,24 +239,45 @@ pub fn offset_for_height(step_height_m: f64, amplitude: f64, max_step_height_m: 
 }
 
 /// Eq. (24) for one leg: the heading δ [rad] and its rate, driven towards a target.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Heading {
-    /// δ [rad].
-    pub angle: f64,
-    /// δ̇ [rad/s].
-    pub rate: f64,
-    /// δ_target [rad], unwrapped to within π of `angle` when set.
-    pub target: f64,
+    angle: f64,
+    rate: f64,
+    target: f64,
+    sin: f64,
+    cos: f64,
+}
+
+impl Default for Heading {
+    fn default() -> Self {
+        Self::at(0.0)
+    }
 }
 
 impl Heading {
-    /// A heading at rest at `angle`.
+    /// A heading at rest at `angle` [rad].
     pub fn at(angle: f64) -> Self {
+        let (sin, cos) = libm::sincos(angle);
         Heading {
             angle,
             rate: 0.0,
             target: angle,
+            sin,
+            cos,
         }
+    }
+
+    /// δ [rad].
+    pub fn angle(&self) -> f64 {
+        self.angle
+    }
+    /// δ̇ [rad/s].
+    pub fn rate(&self) -> f64 {
+        self.rate
+    }
+    /// δ_target [rad], unwrapped to within π of the heading when it was set.
+    pub fn target(&self) -> f64 {
+        self.target
     }
 
     /// Sets the target, unwrapped to the nearest equivalent angle of the current heading.
@@ -250,7 +287,11 @@ impl Heading {
 
     /// Integrates eq. (24) over `dt` with `n` RK4 substeps (the equation is linear, so the
     /// error is that of RK4 on a 2×2 linear system: below 1e-9 rad for `μ dt/n ≤ 0.05`).
+    /// A heading at rest on its target stays there exactly and skips the work.
     pub fn step(&mut self, p: &TrajectoryParams, dt: f64, n: u32) {
+        if self.rate == 0.0 && self.angle == self.target {
+            return;
+        }
         let h = dt / f64::from(n.max(1));
         let mu = p.mu_yaw;
         let k2 = mu * mu;
@@ -267,13 +308,20 @@ impl Heading {
         }
         self.angle = x;
         self.rate = v;
+        let (sin, cos) = libm::sincos(x);
+        self.sin = sin;
+        self.cos = cos;
     }
 }
 
 /// Eq. (25): foot position and velocity in the body frame from the leg's neutral point, its
 /// heading and its step point.
-pub fn foot(neutral: &Vector3<f64>, heading: &Heading, sp: &StepPoint) -> (Vector3<f64>, Vector3<f64>) {
-    let (s, c) = libm::sincos(heading.angle);
+pub fn foot(
+    neutral: &Vector3<f64>,
+    heading: &Heading,
+    sp: &StepPoint,
+) -> (Vector3<f64>, Vector3<f64>) {
+    let (s, c) = (heading.sin, heading.cos);
     let pos = Vector3::new(neutral.x + c * sp.u, neutral.y + s * sp.u, neutral.z + sp.z);
     let vel = Vector3::new(
         c * sp.u_rate - s * sp.u * heading.rate,

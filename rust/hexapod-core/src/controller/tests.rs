@@ -14,7 +14,13 @@ fn walking(step: f64, height: f64) -> Command {
     }
 }
 
-fn run(c: &mut Controller, seconds: f64, dt: f64, out: &mut TickOutput, mut f: impl FnMut(&TickOutput)) {
+fn run(
+    c: &mut Controller,
+    seconds: f64,
+    dt: f64,
+    out: &mut TickOutput,
+    mut f: impl FnMut(&TickOutput),
+) {
     for _ in 0..(seconds / dt).round() as usize {
         c.tick(dt, out).unwrap();
         f(out);
@@ -146,7 +152,7 @@ fn turning_on_the_spot_moves_stance_feet_around_the_centre() {
         }
     });
     for h in c.headings() {
-        assert!((h.angle - h.target).abs() < 1e-3);
+        assert!((h.angle() - h.target()).abs() < 1e-3);
     }
 }
 
@@ -158,12 +164,49 @@ fn rejected_commands_change_nothing() {
     run(&mut c, 0.7, 0.02, &mut out, |_| {});
     let twin = c.clone();
     let bad = [
-        (Command { step_size_m: [0.04, 0.04, 0.09, 0.04, 0.04, 0.04], ..walking(0.04, 0.02) }, "command.step_size_m[2] = 0.09 is out of range: allowed 0 ..= 0.08"),
-        (Command { step_height_m: [f64::NAN; 6], ..walking(0.04, 0.02) }, "command.step_height_m[0] = NaN is out of range: allowed 0 ..= 0.06"),
-        (Command { direction_rad: f64::INFINITY, ..walking(0.04, 0.02) }, "command.direction_rad = inf is not finite"),
-        (Command { turn: 1.5, ..walking(0.04, 0.02) }, "command.turn = 1.5 is out of range: allowed -1 ..= 1"),
-        (Command { frequency_hz: 0.0, ..walking(0.04, 0.02) }, "command.frequency_hz = 0 is out of range: allowed 0.1 ..= 3"),
-        (Command { gait: Gait::wave(), frequency_hz: -1.0, ..walking(0.04, 0.02) }, "command.frequency_hz = -1"),
+        (
+            Command {
+                step_size_m: [0.04, 0.04, 0.09, 0.04, 0.04, 0.04],
+                ..walking(0.04, 0.02)
+            },
+            "command.step_size_m[2] = 0.09 is out of range: allowed 0 ..= 0.08",
+        ),
+        (
+            Command {
+                step_height_m: [f64::NAN; 6],
+                ..walking(0.04, 0.02)
+            },
+            "command.step_height_m[0] = NaN is out of range: allowed 0 ..= 0.06",
+        ),
+        (
+            Command {
+                direction_rad: f64::INFINITY,
+                ..walking(0.04, 0.02)
+            },
+            "command.direction_rad = inf is not finite",
+        ),
+        (
+            Command {
+                turn: 1.5,
+                ..walking(0.04, 0.02)
+            },
+            "command.turn = 1.5 is out of range: allowed -1 ..= 1",
+        ),
+        (
+            Command {
+                frequency_hz: 0.0,
+                ..walking(0.04, 0.02)
+            },
+            "command.frequency_hz = 0 is out of range: allowed 0.1 ..= 3",
+        ),
+        (
+            Command {
+                gait: Gait::wave(),
+                frequency_hz: -1.0,
+                ..walking(0.04, 0.02)
+            },
+            "command.frequency_hz = -1",
+        ),
     ];
     for (cmd, msg) in bad {
         let e = c.set_command(&cmd).unwrap_err();
@@ -204,18 +247,29 @@ fn gait_changes_through_the_controller_are_smooth() {
     let kinds = crate::gait::GaitKind::BUILT_IN;
     let start = |kind| {
         let mut c = Controller::paper().unwrap();
-        c.set_command(&Command { gait: Gait::built_in(kind).unwrap(), ..walking(0.05, 0.03) }).unwrap();
+        c.set_command(&Command {
+            gait: Gait::built_in(kind).unwrap(),
+            ..walking(0.05, 0.03)
+        })
+        .unwrap();
         largest_tick_move(&mut c, 5.0, 0.01);
         c
     };
-    let steady: Vec<f64> = kinds.iter().map(|k| largest_tick_move(&mut start(*k), 2.0, 0.01)).collect();
+    let steady: Vec<f64> = kinds
+        .iter()
+        .map(|k| largest_tick_move(&mut start(*k), 2.0, 0.01))
+        .collect();
     for (a, from) in kinds.iter().enumerate() {
         for (b, to) in kinds.iter().enumerate() {
             if a == b {
                 continue;
             }
             let mut c = start(*from);
-            c.set_command(&Command { gait: Gait::built_in(*to).unwrap(), ..walking(0.05, 0.03) }).unwrap();
+            c.set_command(&Command {
+                gait: Gait::built_in(*to).unwrap(),
+                ..walking(0.05, 0.03)
+            })
+            .unwrap();
             let during = largest_tick_move(&mut c, 3.0, 0.01);
             let bound = 1.5 * steady[a].max(steady[b]);
             assert!(during <= bound, "{from:?} -> {to:?}: {during} vs {bound}");
@@ -279,9 +333,24 @@ proptest! {
 #[test]
 fn custom_gaits_walk_too() {
     // A "ripple"-like gait from a phase vector: three groups, ψ from M.
-    let g = Gait::from_phases([0.0, 2.0 * PI / 3.0, 4.0 * PI / 3.0, 0.0, 2.0 * PI / 3.0, 4.0 * PI / 3.0], None).unwrap();
+    let g = Gait::from_phases(
+        [
+            0.0,
+            2.0 * PI / 3.0,
+            4.0 * PI / 3.0,
+            0.0,
+            2.0 * PI / 3.0,
+            4.0 * PI / 3.0,
+        ],
+        None,
+    )
+    .unwrap();
     let mut c = Controller::paper().unwrap();
-    c.set_command(&Command { gait: g, ..walking(0.04, 0.02) }).unwrap();
+    c.set_command(&Command {
+        gait: g,
+        ..walking(0.04, 0.02)
+    })
+    .unwrap();
     let mut out = TickOutput::default();
     run(&mut c, 5.0, 0.02, &mut out, |_| {});
     assert!(c.cpg().max_phase_error() < 0.05);

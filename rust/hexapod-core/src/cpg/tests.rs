@@ -108,7 +108,11 @@ fn leader_is_uncoupled_and_coupling_is_causal() {
     // Leg 2 is pulled only by leg 1, so its D is α/ν sin(e/2) of their error.
     let e = wrap_pi(n.phase()[0] - n.phase()[1] - Gait::tripod().phase_difference(1, 0));
     let want = 15.0 * libm::sin(e / 2.0);
-    assert!((n.coupling_term()[1] - want).abs() < 1e-9, "{} vs {want}", n.coupling_term()[1]);
+    assert!(
+        (n.coupling_term()[1] - want).abs() < 1e-9,
+        "{} vs {want}",
+        n.coupling_term()[1]
+    );
 }
 
 /// The paper's claims for every ordered pair at the frequencies of Fig. 9 and the
@@ -122,9 +126,13 @@ fn every_ordered_pair_transitions_smoothly() {
                 if a == b {
                     continue;
                 }
-                let t = run_transition(net(Variant::Modified, gait(a), nu), gait(b), 4.0 / nu, 1e-3);
+                let t =
+                    run_transition(net(Variant::Modified, gait(a), nu), gait(b), 4.0 / nu, 1e-3);
                 let label = format!("{} -> {} at {nu} Hz: {t:?}", gait(a).name(), gait(b).name());
-                assert!(t.min_rate > PI * nu && t.max_rate < 3.0 * PI * nu, "{label}");
+                assert!(
+                    t.min_rate > PI * nu && t.max_rate < 3.0 * PI * nu,
+                    "{label}"
+                );
                 assert_eq!(t.invalid_turning_points, 0, "{label}");
                 assert!(t.settle_s * nu <= MAX_SETTLE_PERIODS, "{label}");
             }
@@ -191,7 +199,12 @@ fn traditional_network_distorts_rice_to_tripod() {
         let t = run_transition(traditional_rice(params, nu), Gait::tripod(), 8.0, 1e-3);
         assert!(t.min_rate < 0.0, "λ={lambda}: {t:?}");
         assert!(t.invalid_turning_points > 0, "λ={lambda}: {t:?}");
-        let m = run_transition(net(Variant::Modified, Gait::rice(), nu), Gait::tripod(), 8.0, 1e-3);
+        let m = run_transition(
+            net(Variant::Modified, Gait::rice(), nu),
+            Gait::tripod(),
+            8.0,
+            1e-3,
+        );
         assert_eq!(m.invalid_turning_points, 0);
         assert!(m.min_rate > PI * nu);
     }
@@ -207,7 +220,10 @@ fn traditional_network_distorts_rice_to_tripod() {
             run_transition(traditional_rice(params, nu), Gait::tripod(), 8.0, 1e-3)
         };
         let (strong, weak) = (run(15.0), run(5.0));
-        assert!(weak.settle_s > 2.5 * strong.settle_s, "{nu}: {strong:?} {weak:?}");
+        assert!(
+            weak.settle_s > 2.5 * strong.settle_s,
+            "{nu}: {strong:?} {weak:?}"
+        );
         assert!(weak.invalid_turning_points > 0, "{nu}: {weak:?}");
         assert!(weak.invalid_turning_points <= strong.invalid_turning_points);
     }
@@ -242,7 +258,9 @@ fn worst_difference(a: &[[f64; 6]], b: &[[f64; 6]]) -> (f64, f64) {
         }
     }
     let (p, q) = (a[a.len() - 1], b[b.len() - 1]);
-    let end = (0..6).map(|i| wrap_pi(p[i] - q[i]).abs()).fold(0.0, f64::max);
+    let end = (0..6)
+        .map(|i| wrap_pi(p[i] - q[i]).abs())
+        .fold(0.0, f64::max);
     (during, end)
 }
 
@@ -265,7 +283,11 @@ fn result_does_not_depend_on_the_step() {
                 let reference = sampled(g0, g1, nu, 1e-4, Integrator::Rk4);
                 let five = sampled(g0, g1, nu, 0.005, Integrator::Rk4);
                 for dt in [0.01, 0.02, 0.05] {
-                    assert_eq!(sampled(g0, g1, nu, dt, Integrator::Rk4), five, "{label}, dt {dt}");
+                    assert_eq!(
+                        sampled(g0, g1, nu, dt, Integrator::Rk4),
+                        five,
+                        "{label}, dt {dt}"
+                    );
                 }
                 let (during, end) = worst_difference(&five, &reference);
                 assert!(during < 0.03 && end < 1e-6, "{label}: {during} {end}");
@@ -326,7 +348,9 @@ fn rejected_input_changes_nothing() {
     let mut n = net(Variant::Modified, Gait::rice(), 1.0);
     n.step(0.1).unwrap();
     let before = n.clone();
-    let e = n.set_frequencies([1.0, 1.0, f64::NAN, 1.0, 1.0, 1.0]).unwrap_err();
+    let e = n
+        .set_frequencies([1.0, 1.0, f64::NAN, 1.0, 1.0, 1.0])
+        .unwrap_err();
     assert!(e.to_string().contains("cpg.frequency_hz[2] = NaN"), "{e}");
     let e = n.set_frequency(11.0).unwrap_err();
     assert!(e.to_string().contains("allowed 0.05 ..= 10"), "{e}");

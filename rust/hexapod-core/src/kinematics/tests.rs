@@ -16,8 +16,16 @@ fn notes_example_reach_120_mm_foot_80_mm_below() {
         let (q, report) = g.inverse(leg, &p);
         assert!(!report.clamped(), "{report:?}");
         assert!(q[0].abs() < 1e-12, "{}: θ1 {}", LEG_NAMES[leg], q[0]);
-        assert!((q[1].to_degrees() - 10.87).abs() < 0.01, "θ2 {}", q[1].to_degrees());
-        assert!((q[2].to_degrees() + 71.05).abs() < 0.01, "θ3 {}", q[2].to_degrees());
+        assert!(
+            (q[1].to_degrees() - 10.87).abs() < 0.01,
+            "θ2 {}",
+            q[1].to_degrees()
+        );
+        assert!(
+            (q[2].to_degrees() + 71.05).abs() < 0.01,
+            "θ3 {}",
+            q[2].to_degrees()
+        );
         assert!((g.forward(leg, &q) - p).norm() < 1e-12);
     }
 }
@@ -81,7 +89,10 @@ fn ik_of_fk_recovers_the_joint_angles() {
                         continue;
                     }
                     for m in 0..3 {
-                        assert!((back[m] - q[m]).abs() < 1e-8, "leg {leg} q {q:?} back {back:?}");
+                        assert!(
+                            (back[m] - q[m]).abs() < 1e-8,
+                            "leg {leg} q {q:?} back {back:?}"
+                        );
                     }
                 }
             }
@@ -94,7 +105,12 @@ fn jacobian_matches_finite_differences_of_fk() {
     let g = geo();
     let h = 1e-6;
     for leg in 0..6 {
-        for q in [[0.1, 0.3, -1.2], [-0.5, -0.4, -0.6], [0.7, 1.0, -2.0], [0.0, 0.0, -0.3]] {
+        for q in [
+            [0.1, 0.3, -1.2],
+            [-0.5, -0.4, -0.6],
+            [0.7, 1.0, -2.0],
+            [0.0, 0.0, -0.3],
+        ] {
             let j = g.jacobian(leg, &q);
             for col in 0..3 {
                 let mut qp = q;
@@ -103,7 +119,10 @@ fn jacobian_matches_finite_differences_of_fk() {
                 qm[col] -= h;
                 let fd = (g.forward(leg, &qp) - g.forward(leg, &qm)) / (2.0 * h);
                 for row in 0..3 {
-                    assert!((j[(row, col)] - fd[row]).abs() < 1e-8, "leg {leg} {q:?} ({row},{col})");
+                    assert!(
+                        (j[(row, col)] - fd[row]).abs() < 1e-8,
+                        "leg {leg} {q:?} ({row},{col})"
+                    );
                 }
             }
         }
@@ -131,7 +150,11 @@ fn joint_velocities_match_finite_differences_of_ik() {
                 let (qm, _) = g.inverse(leg, &(p - v * h));
                 for m in 0..3 {
                     let fd = (qp[m] - qm[m]) / (2.0 * h);
-                    assert!((qd[m] - fd).abs() < 1e-6 * (1.0 + fd.abs()), "leg {leg} j{m}: {} vs {fd}", qd[m]);
+                    assert!(
+                        (qd[m] - fd).abs() < 1e-6 * (1.0 + fd.abs()),
+                        "leg {leg} j{m}: {} vs {fd}",
+                        qd[m]
+                    );
                 }
                 // And J q̇ gives back the foot velocity.
                 let back = g.jacobian(leg, &q) * Vector3::new(qd[0], qd[1], qd[2]);
@@ -197,11 +220,20 @@ fn geometry_toml_round_trip_and_errors() {
     let e = RobotGeometry::from_toml_str("femur_m = -0.068").unwrap_err();
     assert!(e.to_string().contains("geometry.femur_m = -0.068"), "{e}");
     let e = RobotGeometry::from_toml_str("body_height_m = nan").unwrap_err();
-    assert!(e.to_string().contains("geometry.body_height_m = NaN"), "{e}");
+    assert!(
+        e.to_string().contains("geometry.body_height_m = NaN"),
+        "{e}"
+    );
     let e = RobotGeometry::from_toml_str("neutral_reach_m = 0.5").unwrap_err();
     assert!(e.to_string().contains("not reachable"), "{e}");
-    let e = RobotGeometry::from_toml_str("joint_limits_rad = [[-1.0, 1.0], [1.0, -1.0], [-2.0, 0.3]]").unwrap_err();
-    assert!(e.to_string().contains("joint_limits_rad[1] (femur) max"), "{e}");
-    let e = RobotGeometry::from_toml_file(std::path::Path::new("/nonexistent/robot.toml")).unwrap_err();
+    let e =
+        RobotGeometry::from_toml_str("joint_limits_rad = [[-1.0, 1.0], [1.0, -1.0], [-2.0, 0.3]]")
+            .unwrap_err();
+    assert!(
+        e.to_string().contains("joint_limits_rad[1] (femur) max"),
+        "{e}"
+    );
+    let e =
+        RobotGeometry::from_toml_file(std::path::Path::new("/nonexistent/robot.toml")).unwrap_err();
     assert!(matches!(e, Error::Io { .. }), "{e}");
 }

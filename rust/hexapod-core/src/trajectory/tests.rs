@@ -72,7 +72,12 @@ fn foot_path_is_continuous() {
             let mut prev = step_point(&p, &osc(0.0, 0.07, 0.0, psi));
             for k in 1..=n {
                 let s = step_point(&p, &osc(k as f64 * TAU / n as f64, 0.07, 0.0, psi));
-                assert!((s.u - prev.u).abs() < 1e-4, "ψ {psi} k {k}: {} {}", prev.u, s.u);
+                assert!(
+                    (s.u - prev.u).abs() < 1e-4,
+                    "ψ {psi} k {k}: {} {}",
+                    prev.u,
+                    s.u
+                );
                 assert!((s.z - prev.z).abs() < 1e-4);
                 prev = s;
             }
@@ -100,14 +105,26 @@ fn analytic_rates_match_finite_differences() {
         let h = 1e-7;
         for k in 0..400 {
             let t = k as f64 * 0.0025;
-            let (sm, s0, sp) = (step_point(&p, &state(t - h)), step_point(&p, &state(t)), step_point(&p, &state(t + h)));
+            let (sm, s0, sp) = (
+                step_point(&p, &state(t - h)),
+                step_point(&p, &state(t)),
+                step_point(&p, &state(t + h)),
+            );
             if sm.swing != sp.swing {
                 continue; // straddles lift-off or touchdown
             }
             let du = (sp.u - sm.u) / (2.0 * h);
             let dz = (sp.z - sm.z) / (2.0 * h);
-            assert!((s0.u_rate - du).abs() < 1e-5, "{profile:?} t {t}: {} vs {du}", s0.u_rate);
-            assert!((s0.z_rate - dz).abs() < 1e-5, "{profile:?} t {t}: {} vs {dz}", s0.z_rate);
+            assert!(
+                (s0.u_rate - du).abs() < 1e-5,
+                "{profile:?} t {t}: {} vs {du}",
+                s0.u_rate
+            );
+            assert!(
+                (s0.z_rate - dz).abs() < 1e-5,
+                "{profile:?} t {t}: {} vs {dz}",
+                s0.z_rate
+            );
         }
     }
 }
@@ -140,12 +157,19 @@ fn stance_speed_spread() {
     for kind in [GaitKind::Wave, GaitKind::Tetrapod, GaitKind::Rice] {
         let g = Gait::built_in(kind).unwrap();
         assert!(spread(StanceProfile::Linear, g) < 1e-9, "{kind:?}");
-        assert!(spread(StanceProfile::Cubic, g) > 1.0, "{kind:?}: {}", spread(StanceProfile::Cubic, g));
+        assert!(
+            spread(StanceProfile::Cubic, g) > 1.0,
+            "{kind:?}: {}",
+            spread(StanceProfile::Cubic, g)
+        );
     }
     // Tripod: its three stance legs share one phase, so even the cubic has no spread.
     assert!(spread(StanceProfile::Cubic, Gait::tripod()) < 1e-9);
     // Linear stance speed is a θ̇/(π + 2ψ).
-    let s = step_point(&params(StanceProfile::Linear), &osc(4.0, 0.06, 0.0, PI / 6.0));
+    let s = step_point(
+        &params(StanceProfile::Linear),
+        &osc(4.0, 0.06, 0.0, PI / 6.0),
+    );
     assert!((s.u_rate + 0.06 * TAU / (PI + PI / 3.0)).abs() < 1e-12);
 }
 
@@ -171,18 +195,18 @@ fn heading_dynamics_and_unwrapping() {
     let p = TrajectoryParams::default();
     let mut h = Heading::at(179f64.to_radians());
     h.set_target(-179f64.to_radians());
-    assert!((h.target - 181f64.to_radians()).abs() < 1e-12);
+    assert!((h.target() - 181f64.to_radians()).abs() < 1e-12);
     for _ in 0..500 {
         h.step(&p, 0.01, 2);
     }
-    assert!((h.angle - 181f64.to_radians()).abs() < 1e-4);
+    assert!((h.angle() - 181f64.to_radians()).abs() < 1e-4);
     // Eq. (24) is the same second-order system as eq. (15): ~2.84 % overshoot.
     let mut h = Heading::at(0.0);
     h.set_target(1.0);
     let mut peak: f64 = 0.0;
     for _ in 0..1000 {
         h.step(&p, 0.005, 1);
-        peak = peak.max(h.angle);
+        peak = peak.max(h.angle());
     }
     assert!((peak - 1.0284).abs() < 1e-3, "{peak}");
 }

@@ -1,0 +1,53 @@
+//! The control tick allocates nothing: a counting global allocator sees zero allocations
+//! across thousands of ticks and command changes (including gait changes).
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // test code
+
+// A global allocator is the one place this project needs `unsafe`: it only counts.
+#![allow(unsafe_code)]
+
+use hexapod_core::controller::{Command, Controller, TickOutput};
+use hexapod_core::gait::Gait;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+struct Counting;
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn tick_and_set_command_do_not_allocate() {
+    let mut c = Controller::paper().unwrap();
+    let mut out = TickOutput::default();
+    let gaits = [Gait::tripod(), Gait::wave(), Gait::rice(), Gait::tetrapod()];
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    for k in 0..5000 {
+        if k % 500 == 0 {
+            let cmd = Command {
+                gait: gaits[(k / 500) % 4],
+                step_size_m: [0.04; 6],
+                step_height_m: [0.02; 6],
+                direction_rad: k as f64 * 0.001,
+                turn: 0.2,
+                frequency_hz: 1.5,
+            };
+            c.set_command(&cmd).unwrap();
+        }
+        c.tick(0.02, &mut out).unwrap();
+    }
+    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    assert_eq!(after - before, 0);
+    assert!(out.time_s > 99.0);
+}
