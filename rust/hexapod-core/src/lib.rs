@@ -36,6 +36,7 @@
 //! eq. (23) is taken from the phase (`sign cos θ`) so amplitude and offset changes cannot
 //! flip it, and eq. (23)'s stance profile is printed cubic or linear by option.
 
+pub mod analysis;
 pub mod angle;
 pub mod controller;
 pub mod cpg;
