@@ -1,0 +1,6 @@
+"""Type stubs of the Rust extension module ``hexapod_env._core``."""
+
+__version__: str
+
+def gait_names() -> list[str]: ...
+def gait_table(name: str) -> tuple[list[float], float, float]: ...

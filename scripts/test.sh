@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# Every test of the project: formatting, lints, the Rust workspace's tests, the Python tests.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh
+echo "== cargo fmt --check"
+cargo fmt --all -- --check
+echo "== cargo clippy -D warnings"
+cargo clippy --workspace --all-targets --quiet -- -D warnings
+echo "== cargo test"
+cargo test --workspace --release
+echo "== ruff"
+.venv/bin/ruff check hexapod_env tests
+.venv/bin/ruff format --check hexapod_env tests
+echo "== pytest"
+.venv/bin/python -m pytest -W error
