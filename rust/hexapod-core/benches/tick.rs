@@ -40,6 +40,24 @@ fn bench_tick(c: &mut Criterion) {
             })
         });
     }
+    let params = hexapod_core::controller::ControllerParams {
+        cpg: CpgParams {
+            integrator: Integrator::Euler,
+            ..CpgParams::default()
+        },
+        ..Default::default()
+    };
+    let g = RobotGeometry::paper();
+    let servos = hexapod_core::servo::ServoMap::for_geometry(&g);
+    let mut ctl = Controller::new(g, servos, params).expect("euler controller");
+    ctl.set_command(&walking(Gait::tripod())).expect("command");
+    let mut out = TickOutput::default();
+    group.bench_function("1ms_euler", |b| {
+        b.iter(|| {
+            ctl.tick(black_box(0.001), &mut out).expect("tick");
+            black_box(&out);
+        })
+    });
     group.finish();
 }
 

@@ -352,19 +352,21 @@ impl RobotGeometry {
         };
         let mut rho = d - l1;
         let mut z = target.z;
-        // Reachable shell of the femur–tibia pair.
+        // Reachable shell of the femur–tibia pair (compared squared: no root unless clamping).
         let r_max = l2 + l3;
         let r_min = (l2 - l3).abs();
-        let r = (rho * rho + z * z).sqrt();
+        let r2 = rho * rho + z * z;
         let mut workspace_clamped = false;
-        if r > r_max {
-            rho *= r_max / r;
-            z *= r_max / r;
+        if r2 > r_max * r_max {
+            let scale = r_max / r2.sqrt();
+            rho *= scale;
+            z *= scale;
             workspace_clamped = true;
-        } else if r < r_min {
-            if r > 0.0 {
-                rho *= r_min / r;
-                z *= r_min / r;
+        } else if r2 < r_min * r_min {
+            if r2 > 0.0 {
+                let scale = r_min / r2.sqrt();
+                rho *= scale;
+                z *= scale;
             } else {
                 rho = r_min;
                 z = 0.0;
