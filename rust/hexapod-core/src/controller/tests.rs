@@ -356,3 +356,79 @@ fn custom_gaits_walk_too() {
     assert!(c.cpg().max_phase_error() < 0.05);
     assert_eq!(c.cpg().gait().name(), "custom");
 }
+
+fn any_f64() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        Just(f64::NAN),
+        Just(f64::INFINITY),
+        Just(f64::NEG_INFINITY),
+        Just(-0.0),
+        -1e6f64..1e6,
+        -0.1f64..0.1,
+        0.0f64..5.0,
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+
+    /// Any command, valid or not: no panic; a rejection leaves the controller's future exactly
+    /// as it was, and an acceptance means every value was inside its range.
+    #[test]
+    fn arbitrary_commands_never_panic_or_corrupt(
+        s in prop::array::uniform6(any_f64()),
+        h in prop::array::uniform6(any_f64()),
+        d in any_f64(),
+        t in any_f64(),
+        f in any_f64(),
+        dt in any_f64(),
+    ) {
+        let mut c = Controller::paper().unwrap();
+        c.set_command(&walking(0.04, 0.02)).unwrap();
+        let mut out = TickOutput::default();
+        c.tick(0.02, &mut out).unwrap();
+        let twin = c.clone();
+        let cmd = Command { gait: Gait::rice(), step_size_m: s, step_height_m: h, direction_rad: d, turn: t, frequency_hz: f };
+        match c.set_command(&cmd) {
+            Ok(()) => {
+                prop_assert!(s.iter().all(|x| (0.0..=0.08).contains(x)));
+                prop_assert!(h.iter().all(|x| (0.0..=0.06).contains(x)));
+                prop_assert!(d.is_finite() && (-1.0..=1.0).contains(&t) && (0.1..=3.0).contains(&f));
+            }
+            Err(_) => {
+                let (mut a, mut b) = (TickOutput::default(), TickOutput::default());
+                let mut twin = twin;
+                c.tick(0.02, &mut a).unwrap();
+                twin.tick(0.02, &mut b).unwrap();
+                prop_assert_eq!(a, b);
+            }
+        }
+        let before = c.clone();
+        if c.tick(dt, &mut out).is_err() {
+            prop_assert!(!(1e-6..=1.0).contains(&dt));
+            prop_assert_eq!(c.cpg().phase(), before.cpg().phase());
+        }
+    }
+
+    /// Any text as a geometry file: an error or a valid geometry, never a panic.
+    #[test]
+    fn arbitrary_toml_never_panics(text in "\\PC{0,200}") {
+        if let Ok(g) = RobotGeometry::from_toml_str(&text) {
+            prop_assert!(g.validate().is_ok());
+        }
+    }
+
+    /// Numbers in the right fields but any values: an error or a valid geometry.
+    #[test]
+    fn arbitrary_geometry_values_never_panic(l in any_f64(), m in any_f64(), b in any_f64()) {
+        let text = format!("femur_m = {l:?}\ntibia_m = {m:?}\nbody_height_m = {b:?}\n")
+            .replace("NaN", "nan").replace("inf", "inf");
+        if let Ok(g) = RobotGeometry::from_toml_str(&text) {
+            let mut c = Controller::new(g.clone(), ServoMap::for_geometry(&g), ControllerParams::default()).unwrap();
+            let mut out = TickOutput::default();
+            c.set_command(&walking(0.04, 0.02)).unwrap();
+            c.tick(0.02, &mut out).unwrap();
+            prop_assert!(out.joint_angles_rad.iter().flatten().all(|x| x.is_finite()));
+        }
+    }
+}
