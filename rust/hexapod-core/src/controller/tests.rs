@@ -422,7 +422,7 @@ proptest! {
     #[test]
     fn arbitrary_geometry_values_never_panic(l in any_f64(), m in any_f64(), b in any_f64()) {
         let text = format!("femur_m = {l:?}\ntibia_m = {m:?}\nbody_height_m = {b:?}\n")
-            .replace("NaN", "nan").replace("inf", "inf");
+            .replace("NaN", "nan");
         if let Ok(g) = RobotGeometry::from_toml_str(&text) {
             let mut c = Controller::new(g.clone(), ServoMap::for_geometry(&g), ControllerParams::default()).unwrap();
             let mut out = TickOutput::default();
