@@ -183,6 +183,14 @@ fn transition_table(path: &Path) -> Result<()> {
     let variants = [
         ("modified (paper, α = 15)", CpgParams::default(), false),
         (
+            "leader-locked (this project's variant, κ = 80; not the paper's)",
+            CpgParams {
+                variant: Variant::LeaderLocked,
+                ..CpgParams::default()
+            },
+            false,
+        ),
+        (
             "traditional λ = 15",
             CpgParams {
                 variant: Variant::Traditional,

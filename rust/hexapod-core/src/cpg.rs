@@ -54,6 +54,13 @@ pub enum Variant {
     Modified,
     /// The Kuramoto-style network of the paper's ref. [31].
     Traditional,
+    /// **This project's** variant, not the paper's: eq. (18) unchanged, but each follower
+    /// couples only to the leader (oscillator 1) with a frequency-independent gain κ,
+    /// `D_i = κ sin(wrap(θ_1 − θ_i − Δφ_i1)/2)`. Every follower then runs at nearly the
+    /// largest rate change eq. (18) allows (±πν) until it is close to its target, which is the
+    /// time-optimal strategy of NOTES.md's bound, and θ̇ stays inside (πν, 3πν) because eq.
+    /// (18) still bounds it. Opt-in; the paper's network stays the default.
+    LeaderLocked,
 }
 
 impl Variant {
@@ -62,10 +69,11 @@ impl Variant {
         match name {
             "modified" => Ok(Variant::Modified),
             "traditional" => Ok(Variant::Traditional),
+            "leader_locked" => Ok(Variant::LeaderLocked),
             _ => Err(Error::UnknownName {
                 what: "cpg variant",
                 name: name.to_owned(),
-                allowed: "modified, traditional",
+                allowed: "modified, traditional, leader_locked",
             }),
         }
     }
@@ -74,6 +82,7 @@ impl Variant {
         match self {
             Variant::Modified => "modified",
             Variant::Traditional => "traditional",
+            Variant::LeaderLocked => "leader_locked",
         }
     }
 }
@@ -100,6 +109,8 @@ pub struct CpgParams {
     pub coupling: f64,
     /// Amplitude that counts as 1 in the traditional network's `λ a_j` [same unit as `a`].
     pub coupling_amplitude_ref: f64,
+    /// Gain κ of the leader-locked variant (dimensionless; the linearised lock rate is νκ).
+    pub lock_gain: f64,
     /// Convergence rate μa of eq. (15) [1/s]: 3 in Fig. 8.
     pub mu_a: f64,
     /// Convergence rate μc of eq. (19) [1/s]: 3 in Fig. 8.
@@ -119,6 +130,7 @@ impl Default for CpgParams {
             alpha: 15.0,
             coupling: 15.0,
             coupling_amplitude_ref: 1.0,
+            lock_gain: 80.0,
             mu_a: 3.0,
             mu_c: 3.0,
             damping: 1.5,
@@ -148,6 +160,7 @@ impl CpgParams {
             1.0e-9,
             1.0e9,
         )?;
+        in_range(|| "cpg.lock_gain".into(), self.lock_gain, 0.0, 1.0e3)?;
         in_range(|| "cpg.mu_a".into(), self.mu_a, 1.0e-3, 1.0e3)?;
         in_range(|| "cpg.mu_c".into(), self.mu_c, 1.0e-3, 1.0e3)?;
         in_range(|| "cpg.damping".into(), self.damping, 1.0e-3, 10.0)?;
@@ -479,6 +492,16 @@ impl CpgNetwork {
                         sum += half_angle_sin(sx, cx);
                     }
                     let d = p.alpha / nu * sum;
+                    coupling[i] = d;
+                    k.theta[i] = 2.0 * nu * (PI + libm::atan(d));
+                }
+                Variant::LeaderLocked => {
+                    let d = if i == 0 {
+                        0.0
+                    } else {
+                        let (sx, cx) = self.pair(&sin_t, &cos_t, i, 0);
+                        p.lock_gain * half_angle_sin(sx, cx)
+                    };
                     coupling[i] = d;
                     k.theta[i] = 2.0 * nu * (PI + libm::atan(d));
                 }

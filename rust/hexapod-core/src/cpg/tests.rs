@@ -374,3 +374,42 @@ fn rejected_input_changes_nothing() {
         .contains("cpg.alpha"));
     assert!(Variant::by_name("hopf").is_err());
 }
+
+/// The project's leader-locked variant (not the paper's): the same smoothness properties
+/// and, over all 12 ordered pairs at every frequency tested, within 1.2× the time-optimal
+/// bound (measured worst: 1.01×).
+#[test]
+fn leader_locked_variant_is_near_time_optimal_and_smooth() {
+    let params = CpgParams {
+        variant: Variant::LeaderLocked,
+        ..CpgParams::default()
+    };
+    for nu in [0.5, 1.0, 2.0, 3.0] {
+        let mut worst: f64 = 0.0;
+        for a in 0..4 {
+            for b in 0..4 {
+                if a == b {
+                    continue;
+                }
+                let s = crate::analysis::measure_transition(
+                    params,
+                    gait(a),
+                    gait(b),
+                    nu,
+                    4.0 / nu,
+                    1e-3,
+                )
+                .unwrap();
+                assert!(s.min_rate > PI * nu && s.max_rate < 3.0 * PI * nu, "{s:?}");
+                assert_eq!(s.invalid_turning_points, 0);
+                worst = worst.max(s.settle_s / s.bound_s);
+            }
+        }
+        assert!(worst <= 1.2, "{nu}: {worst}");
+    }
+    // The ψ ramp is the network's, whatever the variant.
+    let mut n = CpgNetwork::new(params, Gait::wave(), 1.0).unwrap();
+    n.set_gait(Gait::tripod());
+    n.step(0.5).unwrap();
+    assert!((n.psi()[3] - PI / 6.0).abs() < 1e-12);
+}
