@@ -1,7 +1,16 @@
 //! `hexapod_env._core`: the Python face of `hexapod-core`.
 //!
-//! The only crate that uses pyo3. This skeleton exposes the version and the built-in gaits;
-//! the wrappers of the core's modules (one file per module) come with the bindings issue.
+//! The only crate that uses pyo3. One file per core module it exposes (`cpg.rs` wraps
+//! `hexapod_core::cpg`, ...), one `error.rs` mapping core errors to Python exceptions.
+//! Core errors become `ValueError` (`OSError` for files); a Rust panic becomes pyo3's
+//! `PanicException` instead of aborting the interpreter.
+
+mod analysis;
+mod controller;
+mod convert;
+mod cpg;
+mod error;
+mod kinematics;
 
 use hexapod_core::gait::{Gait, GaitKind};
 use pyo3::prelude::*;
@@ -15,8 +24,7 @@ fn gait_names() -> Vec<&'static str> {
 /// `(phases, psi, duty_factor)` of a built-in gait; `ValueError` for an unknown name.
 #[pyfunction]
 fn gait_table(name: &str) -> PyResult<(Vec<f64>, f64, f64)> {
-    let g =
-        Gait::by_name(name).map_err(|e| pyo3::exceptions::PyValueError::new_err(e.to_string()))?;
+    let g = Gait::by_name(name).map_err(error::to_py)?;
     Ok((g.phases().to_vec(), g.psi(), g.duty_factor()))
 }
 
@@ -26,5 +34,10 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_function(wrap_pyfunction!(gait_names, m)?)?;
     m.add_function(wrap_pyfunction!(gait_table, m)?)?;
+    m.add_function(wrap_pyfunction!(analysis::measure_transition, m)?)?;
+    m.add_class::<cpg::PyCpgNetwork>()?;
+    m.add_class::<kinematics::PyRobotGeometry>()?;
+    m.add_class::<controller::PyController>()?;
+    m.add_class::<controller::PyBatchController>()?;
     Ok(())
 }

@@ -1,0 +1,454 @@
+//! `Controller` and `BatchController`: wrap `hexapod_core::controller::Controller`.
+
+use crate::convert::{float, six};
+use crate::cpg::params as cpg_params;
+use crate::error::{value_error, IntoPy};
+use crate::kinematics::PyRobotGeometry;
+use hexapod_core::controller::{Command, Controller, ControllerParams, TickOutput};
+use hexapod_core::gait::Gait;
+use hexapod_core::kinematics::RobotGeometry;
+use hexapod_core::servo::ServoMap;
+use hexapod_core::trajectory::{StanceProfile, TrajectoryParams};
+use hexapod_core::{JOINTS_PER_LEG, NUM_JOINTS, NUM_LEGS};
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+/// Builds a controller from the Python keyword arguments.
+#[allow(clippy::too_many_arguments)]
+fn build(
+    geometry: Option<PyRobotGeometry>,
+    variant: &str,
+    alpha: f64,
+    coupling: f64,
+    lock_gain: f64,
+    mu_a: f64,
+    mu_c: f64,
+    integrator: &str,
+    max_substep: f64,
+    stance_profile: &str,
+    max_step_height: f64,
+    mu_yaw: f64,
+) -> PyResult<Controller> {
+    let g: RobotGeometry = geometry.map(|g| g.inner).unwrap_or_default();
+    let servos = ServoMap::for_geometry(&g);
+    let params = ControllerParams {
+        cpg: cpg_params(
+            variant,
+            alpha,
+            coupling,
+            lock_gain,
+            mu_a,
+            mu_c,
+            integrator,
+            max_substep,
+        )?,
+        trajectory: TrajectoryParams {
+            stance_profile: StanceProfile::by_name(stance_profile).py()?,
+            max_step_height_m: max_step_height,
+            mu_yaw,
+            ..TrajectoryParams::default()
+        },
+        ..ControllerParams::default()
+    };
+    Controller::new(g, servos, params).py()
+}
+
+/// One tick's outputs as flat buffers, appended per controller.
+#[derive(Default)]
+struct Buffers {
+    angles: Vec<f64>,
+    velocities: Vec<f64>,
+    goals: Vec<u16>,
+    feet: Vec<f64>,
+    swing: Vec<bool>,
+}
+
+impl Buffers {
+    fn with_capacity(n: usize) -> Self {
+        Buffers {
+            angles: Vec::with_capacity(n * NUM_JOINTS),
+            velocities: Vec::with_capacity(n * NUM_JOINTS),
+            goals: Vec::with_capacity(n * NUM_JOINTS * 2),
+            feet: Vec::with_capacity(n * NUM_LEGS * 3),
+            swing: Vec::with_capacity(n * NUM_LEGS),
+        }
+    }
+
+    fn push(&mut self, o: &TickOutput) {
+        for leg in 0..NUM_LEGS {
+            self.angles.extend_from_slice(&o.joint_angles_rad[leg]);
+            self.velocities
+                .extend_from_slice(&o.joint_velocities_rad_s[leg]);
+            self.feet
+                .extend_from_slice(o.foot_positions_m[leg].as_slice());
+        }
+        for g in &o.servo_goals {
+            self.goals.push(g.position);
+            self.goals.push(g.speed);
+        }
+        self.swing.extend_from_slice(&o.swing);
+    }
+
+    /// The dict of arrays; `lead` is the batch shape prefix (empty for one controller).
+    fn into_dict<'py>(
+        self,
+        py: Python<'py>,
+        lead: &[usize],
+        time: f64,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let shape = |tail: &[usize]| -> Vec<usize> { lead.iter().chain(tail).copied().collect() };
+        let d = PyDict::new(py);
+        d.set_item(
+            "joint_angles",
+            PyArray1::from_vec(py, self.angles).reshape(shape(&[NUM_LEGS, JOINTS_PER_LEG]))?,
+        )?;
+        d.set_item(
+            "joint_velocities",
+            PyArray1::from_vec(py, self.velocities).reshape(shape(&[NUM_LEGS, JOINTS_PER_LEG]))?,
+        )?;
+        d.set_item(
+            "servo_goals",
+            PyArray1::from_vec(py, self.goals).reshape(shape(&[NUM_JOINTS, 2]))?,
+        )?;
+        d.set_item(
+            "foot_positions",
+            PyArray1::from_vec(py, self.feet).reshape(shape(&[NUM_LEGS, 3]))?,
+        )?;
+        d.set_item(
+            "swing",
+            PyArray1::from_vec(py, self.swing).reshape(shape(&[NUM_LEGS]))?,
+        )?;
+        d.set_item("time", time)?;
+        Ok(d)
+    }
+}
+
+fn command_dict<'py>(py: Python<'py>, c: &Command) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("gait", c.gait.name())?;
+    d.set_item("step_size", PyArray1::from_slice(py, &c.step_size_m))?;
+    d.set_item("step_height", PyArray1::from_slice(py, &c.step_height_m))?;
+    d.set_item("heading", c.direction_rad)?;
+    d.set_item("turn", c.turn)?;
+    d.set_item("frequency", c.frequency_hz)?;
+    Ok(d)
+}
+
+/// The locomotion controller: command in, joint angles, joint velocities, AX-12A goals
+/// (position, moving speed), foot targets and swing flags out, one `step(dt)` at a time.
+#[pyclass(name = "Controller", module = "hexapod_env._core")]
+pub struct PyController {
+    inner: Controller,
+}
+
+#[pymethods]
+impl PyController {
+    #[new]
+    #[pyo3(signature = (geometry=None, *, variant="modified", alpha=15.0, coupling=15.0, lock_gain=80.0, mu_a=3.0, mu_c=3.0, integrator="rk4", max_substep=0.005, stance_profile="linear", max_step_height=0.06, mu_yaw=3.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        geometry: Option<PyRobotGeometry>,
+        variant: &str,
+        alpha: f64,
+        coupling: f64,
+        lock_gain: f64,
+        mu_a: f64,
+        mu_c: f64,
+        integrator: &str,
+        max_substep: f64,
+        stance_profile: &str,
+        max_step_height: f64,
+        mu_yaw: f64,
+    ) -> PyResult<Self> {
+        let inner = build(
+            geometry,
+            variant,
+            alpha,
+            coupling,
+            lock_gain,
+            mu_a,
+            mu_c,
+            integrator,
+            max_substep,
+            stance_profile,
+            max_step_height,
+            mu_yaw,
+        )?;
+        Ok(PyController { inner })
+    }
+
+    /// Changes the command; fields not given keep their value. `step_size` and
+    /// `step_height` [m] are a float or six values, `heading` [rad] the direction of travel
+    /// (0 = forward, π/2 = left), `turn` in [−1, 1], `frequency` [Hz]. A rejected command
+    /// raises `ValueError` naming the field, the value and the range, and changes nothing.
+    #[pyo3(signature = (gait=None, step_size=None, step_height=None, heading=None, turn=None, frequency=None))]
+    fn set_command(
+        &mut self,
+        gait: Option<&str>,
+        step_size: Option<Bound<'_, PyAny>>,
+        step_height: Option<Bound<'_, PyAny>>,
+        heading: Option<Bound<'_, PyAny>>,
+        turn: Option<Bound<'_, PyAny>>,
+        frequency: Option<Bound<'_, PyAny>>,
+    ) -> PyResult<()> {
+        let mut c = *self.inner.command();
+        if let Some(g) = gait {
+            c.gait = Gait::by_name(g).py()?;
+        }
+        if let Some(v) = step_size {
+            c.step_size_m = six(&v, "step_size")?;
+        }
+        if let Some(v) = step_height {
+            c.step_height_m = six(&v, "step_height")?;
+        }
+        if let Some(v) = heading {
+            c.direction_rad = float(&v, "heading")?;
+        }
+        if let Some(v) = turn {
+            c.turn = float(&v, "turn")?;
+        }
+        if let Some(v) = frequency {
+            c.frequency_hz = float(&v, "frequency")?;
+        }
+        self.inner.set_command(&c).py()
+    }
+
+    /// Advances by `dt` [s]. Returns a dict: joint_angles (6, 3) [rad], joint_velocities
+    /// (6, 3) [rad/s], servo_goals (18, 2) uint16 (goal position, moving speed; servo
+    /// `3·leg + joint`), foot_positions (6, 3) [m], swing (6,) bool, time [s].
+    fn step<'py>(&mut self, py: Python<'py>, dt: f64) -> PyResult<Bound<'py, PyDict>> {
+        let mut out = TickOutput::default();
+        self.inner.tick(dt, &mut out).py()?;
+        let mut b = Buffers::with_capacity(1);
+        b.push(&out);
+        b.into_dict(py, &[], out.time_s)
+    }
+
+    /// The command in force, as a dict.
+    #[getter]
+    fn command<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        command_dict(py, self.inner.command())
+    }
+    /// Controller time [s].
+    #[getter]
+    fn time(&self) -> f64 {
+        self.inner.cpg().time_s()
+    }
+    /// CPG phases θ [rad].
+    #[getter]
+    fn phase<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, self.inner.cpg().phase())
+    }
+    /// CPG outputs r (eq. 16).
+    #[getter]
+    fn output<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.inner.cpg().output())
+    }
+    /// The geometry.
+    #[getter]
+    fn geometry(&self) -> PyRobotGeometry {
+        PyRobotGeometry {
+            inner: self.inner.geometry().clone(),
+        }
+    }
+}
+
+/// `n` controllers stepped in one call, numpy arrays in and out, without the GIL.
+/// Results equal `n` separate `Controller`s bit for bit.
+#[pyclass(name = "BatchController", module = "hexapod_env._core")]
+pub struct PyBatchController {
+    inner: Vec<Controller>,
+}
+
+/// A float, `(n,)` or `(n, 6)` array broadcast to `(n, 6)`.
+fn per_leg(
+    py: Python<'_>,
+    v: &Bound<'_, PyAny>,
+    n: usize,
+    name: &str,
+) -> PyResult<Vec<[f64; NUM_LEGS]>> {
+    let np = py.import("numpy")?;
+    let arr = np.call_method1("asarray", (v, "float64"))?;
+    let arr = if arr.getattr("ndim")?.extract::<usize>()? == 1 {
+        arr.call_method1("reshape", ((-1i64, 1i64),))?
+    } else {
+        arr
+    };
+    let b = np
+        .call_method1("broadcast_to", (arr, (n, NUM_LEGS)))
+        .map_err(|_| value_error(format!("{name} must broadcast to ({n}, 6)")))?;
+    let b = np.call_method1("ascontiguousarray", (b,))?;
+    let a: PyReadonlyArray2<f64> = b.extract()?;
+    let view = a.as_array();
+    Ok((0..n)
+        .map(|i| {
+            let mut row = [0.0; NUM_LEGS];
+            for (j, x) in row.iter_mut().enumerate() {
+                *x = view[[i, j]];
+            }
+            row
+        })
+        .collect())
+}
+
+/// A float or `(n,)` array broadcast to `(n,)`.
+fn per_robot(py: Python<'_>, v: &Bound<'_, PyAny>, n: usize, name: &str) -> PyResult<Vec<f64>> {
+    let np = py.import("numpy")?;
+    let arr = np.call_method1("asarray", (v, "float64"))?;
+    let b = np
+        .call_method1("broadcast_to", (arr, (n,)))
+        .map_err(|_| value_error(format!("{name} must broadcast to ({n},)")))?;
+    let b = np.call_method1("ascontiguousarray", (b,))?;
+    let a: PyReadonlyArray1<f64> = b.extract()?;
+    Ok(a.as_array().to_vec())
+}
+
+#[pymethods]
+impl PyBatchController {
+    #[new]
+    #[pyo3(signature = (n, geometry=None, *, variant="modified", alpha=15.0, coupling=15.0, lock_gain=80.0, mu_a=3.0, mu_c=3.0, integrator="rk4", max_substep=0.005, stance_profile="linear", max_step_height=0.06, mu_yaw=3.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        n: usize,
+        geometry: Option<PyRobotGeometry>,
+        variant: &str,
+        alpha: f64,
+        coupling: f64,
+        lock_gain: f64,
+        mu_a: f64,
+        mu_c: f64,
+        integrator: &str,
+        max_substep: f64,
+        stance_profile: &str,
+        max_step_height: f64,
+        mu_yaw: f64,
+    ) -> PyResult<Self> {
+        if n == 0 || n > 1_000_000 {
+            return Err(value_error(format!(
+                "n = {n} is out of range: allowed 1 ..= 1000000"
+            )));
+        }
+        let one = build(
+            geometry,
+            variant,
+            alpha,
+            coupling,
+            lock_gain,
+            mu_a,
+            mu_c,
+            integrator,
+            max_substep,
+            stance_profile,
+            max_step_height,
+            mu_yaw,
+        )?;
+        Ok(PyBatchController {
+            inner: vec![one; n],
+        })
+    }
+
+    /// Number of controllers.
+    fn __len__(&self) -> usize {
+        self.inner.len()
+    }
+
+    /// Changes the commands of all `n` controllers; fields not given keep their values.
+    /// `gait`: a name or `n` names; `step_size`, `step_height`: float, (n,) or (n, 6);
+    /// `heading`, `turn`, `frequency`: float or (n,). All `n` commands are checked before any
+    /// is applied; a `ValueError` names the controller, the field, the value and the range.
+    #[pyo3(signature = (gait=None, step_size=None, step_height=None, heading=None, turn=None, frequency=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn set_command(
+        &mut self,
+        py: Python<'_>,
+        gait: Option<Bound<'_, PyAny>>,
+        step_size: Option<Bound<'_, PyAny>>,
+        step_height: Option<Bound<'_, PyAny>>,
+        heading: Option<Bound<'_, PyAny>>,
+        turn: Option<Bound<'_, PyAny>>,
+        frequency: Option<Bound<'_, PyAny>>,
+    ) -> PyResult<()> {
+        let n = self.inner.len();
+        let mut cmds: Vec<Command> = self.inner.iter().map(|c| *c.command()).collect();
+        if let Some(g) = gait {
+            let names: Vec<String> = if let Ok(one) = g.extract::<String>() {
+                vec![one; n]
+            } else {
+                g.extract()?
+            };
+            if names.len() != n {
+                return Err(value_error(format!(
+                    "gait must be a name or {n} names, got {}",
+                    names.len()
+                )));
+            }
+            for (c, name) in cmds.iter_mut().zip(&names) {
+                c.gait = Gait::by_name(name).py()?;
+            }
+        }
+        if let Some(v) = step_size {
+            for (c, row) in cmds.iter_mut().zip(per_leg(py, &v, n, "step_size")?) {
+                c.step_size_m = row;
+            }
+        }
+        if let Some(v) = step_height {
+            for (c, row) in cmds.iter_mut().zip(per_leg(py, &v, n, "step_height")?) {
+                c.step_height_m = row;
+            }
+        }
+        if let Some(v) = heading {
+            for (c, x) in cmds.iter_mut().zip(per_robot(py, &v, n, "heading")?) {
+                c.direction_rad = x;
+            }
+        }
+        if let Some(v) = turn {
+            for (c, x) in cmds.iter_mut().zip(per_robot(py, &v, n, "turn")?) {
+                c.turn = x;
+            }
+        }
+        if let Some(v) = frequency {
+            for (c, x) in cmds.iter_mut().zip(per_robot(py, &v, n, "frequency")?) {
+                c.frequency_hz = x;
+            }
+        }
+        for (k, (ctl, c)) in self.inner.iter().zip(&cmds).enumerate() {
+            ctl.check_command(c)
+                .map_err(|e| value_error(format!("controller {k}: {e}")))?;
+        }
+        for (ctl, c) in self.inner.iter_mut().zip(&cmds) {
+            ctl.set_command(c).py()?;
+        }
+        Ok(())
+    }
+
+    /// Advances every controller by `dt` [s] without the GIL. Returns the dict of
+    /// `Controller.step` with a leading axis of length n; `time` is a float.
+    fn step<'py>(&mut self, py: Python<'py>, dt: f64) -> PyResult<Bound<'py, PyDict>> {
+        let ctls = &mut self.inner;
+        let n = ctls.len();
+        let (b, time) = py
+            .detach(|| -> hexapod_core::Result<(Buffers, f64)> {
+                let mut b = Buffers::with_capacity(n);
+                let mut out = TickOutput::default();
+                for c in ctls.iter_mut() {
+                    c.tick(dt, &mut out)?;
+                    b.push(&out);
+                }
+                Ok((b, out.time_s))
+            })
+            .py()?;
+        b.into_dict(py, &[n], time)
+    }
+
+    /// The command of controller `k`, as a dict.
+    fn command<'py>(&self, py: Python<'py>, k: usize) -> PyResult<Bound<'py, PyDict>> {
+        let c = self.inner.get(k).ok_or_else(|| {
+            value_error(format!(
+                "k = {k} is out of range: allowed 0 ..= {}",
+                self.inner.len() - 1
+            ))
+        })?;
+        command_dict(py, c.command())
+    }
+}

@@ -1,0 +1,41 @@
+//! Python values → fixed-size core arrays: a float broadcast to six legs, or six values.
+
+use crate::error::value_error;
+use hexapod_core::NUM_LEGS;
+use pyo3::prelude::*;
+
+/// A float or a sequence of six floats, for the field `name`.
+pub fn six(value: &Bound<'_, PyAny>, name: &str) -> PyResult<[f64; NUM_LEGS]> {
+    if let Ok(x) = value.extract::<f64>() {
+        return Ok([x; NUM_LEGS]);
+    }
+    let v: Vec<f64> = value.extract().map_err(|_| {
+        value_error(format!(
+            "{name} must be a float or six floats, got {}",
+            describe(value)
+        ))
+    })?;
+    if v.len() != NUM_LEGS {
+        return Err(value_error(format!(
+            "{name} must be a float or six floats, got {} values",
+            v.len()
+        )));
+    }
+    let mut out = [0.0; NUM_LEGS];
+    out.copy_from_slice(&v);
+    Ok(out)
+}
+
+/// A float for the field `name`.
+pub fn float(value: &Bound<'_, PyAny>, name: &str) -> PyResult<f64> {
+    value
+        .extract::<f64>()
+        .map_err(|_| value_error(format!("{name} must be a float, got {}", describe(value))))
+}
+
+fn describe(value: &Bound<'_, PyAny>) -> String {
+    value
+        .repr()
+        .map(|r| r.to_string())
+        .unwrap_or_else(|_| "an object".to_owned())
+}
