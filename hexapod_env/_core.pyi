@@ -1,6 +1,215 @@
-"""Type stubs of the Rust extension module ``hexapod_env._core``."""
+"""Type stubs of the Rust extension module ``hexapod_env._core`` (checked by mypy.stubtest)."""
+
+from collections.abc import Sequence
+from os import PathLike
+from typing import Any, TypedDict, final
+
+import numpy as np
+import numpy.typing as npt
 
 __version__: str
+__all__ = [
+    "BatchController",
+    "Controller",
+    "CpgNetwork",
+    "RobotGeometry",
+    "__version__",
+    "gait_names",
+    "gait_table",
+    "measure_transition",
+]
+
+_FloatArray = npt.NDArray[np.float64]
+_SixFloats = float | Sequence[float] | npt.ArrayLike
+
+class _TickResult(TypedDict):
+    joint_angles: _FloatArray
+    joint_velocities: _FloatArray
+    servo_goals: npt.NDArray[np.uint16]
+    foot_positions: _FloatArray
+    swing: npt.NDArray[np.bool_]
+    time: float
+
+class _Transition(TypedDict):
+    settle_s: float
+    bound_s: float
+    min_rate: float
+    max_rate: float
+    invalid_turning_points: int
+
+class _CommandDict(TypedDict):
+    gait: str
+    step_size: _FloatArray
+    step_height: _FloatArray
+    heading: float
+    turn: float
+    frequency: float
 
 def gait_names() -> list[str]: ...
 def gait_table(name: str) -> tuple[list[float], float, float]: ...
+def measure_transition(
+    start: str,
+    to: str,
+    frequency: float,
+    duration: float = 8.0,
+    dt: float = 0.001,
+    *,
+    variant: str = "modified",
+    alpha: float = 15.0,
+    coupling: float = 15.0,
+    lock_gain: float = 80.0,
+    perturb: float = 0.0,
+) -> _Transition: ...
+
+@final
+class CpgNetwork:
+    def __new__(
+        cls,
+        gait: str = "tripod",
+        frequency: float = 1.0,
+        alpha: float = 15.0,
+        variant: str = "modified",
+        coupling: float = 15.0,
+        phases: _SixFloats | None = None,
+        *,
+        lock_gain: float = 80.0,
+        mu_a: float = 3.0,
+        mu_c: float = 3.0,
+        integrator: str = "rk4",
+        max_substep: float = 0.005,
+    ) -> CpgNetwork: ...
+    def set_gait(self, name: str) -> None: ...
+    def set_frequency(self, hz: _SixFloats) -> None: ...
+    def set_amplitude(self, x: _SixFloats) -> None: ...
+    def set_offset(self, x: _SixFloats) -> None: ...
+    def set_phases(self, x: _SixFloats) -> None: ...
+    def settle(self) -> None: ...
+    def step(self, dt: float) -> _FloatArray: ...
+    def simulate(
+        self,
+        duration: float,
+        dt: float,
+        events: list[tuple[float, dict[str, Any]]] | None = None,
+    ) -> dict[str, npt.NDArray[Any]]: ...
+    def max_phase_error(self) -> float: ...
+    @property
+    def phase(self) -> _FloatArray: ...
+    @property
+    def phase_rate(self) -> _FloatArray: ...
+    @property
+    def amplitude(self) -> _FloatArray: ...
+    @property
+    def offset(self) -> _FloatArray: ...
+    @property
+    def output(self) -> _FloatArray: ...
+    @property
+    def coupling_term(self) -> _FloatArray: ...
+    @property
+    def psi(self) -> _FloatArray: ...
+    @property
+    def frequency(self) -> _FloatArray: ...
+    @property
+    def gait(self) -> str: ...
+    @property
+    def time(self) -> float: ...
+    @property
+    def variant(self) -> str: ...
+
+@final
+class RobotGeometry:
+    @staticmethod
+    def paper() -> RobotGeometry: ...
+    @staticmethod
+    def from_toml(path: str | PathLike[str]) -> RobotGeometry: ...
+    @staticmethod
+    def from_toml_str(text: str) -> RobotGeometry: ...
+    def to_toml(self) -> str: ...
+    def neutral_foot(self, leg: int) -> _FloatArray: ...
+    def forward(self, leg: int, q: Sequence[float]) -> _FloatArray: ...
+    def inverse(self, leg: int, target: Sequence[float]) -> tuple[_FloatArray, bool]: ...
+    def jacobian(self, leg: int, q: Sequence[float]) -> _FloatArray: ...
+    @property
+    def hip_radius(self) -> float: ...
+    @property
+    def coxa(self) -> float: ...
+    @property
+    def femur(self) -> float: ...
+    @property
+    def tibia(self) -> float: ...
+    @property
+    def body_height(self) -> float: ...
+    @property
+    def mount_angles(self) -> _FloatArray: ...
+    @property
+    def joint_limits(self) -> _FloatArray: ...
+
+@final
+class Controller:
+    def __new__(
+        cls,
+        geometry: RobotGeometry | None = None,
+        *,
+        variant: str = "modified",
+        alpha: float = 15.0,
+        coupling: float = 15.0,
+        lock_gain: float = 80.0,
+        mu_a: float = 3.0,
+        mu_c: float = 3.0,
+        integrator: str = "rk4",
+        max_substep: float = 0.005,
+        stance_profile: str = "linear",
+        max_step_height: float = 0.06,
+        mu_yaw: float = 3.0,
+    ) -> Controller: ...
+    def set_command(
+        self,
+        gait: str | None = None,
+        step_size: _SixFloats | None = None,
+        step_height: _SixFloats | None = None,
+        heading: float | None = None,
+        turn: float | None = None,
+        frequency: float | None = None,
+    ) -> None: ...
+    def step(self, dt: float) -> _TickResult: ...
+    @property
+    def command(self) -> _CommandDict: ...
+    @property
+    def time(self) -> float: ...
+    @property
+    def phase(self) -> _FloatArray: ...
+    @property
+    def output(self) -> _FloatArray: ...
+    @property
+    def geometry(self) -> RobotGeometry: ...
+
+@final
+class BatchController:
+    def __new__(
+        cls,
+        n: int,
+        geometry: RobotGeometry | None = None,
+        *,
+        variant: str = "modified",
+        alpha: float = 15.0,
+        coupling: float = 15.0,
+        lock_gain: float = 80.0,
+        mu_a: float = 3.0,
+        mu_c: float = 3.0,
+        integrator: str = "rk4",
+        max_substep: float = 0.005,
+        stance_profile: str = "linear",
+        max_step_height: float = 0.06,
+        mu_yaw: float = 3.0,
+    ) -> BatchController: ...
+    def __len__(self) -> int: ...
+    def set_command(
+        self,
+        gait: str | Sequence[str] | None = None,
+        step_size: npt.ArrayLike | None = None,
+        step_height: npt.ArrayLike | None = None,
+        heading: npt.ArrayLike | None = None,
+        turn: npt.ArrayLike | None = None,
+        frequency: npt.ArrayLike | None = None,
+    ) -> None: ...
+    def step(self, dt: float) -> _TickResult: ...
+    def command(self, k: int) -> _CommandDict: ...

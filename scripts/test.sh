@@ -12,5 +12,7 @@ cargo test --workspace --release
 echo "== ruff"
 .venv/bin/ruff check hexapod_env tests
 .venv/bin/ruff format --check hexapod_env tests
+echo "== stubtest (hexapod_env/_core.pyi against the built module)"
+.venv/bin/python -m mypy.stubtest hexapod_env._core
 echo "== pytest"
 .venv/bin/python -m pytest -W error

@@ -1,0 +1,21 @@
+"""The public names of the Rust core (``hexapod_env._core``), re-exported."""
+
+from hexapod_env._core import (
+    BatchController,
+    Controller,
+    CpgNetwork,
+    RobotGeometry,
+    gait_names,
+    gait_table,
+    measure_transition,
+)
+
+__all__ = [
+    "BatchController",
+    "Controller",
+    "CpgNetwork",
+    "RobotGeometry",
+    "gait_names",
+    "gait_table",
+    "measure_transition",
+]

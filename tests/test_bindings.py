@@ -1,0 +1,250 @@
+"""The bindings: parity with the Rust golden trace, batch = separate controllers, errors."""
+
+import math
+import struct
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hexapod_env import BatchController, Controller, CpgNetwork, RobotGeometry
+from hexapod_env.core import measure_transition
+
+GOLDEN = Path(__file__).resolve().parents[1] / "rust/hexapod-core/tests/golden"
+DT = 0.02
+DURATION = 12.0
+
+
+def parse_script(text: str) -> list[tuple[float, dict]]:
+    entries = []
+    for line in text.splitlines():
+        line = line.strip()
+        if not line or line.startswith("#"):
+            continue
+        t, gait, size, height, heading, turn, freq = (x.strip() for x in line.split(","))
+        entries.append(
+            (
+                float(t),
+                {
+                    "gait": gait,
+                    "step_size": float(size),
+                    "step_height": float(height),
+                    "heading": float(heading),
+                    "turn": float(turn),
+                    "frequency": float(freq),
+                },
+            )
+        )
+    return entries
+
+
+def fnv1a(h: int, x: float) -> int:
+    for b in struct.pack("<d", x):
+        h ^= b
+        h = (h * 0x100000001B3) & 0xFFFFFFFFFFFFFFFF
+    return h
+
+
+def test_python_equals_the_rust_golden_trace_bit_for_bit():
+    script = parse_script((GOLDEN / "script.csv").read_text())
+    want = (GOLDEN / "servo_goals.csv").read_text().splitlines()[1:]
+    want_digest = (GOLDEN / "digest.txt").read_text().strip()
+    ctl = Controller()
+    nxt = 0
+    digest = 0xCBF29CE484222325
+    lines = []
+    for k in range(round(DURATION / DT)):
+        while nxt < len(script) and script[nxt][0] <= k * DT + 1e-9:
+            ctl.set_command(**script[nxt][1])
+            nxt += 1
+        o = ctl.step(DT)
+        goals = o["servo_goals"]
+        lines.append(f"{k + 1}," + ",".join(f"{p}:{s}" for p, s in goals.tolist()))
+        for leg in range(6):
+            for j in range(3):
+                digest = fnv1a(digest, float(o["joint_angles"][leg, j]))
+                digest = fnv1a(digest, float(o["joint_velocities"][leg, j]))
+            for c in range(3):
+                digest = fnv1a(digest, float(o["foot_positions"][leg, c]))
+    assert lines == want
+    assert f"{digest:016x}" == want_digest
+
+
+def test_batch_equals_separate_controllers_bit_for_bit():
+    n = 5
+    gaits = ["wave", "tetrapod", "rice", "tripod", "rice"]
+    sizes = np.linspace(0.01, 0.07, n)
+    heights = np.stack([np.linspace(0.0, 0.05, 6) for _ in range(n)])
+    freqs = [0.5, 1.0, 1.5, 2.0, 3.0]
+    batch = BatchController(n)
+    batch.set_command(
+        gait=gaits, step_size=sizes, step_height=heights, heading=0.3, turn=-0.4, frequency=freqs
+    )
+    singles = [Controller() for _ in range(n)]
+    for k, c in enumerate(singles):
+        c.set_command(
+            gait=gaits[k],
+            step_size=float(sizes[k]),
+            step_height=heights[k].tolist(),
+            heading=0.3,
+            turn=-0.4,
+            frequency=freqs[k],
+        )
+    for step in range(200):
+        if step == 100:
+            batch.set_command(gait="tripod")
+            for c in singles:
+                c.set_command(gait="tripod")
+        b = batch.step(DT)
+        for k, c in enumerate(singles):
+            o = c.step(DT)
+            for key in (
+                "joint_angles",
+                "joint_velocities",
+                "servo_goals",
+                "foot_positions",
+                "swing",
+            ):
+                assert b[key][k].tobytes() == o[key].tobytes(), (step, k, key)
+    assert b["joint_angles"].shape == (n, 6, 3)
+    assert b["servo_goals"].shape == (n, 18, 2)
+    assert b["servo_goals"].dtype == np.uint16
+    assert batch.command(3)["gait"] == "tripod"
+
+
+def test_batch_rejects_a_bad_command_for_all_and_names_the_controller():
+    batch = BatchController(3)
+    batch.set_command(step_size=0.03)
+    with pytest.raises(ValueError, match=r"controller 2: command.step_size_m\[0\] = 0.5"):
+        batch.set_command(step_size=[0.02, 0.04, 0.5])
+    for k in range(3):
+        assert batch.command(k)["step_size"].tolist() == [0.03] * 6
+    with pytest.raises(ValueError, match="broadcast"):
+        batch.set_command(step_size=np.zeros((2, 6)))
+    with pytest.raises(ValueError, match="3 names"):
+        batch.set_command(gait=["wave", "rice"])
+    with pytest.raises(ValueError, match="n = 0"):
+        BatchController(0)
+
+
+def test_batch_releases_the_gil():
+    batch = BatchController(20000)
+    batch.set_command(step_size=0.04, step_height=0.02)
+    count = 0
+    stop = threading.Event()
+
+    def spin() -> None:
+        nonlocal count
+        while not stop.is_set():
+            count += 1
+
+    t = threading.Thread(target=spin)
+    t.start()
+    try:
+        before = count
+        batch.step(0.02)  # ~30 ms of Rust work
+        during = count - before
+    finally:
+        stop.set()
+        t.join()
+    assert during > 1000, during
+
+
+def test_cpg_network_interface():
+    net = CpgNetwork("rice", 1.0)
+    assert net.gait == "rice"
+    for name in ("phase", "phase_rate", "amplitude", "offset", "output", "coupling_term", "psi"):
+        assert getattr(net, name).shape == (6,)
+    r = net.step(0.001)
+    assert r.shape == (6,)
+    assert np.allclose(net.phase_rate, 2 * math.pi)
+    net.set_amplitude([1, 2, 3, 4, 5, 6])
+    net.set_offset(0.5)
+    net.settle()
+    assert net.amplitude.tolist() == [1, 2, 3, 4, 5, 6]
+    assert np.allclose(net.output, net.amplitude * np.sin(net.phase) + 0.5)
+    s = net.simulate(3.0, 0.001, events=[(1.0, {"gait": "tripod", "frequency": 2.0})])
+    assert s["t"].shape == (3000,) and s["output"].shape == (3000, 6)
+    assert s["gait"][0] == "rice" and s["gait"][-1] == "tripod"
+    assert net.gait == "tripod" and net.time == pytest.approx(3.001)
+    rates = s["phase_rate"][1000:]
+    assert rates.min() > math.pi * 2.0 and rates.max() < 3 * math.pi * 2.0
+    assert net.max_phase_error() < 0.05
+    # D_1 = 0 always; D_i nonzero during the transition.
+    assert np.all(s["coupling_term"][:, 0] == 0.0)
+    assert np.abs(s["coupling_term"][1000:1100, 1:]).max() > 0.1
+
+
+def test_simulate_rejects_bad_events_and_keeps_the_state():
+    net = CpgNetwork("wave", 1.0)
+    net.step(0.01)
+    phase = net.phase.copy()
+    with pytest.raises(ValueError, match='unknown event key "speed"'):
+        net.simulate(1.0, 0.001, events=[(0.5, {"speed": 2.0})])
+    with pytest.raises(ValueError, match=r"cpg.frequency_hz\[0\] = 20"):
+        net.simulate(1.0, 0.001, events=[(0.5, {"frequency": 20.0})])
+    with pytest.raises(ValueError, match="dt = 0"):
+        net.simulate(1.0, 0.0)
+    assert net.phase.tolist() == phase.tolist()
+    assert net.time == pytest.approx(0.01)
+
+
+def test_traditional_and_leader_locked_variants():
+    trad = CpgNetwork("rice", 1.0, variant="traditional", coupling=15.0)
+    assert trad.variant == "traditional"
+    m = measure_transition("rice", "tripod", 1.0, variant="traditional", perturb=1e-3)
+    assert m["min_rate"] < 0 and m["invalid_turning_points"] > 0
+    lead = measure_transition("tripod", "tetrapod", 3.0, variant="leader_locked")
+    paper = measure_transition("tripod", "tetrapod", 3.0)
+    assert lead["settle_s"] <= 1.2 * lead["bound_s"] < paper["settle_s"]
+    with pytest.raises(ValueError, match="unknown cpg variant"):
+        CpgNetwork(variant="hopf")
+
+
+def test_errors_name_the_field_value_and_range(tmp_path):
+    with pytest.raises(ValueError, match='unknown gait "gallop"'):
+        CpgNetwork("gallop")
+    with pytest.raises(ValueError, match="cpg.frequency_hz = -1 is out of range"):
+        CpgNetwork("wave", -1.0)
+    net = CpgNetwork()
+    with pytest.raises(ValueError, match="six floats, got 5 values"):
+        net.set_amplitude([1, 2, 3, 4, 5])
+    with pytest.raises(ValueError, match=r"cpg.amplitude\[0\] = NaN"):
+        net.set_amplitude(float("nan"))
+    ctl = Controller()
+    with pytest.raises(ValueError, match="command.turn = 2 is out of range: allowed -1 ..= 1"):
+        ctl.set_command(turn=2.0)
+    with pytest.raises(ValueError, match="heading must be a float"):
+        ctl.set_command(heading="north")
+    assert ctl.command["turn"] == 0.0
+    with pytest.raises(OSError, match="cannot read"):
+        RobotGeometry.from_toml(tmp_path / "missing.toml")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("femur_m = [1, 2")
+    with pytest.raises(ValueError, match="malformed TOML"):
+        RobotGeometry.from_toml(bad)
+    with pytest.raises(ValueError, match="leg = 6"):
+        RobotGeometry.paper().neutral_foot(6)
+
+
+def test_geometry_round_trip_and_kinematics(tmp_path):
+    g = RobotGeometry.paper()
+    assert (g.hip_radius, g.coxa, g.femur, g.tibia) == (0.1, 0.053, 0.068, 0.107)
+    path = tmp_path / "robot.toml"
+    path.write_text(g.to_toml().replace("tibia_m = 0.107", "tibia_m = 0.11"))
+    g2 = RobotGeometry.from_toml(path)
+    assert g2.tibia == 0.11
+    p = g.neutral_foot(1) + np.array([0.01, -0.02, 0.015])
+    q, clamped = g.inverse(1, p.tolist())
+    assert not clamped
+    assert np.abs(g.forward(1, q.tolist()) - p).max() < 1e-12
+    j = g.jacobian(1, q.tolist())
+    h = 1e-6
+    for c in range(3):
+        dq = np.zeros(3)
+        dq[c] = h
+        fd = (g.forward(1, (q + dq).tolist()) - g.forward(1, (q - dq).tolist())) / (2 * h)
+        assert np.abs(j[:, c] - fd).max() < 1e-8
+    ctl = Controller(g2)
+    assert ctl.geometry.tibia == 0.11
