@@ -1,0 +1,598 @@
+//! An emulated bus of AX-12A servos: full control tables with their defaults, the
+//! Protocol 1.0 instructions as the manual describes them, the servo motion of
+//! `hexapod_core::servo::Ax12Motion` (the same model the MuJoCo environment uses), and
+//! fault injection. Transport-free: [`Emulator::receive`] takes bytes and returns the replies
+//! to send; [`crate::pty`] puts it on a pseudo-terminal.
+
+use crate::ax12::{self, Register, TABLE, TABLE_SIZE};
+use crate::error::StatusError;
+use crate::parser::{Frame, Parser};
+use crate::protocol::{self, Instruction, BROADCAST_ID};
+use hexapod_core::servo::{Ax12Motion, RAD_PER_TICK};
+use std::collections::BTreeMap;
+
+/// Faults to inject.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Faults {
+    /// Fraction of replies not sent (0–1).
+    pub drop_fraction: f64,
+    /// Fraction of replies sent with a wrong checksum (0–1).
+    pub corrupt_fraction: f64,
+    /// Extra delay before every reply [µs].
+    pub delay_us: u64,
+    /// This servo reports full load and trips its overload alarm while its torque is on.
+    pub overload_id: Option<u8>,
+    /// Supply voltage [V] (default 12.0).
+    pub supply_voltage: Option<f64>,
+    /// Answer nothing at all.
+    pub silent: bool,
+    /// Seed of the fault generator.
+    pub seed: u64,
+}
+
+/// One emulated servo.
+#[derive(Debug, Clone)]
+pub struct Servo {
+    table: [u8; TABLE_SIZE],
+    motion: Ax12Motion,
+    registered: Option<(u8, Vec<u8>)>,
+    alarm: u8,
+}
+
+impl Servo {
+    /// A servo with factory defaults and the given id, at the centre.
+    pub fn new(id: u8) -> Self {
+        let mut s = Servo {
+            table: [0; TABLE_SIZE],
+            motion: Ax12Motion::at(512),
+            registered: None,
+            alarm: 0,
+        };
+        s.factory_reset();
+        s.table[usize::from(ax12::ID.addr)] = id;
+        s
+    }
+
+    fn factory_reset(&mut self) {
+        for r in TABLE.iter() {
+            self.put(r, r.default);
+        }
+        let pos = self.motion.present_ticks();
+        self.put(&ax12::PRESENT_POSITION, pos);
+        self.put(&ax12::GOAL_POSITION, pos);
+        self.registered = None;
+        self.alarm = 0;
+    }
+
+    fn put(&mut self, r: &Register, v: u16) {
+        let a = usize::from(r.addr);
+        self.table[a] = v.to_le_bytes()[0];
+        if r.size == 2 {
+            self.table[a + 1] = v.to_le_bytes()[1];
+        }
+    }
+
+    /// A register's value.
+    pub fn get(&self, r: &Register) -> u16 {
+        let a = usize::from(r.addr);
+        if r.size == 2 {
+            u16::from_le_bytes([self.table[a], self.table[a + 1]])
+        } else {
+            u16::from(self.table[a])
+        }
+    }
+
+    /// The servo's id.
+    pub fn id(&self) -> u8 {
+        self.table[usize::from(ax12::ID.addr)]
+    }
+
+    /// The error bits it reports now.
+    pub fn error_bits(&self) -> u8 {
+        let mut e = self.alarm;
+        let v = self.get(&ax12::PRESENT_VOLTAGE);
+        if v < self.get(&ax12::MIN_VOLTAGE_LIMIT) || v > self.get(&ax12::MAX_VOLTAGE_LIMIT) {
+            e |= StatusError::INPUT_VOLTAGE;
+        }
+        e
+    }
+
+    /// Writes `data` from `addr` as WRITE does: every byte must land on a writable
+    /// register and every value inside its range, or nothing is written (range error).
+    fn write(&mut self, addr: u8, data: &[u8]) -> u8 {
+        let end = usize::from(addr) + data.len();
+        if data.is_empty() || end > TABLE_SIZE {
+            return StatusError::RANGE;
+        }
+        let mut k = 0;
+        let mut updates = Vec::new();
+        while k < data.len() {
+            let a = addr + k as u8;
+            let Some(r) = ax12::register_at(a) else {
+                return StatusError::RANGE;
+            };
+            if r.access == ax12::Access::R || k + usize::from(r.size) > data.len() {
+                return StatusError::RANGE;
+            }
+            let v = if r.size == 2 {
+                u16::from_le_bytes([data[k], data[k + 1]])
+            } else {
+                u16::from(data[k])
+            };
+            if v < r.min || v > r.max {
+                return StatusError::RANGE;
+            }
+            updates.push((*r, v));
+            k += usize::from(r.size);
+        }
+        let mut err = 0;
+        for (r, v) in updates {
+            if r.addr == ax12::GOAL_POSITION.addr {
+                let (lo, hi) = self.limits();
+                if v < lo || v > hi {
+                    err |= StatusError::ANGLE_LIMIT;
+                }
+            }
+            if r.addr == ax12::TORQUE_LIMIT.addr && v > 0 {
+                // Writing the torque limit revives a servo after an alarm shutdown.
+                self.alarm &= !StatusError::OVERLOAD;
+            }
+            self.put(&r, v);
+        }
+        err
+    }
+
+    fn limits(&self) -> (u16, u16) {
+        (
+            self.get(&ax12::CW_ANGLE_LIMIT),
+            self.get(&ax12::CCW_ANGLE_LIMIT),
+        )
+    }
+
+    fn read(&self, addr: u8, len: u8) -> Option<Vec<u8>> {
+        let end = usize::from(addr) + usize::from(len);
+        if len == 0 || end > TABLE_SIZE {
+            return None;
+        }
+        Some(self.table[usize::from(addr)..end].to_vec())
+    }
+
+    /// Advances the servo by `dt` [s] with `overloaded` and `supply` [V] conditions.
+    fn advance(&mut self, dt: f64, overloaded: bool, supply: f64) {
+        let torque = self.get(&ax12::TORQUE_ENABLE) == 1 && self.get(&ax12::TORQUE_LIMIT) > 0;
+        let goal = self.get(&ax12::GOAL_POSITION);
+        let (lo, hi) = self.limits();
+        let speed_ticks = if torque {
+            self.motion
+                .step(dt, goal, self.get(&ax12::MOVING_SPEED), lo, hi)
+        } else {
+            0.0
+        };
+        let speed_rad_s = speed_ticks * RAD_PER_TICK;
+        let speed = ax12::rad_s_to_speed(speed_rad_s);
+        let units = f64::from(speed & 0x3FF);
+        let dir = speed & 0x400;
+        let load = if overloaded && torque {
+            1023 | dir
+        } else if torque {
+            // Inferred load: grows with speed; a model, not a measurement.
+            ((units * 0.3).round() as u16).min(1023) | dir
+        } else {
+            0
+        };
+        if overloaded && torque {
+            self.alarm |= StatusError::OVERLOAD;
+            if self.get(&ax12::SHUTDOWN) & u16::from(StatusError::OVERLOAD) != 0 {
+                // Alarm shutdown: torque off, torque limit 0 (e-manual, Shutdown).
+                self.put(&ax12::TORQUE_ENABLE, 0);
+                self.put(&ax12::TORQUE_LIMIT, 0);
+            }
+        }
+        let pos = self.motion.present_ticks();
+        self.put(&ax12::PRESENT_POSITION, pos);
+        self.put(&ax12::PRESENT_SPEED, speed);
+        self.put(&ax12::PRESENT_LOAD, load);
+        self.put(
+            &ax12::PRESENT_VOLTAGE,
+            (supply * 10.0).round().clamp(0.0, 255.0) as u16,
+        );
+        let moving = torque
+            && (f64::from(goal.clamp(lo.min(hi), hi.max(lo))) - self.motion.position_ticks).abs()
+                > 0.5;
+        self.put(&ax12::MOVING, u16::from(moving));
+    }
+}
+
+/// What the emulator sends back for one received packet.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Reply {
+    /// The bytes.
+    pub bytes: Vec<u8>,
+    /// Delay before sending [µs]: the servo's return delay plus any injected delay.
+    pub delay_us: u64,
+}
+
+/// A received packet and what was done with it, for recording.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Event {
+    /// The packet as received.
+    pub received: Frame,
+    /// The reply, if one was sent.
+    pub reply: Option<Reply>,
+}
+
+/// The bus of emulated servos.
+#[derive(Debug, Clone)]
+pub struct Emulator {
+    servos: BTreeMap<u8, Servo>,
+    parser: Parser,
+    faults: Faults,
+    rng: u64,
+}
+
+impl Emulator {
+    /// Servos with the given ids at factory defaults.
+    pub fn new(ids: &[u8], faults: Faults) -> Self {
+        let servos = ids.iter().map(|id| (*id, Servo::new(*id))).collect();
+        let rng = faults.seed ^ 0x9E37_79B9_7F4A_7C15;
+        let mut e = Emulator {
+            servos,
+            parser: Parser::new(),
+            faults,
+            rng,
+        };
+        e.advance(0.0); // present values (voltage, load) from the start
+        e
+    }
+
+    /// The servo with `id`, if present.
+    pub fn servo(&self, id: u8) -> Option<&Servo> {
+        self.servos.get(&id)
+    }
+
+    /// Ids on the bus.
+    pub fn ids(&self) -> Vec<u8> {
+        self.servos.keys().copied().collect()
+    }
+
+    /// Advances every servo by `dt` [s].
+    pub fn advance(&mut self, dt: f64) {
+        let supply = self.faults.supply_voltage.unwrap_or(12.0);
+        for (id, s) in self.servos.iter_mut() {
+            s.advance(dt, self.faults.overload_id == Some(*id), supply);
+        }
+    }
+
+    fn random(&mut self) -> f64 {
+        // xorshift64*: deterministic for a seed.
+        self.rng ^= self.rng >> 12;
+        self.rng ^= self.rng << 25;
+        self.rng ^= self.rng >> 27;
+        (self.rng.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// Feeds received bytes; returns an event per complete packet.
+    pub fn receive(&mut self, bytes: &[u8]) -> Vec<Event> {
+        self.parser.push(bytes);
+        let mut events = Vec::new();
+        while let Some(frame) = self.parser.next_frame() {
+            let reply = self.execute(&frame).and_then(|r| self.inject(r));
+            events.push(Event {
+                received: frame,
+                reply,
+            });
+        }
+        events
+    }
+
+    fn inject(&mut self, mut r: Reply) -> Option<Reply> {
+        if self.faults.silent {
+            return None;
+        }
+        if self.faults.drop_fraction > 0.0 && self.random() < self.faults.drop_fraction {
+            return None;
+        }
+        if self.faults.corrupt_fraction > 0.0 && self.random() < self.faults.corrupt_fraction {
+            if let Some(last) = r.bytes.last_mut() {
+                *last ^= 0x5A;
+            }
+        }
+        r.delay_us += self.faults.delay_us;
+        Some(r)
+    }
+
+    /// Executes one instruction packet; the reply, if the servo sends one.
+    fn execute(&mut self, f: &Frame) -> Option<Reply> {
+        let Some(instr) = Instruction::from_code(f.code) else {
+            return self.reply_to(f.id, StatusError::INSTRUCTION, &[], 2);
+        };
+        if instr == Instruction::SyncWrite {
+            if f.id == BROADCAST_ID && f.params.len() >= 2 {
+                let (addr, n) = (f.params[0], usize::from(f.params[1]));
+                if n > 0 && (f.params.len() - 2) % (n + 1) == 0 {
+                    for chunk in f.params[2..].chunks(n + 1) {
+                        if let Some(s) = self.servos.get_mut(&chunk[0]) {
+                            s.write(addr, &chunk[1..]);
+                        }
+                    }
+                }
+            }
+            return None;
+        }
+        let targets: Vec<u8> = if f.id == BROADCAST_ID {
+            self.ids()
+        } else if self.servos.contains_key(&f.id) {
+            vec![f.id]
+        } else {
+            return None;
+        };
+        let mut reply = None;
+        for id in targets {
+            let (err, data, level) = {
+                let Some(s) = self.servos.get_mut(&id) else {
+                    continue;
+                };
+                match instr {
+                    Instruction::Ping => (0, Vec::new(), 0),
+                    Instruction::Read => match f.params.as_slice() {
+                        [addr, len] => match s.read(*addr, *len) {
+                            Some(d) => (0, d, 1),
+                            None => (StatusError::RANGE, Vec::new(), 1),
+                        },
+                        _ => (StatusError::INSTRUCTION, Vec::new(), 1),
+                    },
+                    Instruction::Write => match f.params.split_first() {
+                        Some((addr, data)) => (s.write(*addr, data), Vec::new(), 2),
+                        None => (StatusError::INSTRUCTION, Vec::new(), 2),
+                    },
+                    Instruction::RegWrite => match f.params.split_first() {
+                        Some((addr, data)) => {
+                            s.registered = Some((*addr, data.to_vec()));
+                            s.put(&ax12::REGISTERED, 1);
+                            (0, Vec::new(), 2)
+                        }
+                        None => (StatusError::INSTRUCTION, Vec::new(), 2),
+                    },
+                    Instruction::Action => match s.registered.take() {
+                        Some((addr, data)) => {
+                            s.put(&ax12::REGISTERED, 0);
+                            (s.write(addr, &data), Vec::new(), 2)
+                        }
+                        None => (StatusError::INSTRUCTION, Vec::new(), 2),
+                    },
+                    Instruction::Reset => {
+                        s.factory_reset();
+                        (0, Vec::new(), 2)
+                    }
+                    Instruction::SyncWrite => continue,
+                }
+            };
+            if f.id != BROADCAST_ID {
+                reply = self.reply_to(id, err, &data, level);
+            }
+        }
+        // RESET gives the servo id 1: move it in the map.
+        if instr == Instruction::Reset {
+            let moved: Vec<u8> = self
+                .servos
+                .iter()
+                .filter(|(k, s)| **k != s.id())
+                .map(|(k, _)| *k)
+                .collect();
+            for old in moved {
+                if let Some(s) = self.servos.remove(&old) {
+                    self.servos.insert(s.id(), s);
+                }
+            }
+        }
+        reply
+    }
+
+    /// A status packet from `id`, if its status return level allows one for an instruction
+    /// of `level` (0 = PING, 1 = READ, 2 = others).
+    fn reply_to(&self, id: u8, err: u8, data: &[u8], level: u8) -> Option<Reply> {
+        let s = self.servos.get(&id)?;
+        if level > 0 && s.get(&ax12::STATUS_RETURN_LEVEL) < u16::from(level) {
+            return None;
+        }
+        let bytes = protocol::status(id, err | s.error_bits(), data).ok()?;
+        Some(Reply {
+            bytes,
+            delay_us: 2 * u64::from(s.get(&ax12::RETURN_DELAY_TIME)),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn one(e: &mut Emulator, packet: Vec<u8>) -> Option<Reply> {
+        let mut ev = e.receive(&packet);
+        assert_eq!(ev.len(), 1);
+        ev.remove(0).reply
+    }
+
+    fn status(r: Option<Reply>) -> (u8, u8, Vec<u8>) {
+        let r = r.expect("a reply");
+        let mut p = Parser::new();
+        p.push(&r.bytes);
+        let f = p.next_frame().expect("a valid status packet");
+        (f.id, f.code, f.params)
+    }
+
+    #[test]
+    fn ping_read_write_and_defaults() {
+        let mut e = Emulator::new(&[1, 2], Faults::default());
+        let r = one(&mut e, protocol::ping(2).unwrap());
+        assert_eq!(r.as_ref().map(|r| r.delay_us), Some(500)); // return delay 250 × 2 µs
+        assert_eq!(status(r), (2, 0, vec![]));
+        assert_eq!(
+            status(one(&mut e, protocol::read(1, 0, 3).unwrap())),
+            (1, 0, vec![12, 0, 24])
+        );
+        assert_eq!(one(&mut e, protocol::ping(9).unwrap()), None);
+        // Write goal + speed, torque on, move.
+        assert_eq!(
+            status(one(&mut e, protocol::write(1, 24, &[1]).unwrap())).1,
+            0
+        );
+        assert_eq!(
+            status(one(
+                &mut e,
+                protocol::write(1, 30, &[0x00, 0x03, 0x64, 0x00]).unwrap()
+            ))
+            .1,
+            0
+        );
+        for _ in 0..100 {
+            e.advance(0.01);
+        }
+        // 100 units = 227 ticks/s: 1 s from 512 reaches 739.
+        let pos = e.servo(1).unwrap().get(&ax12::PRESENT_POSITION);
+        assert!((pos as i32 - 739).abs() <= 1, "{pos}");
+        assert_eq!(e.servo(1).unwrap().get(&ax12::MOVING), 1);
+        // Out of range and read-only writes: range error, nothing written.
+        assert_eq!(
+            status(one(&mut e, protocol::write(1, 30, &[0x00, 0x04]).unwrap())).1,
+            StatusError::RANGE
+        );
+        assert_eq!(
+            status(one(&mut e, protocol::write(1, 36, &[0, 0]).unwrap())).1,
+            StatusError::RANGE
+        );
+        assert_eq!(e.servo(1).unwrap().get(&ax12::GOAL_POSITION), 768);
+        // Unknown instruction.
+        let mut bad = Vec::new();
+        protocol::encode_into(&mut bad, 1, 0x42, &[]).unwrap();
+        assert_eq!(status(one(&mut e, bad)).1, StatusError::INSTRUCTION);
+    }
+
+    #[test]
+    fn sync_write_broadcast_reg_write_action_and_reset() {
+        let mut e = Emulator::new(&[1, 2, 3], Faults::default());
+        let s = protocol::sync_write(30, 2, &[(1, &[0x10, 0x01]), (3, &[0x20, 0x02])]).unwrap();
+        assert_eq!(one(&mut e, s), None);
+        assert_eq!(e.servo(1).unwrap().get(&ax12::GOAL_POSITION), 0x110);
+        assert_eq!(e.servo(2).unwrap().get(&ax12::GOAL_POSITION), 512);
+        assert_eq!(e.servo(3).unwrap().get(&ax12::GOAL_POSITION), 0x220);
+        assert_eq!(
+            one(&mut e, protocol::write(BROADCAST_ID, 25, &[1]).unwrap()),
+            None
+        );
+        assert!(e
+            .ids()
+            .iter()
+            .all(|id| e.servo(*id).unwrap().get(&ax12::LED) == 1));
+        assert_eq!(
+            status(one(&mut e, protocol::reg_write(2, 30, &[0, 1]).unwrap())).1,
+            0
+        );
+        assert_eq!(e.servo(2).unwrap().get(&ax12::REGISTERED), 1);
+        assert_eq!(e.servo(2).unwrap().get(&ax12::GOAL_POSITION), 512);
+        assert_eq!(one(&mut e, protocol::action(BROADCAST_ID).unwrap()), None);
+        assert_eq!(e.servo(2).unwrap().get(&ax12::GOAL_POSITION), 256);
+        // ACTION without REG_WRITE: instruction error.
+        assert_eq!(
+            status(one(&mut e, protocol::action(2).unwrap())).1,
+            StatusError::INSTRUCTION
+        );
+        // RESET: factory defaults, id 1.
+        assert_eq!(
+            status(one(&mut e, protocol::write(3, 5, &[0]).unwrap())).1,
+            0
+        );
+        let r = one(&mut e, protocol::reset(3).unwrap());
+        assert_eq!(status(r).0, 3);
+        assert_eq!(e.ids(), vec![1, 2]);
+        assert_eq!(e.servo(1).unwrap().get(&ax12::RETURN_DELAY_TIME), 250);
+    }
+
+    #[test]
+    fn status_return_level_and_corrupt_packets() {
+        let mut e = Emulator::new(&[1], Faults::default());
+        // Level 1: the write that sets it is already not answered; READ still is.
+        assert_eq!(one(&mut e, protocol::write(1, 16, &[1]).unwrap()), None);
+        assert_eq!(one(&mut e, protocol::write(1, 25, &[1]).unwrap()), None);
+        assert_eq!(
+            status(one(&mut e, protocol::read(1, 25, 1).unwrap())).2,
+            vec![1]
+        );
+        // Level 0: only PING.
+        assert_eq!(one(&mut e, protocol::write(1, 16, &[0]).unwrap()), None);
+        assert_eq!(one(&mut e, protocol::read(1, 25, 1).unwrap()), None);
+        assert!(one(&mut e, protocol::ping(1).unwrap()).is_some());
+        let mut p = protocol::ping(1).unwrap();
+        *p.last_mut().unwrap() ^= 1;
+        assert!(e.receive(&p).is_empty());
+    }
+
+    #[test]
+    fn faults() {
+        let mut e = Emulator::new(
+            &[1, 2],
+            Faults {
+                overload_id: Some(2),
+                supply_voltage: Some(5.5),
+                ..Faults::default()
+            },
+        );
+        for id in [1, 2] {
+            assert_eq!(
+                status(one(&mut e, protocol::write(id, 24, &[1]).unwrap())).1,
+                StatusError::INPUT_VOLTAGE
+            );
+        }
+        e.advance(0.01);
+        let s2 = e.servo(2).unwrap();
+        assert_eq!(
+            s2.get(&ax12::TORQUE_ENABLE),
+            0,
+            "alarm shutdown turns torque off"
+        );
+        assert_eq!(s2.get(&ax12::TORQUE_LIMIT), 0);
+        assert_eq!(s2.get(&ax12::PRESENT_VOLTAGE), 55);
+        let (_, err, _) = status(one(&mut e, protocol::ping(2).unwrap()));
+        assert_eq!(err, StatusError::OVERLOAD | StatusError::INPUT_VOLTAGE);
+        assert_eq!(e.servo(1).unwrap().get(&ax12::TORQUE_ENABLE), 1);
+        // Writing the torque limit revives it.
+        one(&mut e, protocol::write(2, 34, &[0xFF, 0x03]).unwrap());
+        assert_eq!(e.servo(2).unwrap().error_bits() & StatusError::OVERLOAD, 0);
+
+        let mut e = Emulator::new(
+            &[1],
+            Faults {
+                drop_fraction: 0.5,
+                corrupt_fraction: 0.2,
+                seed: 7,
+                ..Faults::default()
+            },
+        );
+        let (mut none, mut bad, mut good) = (0, 0, 0);
+        for _ in 0..1000 {
+            match one(&mut e, protocol::ping(1).unwrap()) {
+                None => none += 1,
+                Some(r) => {
+                    let mut p = Parser::new();
+                    p.push(&r.bytes);
+                    if p.next_frame().is_some() {
+                        good += 1
+                    } else {
+                        bad += 1
+                    }
+                }
+            }
+        }
+        assert!((400..600).contains(&none), "{none}");
+        assert!((50..160).contains(&bad), "{bad}");
+        assert_eq!(none + bad + good, 1000);
+        let mut e = Emulator::new(
+            &[1],
+            Faults {
+                silent: true,
+                ..Faults::default()
+            },
+        );
+        assert_eq!(one(&mut e, protocol::ping(1).unwrap()), None);
+    }
+}

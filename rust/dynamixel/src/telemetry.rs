@@ -1,0 +1,130 @@
+//! Round-robin telemetry: AX-12A firmware has no Sync Read or Bulk Read, so each cycle,
+//! after its SYNC_WRITE, reads as many servos as fit in the remaining budget, one read per
+//! servo, and the next cycle continues where this one stopped.
+
+use crate::ax12;
+use crate::bus::BusConfig;
+
+/// A block of registers read with one READ.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Block {
+    /// Present position, speed and load (36, 6 bytes).
+    Motion,
+    /// Present voltage and temperature (42, 2 bytes).
+    Health,
+}
+
+impl Block {
+    /// Start address and length.
+    pub fn span(self) -> (u8, u8) {
+        match self {
+            Block::Motion => (ax12::PRESENT_POSITION.addr, 6),
+            Block::Health => (ax12::PRESENT_VOLTAGE.addr, 2),
+        }
+    }
+
+    /// Bytes on the wire for the request and the reply.
+    pub fn wire_bytes(self) -> usize {
+        8 + 6 + usize::from(self.span().1)
+    }
+}
+
+/// One planned read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Read {
+    /// Servo id.
+    pub id: u8,
+    /// What to read.
+    pub block: Block,
+}
+
+/// The round-robin schedule: every servo's motion block, and every `health_every`-th round
+/// each servo's health block.
+#[derive(Debug, Clone)]
+pub struct Scheduler {
+    ring: Vec<Read>,
+    cursor: usize,
+}
+
+impl Scheduler {
+    /// A schedule over `ids`; health is read once every `health_every` rounds (≥ 1).
+    pub fn new(ids: &[u8], health_every: usize) -> Self {
+        let mut ring = Vec::new();
+        for round in 0..health_every.max(1) {
+            for id in ids {
+                ring.push(Read {
+                    id: *id,
+                    block: Block::Motion,
+                });
+                if round == 0 {
+                    ring.push(Read {
+                        id: *id,
+                        block: Block::Health,
+                    });
+                }
+            }
+        }
+        Scheduler { ring, cursor: 0 }
+    }
+
+    /// Expected time of one read [µs]: wire time, return delay and latency.
+    pub fn cost_us(config: &BusConfig, block: Block) -> u64 {
+        config.wire_time_us(block.wire_bytes()).ceil() as u64
+            + config.return_delay_us
+            + config.latency_us
+    }
+
+    /// The reads that fit in `budget_us`, in round-robin order, advancing the cursor.
+    pub fn plan(&mut self, config: &BusConfig, budget_us: u64, out: &mut Vec<Read>) {
+        out.clear();
+        if self.ring.is_empty() {
+            return;
+        }
+        let mut left = budget_us;
+        for _ in 0..self.ring.len() {
+            let r = self.ring[self.cursor];
+            let c = Self::cost_us(config, r.block);
+            if c > left {
+                break;
+            }
+            left -= c;
+            out.push(r);
+            self.cursor = (self.cursor + 1) % self.ring.len();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn plans_fit_the_budget_and_cover_every_servo_in_turn() {
+        let cfg = BusConfig {
+            latency_us: 100,
+            return_delay_us: 20,
+            ..BusConfig::default()
+        };
+        let ids: Vec<u8> = (1..=18).collect();
+        let mut s = Scheduler::new(&ids, 5);
+        let mut plan = Vec::new();
+        let mut seen = std::collections::BTreeMap::new();
+        // 50 Hz: 20 ms cycle, 1 ms for the SYNC_WRITE, the rest for reads.
+        for _ in 0..50 {
+            s.plan(&cfg, 19_000, &mut plan);
+            let used: u64 = plan.iter().map(|r| Scheduler::cost_us(&cfg, r.block)).sum();
+            assert!(used <= 19_000);
+            assert!(!plan.is_empty());
+            for r in &plan {
+                *seen.entry((r.id, r.block == Block::Motion)).or_insert(0) += 1;
+            }
+        }
+        for id in 1..=18u8 {
+            assert!(seen[&(id, true)] > 10, "motion of {id}");
+            assert!(seen[&(id, false)] >= 2, "health of {id}");
+        }
+        // A budget smaller than one read plans nothing.
+        s.plan(&cfg, 10, &mut plan);
+        assert!(plan.is_empty());
+    }
+}
