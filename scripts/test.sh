@@ -9,6 +9,8 @@ echo "== cargo clippy -D warnings"
 cargo clippy --workspace --all-targets --quiet -- -D warnings
 echo "== cargo test"
 cargo test --workspace --release
+echo "== build the hexapod binary (the SDK conformance tests run it)"
+cargo build --release --quiet -p hexapod-cli
 echo "== ruff"
 .venv/bin/ruff check hexapod_env tests
 .venv/bin/ruff format --check hexapod_env tests

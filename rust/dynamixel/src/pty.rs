@@ -91,8 +91,16 @@ pub fn serve(
                 if reply.delay_us > 0 {
                     std::thread::sleep(Duration::from_micros(reply.delay_us));
                 }
-                port.write_all(&reply.bytes)?;
-                port.flush()?;
+                // A client that went away mid-reply is not the emulator's failure: real
+                // servos answer whether or not anyone listens.
+                if let Err(e) = port.write_all(&reply.bytes).and_then(|()| port.flush()) {
+                    if !matches!(
+                        e.kind(),
+                        std::io::ErrorKind::BrokenPipe | std::io::ErrorKind::Other
+                    ) {
+                        return Err(e.into());
+                    }
+                }
                 if let Some(r) = record.as_deref_mut() {
                     writeln!(
                         r,

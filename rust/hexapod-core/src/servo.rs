@@ -398,7 +398,7 @@ impl Ax12Motion {
         cw_limit: u16,
         ccw_limit: u16,
     ) -> f64 {
-        if !(dt > 0.0) {
+        if dt.is_nan() || dt <= 0.0 {
             return 0.0;
         }
         let (lo, hi) = if cw_limit <= ccw_limit {

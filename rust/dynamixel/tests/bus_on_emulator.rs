@@ -1,0 +1,206 @@
+//! The bus driver against the emulated bus over a real pseudo-terminal.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // test code
+
+use dynamixel::ax12;
+use dynamixel::bus::{Bus, BusConfig};
+use dynamixel::emulator::{Emulator, Faults};
+use dynamixel::pty::{serve, Pty};
+use dynamixel::Error;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+
+struct Running {
+    path: String,
+    stop: Arc<AtomicBool>,
+    thread: Option<JoinHandle<Vec<u8>>>,
+}
+
+impl Drop for Running {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// Starts an emulator thread; the thread returns its JSON-lines record.
+fn start(ids: &[u8], faults: Faults) -> Running {
+    let mut pty = Pty::open().unwrap();
+    let path = pty.path.clone();
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = stop.clone();
+    let ids = ids.to_vec();
+    let thread = std::thread::spawn(move || {
+        // Move the whole pair in: the slave side must stay open while the emulator runs.
+        let pty = &mut pty;
+        let mut emu = Emulator::new(&ids, faults);
+        let mut rec = Vec::new();
+        serve(&mut emu, &mut pty.master, &s, Some(&mut rec)).unwrap();
+        rec
+    });
+    Running {
+        path,
+        stop,
+        thread: Some(thread),
+    }
+}
+
+fn bus(path: &str) -> Bus {
+    Bus::open(
+        path,
+        BusConfig {
+            latency_us: 50_000,
+            ..BusConfig::default()
+        },
+    )
+    .unwrap()
+}
+
+#[test]
+fn ping_read_write_move_and_sync_write() {
+    let emu = start(&(1..=18).collect::<Vec<u8>>(), Faults::default());
+    let mut b = bus(&emu.path);
+    for id in 1..=18 {
+        b.ping(id).unwrap();
+        assert_eq!(b.read_register(id, &ax12::MODEL_NUMBER).unwrap(), 12);
+    }
+    assert!(matches!(
+        b.ping(19),
+        Err(Error::Timeout {
+            id: 19,
+            attempts: 3,
+            ..
+        })
+    ));
+    b.write_register(4, &ax12::TORQUE_ENABLE, 1).unwrap();
+    b.write_register(4, &ax12::MOVING_SPEED, 200).unwrap();
+    b.write_register(4, &ax12::GOAL_POSITION, 700).unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(600));
+    let pos = b.read_register(4, &ax12::PRESENT_POSITION).unwrap();
+    // 200 units = 454.6 ticks/s: 188 ticks take ~0.41 s.
+    assert_eq!(pos, 700);
+    // One SYNC_WRITE for all 18 (no reply), then read back.
+    b.write_register(0xFE, &ax12::TORQUE_ENABLE, 1).unwrap();
+    let goals: Vec<(u8, u16, u16)> = (1..=18)
+        .map(|id| (id, 300 + u16::from(id) * 10, 0))
+        .collect();
+    b.sync_write_goals(&goals).unwrap();
+    for id in [1u8, 9, 18] {
+        assert_eq!(
+            b.read_register(id, &ax12::GOAL_POSITION).unwrap(),
+            300 + u16::from(id) * 10
+        );
+    }
+    // Out of range: rejected before any byte is sent.
+    let e = b.write_register(2, &ax12::GOAL_POSITION, 2000).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "servo 2: Goal Position = 2000 is out of range: allowed 0 ..= 1023"
+    );
+    let e = b
+        .sync_write_goals(&[(1, 512, 0), (2, 512, 5000)])
+        .unwrap_err();
+    assert!(e.to_string().starts_with("servo 2: Moving Speed = 5000"));
+    drop(b);
+    let mut emu = emu;
+    emu.stop.store(true, Ordering::Relaxed);
+    let rec = String::from_utf8(emu.thread.take().unwrap().join().unwrap()).unwrap();
+    assert!(
+        !rec.contains("\"bytes\":\"ff ff 02 05 03 1e d0 07"),
+        "the rejected write reached the bus"
+    );
+    assert!(rec.lines().count() > 80);
+    assert!(rec
+        .lines()
+        .all(|l| l.starts_with('{') && l.contains("\"dir\"")));
+}
+
+#[test]
+fn status_return_level_and_retries() {
+    let emu = start(
+        &[1, 2],
+        Faults {
+            drop_fraction: 0.3,
+            seed: 3,
+            ..Faults::default()
+        },
+    );
+    let mut b = bus(&emu.path);
+    b.config();
+    let mut ok = 0;
+    for _ in 0..40 {
+        if b.read_register(1, &ax12::PRESENT_VOLTAGE).is_ok() {
+            ok += 1;
+        }
+    }
+    // 30 % dropped, 3 attempts: a read fails with probability 2.7 %.
+    assert!(ok >= 35, "{ok}");
+    assert!(b.missed_replies > 0);
+    let emu2 = start(&[1], Faults::default());
+    let mut b = bus(&emu2.path);
+    b.write_register(1, &ax12::STATUS_RETURN_LEVEL, 1)
+        .unwrap_or(()); // its own reply is not sent
+    b.set_status_return_level(1);
+    b.write_register(1, &ax12::LED, 1).unwrap(); // no reply expected, none waited for
+    assert_eq!(b.read_register(1, &ax12::LED).unwrap(), 1);
+    drop(emu);
+}
+
+#[test]
+fn silent_bus_times_out_and_corrupt_replies_are_retried() {
+    let emu = start(
+        &[1],
+        Faults {
+            silent: true,
+            ..Faults::default()
+        },
+    );
+    let mut b = Bus::open(
+        &emu.path,
+        BusConfig {
+            latency_us: 2_000,
+            retries: 1,
+            ..BusConfig::default()
+        },
+    )
+    .unwrap();
+    let e = b.ping(1).unwrap_err();
+    assert!(e.to_string().contains("no reply"), "{e}");
+    let emu = start(
+        &[1],
+        Faults {
+            corrupt_fraction: 0.3,
+            seed: 11,
+            ..Faults::default()
+        },
+    );
+    let mut b = bus(&emu.path);
+    // 30 % corrupt, 3 attempts: a ping fails with probability 2.7 %.
+    let ok = (0..30).filter(|_| b.ping(1).is_ok()).count();
+    assert!(ok >= 26, "{ok}");
+    assert!(b.missed_replies > 0);
+}
+
+#[test]
+fn overload_is_reported_with_the_servo_and_reason() {
+    let emu = start(
+        &[1, 5],
+        Faults {
+            overload_id: Some(5),
+            ..Faults::default()
+        },
+    );
+    let mut b = bus(&emu.path);
+    b.write_register(5, &ax12::TORQUE_ENABLE, 1).unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(50));
+    let e = b.ping(5).unwrap_err();
+    assert_eq!(e.to_string(), "servo 5 reported: overload");
+    assert_eq!(
+        b.ping_status(5).unwrap().error.0,
+        dynamixel::StatusError::OVERLOAD
+    );
+    b.ping(1).unwrap();
+}

@@ -1,0 +1,187 @@
+//! `hexapod`: the robot-side command.
+//!
+//! `hexapod emulate` opens a pseudo-terminal, prints its device path on the first line of
+//! stdout, and behaves as a bus of AX-12A servos until stopped (Ctrl-C, SIGTERM, or
+//! `--duration`).
+
+use clap::{Args, Parser, Subcommand};
+use dynamixel::emulator::{Emulator, Faults};
+use dynamixel::pty::{serve, Pty};
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+#[derive(Parser)]
+#[command(
+    name = "hexapod",
+    version,
+    about = "Hexapod robot tools (Dynamixel AX-12A)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Emulate a bus of AX-12A servos on a pseudo-terminal.
+    Emulate(EmulateArgs),
+}
+
+#[derive(Args)]
+struct EmulateArgs {
+    /// Servo ids: ranges and lists, e.g. `1-18` or `1,2,7-9`.
+    #[arg(long, default_value = "1-18")]
+    ids: String,
+    /// Also make a symlink to the device at this path.
+    #[arg(long)]
+    link: Option<PathBuf>,
+    /// Write every packet received and every reply sent, as JSON lines, to this file.
+    #[arg(long)]
+    record: Option<PathBuf>,
+    /// Fraction of replies to drop (0–1).
+    #[arg(long, default_value_t = 0.0)]
+    drop: f64,
+    /// Fraction of replies to send with a corrupt checksum (0–1).
+    #[arg(long, default_value_t = 0.0)]
+    corrupt: f64,
+    /// Extra delay before every reply [µs].
+    #[arg(long, default_value_t = 0)]
+    delay_us: u64,
+    /// Overload this servo: full load, alarm shutdown while its torque is on.
+    #[arg(long)]
+    overload: Option<u8>,
+    /// Supply voltage [V].
+    #[arg(long, default_value_t = 12.0)]
+    voltage: f64,
+    /// Answer nothing at all.
+    #[arg(long)]
+    silent: bool,
+    /// Seed of the fault generator.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Stop after this many seconds (default: run until stopped).
+    #[arg(long)]
+    duration: Option<f64>,
+}
+
+/// Parses `1-18` or `1,2,7-9` into ids, each 0–253.
+fn parse_ids(text: &str) -> Result<Vec<u8>, String> {
+    let mut ids = Vec::new();
+    for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+        let (a, b) = match part.split_once('-') {
+            Some((a, b)) => (a.trim(), b.trim()),
+            None => (part, part),
+        };
+        let parse = |s: &str| -> Result<u8, String> {
+            s.parse::<u8>()
+                .ok()
+                .filter(|v| *v <= 253)
+                .ok_or_else(|| format!("--ids: {s:?} is not an id in 0 ..= 253"))
+        };
+        let (a, b) = (parse(a)?, parse(b)?);
+        if a > b {
+            return Err(format!("--ids: range {part:?} is empty"));
+        }
+        ids.extend(a..=b);
+    }
+    ids.sort_unstable();
+    ids.dedup();
+    if ids.is_empty() {
+        return Err("--ids: no ids given".into());
+    }
+    Ok(ids)
+}
+
+fn fraction(name: &str, v: f64) -> Result<f64, String> {
+    if (0.0..=1.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("--{name} = {v} is out of range: allowed 0 ..= 1"))
+    }
+}
+
+fn emulate(a: EmulateArgs) -> Result<(), String> {
+    let ids = parse_ids(&a.ids)?;
+    if !(0.0..=30.0).contains(&a.voltage) {
+        return Err(format!(
+            "--voltage = {} is out of range: allowed 0 ..= 30",
+            a.voltage
+        ));
+    }
+    let faults = Faults {
+        drop_fraction: fraction("drop", a.drop)?,
+        corrupt_fraction: fraction("corrupt", a.corrupt)?,
+        delay_us: a.delay_us,
+        overload_id: a.overload,
+        supply_voltage: Some(a.voltage),
+        silent: a.silent,
+        seed: a.seed,
+    };
+    let mut emu = Emulator::new(&ids, faults);
+    let mut pty = Pty::open().map_err(|e| e.to_string())?;
+    if let Some(link) = &a.link {
+        let _ = std::fs::remove_file(link);
+        std::os::unix::fs::symlink(&pty.path, link)
+            .map_err(|e| format!("--link {}: {e}", link.display()))?;
+    }
+    let mut record = match &a.record {
+        Some(p) => Some(std::io::BufWriter::new(
+            std::fs::File::create(p).map_err(|e| format!("--record {}: {e}", p.display()))?,
+        )),
+        None => None,
+    };
+    {
+        let mut out = std::io::stdout().lock();
+        writeln!(out, "{}", pty.path).map_err(|e| e.to_string())?;
+        out.flush().map_err(|e| e.to_string())?;
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = stop.clone();
+    ctrlc::set_handler(move || s.store(true, Ordering::Relaxed)).map_err(|e| e.to_string())?;
+    if let Some(d) = a.duration {
+        let s = stop.clone();
+        std::thread::spawn(move || {
+            std::thread::sleep(std::time::Duration::from_secs_f64(d.max(0.0)));
+            s.store(true, Ordering::Relaxed);
+        });
+    }
+    let rec: Option<&mut dyn Write> = record.as_mut().map(|w| w as &mut dyn Write);
+    let result = serve(&mut emu, &mut pty.master, &stop, rec).map_err(|e| e.to_string());
+    if let Some(link) = &a.link {
+        let _ = std::fs::remove_file(link);
+    }
+    eprintln!("hexapod emulate: stopped");
+    result
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Emulate(a) => emulate(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("hexapod: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn id_lists() {
+        assert_eq!(parse_ids("1-18").unwrap(), (1..=18).collect::<Vec<u8>>());
+        assert_eq!(parse_ids("7, 1-3,2").unwrap(), vec![1, 2, 3, 7]);
+        assert!(parse_ids("254").is_err());
+        assert!(parse_ids("5-2").is_err());
+        assert!(parse_ids("").is_err());
+        assert!(fraction("drop", 1.5).is_err());
+    }
+}
