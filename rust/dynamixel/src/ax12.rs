@@ -239,6 +239,11 @@ pub fn load_fraction(raw: u16) -> f64 {
     f64::from(signed_value(raw)) / 1023.0
 }
 
+/// Present temperature register → degrees Celsius.
+pub fn celsius(raw: u8) -> f64 {
+    f64::from(raw)
+}
+
 /// Present voltage register → volts.
 pub fn volts(raw: u8) -> f64 {
     f64::from(raw) / 10.0
@@ -286,5 +291,6 @@ mod tests {
         assert_eq!(rad_s_to_speed(speed_to_rad_s(0x400 | 300)), 0x400 | 300);
         assert!((load_fraction(1023) - 1.0).abs() < 1e-12);
         assert_eq!(volts(121), 12.1);
+        assert_eq!(celsius(40), 40.0);
     }
 }
