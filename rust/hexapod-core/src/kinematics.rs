@@ -228,17 +228,22 @@ impl RobotGeometry {
 
     /// Leg Jacobian `∂p/∂q` of eq. (5) [m/rad].
     pub fn jacobian(&self, leg: usize, q: &[f64; 3]) -> Matrix3<f64> {
-        let (s01, c01) = libm::sincos(self.mount_angles_rad[leg % NUM_LEGS] + q[0]);
+        self.jacobian_from_trig(&self.trig(self.mount_angles_rad[leg % NUM_LEGS], q))
+    }
+
+    /// The sines and cosines of a leg's joint sums for mounting angle `theta0` and `q`.
+    fn trig(&self, theta0: f64, q: &[f64; 3]) -> LegTrig {
+        let (s01, c01) = libm::sincos(theta0 + q[0]);
         let (s2, c2) = libm::sincos(q[1]);
         let (s23, c23) = libm::sincos(q[1] + q[2]);
-        self.jacobian_from_trig(&LegTrig {
+        LegTrig {
             s01,
             c01,
             s2,
             c2,
             s23,
             c23,
-        })
+        }
     }
 
     fn jacobian_from_trig(&self, t: &LegTrig) -> Matrix3<f64> {
@@ -277,18 +282,8 @@ impl RobotGeometry {
         q: &[f64; 3],
         foot_velocity: &Vector3<f64>,
     ) -> [f64; 3] {
-        let (s01, c01) = libm::sincos(self.mount_angles_rad[leg % NUM_LEGS] + q[0]);
-        let (s2, c2) = libm::sincos(q[1]);
-        let (s23, c23) = libm::sincos(q[1] + q[2]);
         self.velocities_from_trig(
-            &LegTrig {
-                s01,
-                c01,
-                s2,
-                c2,
-                s23,
-                c23,
-            },
+            &self.trig(self.mount_angles_rad[leg % NUM_LEGS], q),
             foot_velocity,
         )
     }
@@ -345,7 +340,7 @@ impl RobotGeometry {
         let dx = target.x - self.hip_radius_m * c0;
         let dy = target.y - self.hip_radius_m * s0;
         let d = (dx * dx + dy * dy).sqrt();
-        let (mut q1, mut c01, mut s01) = if d > MIN_HORIZONTAL_DISTANCE_M {
+        let (mut q1, c01, s01) = if d > MIN_HORIZONTAL_DISTANCE_M {
             (wrap_pi(libm::atan2(dy, dx) - theta0), dx / d, dy / d)
         } else {
             (0.0, c0, s0) // foot over the coxa axis: keep the coxa at its zero.
@@ -395,19 +390,7 @@ impl RobotGeometry {
         }
         let qv = [q1, q2, q3];
         let trig = if limit_clamped {
-            let (a, b) = libm::sincos(theta0 + q1);
-            s01 = a;
-            c01 = b;
-            let (s2, c2) = libm::sincos(q2);
-            let (s23, c23) = libm::sincos(q2 + q3);
-            LegTrig {
-                s01,
-                c01,
-                s2,
-                c2,
-                s23,
-                c23,
-            }
+            self.trig(theta0, &[q1, q2, q3])
         } else {
             let n = (s2n * s2n + c2n * c2n).sqrt();
             let (s2, c2) = if n > 0.0 {

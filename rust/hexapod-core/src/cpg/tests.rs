@@ -3,7 +3,6 @@ use crate::angle::wrap_pi;
 use crate::gait::GaitKind;
 use proptest::prelude::*;
 
-const SETTLE_RAD: f64 = 0.05;
 /// Measured worst case: 2.31 periods, tetrapod → tripod at 3 Hz (one follower starts
 /// exactly opposite its target and the tie of eq. 17 sends it the long way for the others).
 const MAX_SETTLE_PERIODS: f64 = 2.4;
@@ -16,59 +15,15 @@ fn net(variant: Variant, gait: Gait, nu: f64) -> CpgNetwork {
     CpgNetwork::new(params, gait, nu).unwrap()
 }
 
-/// What a transition looked like, sampled every `dt`.
-#[derive(Debug)]
-struct Transition {
-    /// First time after which every phase error stays below 0.05 rad [s]; NaN if never.
-    settle_s: f64,
-    min_rate: f64,
-    max_rate: f64,
-    /// Local extrema of some r_i farther than `tol` from c ± a.
-    invalid_turning_points: usize,
-}
-
-fn run_transition(mut n: CpgNetwork, to: Gait, duration_s: f64, dt: f64) -> Transition {
-    n.set_gait(to);
-    let steps = (duration_s / dt).round() as usize;
-    let mut settle_s = f64::NAN;
-    let (mut min_rate, mut max_rate) = (f64::INFINITY, f64::NEG_INFINITY);
-    let mut prev: [[f64; 6]; 2] = [n.output(), n.output()];
-    let mut invalid = 0;
-    for k in 0..steps {
-        n.step(dt).unwrap();
-        for r in n.phase_rate() {
-            min_rate = min_rate.min(*r);
-            max_rate = max_rate.max(*r);
-        }
-        if n.max_phase_error() < SETTLE_RAD {
-            if settle_s.is_nan() {
-                settle_s = (k + 1) as f64 * dt;
-            }
-        } else {
-            settle_s = f64::NAN;
-        }
-        let r = n.output();
-        if k >= 1 {
-            for i in 0..6 {
-                let (r0, r1, r2) = (prev[0][i], prev[1][i], r[i]);
-                if (r1 - r0) * (r2 - r1) < 0.0 {
-                    let a = n.amplitude()[i];
-                    let c = n.offset()[i];
-                    let off = ((r1 - c).abs() - a).abs();
-                    if off > 1e-3 * a {
-                        invalid += 1;
-                    }
-                }
-            }
-        }
-        prev = [prev[1], r];
-    }
-    Transition {
-        settle_s,
-        min_rate,
-        max_rate,
-        invalid_turning_points: invalid,
-    }
+/// Switches `n` to `to` and measures the transition (`crate::analysis`: settle time,
+/// phase-rate extremes, invalid turning points, sampled every `dt`).
+fn run_transition(
+    n: CpgNetwork,
+    to: Gait,
+    duration_s: f64,
+    dt: f64,
+) -> crate::analysis::TransitionStats {
+    crate::analysis::measure_switch(n, to, duration_s, dt).unwrap()
 }
 
 fn gait(k: usize) -> Gait {
