@@ -7,6 +7,9 @@ use std::io::Write;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+/// `EIO`: what a pseudo-terminal's master reports when the client side closed mid-write.
+const EIO: i32 = 5;
+
 /// A pseudo-terminal pair: the emulator keeps the master; clients open `path`.
 pub struct Pty {
     /// The master side (the emulator reads and writes here).
@@ -94,10 +97,9 @@ pub fn serve(
                 // A client that went away mid-reply is not the emulator's failure: real
                 // servos answer whether or not anyone listens.
                 if let Err(e) = port.write_all(&reply.bytes).and_then(|()| port.flush()) {
-                    if !matches!(
-                        e.kind(),
-                        std::io::ErrorKind::BrokenPipe | std::io::ErrorKind::Other
-                    ) {
+                    let gone =
+                        e.kind() == std::io::ErrorKind::BrokenPipe || e.raw_os_error() == Some(EIO);
+                    if !gone {
                         return Err(e.into());
                     }
                 }

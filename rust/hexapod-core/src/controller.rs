@@ -274,7 +274,7 @@ impl Controller {
     pub fn tick(&mut self, dt: f64, out: &mut TickOutput) -> Result<()> {
         in_range(|| "dt".into(), dt, DT_RANGE_S.0, DT_RANGE_S.1)?;
         self.cpg.step(dt)?;
-        let n = (dt / self.params.cpg.max_substep_s - 1e-9).ceil().max(1.0) as u32;
+        let n = crate::cpg::substeps(dt, self.params.cpg.max_substep_s);
         for h in self.heading.iter_mut() {
             h.step(&self.params.trajectory, dt, n);
         }

@@ -637,7 +637,7 @@ impl CpgNetwork {
 }
 
 /// `ceil(dt / max)` substeps, at least one.
-fn substeps(dt: f64, max: f64) -> u32 {
+pub(crate) fn substeps(dt: f64, max: f64) -> u32 {
     let n = (dt / max - 1e-9).ceil();
     if n <= 1.0 {
         1
