@@ -13,6 +13,7 @@ __all__ = [
     "Controller",
     "CpgNetwork",
     "RobotGeometry",
+    "SimServos",
     "__version__",
     "gait_names",
     "gait_table",
@@ -179,8 +180,32 @@ class Controller:
     def phase(self) -> _FloatArray: ...
     @property
     def output(self) -> _FloatArray: ...
+    def observation(
+        self,
+        position: npt.NDArray[np.uint16],
+        speed: npt.NDArray[np.uint16],
+        load: npt.NDArray[np.uint16],
+        imu: tuple[Sequence[float], Sequence[float], Sequence[float]] | None = None,
+    ) -> _FloatArray: ...
     @property
     def geometry(self) -> RobotGeometry: ...
+
+class _Readings(TypedDict):
+    position: npt.NDArray[np.uint16]
+    speed: npt.NDArray[np.uint16]
+    load: npt.NDArray[np.uint16]
+
+@final
+class SimServos:
+    def __new__(cls, angles: _FloatArray, geometry: RobotGeometry | None = None) -> SimServos: ...
+    def follow(self, goals: npt.NDArray[np.uint16], dt: float, substeps: int) -> _FloatArray: ...
+    def readings(
+        self,
+        angles: _FloatArray,
+        velocities: _FloatArray,
+        torques: _FloatArray,
+        stall_torque: float = 1.5,
+    ) -> _Readings: ...
 
 @final
 class BatchController:

@@ -43,6 +43,7 @@ pub mod cpg;
 pub mod error;
 pub mod gait;
 pub mod kinematics;
+pub mod observation;
 pub mod script;
 pub mod servo;
 pub mod trajectory;

@@ -457,3 +457,113 @@ mod motion_tests {
         assert_eq!(m.step(f64::NAN, 0, 0, 0, 1023), 0.0);
     }
 }
+
+/// The 18 simulated servos: each moves its position set-point towards its goal with
+/// [`Ax12Motion`] inside its joint limits, as the real servo moves; a simulator's position
+/// actuators follow the set-points. One implementation for the MuJoCo environment and the
+/// emulated bus.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ServoBank {
+    motions: [Ax12Motion; NUM_JOINTS],
+    limits: [(u16, u16); NUM_JOINTS],
+}
+
+impl ServoBank {
+    /// Servos at rest at the given joint angles [rad], with the angle limits of `servos`.
+    pub fn new(servos: &ServoMap, angles: &[f64; NUM_JOINTS]) -> Self {
+        let mut motions = [Ax12Motion::at(CENTER_TICK); NUM_JOINTS];
+        let mut limits = [(0, MAX_TICK); NUM_JOINTS];
+        for k in 0..NUM_JOINTS {
+            let j = &servos.joints[k];
+            let a = servos.encode(k, j.limits_rad[0], 1.0).0.position;
+            let b = servos.encode(k, j.limits_rad[1], 1.0).0.position;
+            limits[k] = (a.min(b), a.max(b));
+            motions[k] = Ax12Motion::at(servos.encode(k, angles[k], 1.0).0.position);
+        }
+        ServoBank { motions, limits }
+    }
+
+    /// Advances every servo by `dt` [s] towards its goal; writes the set-points as joint
+    /// angles [rad] into `angles`.
+    pub fn follow(
+        &mut self,
+        servos: &ServoMap,
+        goals: &[ServoGoal; NUM_JOINTS],
+        dt: f64,
+        angles: &mut [f64; NUM_JOINTS],
+    ) {
+        for k in 0..NUM_JOINTS {
+            let (lo, hi) = self.limits[k];
+            self.motions[k].step(dt, goals[k].position, goals[k].speed, lo, hi);
+            let j = &servos.joints[k];
+            let servo = (self.motions[k].position_ticks - f64::from(CENTER_TICK)) * RAD_PER_TICK;
+            angles[k] = (servo - j.offset_rad) / j.sign;
+        }
+    }
+}
+
+/// What simulated servos report for joint angles [rad], velocities [rad/s] and torques
+/// [N·m]: positions rounded to ticks, speeds to 0.111 rpm steps with the clockwise bit, loads
+/// as the fraction of `stall_torque_nm` in 0–1023 with the clockwise bit.
+pub fn readings_from_joints(
+    servos: &ServoMap,
+    angles: &[f64; NUM_JOINTS],
+    velocities: &[f64; NUM_JOINTS],
+    torques: &[f64; NUM_JOINTS],
+    stall_torque_nm: f64,
+) -> crate::observation::ServoReadings {
+    let mut r = crate::observation::ServoReadings::default();
+    let signed = |x: f64| -> u16 {
+        let m = x.abs().round().min(1023.0);
+        let m = if m.is_nan() { 0 } else { m as u16 };
+        if x < 0.0 {
+            m | 0x400
+        } else {
+            m
+        }
+    };
+    for k in 0..NUM_JOINTS {
+        let j = &servos.joints[k];
+        let servo_angle = j.sign * angles[k] + j.offset_rad;
+        let t = (f64::from(CENTER_TICK) + servo_angle / RAD_PER_TICK).round();
+        r.position[k] = if t.is_nan() {
+            CENTER_TICK
+        } else {
+            t.clamp(0.0, f64::from(MAX_TICK)) as u16
+        };
+        r.speed[k] = signed(j.sign * velocities[k] / RAD_S_PER_SPEED_UNIT);
+        r.load[k] = signed(j.sign * torques[k] / stall_torque_nm * 1023.0);
+    }
+    r
+}
+
+#[cfg(test)]
+mod bank_tests {
+    use super::*;
+
+    #[test]
+    fn set_points_follow_goals_at_the_moving_speed_and_readings_round_trip() {
+        let g = RobotGeometry::paper();
+        let m = ServoMap::for_geometry(&g);
+        let mut bank = ServoBank::new(&m, &[0.0; NUM_JOINTS]);
+        let mut goals = [ServoGoal {
+            position: 612,
+            speed: 100,
+        }; NUM_JOINTS];
+        goals[1].position = 412;
+        let mut angles = [0.0; NUM_JOINTS];
+        bank.follow(&m, &goals, 0.1, &mut angles);
+        // 100 units = 1.162 rad/s: 0.1162 rad in 0.1 s, towards +100 and −100 ticks.
+        let step = 100.0 * RAD_S_PER_SPEED_UNIT * 0.1;
+        assert!((angles[0] - step).abs() < 1e-9);
+        assert!((angles[1] + step).abs() < 1e-9);
+        for _ in 0..20 {
+            bank.follow(&m, &goals, 0.1, &mut angles);
+        }
+        assert!((angles[0] - 100.0 * RAD_PER_TICK).abs() < 1e-12);
+        let r = readings_from_joints(&m, &angles, &[1.0; NUM_JOINTS], &[-0.75; NUM_JOINTS], 1.5);
+        assert_eq!(r.position[0], 612);
+        assert_eq!(r.speed[0], 86);
+        assert_eq!(r.load[0], 512 | 0x400);
+    }
+}

@@ -7,6 +7,7 @@ use crate::kinematics::PyRobotGeometry;
 use hexapod_core::controller::{Command, Controller, ControllerParams, TickOutput};
 use hexapod_core::gait::Gait;
 use hexapod_core::kinematics::RobotGeometry;
+use hexapod_core::observation::{self, ImuReading, ObservationLayout, ServoReadings};
 use hexapod_core::servo::ServoMap;
 use hexapod_core::trajectory::{StanceProfile, TrajectoryParams};
 use hexapod_core::{JOINTS_PER_LEG, NUM_JOINTS, NUM_LEGS};
@@ -245,6 +246,51 @@ impl PyController {
     fn output<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_slice(py, &self.inner.cpg().output())
     }
+    /// The observation (`hexapod_core::observation`: 98 entries, 108 with the IMU) from the
+    /// servo readings ((18,) uint16 position, speed, load registers) and an optional IMU
+    /// `(gyro[3], accel[3], quat[4])`.
+    #[pyo3(signature = (position, speed, load, imu=None))]
+    fn observation<'py>(
+        &self,
+        py: Python<'py>,
+        position: PyReadonlyArray1<'_, u16>,
+        speed: PyReadonlyArray1<'_, u16>,
+        load: PyReadonlyArray1<'_, u16>,
+        imu: Option<(Vec<f64>, Vec<f64>, Vec<f64>)>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let regs = |a: PyReadonlyArray1<'_, u16>, name: &str| -> PyResult<[u16; NUM_JOINTS]> {
+            let v = a
+                .as_slice()
+                .map_err(|_| value_error(format!("{name} must be contiguous")))?;
+            v.try_into()
+                .map_err(|_| value_error(format!("{name} must have 18 entries, got {}", v.len())))
+        };
+        let readings = ServoReadings {
+            position: regs(position, "position")?,
+            speed: regs(speed, "speed")?,
+            load: regs(load, "load")?,
+        };
+        let imu = match imu {
+            Some((g, a, q)) if g.len() == 3 && a.len() == 3 && q.len() == 4 => Some(ImuReading {
+                gyro: [g[0], g[1], g[2]],
+                accel: [a[0], a[1], a[2]],
+                quat: [q[0], q[1], q[2], q[3]],
+            }),
+            Some(_) => return Err(value_error("imu must be (gyro[3], accel[3], quat[4])")),
+            None => None,
+        };
+        let mut out = vec![0.0; ObservationLayout { imu: imu.is_some() }.len()];
+        observation::build(
+            &self.inner,
+            self.inner.servos(),
+            &readings,
+            imu.as_ref(),
+            &mut out,
+        )
+        .ok_or_else(|| value_error("observation buffer too short"))?;
+        Ok(PyArray1::from_vec(py, out))
+    }
+
     /// The geometry.
     #[getter]
     fn geometry(&self) -> PyRobotGeometry {

@@ -11,6 +11,7 @@ mod convert;
 mod cpg;
 mod error;
 mod kinematics;
+mod servo;
 
 use hexapod_core::gait::{Gait, GaitKind};
 use pyo3::prelude::*;
@@ -39,5 +40,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<kinematics::PyRobotGeometry>()?;
     m.add_class::<controller::PyController>()?;
     m.add_class::<controller::PyBatchController>()?;
+    m.add_class::<servo::PySimServos>()?;
     Ok(())
 }

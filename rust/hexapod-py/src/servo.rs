@@ -1,0 +1,103 @@
+//! `SimServos`: wraps `hexapod_core::servo::ServoBank` and `readings_from_joints`, the
+//! simulated AX-12A servos of the MuJoCo environment.
+
+use crate::error::value_error;
+use crate::kinematics::PyRobotGeometry;
+use hexapod_core::kinematics::RobotGeometry;
+use hexapod_core::servo::{readings_from_joints, ServoBank, ServoGoal, ServoMap};
+use hexapod_core::NUM_JOINTS;
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+fn joints(a: PyReadonlyArray1<'_, f64>, name: &str) -> PyResult<[f64; NUM_JOINTS]> {
+    let v = a
+        .as_slice()
+        .map_err(|_| value_error(format!("{name} must be contiguous")))?;
+    v.try_into()
+        .map_err(|_| value_error(format!("{name} must have 18 entries, got {}", v.len())))
+}
+
+/// 18 simulated AX-12A servos: set-points that move towards the goals at the moving speed.
+#[pyclass(name = "SimServos", module = "hexapod_env._core")]
+pub struct PySimServos {
+    map: ServoMap,
+    bank: ServoBank,
+}
+
+#[pymethods]
+impl PySimServos {
+    #[new]
+    #[pyo3(signature = (angles, geometry=None))]
+    fn new(angles: PyReadonlyArray1<'_, f64>, geometry: Option<PyRobotGeometry>) -> PyResult<Self> {
+        let g: RobotGeometry = geometry.map(|g| g.inner).unwrap_or_default();
+        let map = ServoMap::for_geometry(&g);
+        let bank = ServoBank::new(&map, &joints(angles, "angles")?);
+        Ok(PySimServos { map, bank })
+    }
+
+    /// Moves the set-points for `substeps` steps of `dt` [s] towards `goals` ((18, 2) uint16:
+    /// position, moving speed); returns the set-point joint angles after each step,
+    /// (substeps, 18) [rad].
+    fn follow<'py>(
+        &mut self,
+        py: Python<'py>,
+        goals: PyReadonlyArray2<'_, u16>,
+        dt: f64,
+        substeps: usize,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let g = goals.as_array();
+        if g.shape() != [NUM_JOINTS, 2] {
+            return Err(value_error(format!(
+                "goals must have shape (18, 2), got {:?}",
+                g.shape()
+            )));
+        }
+        if !(dt > 0.0 && dt <= 1.0) || substeps == 0 || substeps > 10_000 {
+            return Err(value_error(format!(
+                "dt = {dt} must be in (0, 1] and substeps = {substeps} in 1 ..= 10000"
+            )));
+        }
+        let mut goal = [ServoGoal::default(); NUM_JOINTS];
+        for (k, x) in goal.iter_mut().enumerate() {
+            *x = ServoGoal {
+                position: g[[k, 0]],
+                speed: g[[k, 1]],
+            };
+        }
+        let mut out = Vec::with_capacity(substeps * NUM_JOINTS);
+        let mut angles = [0.0; NUM_JOINTS];
+        for _ in 0..substeps {
+            self.bank.follow(&self.map, &goal, dt, &mut angles);
+            out.extend_from_slice(&angles);
+        }
+        Ok(PyArray1::from_vec(py, out)
+            .reshape([substeps, NUM_JOINTS])?
+            .into_any())
+    }
+
+    /// What the servos report for joint angles [rad], velocities [rad/s] and torques [N·m]:
+    /// a dict of (18,) uint16 arrays position, speed, load.
+    #[pyo3(signature = (angles, velocities, torques, stall_torque=1.5))]
+    fn readings<'py>(
+        &self,
+        py: Python<'py>,
+        angles: PyReadonlyArray1<'_, f64>,
+        velocities: PyReadonlyArray1<'_, f64>,
+        torques: PyReadonlyArray1<'_, f64>,
+        stall_torque: f64,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let r = readings_from_joints(
+            &self.map,
+            &joints(angles, "angles")?,
+            &joints(velocities, "velocities")?,
+            &joints(torques, "torques")?,
+            stall_torque,
+        );
+        let d = PyDict::new(py);
+        d.set_item("position", PyArray1::from_slice(py, &r.position))?;
+        d.set_item("speed", PyArray1::from_slice(py, &r.speed))?;
+        d.set_item("load", PyArray1::from_slice(py, &r.load))?;
+        Ok(d)
+    }
+}
