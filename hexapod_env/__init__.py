@@ -4,6 +4,8 @@ The locomotion core (CPG network, foot trajectories, leg kinematics, AX-12A serv
 is Rust, in the private module ``hexapod_env._core``; ``hexapod_env.core`` re-exports it.
 """
 
+import gymnasium as _gym
+
 from hexapod_env._core import __version__
 from hexapod_env.core import (
     BatchController,
@@ -15,6 +17,8 @@ from hexapod_env.core import (
     gait_table,
     measure_transition,
 )
+
+_gym.register(id="HexapodCPG-v0", entry_point="hexapod_env.envs:HexapodCPGEnv")
 
 __all__ = [
     "BatchController",

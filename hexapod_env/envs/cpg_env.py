@@ -1,0 +1,368 @@
+"""``HexapodCPG-v0``: the paper's hexapod in MuJoCo, driven through the Rust core.
+
+Description
+-----------
+A policy chooses the CPG command of the paper's controller (gait, per-leg step size and step
+height, direction of travel, turning, frequency) every ``policy_dt``; the Rust core turns it
+into AX-12A servo goals at the servo command rate ``control_dt`` (50 Hz, like the robot
+runtime); the simulated servos (``hexapod_core::servo::ServoBank``, the same model as the
+emulated bus) move their set-points towards the goals at the commanded moving speed, and
+MuJoCo's position actuators follow the set-points every ``physics_dt``.
+
+Action space (``Box(-1, 1)``; values outside are clipped, NaN or inf raise ``ValueError``)
+-----------------------------------------------------------------------------------------
+| index (per_leg) | index (shared) | meaning | mapping from [-1, 1] |
+|---|---|---|---|
+| 0–3 | 0–3 | gait scores: wave, tetrapod, rice, tripod | argmax with hysteresis (below) |
+| 4–9 | 4 | step size per leg (shared: one for all) | linear onto ``step_size_range`` [m] |
+| 10–15 | 5 | step height per leg (shared: one) | linear onto ``step_height_range`` [m] |
+| 16 | 6 | direction of travel | × π [rad], 0 = forward, π/2 = left |
+| 17 | 7 | turn | × 1 (−1 right on the spot … +1 left) |
+| 18 | 8 | frequency | linear onto ``frequency_range`` [Hz] |
+
+The gait changes only when the new best score beats the current gait's score by
+``gait_hysteresis``, so noise cannot chatter; the CPG's smooth transition does the switch.
+
+Observation space (``Box(-inf, inf)``, float64)
+-----------------------------------------------
+The core's observation (``hexapod_core::observation``; what the robot can sense): joint
+positions (18) [rad], joint speeds from the present-speed register (18) [rad/s], loads (18)
+[fraction of stall torque], IMU gyro/accelerometer/quaternion (10, with ``use_imu``), CPG
+sin θ and cos θ (12), amplitudes (6) [m], offsets (6) [m], gait one-hot (4), CPG command
+(16); then the task command: velocity (x, y) in the body frame [m/s] and yaw rate [rad/s]
+(3). With ``privileged_obs``: body orientation quaternion (4), linear velocity (3) [m/s] and
+angular velocity (3) [rad/s] in the world frame, foot contacts (6).
+
+Rewards (each in ``info``; the reward is their sum)
+---------------------------------------------------
+| term | value | weight keyword |
+|---|---|---|
+| ``reward_velocity`` | w · exp(−‖v_xy − v_cmd‖² / 0.01) | ``w_velocity`` (1.0) |
+| ``reward_yaw`` | w · exp(−(ω_z − ω_cmd)² / 0.25) | ``w_yaw`` (0.5) |
+| ``reward_energy`` | −w · Σ|τ·q̇| (mechanical power, W) · policy_dt | ``w_energy`` (0.05) |
+| ``reward_stability`` | −w · (roll² + pitch² + (100 · Δh)²) | ``w_stability`` (0.2) |
+| ``reward_fall`` | −w on the step that ends in a fall | ``w_fall`` (10.0) |
+
+``info`` also carries ``cost_of_transport`` (energy / (m g distance) over the episode so far),
+``gait``, ``command`` and ``sim_diverged``.
+
+Starting state: the ``home`` keyframe, standing in tripod. Each episode samples a command
+(speed from ``command_speed_range``, direction uniform, yaw rate from ``command_yaw_range``)
+and resamples it every ``command_resample_s``.
+
+Episode end: terminated on a fall (body below ``fall_height`` or tilted beyond
+``fall_tilt``) or a diverging simulation (``info["sim_diverged"] = True``); truncated after
+``max_episode_s``.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import numpy.typing as npt
+
+from hexapod_env.core import Controller, SimServos, gait_names
+
+GAITS = gait_names()
+LEGS = ["LF", "LM", "LR", "RR", "RM", "RF"]
+Array = npt.NDArray[np.float64]
+
+
+def model_path() -> Path:
+    """The scene file: next to the package when installed, else the repository's mjcf/."""
+    here = Path(__file__).resolve().parent.parent
+    for candidate in (here / "mjcf" / "scene.xml", here.parent / "mjcf" / "scene.xml"):
+        if candidate.exists():
+            return candidate
+    raise FileNotFoundError("mjcf/scene.xml not found next to hexapod_env or in its parent")
+
+
+def _lin(a: float, lo: float, hi: float) -> float:
+    return lo + (a + 1.0) * 0.5 * (hi - lo)
+
+
+class HexapodCPGEnv(gym.Env):
+    """The spec is the module docstring (action, observation, rewards, episode end)."""
+
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
+
+    def __init__(
+        self,
+        render_mode: str | None = None,
+        *,
+        action_mode: str = "per_leg",
+        privileged_obs: bool = False,
+        use_imu: bool = False,
+        physics_dt: float = 0.002,
+        control_dt: float = 0.02,
+        policy_dt: float = 0.1,
+        step_size_range: tuple[float, float] = (0.0, 0.08),
+        step_height_range: tuple[float, float] = (0.0, 0.05),
+        frequency_range: tuple[float, float] = (0.5, 2.0),
+        gait_hysteresis: float = 0.1,
+        command_speed_range: tuple[float, float] = (0.0, 0.15),
+        command_yaw_range: tuple[float, float] = (-0.4, 0.4),
+        command_resample_s: float = 5.0,
+        w_velocity: float = 1.0,
+        w_yaw: float = 0.5,
+        w_energy: float = 0.05,
+        w_stability: float = 0.2,
+        w_fall: float = 10.0,
+        fall_height: float = 0.04,
+        fall_tilt: float = math.radians(60),
+        max_episode_s: float = 20.0,
+        width: int = 480,
+        height: int = 360,
+    ) -> None:
+        if action_mode not in ("per_leg", "shared"):
+            raise ValueError(f"action_mode = {action_mode!r}: expected 'per_leg' or 'shared'")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode = {render_mode!r}: expected one of rgb_array, human")
+        ticks = control_dt / physics_dt
+        decisions = policy_dt / control_dt
+        if abs(ticks - round(ticks)) > 1e-9 or abs(decisions - round(decisions)) > 1e-9:
+            raise ValueError(
+                f"control_dt = {control_dt} must be a multiple of physics_dt = {physics_dt} "
+                f"and policy_dt = {policy_dt} a multiple of control_dt"
+            )
+        self.render_mode = render_mode
+        self.action_mode = action_mode
+        self.privileged_obs = privileged_obs
+        self.use_imu = use_imu
+        self.control_dt = control_dt
+        self.policy_dt = policy_dt
+        self.substeps = round(ticks)
+        self.ticks = round(decisions)
+        self.step_size_range = step_size_range
+        self.step_height_range = step_height_range
+        self.frequency_range = frequency_range
+        self.gait_hysteresis = gait_hysteresis
+        self.command_speed_range = command_speed_range
+        self.command_yaw_range = command_yaw_range
+        self.command_resample_s = command_resample_s
+        self.weights = {
+            "velocity": w_velocity,
+            "yaw": w_yaw,
+            "energy": w_energy,
+            "stability": w_stability,
+            "fall": w_fall,
+        }
+        self.fall_height = fall_height
+        self.fall_tilt = fall_tilt
+        self.max_episode_s = max_episode_s
+        self.width, self.height = width, height
+
+        self.model = mujoco.MjModel.from_xml_path(str(model_path()))
+        self.model.opt.timestep = physics_dt
+        self.data = mujoco.MjData(self.model)
+        self.home = self.model.key("home").id
+        self.mass = float(self.model.body_subtreemass[self.model.body("base").id])
+        self.foot_geoms = [self.model.geom(f"{leg}_foot").id for leg in LEGS]
+        self.floor = self.model.geom("floor").id
+        self.controller = Controller()
+        self.servos: SimServos | None = None
+        self._renderer: mujoco.Renderer | None = None
+        self._viewer: Any = None
+
+        n_act = 4 + (12 if action_mode == "per_leg" else 2) + 3
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(n_act,), dtype=np.float32)
+        obs_len = 98 + (10 if use_imu else 0) + 3 + (16 if privileged_obs else 0)
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(obs_len,), dtype=np.float64)
+        self._gait = "tripod"
+        self._time = 0.0
+        self._energy = 0.0
+        self._start_xy = np.zeros(2)
+        self._command = np.zeros(3)
+        self._next_resample = 0.0
+        self._h0 = 0.0
+
+    # ---------------------------------------------------------------- command and action
+    def _sample_command(self) -> None:
+        speed = self.np_random.uniform(*self.command_speed_range)
+        direction = self.np_random.uniform(-math.pi, math.pi)
+        yaw = self.np_random.uniform(*self.command_yaw_range)
+        self._command = np.array([speed * math.cos(direction), speed * math.sin(direction), yaw])
+        self._next_resample = self._time + self.command_resample_s
+
+    def decode_action(self, action: npt.ArrayLike) -> dict[str, Any]:
+        """The CPG command of an action (see the action table)."""
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if a.shape != self.action_space.shape:
+            raise ValueError(f"action has shape {a.shape}, expected {self.action_space.shape}")
+        bad = np.flatnonzero(~np.isfinite(a))
+        if bad.size:
+            raise ValueError(f"action[{int(bad[0])}] = {a[bad[0]]} is not finite")
+        a = np.clip(a, -1.0, 1.0)
+        scores = a[:4]
+        current = GAITS.index(self._gait)
+        best = int(np.argmax(scores))
+        if best != current and scores[best] > scores[current] + self.gait_hysteresis:
+            self._gait = GAITS[best]
+        if self.action_mode == "per_leg":
+            size, height, rest = a[4:10], a[10:16], a[16:]
+        else:
+            size, height, rest = a[4:5].repeat(6), a[5:6].repeat(6), a[6:]
+        return {
+            "gait": self._gait,
+            "step_size": [_lin(x, *self.step_size_range) for x in size],
+            "step_height": [_lin(x, *self.step_height_range) for x in height],
+            "heading": float(rest[0] * math.pi),
+            "turn": float(rest[1]),
+            "frequency": _lin(float(rest[2]), *self.frequency_range),
+        }
+
+    # ---------------------------------------------------------------- gym API
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Array, dict[str, Any]]:
+        super().reset(seed=seed)
+        mujoco.mj_resetDataKeyframe(self.model, self.data, self.home)
+        mujoco.mj_forward(self.model, self.data)
+        self.controller = Controller()
+        self._gait = "tripod"
+        self.controller.set_command(gait="tripod")
+        self.servos = SimServos(self.data.qpos[7:].copy())
+        self._time = 0.0
+        self._energy = 0.0
+        self._start_xy = self.data.qpos[:2].copy()
+        self._h0 = float(self.data.qpos[2])
+        self._sample_command()
+        return self._observation(), {"command": self._command.copy()}
+
+    def step(self, action: npt.ArrayLike) -> tuple[Array, float, bool, bool, dict[str, Any]]:
+        cmd = self.decode_action(action)
+        self.controller.set_command(**cmd)
+        assert self.servos is not None, "call reset() first"
+        m, d = self.model, self.data
+        energy = 0.0
+        diverged = False
+        for _ in range(self.ticks):
+            out = self.controller.step(self.control_dt)
+            setpoints = self.servos.follow(out["servo_goals"], m.opt.timestep, self.substeps)
+            for k in range(self.substeps):
+                d.ctrl[:] = setpoints[k]
+                mujoco.mj_step(m, d)
+            energy += float(np.abs(d.actuator_force * d.qvel[6:]).sum()) * self.control_dt
+            if not np.all(np.isfinite(d.qpos)) or any(w.number for w in d.warning):
+                diverged = True
+                break
+        self._time += self.policy_dt
+        self._energy += energy
+        if self._time >= self._next_resample:
+            self._sample_command()
+        obs = self._observation() if not diverged else np.zeros(self.observation_space.shape)
+        roll, pitch = self._roll_pitch()
+        fell = bool(
+            diverged
+            or d.qpos[2] < self.fall_height
+            or abs(roll) > self.fall_tilt
+            or abs(pitch) > self.fall_tilt
+        )
+        terms = self._reward_terms(energy, roll, pitch, fell, diverged)
+        reward = float(sum(terms.values()))
+        distance = float(np.linalg.norm(d.qpos[:2] - self._start_xy)) if not diverged else 0.0
+        info: dict[str, Any] = dict(terms)
+        info.update(
+            gait=self._gait,
+            command=self._command.copy(),
+            cost_of_transport=self._energy / (self.mass * 9.81 * distance) if distance > 0 else 0.0,
+            sim_diverged=diverged,
+        )
+        truncated = self._time >= self.max_episode_s - 1e-9
+        if self.render_mode == "human":
+            self.render()
+        return obs, reward, fell, truncated and not fell, info
+
+    # ---------------------------------------------------------------- pieces
+    def _roll_pitch(self) -> tuple[float, float]:
+        w, x, y, z = self.data.qpos[3:7]
+        roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+        pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+        return roll, pitch
+
+    def _body_velocity(self) -> tuple[Array, float]:
+        """Linear velocity (x, y) in the body's heading frame and the yaw rate."""
+        d = self.data
+        w, x, y, z = d.qpos[3:7]
+        yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+        c, s = math.cos(yaw), math.sin(yaw)
+        vx, vy = d.qvel[0], d.qvel[1]
+        return np.array([c * vx + s * vy, -s * vx + c * vy]), float(d.qvel[5])
+
+    def _reward_terms(
+        self, energy: float, roll: float, pitch: float, fell: bool, diverged: bool
+    ) -> dict[str, float]:
+        w = self.weights
+        if diverged:
+            return {
+                "reward_velocity": 0.0,
+                "reward_yaw": 0.0,
+                "reward_energy": 0.0,
+                "reward_stability": 0.0,
+                "reward_fall": -w["fall"],
+            }
+        v, yaw_rate = self._body_velocity()
+        dv = v - self._command[:2]
+        dh = float(self.data.qpos[2]) - self._h0
+        return {
+            "reward_velocity": w["velocity"] * math.exp(-float(dv @ dv) / 0.01),
+            "reward_yaw": w["yaw"] * math.exp(-((yaw_rate - self._command[2]) ** 2) / 0.25),
+            "reward_energy": -w["energy"] * energy,
+            "reward_stability": -w["stability"] * (roll**2 + pitch**2 + (100.0 * dh) ** 2),
+            "reward_fall": -w["fall"] if fell else 0.0,
+        }
+
+    def _observation(self) -> Array:
+        d = self.data
+        assert self.servos is not None
+        r = self.servos.readings(d.qpos[7:].copy(), d.qvel[6:].copy(), d.actuator_force.copy(), 1.5)
+        imu = None
+        if self.use_imu:
+            imu = (
+                d.sensor("imu_gyro").data.tolist(),
+                d.sensor("imu_accel").data.tolist(),
+                d.sensor("imu_quat").data.tolist(),
+            )
+        parts = [
+            self.controller.observation(r["position"], r["speed"], r["load"], imu),
+            self._command,
+        ]
+        if self.privileged_obs:
+            contacts = np.zeros(6)
+            for i in range(d.ncon):
+                c = d.contact[i]
+                for k, g in enumerate(self.foot_geoms):
+                    if g in (c.geom1, c.geom2):
+                        contacts[k] = 1.0
+            parts += [d.qpos[3:7], d.qvel[:3], d.qvel[3:6], contacts]
+        return np.concatenate(parts).astype(np.float64)
+
+    def render(self) -> npt.NDArray[np.uint8] | None:
+        if self.render_mode == "rgb_array":
+            if self._renderer is None:
+                self._renderer = mujoco.Renderer(self.model, self.height, self.width)
+            cam = mujoco.MjvCamera()
+            cam.lookat[:] = [self.data.qpos[0], self.data.qpos[1], 0.05]
+            cam.distance, cam.azimuth, cam.elevation = 0.9, 135.0, -25.0
+            self._renderer.update_scene(self.data, cam)
+            return self._renderer.render()
+        if self.render_mode == "human":
+            if self._viewer is None:
+                from mujoco import viewer
+
+                self._viewer = viewer.launch_passive(self.model, self.data)
+            self._viewer.sync()
+        return None
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
