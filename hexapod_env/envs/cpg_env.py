@@ -23,7 +23,7 @@ Action space (``Box(-1, 1)``; values outside are clipped, NaN or inf raise ``Val
 The gait changes only when the new best score beats the current gait's score by
 ``gait_hysteresis``, so noise cannot chatter; the CPG's smooth transition does the switch.
 
-Observation space (``Box(-inf, inf)``, float64)
+Observation space (``Box(-1e3, 1e3)``, float64)
 -----------------------------------------------
 The core's observation (``hexapod_core::observation``; what the robot can sense): joint
 positions (18) [rad], joint speeds from the present-speed register (18) [rad/s], loads (18)
@@ -71,6 +71,9 @@ from hexapod_env.core import Controller, SimServos, gait_names
 GAITS = gait_names()
 LEGS = ["LF", "LM", "LR", "RR", "RM", "RF"]
 Array = npt.NDArray[np.float64]
+#: Bounds of the observation box: finite (Gymnasium warns on infinite ones) and far beyond
+#: anything the robot reports (joint speeds < 15 rad/s, accelerations < 200 m/s²).
+OBS_BOUND = 1.0e3
 
 
 def model_path() -> Path:
@@ -172,7 +175,9 @@ class HexapodCPGEnv(gym.Env):
         n_act = 4 + (12 if action_mode == "per_leg" else 2) + 3
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(n_act,), dtype=np.float32)
         obs_len = 98 + (10 if use_imu else 0) + 3 + (16 if privileged_obs else 0)
-        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(obs_len,), dtype=np.float64)
+        self.observation_space = gym.spaces.Box(
+            -OBS_BOUND, OBS_BOUND, shape=(obs_len,), dtype=np.float64
+        )
         self._gait = "tripod"
         self._time = 0.0
         self._energy = 0.0

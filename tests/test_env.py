@@ -1,0 +1,142 @@
+"""HexapodCPG-v0: the Gymnasium contract, rewards, determinism, rendering, walking."""
+
+import math
+import os
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import hexapod_env  # noqa: F401  (registers the env)
+from hexapod_env.baselines import FixedGaitBaseline, SpeedRuleBaseline
+from hexapod_env.envs.cpg_env import HexapodCPGEnv
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [{}, {"action_mode": "shared"}, {"privileged_obs": True, "use_imu": True}],
+)
+def test_gymnasium_env_checker(kwargs):
+    env = gym.make("HexapodCPG-v0", **kwargs)
+    check_env(env.unwrapped, skip_render_check=True)
+    env.close()
+
+
+def test_reward_is_the_sum_of_the_info_terms_and_seeding_is_bitwise():
+    def run(seed):
+        env = HexapodCPGEnv()
+        obs, _ = env.reset(seed=seed)
+        rng = np.random.default_rng(5)
+        out = [obs]
+        for _ in range(15):
+            obs, r, term, trunc, info = env.step(rng.uniform(-1, 1, 19))
+            terms = [v for k, v in info.items() if k.startswith("reward_")]
+            assert len(terms) == 5
+            assert r == pytest.approx(sum(terms), abs=1e-12)
+            out.append(obs)
+            if term:
+                break
+        return np.array(out)
+
+    a, b, c = run(3), run(3), run(4)
+    assert a.tobytes() == b.tobytes()
+    assert a.shape != c.shape or a.tobytes() != c.tobytes()
+
+
+def test_bad_actions_are_named_and_out_of_range_is_clipped():
+    env = HexapodCPGEnv()
+    env.reset(seed=0)
+    bad = np.zeros(19)
+    bad[7] = np.nan
+    with pytest.raises(ValueError, match=r"action\[7\] = nan is not finite"):
+        env.step(bad)
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros(5))
+    big = np.full(19, 5.0)
+    assert env.decode_action(big) == env.decode_action(np.ones(19))
+
+
+def test_gait_hysteresis_stops_chatter():
+    env = HexapodCPGEnv(gait_hysteresis=0.2)
+    env.reset(seed=0)
+    a = np.zeros(19)
+    a[:4] = [0.0, 0.0, 0.0, 0.5]
+    assert env.decode_action(a)["gait"] == "tripod"
+    a[:4] = [0.6, 0.0, 0.0, 0.5]  # wave better by 0.1 < 0.2: stays
+    assert env.decode_action(a)["gait"] == "tripod"
+    a[:4] = [0.8, 0.0, 0.0, 0.5]
+    assert env.decode_action(a)["gait"] == "wave"
+
+
+@pytest.mark.skipif(os.environ.get("MUJOCO_GL") != "egl", reason="needs MUJOCO_GL=egl")
+def test_rgb_array_rendering_is_not_blank():
+    env = HexapodCPGEnv(render_mode="rgb_array", width=160, height=120)
+    env.reset(seed=0)
+    img = env.render()
+    assert img.shape == (120, 160, 3)
+    assert img.std() > 10
+    env.close()
+
+
+def walk(env, policy, seconds):
+    obs, _ = env.reset(seed=1)
+    d = env.data
+    start = d.qpos[:2].copy()
+    for _ in range(round(seconds / env.policy_dt)):
+        action, _ = policy.predict(obs)
+        obs, _, term, _, _ = env.step(action)
+        assert not term, "fell"
+    w, x, y, z = d.qpos[3:7]
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return d.qpos[:2] - start, yaw
+
+
+class Forward:
+    """A task command pinned to walk forward (or turn) for the walking tests."""
+
+    def __init__(self, base, vx=0.1, yaw=0.0):
+        self.base, self.vx, self.yaw = base, vx, yaw
+
+    def predict(self, obs):
+        obs = np.array(obs)
+        obs[98:101] = [self.vx, 0.0, self.yaw]
+        return self.base.predict(obs)
+
+
+def test_tripod_baseline_walks_at_70_percent_of_the_no_slip_speed():
+    """Measured: 86 % (0.069 m/s of 0.08), direction −0.05°."""
+    env = HexapodCPGEnv(command_resample_s=1e9)
+    base = FixedGaitBaseline(env, "tripod", frequency=1.0)
+    moved, _ = walk(env, Forward(base, vx=0.08), 10.0)
+    # Step size a = v β / ν = 0.04 m; no-slip speed a ν / β = 0.08 m/s.
+    speed = np.linalg.norm(moved) / 10.0
+    assert speed >= 0.7 * 0.08, speed
+    assert abs(math.degrees(math.atan2(moved[1], moved[0]))) < 10
+
+
+@pytest.mark.parametrize("gait", ["wave", "tetrapod", "rice", "tripod"])
+def test_every_gait_walks_forward(gait):
+    """Measured at 0.05 m/s commanded: wave 98 %, tetrapod 91 %, rice 86 %, tripod 79 %."""
+    env = HexapodCPGEnv(command_resample_s=1e9)
+    moved, _ = walk(env, Forward(FixedGaitBaseline(env, gait), vx=0.05), 5.0)
+    assert moved[0] > 0.5 * 0.05 * 5.0, moved
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_turn_command_turns_the_body_the_commanded_way(sign):
+    """Measured: ±0.79 rad in 4 s for ±0.3 rad/s commanded (1.2 rad)."""
+    env = HexapodCPGEnv(command_resample_s=1e9)
+    _, yaw = walk(env, Forward(FixedGaitBaseline(env, "tripod"), vx=0.0, yaw=0.3 * sign), 4.0)
+    assert yaw * sign > 0.3, yaw
+
+
+def test_speed_rule_picks_slower_gaits_for_slower_commands():
+    env = HexapodCPGEnv()
+    rule = SpeedRuleBaseline(env)
+    obs = np.zeros(101)
+    picks = []
+    for v in (0.01, 0.04, 0.07, 0.12):
+        obs[98:101] = [v, 0, 0]
+        picks.append(rule.command(obs)["gait"])
+    assert picks == ["wave", "tetrapod", "rice", "tripod"]
