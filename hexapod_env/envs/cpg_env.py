@@ -185,6 +185,7 @@ class HexapodCPGEnv(gym.Env):
         self._command = np.zeros(3)
         self._next_resample = 0.0
         self._h0 = 0.0
+        self._warning_count = 0
 
     # ---------------------------------------------------------------- command and action
     def _sample_command(self) -> None:
@@ -236,6 +237,7 @@ class HexapodCPGEnv(gym.Env):
         self._energy = 0.0
         self._start_xy = self.data.qpos[:2].copy()
         self._h0 = float(self.data.qpos[2])
+        self._warning_count = self._warnings()
         self._sample_command()
         return self._observation(), {"command": self._command.copy()}
 
@@ -253,9 +255,12 @@ class HexapodCPGEnv(gym.Env):
                 d.ctrl[:] = setpoints[k]
                 mujoco.mj_step(m, d)
             energy += float(np.abs(d.actuator_force * d.qvel[6:]).sum()) * self.control_dt
-            if not np.all(np.isfinite(d.qpos)) or any(w.number for w in d.warning):
+            if not np.isfinite(d.qpos).all():
                 diverged = True
                 break
+        # MuJoCo counts warnings until the next reset: one look per policy step suffices.
+        if self._warnings() > self._warning_count:
+            diverged = True
         self._time += self.policy_dt
         self._energy += energy
         if self._time >= self._next_resample:
@@ -284,6 +289,9 @@ class HexapodCPGEnv(gym.Env):
         return obs, reward, fell, truncated and not fell, info
 
     # ---------------------------------------------------------------- pieces
+    def _warnings(self) -> int:
+        return sum(w.number for w in self.data.warning)
+
     def _roll_pitch(self) -> tuple[float, float]:
         w, x, y, z = self.data.qpos[3:7]
         roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))

@@ -1,0 +1,57 @@
+"""HexapodCPG-v0 speed: env.step against the same number of bare mj_step calls, and
+steps per second for one env and for two workers (gymnasium AsyncVectorEnv).
+
+    .venv/bin/python scripts/bench_env.py [--steps 300]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+import hexapod_env  # noqa: F401
+from hexapod_env.envs.cpg_env import HexapodCPGEnv
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("--steps", type=int, default=300)
+    a = p.parse_args()
+    env = HexapodCPGEnv()
+    env.reset(seed=0)
+    action = np.zeros(env.action_space.shape, dtype=np.float32)
+    for _ in range(5):
+        env.step(action)
+    t0 = time.perf_counter()
+    for _ in range(a.steps):
+        env.step(action)
+    t_env = (time.perf_counter() - t0) / a.steps
+    n = env.ticks * env.substeps
+    t0 = time.perf_counter()
+    for _ in range(a.steps * n):
+        mujoco.mj_step(env.model, env.data)
+    t_bare = (time.perf_counter() - t0) / a.steps
+    print(
+        f"env.step {t_env * 1e3:.3f} ms vs {n} bare mj_step {t_bare * 1e3:.3f} ms: "
+        f"overhead {100 * (t_env / t_bare - 1):.1f} % ({1 / t_env:.0f} env steps/s)"
+    )
+    for workers in (1, 2):
+        vec = gym.make_vec("HexapodCPG-v0", num_envs=workers, vectorization_mode="async")
+        vec.reset(seed=0)
+        acts = np.zeros((workers, *env.action_space.shape), dtype=np.float32)
+        for _ in range(5):
+            vec.step(acts)
+        t0 = time.perf_counter()
+        for _ in range(a.steps):
+            vec.step(acts)
+        rate = workers * a.steps / (time.perf_counter() - t0)
+        print(f"AsyncVectorEnv with {workers} worker(s): {rate:.0f} env steps/s")
+        vec.close()
+
+
+if __name__ == "__main__":
+    main()
