@@ -17,4 +17,7 @@ echo "== ruff"
 echo "== stubtest (hexapod_env/_core.pyi against the built module)"
 .venv/bin/python -m mypy.stubtest hexapod_env._core
 echo "== pytest"
+if ldconfig -p 2>/dev/null | grep -q 'libEGL_mesa.so.0'; then
+  export MUJOCO_GL=egl
+fi
 .venv/bin/python -m pytest -W error
