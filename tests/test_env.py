@@ -140,3 +140,78 @@ def test_speed_rule_picks_slower_gaits_for_slower_commands():
         obs[98:101] = [v, 0, 0]
         picks.append(rule.command(obs)["gait"])
     assert picks == ["wave", "tetrapod", "rice", "tripod"]
+
+
+OPTION_SETS = [
+    {"terrain": "rough"},
+    {"terrain": "slope"},
+    {"disabled_legs": [2]},
+    {
+        "friction_range": (0.5, 1.0),
+        "mass_scale_range": (0.9, 1.1),
+        "servo_gain_range": (0.8, 1.2),
+        "latency_ticks_range": (0, 3),
+    },
+]
+
+
+@pytest.mark.parametrize("kwargs", OPTION_SETS)
+def test_options_pass_the_checker_and_are_seeded(kwargs):
+    env = HexapodCPGEnv(**kwargs)
+    check_env(env, skip_render_check=True)
+
+    def run(seed):
+        obs, _ = env.reset(seed=seed)
+        out = [obs]
+        for _ in range(5):
+            out.append(env.step(np.full(19, 0.2))[0])
+        return np.array(out).tobytes()
+
+    assert run(7) == run(7)
+
+
+def test_rough_ground_is_new_per_seed_and_slope_tilts_the_floor():
+    env = HexapodCPGEnv(terrain="rough")
+    env.reset(seed=1)
+    a = env.model.hfield_data.copy()
+    env.reset(seed=2)
+    assert not np.array_equal(a, env.model.hfield_data)
+    env.reset(seed=1)
+    assert np.array_equal(a, env.model.hfield_data)
+    assert 0.0 <= a.min() and a.max() <= 1.0
+    slope = HexapodCPGEnv(terrain="slope", slope_deg=10.0)
+    quat = slope.model.geom_quat[slope.model.geom("floor").id]
+    assert math.degrees(2 * math.acos(quat[0])) == pytest.approx(10.0)
+    with pytest.raises(ValueError, match="terrain = 'ice'"):
+        HexapodCPGEnv(terrain="ice")
+
+
+def test_disabled_leg_is_limp_and_randomisation_is_off_by_default():
+    env = HexapodCPGEnv(disabled_legs=[4])
+    env.reset(seed=0)
+    env.step(np.zeros(19))
+    assert np.all(env.data.actuator_force[12:15] == 0.0)
+    assert np.any(env.data.actuator_force[:12] != 0.0)
+    plain = HexapodCPGEnv()
+    nominal = plain.model.body_mass.copy()
+    plain.reset(seed=3)
+    assert np.array_equal(plain.model.body_mass, nominal)
+    rnd = HexapodCPGEnv(mass_scale_range=(0.8, 1.2))
+    rnd.reset(seed=3)
+    assert not np.array_equal(rnd.model.body_mass, nominal)
+    with pytest.raises(ValueError, match="disabled_legs"):
+        HexapodCPGEnv(disabled_legs=[6])
+    with pytest.raises(ValueError, match="latency_ticks_range"):
+        HexapodCPGEnv(latency_ticks_range=(0, 9))
+
+
+def test_random_actions_for_one_second_give_no_warnings_and_no_divergence():
+    env = HexapodCPGEnv()
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        _, _, term, _, info = env.step(rng.uniform(-1, 1, 19))
+        assert not info["sim_diverged"]
+        if term:
+            break
+    assert sum(w.number for w in env.data.warning) == 0

@@ -46,6 +46,23 @@ Rewards (each in ``info``; the reward is their sum)
 ``info`` also carries ``cost_of_transport`` (energy / (m g distance) over the episode so far),
 ``gait``, ``command`` and ``sim_diverged``.
 
+Arguments (besides the weights, ranges and timings above)
+---------------------------------------------------------
+| keyword | default | meaning |
+|---|---|---|
+| ``action_mode`` | ``"per_leg"`` | ``"shared"``: one step size and one step height for all legs |
+| ``privileged_obs`` / ``use_imu`` | False | append the privileged block / the IMU block |
+| ``terrain`` | ``"flat"`` | ``"rough"`` or ``"slope"`` (below) |
+| ``disabled_legs`` | () | legs (0–5) whose servos give no torque: a broken, limp leg |
+| ``friction_range`` | None | ground friction sampled per episode |
+| ``mass_scale_range`` | None | each body's mass and inertia scaled per episode |
+| ``servo_gain_range`` | None | each servo's position gain scaled per episode |
+| ``latency_ticks_range`` | None | command latency in 20 ms ticks (0–4), sampled per episode |
+
+``"rough"`` is a heightfield of smooth bumps up to ``rough_height`` [m], new and seeded every
+episode; ``"slope"`` tilts the floor by ``slope_deg`` about y. The latency delays the policy's
+command by whole control ticks before it reaches the core.
+
 Starting state: the ``home`` keyframe, standing in tripod. Each episode samples a command
 (speed from ``command_speed_range``, direction uniform, yaw rate from ``command_yaw_range``)
 and resamples it every ``command_resample_s``.
@@ -119,6 +136,14 @@ class HexapodCPGEnv(gym.Env):
         fall_height: float = 0.04,
         fall_tilt: float = math.radians(60),
         max_episode_s: float = 20.0,
+        terrain: str = "flat",
+        slope_deg: float = 8.0,
+        rough_height: float = 0.015,
+        disabled_legs: tuple[int, ...] | list[int] = (),
+        friction_range: tuple[float, float] | None = None,
+        mass_scale_range: tuple[float, float] | None = None,
+        servo_gain_range: tuple[float, float] | None = None,
+        latency_ticks_range: tuple[int, int] | None = None,
         width: int = 480,
         height: int = 360,
     ) -> None:
@@ -160,7 +185,27 @@ class HexapodCPGEnv(gym.Env):
         self.max_episode_s = max_episode_s
         self.width, self.height = width, height
 
-        self.model = mujoco.MjModel.from_xml_path(str(model_path()))
+        if terrain not in ("flat", "rough", "slope"):
+            raise ValueError(f"terrain = {terrain!r}: expected 'flat', 'rough' or 'slope'")
+        bad_legs = [leg for leg in disabled_legs if leg not in range(6)]
+        if bad_legs:
+            raise ValueError(f"disabled_legs = {list(disabled_legs)}: legs are 0 ..= 5")
+        self.terrain = terrain
+        self.slope_deg = slope_deg
+        self.rough_height = rough_height
+        self.disabled_legs = tuple(sorted(set(disabled_legs)))
+        self.randomization = {
+            "friction": friction_range,
+            "mass_scale": mass_scale_range,
+            "servo_gain": servo_gain_range,
+            "latency_ticks": latency_ticks_range,
+        }
+        lat = latency_ticks_range
+        if lat is not None and not (0 <= lat[0] <= lat[1] < round(decisions)):
+            raise ValueError(
+                f"latency_ticks_range = {lat}: allowed 0 ..= {round(decisions) - 1} control ticks"
+            )
+        self.model = self._build_model()
         self.model.opt.timestep = physics_dt
         self.data = mujoco.MjData(self.model)
         self.home = self.model.key("home").id
@@ -169,6 +214,16 @@ class HexapodCPGEnv(gym.Env):
         self.floor = self.model.geom("floor").id
         self.controller = Controller()
         self.servos: SimServos | None = None
+        self._nominal = {
+            "friction": self.model.geom_friction.copy(),
+            "mass": self.model.body_mass.copy(),
+            "inertia": self.model.body_inertia.copy(),
+            "gain": self.model.actuator_gainprm.copy(),
+            "bias": self.model.actuator_biasprm.copy(),
+        }
+        self._latency = 0
+        self._pending: list[dict[str, Any]] = []
+        self._disable_legs()
         self._renderer: mujoco.Renderer | None = None
         self._viewer: Any = None
 
@@ -186,6 +241,86 @@ class HexapodCPGEnv(gym.Env):
         self._next_resample = 0.0
         self._h0 = 0.0
         self._warning_count = 0
+
+    # ---------------------------------------------------------------- model and options
+    def _build_model(self, seed: int = 0) -> mujoco.MjModel:
+        """The scene with the chosen terrain: flat, a seeded rough heightfield, or a slope."""
+        spec = mujoco.MjSpec.from_file(str(model_path()))
+        if self.terrain == "slope":
+            floor = spec.geom("floor")
+            floor.quat = [
+                math.cos(math.radians(self.slope_deg) / 2),
+                0.0,
+                math.sin(math.radians(self.slope_deg) / 2),
+                0.0,
+            ]
+        elif self.terrain == "rough":
+            z = self._rough_field(np.random.default_rng(seed))
+            n = z.shape[0]
+            hf = spec.add_hfield()
+            hf.name = "rough"
+            hf.nrow = hf.ncol = n
+            hf.size = [2.0, 2.0, self.rough_height, 0.01]
+            hf.userdata = z.ravel().tolist()
+            spec.geom("floor").conaffinity = 0
+            spec.geom("floor").contype = 0
+            g = spec.worldbody.add_geom()
+            g.name = "rough_ground"
+            g.type = mujoco.mjtGeom.mjGEOM_HFIELD
+            g.hfieldname = "rough"
+            g.pos = [0.0, 0.0, -self.rough_height / 2]
+            g.friction = [0.8, 0.02, 0.001]
+        return spec.compile()
+
+    @staticmethod
+    def _rough_field(rng: np.random.Generator, n: int = 96) -> Array:
+        """Smooth bumps: white noise blurred over 5 cells, normalised to [0, 1]."""
+        z = rng.random((n, n))
+        kernel = np.ones(5) / 5
+        for axis in (0, 1):
+            z = np.apply_along_axis(lambda r: np.convolve(r, kernel, mode="same"), axis, z)
+        return (z - z.min()) / max(float(z.max() - z.min()), 1e-9)
+
+    def _disable_legs(self) -> None:
+        """A broken leg: its three servos give no torque (limp), as after a failure."""
+        for leg in self.disabled_legs:
+            for j in range(3):
+                a = 3 * leg + j
+                self.model.actuator_gainprm[a, 0] = 0.0
+                self.model.actuator_biasprm[a, 1] = 0.0
+                self._nominal["gain"][a, 0] = 0.0
+                self._nominal["bias"][a, 1] = 0.0
+
+    def _randomize(self) -> None:
+        """Domain randomisation at reset; each range None (the default) leaves it nominal."""
+        m, r, nom = self.model, self.randomization, self._nominal
+        m.geom_friction[:] = nom["friction"]
+        m.body_mass[:] = nom["mass"]
+        m.body_inertia[:] = nom["inertia"]
+        m.actuator_gainprm[:] = nom["gain"]
+        m.actuator_biasprm[:] = nom["bias"]
+        if r["friction"] is not None:
+            m.geom_friction[:, 0] = nom["friction"][:, 0] * 0 + self.np_random.uniform(
+                *r["friction"]
+            )
+        if r["mass_scale"] is not None:
+            k = self.np_random.uniform(*r["mass_scale"], size=m.nbody)
+            m.body_mass[:] = nom["mass"] * k
+            m.body_inertia[:] = nom["inertia"] * k[:, None]
+        if r["servo_gain"] is not None:
+            k = self.np_random.uniform(*r["servo_gain"], size=m.nu)
+            m.actuator_gainprm[:, 0] = nom["gain"][:, 0] * k
+            m.actuator_biasprm[:, 1] = nom["bias"][:, 1] * k
+        if self.terrain == "rough":
+            # A new seeded heightfield per episode: the same seed, the same ground.
+            n = int(m.hfield_nrow[0])
+            m.hfield_data[:] = self._rough_field(self.np_random, n).ravel()
+            if self._renderer is not None:  # re-created with the new ground on the next render
+                self._renderer.close()
+                self._renderer = None
+        lat = r["latency_ticks"]
+        self._latency = int(self.np_random.integers(lat[0], lat[1] + 1)) if lat is not None else 0
+        self._pending = []
 
     # ---------------------------------------------------------------- command and action
     def _sample_command(self) -> None:
@@ -227,6 +362,7 @@ class HexapodCPGEnv(gym.Env):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Array, dict[str, Any]]:
         super().reset(seed=seed)
+        self._randomize()
         mujoco.mj_resetDataKeyframe(self.model, self.data, self.home)
         mujoco.mj_forward(self.model, self.data)
         self.controller = Controller()
@@ -243,12 +379,17 @@ class HexapodCPGEnv(gym.Env):
 
     def step(self, action: npt.ArrayLike) -> tuple[Array, float, bool, bool, dict[str, Any]]:
         cmd = self.decode_action(action)
-        self.controller.set_command(**cmd)
         assert self.servos is not None, "call reset() first"
+        self._pending.append(cmd)
+        if self._latency == 0:
+            self.controller.set_command(**self._pending.pop(0))
         m, d = self.model, self.data
         energy = 0.0
         diverged = False
-        for _ in range(self.ticks):
+        for tick in range(self.ticks):
+            if self._latency and tick == self._latency % self.ticks and self._pending:
+                # Command latency: the policy's command reaches the core `latency` ticks late.
+                self.controller.set_command(**self._pending.pop(0))
             out = self.controller.step(self.control_dt)
             setpoints = self.servos.follow(out["servo_goals"], m.opt.timestep, self.substeps)
             for k in range(self.substeps):
