@@ -1,5 +1,5 @@
 """HexapodCPG-v0 speed: env.step against the same number of bare mj_step calls, and
-steps per second for one env and for two workers (gymnasium AsyncVectorEnv).
+steps per second for one and two workers (gymnasium AsyncVectorEnv, SB3 SubprocVecEnv).
 
     .venv/bin/python scripts/bench_env.py [--steps 300]
 """
@@ -51,6 +51,21 @@ def main() -> None:
         rate = workers * a.steps / (time.perf_counter() - t0)
         print(f"AsyncVectorEnv with {workers} worker(s): {rate:.0f} env steps/s")
         vec.close()
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    for workers in (1, 2):
+        sb3 = make_vec_env("HexapodCPG-v0", n_envs=workers, vec_env_cls=SubprocVecEnv, seed=0)
+        sb3.reset()
+        acts = np.zeros((workers, *env.action_space.shape), dtype=np.float32)
+        for _ in range(5):
+            sb3.step(acts)
+        t0 = time.perf_counter()
+        for _ in range(a.steps):
+            sb3.step(acts)
+        rate = workers * a.steps / (time.perf_counter() - t0)
+        print(f"SubprocVecEnv with {workers} worker(s): {rate:.0f} env steps/s")
+        sb3.close()
 
 
 if __name__ == "__main__":

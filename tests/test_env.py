@@ -215,3 +215,11 @@ def test_random_actions_for_one_second_give_no_warnings_and_no_divergence():
         if term:
             break
     assert sum(w.number for w in env.data.warning) == 0
+
+
+@pytest.mark.parametrize("kwargs", [{}, {"action_mode": "shared"}, *OPTION_SETS])
+def test_stable_baselines3_env_checker(kwargs):
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = HexapodCPGEnv(**kwargs)
+    sb3_check_env(env, warn=True, skip_render_check=True)
