@@ -1,6 +1,6 @@
 //! `Controller` and `BatchController`: wrap `hexapod_core::controller::Controller`.
 
-use crate::convert::{float, six};
+use crate::convert::{fixed, float, six};
 use crate::cpg::params as cpg_params;
 use crate::error::{value_error, IntoPy};
 use crate::kinematics::PyRobotGeometry;
@@ -258,17 +258,10 @@ impl PyController {
         load: PyReadonlyArray1<'_, u16>,
         imu: Option<(Vec<f64>, Vec<f64>, Vec<f64>)>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let regs = |a: PyReadonlyArray1<'_, u16>, name: &str| -> PyResult<[u16; NUM_JOINTS]> {
-            let v = a
-                .as_slice()
-                .map_err(|_| value_error(format!("{name} must be contiguous")))?;
-            v.try_into()
-                .map_err(|_| value_error(format!("{name} must have 18 entries, got {}", v.len())))
-        };
         let readings = ServoReadings {
-            position: regs(position, "position")?,
-            speed: regs(speed, "speed")?,
-            load: regs(load, "load")?,
+            position: fixed(position, "position")?,
+            speed: fixed(speed, "speed")?,
+            load: fixed(load, "load")?,
         };
         let imu = match imu {
             Some((g, a, q)) if g.len() == 3 && a.len() == 3 && q.len() == 4 => Some(ImuReading {

@@ -2,7 +2,20 @@
 
 use crate::error::value_error;
 use hexapod_core::NUM_LEGS;
+use numpy::{Element, PyReadonlyArray1};
 use pyo3::prelude::*;
+
+/// A one-dimensional array of exactly `N` entries (e.g. 18 servo registers), for `name`.
+pub fn fixed<T: Element + Copy, const N: usize>(
+    a: PyReadonlyArray1<'_, T>,
+    name: &str,
+) -> PyResult<[T; N]> {
+    let v = a
+        .as_slice()
+        .map_err(|_| value_error(format!("{name} must be a contiguous array")))?;
+    v.try_into()
+        .map_err(|_| value_error(format!("{name} must have {N} entries, got {}", v.len())))
+}
 
 /// A float or a sequence of six floats, for the field `name`.
 pub fn six(value: &Bound<'_, PyAny>, name: &str) -> PyResult<[f64; NUM_LEGS]> {

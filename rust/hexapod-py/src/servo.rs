@@ -1,6 +1,7 @@
 //! `SimServos`: wraps `hexapod_core::servo::ServoBank` and `readings_from_joints`, the
 //! simulated AX-12A servos of the MuJoCo environment.
 
+use crate::convert::fixed;
 use crate::error::value_error;
 use crate::kinematics::PyRobotGeometry;
 use hexapod_core::kinematics::RobotGeometry;
@@ -9,14 +10,6 @@ use hexapod_core::NUM_JOINTS;
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-
-fn joints(a: PyReadonlyArray1<'_, f64>, name: &str) -> PyResult<[f64; NUM_JOINTS]> {
-    let v = a
-        .as_slice()
-        .map_err(|_| value_error(format!("{name} must be contiguous")))?;
-    v.try_into()
-        .map_err(|_| value_error(format!("{name} must have 18 entries, got {}", v.len())))
-}
 
 /// 18 simulated AX-12A servos: set-points that move towards the goals at the moving speed.
 #[pyclass(name = "SimServos", module = "hexapod_env._core")]
@@ -32,7 +25,7 @@ impl PySimServos {
     fn new(angles: PyReadonlyArray1<'_, f64>, geometry: Option<PyRobotGeometry>) -> PyResult<Self> {
         let g: RobotGeometry = geometry.map(|g| g.inner).unwrap_or_default();
         let map = ServoMap::for_geometry(&g);
-        let bank = ServoBank::new(&map, &joints(angles, "angles")?);
+        let bank = ServoBank::new(&map, &fixed(angles, "angles")?);
         Ok(PySimServos { map, bank })
     }
 
@@ -89,9 +82,9 @@ impl PySimServos {
     ) -> PyResult<Bound<'py, PyDict>> {
         let r = readings_from_joints(
             &self.map,
-            &joints(angles, "angles")?,
-            &joints(velocities, "velocities")?,
-            &joints(torques, "torques")?,
+            &fixed(angles, "angles")?,
+            &fixed(velocities, "velocities")?,
+            &fixed(torques, "torques")?,
             stall_torque,
         );
         let d = PyDict::new(py);
