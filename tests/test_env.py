@@ -214,7 +214,7 @@ def test_random_actions_for_one_second_give_no_warnings_and_no_divergence():
         assert not info["sim_diverged"]
         if term:
             break
-    assert sum(w.number for w in env.data.warning) == 0
+    assert env.data.warning.number.sum() == 0
 
 
 @pytest.mark.parametrize("kwargs", [{}, {"action_mode": "shared"}, *OPTION_SETS])
@@ -223,3 +223,22 @@ def test_stable_baselines3_env_checker(kwargs):
 
     env = HexapodCPGEnv(**kwargs)
     sb3_check_env(env, warn=True, skip_render_check=True)
+
+
+@pytest.mark.parametrize("kwargs", [{}, {"terrain": "rough", "disabled_legs": [1]}])
+def test_rollout_stepper_equals_the_loop_bit_for_bit(kwargs):
+    fast = HexapodCPGEnv(stepper="rollout", **kwargs)
+    ref = HexapodCPGEnv(stepper="loop", **kwargs)
+    a, _ = fast.reset(seed=11)
+    b, _ = ref.reset(seed=11)
+    assert a.tobytes() == b.tobytes()
+    rng = np.random.default_rng(2)
+    for _ in range(20):
+        act = rng.uniform(-1, 1, 19)
+        oa, ra, ta, _, ia = fast.step(act)
+        ob, rb, tb, _, ib = ref.step(act)
+        assert oa.tobytes() == ob.tobytes()
+        assert ia["reward_energy"] == pytest.approx(ib["reward_energy"], rel=1e-12)
+        assert (ra, ta) == pytest.approx((rb, tb), rel=1e-12)
+        if ta:
+            break

@@ -58,6 +58,7 @@ Arguments (besides the weights, ranges and timings above)
 | ``mass_scale_range`` | None | each body's mass and inertia scaled per episode |
 | ``servo_gain_range`` | None | each servo's position gain scaled per episode |
 | ``latency_ticks_range`` | None | command latency in 20 ms ticks (0–4), sampled per episode |
+| ``stepper`` | ``"rollout"`` | ``"loop"``: one ``mj_step`` per set-point (the reference) |
 
 ``"rough"`` is a heightfield of smooth bumps up to ``rough_height`` [m], new and seeded every
 episode; ``"slope"`` tilts the floor by ``slope_deg`` about y. The latency delays the policy's
@@ -82,6 +83,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 import numpy.typing as npt
+from mujoco import rollout
 
 from hexapod_env.core import Controller, SimServos, gait_names
 
@@ -91,6 +93,8 @@ Array = npt.NDArray[np.float64]
 #: Bounds of the observation box: finite (Gymnasium warns on infinite ones) and far beyond
 #: anything the robot reports (joint speeds < 15 rad/s, accelerations < 200 m/s²).
 OBS_BOUND = 1.0e3
+#: What a rollout carries from step to step.
+STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
 
 
 def model_path() -> Path:
@@ -144,6 +148,7 @@ class HexapodCPGEnv(gym.Env):
         mass_scale_range: tuple[float, float] | None = None,
         servo_gain_range: tuple[float, float] | None = None,
         latency_ticks_range: tuple[int, int] | None = None,
+        stepper: str = "rollout",
         width: int = 480,
         height: int = 360,
     ) -> None:
@@ -185,6 +190,9 @@ class HexapodCPGEnv(gym.Env):
         self.max_episode_s = max_episode_s
         self.width, self.height = width, height
 
+        if stepper not in ("rollout", "loop"):
+            raise ValueError(f"stepper = {stepper!r}: expected 'rollout' or 'loop'")
+        self.stepper = stepper
         if terrain not in ("flat", "rough", "slope"):
             raise ValueError(f"terrain = {terrain!r}: expected 'flat', 'rough' or 'slope'")
         bad_legs = [leg for leg in disabled_legs if leg not in range(6)]
@@ -224,6 +232,11 @@ class HexapodCPGEnv(gym.Env):
         self._latency = 0
         self._pending: list[dict[str, Any]] = []
         self._disable_legs()
+        self._rollout = rollout.Rollout(nthread=0)
+        self._state_size = mujoco.mj_stateSize(self.model, STATE_SPEC)
+        self._state0 = np.empty(self._state_size)
+        self._states: Array | None = None
+        self._sensors: Array | None = None
         self._renderer: mujoco.Renderer | None = None
         self._viewer: Any = None
 
@@ -383,22 +396,12 @@ class HexapodCPGEnv(gym.Env):
         self._pending.append(cmd)
         if self._latency == 0:
             self.controller.set_command(**self._pending.pop(0))
-        m, d = self.model, self.data
-        energy = 0.0
-        diverged = False
-        for tick in range(self.ticks):
-            if self._latency and tick == self._latency % self.ticks and self._pending:
-                # Command latency: the policy's command reaches the core `latency` ticks late.
-                self.controller.set_command(**self._pending.pop(0))
-            out = self.controller.step(self.control_dt)
-            setpoints = self.servos.follow(out["servo_goals"], m.opt.timestep, self.substeps)
-            for k in range(self.substeps):
-                d.ctrl[:] = setpoints[k]
-                mujoco.mj_step(m, d)
-            energy += float(np.abs(d.actuator_force * d.qvel[6:]).sum()) * self.control_dt
-            if not np.isfinite(d.qpos).all():
-                diverged = True
-                break
+        d = self.data
+        setpoints = self._setpoints()
+        if self.stepper == "rollout":
+            energy, diverged = self._advance_rollout(setpoints)
+        else:
+            energy, diverged = self._advance_loop(setpoints)
         # MuJoCo counts warnings until the next reset: one look per policy step suffices.
         if self._warnings() > self._warning_count:
             diverged = True
@@ -429,9 +432,70 @@ class HexapodCPGEnv(gym.Env):
             self.render()
         return obs, reward, fell, truncated and not fell, info
 
+    # ---------------------------------------------------------------- stepping
+    def _setpoints(self) -> Array:
+        """The servo set-points of one policy step, (ticks · substeps, 18) [rad]: the core
+        is open-loop within a policy step, so they are known before the physics runs."""
+        assert self.servos is not None, "call reset() first"
+        out = []
+        for tick in range(self.ticks):
+            if self._latency and tick == self._latency and self._pending:
+                # Command latency: the policy's command reaches the core `latency` ticks late.
+                self.controller.set_command(**self._pending.pop(0))
+            goals = self.controller.step(self.control_dt)["servo_goals"]
+            out.append(self.servos.follow(goals, self.model.opt.timestep, self.substeps))
+        return np.concatenate(out)
+
+    def _power(self, q: Array, qd: Array, ctrl: Array) -> Array:
+        """Mechanical power Σ|τ q̇| per row [W], τ of the position actuators as MuJoCo
+        computes it (gain · ctrl + bias · q, clamped to the force range)."""
+        m = self.model
+        tau = m.actuator_gainprm[:, 0] * ctrl + m.actuator_biasprm[:, 1] * q
+        tau = np.clip(tau, m.actuator_forcerange[:, 0], m.actuator_forcerange[:, 1])
+        return np.abs(tau * qd).sum(axis=-1)
+
+    def _advance_loop(self, setpoints: Array) -> tuple[float, bool]:
+        """The reference: one mj_step per set-point from Python."""
+        m, d = self.model, self.data
+        energy = 0.0
+        for ctrl in setpoints:
+            d.ctrl[:] = ctrl
+            mujoco.mj_step(m, d)
+            energy += float(self._power(d.qpos[7:], d.qvel[6:], ctrl)) * m.opt.timestep
+        # Forces and sensors of the state reached (mj_step leaves those of the state before).
+        mujoco.mj_forward(m, d)
+        return energy, not np.isfinite(d.qpos).all()
+
+    def _advance_rollout(self, setpoints: Array) -> tuple[float, bool]:
+        """The same steps in one `mujoco.rollout` call (bit-identical to the loop, tested)."""
+        m, d = self.model, self.data
+        n = setpoints.shape[0]
+        if self._states is None or self._states.shape[1] != n:
+            self._states = np.empty((1, n, self._state_size))
+            self._sensors = np.empty((1, n, m.nsensordata))
+        mujoco.mj_getState(m, d, self._state0, STATE_SPEC)
+        self._rollout.rollout(
+            [m],
+            [d],
+            self._state0[None],
+            setpoints[None],
+            initial_warmstart=d.qacc_warmstart[None].copy(),
+            state=self._states,
+            sensordata=self._sensors,
+            nstep=n,
+        )
+        states = self._states[0]
+        mujoco.mj_setState(m, d, states[-1], STATE_SPEC)
+        d.ctrl[:] = setpoints[-1]
+        mujoco.mj_forward(m, d)
+        q = states[:, 1 + 7 : 1 + m.nq]
+        qd = states[:, 1 + m.nq + 6 : 1 + m.nq + m.nv]
+        energy = float(self._power(q, qd, setpoints).sum()) * m.opt.timestep
+        return energy, not np.isfinite(states[-1]).all()
+
     # ---------------------------------------------------------------- pieces
     def _warnings(self) -> int:
-        return sum(w.number for w in self.data.warning)
+        return int(self.data.warning.number.sum())  # the array view: 3 µs, not 70
 
     def _roll_pitch(self) -> tuple[float, float]:
         w, x, y, z = self.data.qpos[3:7]
