@@ -39,7 +39,7 @@ Rewards (each in ``info``; the reward is their sum)
 |---|---|---|
 | ``reward_velocity`` | w · exp(−‖v_xy − v_cmd‖² / 0.01) | ``w_velocity`` (1.0) |
 | ``reward_yaw`` | w · exp(−(ω_z − ω_cmd)² / 0.25) | ``w_yaw`` (0.5) |
-| ``reward_energy`` | −w · ∫ Σ|τ·q̇| dt over the policy step (mechanical energy, J) | ``w_energy`` (0.05) |
+| ``reward_energy`` | −w · ∫ Σ|τ·q̇| dt over the step (mechanical energy, J) | ``w_energy`` (0.05) |
 | ``reward_stability`` | −w · (roll² + pitch² + (100 · Δh)²) | ``w_stability`` (0.2) |
 | ``reward_fall`` | −w on the step that ends in a fall | ``w_fall`` (10.0) |
 
