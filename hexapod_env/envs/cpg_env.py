@@ -275,8 +275,10 @@ class HexapodCPGEnv(gym.Env):
             hf.nrow = hf.ncol = n
             hf.size = [2.0, 2.0, self.rough_height, 0.01]
             hf.userdata = z.ravel().tolist()
-            spec.geom("floor").conaffinity = 0
-            spec.geom("floor").contype = 0
+            floor = spec.geom("floor")
+            floor.conaffinity = 0
+            floor.contype = 0
+            floor.pos = [0.0, 0.0, -self.rough_height]  # out of sight under the bumps
             g = spec.worldbody.add_geom()
             g.name = "rough_ground"
             g.type = mujoco.mjtGeom.mjGEOM_HFIELD
