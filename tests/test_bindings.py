@@ -3,6 +3,7 @@
 import math
 import struct
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -129,26 +130,31 @@ def test_batch_rejects_a_bad_command_for_all_and_names_the_controller():
 
 
 def test_batch_releases_the_gil():
-    batch = BatchController(20000)
+    """A Python thread keeps running while a batch steps: its longest pause during the step
+    stays well below the step's duration (it would equal it if the GIL were held)."""
+    batch = BatchController(40000)
     batch.set_command(step_size=0.04, step_height=0.02)
-    count = 0
+    stamps: list[float] = []
     stop = threading.Event()
 
     def spin() -> None:
-        nonlocal count
         while not stop.is_set():
-            count += 1
+            stamps.append(time.perf_counter())
 
     t = threading.Thread(target=spin)
     t.start()
     try:
-        before = count
-        batch.step(0.02)  # ~30 ms of Rust work
-        during = count - before
+        time.sleep(0.01)
+        t0 = time.perf_counter()
+        batch.step(0.02)
+        t1 = time.perf_counter()
     finally:
         stop.set()
         t.join()
-    assert during > 1000, during
+    inside = [x for x in stamps if t0 <= x <= t1]
+    gaps = np.diff([t0, *inside, t1])
+    assert t1 - t0 > 0.03, t1 - t0
+    assert gaps.max() < 0.5 * (t1 - t0), (gaps.max(), t1 - t0)
 
 
 def test_cpg_network_interface():
