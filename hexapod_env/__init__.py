@@ -7,27 +7,9 @@ is Rust, in the private module ``hexapod_env._core``; ``hexapod_env.core`` re-ex
 import gymnasium as _gym
 
 from hexapod_env._core import __version__
-from hexapod_env.core import (
-    BatchController,
-    Controller,
-    CpgNetwork,
-    RobotGeometry,
-    SimServos,
-    gait_names,
-    gait_table,
-    measure_transition,
-)
+from hexapod_env.core import *  # noqa: F403  (the public names, listed once in core.py)
+from hexapod_env.core import __all__ as _core_names
 
 _gym.register(id="HexapodCPG-v0", entry_point="hexapod_env.envs:HexapodCPGEnv")
 
-__all__ = [
-    "BatchController",
-    "Controller",
-    "CpgNetwork",
-    "RobotGeometry",
-    "SimServos",
-    "__version__",
-    "gait_names",
-    "gait_table",
-    "measure_transition",
-]
+__all__ = [*_core_names, "__version__"]
