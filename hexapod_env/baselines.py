@@ -52,11 +52,15 @@ class FixedGaitBaseline:
         self.step_height = step_height
         self.foot_radius = foot_radius
 
+    def task_command(self, obs: npt.ArrayLike) -> tuple[float, float, float]:
+        """The task command (v_x, v_y [m/s], yaw rate [rad/s]) in ``obs``."""
+        i = self.env.command_index
+        vx, vy, yaw = np.asarray(obs, dtype=np.float64)[i : i + 3]
+        return float(vx), float(vy), float(yaw)
+
     def command(self, obs: npt.ArrayLike) -> dict[str, Any]:
         """The CPG command for the task command in ``obs``."""
-        o = np.asarray(obs, dtype=np.float64)
-        start = 98 + (10 if self.env.use_imu else 0)
-        vx, vy, yaw = o[start : start + 3]
+        vx, vy, yaw = self.task_command(obs)
         v = math.hypot(vx, vy)
         u = abs(yaw) * self.foot_radius
         s = v + u
@@ -113,9 +117,7 @@ class SpeedRuleBaseline(FixedGaitBaseline):
         self.fixed = {g: FixedGaitBaseline(env, g) for g in GAITS}
 
     def command(self, obs: npt.ArrayLike) -> dict[str, Any]:
-        o = np.asarray(obs, dtype=np.float64)
-        start = 98 + (10 if self.env.use_imu else 0)
-        vx, vy, yaw = o[start : start + 3]
+        vx, vy, yaw = self.task_command(obs)
         s = math.hypot(vx, vy) + abs(yaw) * self.foot_radius
         k = sum(s >= t for t in self.thresholds)
         return self.fixed[GAITS[k]].command(obs)

@@ -93,6 +93,8 @@ Array = npt.NDArray[np.float64]
 #: Bounds of the observation box: finite (Gymnasium warns on infinite ones) and far beyond
 #: anything the robot reports (joint speeds < 15 rad/s, accelerations < 200 m/s²).
 OBS_BOUND = 1.0e3
+#: Entries of the core's observation without the IMU block (hexapod_core::observation).
+CORE_OBS_LEN = 98
 #: What a rollout carries from step to step.
 STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
 
@@ -242,7 +244,9 @@ class HexapodCPGEnv(gym.Env):
 
         n_act = 4 + (12 if action_mode == "per_leg" else 2) + 3
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(n_act,), dtype=np.float32)
-        obs_len = 98 + (10 if use_imu else 0) + 3 + (16 if privileged_obs else 0)
+        #: Index of the task command (v_x, v_y, yaw rate) in the observation.
+        self.command_index = CORE_OBS_LEN + (10 if use_imu else 0)
+        obs_len = self.command_index + 3 + (16 if privileged_obs else 0)
         self.observation_space = gym.spaces.Box(
             -OBS_BOUND, OBS_BOUND, shape=(obs_len,), dtype=np.float64
         )
