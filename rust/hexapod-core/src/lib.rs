@@ -36,6 +36,7 @@
 //! eq. (23) is taken from the phase (`sign cos θ`) so amplitude and offset changes cannot
 //! flip it, and eq. (23)'s stance profile is printed cubic or linear by option.
 
+pub mod action;
 pub mod analysis;
 pub mod angle;
 pub mod controller;
@@ -44,6 +45,7 @@ pub mod error;
 pub mod gait;
 pub mod kinematics;
 pub mod observation;
+pub mod policy;
 pub mod script;
 pub mod servo;
 pub mod trajectory;

@@ -28,9 +28,14 @@
 //!   at touchdown and lift-off and peaks at mid-stance, so legs in stance at different phases
 //!   move at different speeds and must slip (`trajectory::tests::stance_speed_spread`
 //!   measures it). Default: `Linear`, the text's stated intent.
-//! - `h` is clamped to `[0, H]` (a transient of `a` and `c` can push the ratio outside), and
-//!   below [`MIN_AMPLITUDE`] the ratio is undefined (0/0); there the commanded ratio is used,
-//!   so a leg can step in place with zero step size.
+//! - `h` is clamped to `[0, H]` (a transient of `a` and `c` can push the ratio outside).
+//! - Small amplitudes: eq. (21)'s ratio `(a + c)/(2a)` does not depend on the size of `a`
+//!   and `c`, so when a stop commands step size and height 0 and both decay together, the
+//!   feet keep lifting by the old height until `a` reaches 0 (0/0) — and then would drop at
+//!   once. Below `height_blend_amplitude_m` the ratio is blended linearly (in `a`) towards
+//!   the commanded `h/H`: a stop lowers the lift smoothly to 0 with the amplitude, and a leg
+//!   commanded to step in place (step size 0, height > 0) still lifts by the commanded
+//!   height. Above the blend amplitude eq. (21) holds unchanged.
 //! - eq. (24)'s target is unwrapped to within π of the current heading, so a command from
 //!   179° to −179° turns the foot's line by 2°, not 358°.
 
@@ -81,6 +86,9 @@ pub struct TrajectoryParams {
     pub mu_yaw: f64,
     /// Damping coefficient of eq. (24) (the printed 1.5).
     pub yaw_damping: f64,
+    /// Below this amplitude [m] the step-height ratio of eq. (21) is blended towards the
+    /// commanded ratio (module doc): the lift fades with the amplitude when stopping.
+    pub height_blend_amplitude_m: f64,
 }
 
 impl Default for TrajectoryParams {
@@ -90,6 +98,7 @@ impl Default for TrajectoryParams {
             stance_profile: StanceProfile::Linear,
             mu_yaw: 3.0,
             yaw_damping: 1.5,
+            height_blend_amplitude_m: 0.005,
         }
     }
 }
@@ -104,6 +113,12 @@ impl TrajectoryParams {
             0.5,
         )?;
         in_range(|| "trajectory.mu_yaw".into(), self.mu_yaw, 1e-3, 1e3)?;
+        in_range(
+            || "trajectory.height_blend_amplitude_m".into(),
+            self.height_blend_amplitude_m,
+            MIN_AMPLITUDE,
+            0.05,
+        )?;
         in_range(
             || "trajectory.yaw_damping".into(),
             self.yaw_damping,
@@ -188,7 +203,7 @@ pub(crate) fn step_point_trig(
         let lift = (s - sin_psi) / one_m;
         let lift_rate = (cos_t * o.theta_rate - cos_psi * o.psi_rate) / one_m
             + lift * cos_psi * o.psi_rate / one_m;
-        let (k, k_rate) = height_ratio(o);
+        let (k, k_rate) = height_ratio(o, p.height_blend_amplitude_m);
         let h = k * p.max_step_height_m;
         let h_rate = k_rate * p.max_step_height_m;
         StepPoint {
@@ -217,19 +232,29 @@ pub(crate) fn step_point_trig(
     }
 }
 
-/// `h/H = (a + c)/(2a)` clamped to `[0, 1]`, and its rate.
-fn height_ratio(o: &LegOscillator) -> (f64, f64) {
+/// `h/H = (a + c)/(2a)` clamped to `[0, 1]`, and its rate; below `blend` [m] of amplitude
+/// blended linearly towards the commanded ratio (module doc).
+fn height_ratio(o: &LegOscillator, blend: f64) -> (f64, f64) {
+    let fallback = o.height_ratio_fallback.clamp(0.0, 1.0);
     if o.a < MIN_AMPLITUDE {
-        return (o.height_ratio_fallback.clamp(0.0, 1.0), 0.0);
+        return (fallback, 0.0);
     }
     let k = (o.a + o.c) / (2.0 * o.a);
-    if k <= 0.0 {
+    let (k, k_rate) = if k <= 0.0 {
         (0.0, 0.0)
     } else if k >= 1.0 {
         (1.0, 0.0)
     } else {
         (k, (o.c_rate * o.a - o.c * o.a_rate) / (2.0 * o.a * o.a))
+    };
+    if o.a >= blend {
+        return (k, k_rate);
     }
+    let s = o.a / blend;
+    (
+        fallback + (k - fallback) * s,
+        k_rate * s + (k - fallback) * o.a_rate / blend,
+    )
 }
 
 /// The offset target `C` that gives step height `h` at amplitude `A`: `C = (2h/H − 1) A`

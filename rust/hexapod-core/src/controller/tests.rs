@@ -432,3 +432,58 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn a_stop_lowers_the_lift_smoothly_to_the_stance() {
+    // Eq. (21)'s ratio alone would keep lifting by the old height while a and c decay, then
+    // drop the feet at once; the blend below `height_blend_amplitude_m` fades the lift.
+    let mut c = Controller::paper().unwrap();
+    let walk = Command {
+        gait: Gait::wave(),
+        step_size_m: [0.05; 6],
+        step_height_m: [0.03; 6],
+        ..Command::default()
+    };
+    c.set_command(&walk).unwrap();
+    let mut o = TickOutput::default();
+    let mut walking_jump: f64 = 0.0;
+    let mut prev = o.foot_positions_m;
+    for k in 0..600 {
+        c.tick(0.005, &mut o).unwrap();
+        for leg in 0..6 {
+            if k >= 400 {
+                walking_jump = walking_jump.max((o.foot_positions_m[leg].z - prev[leg].z).abs());
+            }
+        }
+        prev = o.foot_positions_m;
+    }
+    c.set_command(&Command {
+        step_size_m: [0.0; 6],
+        step_height_m: [0.0; 6],
+        ..walk
+    })
+    .unwrap();
+    let mut last = o.foot_positions_m;
+    let mut biggest_jump: f64 = 0.0;
+    let mut lift_late: f64 = 0.0;
+    for k in 0..1200 {
+        c.tick(0.005, &mut o).unwrap();
+        for leg in 0..6 {
+            biggest_jump = biggest_jump.max((o.foot_positions_m[leg].z - last[leg].z).abs());
+            if k >= 800 {
+                let z0 = c.geometry().neutral_foot(leg).z;
+                lift_late = lift_late.max(o.foot_positions_m[leg].z - z0);
+            }
+        }
+        last = o.foot_positions_m;
+    }
+    // The feet never move faster vertically than while walking (a drop would be ~30 mm).
+    assert!(
+        biggest_jump <= walking_jump * 1.01,
+        "jump {biggest_jump} vs walking {walking_jump}"
+    );
+    assert!(
+        lift_late < 1e-3,
+        "still lifting {lift_late} m 4 s after the stop"
+    );
+}
