@@ -12,6 +12,7 @@ __all__ = [
     "BatchController",
     "Controller",
     "CpgNetwork",
+    "Policy",
     "RobotGeometry",
     "SimServos",
     "__version__",
@@ -206,6 +207,18 @@ class SimServos:
         torques: _FloatArray,
         stall_torque: float = 1.5,
     ) -> _Readings: ...
+
+@final
+class Policy:
+    def __new__(cls, path: str | PathLike[str]) -> Policy: ...
+    @property
+    def obs_dim(self) -> int: ...
+    @property
+    def action_dim(self) -> int: ...
+    @property
+    def metadata(self) -> dict[str, str]: ...
+    def act(self, obs: Sequence[float] | _FloatArray) -> _FloatArray: ...
+    def act_batch(self, obs: _FloatArray) -> _FloatArray: ...
 
 @final
 class BatchController:

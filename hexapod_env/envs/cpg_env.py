@@ -44,7 +44,9 @@ Rewards (each in ``info``; the reward is their sum)
 | ``reward_fall`` | −w on the step that ends in a fall | ``w_fall`` (10.0) |
 
 ``info`` also carries ``cost_of_transport`` (energy / (m g distance) over the episode so far),
-``gait``, ``command`` and ``sim_diverged``.
+``gait``, ``command`` (v_x, v_y, yaw rate), ``velocity`` (the measured v_x, v_y in the body's
+heading frame and yaw rate, comparable with ``command``), ``energy`` (the step's mechanical
+energy [J]), ``distance`` (from the start [m]) and ``sim_diverged``.
 
 Arguments (besides the weights, ranges and timings above)
 ---------------------------------------------------------
@@ -423,13 +425,17 @@ class HexapodCPGEnv(gym.Env):
             or abs(roll) > self.fall_tilt
             or abs(pitch) > self.fall_tilt
         )
-        terms = self._reward_terms(energy, roll, pitch, fell, diverged)
+        v, yaw_rate = self._body_velocity() if not diverged else (np.zeros(2), 0.0)
+        terms = self._reward_terms(v, yaw_rate, energy, roll, pitch, fell, diverged)
         reward = float(sum(terms.values()))
         distance = float(np.linalg.norm(d.qpos[:2] - self._start_xy)) if not diverged else 0.0
         info: dict[str, Any] = dict(terms)
         info.update(
             gait=self._gait,
             command=self._command.copy(),
+            velocity=np.array([v[0], v[1], yaw_rate]),
+            energy=energy,
+            distance=distance,
             cost_of_transport=self._energy / (self.mass * 9.81 * distance) if distance > 0 else 0.0,
             sim_diverged=diverged,
         )
@@ -519,7 +525,14 @@ class HexapodCPGEnv(gym.Env):
         return np.array([c * vx + s * vy, -s * vx + c * vy]), float(d.qvel[5])
 
     def _reward_terms(
-        self, energy: float, roll: float, pitch: float, fell: bool, diverged: bool
+        self,
+        v: Array,
+        yaw_rate: float,
+        energy: float,
+        roll: float,
+        pitch: float,
+        fell: bool,
+        diverged: bool,
     ) -> dict[str, float]:
         w = self.weights
         if diverged:
@@ -530,7 +543,6 @@ class HexapodCPGEnv(gym.Env):
                 "reward_stability": 0.0,
                 "reward_fall": -w["fall"],
             }
-        v, yaw_rate = self._body_velocity()
         dv = v - self._command[:2]
         dh = float(self.data.qpos[2]) - self._h0
         return {

@@ -11,6 +11,7 @@ mod convert;
 mod cpg;
 mod error;
 mod kinematics;
+mod policy;
 mod servo;
 
 use hexapod_core::gait::{Gait, GaitKind};
@@ -41,5 +42,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<controller::PyController>()?;
     m.add_class::<controller::PyBatchController>()?;
     m.add_class::<servo::PySimServos>()?;
+    m.add_class::<policy::PyPolicy>()?;
     Ok(())
 }
