@@ -1,0 +1,85 @@
+"""Hyperparameters from ``train/hyperparams/{algo}.yml`` and the resolved run config."""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+HYPERPARAMS = Path(__file__).resolve().parent / "hyperparams"
+ALGOS = ("ppo", "sac")
+#: Keys of a preset that are not keyword arguments of the algorithm.
+RUN_KEYS = (
+    "total_timesteps",
+    "n_envs",
+    "env_kwargs",
+    "normalize",
+    "warm_start",
+    "eval_freq",
+    "eval_episodes",
+    "checkpoint_freq",
+)
+
+
+class ConfigError(ValueError):
+    """A hyperparameter file, preset or run config that cannot be used."""
+
+
+def load_hyperparams(algo: str, env_id: str, preset: str) -> dict[str, Any]:
+    """The preset of ``env_id`` in ``{algo}.yml``, as a fresh dict."""
+    if algo not in ALGOS:
+        raise ConfigError(f"algo = {algo!r}: expected one of {', '.join(ALGOS)}")
+    path = HYPERPARAMS / f"{algo}.yml"
+    table = yaml.safe_load(path.read_text())
+    if env_id not in table:
+        raise ConfigError(f"{path.name} has no entry for env id {env_id!r}: has {list(table)}")
+    presets = table[env_id]
+    if preset not in presets:
+        raise ConfigError(
+            f"{path.name}: env {env_id!r} has no preset {preset!r}: has {list(presets)}"
+        )
+    return copy.deepcopy(presets[preset])
+
+
+def resolve(
+    algo: str, env_id: str, preset: str, seed: int, overrides: dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """The run config written to ``config.yml``: the preset with overrides applied."""
+    hp = load_hyperparams(algo, env_id, preset)
+    for key, value in (overrides or {}).items():
+        *parents, leaf = key.split(".")
+        node = hp
+        for k in parents:  # "warm_start.steps" sets hp["warm_start"]["steps"]
+            if not isinstance(node.get(k), dict):
+                raise ConfigError(f"override {key!r}: {k!r} is not a table of the preset")
+            node = node[k]
+        node[leaf] = value
+    missing = [k for k in ("total_timesteps", "n_envs", "policy") if k not in hp]
+    if missing:
+        raise ConfigError(f"preset {preset!r} of {algo}.yml lacks {', '.join(missing)}")
+    return {
+        "algo": algo,
+        "env_id": env_id,
+        "preset": preset,
+        "seed": seed,
+        "hyperparams": hp,
+    }
+
+
+def algo_kwargs(hp: dict[str, Any]) -> dict[str, Any]:
+    """The algorithm's keyword arguments of a preset (everything but the run keys)."""
+    kwargs = {k: v for k, v in hp.items() if k not in RUN_KEYS}
+    pk = dict(kwargs.get("policy_kwargs") or {})
+    if "activation_fn" in pk:
+        import torch
+
+        names = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}
+        if pk["activation_fn"] not in names:
+            raise ConfigError(
+                f"policy_kwargs.activation_fn = {pk['activation_fn']!r}: expected tanh or relu"
+            )
+        pk["activation_fn"] = names[pk["activation_fn"]]
+    kwargs["policy_kwargs"] = pk
+    return kwargs

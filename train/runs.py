@@ -1,0 +1,134 @@
+"""A run folder: its config, model and normalisation statistics, loaded with clear errors.
+
+Layout of ``runs/NAME/``::
+
+    config.yml            the resolved config (algo, env id, preset, seed, hyperparameters)
+    model.zip             the final model          vecnormalize.pkl       its statistics
+    best_model.zip        the best evaluated model best_vecnormalize.pkl  its statistics
+    checkpoints/          model_N_steps.zip and model_vecnormalize_N_steps.pkl (resume)
+    eval/evaluations.npz  EvalCallback's log;  evaluation.json: the run's own evaluation
+    tb/                   tensorboard logs
+"""
+
+from __future__ import annotations
+
+import pickle
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import yaml
+
+
+class RunError(RuntimeError):
+    """A run folder that cannot be loaded; the message says which file and why."""
+
+
+@dataclass
+class Run:
+    """A loaded run: config, model and normalisation statistics."""
+
+    path: Path
+    config: dict[str, Any]
+    model: Any
+    vecnormalize: Any
+
+    @property
+    def env_id(self) -> str:
+        return str(self.config["env_id"])
+
+    @property
+    def env_kwargs(self) -> dict[str, Any]:
+        return dict(self.config["hyperparams"].get("env_kwargs") or {})
+
+
+def read_config(path: Path) -> dict[str, Any]:
+    cfg_path = path / "config.yml"
+    if not cfg_path.is_file():
+        raise RunError(f"{cfg_path}: missing; is {path} a run folder written by train.train?")
+    try:
+        cfg = yaml.safe_load(cfg_path.read_text())
+    except yaml.YAMLError as e:
+        raise RunError(f"{cfg_path}: not valid YAML ({e})") from None
+    for key in ("algo", "env_id", "hyperparams"):
+        if not isinstance(cfg, dict) or key not in cfg:
+            raise RunError(f"{cfg_path}: has no {key!r}")
+    return cfg
+
+
+def files(path: Path, which: str) -> tuple[Path, Path]:
+    """The model and statistics files of ``which`` ("best" or "final")."""
+    if which == "best":
+        return path / "best_model.zip", path / "best_vecnormalize.pkl"
+    if which == "final":
+        return path / "model.zip", path / "vecnormalize.pkl"
+    raise RunError(f"which = {which!r}: expected 'best' or 'final'")
+
+
+def load_vecnormalize(stats: Path) -> Any:
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    if not stats.is_file():
+        raise RunError(f"{stats}: normalisation statistics missing (written with the model)")
+    try:
+        with stats.open("rb") as f:
+            vn = pickle.load(f)
+    except Exception as e:  # noqa: BLE001 - any unpickling failure means a bad file
+        raise RunError(f"{stats}: not readable ({type(e).__name__}: {e})") from None
+    if not isinstance(vn, VecNormalize):
+        raise RunError(f"{stats}: holds a {type(vn).__name__}, not VecNormalize statistics")
+    return vn
+
+
+def load_run(path: str | Path, which: str = "best", env_id: str | None = None) -> Run:
+    """Loads a run; ``env_id``, when given, must be the env the run was trained on."""
+    path = Path(path)
+    cfg = read_config(path)
+    if env_id is not None and cfg["env_id"] != env_id:
+        raise RunError(f"{path} was trained on {cfg['env_id']!r}, not {env_id!r}")
+    model_file, stats = files(path, which)
+    if which == "best" and not model_file.is_file():
+        model_file, stats = files(path, "final")
+    if not model_file.is_file():
+        raise RunError(f"{model_file}: missing (training did not finish?)")
+    vn = load_vecnormalize(stats)
+    from stable_baselines3 import PPO, SAC
+
+    algo = {"ppo": PPO, "sac": SAC}.get(cfg["algo"])
+    if algo is None:
+        raise RunError(f"{path / 'config.yml'}: algo = {cfg['algo']!r}: expected ppo or sac")
+    if not zipfile.is_zipfile(model_file):
+        raise RunError(f"{model_file}: not a stable-baselines3 model (not a zip archive)")
+    try:
+        model = algo.load(model_file, device="cpu")
+    except Exception as e:  # noqa: BLE001 - torch and zip errors alike mean a corrupt file
+        raise RunError(f"{model_file}: cannot be loaded ({type(e).__name__}: {e})") from None
+    if model.observation_space.shape != vn.observation_space.shape:
+        raise RunError(
+            f"{model_file} takes observations of shape {model.observation_space.shape} but "
+            f"{stats} normalises {vn.observation_space.shape}"
+        )
+    return Run(path, cfg, model, vn)
+
+
+class TrainedPolicy:
+    """A run's policy with the interface of the baselines: ``predict(raw_obs)``."""
+
+    def __init__(self, run: Run) -> None:
+        self.run = run
+        self.model = run.model
+        self.vn = run.vecnormalize
+
+    def predict(
+        self,
+        obs: npt.ArrayLike,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[npt.NDArray[np.float32], None]:
+        o = self.vn.normalize_obs(np.asarray(obs, dtype=np.float64))
+        action, _ = self.model.predict(o, deterministic=deterministic)
+        return np.clip(action, -1.0, 1.0).astype(np.float32), None

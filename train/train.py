@@ -1,0 +1,275 @@
+"""Train a gait-selection policy: ``python -m train.train --algo ppo --preset quick``.
+
+Writes a run folder (layout in ``train/runs.py``): the resolved config, the final and the
+best model with their VecNormalize statistics, checkpoints (``--resume`` continues from the
+latest), tensorboard logs and ``evaluation.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import yaml
+
+from train.config import ConfigError, algo_kwargs, resolve
+from train.runs import RunError, load_vecnormalize, read_config
+
+ENV_ID = "HexapodCPG-v0"
+
+
+#: Seeds of the evaluation episodes during training (apart from train.evaluate's).
+EVAL_SEED0 = 20_000
+
+
+def _make_env(env_id: str, kwargs: dict[str, Any], eval_seeds: int = 0) -> Any:
+    def thunk() -> Any:
+        from stable_baselines3.common.monitor import Monitor
+
+        import hexapod_env  # noqa: F401  (registers the env in the worker)
+
+        env = gym.make(env_id, **kwargs)
+        if eval_seeds:
+            env = SeedCycle(env, list(range(EVAL_SEED0, EVAL_SEED0 + eval_seeds)))
+        return Monitor(env)
+
+    return thunk
+
+
+class SeedCycle(gym.Wrapper):  # type: ignore[type-arg]
+    """Unseeded resets cycle through fixed seeds; ``restart()`` starts the cycle again, so
+    every evaluation meets the same episodes and "best" compares like with like."""
+
+    def __init__(self, env: gym.Env, seeds: list[int]) -> None:  # type: ignore[type-arg]
+        super().__init__(env)
+        self.seeds, self.i = seeds, 0
+
+    def restart(self) -> None:
+        self.i = 0
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
+        if seed is None:
+            seed = self.seeds[self.i % len(self.seeds)]
+            self.i += 1
+        return self.env.reset(seed=seed, options=options)
+
+
+def _vec(env_id: str, kwargs: dict[str, Any], n: int, seed: int, eval_seeds: int = 0) -> Any:
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    fns = [_make_env(env_id, kwargs, eval_seeds) for _ in range(n)]
+    venv = SubprocVecEnv(fns, start_method="forkserver") if n > 1 else DummyVecEnv(fns)
+    venv.seed(seed)
+    return venv
+
+
+def _latest_checkpoint(run: Path) -> tuple[Path, Path, int]:
+    found = []
+    for f in (run / "checkpoints").glob("model_*_steps.zip"):
+        m = re.fullmatch(r"model_(\d+)_steps\.zip", f.name)
+        if m:
+            found.append((int(m.group(1)), f))
+    if not found:
+        raise RunError(f"{run / 'checkpoints'}: no checkpoint to resume from")
+    steps, f = max(found)
+    return f, run / "checkpoints" / f"model_vecnormalize_{steps}_steps.pkl", steps
+
+
+def train(
+    algo: str,
+    preset: str,
+    seed: int,
+    out: Path,
+    resume: bool = False,
+    overrides: dict[str, Any] | None = None,
+    progress: bool = True,
+) -> Path:
+    import torch
+    from stable_baselines3 import PPO, SAC
+    from stable_baselines3.common.callbacks import (
+        BaseCallback,
+        CallbackList,
+        CheckpointCallback,
+        EvalCallback,
+    )
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from train.warm_start import warm_start
+
+    torch.set_num_threads(1)
+    if resume:
+        cfg = read_config(out)
+    else:
+        cfg = resolve(algo, ENV_ID, preset, seed, overrides)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "config.yml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+    hp = cfg["hyperparams"]
+    env_kwargs = dict(hp.get("env_kwargs") or {})
+    n_envs = int(hp["n_envs"])
+    seed = int(cfg["seed"])
+    cls = {"ppo": PPO, "sac": SAC}[cfg["algo"]]
+    venv = _vec(cfg["env_id"], env_kwargs, n_envs, seed)
+    norm = dict(hp.get("normalize") or {})
+    eval_episodes = int(hp.get("eval_episodes", 5))
+    eval_env = VecNormalize(
+        _vec(cfg["env_id"], env_kwargs, 1, seed + 1000, eval_seeds=eval_episodes),
+        training=False,
+        norm_reward=False,
+        norm_obs=norm.get("norm_obs", True),
+        clip_obs=norm.get("clip_obs", 10.0),
+    )
+    t0 = time.monotonic()
+    warm: dict[str, float] = {}
+    if resume:
+        model_file, stats, done_steps = _latest_checkpoint(out)
+        vn = load_vecnormalize(stats)
+        vn.set_venv(venv)
+        venv = vn
+        model = cls.load(model_file, env=venv, device="cpu", tensorboard_log=str(out / "tb"))
+    else:
+        venv = VecNormalize(venv, **norm)
+        model = cls(
+            env=venv,
+            seed=seed,
+            device="cpu",
+            tensorboard_log=str(out / "tb"),
+            verbose=0,
+            **algo_kwargs(hp),
+        )
+        done_steps = 0
+        ws = hp.get("warm_start")
+        if ws:
+            warm = warm_start(model, venv, env_kwargs, seed=seed, **ws)
+            print(f"warm start from {ws['baseline']}: {warm}", flush=True)
+
+    class SaveStatsOnBest(BaseCallback):
+        def _on_step(self) -> bool:
+            venv.save(str(out / "best_vecnormalize.pkl"))
+            return True
+
+    class SeededEval(EvalCallback):
+        """EvalCallback on the same seeded episodes every time; the starting policy (the
+        warm start) is evaluated first, so the best model is never worse than it."""
+
+        def _on_training_start(self) -> None:
+            super()._on_training_start()
+            if not resume:
+                self._evaluate_now()
+
+        def _evaluate_now(self) -> None:
+            freq, self.eval_freq, calls = self.eval_freq, 1, self.n_calls
+            self.n_calls = 0
+            self._on_step()
+            self.eval_freq, self.n_calls = freq, calls
+
+        def _on_step(self) -> bool:
+            if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
+                self.eval_env.env_method("restart")
+            return super()._on_step()
+
+    callbacks = CallbackList(
+        [
+            SeededEval(
+                eval_env,
+                callback_on_new_best=SaveStatsOnBest(),
+                best_model_save_path=str(out),
+                log_path=str(out / "eval"),
+                eval_freq=max(int(hp.get("eval_freq", 20000)) // n_envs, 1),
+                n_eval_episodes=eval_episodes,
+                deterministic=True,
+                verbose=0,
+            ),
+            CheckpointCallback(
+                save_freq=max(int(hp.get("checkpoint_freq", 50000)) // n_envs, 1),
+                save_path=str(out / "checkpoints"),
+                name_prefix="model",
+                save_vecnormalize=True,
+            ),
+        ]
+    )
+    remaining = int(hp["total_timesteps"]) - done_steps
+    if remaining > 0:
+        model.learn(
+            remaining,
+            callback=callbacks,
+            progress_bar=progress,
+            reset_num_timesteps=not resume,
+            tb_log_name=cfg["algo"],
+        )
+    model.save(str(out / "model.zip"))
+    venv.save(str(out / "vecnormalize.pkl"))
+    if not (out / "best_model.zip").exists():
+        model.save(str(out / "best_model.zip"))
+        venv.save(str(out / "best_vecnormalize.pkl"))
+    evaluation = _own_evaluation(out)
+    evaluation.update(
+        warm_start=warm,
+        timesteps=int(model.num_timesteps),
+        wall_time_s=round(time.monotonic() - t0, 1),
+        cpus=os.cpu_count(),
+    )
+    (out / "evaluation.json").write_text(json.dumps(evaluation, indent=2))
+    venv.close()
+    eval_env.close()
+    return out
+
+
+def _own_evaluation(out: Path) -> dict[str, Any]:
+    import numpy as np
+
+    log = out / "eval" / "evaluations.npz"
+    if not log.exists():
+        return {"evaluations": []}
+    d = np.load(log)
+    rows = [
+        {"timesteps": int(t), "mean_return": float(r.mean()), "std_return": float(r.std())}
+        for t, r in zip(d["timesteps"], d["results"], strict=True)
+    ]
+    best = max(rows, key=lambda r: r["mean_return"]) if rows else None
+    return {"evaluations": rows, "best": best}
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m train.train", description=__doc__)
+    p.add_argument("--algo", default="ppo", choices=["ppo", "sac"])
+    p.add_argument("--preset", default="quick", help="a preset of train/hyperparams/ALGO.yml")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", type=Path, help="run folder (default runs/ALGO_PRESET_sSEED)")
+    p.add_argument("--resume", action="store_true", help="continue --out from its checkpoint")
+    p.add_argument("--timesteps", type=int, help="override total_timesteps")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=YAML",
+        help="override a hyperparameter, e.g. --set n_envs=1",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    a = p.parse_args(argv)
+    out = a.out or Path("runs") / f"{a.algo}_{a.preset}_s{a.seed}"
+    overrides: dict[str, Any] = {}
+    for item in a.set:
+        key, sep, value = item.partition("=")
+        if not sep:
+            p.error(f"--set {item!r}: expected KEY=VALUE")
+        overrides[key] = yaml.safe_load(value)
+    if a.timesteps is not None:
+        overrides["total_timesteps"] = a.timesteps
+    try:
+        run = train(a.algo, a.preset, a.seed, out, a.resume, overrides, not a.no_progress)
+    except (ConfigError, RunError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    print(f"run written to {run}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

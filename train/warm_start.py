@@ -1,0 +1,106 @@
+"""Behaviour cloning of a fixed CPG baseline before reinforcement learning.
+
+A fresh policy walks badly for hundreds of thousands of steps; the baselines of
+``hexapod_env.baselines`` already walk. The warm start runs the baseline in the training
+envs with Gaussian noise on the executed action (so the data also covers states the
+baseline itself would not visit), then fits the policy's mean action to the baseline's
+action on those states (mean squared error) and, for PPO, the value function to the
+discounted returns of the (normalised) rewards. RL then starts from the baseline and has
+to improve on it. The same pass warms up VecNormalize's statistics.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from hexapod_env.baselines import FixedGaitBaseline, SpeedRuleBaseline
+from hexapod_env.core import gait_names
+from hexapod_env.envs.cpg_env import HexapodCPGEnv
+
+BASELINES = (*gait_names(), "speed_rule")
+
+
+def make_baseline(name: str, env: HexapodCPGEnv) -> FixedGaitBaseline:
+    """A baseline by name: a gait (fixed-gait baseline) or ``speed_rule``."""
+    if name == "speed_rule":
+        return SpeedRuleBaseline(env)
+    if name in gait_names():
+        return FixedGaitBaseline(env, name)
+    raise ValueError(f"baseline = {name!r}: expected one of {', '.join(BASELINES)}")
+
+
+def _returns(rewards: npt.NDArray[np.float64], dones: npt.NDArray[np.bool_], gamma: float) -> Any:
+    out = np.zeros_like(rewards)
+    acc = np.zeros(rewards.shape[1])
+    for t in range(rewards.shape[0] - 1, -1, -1):
+        acc = rewards[t] + gamma * acc * (~dones[t])
+        out[t] = acc
+    return out
+
+
+def warm_start(
+    model: Any,
+    venv: Any,
+    env_kwargs: dict[str, Any],
+    baseline: str,
+    steps: int,
+    epochs: int,
+    noise: float,
+    learning_rate: float,
+    batch_size: int = 256,
+    seed: int = 0,
+) -> dict[str, float]:
+    """Clones ``baseline`` into ``model`` (PPO or SAC); returns the final losses."""
+    import torch
+
+    ref_env = HexapodCPGEnv(**env_kwargs)
+    expert = make_baseline(baseline, ref_env)
+    rng = np.random.default_rng(seed)
+    n = venv.num_envs
+    venv.reset()
+    raw, targets, rewards, dones = [], [], [], []
+    for _ in range(max(1, steps // n)):
+        obs = venv.get_original_obs()
+        target = np.stack([expert.predict(o)[0] for o in obs])
+        act = np.clip(target + noise * rng.standard_normal(target.shape), -1.0, 1.0)
+        raw.append(obs)
+        targets.append(target)
+        _, reward, done, _ = venv.step(act.astype(np.float32))
+        rewards.append(reward)
+        dones.append(done)
+    obs_n = venv.normalize_obs(np.concatenate(raw))
+    x = torch.as_tensor(obs_n, dtype=torch.float32)
+    y = torch.as_tensor(np.concatenate(targets), dtype=torch.float32)
+    is_ppo = hasattr(model.policy, "predict_values")
+    gamma = float(getattr(model, "gamma", 0.99))
+    ret = _returns(np.array(rewards, dtype=np.float64), np.array(dones), gamma)
+    g = torch.as_tensor(ret.reshape(-1), dtype=torch.float32)
+    params = list(model.policy.parameters()) if is_ppo else list(model.actor.parameters())
+    opt = torch.optim.Adam(params, lr=learning_rate)
+    gen = torch.Generator().manual_seed(seed)
+    losses = {"action_mse": float("nan"), "value_mse": float("nan")}
+    model.policy.set_training_mode(True)
+    for _ in range(epochs):
+        perm = torch.randperm(x.shape[0], generator=gen)
+        for start in range(0, x.shape[0], batch_size):
+            idx = perm[start : start + batch_size]
+            if is_ppo:
+                mean = model.policy.get_distribution(x[idx]).distribution.mean
+                value = model.policy.predict_values(x[idx]).squeeze(-1)
+                a_loss = torch.mean((mean - y[idx]) ** 2)
+                v_loss = torch.mean((value - g[idx]) ** 2)
+                loss = a_loss + 0.5 * v_loss
+                losses["value_mse"] = v_loss.item()
+            else:
+                a_loss = torch.mean((model.actor(x[idx], deterministic=True) - y[idx]) ** 2)
+                loss = a_loss
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            losses["action_mse"] = a_loss.item()
+    model.policy.set_training_mode(False)
+    venv.reset()
+    return losses
