@@ -187,6 +187,17 @@ impl Bus {
             })
     }
 
+    /// READ, returning the status with its error bits (an overloaded servo still reports
+    /// its registers) instead of failing on them.
+    pub fn read_status(&mut self, id: u8, addr: u8, len: u8) -> Result<Status> {
+        let p = protocol::read(id, addr, len)?;
+        self.transact(id, Instruction::Read, &p, 6 + usize::from(len))?
+            .ok_or(Error::BadReply {
+                id,
+                reason: "no status for READ (status return level 0)".into(),
+            })
+    }
+
     /// READ `len` bytes from `addr`.
     pub fn read(&mut self, id: u8, addr: u8, len: u8) -> Result<Vec<u8>> {
         let p = protocol::read(id, addr, len)?;

@@ -1,8 +1,21 @@
 //! `hexapod`: the robot-side command.
 //!
-//! `hexapod emulate` opens a pseudo-terminal, prints its device path on the first line of
-//! stdout, and behaves as a bus of AX-12A servos until stopped (Ctrl-C, SIGTERM, or
-//! `--duration`).
+//! - `hexapod scan`: the servos on the bus (id, model, firmware, voltage, temperature).
+//! - `hexapod pose stand|sit|relax`: move slowly to a pose from wherever the legs are.
+//! - `hexapod walk`: the fixed CPG controller (flags, stdin lines, or a command script).
+//! - `hexapod replay --policy FILE`: a policy exported by `train/` drives the core.
+//! - `hexapod emulate` opens a pseudo-terminal, prints its device path on the first line of
+//!   stdout, and behaves as a bus of AX-12A servos until stopped (Ctrl-C, SIGTERM, or
+//!   `--duration`).
+//!
+//! Exit codes: 0 stopped cleanly, 1 an error (config, port, start refused), 3 a servo fault.
+
+mod config;
+mod log;
+mod replay;
+mod robot;
+mod runtime;
+mod source;
 
 use clap::{Args, Parser, Subcommand};
 use dynamixel::emulator::{Emulator, Faults};
@@ -26,6 +39,14 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// List the servos on the bus; flag missing ids and factory-reset servos.
+    Scan(robot::ScanArgs),
+    /// Move slowly to a pose (stand, sit) or switch the torque off (relax).
+    Pose(robot::PoseArgs),
+    /// Walk with the fixed CPG controller.
+    Walk(robot::WalkArgs),
+    /// Run an exported policy on the robot.
+    Replay(robot::ReplayArgs),
     /// Emulate a bus of AX-12A servos on a pseudo-terminal.
     Emulate(EmulateArgs),
 }
@@ -160,6 +181,10 @@ fn emulate(a: EmulateArgs) -> Result<(), String> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Scan(a) => return robot::scan(a),
+        Command::Pose(a) => return robot::pose(a),
+        Command::Walk(a) => return robot::walk(a),
+        Command::Replay(a) => return robot::replay(a),
         Command::Emulate(a) => emulate(a),
     };
     match result {

@@ -1,0 +1,209 @@
+//! The robot config (TOML): port, bus, servo id/sign/offset/limits per joint, geometry,
+//! loop rate and safety settings. Every field has a default for the paper's robot, so an
+//! empty file (or no `--config`) is the paper's robot on `/dev/ttyUSB0` at 1 Mbps.
+//!
+//! ```toml
+//! port = "/dev/ttyUSB0"     # a U2D2 / USB2AX adapter, or the HC-05 Bluetooth link
+//! baud = 1000000
+//! loop_hz = 50.0            # SYNC_WRITE rate
+//! stop = "hold"             # after stopping: "hold" the stance or "torque_off"
+//! watchdog_s = 1.0          # no command (or policy action) for this long: stop and settle
+//!
+//! [geometry]                # hexapod_core::kinematics::RobotGeometry; default: the paper's
+//! [servos]                  # hexapod_core::servo::ServoMap: joints = 18 × {id, sign,
+//!                           # offset_rad, limits_rad, max_speed_rad_s}; default ids 1–18
+//! ```
+
+use hexapod_core::kinematics::RobotGeometry;
+use hexapod_core::servo::ServoMap;
+use serde::Deserialize;
+use std::path::Path;
+
+/// Baud rates the AX-12A supports (Baud Rate register 1, 3, 4, 7, 9, 16, 34, 103, 207).
+pub const AX12_BAUDS: [u32; 9] = [
+    1_000_000, 500_000, 400_000, 250_000, 200_000, 117_647, 57_142, 19_230, 9_615,
+];
+
+/// What the robot does once it has stopped and settled.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StopMode {
+    /// Keep the torque on and hold the stance.
+    Hold,
+    /// Switch the torque off (the robot sinks).
+    TorqueOff,
+}
+
+/// The robot config. Field docs give units; `validate` gives the allowed ranges.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RobotConfig {
+    /// Serial device.
+    pub port: String,
+    /// Baud rate [bit/s]; one of [`AX12_BAUDS`].
+    pub baud: u32,
+    /// Control loop rate [Hz]: one SYNC_WRITE per cycle.
+    pub loop_hz: f64,
+    /// Adapter latency added to every reply timeout [µs] (an FTDI adapter with its latency
+    /// timer at 1 ms: 1000).
+    pub latency_us: u64,
+    /// Servo return delay [µs] (register 5 × 2 µs).
+    pub return_delay_us: u64,
+    /// Retries of a missing reply.
+    pub retries: u32,
+    /// Health (voltage, temperature) is read once every this many telemetry rounds.
+    pub health_every: usize,
+    /// A servo missing this many replies in a row is a fault.
+    pub max_missed_replies: u32,
+    /// Speed of pose moves and of the move to the stance at start [rad/s].
+    pub pose_speed_rad_s: f64,
+    /// Longest wait for a pose move or for the gait to settle [s].
+    pub settle_timeout_s: f64,
+    /// Watchdog: longest time without a command or policy action while walking [s].
+    pub watchdog_s: f64,
+    /// After the stop.
+    pub stop: StopMode,
+    /// Temperature above which a servo is a fault [°C] (the AX-12A's limit is 70 by default).
+    pub max_temperature_c: f64,
+    /// Voltage range outside which a servo is a fault [V].
+    pub voltage_range_v: [f64; 2],
+    /// Body height of the stance pose [m] (the geometry's `body_height_m` if absent).
+    pub stand_height_m: Option<f64>,
+    /// Body height of the sit pose [m].
+    pub sit_height_m: f64,
+    /// Geometry.
+    pub geometry: RobotGeometry,
+    /// Servos (`None`: ids 1–18 leg-major, sign +1, offset 0, the geometry's limits).
+    pub servos: Option<ServoMap>,
+}
+
+impl Default for RobotConfig {
+    fn default() -> Self {
+        RobotConfig {
+            port: "/dev/ttyUSB0".into(),
+            baud: 1_000_000,
+            loop_hz: 50.0,
+            latency_us: 2_000,
+            return_delay_us: 500,
+            retries: 1,
+            health_every: 10,
+            max_missed_replies: 5,
+            pose_speed_rad_s: 0.8,
+            settle_timeout_s: 4.0,
+            watchdog_s: 1.0,
+            stop: StopMode::Hold,
+            max_temperature_c: 65.0,
+            voltage_range_v: [9.0, 13.5],
+            stand_height_m: None,
+            sit_height_m: 0.03,
+            geometry: RobotGeometry::paper(),
+            servos: None,
+        }
+    }
+}
+
+fn range(field: &str, value: f64, lo: f64, hi: f64) -> Result<(), String> {
+    if value >= lo && value <= hi {
+        Ok(())
+    } else {
+        Err(format!(
+            "config: {field} = {value} is out of range: allowed {lo} ..= {hi}"
+        ))
+    }
+}
+
+impl RobotConfig {
+    /// Reads and validates a config file; `None` gives the default.
+    pub fn load(path: Option<&Path>) -> Result<Self, String> {
+        let cfg: RobotConfig = match path {
+            None => RobotConfig::default(),
+            Some(p) => {
+                let text = std::fs::read_to_string(p)
+                    .map_err(|e| format!("config: cannot read {}: {e}", p.display()))?;
+                toml::from_str(&text).map_err(|e| format!("config {}: {e}", p.display()))?
+            }
+        };
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Checks every field; the message names the field, its value and the allowed range.
+    pub fn validate(&self) -> Result<(), String> {
+        if !AX12_BAUDS.contains(&self.baud) {
+            return Err(format!(
+                "config: baud = {} is not an AX-12A baud rate: allowed {AX12_BAUDS:?}",
+                self.baud
+            ));
+        }
+        range("loop_hz", self.loop_hz, 1.0, 200.0)?;
+        range("latency_us", self.latency_us as f64, 0.0, 100_000.0)?;
+        range("return_delay_us", self.return_delay_us as f64, 0.0, 508.0)?;
+        range("retries", f64::from(self.retries), 0.0, 10.0)?;
+        range("health_every", self.health_every as f64, 1.0, 1000.0)?;
+        range(
+            "max_missed_replies",
+            f64::from(self.max_missed_replies),
+            1.0,
+            1000.0,
+        )?;
+        range("pose_speed_rad_s", self.pose_speed_rad_s, 0.05, 3.0)?;
+        range("settle_timeout_s", self.settle_timeout_s, 0.1, 60.0)?;
+        range("watchdog_s", self.watchdog_s, 0.05, 60.0)?;
+        range("max_temperature_c", self.max_temperature_c, 20.0, 85.0)?;
+        range("voltage_range_v[0]", self.voltage_range_v[0], 5.0, 16.0)?;
+        range(
+            "voltage_range_v[1]",
+            self.voltage_range_v[1],
+            self.voltage_range_v[0],
+            16.0,
+        )?;
+        let h = self.stand_height();
+        range("stand_height_m", h, 0.02, 0.2)?;
+        range("sit_height_m", self.sit_height_m, 0.0, h)?;
+        self.geometry
+            .validate()
+            .map_err(|e| format!("config: {e}"))?;
+        self.servo_map()
+            .validate()
+            .map_err(|e| format!("config: {e}"))?;
+        Ok(())
+    }
+
+    /// The servo map.
+    pub fn servo_map(&self) -> ServoMap {
+        self.servos
+            .clone()
+            .unwrap_or_else(|| ServoMap::for_geometry(&self.geometry))
+    }
+
+    /// Body height of the stance [m].
+    pub fn stand_height(&self) -> f64 {
+        self.stand_height_m.unwrap_or(self.geometry.body_height_m)
+    }
+
+    /// Control period [s].
+    pub fn period_s(&self) -> f64 {
+        1.0 / self.loop_hz
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_is_valid_and_errors_name_the_field() {
+        RobotConfig::default().validate().unwrap();
+        let bad: RobotConfig = toml::from_str("loop_hz = 500.0").unwrap();
+        let e = bad.validate().unwrap_err();
+        assert_eq!(
+            e,
+            "config: loop_hz = 500 is out of range: allowed 1 ..= 200"
+        );
+        let bad: RobotConfig = toml::from_str("baud = 115200").unwrap();
+        assert!(bad.validate().unwrap_err().contains("baud = 115200"));
+        assert!(toml::from_str::<RobotConfig>("lop_hz = 5.0").is_err());
+        let e = toml::from_str::<RobotConfig>("stop = \"drop\"").unwrap_err();
+        assert!(e.to_string().contains("hold"), "{e}");
+    }
+}

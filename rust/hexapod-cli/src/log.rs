@@ -1,0 +1,95 @@
+//! The telemetry log: one JSON object per line.
+//!
+//! | `type` | fields |
+//! |---|---|
+//! | `start` | `t`, `loop_hz`, `baud`, `ids` (18, joint order `3·leg + joint`) |
+//! | `cycle` | `t` [s], `i` (cycle), `phase` (`pose`, `walk`, `settle`), `command` {`gait`, `step_size` (6) [m], `step_height` (6) [m], `direction` [rad], `turn`, `frequency` [Hz]}, `goals` (18 × [position ticks, moving speed units], joint order), `clamped` (joints clamped this cycle), `reads` (list of {`id`, `position`, `speed`, `load`, `error`} or {`id`, `voltage`, `temperature`, `error`} or {`id`, `missed`: true}) |
+//! | `event` | `t`, `what` (`start`, `stop`, `watchdog`, `fault`, `recovered`, `clamp`, `torque`, `rejected`), `detail` |
+//! | `summary` | `cycles`, `rate_hz`, `jitter_mean_us`, `jitter_max_us`, `overruns`, `work_max_us`, `missed_replies` |
+//!
+//! `hexapod_env.replay` feeds the `goals` of the `cycle` lines to the simulated servos, so the
+//! simulation and the robot can be compared on the same command stream.
+
+use crate::config::RobotConfig;
+use crate::runtime::{CycleStats, Phase, ReadResult};
+use hexapod_core::controller::Command;
+use serde_json::{json, Value};
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::Path;
+
+/// A telemetry log file.
+pub struct TelemetryLog {
+    out: BufWriter<File>,
+}
+
+impl TelemetryLog {
+    /// Creates (truncates) the file.
+    pub fn create(path: &Path) -> std::io::Result<Self> {
+        Ok(TelemetryLog {
+            out: BufWriter::new(File::create(path)?),
+        })
+    }
+
+    fn line(&mut self, v: &Value) {
+        // A full disk must not stop the robot mid-step: the log is best effort.
+        let _ = writeln!(self.out, "{v}");
+    }
+
+    /// The `start` line.
+    pub fn start(&mut self, cfg: &RobotConfig, ids: &[u8]) {
+        self.line(&json!({"type": "start", "t": 0.0, "loop_hz": cfg.loop_hz, "baud": cfg.baud, "ids": ids}));
+    }
+
+    /// A `cycle` line.
+    #[allow(clippy::too_many_arguments)]
+    pub fn cycle(
+        &mut self,
+        t: f64,
+        i: u64,
+        phase: Phase,
+        cmd: &Command,
+        goals: &[(u8, u16, u16)],
+        clamped: &[usize],
+        reads: &[ReadResult],
+    ) {
+        let reads: Vec<Value> = reads
+            .iter()
+            .map(|r| match *r {
+                ReadResult::Motion { id, position, speed, load, error } => {
+                    json!({"id": id, "position": position, "speed": speed, "load": load, "error": error})
+                }
+                ReadResult::Health { id, voltage_v, temperature_c, error } => {
+                    json!({"id": id, "voltage": voltage_v, "temperature": temperature_c, "error": error})
+                }
+                ReadResult::Missed { id } => json!({"id": id, "missed": true}),
+            })
+            .collect();
+        let goals: Vec<[u16; 2]> = goals.iter().map(|g| [g.1, g.2]).collect();
+        self.line(&json!({
+            "type": "cycle", "t": t, "i": i, "phase": phase.name(),
+            "command": {
+                "gait": cmd.gait.kind().name(), "step_size": cmd.step_size_m,
+                "step_height": cmd.step_height_m, "direction": cmd.direction_rad,
+                "turn": cmd.turn, "frequency": cmd.frequency_hz,
+            },
+            "goals": goals, "clamped": clamped, "reads": reads,
+        }));
+    }
+
+    /// An `event` line (flushed: events matter after a crash).
+    pub fn event(&mut self, t: f64, what: &str, detail: &str) {
+        self.line(&json!({"type": "event", "t": t, "what": what, "detail": detail}));
+        let _ = self.out.flush();
+    }
+
+    /// The `summary` line.
+    pub fn summary(&mut self, s: &CycleStats, missed: u64) {
+        self.line(&json!({
+            "type": "summary", "cycles": s.cycles, "rate_hz": s.rate_hz(),
+            "jitter_mean_us": s.jitter_mean_us(), "jitter_max_us": s.jitter_max_us,
+            "overruns": s.overruns, "work_max_us": s.work_max_us, "missed_replies": missed,
+        }));
+        let _ = self.out.flush();
+    }
+}

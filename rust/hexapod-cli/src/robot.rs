@@ -1,0 +1,339 @@
+//! The robot subcommands: `scan`, `pose`, `walk`, `replay`.
+
+use crate::config::RobotConfig;
+use crate::log::TelemetryLog;
+use crate::replay::PolicySource;
+use crate::runtime::{pose_angles, CommandSource, Outcome, RunError, Runtime};
+use crate::source::{stdin_lines, FlagSource, ScriptSource};
+use clap::{Args, ValueEnum};
+use dynamixel::ax12;
+use hexapod_core::controller::Command;
+use hexapod_core::gait::Gait;
+use hexapod_core::policy::Policy;
+use hexapod_core::{JOINT_NAMES, LEG_NAMES};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+/// Attempts per register read of `scan`.
+const SCAN_ATTEMPTS: usize = 3;
+
+/// Options of every robot subcommand.
+#[derive(Args, Clone)]
+pub struct Common {
+    /// Serial device (a U2D2 or USB2AX adapter, an HC-05 link, or `hexapod emulate`'s pty);
+    /// overrides the config's `port`.
+    #[arg(long)]
+    pub port: Option<String>,
+    /// Robot config (TOML); default: the paper's robot.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Write the telemetry log (JSON lines) to this file.
+    #[arg(long)]
+    pub log: Option<PathBuf>,
+}
+
+/// `hexapod scan`.
+#[derive(Args)]
+pub struct ScanArgs {
+    #[command(flatten)]
+    common: Common,
+    /// Highest id to ping.
+    #[arg(long, default_value_t = 253)]
+    max_id: u8,
+}
+
+/// The poses.
+#[derive(Clone, Copy, ValueEnum)]
+pub enum PoseName {
+    /// The stance of the gait (the geometry's body height).
+    Stand,
+    /// Body lowered to `sit_height_m`.
+    Sit,
+    /// Torque off.
+    Relax,
+}
+
+/// `hexapod pose`.
+#[derive(Args)]
+pub struct PoseArgs {
+    /// Which pose.
+    pose: PoseName,
+    #[command(flatten)]
+    common: Common,
+}
+
+/// The command flags of `walk`.
+#[derive(Args, Clone)]
+pub struct CommandArgs {
+    /// Gait: wave, tetrapod, rice, tripod.
+    #[arg(long, default_value = "tripod")]
+    gait: String,
+    /// Step size [m] (all legs).
+    #[arg(long, default_value_t = 0.04)]
+    step: f64,
+    /// Step height [m].
+    #[arg(long, default_value_t = 0.03)]
+    height: f64,
+    /// Direction of travel [rad] (0 forward, π/2 left).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    dir: f64,
+    /// Turn, −1 (right on the spot) … 1 (left on the spot).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    turn: f64,
+    /// Stepping frequency [Hz].
+    #[arg(long, default_value_t = 1.0)]
+    freq: f64,
+}
+
+/// `hexapod walk`.
+#[derive(Args)]
+pub struct WalkArgs {
+    #[command(flatten)]
+    common: Common,
+    #[command(flatten)]
+    command: CommandArgs,
+    /// Also read commands from stdin (the line format of `hexapod walk --help-lines`); the
+    /// watchdog then applies and EOF stops.
+    #[arg(long)]
+    stdin: bool,
+    /// Run a command script (CSV, `hexapod_core::script`) instead of the flags.
+    #[arg(long, conflicts_with = "stdin")]
+    script: Option<PathBuf>,
+    /// Stop after this many seconds (a script's default: its last time + 2 s).
+    #[arg(long)]
+    duration: Option<f64>,
+}
+
+/// `hexapod replay`.
+#[derive(Args)]
+pub struct ReplayArgs {
+    #[command(flatten)]
+    common: Common,
+    /// Policy file written by `python -m train.export`.
+    #[arg(long)]
+    policy: PathBuf,
+    /// Task command: forward speed [m/s] in the body frame.
+    #[arg(long, default_value_t = 0.05, allow_hyphen_values = true)]
+    vx: f64,
+    /// Task command: left speed [m/s].
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    vy: f64,
+    /// Task command: yaw rate [rad/s].
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    yaw: f64,
+    /// Also read `vx= vy= yaw=` (and `stop`) from stdin; EOF stops.
+    #[arg(long)]
+    stdin: bool,
+    /// Stop after this many seconds.
+    #[arg(long)]
+    duration: Option<f64>,
+}
+
+fn stop_flag() -> Result<Arc<AtomicBool>, RunError> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = stop.clone();
+    // Ctrl-C and SIGTERM (the `termination` feature) both ask for a clean stop.
+    ctrlc::set_handler(move || s.store(true, Ordering::Relaxed))
+        .map_err(|e| RunError::Config(format!("signal handler: {e}")))?;
+    Ok(stop)
+}
+
+fn open(common: &Common) -> Result<Runtime, RunError> {
+    let cfg = RobotConfig::load(common.config.as_deref()).map_err(RunError::Config)?;
+    let log = match &common.log {
+        Some(p) => Some(TelemetryLog::create(p).map_err(RunError::Log)?),
+        None => None,
+    };
+    Runtime::open(cfg, common.port.as_deref(), log)
+}
+
+fn exit(outcome: Result<Outcome, RunError>) -> ExitCode {
+    match outcome {
+        Ok(Outcome::Stopped) => ExitCode::SUCCESS,
+        Ok(Outcome::Fault(f)) => {
+            eprintln!("hexapod: stopped by a fault: {f}");
+            ExitCode::from(3)
+        }
+        Err(e) => {
+            eprintln!("hexapod: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// `hexapod scan`: every id that answers, with model, firmware, voltage and temperature.
+pub fn scan(a: ScanArgs) -> ExitCode {
+    let run = || -> Result<Outcome, RunError> {
+        let mut rt = open(&a.common)?;
+        let expected: Vec<u8> = rt
+            .config()
+            .servo_map()
+            .joints
+            .iter()
+            .map(|j| j.id)
+            .collect();
+        let mut found = Vec::new();
+        println!("id  model  firmware  voltage  temperature  joint");
+        for id in 0..=a.max_id {
+            if rt.bus().ping(id).is_err() && rt.bus().ping_status(id).is_err() {
+                continue;
+            }
+            // Scanning is not timed: each register gets a few attempts.
+            let bus = rt.bus();
+            let mut read =
+                |r: &ax12::Register| (0..SCAN_ATTEMPTS).find_map(|_| bus.read_register(id, r).ok());
+            let model = read(&ax12::MODEL_NUMBER);
+            let fw = read(&ax12::FIRMWARE_VERSION);
+            let volts = read(&ax12::PRESENT_VOLTAGE);
+            let temp = read(&ax12::PRESENT_TEMPERATURE);
+            let delay = read(&ax12::RETURN_DELAY_TIME);
+            let cw = read(&ax12::CW_ANGLE_LIMIT);
+            let ccw = read(&ax12::CCW_ANGLE_LIMIT);
+            let joint = expected
+                .iter()
+                .position(|e| *e == id)
+                .map(|k| format!("{} {}", LEG_NAMES[k / 3], JOINT_NAMES[k % 3]))
+                .unwrap_or_else(|| "not in the config".into());
+            let show = |v: Option<u16>| v.map_or("?".to_string(), |v| v.to_string());
+            println!(
+                "{id:>3}  {:>5}  {:>8}  {:>6}  {:>11}  {joint}",
+                match model {
+                    Some(12) => "AX-12A".to_string(),
+                    other => show(other),
+                },
+                show(fw),
+                volts.map_or("?".into(), |v| format!("{:.1} V", ax12::volts(v as u8))),
+                temp.map_or("?".into(), |v| format!("{} °C", v)),
+            );
+            found.push((id, delay, cw, ccw));
+        }
+        let missing: Vec<u8> = expected
+            .iter()
+            .copied()
+            .filter(|e| !found.iter().any(|f| f.0 == *e))
+            .collect();
+        println!(
+            "found {} servo(s); expected {}",
+            found.len(),
+            expected.len()
+        );
+        if !missing.is_empty() {
+            println!("missing ids: {missing:?}");
+            // A brownout resets an AX-12A to factory defaults: id 1, return delay 250
+            // (500 µs), angle limits 0 and 1023.
+            if let Some(f) = found.iter().find(|f| f.0 == 1) {
+                if f.1 == Some(250) && f.2 == Some(0) && f.3 == Some(1023) {
+                    println!(
+                        "id 1 has factory-default registers (return delay 250, angle limits 0–1023): \
+                         one of the missing servos may have been reset by a brownout"
+                    );
+                }
+            }
+            return Err(RunError::Config(format!(
+                "{} servo(s) missing",
+                missing.len()
+            )));
+        }
+        Ok(Outcome::Stopped)
+    };
+    exit(run())
+}
+
+/// `hexapod pose`: move slowly to a pose from wherever the legs are.
+pub fn pose(a: PoseArgs) -> ExitCode {
+    let run = || -> Result<Outcome, RunError> {
+        let stop = stop_flag()?;
+        let mut rt = open(&a.common)?;
+        match a.pose {
+            PoseName::Relax => rt.torque(false)?,
+            PoseName::Stand | PoseName::Sit => {
+                let h = match a.pose {
+                    PoseName::Sit => rt.config().sit_height_m,
+                    _ => rt.config().geometry.body_height_m,
+                };
+                let q = pose_angles(rt.config(), h);
+                rt.read_positions()?;
+                rt.torque(true)?;
+                rt.move_to(&q, &stop)?;
+            }
+        }
+        Ok(Outcome::Stopped)
+    };
+    exit(run())
+}
+
+fn command_from(c: &CommandArgs) -> Result<Command, RunError> {
+    Ok(Command {
+        gait: Gait::by_name(&c.gait).map_err(|e| RunError::Config(format!("--gait: {e}")))?,
+        step_size_m: [c.step; 6],
+        step_height_m: [c.height; 6],
+        direction_rad: c.dir,
+        turn: c.turn,
+        frequency_hz: c.freq,
+    })
+}
+
+fn drive(mut rt: Runtime, source: &mut dyn CommandSource) -> Result<Outcome, RunError> {
+    let stop = stop_flag()?;
+    rt.start(&stop)?;
+    rt.run(source, &stop)
+}
+
+/// `hexapod walk`: the fixed CPG controller on the robot.
+pub fn walk(a: WalkArgs) -> ExitCode {
+    let run = || -> Result<Outcome, RunError> {
+        // Flags are checked before the port is opened: a bad command moves nothing.
+        let cfg = RobotConfig::load(a.common.config.as_deref()).map_err(RunError::Config)?;
+        let check = hexapod_core::controller::Controller::new(
+            cfg.geometry.clone(),
+            cfg.servo_map(),
+            hexapod_core::controller::ControllerParams::default(),
+        )?;
+        if a.script.is_none() {
+            check
+                .check_command(&command_from(&a.command)?)
+                .map_err(|e| RunError::Config(format!("flags: {e}")))?;
+        }
+        let rt = open(&a.common)?;
+        if let Some(path) = &a.script {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| RunError::Config(format!("--script {}: {e}", path.display())))?;
+            let entries = hexapod_core::script::parse(&text)?;
+            for (k, e) in entries.iter().enumerate() {
+                rt.controller()
+                    .check_command(&e.command)
+                    .map_err(|err| RunError::Config(format!("--script entry {k}: {err}")))?;
+            }
+            let last = entries.last().map_or(0.0, |e| e.t_s);
+            let duration = a.duration.unwrap_or(last + 2.0);
+            let mut src = ScriptSource::new(entries, rt.config().period_s(), duration);
+            return drive(rt, &mut src);
+        }
+        let cmd = command_from(&a.command)?;
+        let lines = a.stdin.then(stdin_lines);
+        let mut src = FlagSource::new(cmd, lines, a.duration);
+        drive(rt, &mut src)
+    };
+    exit(run())
+}
+
+/// `hexapod replay`: a trained policy on the robot.
+pub fn replay(a: ReplayArgs) -> ExitCode {
+    let run = || -> Result<Outcome, RunError> {
+        let policy = Policy::load(&a.policy)?;
+        let rt = open(&a.common)?;
+        let mut input = FlagSource::new(Command::default(), a.stdin.then(stdin_lines), None);
+        input.task = [a.vx, a.vy, a.yaw];
+        let mut src = PolicySource::new(policy, rt.config().period_s(), input, a.duration)
+            .map_err(|e| RunError::Config(format!("--policy {}: {e}", a.policy.display())))?;
+        let out = drive(rt, &mut src);
+        eprintln!(
+            "policy: {} actions, longest inference {:.1} µs",
+            src.actions, src.act_max_us
+        );
+        out
+    };
+    exit(run())
+}

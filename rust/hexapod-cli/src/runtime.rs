@@ -1,0 +1,835 @@
+//! The robot runtime: the core's controller driving the servos over the bus at a fixed rate,
+//! with the safety rules of the robot.
+//!
+//! Every cycle: the command source is polled (flags, stdin lines, a script or a policy), the
+//! controller ticks, one SYNC_WRITE sends all 18 goal positions and moving speeds (clamped
+//! to the joint and speed limits by the core's servo encoding; a clamp is logged), and the
+//! rest of the cycle's budget goes to round-robin telemetry reads. Cycle time and jitter are
+//! measured and logged.
+//!
+//! Safety:
+//! - start: every servo's present position is read (a silent servo refuses the start), the
+//!   torque is enabled and the legs move to the stance at `pose_speed_rad_s`, never jumping;
+//! - stop (Ctrl-C, SIGTERM, end of the source): the gait stops (step sizes and heights 0),
+//!   the CPG settles into the stance, then the robot holds or switches the torque off;
+//! - watchdog: a source that stalls longer than `watchdog_s` stops the gait (settling in
+//!   stance); the next command resumes;
+//! - faults (overload, overheating, voltage, a servo that stops answering): the gait stops
+//!   and settles, the servo and the reason are reported, an overload shutdown is recovered by
+//!   rewriting the torque limit (as the e-manual says), and the run ends as a fault.
+
+use crate::config::{RobotConfig, StopMode};
+use crate::log::TelemetryLog;
+use dynamixel::ax12;
+use dynamixel::bus::{Bus, BusConfig};
+use dynamixel::telemetry::{Block, Read, Scheduler};
+use dynamixel::{Error as BusError, StatusError};
+use hexapod_core::controller::{Command, Controller, ControllerParams, TickOutput};
+use hexapod_core::observation::ServoReadings;
+use hexapod_core::servo::ServoMap;
+use hexapod_core::{JOINT_NAMES, LEG_NAMES, NUM_JOINTS};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// Extra rounds of reads of a servo's position before the start is refused.
+const START_READ_ATTEMPTS: usize = 4;
+
+/// What went wrong in the runtime.
+#[derive(Debug)]
+pub enum RunError {
+    /// The config or an argument.
+    Config(String),
+    /// The bus, before the loop could start or while it could not continue.
+    Bus(BusError),
+    /// The core refused something.
+    Core(hexapod_core::Error),
+    /// The log file.
+    Log(std::io::Error),
+}
+
+impl std::fmt::Display for RunError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunError::Config(s) => write!(f, "{s}"),
+            RunError::Bus(e) => write!(f, "bus: {e}"),
+            RunError::Core(e) => write!(f, "{e}"),
+            RunError::Log(e) => write!(f, "telemetry log: {e}"),
+        }
+    }
+}
+
+impl From<BusError> for RunError {
+    fn from(e: BusError) -> Self {
+        RunError::Bus(e)
+    }
+}
+impl From<hexapod_core::Error> for RunError {
+    fn from(e: hexapod_core::Error) -> Self {
+        RunError::Core(e)
+    }
+}
+
+/// A servo fault: which joint, which id, why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Fault {
+    /// Joint index `3 · leg + joint`.
+    pub joint: usize,
+    /// Servo id.
+    pub id: u8,
+    /// What happened.
+    pub reason: String,
+}
+
+impl std::fmt::Display for Fault {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "servo {} ({} {}): {}",
+            self.id,
+            LEG_NAMES[self.joint / 3],
+            JOINT_NAMES[self.joint % 3],
+            self.reason
+        )
+    }
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Outcome {
+    /// The source ended or a stop was requested; the robot settled in the stop mode.
+    Stopped,
+    /// A servo fault stopped the gait; the robot settled (as far as it could).
+    Fault(Fault),
+}
+
+/// What a command source says in one cycle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SourceEvent {
+    /// Nothing new (the watchdog keeps counting).
+    Idle,
+    /// Nothing new, but the source is alive (resets the watchdog).
+    Alive,
+    /// A new command (resets the watchdog).
+    Command(Command),
+    /// The source has ended: stop.
+    End,
+}
+
+/// What a source sees of the robot in a cycle.
+pub struct CycleView<'a> {
+    /// Time since the loop started [s].
+    pub t_s: f64,
+    /// Cycle index.
+    pub cycle: u64,
+    /// The controller (CPG state, command in force).
+    pub controller: &'a Controller,
+    /// The servo map.
+    pub map: &'a ServoMap,
+    /// The latest readings of every servo.
+    pub readings: &'a ServoReadings,
+}
+
+/// A command source: flags, stdin lines, a script, a policy.
+pub trait CommandSource {
+    /// Called once per cycle before the tick.
+    fn poll(&mut self, view: &CycleView<'_>) -> SourceEvent;
+    /// Whether the watchdog applies (a constant command from flags does not stall).
+    fn watched(&self) -> bool {
+        true
+    }
+}
+
+/// Cycle timing statistics.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct CycleStats {
+    /// Cycles run.
+    pub cycles: u64,
+    /// Sum of the measured periods [µs].
+    pub period_sum_us: f64,
+    /// Largest |period − nominal| [µs].
+    pub jitter_max_us: f64,
+    /// Sum of |period − nominal| [µs].
+    pub jitter_sum_us: f64,
+    /// Cycles whose work overran the period.
+    pub overruns: u64,
+    /// Longest work (tick, write, reads) of a cycle [µs].
+    pub work_max_us: f64,
+}
+
+impl CycleStats {
+    /// Mean loop rate [Hz].
+    pub fn rate_hz(&self) -> f64 {
+        if self.cycles > 1 {
+            (self.cycles - 1) as f64 / (self.period_sum_us * 1e-6)
+        } else {
+            0.0
+        }
+    }
+    /// Mean jitter [µs].
+    pub fn jitter_mean_us(&self) -> f64 {
+        if self.cycles > 1 {
+            self.jitter_sum_us / (self.cycles - 1) as f64
+        } else {
+            0.0
+        }
+    }
+}
+
+/// Phase of the loop, for the log.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    /// Moving to a pose.
+    Pose,
+    /// Walking on the source's commands.
+    Walk,
+    /// Settling into the stance after a stop, a stall or a fault.
+    Settle,
+}
+
+impl Phase {
+    /// Name in the log.
+    pub fn name(self) -> &'static str {
+        match self {
+            Phase::Pose => "pose",
+            Phase::Walk => "walk",
+            Phase::Settle => "settle",
+        }
+    }
+}
+
+/// One telemetry read's result, for the log.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ReadResult {
+    /// Present position, speed, load.
+    Motion {
+        /// Servo id.
+        id: u8,
+        /// Raw registers.
+        position: u16,
+        /// Present speed register.
+        speed: u16,
+        /// Present load register.
+        load: u16,
+        /// Status error bits.
+        error: u8,
+    },
+    /// Voltage and temperature.
+    Health {
+        /// Servo id.
+        id: u8,
+        /// Present voltage [V].
+        voltage_v: f64,
+        /// Present temperature [°C].
+        temperature_c: f64,
+        /// Status error bits.
+        error: u8,
+    },
+    /// No valid reply.
+    Missed {
+        /// Servo id.
+        id: u8,
+    },
+}
+
+/// The runtime.
+pub struct Runtime {
+    bus: Bus,
+    cfg: RobotConfig,
+    map: ServoMap,
+    ids: [u8; NUM_JOINTS],
+    ctl: Controller,
+    out: TickOutput,
+    readings: ServoReadings,
+    sched: Scheduler,
+    plan: Vec<Read>,
+    results: Vec<ReadResult>,
+    missed: [u32; NUM_JOINTS],
+    log: Option<TelemetryLog>,
+    t0: Instant,
+    next_deadline: Instant,
+    last_start: Option<Instant>,
+    /// Timing.
+    pub stats: CycleStats,
+    goals: Vec<(u8, u16, u16)>,
+    stance_goals: [u16; NUM_JOINTS],
+}
+
+/// A joint's stance angles for body height `h` (the neutral foot at that height).
+pub fn pose_angles(cfg: &RobotConfig, height_m: f64) -> [f64; NUM_JOINTS] {
+    let mut g = cfg.geometry.clone();
+    g.body_height_m = height_m;
+    let mut q = [0.0; NUM_JOINTS];
+    for leg in 0..6 {
+        let (angles, _) = g.inverse(leg, &g.neutral_foot(leg));
+        q[3 * leg..3 * leg + 3].copy_from_slice(&angles);
+    }
+    q
+}
+
+impl Runtime {
+    /// Opens the port and builds the controller; nothing is sent yet.
+    pub fn open(
+        cfg: RobotConfig,
+        port: Option<&str>,
+        log: Option<TelemetryLog>,
+    ) -> Result<Self, RunError> {
+        let bus_cfg = BusConfig {
+            baud: cfg.baud,
+            retries: cfg.retries,
+            latency_us: cfg.latency_us,
+            return_delay_us: cfg.return_delay_us,
+            status_return_level: 2,
+        };
+        let path = port.unwrap_or(&cfg.port).to_string();
+        let bus = Bus::open(&path, bus_cfg)
+            .map_err(|e| RunError::Config(format!("cannot open {path}: {e}")))?;
+        Self::with_bus(cfg, bus, log)
+    }
+
+    /// A runtime on an open bus.
+    pub fn with_bus(
+        cfg: RobotConfig,
+        bus: Bus,
+        log: Option<TelemetryLog>,
+    ) -> Result<Self, RunError> {
+        let map = cfg.servo_map();
+        let ctl = Controller::new(
+            cfg.geometry.clone(),
+            map.clone(),
+            ControllerParams::default(),
+        )?;
+        let ids: [u8; NUM_JOINTS] = core::array::from_fn(|k| map.joints[k].id);
+        let sched = Scheduler::new(&ids, cfg.health_every);
+        let stance = pose_angles(&cfg, cfg.geometry.body_height_m);
+        let stance_goals = core::array::from_fn(|k| map.encode(k, stance[k], 0.0).0.position);
+        let now = Instant::now();
+        Ok(Runtime {
+            bus,
+            map,
+            ids,
+            ctl,
+            out: TickOutput::default(),
+            readings: ServoReadings::default(),
+            sched,
+            plan: Vec::with_capacity(64),
+            results: Vec::with_capacity(64),
+            missed: [0; NUM_JOINTS],
+            log,
+            t0: now,
+            next_deadline: now,
+            last_start: None,
+            stats: CycleStats::default(),
+            goals: Vec::with_capacity(NUM_JOINTS),
+            stance_goals,
+            cfg,
+        })
+    }
+
+    /// The config.
+    pub fn config(&self) -> &RobotConfig {
+        &self.cfg
+    }
+
+    /// The bus (for `scan`).
+    pub fn bus(&mut self) -> &mut Bus {
+        &mut self.bus
+    }
+
+    fn joint_of(&self, id: u8) -> Option<usize> {
+        self.ids.iter().position(|i| *i == id)
+    }
+
+    fn event(&mut self, what: &str, detail: &str) {
+        eprintln!("{what}: {detail}");
+        let t = self.t0.elapsed().as_secs_f64();
+        if let Some(log) = self.log.as_mut() {
+            log.event(t, what, detail);
+        }
+    }
+
+    /// One servo's present position [ticks], error bits ignored (the loop checks them).
+    fn present_position(&mut self, id: u8) -> Result<u16, BusError> {
+        let (addr, len) = (ax12::PRESENT_POSITION.addr, 2);
+        let s = self.bus.read_status(id, addr, len)?;
+        match s.params.as_slice() {
+            [lo, hi] => Ok(u16::from_le_bytes([*lo, *hi])),
+            other => Err(BusError::BadReply {
+                id,
+                reason: format!("asked for 2 bytes, got {}", other.len()),
+            }),
+        }
+    }
+
+    /// Reads every servo's present position (a few more attempts than in the loop: nothing
+    /// is moving yet); a servo that does not answer refuses the start.
+    pub fn read_positions(&mut self) -> Result<[f64; NUM_JOINTS], RunError> {
+        let mut q = [0.0; NUM_JOINTS];
+        for k in 0..NUM_JOINTS {
+            let id = self.ids[k];
+            let mut result = self.present_position(id);
+            for _ in 0..START_READ_ATTEMPTS {
+                if result.is_ok() {
+                    break;
+                }
+                result = self.present_position(id);
+            }
+            let ticks = result.map_err(|e| {
+                RunError::Config(format!(
+                    "start refused: cannot read the position of servo {id} ({} {}): {e}",
+                    LEG_NAMES[k / 3],
+                    JOINT_NAMES[k % 3]
+                ))
+            })?;
+            self.readings.position[k] = ticks;
+            q[k] = self.map.angle_from_ticks(k, ticks);
+        }
+        Ok(q)
+    }
+
+    /// A register write, retried a few times (start, stop and recovery are not timed).
+    fn write_patiently(&mut self, id: u8, r: &ax12::Register, value: u16) -> Result<(), BusError> {
+        let mut result = self.bus.write_register(id, r, value);
+        for _ in 0..START_READ_ATTEMPTS {
+            if result.is_ok() {
+                break;
+            }
+            result = self.bus.write_register(id, r, value);
+        }
+        result
+    }
+
+    /// Torque on or off on every servo.
+    pub fn torque(&mut self, on: bool) -> Result<(), RunError> {
+        for id in self.ids {
+            self.write_patiently(id, &ax12::TORQUE_ENABLE, u16::from(on))?;
+        }
+        let what = if on { "torque on" } else { "torque off" };
+        self.event("torque", what);
+        Ok(())
+    }
+
+    /// Moves slowly from the present positions to `target` joint angles: each joint's moving
+    /// speed is scaled so all arrive together at `pose_speed_rad_s` for the longest move.
+    /// Waits (running telemetry cycles) until every servo is within 4 ticks of its goal or
+    /// `settle_timeout_s` has passed.
+    pub fn move_to(
+        &mut self,
+        target: &[f64; NUM_JOINTS],
+        stop: &AtomicBool,
+    ) -> Result<(), RunError> {
+        let present = self.read_positions()?;
+        let longest = (0..NUM_JOINTS)
+            .map(|k| (target[k] - present[k]).abs())
+            .fold(0.0, f64::max)
+            .max(1e-6);
+        self.goals.clear();
+        let mut clamped = Vec::new();
+        for k in 0..NUM_JOINTS {
+            let speed = self.cfg.pose_speed_rad_s * (target[k] - present[k]).abs() / longest;
+            let (goal, clamp) = self.map.encode(k, target[k], speed);
+            if clamp.position {
+                clamped.push(k);
+            }
+            self.goals.push((self.ids[k], goal.position, goal.speed));
+        }
+        if !clamped.is_empty() {
+            self.event(
+                "clamp",
+                &format!("pose joints {clamped:?} clamped to their limits"),
+            );
+        }
+        self.bus.sync_write_goals(&self.goals)?;
+        self.log_cycle(Phase::Pose, None, &[]);
+        let deadline = Instant::now()
+            + Duration::from_secs_f64(longest / self.cfg.pose_speed_rad_s)
+            + Duration::from_secs_f64(self.cfg.settle_timeout_s);
+        let goal_ticks: Vec<u16> = self.goals.iter().map(|g| g.1).collect();
+        loop {
+            let mut done = true;
+            for k in 0..NUM_JOINTS {
+                match self.present_position(self.ids[k]) {
+                    Ok(t) => {
+                        self.readings.position[k] = t;
+                        if t.abs_diff(goal_ticks[k]) > 4 {
+                            done = false;
+                        }
+                    }
+                    Err(_) => done = false,
+                }
+            }
+            if done || Instant::now() >= deadline || stop.load(Ordering::Relaxed) {
+                return Ok(());
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// Start sequence: read the positions, torque on, move slowly to the stance.
+    pub fn start(&mut self, stop: &AtomicBool) -> Result<(), RunError> {
+        self.read_positions()?;
+        if let Some(log) = self.log.as_mut() {
+            log.start(&self.cfg, &self.ids);
+        }
+        self.torque(true)?;
+        let stance = pose_angles(&self.cfg, self.cfg.geometry.body_height_m);
+        self.move_to(&stance, stop)?;
+        self.event("start", "in stance");
+        Ok(())
+    }
+
+    fn stand_command(&self) -> Command {
+        Command {
+            step_size_m: [0.0; 6],
+            step_height_m: [0.0; 6],
+            turn: 0.0,
+            ..*self.ctl.command()
+        }
+    }
+
+    /// Settled: every goal within one tick of the stance and the CPG's amplitudes and
+    /// offsets below a millimetre.
+    fn settled(&self) -> bool {
+        let cpg = self.ctl.cpg();
+        let small = cpg
+            .amplitude()
+            .iter()
+            .chain(cpg.offset())
+            .all(|x| x.abs() < 1e-3);
+        small
+            && (0..NUM_JOINTS).all(|k| {
+                self.out.servo_goals[k]
+                    .position
+                    .abs_diff(self.stance_goals[k])
+                    <= 1
+            })
+    }
+
+    /// The fixed-rate loop until the source ends, `stop` is set or a fault; then settles and
+    /// applies the stop mode (a fault always ends holding, after the recovery).
+    pub fn run(
+        &mut self,
+        source: &mut dyn CommandSource,
+        stop: &AtomicBool,
+    ) -> Result<Outcome, RunError> {
+        let period = Duration::from_secs_f64(self.cfg.period_s());
+        self.next_deadline = Instant::now();
+        self.t0 = Instant::now();
+        let mut last_alive = 0.0;
+        let mut stalled = false;
+        let mut phase = Phase::Walk;
+        let mut settle_since = 0.0;
+        let mut settle_cycles = 0u64;
+        let mut fault: Option<Fault> = None;
+        loop {
+            let t = self.t0.elapsed().as_secs_f64();
+            if phase == Phase::Walk {
+                if stop.load(Ordering::Relaxed) {
+                    self.event("stop", "stop requested: settling in stance");
+                    phase = Phase::Settle;
+                    settle_since = t;
+                } else {
+                    let view = CycleView {
+                        t_s: t,
+                        cycle: self.stats.cycles,
+                        controller: &self.ctl,
+                        map: &self.map,
+                        readings: &self.readings,
+                    };
+                    match source.poll(&view) {
+                        SourceEvent::Command(c) => {
+                            last_alive = t;
+                            if let Err(e) = self.ctl.set_command(&c) {
+                                self.event("rejected", &e.to_string());
+                            } else if stalled {
+                                stalled = false;
+                                self.event("watchdog", "source alive again: walking");
+                            }
+                        }
+                        SourceEvent::Alive => last_alive = t,
+                        SourceEvent::Idle => {}
+                        SourceEvent::End => {
+                            self.event("stop", "source ended: settling in stance");
+                            phase = Phase::Settle;
+                            settle_since = t;
+                        }
+                    }
+                    if phase == Phase::Walk
+                        && source.watched()
+                        && !stalled
+                        && t - last_alive > self.cfg.watchdog_s
+                    {
+                        stalled = true;
+                        let cmd = self.stand_command();
+                        self.ctl.set_command(&cmd)?;
+                        self.event(
+                            "watchdog",
+                            &format!(
+                                "no command for {:.2} s (limit {} s): gait stopped, settling",
+                                t - last_alive,
+                                self.cfg.watchdog_s
+                            ),
+                        );
+                    }
+                }
+            }
+            if phase == Phase::Settle {
+                let cmd = self.stand_command();
+                if *self.ctl.command() != cmd {
+                    self.ctl.set_command(&cmd)?;
+                }
+            }
+            self.cycle(phase, period)?;
+            if fault.is_none() {
+                if let Some(f) = self.check_faults() {
+                    self.event("fault", &f.to_string());
+                    fault = Some(f);
+                    if phase != Phase::Settle {
+                        phase = Phase::Settle;
+                        settle_since = t;
+                    }
+                }
+            }
+            if phase == Phase::Settle {
+                // At least one cycle sends the settling command.
+                settle_cycles += 1;
+                if settle_cycles > 1
+                    && (self.settled() || t - settle_since > self.cfg.settle_timeout_s)
+                {
+                    break;
+                }
+            }
+            self.wait(period);
+        }
+        if let Some(f) = fault {
+            self.recover(&f);
+            self.finish();
+            return Ok(Outcome::Fault(f));
+        }
+        if self.cfg.stop == StopMode::TorqueOff {
+            self.torque(false)?;
+        }
+        self.event("stop", "settled in stance");
+        self.finish();
+        Ok(Outcome::Stopped)
+    }
+
+    fn finish(&mut self) {
+        let s = self.stats;
+        let missed = self.bus.missed_replies;
+        eprintln!(
+            "cycles {}: {:.2} Hz, jitter mean {:.0} µs, max {:.0} µs, overruns {}, missed replies {}",
+            s.cycles,
+            s.rate_hz(),
+            s.jitter_mean_us(),
+            s.jitter_max_us,
+            s.overruns,
+            missed
+        );
+        if let Some(log) = self.log.as_mut() {
+            log.summary(&s, missed);
+        }
+    }
+
+    fn wait(&mut self, period: Duration) {
+        self.next_deadline += period;
+        let now = Instant::now();
+        if self.next_deadline > now {
+            std::thread::sleep(self.next_deadline - now);
+        } else {
+            // Behind: start the next cycle now, and do not try to catch up.
+            self.stats.overruns += 1;
+            self.next_deadline = now;
+        }
+    }
+
+    /// One cycle: tick, SYNC_WRITE, telemetry reads in the remaining budget.
+    fn cycle(&mut self, phase: Phase, period: Duration) -> Result<(), RunError> {
+        let start = Instant::now();
+        if let Some(prev) = self.last_start {
+            let p = (start - prev).as_secs_f64() * 1e6;
+            let j = (p - period.as_secs_f64() * 1e6).abs();
+            self.stats.period_sum_us += p;
+            self.stats.jitter_sum_us += j;
+            self.stats.jitter_max_us = self.stats.jitter_max_us.max(j);
+        }
+        self.last_start = Some(start);
+        self.stats.cycles += 1;
+        self.ctl.tick(self.cfg.period_s(), &mut self.out)?;
+        self.goals.clear();
+        for k in 0..NUM_JOINTS {
+            let g = self.out.servo_goals[k];
+            self.goals.push((self.ids[k], g.position, g.speed));
+        }
+        self.bus.sync_write_goals(&self.goals)?;
+        let config = *self.bus.config();
+        let write_us = config.wire_time_us(8 + 5 * NUM_JOINTS).ceil() as u64;
+        let used = start.elapsed().as_micros() as u64 + write_us;
+        let budget =
+            (period.as_micros() as u64).saturating_sub(used + period.as_micros() as u64 / 10);
+        self.sched.plan(&config, budget, &mut self.plan);
+        self.results.clear();
+        for i in 0..self.plan.len() {
+            let r = self.plan[i];
+            let res = self.read(r);
+            self.results.push(res);
+        }
+        let work = start.elapsed().as_secs_f64() * 1e6;
+        self.stats.work_max_us = self.stats.work_max_us.max(work);
+        let clamped: Vec<usize> = (0..NUM_JOINTS)
+            .filter(|k| {
+                let c = self.out.servo_clamped[*k];
+                c.position || c.speed
+            })
+            .collect();
+        let results = std::mem::take(&mut self.results);
+        self.log_cycle(phase, Some(&clamped), &results);
+        self.results = results;
+        Ok(())
+    }
+
+    fn read(&mut self, r: Read) -> ReadResult {
+        let (addr, len) = r.block.span();
+        let Some(k) = self.joint_of(r.id) else {
+            return ReadResult::Missed { id: r.id };
+        };
+        match self.bus.read_status(r.id, addr, len) {
+            Ok(s) if s.params.len() == usize::from(len) => {
+                self.missed[k] = 0;
+                let p = &s.params;
+                match r.block {
+                    Block::Motion => {
+                        let w = |i: usize| u16::from_le_bytes([p[i], p[i + 1]]);
+                        self.readings.position[k] = w(0);
+                        self.readings.speed[k] = w(2);
+                        self.readings.load[k] = w(4);
+                        ReadResult::Motion {
+                            id: r.id,
+                            position: w(0),
+                            speed: w(2),
+                            load: w(4),
+                            error: s.error.0,
+                        }
+                    }
+                    Block::Health => ReadResult::Health {
+                        id: r.id,
+                        voltage_v: ax12::volts(p[0]),
+                        temperature_c: ax12::celsius(p[1]),
+                        error: s.error.0,
+                    },
+                }
+            }
+            _ => {
+                self.missed[k] += 1;
+                ReadResult::Missed { id: r.id }
+            }
+        }
+    }
+
+    /// The first fault in this cycle's reads, if any.
+    fn check_faults(&self) -> Option<Fault> {
+        for r in &self.results {
+            let (id, error) = match *r {
+                ReadResult::Motion { id, error, .. } => (id, error),
+                ReadResult::Health {
+                    id,
+                    voltage_v,
+                    temperature_c,
+                    error,
+                } => {
+                    let joint = self.joint_of(id)?;
+                    let [lo, hi] = self.cfg.voltage_range_v;
+                    if temperature_c > self.cfg.max_temperature_c {
+                        return Some(Fault {
+                            joint,
+                            id,
+                            reason: format!(
+                                "temperature {temperature_c} °C above {} °C",
+                                self.cfg.max_temperature_c
+                            ),
+                        });
+                    }
+                    if voltage_v < lo || voltage_v > hi {
+                        return Some(Fault {
+                            joint,
+                            id,
+                            reason: format!("voltage {voltage_v} V outside {lo} ..= {hi} V"),
+                        });
+                    }
+                    (id, error)
+                }
+                ReadResult::Missed { .. } => continue,
+            };
+            let bad = error
+                & (StatusError::OVERLOAD | StatusError::OVERHEATING | StatusError::INPUT_VOLTAGE);
+            if bad != 0 {
+                return Some(Fault {
+                    joint: self.joint_of(id)?,
+                    id,
+                    reason: StatusError(bad).to_string(),
+                });
+            }
+        }
+        for k in 0..NUM_JOINTS {
+            if self.missed[k] >= self.cfg.max_missed_replies {
+                return Some(Fault {
+                    joint: k,
+                    id: self.ids[k],
+                    reason: format!("no reply to {} reads in a row", self.missed[k]),
+                });
+            }
+        }
+        None
+    }
+
+    /// Recovery where the e-manual allows: after an overload shutdown the firmware sets the
+    /// torque limit to 0; writing it back (from Max Torque) and enabling the torque revives
+    /// the servo. Other faults are reported and left to the user.
+    fn recover(&mut self, f: &Fault) {
+        if !f.reason.contains("overload") {
+            return;
+        }
+        let id = f.id;
+        let max = self
+            .bus
+            .read_register(id, &ax12::MAX_TORQUE)
+            .unwrap_or(ax12::MAX_TORQUE.default);
+        let ok = self
+            .write_patiently(id, &ax12::TORQUE_LIMIT, max)
+            .and_then(|_| self.write_patiently(id, &ax12::TORQUE_ENABLE, 1));
+        match ok {
+            Ok(()) => self.event(
+                "recovered",
+                &format!("servo {id}: torque limit reset to {max}, torque on"),
+            ),
+            Err(e) => self.event("recovery failed", &format!("servo {id}: {e}")),
+        }
+    }
+
+    fn log_cycle(&mut self, phase: Phase, clamped: Option<&[usize]>, reads: &[ReadResult]) {
+        let t = self.t0.elapsed().as_secs_f64();
+        if let Some(c) = clamped {
+            if !c.is_empty() && self.stats.cycles % 50 == 1 {
+                eprintln!(
+                    "clamp: joints {c:?} clamped to their limits (cycle {})",
+                    self.stats.cycles
+                );
+            }
+        }
+        if let Some(log) = self.log.as_mut() {
+            log.cycle(
+                t,
+                self.stats.cycles,
+                phase,
+                self.ctl.command(),
+                &self.goals,
+                clamped.unwrap_or(&[]),
+                reads,
+            );
+        }
+    }
+
+    /// The controller.
+    pub fn controller(&self) -> &Controller {
+        &self.ctl
+    }
+}

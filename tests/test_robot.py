@@ -1,0 +1,389 @@
+"""The robot runtime (`hexapod walk | replay | pose | scan`) against the emulated AX-12A bus
+over a pseudo-terminal: the recorded packets, the telemetry log, the watchdog, faults,
+SIGINT, and byte-for-byte parity of the servo goals with the simulation's core."""
+
+import json
+import signal
+import subprocess
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hexapod_env.core import Controller, RobotGeometry
+
+ROOT = Path(__file__).resolve().parents[1]
+HEXAPOD = ROOT / "target" / "release" / "hexapod"
+SYNC_WRITE, WRITE, READ = 0x83, 0x03, 0x02
+FAST = "latency_us = 2000\n"  # the default; a loaded machine can delay a pty reply by 1 ms
+
+
+@dataclass
+class Emu:
+    proc: subprocess.Popen
+    path: str
+    record: Path
+
+    def packets(self) -> list[dict]:
+        out = []
+        for line in self.record.read_text().splitlines():
+            p = json.loads(line)
+            if p["dir"] == "rx":
+                p["raw"] = bytes.fromhex(p["bytes"].replace(" ", ""))
+                out.append(p)
+        return out
+
+
+def start_emulator(tmp_path: Path, *faults: str) -> Emu:
+    if not HEXAPOD.exists():
+        pytest.fail(f"{HEXAPOD} missing: run `cargo build --release -p hexapod-cli`")
+    record = tmp_path / "bus.jsonl"
+    proc = subprocess.Popen(
+        [str(HEXAPOD), "emulate", "--record", str(record), *faults],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    assert proc.stdout is not None
+    path = proc.stdout.readline().strip()
+    assert path.startswith("/dev/"), path
+    return Emu(proc, path, record)
+
+
+@pytest.fixture
+def emu(tmp_path: Path) -> Iterator[Emu]:
+    e = start_emulator(tmp_path)
+    yield e
+    e.proc.send_signal(signal.SIGINT)
+    e.proc.communicate(timeout=10)
+
+
+def config(tmp_path: Path, extra: str = "") -> Path:
+    p = tmp_path / "robot.toml"
+    p.write_text(FAST + extra)
+    return p
+
+
+def hexapod(
+    *args: str, stdin: str | None = None, timeout: float = 60
+) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [str(HEXAPOD), *args], input=stdin, capture_output=True, text=True, timeout=timeout
+    )
+
+
+def read_log(path: Path) -> list[dict]:
+    return [json.loads(x) for x in path.read_text().splitlines()]
+
+
+def sync_goals(p: dict) -> dict[int, tuple[int, int]]:
+    """Goal position and moving speed per id of a SYNC_WRITE at address 30."""
+    raw = p["raw"]
+    assert raw[5] == 30 and raw[6] == 4
+    out = {}
+    body = raw[7:-1]
+    for i in range(0, len(body), 5):
+        sid, pl, ph, sl, sh = body[i : i + 5]
+        out[sid] = (pl | ph << 8, sl | sh << 8)
+    return out
+
+
+def goal_limits() -> list[tuple[int, int]]:
+    """Tick range of every joint: the geometry's limits through the default servo map."""
+    g = RobotGeometry.paper()
+    limits = g.joint_limits
+    rad_per_tick = 300 / 1024 * np.pi / 180
+    out = []
+    for _leg in range(6):
+        for lo, hi in limits:
+            out.append((round(512 + lo / rad_per_tick), round(512 + hi / rad_per_tick)))
+    return out
+
+
+def test_walk_records_the_start_loop_and_stop_sequences(emu: Emu, tmp_path: Path):
+    log = tmp_path / "tele.jsonl"
+    r = hexapod(
+        "walk",
+        "--port",
+        emu.path,
+        "--config",
+        str(config(tmp_path)),
+        "--duration",
+        "3",
+        "--log",
+        str(log),
+        "--step",
+        "0.05",
+        "--gait",
+        "wave",
+    )
+    assert r.returncode == 0, r.stderr
+    pk = emu.packets()
+    # Start: before anything is written, the present position of every servo is read
+    # (a missed reply is retried); then the torque is enabled on all 18; then one slow
+    # SYNC_WRITE moves to the stance.
+    first_write = next(i for i, p in enumerate(pk) if p["raw"][4] in (WRITE, SYNC_WRITE))
+    before = pk[:first_write]
+    assert all(p["raw"][4] == READ and p["raw"][5] == 36 for p in before)
+    assert {p["raw"][2] for p in before} == set(range(1, 19))
+    first_sync = next(i for i, p in enumerate(pk) if p["raw"][4] == SYNC_WRITE)
+    torque = [p for p in pk[first_write:first_sync] if p["raw"][4] == WRITE]
+    assert all(p["raw"][5] == 24 and p["raw"][6] == 1 for p in torque)
+    assert {p["raw"][2] for p in torque} == set(range(1, 19))
+    syncs = [p for p in pk if p["raw"][4] == SYNC_WRITE]
+    pose = sync_goals(syncs[0])
+    pose_speed_units = 0.8 / (0.111 * 2 * np.pi / 60)
+    assert max(s for _, s in pose.values()) <= np.ceil(pose_speed_units) + 1
+    # The loop: one SYNC_WRITE per cycle at 50 Hz, every goal inside the joint limits.
+    cycle = syncs[1:]
+    times = np.array([p["t"] for p in cycle])
+    rate = (len(times) - 1) / (times[-1] - times[0])
+    assert 45 < rate < 52, rate  # 50 Hz; a loaded test machine may overrun a few cycles
+    lim = goal_limits()
+    for p in cycle:
+        for sid, (pos, speed) in sync_goals(p).items():
+            lo, hi = lim[sid - 1]
+            assert lo - 1 <= pos <= hi + 1, (sid, pos, lo, hi)
+            assert 1 <= speed <= 1023
+    # Stop: the last goals are the stance of the first (slow) move, within 2 ticks.
+    last = sync_goals(cycle[-1])
+    diff = {i: last[i][0] - pose[i][0] for i in pose}
+    assert all(abs(d) <= 2 for d in diff.values()), {i: d for i, d in diff.items() if abs(d) > 2}
+    lines = read_log(log)
+    kinds = [x["type"] for x in lines]
+    assert kinds[0] == "start" and kinds[-1] == "summary"
+    cycles = [x for x in lines if x["type"] == "cycle"]
+    walk = [c for c in cycles if c["phase"] == "walk"]
+    assert 140 <= len(walk) <= 152 and walk[0]["command"]["gait"] == "wave"
+    assert all(len(c["goals"]) == 18 for c in cycles)
+    assert sum(len(c["reads"]) for c in walk) > 3 * len(walk)  # telemetry in every cycle
+    summary = lines[-1]
+    assert 45 < summary["rate_hz"] < 51 and summary["jitter_max_us"] < 40_000
+    events = [x["what"] for x in lines if x["type"] == "event"]
+    assert events[-1] == "stop" and "start" in events
+
+
+def script_goals(script: str, seconds: float, dt: float) -> list[list[int]]:
+    """The simulation's servo goals for a script: the Python Controller, the env's path."""
+    c = Controller()
+    entries = [row.split(",") for row in script.strip().splitlines() if not row.startswith("#")]
+    out, nxt = [], 0
+    for k in range(round(seconds / dt)):
+        while nxt < len(entries) and float(entries[nxt][0]) <= k * dt + 1e-9:
+            e = [x.strip() for x in entries[nxt]]
+            c.set_command(
+                gait=e[1],
+                step_size=float(e[2]),
+                step_height=float(e[3]),
+                heading=float(e[4]),
+                turn=float(e[5]),
+                frequency=float(e[6]),
+            )
+            nxt += 1
+        out.append(c.step(dt)["servo_goals"].tolist())
+    return out
+
+
+def test_the_same_script_gives_the_same_goal_bytes_on_robot_and_in_simulation(
+    emu: Emu, tmp_path: Path
+):
+    script = """# t, gait, step, height, direction, turn, frequency
+0.0, tripod, 0.04, 0.03, 0.0, 0.0, 1.0
+0.9, rice, 0.05, 0.02, 0.5, 0.2, 1.5
+1.7, wave, 0.03, 0.03, -1.0, -0.3, 0.8
+"""
+    path = tmp_path / "script.csv"
+    path.write_text(script)
+    r = hexapod(
+        "walk",
+        "--port",
+        emu.path,
+        "--config",
+        str(config(tmp_path)),
+        "--script",
+        str(path),
+        "--duration",
+        "2.5",
+    )
+    assert r.returncode == 0, r.stderr
+    syncs = [p for p in emu.packets() if p["raw"][4] == SYNC_WRITE][1:]  # after the pose
+    sim = script_goals(script, 2.5, 0.02)
+    assert len(syncs) >= len(sim)
+    for k, want in enumerate(sim):
+        got = sync_goals(syncs[k])
+        assert [list(got[i + 1]) for i in range(18)] == want, f"cycle {k}"
+
+
+def test_a_stalled_stdin_trips_the_watchdog_and_a_new_line_resumes(emu: Emu, tmp_path: Path):
+    log = tmp_path / "tele.jsonl"
+    p = subprocess.Popen(
+        [
+            str(HEXAPOD),
+            "walk",
+            "--port",
+            emu.path,
+            "--config",
+            str(config(tmp_path, "watchdog_s = 0.4\n")),
+            "--stdin",
+            "--log",
+            str(log),
+        ],
+        stdin=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    assert p.stdin is not None
+    p.stdin.write("gait=tripod step=0.05 height=0.03\n")
+    p.stdin.flush()
+    time.sleep(3.5)  # start (~2 s), then silence beyond the watchdog
+    p.stdin.write("step=0.03\n")
+    p.stdin.flush()
+    time.sleep(0.2)  # within the watchdog
+    p.stdin.write("step=0.9\n")  # refused: out of range, nothing changes
+    p.stdin.write("stop\n")
+    p.stdin.flush()
+    _, err = p.communicate(timeout=20)
+    assert p.returncode == 0, err
+    assert "rejected: command.step_size_m[0] = 0.9 is out of range" in err
+    lines = read_log(log)
+    events = [(x["what"], x["detail"]) for x in lines if x["type"] == "event"]
+    whats = [w for w, _ in events]
+    assert "watchdog" in whats, events
+    stall = next(d for w, d in events if w == "watchdog")
+    assert "gait stopped" in stall
+    assert any("alive again" in d for _, d in events)
+    walk = [c for c in lines if c["type"] == "cycle" and c["phase"] == "walk"]
+    sizes = [c["command"]["step_size"][0] for c in walk]
+    assert 0.05 in sizes and 0.0 in sizes and sizes[-1] == 0.03 and 0.9 not in sizes
+
+
+def test_an_overload_stops_the_gait_is_reported_and_recovered(tmp_path: Path):
+    e = start_emulator(tmp_path, "--overload", "7")
+    try:
+        log = tmp_path / "tele.jsonl"
+        r = hexapod(
+            "walk",
+            "--port",
+            e.path,
+            "--config",
+            str(config(tmp_path)),
+            "--duration",
+            "5",
+            "--log",
+            str(log),
+        )
+        assert r.returncode == 3, r.stderr
+        assert "servo 7 (LR coxa): overload" in r.stderr
+        lines = read_log(log)
+        events = [x["what"] for x in lines if x["type"] == "event"]
+        assert events.index("fault") < events.index("recovered")
+        cycles = [x for x in lines if x["type"] == "cycle"]
+        assert cycles[-1]["phase"] == "settle"
+        assert cycles[-1]["command"]["step_size"] == [0.0] * 6
+        # The recovery wrote the torque limit (address 34) back to servo 7.
+        writes = [p["raw"] for p in e.packets() if p["raw"][4] == WRITE and p["raw"][2] == 7]
+        assert any(w[5] == 34 and (w[6] | w[7] << 8) == 1023 for w in writes)
+    finally:
+        e.proc.send_signal(signal.SIGINT)
+        e.proc.communicate(timeout=10)
+
+
+def test_dropped_and_corrupt_replies_do_not_stop_the_loop(tmp_path: Path):
+    e = start_emulator(tmp_path, "--drop", "0.1", "--corrupt", "0.05", "--seed", "3")
+    try:
+        log = tmp_path / "tele.jsonl"
+        r = hexapod(
+            "walk",
+            "--port",
+            e.path,
+            "--config",
+            str(config(tmp_path)),
+            "--duration",
+            "3",
+            "--log",
+            str(log),
+        )
+        assert r.returncode == 0, r.stderr
+        lines = read_log(log)
+        walk = [c for c in lines if c["type"] == "cycle" and c["phase"] == "walk"]
+        assert len(walk) >= 140
+        assert lines[-1]["missed_replies"] > 0
+        reads = [x for c in walk for x in c["reads"]]
+        assert any(x.get("missed") for x in reads) and sum("position" in x for x in reads) > 400
+    finally:
+        e.proc.send_signal(signal.SIGINT)
+        e.proc.communicate(timeout=10)
+
+
+@pytest.mark.parametrize("stop", ["hold", "torque_off"])
+def test_sigint_settles_and_ends_in_the_configured_state(emu: Emu, tmp_path: Path, stop: str):
+    log = tmp_path / "tele.jsonl"
+    p = subprocess.Popen(
+        [
+            str(HEXAPOD),
+            "walk",
+            "--port",
+            emu.path,
+            "--config",
+            str(config(tmp_path, f'stop = "{stop}"\n')),
+            "--log",
+            str(log),
+        ],
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(3.5)
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=20)
+    assert p.returncode == 0, err
+    lines = read_log(log)
+    events = [(x["what"], x["detail"]) for x in lines if x["type"] == "event"]
+    assert ("stop", "stop requested: settling in stance") in events
+    assert events[-1] == ("stop", "settled in stance")
+    settle = [c for c in lines if c["type"] == "cycle" and c["phase"] == "settle"]
+    assert settle and settle[-1]["command"]["step_size"] == [0.0] * 6
+    tail = [p["raw"] for p in emu.packets()][-18:]
+    off = [w for w in tail if w[4] == WRITE and w[5] == 24 and w[6] == 0]
+    assert len(off) == (18 if stop == "torque_off" else 0)
+
+
+def test_pose_and_scan(emu: Emu, tmp_path: Path):
+    cfg = str(config(tmp_path))
+    r = hexapod("scan", "--port", emu.path, "--config", cfg, "--max-id", "25")
+    assert r.returncode == 0, r.stderr
+    rows = [x for x in r.stdout.splitlines() if "AX-12A" in x]
+    assert len(rows) == 18 and "12.0 V" in rows[0] and "LF coxa" in rows[0]
+    assert "found 18 servo(s); expected 18" in r.stdout
+    r = hexapod("pose", "sit", "--port", emu.path, "--config", cfg)
+    assert r.returncode == 0, r.stderr
+    r = hexapod("pose", "relax", "--port", emu.path, "--config", cfg)
+    assert r.returncode == 0, r.stderr
+
+
+def test_scan_flags_missing_ids(tmp_path: Path):
+    e = start_emulator(tmp_path, "--ids", "1-5,7-18")
+    try:
+        r = hexapod("scan", "--port", e.path, "--config", str(config(tmp_path)), "--max-id", "20")
+        assert r.returncode == 1
+        assert "missing ids: [6]" in r.stdout
+        # A start is refused when a servo does not answer, before anything moves.
+        r = hexapod("walk", "--port", e.path, "--config", str(config(tmp_path)), "--duration", "1")
+        assert r.returncode == 1 and "start refused" in r.stderr and "servo 6" in r.stderr
+        assert not [p for p in e.packets() if p["raw"][4] in (WRITE, SYNC_WRITE)]
+    finally:
+        e.proc.send_signal(signal.SIGINT)
+        e.proc.communicate(timeout=10)
+
+
+def test_bad_config_and_flags_are_refused_with_the_field(tmp_path: Path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("loop_hz = 500.0\n")
+    r = hexapod("walk", "--config", str(bad), "--port", "/dev/null")
+    assert r.returncode == 1
+    assert "loop_hz = 500 is out of range: allowed 1 ..= 200" in r.stderr
+    r = hexapod("walk", "--step", "0.2", "--port", "/dev/null", "--config", str(config(tmp_path)))
+    assert r.returncode == 1
+    assert "flags: command.step_size_m[0] = 0.2 is out of range: allowed 0 ..= 0.08" in r.stderr
