@@ -9,7 +9,8 @@ import gymnasium as _gym
 from hexapod_env._core import __version__
 from hexapod_env.core import *  # noqa: F403  (the public names, listed once in core.py)
 from hexapod_env.core import __all__ as _core_names
+from hexapod_env.envs.real_env import RealHexapodEnv
 
 _gym.register(id="HexapodCPG-v0", entry_point="hexapod_env.envs:HexapodCPGEnv")
 
-__all__ = [*_core_names, "__version__"]
+__all__ = [*_core_names, "RealHexapodEnv", "__version__"]

@@ -14,6 +14,7 @@ __all__ = [
     "CpgNetwork",
     "Policy",
     "RobotGeometry",
+    "RobotRuntime",
     "SimServos",
     "__version__",
     "gait_names",
@@ -219,6 +220,28 @@ class Policy:
     def metadata(self) -> dict[str, str]: ...
     def act(self, obs: Sequence[float] | _FloatArray) -> _FloatArray: ...
     def act_batch(self, obs: _FloatArray) -> _FloatArray: ...
+
+@final
+class RobotRuntime:
+    def __new__(
+        cls, config: str | None = None, port: str | None = None, log: str | None = None
+    ) -> RobotRuntime: ...
+    @property
+    def period(self) -> float: ...
+    def start(self) -> None: ...
+    def step(
+        self,
+        cycles: int,
+        gait: str | None = None,
+        step_size: _SixFloats | None = None,
+        step_height: _SixFloats | None = None,
+        heading: float | None = None,
+        turn: float | None = None,
+        frequency: float | None = None,
+    ) -> str | None: ...
+    def observation(self, task: Sequence[float]) -> _FloatArray: ...
+    def settle(self) -> None: ...
+    def close(self) -> None: ...
 
 @final
 class BatchController:

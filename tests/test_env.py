@@ -242,3 +242,24 @@ def test_rollout_stepper_equals_the_loop_bit_for_bit(kwargs):
         assert (ra, ta) == pytest.approx((rb, tb), rel=1e-12)
         if ta:
             break
+
+
+@pytest.mark.parametrize("heading", [0.0, math.pi])
+def test_slope_height_is_measured_above_the_ground(heading: float):
+    """Walking down (or up) the 8° slope is neither a fall nor a stability error: the
+    height above the ground stays near the stance while the world z changes by cm."""
+    env = HexapodCPGEnv(terrain="slope", command_speed_range=(0.1, 0.1), command_yaw_range=(0, 0))
+    base = FixedGaitBaseline(env, "tripod")
+    obs, _ = env.reset(seed=1)
+    env._command = np.array([0.1 * math.cos(heading), 0.1 * math.sin(heading), 0.0])
+    env._next_resample = 1e9
+    obs = env._observation()
+    z0 = float(env.data.qpos[2])
+    heights = []
+    for _ in range(80):
+        obs, _, term, _, info = env.step(base.predict(obs)[0])
+        assert not term
+        heights.append(env._height())
+    assert abs(float(env.data.qpos[2]) - z0) > 0.05  # it went 0.4 m or more along the slope
+    assert max(heights) - min(heights) < 0.01
+    assert info["reward_stability"] > -0.5

@@ -387,3 +387,98 @@ def test_bad_config_and_flags_are_refused_with_the_field(tmp_path: Path):
     r = hexapod("walk", "--step", "0.2", "--port", "/dev/null", "--config", str(config(tmp_path)))
     assert r.returncode == 1
     assert "flags: command.step_size_m[0] = 0.2 is out of range: allowed 0 ..= 0.08" in r.stderr
+
+
+def policy_file(path: Path, obs_dim: int = 101, act_dim: int = 9, seed: int = 0) -> Path:
+    """A small random policy in the exported format (no torch needed)."""
+    from safetensors.numpy import save_file
+
+    rng = np.random.default_rng(seed)
+    sizes = [obs_dim, 16, act_dim]
+    tensors = {"obs_mean": np.zeros(obs_dim), "obs_var": np.ones(obs_dim)}
+    for i, (n_in, n_out) in enumerate(zip(sizes[:-1], sizes[1:], strict=True)):
+        tensors[f"layer.{i}.weight"] = rng.normal(0, 0.3, (n_out, n_in)).astype(np.float32)
+        tensors[f"layer.{i}.bias"] = rng.normal(0, 0.1, n_out).astype(np.float32)
+    meta = {
+        "format": "hexapod-policy",
+        "version": "1",
+        "activation": "tanh",
+        "output": "clip",
+        "obs_clip": "10.0",
+        "obs_epsilon": "1e-8",
+        "env_id": "HexapodCPG-v0",
+        "env_kwargs": json.dumps({"action_mode": "shared"}),
+    }
+    save_file(tensors, str(path), metadata=meta)
+    return path
+
+
+def test_replay_runs_an_exported_policy_on_the_robot(emu: Emu, tmp_path: Path):
+    pol = policy_file(tmp_path / "policy.safetensors")
+    log = tmp_path / "tele.jsonl"
+    r = hexapod(
+        "replay",
+        "--policy",
+        str(pol),
+        "--port",
+        emu.path,
+        "--config",
+        str(config(tmp_path)),
+        "--duration",
+        "2",
+        "--vx",
+        "0.08",
+        "--log",
+        str(log),
+    )
+    assert r.returncode == 0, r.stderr
+    assert "policy: 20 actions" in r.stderr or "policy: 21 actions" in r.stderr, r.stderr
+    walk = [c for c in read_log(log) if c["type"] == "cycle" and c["phase"] == "walk"]
+    # A new command every 5 cycles (policy_dt 0.1 s at 50 Hz), decoded from the action.
+    changes = [k for k in range(1, len(walk)) if walk[k]["command"] != walk[k - 1]["command"]]
+    assert changes and all(k % 5 == 0 for k in changes), changes
+    # Decoded with the env's ranges: step sizes in [0, 0.08] m, frequency in [0.5, 2] Hz.
+    for c in walk:
+        assert all(0.0 <= s <= 0.08 for s in c["command"]["step_size"])
+        assert 0.5 <= c["command"]["frequency"] <= 2.0
+    assert len({c["command"]["frequency"] for c in walk}) > 1  # the policy's output moves
+
+
+def test_replay_refuses_a_policy_the_robot_cannot_feed(tmp_path: Path):
+    pol = policy_file(tmp_path / "p.safetensors", obs_dim=117)
+    r = hexapod(
+        "replay", "--policy", str(pol), "--port", "/dev/null", "--config", str(config(tmp_path))
+    )
+    assert r.returncode == 1
+    assert "cannot open" in r.stderr or "the policy takes 117 observations" in r.stderr
+
+
+def test_real_env_has_the_simulated_env_interface(emu: Emu, tmp_path: Path):
+    from hexapod_env import RealHexapodEnv
+    from hexapod_env.baselines import FixedGaitBaseline
+    from hexapod_env.envs.cpg_env import HexapodCPGEnv
+
+    log = tmp_path / "tele.jsonl"
+    env = RealHexapodEnv(config=config(tmp_path), port=emu.path, log=log, action_mode="shared")
+    sim = HexapodCPGEnv(action_mode="shared")
+    assert env.action_space == sim.action_space
+    assert env.observation_space.shape == sim.observation_space.shape == (101,)
+    obs, info = env.reset()
+    assert obs.shape == (101,) and np.isfinite(obs).all()
+    env.set_task_command(0.06, 0.0, 0.0)
+    base = FixedGaitBaseline(env, "tripod")  # type: ignore[arg-type]
+    for _ in range(15):
+        obs, reward, term, trunc, info = env.step(base.predict(obs)[0])
+        assert not term and not trunc and reward == 0.0 and info["fault"] is None
+    assert obs[98:101].tolist() == [0.06, 0.0, 0.0]
+    amplitudes = obs[54 + 12 : 54 + 18]
+    assert amplitudes.min() > 0.005  # the CPG is walking
+    # Joint positions come from the servo telemetry, inside the joint limits.
+    lim = np.tile(RobotGeometry.paper().joint_limits, (6, 1))
+    assert ((obs[:18] >= lim[:, 0] - 0.02) & (obs[:18] <= lim[:, 1] + 0.02)).all()
+    env.close()
+    lines = read_log(log)
+    walk = [c for c in lines if c["type"] == "cycle" and c["phase"] == "walk"]
+    assert len(walk) == 15 * 5
+    assert lines[-1]["type"] == "summary"
+    assert [x["detail"] for x in lines if x["type"] == "event"][-1] == "settled in stance"

@@ -56,7 +56,10 @@ def test_train_writes_a_complete_run_folder(tiny_run: Path):
     cfg = yaml.safe_load((tiny_run / "config.yml").read_text())
     assert cfg["algo"] == "ppo" and cfg["env_id"] == "HexapodCPG-v0" and cfg["seed"] == 3
     hp = cfg["hyperparams"]
-    assert hp["total_timesteps"] == 512 and hp["env_kwargs"] == {"max_episode_s": 2.0}
+    assert hp["total_timesteps"] == 512 and hp["env_kwargs"] == {
+        "action_mode": "shared",
+        "max_episode_s": 2.0,
+    }
     assert hp["warm_start"]["steps"] == 64  # a dotted override reached the nested table
     for name in (
         "model.zip",
@@ -69,9 +72,10 @@ def test_train_writes_a_complete_run_folder(tiny_run: Path):
         assert (tiny_run / name).is_file(), name
     assert any((tiny_run / "tb").rglob("events.out.tfevents.*"))
     ev = json.loads((tiny_run / "evaluation.json").read_text())
-    assert ev["timesteps"] == 512 and len(ev["evaluations"]) == 2
+    # The starting policy (the warm start) is evaluated first, then every 256 steps.
+    assert ev["timesteps"] == 512 and [e["timesteps"] for e in ev["evaluations"]] == [0, 256, 512]
     assert np.isfinite(ev["warm_start"]["action_mse"])
-    assert load_run(tiny_run).model.num_timesteps == 512
+    assert load_run(tiny_run, "final").model.num_timesteps == 512
 
 
 def test_resume_continues_from_the_latest_checkpoint(tmp_path: Path):
@@ -102,7 +106,8 @@ def test_evaluate_writes_the_report(tiny_run: Path, tmp_path: Path):
     assert set(metrics) == {"policy", "wave", "tetrapod", "rice", "tripod", "speed_rule"}
     flat = metrics["tripod"]["flat"]
     assert flat["episodes"] == 2 and flat["velocity_rmse"] > 0 and flat["return_ci95"] >= 0
-    assert abs(sum(metrics["speed_rule"]["flat"]["gait_use"][0].values()) - 1.0) < 1e-9
+    shares = [u for u in metrics["speed_rule"]["flat"]["gait_use"] if None not in u.values()]
+    assert shares and all(abs(sum(u.values()) - 1.0) < 1e-9 for u in shares)
     if os.environ.get("MUJOCO_GL"):
         gifs = sorted(p.name for p in (out / "videos").glob("*.gif"))
         assert len(gifs) == 6 and all((out / "videos" / g).stat().st_size > 10_000 for g in gifs)
@@ -124,9 +129,9 @@ def test_export_cli_and_parity_of_the_trained_policy(tiny_run: Path):
     r = _run("train.export", f"--run={tiny_run}", f"--out={tiny_run / 'cli.safetensors'}")
     assert r.returncode == 0, r.stderr
     p = Policy(str(tiny_run / "cli.safetensors"))
-    assert (p.obs_dim, p.action_dim) == (101, 19)
+    assert (p.obs_dim, p.action_dim) == (101, 9)  # the quick preset's shared actions
     assert p.metadata["env_id"] == "HexapodCPG-v0" and p.metadata["output"] == "clip"
-    assert json.loads(p.metadata["env_kwargs"]) == {"max_episode_s": 2.0}
+    assert json.loads(p.metadata["env_kwargs"]) == {"action_mode": "shared", "max_episode_s": 2.0}
     assert _parity(tiny_run) <= 1e-5
 
 

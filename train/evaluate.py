@@ -85,6 +85,17 @@ def _controller(name: str, env: Any, source: dict[str, Any]) -> Any:
     return TrainedPolicy(load_run(source["run"], source.get("which", "best"), ENV_ID))
 
 
+def _init_worker() -> None:
+    """torch's triton segfaults if imported after an EGL context exists (rendering): import
+    it before a worker renders anything."""
+    try:
+        import torch
+        import triton  # noqa: F401
+    except ImportError:
+        return
+    torch.set_num_threads(1)
+
+
 def run_job(job: dict[str, Any]) -> dict[str, Any]:
     """Episodes of one controller in one scenario; the per-episode records."""
     from hexapod_env.envs.cpg_env import HexapodCPGEnv
@@ -148,8 +159,9 @@ def summarise(res: dict[str, Any]) -> dict[str, Any]:
     use = []
     for lo, hi in zip(SPEED_BINS[:-1], SPEED_BINS[1:], strict=True):
         sel = (speeds >= lo) & (speeds < hi)
-        k = max(int(sel.sum()), 1)
-        use.append({g: float((gaits[sel] == g).sum() / k) for g in gait_names()})
+        k = int(sel.sum())
+        # None: no policy step was commanded at these speeds.
+        use.append({g: float((gaits[sel] == g).sum() / k) if k else None for g in gait_names()})
     return {
         "episodes": n,
         "return_mean": float(returns.mean()),
@@ -160,7 +172,24 @@ def summarise(res: dict[str, Any]) -> dict[str, Any]:
         "falls": int(sum(e["fell"] for e in eps)),
         "switches_per_episode": float(np.mean([e["switches"] for e in eps])),
         "gait_use": use,
+        "returns": returns.tolist(),
     }
+
+
+def paired(summary: dict[str, Any], scenario: str) -> tuple[str, float, float] | None:
+    """The policy's return minus the best baseline's, paired over the same seeds: the best
+    baseline's name, the mean difference and its 95 % half-interval."""
+    if "policy" not in summary:
+        return None
+    others = [c for c in summary if c != "policy"]
+    if not others:
+        return None
+    best = max(others, key=lambda c: summary[c][scenario]["return_mean"])
+    d = np.array(summary["policy"][scenario]["returns"]) - np.array(
+        summary[best][scenario]["returns"]
+    )
+    half = t95(len(d) - 1) * d.std(ddof=1) / math.sqrt(len(d)) if len(d) > 1 else float("nan")
+    return best, float(d.mean()), float(half)
 
 
 def _plots(
@@ -205,7 +234,7 @@ def _plots(
         use = summary[c][scenarios[0]]["gait_use"]
         bottom = np.zeros(len(use))
         for g in gait_names():
-            share = np.array([u[g] for u in use])
+            share = np.array([u[g] or 0.0 for u in use])
             ax.bar(labels, share, bottom=bottom, label=g)
             bottom += share
         ax.set_title(f"{c}: gait use ({scenarios[0]})")
@@ -288,6 +317,13 @@ def report(out: Path, summary: dict[str, Any], meta: dict[str, Any], scenarios: 
                 f"| {m['cost_of_transport']:.2f} | {m['falls']}/{m['episodes']} "
                 f"| {m['switches_per_episode']:.1f} |"
             )
+        diff = paired(summary, s)
+        if diff is not None:
+            lines += [
+                "",
+                f"Policy − best baseline ({diff[0]}), paired over the same seeds: "
+                f"{diff[1]:+.1f} ± {diff[2]:.1f}.",
+            ]
         lines.append("")
     lines += [f"## Gait use against commanded speed ({scenarios[0]})", ""]
     labels = [
@@ -302,9 +338,8 @@ def report(out: Path, summary: dict[str, Any], meta: dict[str, Any], scenarios: 
         if c not in summary:
             continue
         for label, use in zip(labels, summary[c][scenarios[0]]["gait_use"], strict=True):
-            lines.append(
-                f"| {c} | {label} | " + " | ".join(f"{use[g]:.2f}" for g in gait_names()) + " |"
-            )
+            cells = ["–" if use[g] is None else f"{use[g]:.2f}" for g in gait_names()]
+            lines.append(f"| {c} | {label} | " + " | ".join(cells) + " |")
     lines += ["", "![tracking](tracking.png)", "![gait use](gait_use.png)", "![CoT](cot.png)", ""]
     if meta.get("videos"):
         lines += [
@@ -343,7 +378,7 @@ def evaluate(
         for s in scen
     ]
     ctx = mp.get_context("forkserver")
-    with ctx.Pool(workers or os.cpu_count() or 1) as pool:
+    with ctx.Pool(workers or os.cpu_count() or 1, initializer=_init_worker) as pool:
         results = pool.map(run_job, jobs, chunksize=1)
         made: list[str] = []
         if videos:

@@ -70,7 +70,7 @@ Starting state: the ``home`` keyframe, standing in tripod. Each episode samples 
 (speed from ``command_speed_range``, direction uniform, yaw rate from ``command_yaw_range``)
 and resamples it every ``command_resample_s``.
 
-Episode end: terminated on a fall (body below ``fall_height`` or tilted beyond
+Episode end: terminated on a fall (body below ``fall_height`` above the ground, or tilted beyond
 ``fall_tilt``) or a diverging simulation (``info["sim_diverged"] = True``); truncated after
 ``max_episode_s``.
 """
@@ -88,6 +88,7 @@ import numpy.typing as npt
 from mujoco import rollout
 
 from hexapod_env.core import Controller, SimServos, gait_names
+from hexapod_env.envs.action import CpgActionInterface
 
 GAITS = gait_names()
 LEGS = ["LF", "LM", "LR", "RR", "RM", "RF"]
@@ -110,11 +111,7 @@ def model_path() -> Path:
     raise FileNotFoundError("mjcf/scene.xml not found next to hexapod_env or in its parent")
 
 
-def _lin(a: float, lo: float, hi: float) -> float:
-    return lo + (a + 1.0) * 0.5 * (hi - lo)
-
-
-class HexapodCPGEnv(gym.Env):
+class HexapodCPGEnv(CpgActionInterface, gym.Env):
     """The spec is the module docstring (action, observation, rewards, episode end)."""
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
@@ -351,33 +348,6 @@ class HexapodCPGEnv(gym.Env):
         self._command = np.array([speed * math.cos(direction), speed * math.sin(direction), yaw])
         self._next_resample = self._time + self.command_resample_s
 
-    def decode_action(self, action: npt.ArrayLike) -> dict[str, Any]:
-        """The CPG command of an action (see the action table)."""
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
-        if a.shape != self.action_space.shape:
-            raise ValueError(f"action has shape {a.shape}, expected {self.action_space.shape}")
-        bad = np.flatnonzero(~np.isfinite(a))
-        if bad.size:
-            raise ValueError(f"action[{int(bad[0])}] = {a[bad[0]]} is not finite")
-        a = np.clip(a, -1.0, 1.0)
-        scores = a[:4]
-        current = GAITS.index(self._gait)
-        best = int(np.argmax(scores))
-        if best != current and scores[best] > scores[current] + self.gait_hysteresis:
-            self._gait = GAITS[best]
-        if self.action_mode == "per_leg":
-            size, height, rest = a[4:10], a[10:16], a[16:]
-        else:
-            size, height, rest = a[4:5].repeat(6), a[5:6].repeat(6), a[6:]
-        return {
-            "gait": self._gait,
-            "step_size": [_lin(x, *self.step_size_range) for x in size],
-            "step_height": [_lin(x, *self.step_height_range) for x in height],
-            "heading": float(rest[0] * math.pi),
-            "turn": float(rest[1]),
-            "frequency": _lin(float(rest[2]), *self.frequency_range),
-        }
-
     # ---------------------------------------------------------------- gym API
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -393,7 +363,7 @@ class HexapodCPGEnv(gym.Env):
         self._time = 0.0
         self._energy = 0.0
         self._start_xy = self.data.qpos[:2].copy()
-        self._h0 = float(self.data.qpos[2])
+        self._h0 = self._height()
         self._warning_count = self._warnings()
         self._sample_command()
         return self._observation(), {"command": self._command.copy()}
@@ -421,7 +391,7 @@ class HexapodCPGEnv(gym.Env):
         roll, pitch = self._roll_pitch()
         fell = bool(
             diverged
-            or d.qpos[2] < self.fall_height
+            or self._height() < self.fall_height
             or abs(roll) > self.fall_tilt
             or abs(pitch) > self.fall_tilt
         )
@@ -509,6 +479,15 @@ class HexapodCPGEnv(gym.Env):
     def _warnings(self) -> int:
         return int(self.data.warning.number.sum())  # the array view: 3 µs, not 70
 
+    def _height(self) -> float:
+        """Body height above the ground under it [m]: on the slope (tilted about y through
+        the origin, ``z = −x tan(slope)``) the world z alone would read walking downhill as
+        a fall and uphill as a stability error; rough bumps are centred on 0."""
+        x, z = float(self.data.qpos[0]), float(self.data.qpos[2])
+        if self.terrain == "slope":
+            return z + x * math.tan(math.radians(self.slope_deg))
+        return z
+
     def _roll_pitch(self) -> tuple[float, float]:
         w, x, y, z = self.data.qpos[3:7]
         roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
@@ -544,7 +523,7 @@ class HexapodCPGEnv(gym.Env):
                 "reward_fall": -w["fall"],
             }
         dv = v - self._command[:2]
-        dh = float(self.data.qpos[2]) - self._h0
+        dh = self._height() - self._h0
         return {
             "reward_velocity": w["velocity"] * math.exp(-float(dv @ dv) / 0.01),
             "reward_yaw": w["yaw"] * math.exp(-((yaw_rate - self._command[2]) ** 2) / 0.25),

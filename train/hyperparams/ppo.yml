@@ -10,20 +10,23 @@
 #   everything else  the algorithm's keyword arguments
 HexapodCPG-v0:
   quick:
-    total_timesteps: 160000
+    # Measured with the committed code (README): on 2 cores, under 15 minutes end to end.
+    total_timesteps: 150000
     n_envs: 2
     env_kwargs: {action_mode: shared}
-    normalize: {norm_obs: true, norm_reward: true, clip_obs: 10.0, gamma: 0.99}
-    warm_start: {baseline: speed_rule, steps: 16000, epochs: 150, noise: 0.25, learning_rate: 0.001}
+    normalize: {norm_obs: true, norm_reward: true, clip_obs: 10.0, gamma: 0.95}
+    warm_start: {baseline: speed_rule, steps: 16000, epochs: 100, noise: 0.25, learning_rate: 0.001}
     policy: MlpPolicy
-    policy_kwargs: {net_arch: {pi: [64, 64], vf: [64, 64]}, activation_fn: tanh, log_std_init: -2.0}
-    learning_rate: 0.00003
-    n_steps: 1024
-    batch_size: 256
-    n_epochs: 5
-    gamma: 0.99
-    gae_lambda: 0.95
-    clip_range: 0.1
+    policy_kwargs: {net_arch: {pi: [64, 64], vf: [64, 64]}, activation_fn: tanh, log_std_init: -1.6}
+    learning_rate: 0.0001
+    n_steps: 2048
+    batch_size: 512
+    n_epochs: 10
+    # The policy decides every 0.1 s and the task command changes every 5 s: a 2 s horizon
+    # (gamma 0.95) keeps the returns' variance down; the CPG answers within about a second.
+    gamma: 0.95
+    gae_lambda: 0.9
+    clip_range: 0.15
     ent_coef: 0.0
     vf_coef: 0.5
     max_grad_norm: 0.5

@@ -10,12 +10,7 @@
 //!
 //! Exit codes: 0 stopped cleanly, 1 an error (config, port, start refused), 3 a servo fault.
 
-mod config;
-mod log;
-mod replay;
 mod robot;
-mod runtime;
-mod source;
 
 use clap::{Args, Parser, Subcommand};
 use dynamixel::emulator::{Emulator, Faults};

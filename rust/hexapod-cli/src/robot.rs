@@ -1,12 +1,12 @@
 //! The robot subcommands: `scan`, `pose`, `walk`, `replay`.
 
-use crate::config::RobotConfig;
-use crate::log::TelemetryLog;
-use crate::replay::PolicySource;
-use crate::runtime::{pose_angles, CommandSource, Outcome, RunError, Runtime};
-use crate::source::{stdin_lines, FlagSource, ScriptSource};
 use clap::{Args, ValueEnum};
 use dynamixel::ax12;
+use hexapod_cli::config::RobotConfig;
+use hexapod_cli::log::TelemetryLog;
+use hexapod_cli::replay::PolicySource;
+use hexapod_cli::runtime::{pose_angles, CommandSource, Outcome, RunError, Runtime};
+use hexapod_cli::source::{stdin_lines, FlagSource, ScriptSource};
 use hexapod_core::controller::Command;
 use hexapod_core::gait::Gait;
 use hexapod_core::policy::Policy;

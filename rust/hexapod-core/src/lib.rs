@@ -34,7 +34,9 @@
 //! (typo), eq. (9)–(10) use the horizontal reach instead of dividing by `cos(θ0 + θ1)`,
 //! eq. (12)–(14) are replaced by the analytic Jacobian of eq. (5), the sign of `Δr` in
 //! eq. (23) is taken from the phase (`sign cos θ`) so amplitude and offset changes cannot
-//! flip it, and eq. (23)'s stance profile is printed cubic or linear by option.
+//! flip it, eq. (23)'s stance profile is printed cubic or linear by option, and below 5 mm of
+//! amplitude eq. (21)'s step-height ratio blends towards the commanded one, so a stop lowers
+//! the feet instead of dropping them.
 
 pub mod action;
 pub mod analysis;

@@ -55,6 +55,38 @@ fn build(
     Controller::new(g, servos, params).py()
 }
 
+/// `base` with the given fields replaced (the keywords of `Controller.set_command`).
+pub(crate) fn apply_fields(
+    base: Command,
+    gait: Option<&str>,
+    step_size: Option<Bound<'_, PyAny>>,
+    step_height: Option<Bound<'_, PyAny>>,
+    heading: Option<Bound<'_, PyAny>>,
+    turn: Option<Bound<'_, PyAny>>,
+    frequency: Option<Bound<'_, PyAny>>,
+) -> PyResult<Command> {
+    let mut c = base;
+    if let Some(g) = gait {
+        c.gait = Gait::by_name(g).py()?;
+    }
+    if let Some(v) = step_size {
+        c.step_size_m = six(&v, "step_size")?;
+    }
+    if let Some(v) = step_height {
+        c.step_height_m = six(&v, "step_height")?;
+    }
+    if let Some(v) = heading {
+        c.direction_rad = float(&v, "heading")?;
+    }
+    if let Some(v) = turn {
+        c.turn = float(&v, "turn")?;
+    }
+    if let Some(v) = frequency {
+        c.frequency_hz = float(&v, "frequency")?;
+    }
+    Ok(c)
+}
+
 /// One tick's outputs as flat buffers, appended per controller.
 #[derive(Default)]
 struct Buffers {
@@ -193,25 +225,15 @@ impl PyController {
         turn: Option<Bound<'_, PyAny>>,
         frequency: Option<Bound<'_, PyAny>>,
     ) -> PyResult<()> {
-        let mut c = *self.inner.command();
-        if let Some(g) = gait {
-            c.gait = Gait::by_name(g).py()?;
-        }
-        if let Some(v) = step_size {
-            c.step_size_m = six(&v, "step_size")?;
-        }
-        if let Some(v) = step_height {
-            c.step_height_m = six(&v, "step_height")?;
-        }
-        if let Some(v) = heading {
-            c.direction_rad = float(&v, "heading")?;
-        }
-        if let Some(v) = turn {
-            c.turn = float(&v, "turn")?;
-        }
-        if let Some(v) = frequency {
-            c.frequency_hz = float(&v, "frequency")?;
-        }
+        let c = apply_fields(
+            *self.inner.command(),
+            gait,
+            step_size,
+            step_height,
+            heading,
+            turn,
+            frequency,
+        )?;
         self.inner.set_command(&c).py()
     }
 

@@ -12,6 +12,7 @@ mod cpg;
 mod error;
 mod kinematics;
 mod policy;
+mod robot;
 mod servo;
 
 use hexapod_core::gait::{Gait, GaitKind};
@@ -43,5 +44,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<controller::PyBatchController>()?;
     m.add_class::<servo::PySimServos>()?;
     m.add_class::<policy::PyPolicy>()?;
+    m.add_class::<robot::PyRobotRuntime>()?;
     Ok(())
 }

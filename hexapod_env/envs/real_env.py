@@ -1,0 +1,129 @@
+"""``RealHexapodEnv``: the real robot with the simulated env's Gymnasium API.
+
+The same action space and decoding as ``HexapodCPGEnv`` (``CpgActionInterface``) and the same
+proprioceptive observation (``hexapod_core::observation`` of the servo telemetry, then the
+task command), so ``model.predict`` of a policy trained in simulation (without
+``privileged_obs`` or ``use_imu``) runs on the robot from Python. Everything below the action
+runs in the Rust robot runtime (``hexapod_env._core.RobotRuntime``, the code of
+``hexapod walk``): fixed-rate SYNC_WRITEs, round-robin telemetry, limits, start and stop
+sequences, fault handling.
+
+- ``reset()``: the first call runs the start sequence (read positions, torque on, move slowly
+  to the stance); later calls settle in the stance. The task command comes from
+  ``set_task_command`` (default ``task_command``), not from a random draw.
+- ``step(action)``: the command runs for ``policy_dt`` (``policy_dt / control_dt`` cycles of
+  the config's loop rate). The robot measures no reward: ``reward`` is 0.0 and ``info`` says
+  so. A servo fault ends the episode (``terminated``; ``info["fault"]`` names the servo and
+  why; the robot has settled).
+- ``close()``: settles and applies the config's stop mode (hold or torque off).
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import numpy.typing as npt
+
+from hexapod_env._core import RobotRuntime
+from hexapod_env.envs.action import CpgActionInterface
+from hexapod_env.envs.cpg_env import CORE_OBS_LEN, OBS_BOUND
+
+Array = npt.NDArray[np.float64]
+
+
+class RealHexapodEnv(CpgActionInterface, gym.Env):  # type: ignore[type-arg]
+    """The spec is the module docstring."""
+
+    metadata = {"render_modes": []}
+
+    def __init__(
+        self,
+        config: str | os.PathLike[str] | None = None,
+        port: str | None = None,
+        *,
+        log: str | os.PathLike[str] | None = None,
+        action_mode: str = "per_leg",
+        policy_dt: float = 0.1,
+        step_size_range: tuple[float, float] = (0.0, 0.08),
+        step_height_range: tuple[float, float] = (0.0, 0.05),
+        frequency_range: tuple[float, float] = (0.5, 2.0),
+        gait_hysteresis: float = 0.1,
+        task_command: tuple[float, float, float] = (0.05, 0.0, 0.0),
+        max_episode_s: float = 20.0,
+    ) -> None:
+        if action_mode not in ("per_leg", "shared"):
+            raise ValueError(f"action_mode = {action_mode!r}: expected 'per_leg' or 'shared'")
+        self.runtime = RobotRuntime(
+            None if config is None else os.fspath(config),
+            port,
+            None if log is None else os.fspath(log),
+        )
+        self.control_dt = self.runtime.period
+        ticks = policy_dt / self.control_dt
+        if abs(ticks - round(ticks)) > 1e-9 or round(ticks) < 1:
+            raise ValueError(
+                f"policy_dt = {policy_dt} must be a multiple of the config's period "
+                f"{self.control_dt} s (loop_hz)"
+            )
+        self.ticks = round(ticks)
+        self.policy_dt = policy_dt
+        self.action_mode = action_mode
+        self.step_size_range = step_size_range
+        self.step_height_range = step_height_range
+        self.frequency_range = frequency_range
+        self.gait_hysteresis = gait_hysteresis
+        self.max_episode_s = max_episode_s
+        self._task = np.asarray(task_command, dtype=np.float64)
+        n_act = 4 + (12 if action_mode == "per_leg" else 2) + 3
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(n_act,), dtype=np.float32)
+        self.command_index = CORE_OBS_LEN
+        self.observation_space = gym.spaces.Box(
+            -OBS_BOUND, OBS_BOUND, shape=(CORE_OBS_LEN + 3,), dtype=np.float64
+        )
+        self._gait = "tripod"
+        self._started = False
+        self._time = 0.0
+
+    def set_task_command(self, vx: float, vy: float, yaw_rate: float) -> None:
+        """The task command (body-frame velocity [m/s], yaw rate [rad/s]) the policy sees."""
+        cmd = np.array([vx, vy, yaw_rate], dtype=np.float64)
+        if not np.isfinite(cmd).all():
+            raise ValueError(f"task command {cmd.tolist()} is not finite")
+        self._task = cmd
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Array, dict[str, Any]]:
+        super().reset(seed=seed)
+        if not self._started:
+            self.runtime.start()
+            self._started = True
+        else:
+            self.runtime.settle()
+        self._gait = "tripod"
+        self._time = 0.0
+        return self._observation(), {"command": self._task.copy()}
+
+    def step(self, action: npt.ArrayLike) -> tuple[Array, float, bool, bool, dict[str, Any]]:
+        if not self._started:
+            raise RuntimeError("call reset() first: it runs the start sequence")
+        cmd = self.decode_action(action)
+        fault = self.runtime.step(self.ticks, **cmd)
+        self._time += self.policy_dt
+        info: dict[str, Any] = {
+            "gait": self._gait,
+            "command": self._task.copy(),
+            "fault": fault,
+            "reward": "not measured on the robot",
+        }
+        truncated = self._time >= self.max_episode_s - 1e-9
+        return self._observation(), 0.0, fault is not None, truncated and fault is None, info
+
+    def _observation(self) -> Array:
+        return np.asarray(self.runtime.observation(self._task.tolist()), dtype=np.float64)
+
+    def close(self) -> None:
+        self.runtime.close()
