@@ -482,3 +482,37 @@ def test_real_env_has_the_simulated_env_interface(emu: Emu, tmp_path: Path):
     assert len(walk) == 15 * 5
     assert lines[-1]["type"] == "summary"
     assert [x["detail"] for x in lines if x["type"] == "event"][-1] == "settled in stance"
+
+
+def test_a_robot_log_replays_in_mujoco(emu: Emu, tmp_path: Path):
+    from hexapod_env.replay import main, replay_log
+
+    log = tmp_path / "tele.jsonl"
+    r = hexapod(
+        "walk",
+        "--port",
+        emu.path,
+        "--config",
+        str(config(tmp_path)),
+        "--duration",
+        "3",
+        "--log",
+        str(log),
+        "--step",
+        "0.04",
+    )
+    assert r.returncode == 0, r.stderr
+    out = replay_log(log)
+    n = len(out["t"])
+    assert out["sim_q"].shape == (n, 18) and n > 150
+    moved = out["base_xyz"][-1] - out["base_xyz"][0]
+    assert moved[0] > 0.1 and abs(moved[1]) < 0.03  # forward, as commanded
+    # The emulated servos and the simulated ones follow the same goals with the same motion
+    # model; MuJoCo's joints lag their set-points by a few ticks under load.
+    d = np.abs(out["sim_ticks"] - out["robot_ticks"])
+    assert np.isfinite(d).sum() > 500 and np.nanmedian(d) < 6
+    assert main([str(log)]) == 0
+    bad = tmp_path / "bad.jsonl"
+    bad.write_text('{"type": "cycle"}\n')
+    with pytest.raises(ValueError, match="no 'start' line"):
+        replay_log(bad)

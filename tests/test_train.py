@@ -78,6 +78,29 @@ def test_train_writes_a_complete_run_folder(tiny_run: Path):
     assert load_run(tiny_run, "final").model.num_timesteps == 512
 
 
+def test_sac_trains_and_exports(tmp_path: Path):
+    run = tmp_path / "sac"
+    r = _run(
+        "train.train",
+        "--algo=sac",
+        f"--out={run}",
+        "--timesteps=300",
+        "--set=n_envs=1",
+        "--set=learning_starts=100",
+        "--set=buffer_size=1000",
+        "--set=warm_start.steps=64",
+        "--set=warm_start.epochs=1",
+        "--set=eval_freq=300",
+        "--set=eval_episodes=1",
+        "--set=checkpoint_freq=300",
+        "--set=env_kwargs.max_episode_s=2.0",
+        "--no-progress",
+    )
+    assert r.returncode == 0, r.stderr
+    assert load_run(run, "final").model.num_timesteps == 300
+    assert _parity(run) <= 1e-5
+
+
 def test_resume_continues_from_the_latest_checkpoint(tmp_path: Path):
     run = tmp_path / "resumed"
     r = _run("train.train", f"--out={run}", *TINY, "--timesteps=256")
