@@ -145,7 +145,9 @@ def _parity(run: Path) -> float:
     n = vn.observation_space.shape[0]
     obs = vn.obs_rms.mean + np.sqrt(vn.obs_rms.var) * 3.0 * rng.standard_normal((1000, n))
     sb3, _ = loaded.model.predict(vn.normalize_obs(obs), deterministic=True)
-    return float(np.abs(rust.act_batch(obs) - sb3).max())
+    batch = rust.act_batch(obs)
+    assert np.array_equal(rust.act(obs[0]), batch[0])  # one observation, as the robot calls it
+    return float(np.abs(batch - sb3).max())
 
 
 def test_export_cli_and_parity_of_the_trained_policy(tiny_run: Path):

@@ -1,0 +1,205 @@
+//! The runtime's types: errors, faults, outcomes, command sources, statistics, phases and
+//! read results.
+
+use dynamixel::Error as BusError;
+use hexapod_core::controller::{Command, Controller};
+use hexapod_core::observation::ServoReadings;
+use hexapod_core::servo::ServoMap;
+use hexapod_core::{JOINT_NAMES, LEG_NAMES};
+
+/// What went wrong in the runtime.
+#[derive(Debug)]
+pub enum RunError {
+    /// The config or an argument.
+    Config(String),
+    /// The bus, before the loop could start or while it could not continue.
+    Bus(BusError),
+    /// The core refused something.
+    Core(hexapod_core::Error),
+    /// The log file.
+    Log(std::io::Error),
+}
+
+impl std::fmt::Display for RunError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunError::Config(s) => write!(f, "{s}"),
+            RunError::Bus(e) => write!(f, "bus: {e}"),
+            RunError::Core(e) => write!(f, "{e}"),
+            RunError::Log(e) => write!(f, "telemetry log: {e}"),
+        }
+    }
+}
+
+impl From<BusError> for RunError {
+    fn from(e: BusError) -> Self {
+        RunError::Bus(e)
+    }
+}
+impl From<hexapod_core::Error> for RunError {
+    fn from(e: hexapod_core::Error) -> Self {
+        RunError::Core(e)
+    }
+}
+
+/// A servo fault: which joint, which id, why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Fault {
+    /// Joint index `3 · leg + joint`.
+    pub joint: usize,
+    /// Servo id.
+    pub id: u8,
+    /// What happened.
+    pub reason: String,
+}
+
+impl std::fmt::Display for Fault {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "servo {} ({} {}): {}",
+            self.id,
+            LEG_NAMES[self.joint / 3],
+            JOINT_NAMES[self.joint % 3],
+            self.reason
+        )
+    }
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Outcome {
+    /// The source ended or a stop was requested; the robot settled in the stop mode.
+    Stopped,
+    /// A servo fault stopped the gait; the robot settled (as far as it could).
+    Fault(Fault),
+}
+
+/// What a command source says in one cycle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SourceEvent {
+    /// Nothing new (the watchdog keeps counting).
+    Idle,
+    /// Nothing new, but the source is alive (resets the watchdog).
+    Alive,
+    /// A new command (resets the watchdog).
+    Command(Command),
+    /// The source has ended: stop.
+    End,
+}
+
+/// What a source sees of the robot in a cycle.
+pub struct CycleView<'a> {
+    /// Time since the loop started [s].
+    pub t_s: f64,
+    /// Cycle index.
+    pub cycle: u64,
+    /// The controller (CPG state, command in force).
+    pub controller: &'a Controller,
+    /// The servo map.
+    pub map: &'a ServoMap,
+    /// The latest readings of every servo.
+    pub readings: &'a ServoReadings,
+}
+
+/// A command source: flags, stdin lines, a script, a policy.
+pub trait CommandSource {
+    /// Called once per cycle before the tick.
+    fn poll(&mut self, view: &CycleView<'_>) -> SourceEvent;
+    /// Whether the watchdog applies (a constant command from flags does not stall).
+    fn watched(&self) -> bool {
+        true
+    }
+}
+
+/// Cycle timing statistics.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct CycleStats {
+    /// Cycles run.
+    pub cycles: u64,
+    /// Sum of the measured periods [µs].
+    pub period_sum_us: f64,
+    /// Largest |period − nominal| [µs].
+    pub jitter_max_us: f64,
+    /// Sum of |period − nominal| [µs].
+    pub jitter_sum_us: f64,
+    /// Cycles whose work overran the period.
+    pub overruns: u64,
+    /// Longest work (tick, write, reads) of a cycle [µs].
+    pub work_max_us: f64,
+}
+
+impl CycleStats {
+    /// Mean loop rate [Hz].
+    pub fn rate_hz(&self) -> f64 {
+        if self.cycles > 1 {
+            (self.cycles - 1) as f64 / (self.period_sum_us * 1e-6)
+        } else {
+            0.0
+        }
+    }
+    /// Mean jitter [µs].
+    pub fn jitter_mean_us(&self) -> f64 {
+        if self.cycles > 1 {
+            self.jitter_sum_us / (self.cycles - 1) as f64
+        } else {
+            0.0
+        }
+    }
+}
+
+/// Phase of the loop, for the log.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    /// Moving to a pose.
+    Pose,
+    /// Walking on the source's commands.
+    Walk,
+    /// Settling into the stance after a stop, a stall or a fault.
+    Settle,
+}
+
+impl Phase {
+    /// Name in the log.
+    pub fn name(self) -> &'static str {
+        match self {
+            Phase::Pose => "pose",
+            Phase::Walk => "walk",
+            Phase::Settle => "settle",
+        }
+    }
+}
+
+/// One telemetry read's result, for the log.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ReadResult {
+    /// Present position, speed, load.
+    Motion {
+        /// Servo id.
+        id: u8,
+        /// Raw registers.
+        position: u16,
+        /// Present speed register.
+        speed: u16,
+        /// Present load register.
+        load: u16,
+        /// Status error bits.
+        error: u8,
+    },
+    /// Voltage and temperature.
+    Health {
+        /// Servo id.
+        id: u8,
+        /// Present voltage [V].
+        voltage_v: f64,
+        /// Present temperature [°C].
+        temperature_c: f64,
+        /// Status error bits.
+        error: u8,
+    },
+    /// No valid reply.
+    Missed {
+        /// Servo id.
+        id: u8,
+    },
+}
