@@ -516,3 +516,27 @@ def test_a_robot_log_replays_in_mujoco(emu: Emu, tmp_path: Path):
     bad.write_text('{"type": "cycle"}\n')
     with pytest.raises(ValueError, match="no 'start' line"):
         replay_log(bad)
+
+
+def test_a_low_supply_voltage_stops_the_gait(tmp_path: Path):
+    e = start_emulator(tmp_path, "--voltage", "7.5")
+    try:
+        log = tmp_path / "tele.jsonl"
+        r = hexapod(
+            "walk",
+            "--port",
+            e.path,
+            "--config",
+            str(config(tmp_path)),
+            "--duration",
+            "4",
+            "--log",
+            str(log),
+        )
+        assert r.returncode == 3, r.stderr
+        assert "voltage 7.5 V outside 9 ..= 13.5 V" in r.stderr
+        events = [x["what"] for x in read_log(log) if x["type"] == "event"]
+        assert "fault" in events and "recovered" not in events  # nothing to reset
+    finally:
+        e.proc.send_signal(signal.SIGINT)
+        e.proc.communicate(timeout=10)
