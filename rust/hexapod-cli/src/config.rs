@@ -67,9 +67,8 @@ pub struct RobotConfig {
     pub max_temperature_c: f64,
     /// Voltage range outside which a servo is a fault [V].
     pub voltage_range_v: [f64; 2],
-    /// Body height of the stance pose [m] (the geometry's `body_height_m` if absent).
-    pub stand_height_m: Option<f64>,
-    /// Body height of the sit pose [m].
+    /// Body height of the sit pose [m] (the stance is the geometry's `body_height_m`, the
+    /// height the gait walks at, so the start never jumps).
     pub sit_height_m: f64,
     /// Geometry.
     pub geometry: RobotGeometry,
@@ -94,7 +93,6 @@ impl Default for RobotConfig {
             stop: StopMode::Hold,
             max_temperature_c: 65.0,
             voltage_range_v: [9.0, 13.5],
-            stand_height_m: None,
             sit_height_m: 0.03,
             geometry: RobotGeometry::paper(),
             servos: None,
@@ -157,9 +155,12 @@ impl RobotConfig {
             self.voltage_range_v[0],
             16.0,
         )?;
-        let h = self.stand_height();
-        range("stand_height_m", h, 0.02, 0.2)?;
-        range("sit_height_m", self.sit_height_m, 0.0, h)?;
+        range(
+            "sit_height_m",
+            self.sit_height_m,
+            0.0,
+            self.geometry.body_height_m,
+        )?;
         self.geometry
             .validate()
             .map_err(|e| format!("config: {e}"))?;
@@ -174,11 +175,6 @@ impl RobotConfig {
         self.servos
             .clone()
             .unwrap_or_else(|| ServoMap::for_geometry(&self.geometry))
-    }
-
-    /// Body height of the stance [m].
-    pub fn stand_height(&self) -> f64 {
-        self.stand_height_m.unwrap_or(self.geometry.body_height_m)
     }
 
     /// Control period [s].
