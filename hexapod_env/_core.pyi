@@ -9,6 +9,7 @@ import numpy.typing as npt
 
 __version__: str
 __all__ = [
+    "ActionDecoder",
     "BatchController",
     "Controller",
     "CpgNetwork",
@@ -208,6 +209,26 @@ class SimServos:
         torques: _FloatArray,
         stall_torque: float = 1.5,
     ) -> _Readings: ...
+
+class _Decoded(TypedDict):
+    gait: str
+    step_size: list[float]
+    step_height: list[float]
+    heading: float
+    turn: float
+    frequency: float
+
+@final
+class ActionDecoder:
+    def __new__(
+        cls,
+        action_mode: str = "per_leg",
+        step_size_range: tuple[float, float] = ...,  # (0.0, 0.08)
+        step_height_range: tuple[float, float] = ...,  # (0.0, 0.05)
+        frequency_range: tuple[float, float] = ...,  # (0.5, 2.0)
+        gait_hysteresis: float = 0.1,
+    ) -> ActionDecoder: ...
+    def decode(self, action: Sequence[float] | _FloatArray) -> _Decoded: ...
 
 @final
 class Policy:

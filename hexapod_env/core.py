@@ -1,6 +1,7 @@
 """The public names of the Rust core (``hexapod_env._core``), re-exported."""
 
 from hexapod_env._core import (
+    ActionDecoder,
     BatchController,
     Controller,
     CpgNetwork,
@@ -13,6 +14,7 @@ from hexapod_env._core import (
 )
 
 __all__ = [
+    "ActionDecoder",
     "BatchController",
     "Controller",
     "CpgNetwork",

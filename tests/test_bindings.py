@@ -254,3 +254,25 @@ def test_geometry_round_trip_and_kinematics(tmp_path):
         assert np.abs(j[:, c] - fd).max() < 1e-8
     ctl = Controller(g2)
     assert ctl.geometry.tibia == 0.11
+
+
+@pytest.mark.parametrize("mode", ["per_leg", "shared"])
+def test_the_robot_runtime_decodes_actions_exactly_as_the_env(mode):
+    """`hexapod replay` decodes a policy's actions with hexapod_core::action; the env with
+    its Python decode_action: the same commands, hysteresis included, on 2000 actions."""
+    from hexapod_env.core import ActionDecoder
+    from hexapod_env.envs.cpg_env import HexapodCPGEnv
+
+    env = HexapodCPGEnv(action_mode=mode, step_size_range=(0.01, 0.07), frequency_range=(0.6, 1.8))
+    env.reset(seed=0)
+    rust = ActionDecoder(mode, (0.01, 0.07), (0.0, 0.05), (0.6, 1.8), 0.1)
+    rng = np.random.default_rng(5)
+    gaits = set()
+    for _ in range(2000):
+        a = rng.uniform(-1.3, 1.3, env.action_space.shape).astype(np.float32)
+        py, rs = env.decode_action(a), rust.decode(a.astype(np.float64))
+        assert py == rs
+        gaits.add(py["gait"])
+    assert gaits == {"wave", "tetrapod", "rice", "tripod"}
+    with pytest.raises(ValueError, match=r"action\[2\] = NaN is not finite"):
+        rust.decode([0.0, 0.0, float("nan")] + [0.0] * (env.action_space.shape[0] - 3))

@@ -5,6 +5,7 @@
 //! Core errors become `ValueError` (`OSError` for files); a Rust panic becomes pyo3's
 //! `PanicException` instead of aborting the interpreter.
 
+mod action;
 mod analysis;
 mod controller;
 mod convert;
@@ -44,6 +45,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<controller::PyBatchController>()?;
     m.add_class::<servo::PySimServos>()?;
     m.add_class::<policy::PyPolicy>()?;
+    m.add_class::<action::PyActionDecoder>()?;
     m.add_class::<robot::PyRobotRuntime>()?;
     Ok(())
 }

@@ -1,0 +1,58 @@
+//! `ActionDecoder`: wraps `hexapod_core::action::ActionDecoder`, the decoding the robot
+//! runtime applies to a replayed policy's actions (tested equal to the env's).
+
+use crate::error::{value_error, IntoPy};
+use hexapod_core::action::{ActionDecoder, ActionMode, ActionSpec};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+/// An action in [-1, 1] → the CPG command, with the gait hysteresis.
+#[pyclass(name = "ActionDecoder", module = "hexapod_env._core")]
+pub struct PyActionDecoder {
+    inner: ActionDecoder,
+}
+
+#[pymethods]
+impl PyActionDecoder {
+    #[new]
+    #[pyo3(signature = (action_mode="per_leg", step_size_range=(0.0, 0.08), step_height_range=(0.0, 0.05), frequency_range=(0.5, 2.0), gait_hysteresis=0.1))]
+    fn new(
+        action_mode: &str,
+        step_size_range: (f64, f64),
+        step_height_range: (f64, f64),
+        frequency_range: (f64, f64),
+        gait_hysteresis: f64,
+    ) -> PyResult<Self> {
+        let mode = match action_mode {
+            "per_leg" => ActionMode::PerLeg,
+            "shared" => ActionMode::Shared,
+            other => {
+                return Err(value_error(format!(
+                    "action_mode = {other:?}: expected 'per_leg' or 'shared'"
+                )))
+            }
+        };
+        Ok(PyActionDecoder {
+            inner: ActionDecoder::new(ActionSpec {
+                mode,
+                step_size_range_m: step_size_range,
+                step_height_range_m: step_height_range,
+                frequency_range_hz: frequency_range,
+                gait_hysteresis,
+            }),
+        })
+    }
+
+    /// The command of `action` as `Controller.set_command`'s keywords.
+    fn decode<'py>(&mut self, py: Python<'py>, action: Vec<f64>) -> PyResult<Bound<'py, PyDict>> {
+        let c = self.inner.decode(&action).py()?;
+        let d = PyDict::new(py);
+        d.set_item("gait", c.gait.kind().name())?;
+        d.set_item("step_size", c.step_size_m.to_vec())?;
+        d.set_item("step_height", c.step_height_m.to_vec())?;
+        d.set_item("heading", c.direction_rad)?;
+        d.set_item("turn", c.turn)?;
+        d.set_item("frequency", c.frequency_hz)?;
+        Ok(d)
+    }
+}
