@@ -1,6 +1,11 @@
 """HexapodCPG-v0 speed: env.step against the same number of bare mj_step calls, and
 steps per second for one and two workers (gymnasium AsyncVectorEnv, SB3 SubprocVecEnv).
 
+The bare steps replay the very physics the env ran: the same start state and the same
+servo set-points (recorded during the env steps), so contacts and solver work are equal and
+the difference is the env's own cost. (Stepping on from the final pose with a frozen control
+would measure a robot standing still: cheaper physics, a flattering baseline.)
+
     .venv/bin/python scripts/bench_env.py [--steps 300]
 """
 
@@ -26,14 +31,28 @@ def main() -> None:
     action = np.zeros(env.action_space.shape, dtype=np.float32)
     for _ in range(5):
         env.step(action)
+    m, d = env.model, env.data
+    start = np.empty(mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_INTEGRATION))
+    mujoco.mj_getState(m, d, start, mujoco.mjtState.mjSTATE_INTEGRATION)
+    recorded: list[np.ndarray] = []
+    advance = env._advance_rollout
+
+    def recording(setpoints: np.ndarray) -> tuple[float, bool]:
+        recorded.append(setpoints)
+        return advance(setpoints)
+
+    env._advance_rollout = recording  # type: ignore[method-assign]
     t0 = time.perf_counter()
     for _ in range(a.steps):
         env.step(action)
     t_env = (time.perf_counter() - t0) / a.steps
+    ctrl = np.concatenate(recorded)
     n = env.ticks * env.substeps
+    mujoco.mj_setState(m, d, start, mujoco.mjtState.mjSTATE_INTEGRATION)
     t0 = time.perf_counter()
-    for _ in range(a.steps * n):
-        mujoco.mj_step(env.model, env.data)
+    for row in ctrl:
+        d.ctrl[:] = row
+        mujoco.mj_step(m, d)
     t_bare = (time.perf_counter() - t0) / a.steps
     print(
         f"env.step {t_env * 1e3:.3f} ms vs {n} bare mj_step {t_bare * 1e3:.3f} ms: "
