@@ -111,6 +111,9 @@ def test_resume_continues_from_the_latest_checkpoint(tmp_path: Path):
     r = _run("train.train", f"--out={run}", "--resume", "--no-progress")
     assert r.returncode == 0, r.stderr
     assert load_run(run, "final").model.num_timesteps == 768
+    # The evaluation log continues: the evaluations before the resume are kept.
+    ev = json.loads((run / "evaluation.json").read_text())
+    assert [e["timesteps"] for e in ev["evaluations"]] == [0, 256, 512, 768]
 
 
 def test_evaluate_writes_the_report(tiny_run: Path, tmp_path: Path):

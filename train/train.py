@@ -160,7 +160,19 @@ def train(
 
         def _on_training_start(self) -> None:
             super()._on_training_start()
-            if not resume:
+            log = out / "eval" / "evaluations.npz"
+            if resume and log.exists():
+                # Continue the log and the best score instead of starting them afresh, so a
+                # resumed run neither forgets its evaluations nor replaces a better model.
+                import numpy as np
+
+                d = np.load(log)
+                self.evaluations_timesteps = [int(t) for t in d["timesteps"]]
+                self.evaluations_results = [list(r) for r in d["results"]]
+                self.evaluations_length = [list(n) for n in d["ep_lengths"]]
+                if len(d["results"]):
+                    self.best_mean_reward = float(np.max(np.mean(d["results"], axis=1)))
+            elif not resume:
                 self._evaluate_now()
 
         def _evaluate_now(self) -> None:
