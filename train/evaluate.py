@@ -85,17 +85,6 @@ def _controller(name: str, env: Any, source: dict[str, Any]) -> Any:
     return TrainedPolicy(load_run(source["run"], source.get("which", "best"), ENV_ID))
 
 
-def _init_worker() -> None:
-    """torch's triton segfaults if imported after an EGL context exists (rendering): import
-    it before a worker renders anything."""
-    try:
-        import torch
-        import triton  # noqa: F401
-    except ImportError:
-        return
-    torch.set_num_threads(1)
-
-
 def run_job(job: dict[str, Any]) -> dict[str, Any]:
     """Episodes of one controller in one scenario; the per-episode records."""
     from hexapod_env.envs.cpg_env import HexapodCPGEnv
@@ -378,7 +367,7 @@ def evaluate(
         for s in scen
     ]
     ctx = mp.get_context("forkserver")
-    with ctx.Pool(workers or os.cpu_count() or 1, initializer=_init_worker) as pool:
+    with ctx.Pool(workers or os.cpu_count() or 1) as pool:
         results = pool.map(run_job, jobs, chunksize=1)
         made: list[str] = []
         if videos:

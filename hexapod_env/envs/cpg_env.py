@@ -102,6 +102,17 @@ CORE_OBS_LEN = 98
 STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
 
 
+def _import_triton_before_egl() -> None:
+    """torch's triton (imported lazily by torch, e.g. when stable-baselines3 loads a model)
+    segfaults when it is imported after an EGL context exists in the process; imported
+    before, both work. The env's renderer is where this process makes its context, so the
+    import happens here, once, where triton is installed at all."""
+    try:
+        import triton  # noqa: F401
+    except ImportError:
+        pass
+
+
 def model_path() -> Path:
     """The scene file: next to the package when installed, else the repository's mjcf/."""
     here = Path(__file__).resolve().parent.parent
@@ -560,6 +571,7 @@ class HexapodCPGEnv(CpgActionInterface, gym.Env):
     def render(self) -> npt.NDArray[np.uint8] | None:
         if self.render_mode == "rgb_array":
             if self._renderer is None:
+                _import_triton_before_egl()
                 self._renderer = mujoco.Renderer(self.model, self.height, self.width)
             cam = mujoco.MjvCamera()
             cam.lookat[:] = [self.data.qpos[0], self.data.qpos[1], 0.05]
