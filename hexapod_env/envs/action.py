@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import numpy.typing as npt
 
@@ -29,6 +30,27 @@ class CpgActionInterface:
     frequency_range: tuple[float, float]
     gait_hysteresis: float
     _gait: str
+
+    def _init_actions(
+        self,
+        action_mode: str,
+        step_size_range: tuple[float, float],
+        step_height_range: tuple[float, float],
+        frequency_range: tuple[float, float],
+        gait_hysteresis: float,
+    ) -> None:
+        """Checks the mode, keeps the ranges and makes the action space (the same for the
+        simulated and the real robot)."""
+        if action_mode not in ("per_leg", "shared"):
+            raise ValueError(f"action_mode = {action_mode!r}: expected 'per_leg' or 'shared'")
+        self.action_mode = action_mode
+        self.step_size_range = step_size_range
+        self.step_height_range = step_height_range
+        self.frequency_range = frequency_range
+        self.gait_hysteresis = gait_hysteresis
+        n_act = 4 + (12 if action_mode == "per_leg" else 2) + 3
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(n_act,), dtype=np.float32)
+        self._gait = "tripod"
 
     def decode_action(self, action: npt.ArrayLike) -> dict[str, Any]:
         """The CPG command of an action (see the action table)."""

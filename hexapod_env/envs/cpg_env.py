@@ -164,8 +164,9 @@ class HexapodCPGEnv(CpgActionInterface, gym.Env):
         width: int = 480,
         height: int = 360,
     ) -> None:
-        if action_mode not in ("per_leg", "shared"):
-            raise ValueError(f"action_mode = {action_mode!r}: expected 'per_leg' or 'shared'")
+        self._init_actions(
+            action_mode, step_size_range, step_height_range, frequency_range, gait_hysteresis
+        )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode = {render_mode!r}: expected one of rgb_array, human")
         ticks = control_dt / physics_dt
@@ -176,17 +177,12 @@ class HexapodCPGEnv(CpgActionInterface, gym.Env):
                 f"and policy_dt = {policy_dt} a multiple of control_dt"
             )
         self.render_mode = render_mode
-        self.action_mode = action_mode
         self.privileged_obs = privileged_obs
         self.use_imu = use_imu
         self.control_dt = control_dt
         self.policy_dt = policy_dt
         self.substeps = round(ticks)
         self.ticks = round(decisions)
-        self.step_size_range = step_size_range
-        self.step_height_range = step_height_range
-        self.frequency_range = frequency_range
-        self.gait_hysteresis = gait_hysteresis
         self.command_speed_range = command_speed_range
         self.command_yaw_range = command_yaw_range
         self.command_resample_s = command_resample_s
@@ -252,15 +248,12 @@ class HexapodCPGEnv(CpgActionInterface, gym.Env):
         self._renderer: mujoco.Renderer | None = None
         self._viewer: Any = None
 
-        n_act = 4 + (12 if action_mode == "per_leg" else 2) + 3
-        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(n_act,), dtype=np.float32)
         #: Index of the task command (v_x, v_y, yaw rate) in the observation.
         self.command_index = CORE_OBS_LEN + (10 if use_imu else 0)
         obs_len = self.command_index + 3 + (16 if privileged_obs else 0)
         self.observation_space = gym.spaces.Box(
             -OBS_BOUND, OBS_BOUND, shape=(obs_len,), dtype=np.float64
         )
-        self._gait = "tripod"
         self._time = 0.0
         self._energy = 0.0
         self._start_xy = np.zeros(2)

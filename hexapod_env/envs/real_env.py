@@ -54,8 +54,9 @@ class RealHexapodEnv(CpgActionInterface, gym.Env):  # type: ignore[type-arg]
         task_command: tuple[float, float, float] = (0.05, 0.0, 0.0),
         max_episode_s: float = 20.0,
     ) -> None:
-        if action_mode not in ("per_leg", "shared"):
-            raise ValueError(f"action_mode = {action_mode!r}: expected 'per_leg' or 'shared'")
+        self._init_actions(
+            action_mode, step_size_range, step_height_range, frequency_range, gait_hysteresis
+        )
         self.runtime = RobotRuntime(
             None if config is None else os.fspath(config),
             port,
@@ -70,20 +71,12 @@ class RealHexapodEnv(CpgActionInterface, gym.Env):  # type: ignore[type-arg]
             )
         self.ticks = round(ticks)
         self.policy_dt = policy_dt
-        self.action_mode = action_mode
-        self.step_size_range = step_size_range
-        self.step_height_range = step_height_range
-        self.frequency_range = frequency_range
-        self.gait_hysteresis = gait_hysteresis
         self.max_episode_s = max_episode_s
         self._task = np.asarray(task_command, dtype=np.float64)
-        n_act = 4 + (12 if action_mode == "per_leg" else 2) + 3
-        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(n_act,), dtype=np.float32)
         self.command_index = CORE_OBS_LEN
         self.observation_space = gym.spaces.Box(
             -OBS_BOUND, OBS_BOUND, shape=(CORE_OBS_LEN + 3,), dtype=np.float64
         )
-        self._gait = "tripod"
         self._started = False
         self._time = 0.0
 
