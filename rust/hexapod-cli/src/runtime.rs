@@ -173,14 +173,7 @@ impl Runtime {
         let mut q = [0.0; NUM_JOINTS];
         for k in 0..NUM_JOINTS {
             let id = self.ids[k];
-            let mut result = self.present_position(id);
-            for _ in 0..START_READ_ATTEMPTS {
-                if result.is_ok() {
-                    break;
-                }
-                result = self.present_position(id);
-            }
-            let ticks = result.map_err(|e| {
+            let ticks = self.patiently(|rt| rt.present_position(id)).map_err(|e| {
                 RunError::Config(format!(
                     "start refused: cannot read the position of servo {id} ({} {}): {e}",
                     LEG_NAMES[k / 3],
@@ -195,12 +188,21 @@ impl Runtime {
 
     /// A register write, retried a few times (start, stop and recovery are not timed).
     fn write_patiently(&mut self, id: u8, r: &ax12::Register, value: u16) -> Result<(), BusError> {
-        let mut result = self.bus.write_register(id, r, value);
+        self.patiently(|rt| rt.bus.write_register(id, r, value))
+    }
+
+    /// `op`, tried again up to [`START_READ_ATTEMPTS`] more times while it fails (for the
+    /// untimed start, stop and recovery requests).
+    fn patiently<T>(
+        &mut self,
+        mut op: impl FnMut(&mut Self) -> Result<T, BusError>,
+    ) -> Result<T, BusError> {
+        let mut result = op(self);
         for _ in 0..START_READ_ATTEMPTS {
             if result.is_ok() {
                 break;
             }
-            result = self.bus.write_register(id, r, value);
+            result = op(self);
         }
         result
     }
@@ -412,12 +414,18 @@ impl Runtime {
             self.finish();
             return Ok(Outcome::Fault(f));
         }
+        self.end_in_stop_mode()?;
+        Ok(Outcome::Stopped)
+    }
+
+    /// After settling: the configured stop mode, the `stop` event and the log's summary.
+    fn end_in_stop_mode(&mut self) -> Result<(), RunError> {
         if self.cfg.stop == StopMode::TorqueOff {
             self.torque(false)?;
         }
         self.event("stop", "settled in stance");
         self.finish();
-        Ok(Outcome::Stopped)
+        Ok(())
     }
 
     fn finish(&mut self) {

@@ -30,9 +30,16 @@ pub struct PyRobotRuntime {
 
 impl PyRobotRuntime {
     fn rt(&mut self) -> PyResult<&mut Runtime> {
-        self.rt
+        Ok(self.parts()?.0)
+    }
+
+    /// The runtime and the stop flag, borrowed apart (the loop reads the flag).
+    fn parts(&mut self) -> PyResult<(&mut Runtime, &AtomicBool)> {
+        let rt = self
+            .rt
             .as_mut()
-            .ok_or_else(|| PyRuntimeError::new_err("the robot runtime is closed"))
+            .ok_or_else(|| PyRuntimeError::new_err("the robot runtime is closed"))?;
+        Ok((rt, &self.stop))
     }
 }
 
@@ -66,11 +73,7 @@ impl PyRobotRuntime {
 
     /// Start sequence: read every position, torque on, move slowly to the stance.
     fn start(&mut self, py: Python<'_>) -> PyResult<()> {
-        let stop = &self.stop;
-        let rt = self
-            .rt
-            .as_mut()
-            .ok_or_else(|| PyRuntimeError::new_err("the robot runtime is closed"))?;
+        let (rt, stop) = self.parts()?;
         py.detach(|| rt.start(stop)).map_err(to_py)
     }
 
@@ -90,11 +93,7 @@ impl PyRobotRuntime {
         turn: Option<Bound<'_, PyAny>>,
         frequency: Option<Bound<'_, PyAny>>,
     ) -> PyResult<Option<String>> {
-        let stop = &self.stop;
-        let rt = self
-            .rt
-            .as_mut()
-            .ok_or_else(|| PyRuntimeError::new_err("the robot runtime is closed"))?;
+        let (rt, stop) = self.parts()?;
         let cmd = apply_fields(
             *rt.controller().command(),
             gait,

@@ -1,7 +1,7 @@
 //! Step-driven use of the runtime (`hexapod_env.RealHexapodEnv` through the bindings): the
 //! caller sets a command and asks for a number of cycles, instead of a command source.
 
-use super::{Fault, Phase, RunError, Runtime, StopMode};
+use super::{Fault, Phase, RunError, Runtime};
 use hexapod_core::controller::Command;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -59,11 +59,6 @@ impl Runtime {
         if self.last_start.is_some() {
             self.settle()?;
         }
-        if self.cfg.stop == StopMode::TorqueOff {
-            self.torque(false)?;
-        }
-        self.event("stop", "settled in stance");
-        self.finish();
-        Ok(())
+        self.end_in_stop_mode()
     }
 }
