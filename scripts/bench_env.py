@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import argparse
 import time
+from collections.abc import Callable
+from typing import Any
 
 import gymnasium as gym
 import mujoco
@@ -58,16 +60,11 @@ def main() -> None:
         f"env.step {t_env * 1e3:.3f} ms vs {n} bare mj_step {t_bare * 1e3:.3f} ms: "
         f"overhead {100 * (t_env / t_bare - 1):.1f} % ({1 / t_env:.0f} env steps/s)"
     )
+    shape = env.action_space.shape
     for workers in (1, 2):
         vec = gym.make_vec("HexapodCPG-v0", num_envs=workers, vectorization_mode="async")
         vec.reset(seed=0)
-        acts = np.zeros((workers, *env.action_space.shape), dtype=np.float32)
-        for _ in range(5):
-            vec.step(acts)
-        t0 = time.perf_counter()
-        for _ in range(a.steps):
-            vec.step(acts)
-        rate = workers * a.steps / (time.perf_counter() - t0)
+        rate = steps_per_s(vec.step, workers, shape, a.steps)
         print(f"AsyncVectorEnv with {workers} worker(s): {rate:.0f} env steps/s")
         vec.close()
     from stable_baselines3.common.env_util import make_vec_env
@@ -76,15 +73,20 @@ def main() -> None:
     for workers in (1, 2):
         sb3 = make_vec_env("HexapodCPG-v0", n_envs=workers, vec_env_cls=SubprocVecEnv, seed=0)
         sb3.reset()
-        acts = np.zeros((workers, *env.action_space.shape), dtype=np.float32)
-        for _ in range(5):
-            sb3.step(acts)
-        t0 = time.perf_counter()
-        for _ in range(a.steps):
-            sb3.step(acts)
-        rate = workers * a.steps / (time.perf_counter() - t0)
+        rate = steps_per_s(sb3.step, workers, shape, a.steps)
         print(f"SubprocVecEnv with {workers} worker(s): {rate:.0f} env steps/s")
         sb3.close()
+
+
+def steps_per_s(step: Callable[[Any], Any], workers: int, shape: tuple[int, ...], n: int) -> float:
+    """Env steps per second of a vector env's ``step``, after 5 warm-up steps."""
+    acts = np.zeros((workers, *shape), dtype=np.float32)
+    for _ in range(5):
+        step(acts)
+    t0 = time.perf_counter()
+    for _ in range(n):
+        step(acts)
+    return workers * n / (time.perf_counter() - t0)
 
 
 if __name__ == "__main__":

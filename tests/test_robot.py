@@ -7,6 +7,7 @@ import signal
 import subprocess
 import time
 from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -53,12 +54,21 @@ def start_emulator(tmp_path: Path, *faults: str) -> Emu:
     return Emu(proc, path, record)
 
 
+@contextmanager
+def emulator(tmp_path: Path, *faults: str) -> Iterator[Emu]:
+    """An emulated bus for the block, stopped with SIGINT afterwards."""
+    e = start_emulator(tmp_path, *faults)
+    try:
+        yield e
+    finally:
+        e.proc.send_signal(signal.SIGINT)
+        e.proc.communicate(timeout=10)
+
+
 @pytest.fixture
 def emu(tmp_path: Path) -> Iterator[Emu]:
-    e = start_emulator(tmp_path)
-    yield e
-    e.proc.send_signal(signal.SIGINT)
-    e.proc.communicate(timeout=10)
+    with emulator(tmp_path) as e:
+        yield e
 
 
 def config(tmp_path: Path, extra: str = "") -> Path:
@@ -261,8 +271,7 @@ def test_a_stalled_stdin_trips_the_watchdog_and_a_new_line_resumes(emu: Emu, tmp
 
 
 def test_an_overload_stops_the_gait_is_reported_and_recovered(tmp_path: Path):
-    e = start_emulator(tmp_path, "--overload", "7")
-    try:
+    with emulator(tmp_path, "--overload", "7") as e:
         log = tmp_path / "tele.jsonl"
         r = hexapod(
             "walk",
@@ -286,14 +295,10 @@ def test_an_overload_stops_the_gait_is_reported_and_recovered(tmp_path: Path):
         # The recovery wrote the torque limit (address 34) back to servo 7.
         writes = [p["raw"] for p in e.packets() if p["raw"][4] == WRITE and p["raw"][2] == 7]
         assert any(w[5] == 34 and (w[6] | w[7] << 8) == 1023 for w in writes)
-    finally:
-        e.proc.send_signal(signal.SIGINT)
-        e.proc.communicate(timeout=10)
 
 
 def test_dropped_and_corrupt_replies_do_not_stop_the_loop(tmp_path: Path):
-    e = start_emulator(tmp_path, "--drop", "0.1", "--corrupt", "0.05", "--seed", "3")
-    try:
+    with emulator(tmp_path, "--drop", "0.1", "--corrupt", "0.05", "--seed", "3") as e:
         log = tmp_path / "tele.jsonl"
         r = hexapod(
             "walk",
@@ -313,9 +318,6 @@ def test_dropped_and_corrupt_replies_do_not_stop_the_loop(tmp_path: Path):
         assert lines[-1]["missed_replies"] > 0
         reads = [x for c in walk for x in c["reads"]]
         assert any(x.get("missed") for x in reads) and sum("position" in x for x in reads) > 400
-    finally:
-        e.proc.send_signal(signal.SIGINT)
-        e.proc.communicate(timeout=10)
 
 
 @pytest.mark.parametrize("stop", ["hold", "torque_off"])
@@ -364,8 +366,7 @@ def test_pose_and_scan(emu: Emu, tmp_path: Path):
 
 
 def test_scan_flags_missing_ids(tmp_path: Path):
-    e = start_emulator(tmp_path, "--ids", "1-5,7-18")
-    try:
+    with emulator(tmp_path, "--ids", "1-5,7-18") as e:
         r = hexapod("scan", "--port", e.path, "--config", str(config(tmp_path)), "--max-id", "20")
         assert r.returncode == 1
         assert "missing ids: [6]" in r.stdout
@@ -373,9 +374,6 @@ def test_scan_flags_missing_ids(tmp_path: Path):
         r = hexapod("walk", "--port", e.path, "--config", str(config(tmp_path)), "--duration", "1")
         assert r.returncode == 1 and "start refused" in r.stderr and "servo 6" in r.stderr
         assert not [p for p in e.packets() if p["raw"][4] in (WRITE, SYNC_WRITE)]
-    finally:
-        e.proc.send_signal(signal.SIGINT)
-        e.proc.communicate(timeout=10)
 
 
 def test_bad_config_and_flags_are_refused_with_the_field(tmp_path: Path):
@@ -519,8 +517,7 @@ def test_a_robot_log_replays_in_mujoco(emu: Emu, tmp_path: Path):
 
 
 def test_a_low_supply_voltage_stops_the_gait(tmp_path: Path):
-    e = start_emulator(tmp_path, "--voltage", "7.5")
-    try:
+    with emulator(tmp_path, "--voltage", "7.5") as e:
         log = tmp_path / "tele.jsonl"
         r = hexapod(
             "walk",
@@ -537,6 +534,3 @@ def test_a_low_supply_voltage_stops_the_gait(tmp_path: Path):
         assert "voltage 7.5 V outside 9 ..= 13.5 V" in r.stderr
         events = [x["what"] for x in read_log(log) if x["type"] == "event"]
         assert "fault" in events and "recovered" not in events  # nothing to reset
-    finally:
-        e.proc.send_signal(signal.SIGINT)
-        e.proc.communicate(timeout=10)
