@@ -361,8 +361,18 @@ def test_pose_and_scan(emu: Emu, tmp_path: Path):
     assert "found 18 servo(s); expected 18" in r.stdout
     r = hexapod("pose", "sit", "--port", emu.path, "--config", cfg)
     assert r.returncode == 0, r.stderr
+    sit = sync_goals([p for p in emu.packets() if p["raw"][4] == SYNC_WRITE][-1])
+    r = hexapod("pose", "stand", "--port", emu.path, "--config", cfg)
+    assert r.returncode == 0, r.stderr
+    stand = sync_goals([p for p in emu.packets() if p["raw"][4] == SYNC_WRITE][-1])
+    # Sitting lowers the body: the femurs (ids 2, 5, …) take other goals than standing.
+    assert all(sit[i][0] != stand[i][0] for i in range(2, 19, 3))
+    slow = np.ceil(0.8 / (0.111 * 2 * np.pi / 60)) + 1  # pose_speed_rad_s in speed units
+    assert max(s for _, s in sit.values()) <= slow
     r = hexapod("pose", "relax", "--port", emu.path, "--config", cfg)
     assert r.returncode == 0, r.stderr
+    tail = [p["raw"] for p in emu.packets()][-18:]
+    assert all(w[4] == WRITE and w[5] == 24 and w[6] == 0 for w in tail)  # torque off
 
 
 def test_scan_flags_missing_ids(tmp_path: Path):
@@ -448,7 +458,8 @@ def test_replay_refuses_a_policy_the_robot_cannot_feed(tmp_path: Path):
         "replay", "--policy", str(pol), "--port", "/dev/null", "--config", str(config(tmp_path))
     )
     assert r.returncode == 1
-    assert "cannot open" in r.stderr or "the policy takes 117 observations" in r.stderr
+    # Refused before the port is opened (here /dev/null, which would not open).
+    assert "the policy takes 117 observations; the robot provides 101" in r.stderr, r.stderr
 
 
 def test_real_env_has_the_simulated_env_interface(emu: Emu, tmp_path: Path):

@@ -142,8 +142,16 @@ fn stop_flag() -> Result<Arc<AtomicBool>, RunError> {
     Ok(stop)
 }
 
+fn config(common: &Common) -> Result<RobotConfig, RunError> {
+    RobotConfig::load(common.config.as_deref()).map_err(RunError::Config)
+}
+
 fn open(common: &Common) -> Result<Runtime, RunError> {
-    let cfg = RobotConfig::load(common.config.as_deref()).map_err(RunError::Config)?;
+    open_with(config(common)?, common)
+}
+
+/// Opens the port with a config already loaded (and checked against the arguments).
+fn open_with(cfg: RobotConfig, common: &Common) -> Result<Runtime, RunError> {
     let log = match &common.log {
         Some(p) => Some(TelemetryLog::create(p).map_err(RunError::Log)?),
         None => None,
@@ -287,7 +295,7 @@ fn drive(mut rt: Runtime, source: &mut dyn CommandSource) -> Result<Outcome, Run
 pub fn walk(a: WalkArgs) -> ExitCode {
     let run = || -> Result<Outcome, RunError> {
         // Flags are checked before the port is opened: a bad command moves nothing.
-        let cfg = RobotConfig::load(a.common.config.as_deref()).map_err(RunError::Config)?;
+        let cfg = config(&a.common)?;
         let check = hexapod_core::controller::Controller::new(
             cfg.geometry.clone(),
             cfg.servo_map(),
@@ -298,7 +306,7 @@ pub fn walk(a: WalkArgs) -> ExitCode {
                 .check_command(&command_from(&a.command)?)
                 .map_err(|e| RunError::Config(format!("flags: {e}")))?;
         }
-        let rt = open(&a.common)?;
+        let rt = open_with(cfg, &a.common)?;
         if let Some(path) = &a.script {
             let text = std::fs::read_to_string(path)
                 .map_err(|e| RunError::Config(format!("--script {}: {e}", path.display())))?;
@@ -324,12 +332,14 @@ pub fn walk(a: WalkArgs) -> ExitCode {
 /// `hexapod replay`: a trained policy on the robot.
 pub fn replay(a: ReplayArgs) -> ExitCode {
     let run = || -> Result<Outcome, RunError> {
+        // The policy is checked against the config before the port is opened.
         let policy = Policy::load(&a.policy)?;
-        let rt = open(&a.common)?;
+        let cfg = config(&a.common)?;
         let mut input = FlagSource::new(Command::default(), a.stdin.then(stdin_lines), None);
         input.task = [a.vx, a.vy, a.yaw];
-        let mut src = PolicySource::new(policy, rt.config().period_s(), input, a.duration)
+        let mut src = PolicySource::new(policy, cfg.period_s(), input, a.duration)
             .map_err(|e| RunError::Config(format!("--policy {}: {e}", a.policy.display())))?;
+        let rt = open_with(cfg, &a.common)?;
         let out = drive(rt, &mut src);
         eprintln!(
             "policy: {} actions, longest inference {:.1} µs",
