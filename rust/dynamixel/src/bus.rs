@@ -127,10 +127,14 @@ impl Bus {
             if !expect {
                 return Ok(None);
             }
-            if let Some(s) = self.wait_status(id, timeout)? {
+            if let Some(s) = self.wait_status(id, rx_len, timeout)? {
                 return Ok(Some(s));
             }
             self.missed_replies += 1;
+            // A reply that comes after its timeout would otherwise be taken for the answer to
+            // the next request to this servo (Protocol 1.0 statuses do not say which request
+            // they answer): wait it out once more and throw it away.
+            self.discard_for(timeout)?;
         }
         Err(Error::Timeout {
             id,
@@ -139,12 +143,31 @@ impl Bus {
         })
     }
 
-    fn wait_status(&mut self, id: u8, timeout: Duration) -> Result<Option<Status>> {
+    /// Reads and drops whatever arrives during `time`.
+    fn discard_for(&mut self, time: Duration) -> Result<()> {
+        let deadline = Instant::now() + time;
+        let mut chunk = [0u8; 256];
+        while Instant::now() < deadline {
+            match self.port.read(&mut chunk) {
+                Ok(_) => {}
+                Err(e) if e.kind() == std::io::ErrorKind::TimedOut => {}
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(e.into()),
+            }
+        }
+        self.parser.clear();
+        Ok(())
+    }
+
+    /// The status from `id` of the expected length (`rx_len` bytes on the wire), or None at
+    /// the timeout; frames of another servo or another length are not the answer.
+    fn wait_status(&mut self, id: u8, rx_len: usize, timeout: Duration) -> Result<Option<Status>> {
         let deadline = Instant::now() + timeout;
         let mut chunk = [0u8; 256];
+        let params = rx_len.saturating_sub(6);
         loop {
             while let Some(f) = self.parser.next_frame() {
-                if f.id == id {
+                if f.id == id && (f.params.len() == params || f.code != 0) {
                     return Ok(Some(Status {
                         id: f.id,
                         error: StatusError(f.code),
