@@ -202,6 +202,9 @@ class _Readings(TypedDict):
 class SimServos:
     def __new__(cls, angles: _FloatArray, geometry: RobotGeometry | None = None) -> SimServos: ...
     def follow(self, goals: npt.NDArray[np.uint16], dt: float, substeps: int) -> _FloatArray: ...
+    def drive(
+        self, controller: Controller, ticks: int, control_dt: float, dt: float, substeps: int
+    ) -> _FloatArray: ...
     def readings(
         self,
         angles: _FloatArray,

@@ -256,23 +256,70 @@ def test_geometry_round_trip_and_kinematics(tmp_path):
     assert ctl.geometry.tibia == 0.11
 
 
+def _table_decode(a, mode, gait, size_r, height_r, freq_r, hysteresis):
+    """The action table of the env's docstring, written out independently of the core."""
+
+    def lin(x, lo, hi):
+        return lo + (x + 1.0) * 0.5 * (hi - lo)
+
+    a = np.clip(np.asarray(a, dtype=np.float64), -1.0, 1.0)
+    names = ["wave", "tetrapod", "rice", "tripod"]
+    cur, best = names.index(gait), int(np.argmax(a[:4]))
+    if best != cur and a[best] > a[cur] + hysteresis:
+        gait = names[best]
+    if mode == "per_leg":
+        size, height, rest = a[4:10], a[10:16], a[16:]
+    else:
+        size, height, rest = a[4:5].repeat(6), a[5:6].repeat(6), a[6:]
+    return {
+        "gait": gait,
+        "step_size": [lin(x, *size_r) for x in size],
+        "step_height": [lin(x, *height_r) for x in height],
+        "heading": float(rest[0] * math.pi),
+        "turn": float(rest[1]),
+        "frequency": lin(float(rest[2]), *freq_r),
+    }
+
+
 @pytest.mark.parametrize("mode", ["per_leg", "shared"])
-def test_the_robot_runtime_decodes_actions_exactly_as_the_env(mode):
-    """`hexapod replay` decodes a policy's actions with hexapod_core::action; the env with
-    its Python decode_action: the same commands, hysteresis included, on 2000 actions."""
+def test_the_env_and_the_robot_runtime_decode_actions_by_the_table(mode):
+    """The env decodes with hexapod_core::action (which `hexapod replay` runs on the robot):
+    the commands of the documented action table, hysteresis included, on 2000 actions."""
     from hexapod_env.core import ActionDecoder
     from hexapod_env.envs.cpg_env import HexapodCPGEnv
 
-    env = HexapodCPGEnv(action_mode=mode, step_size_range=(0.01, 0.07), frequency_range=(0.6, 1.8))
+    ranges = ((0.01, 0.07), (0.0, 0.05), (0.6, 1.8))
+    env = HexapodCPGEnv(action_mode=mode, step_size_range=ranges[0], frequency_range=ranges[2])
     env.reset(seed=0)
-    rust = ActionDecoder(mode, (0.01, 0.07), (0.0, 0.05), (0.6, 1.8), 0.1)
+    rust = ActionDecoder(mode, *ranges, 0.1)
     rng = np.random.default_rng(5)
-    gaits = set()
+    gaits, gait = set(), "tripod"
     for _ in range(2000):
         a = rng.uniform(-1.3, 1.3, env.action_space.shape).astype(np.float32)
-        py, rs = env.decode_action(a), rust.decode(a.astype(np.float64))
-        assert py == rs
-        gaits.add(py["gait"])
+        want = _table_decode(a, mode, gait, *ranges, 0.1)
+        got = env.decode_action(a)
+        assert got == want
+        assert rust.decode(a.astype(np.float64)) == got
+        gait = want["gait"]
+        gaits.add(gait)
     assert gaits == {"wave", "tetrapod", "rice", "tripod"}
     with pytest.raises(ValueError, match=r"action\[2\] = NaN is not finite"):
         rust.decode([0.0, 0.0, float("nan")] + [0.0] * (env.action_space.shape[0] - 3))
+
+
+def test_drive_equals_a_follow_per_controller_tick():
+    """SimServos.drive (one call per policy step) = Controller.step + SimServos.follow per tick."""
+    from hexapod_env.core import SimServos
+
+    a, b = Controller(), Controller()
+    for c in (a, b):
+        c.set_command(gait="rice", step_size=0.05, step_height=0.03, frequency=1.5)
+    q0 = np.zeros(18)
+    sa, sb = SimServos(q0), SimServos(q0)
+    for _ in range(4):
+        fused = sa.drive(a, 5, 0.02, 0.002, 10)
+        ref = np.concatenate([sb.follow(b.step(0.02)["servo_goals"], 0.002, 10) for _ in range(5)])
+        assert fused.shape == (50, 18)
+        assert np.array_equal(fused, ref)
+    with pytest.raises(ValueError, match="substeps = 0"):
+        sa.drive(a, 5, 0.02, 0.002, 0)

@@ -4,6 +4,7 @@ import math
 import os
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
@@ -49,7 +50,7 @@ def test_bad_actions_are_named_and_out_of_range_is_clipped():
     env.reset(seed=0)
     bad = np.zeros(19)
     bad[7] = np.nan
-    with pytest.raises(ValueError, match=r"action\[7\] = nan is not finite"):
+    with pytest.raises(ValueError, match=r"action\[7\] = NaN is not finite"):
         env.step(bad)
     with pytest.raises(ValueError, match="shape"):
         env.step(np.zeros(5))
@@ -263,3 +264,18 @@ def test_slope_height_is_measured_above_the_ground(heading: float):
     assert abs(float(env.data.qpos[2]) - z0) > 0.05  # it went 0.4 m or more along the slope
     assert max(heights) - min(heights) < 0.01
     assert info["reward_stability"] > -0.5
+
+
+def test_loads_come_from_the_torques_mujoco_computes():
+    """The observation's loads use `_torque` instead of a final mj_forward: the same values
+    as MuJoCo's actuator forces for the state reached, with randomised gains and a limp leg."""
+    env = HexapodCPGEnv(disabled_legs=[2], servo_gain_range=(0.7, 1.3))
+    env.reset(seed=2)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        env.step(rng.uniform(-1, 1, env.action_space.shape))
+        d = env.data
+        tau = env._torque(d.qpos[7:].copy(), d.qvel[6:].copy(), d.ctrl.copy())
+        mujoco.mj_forward(env.model, d)
+        np.testing.assert_allclose(tau, d.actuator_force, rtol=0, atol=1e-12)
+    assert np.all(tau[6:9] == 0.0) and np.any(tau != 0.0)

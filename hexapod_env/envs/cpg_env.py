@@ -208,6 +208,7 @@ class HexapodCPGEnv(CpgActionInterface, gym.Env):
             raise ValueError(f"disabled_legs = {list(disabled_legs)}: legs are 0 ..= 5")
         self.terrain = terrain
         self.slope_deg = slope_deg
+        self._tan_slope = math.tan(math.radians(slope_deg))
         self.rough_height = rough_height
         self.disabled_legs = tuple(sorted(set(disabled_legs)))
         self.randomization = {
@@ -240,11 +241,13 @@ class HexapodCPGEnv(CpgActionInterface, gym.Env):
         self._latency = 0
         self._pending: list[dict[str, Any]] = []
         self._disable_legs()
+        self._actuators: tuple[Array, ...] = ()
+        self._cache_actuators()
         self._rollout = rollout.Rollout(nthread=0)
         self._state_size = mujoco.mj_stateSize(self.model, STATE_SPEC)
         self._state0 = np.empty(self._state_size)
         self._states: Array | None = None
-        self._sensors: Array | None = None
+        self._warmstart = np.empty((1, self.model.nv))
         self._renderer: mujoco.Renderer | None = None
         self._viewer: Any = None
 
@@ -358,10 +361,11 @@ class HexapodCPGEnv(CpgActionInterface, gym.Env):
     ) -> tuple[Array, dict[str, Any]]:
         super().reset(seed=seed)
         self._randomize()
+        self._cache_actuators()
         mujoco.mj_resetDataKeyframe(self.model, self.data, self.home)
         mujoco.mj_forward(self.model, self.data)
         self.controller = Controller()
-        self._gait = "tripod"
+        self._reset_actions()
         self.controller.set_command(gait="tripod")
         self.servos = SimServos(self.data.qpos[7:].copy())
         self._time = 0.0
@@ -392,22 +396,37 @@ class HexapodCPGEnv(CpgActionInterface, gym.Env):
         if self._time >= self._next_resample:
             self._sample_command()
         obs = self._observation() if not diverged else np.zeros(self.observation_space.shape)
-        roll, pitch = self._roll_pitch()
+        # The body's state as plain floats: a few dozen scalar operations, cheaper in Python
+        # floats than in numpy scalars or small arrays.
+        x, y, z, qw, qx, qy, qz = d.qpos[:7].tolist()
+        vx, vy, _, _, _, yaw_rate = d.qvel[:6].tolist()
+        height = self._height_at(x, z)
+        roll = math.atan2(2 * (qw * qx + qy * qz), 1 - 2 * (qx * qx + qy * qy))
+        pitch = math.asin(max(-1.0, min(1.0, 2 * (qw * qy - qz * qx))))
         fell = bool(
             diverged
-            or self._height() < self.fall_height
+            or height < self.fall_height
             or abs(roll) > self.fall_tilt
             or abs(pitch) > self.fall_tilt
         )
-        v, yaw_rate = self._body_velocity() if not diverged else (np.zeros(2), 0.0)
-        terms = self._reward_terms(v, yaw_rate, energy, roll, pitch, fell, diverged)
+        if diverged:
+            v_fwd = v_side = yaw_rate = distance = 0.0
+        else:
+            # Linear velocity in the body's heading frame.
+            yaw = math.atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
+            c, sn = math.cos(yaw), math.sin(yaw)
+            v_fwd, v_side = c * vx + sn * vy, -sn * vx + c * vy
+            dxy = np.array((x, y)) - self._start_xy
+            distance = math.sqrt(float(dxy @ dxy))  # = np.linalg.norm, bit for bit
+        terms = self._reward_terms(
+            v_fwd, v_side, yaw_rate, energy, roll, pitch, height, fell, diverged
+        )
         reward = float(sum(terms.values()))
-        distance = float(np.linalg.norm(d.qpos[:2] - self._start_xy)) if not diverged else 0.0
         info: dict[str, Any] = dict(terms)
         info.update(
             gait=self._gait,
             command=self._command.copy(),
-            velocity=np.array([v[0], v[1], yaw_rate]),
+            velocity=np.array([v_fwd, v_side, yaw_rate]),
             energy=energy,
             distance=distance,
             cost_of_transport=self._energy / (self.mass * 9.81 * distance) if distance > 0 else 0.0,
@@ -423,22 +442,43 @@ class HexapodCPGEnv(CpgActionInterface, gym.Env):
         """The servo set-points of one policy step, (ticks · substeps, 18) [rad]: the core
         is open-loop within a policy step, so they are known before the physics runs."""
         assert self.servos is not None, "call reset() first"
-        out = []
-        for tick in range(self.ticks):
-            if self._latency and tick == self._latency and self._pending:
-                # Command latency: the policy's command reaches the core `latency` ticks late.
-                self.controller.set_command(**self._pending.pop(0))
-            goals = self.controller.step(self.control_dt)["servo_goals"]
-            out.append(self.servos.follow(goals, self.model.opt.timestep, self.substeps))
-        return np.concatenate(out)
+        args = (self.control_dt, self.model.opt.timestep, self.substeps)
+        lat = self._latency if self._pending else 0
+        if lat == 0:
+            return self.servos.drive(self.controller, self.ticks, *args)
+        # Command latency: the policy's command reaches the core `lat` ticks late.
+        early = self.servos.drive(self.controller, lat, *args)
+        self.controller.set_command(**self._pending.pop(0))
+        return np.concatenate([early, self.servos.drive(self.controller, self.ticks - lat, *args)])
 
     def _power(self, q: Array, qd: Array, ctrl: Array) -> Array:
-        """Mechanical power Σ|τ q̇| per row [W], τ of the position actuators as MuJoCo
-        computes it (gain · ctrl + bias · q, clamped to the force range)."""
+        """Mechanical power Σ|τ q̇| per row [W] (τ from `_torque`)."""
+        return np.abs(self._torque(q, qd, ctrl) * qd).sum(axis=-1)
+
+    def _torque(self, q: Array, qd: Array, ctrl: Array) -> Array:
+        """The position actuators' torques [N·m] as MuJoCo computes them: gain · ctrl + bias
+        (b0 + b1 q + b2 q̇), clamped to the force range (gear 1, no activation)."""
+        gain, b0, b1, b2, lo, hi = self._actuators
+        tau = gain * ctrl
+        tau += b0
+        tau += b1 * q
+        tau += b2 * qd
+        return np.minimum(np.maximum(tau, lo, out=tau), hi, out=tau)
+
+    def _cache_actuators(self) -> None:
+        """Contiguous copies of the actuator parameters `_torque` uses (after randomisation)."""
         m = self.model
-        tau = m.actuator_gainprm[:, 0] * ctrl + m.actuator_biasprm[:, 1] * q
-        tau = np.clip(tau, m.actuator_forcerange[:, 0], m.actuator_forcerange[:, 1])
-        return np.abs(tau * qd).sum(axis=-1)
+        self._actuators = tuple(
+            np.ascontiguousarray(a)
+            for a in (
+                m.actuator_gainprm[:, 0],
+                m.actuator_biasprm[:, 0],
+                m.actuator_biasprm[:, 1],
+                m.actuator_biasprm[:, 2],
+                m.actuator_forcerange[:, 0],
+                m.actuator_forcerange[:, 1],
+            )
+        )
 
     def _advance_loop(self, setpoints: Array) -> tuple[float, bool]:
         """The reference: one mj_step per set-point from Python."""
@@ -448,72 +488,67 @@ class HexapodCPGEnv(CpgActionInterface, gym.Env):
             d.ctrl[:] = ctrl
             mujoco.mj_step(m, d)
             energy += float(self._power(d.qpos[7:], d.qvel[6:], ctrl)) * m.opt.timestep
-        # Forces and sensors of the state reached (mj_step leaves those of the state before).
-        mujoco.mj_forward(m, d)
         return energy, not np.isfinite(d.qpos).all()
 
     def _advance_rollout(self, setpoints: Array) -> tuple[float, bool]:
-        """The same steps in one `mujoco.rollout` call (bit-identical to the loop, tested)."""
+        """The same steps in one `mujoco.rollout` call (bit-identical to the loop, tested).
+        The rollout steps `data` itself, so it ends in the state reached, as the loop does."""
         m, d = self.model, self.data
         n = setpoints.shape[0]
         if self._states is None or self._states.shape[1] != n:
             self._states = np.empty((1, n, self._state_size))
-            self._sensors = np.empty((1, n, m.nsensordata))
         mujoco.mj_getState(m, d, self._state0, STATE_SPEC)
+        self._warmstart[0] = d.qacc_warmstart
         self._rollout.rollout(
             [m],
             [d],
             self._state0[None],
             setpoints[None],
-            initial_warmstart=d.qacc_warmstart[None].copy(),
-            state=self._states,
-            sensordata=self._sensors,
+            skip_checks=True,  # shapes and types are fixed here, checked once by the tests
             nstep=n,
+            initial_warmstart=self._warmstart,
+            state=self._states,
+            sensordata=None,
         )
         states = self._states[0]
-        mujoco.mj_setState(m, d, states[-1], STATE_SPEC)
-        d.ctrl[:] = setpoints[-1]
-        mujoco.mj_forward(m, d)
         q = states[:, 1 + 7 : 1 + m.nq]
         qd = states[:, 1 + m.nq + 6 : 1 + m.nq + m.nv]
         energy = float(self._power(q, qd, setpoints).sum()) * m.opt.timestep
         return energy, not np.isfinite(states[-1]).all()
 
     # ---------------------------------------------------------------- pieces
+    def _forward(self) -> None:
+        """Positions, contacts, forces and sensors of the state reached. A physics step leaves
+        those of the state 2 ms before (as Gymnasium's MujocoEnv does); the default
+        observation needs none of them (loads come from `_torque`), so `step` calls this only
+        for the IMU, the privileged block and rendering. It changes no state."""
+        mujoco.mj_forward(self.model, self.data)
+
     def _warnings(self) -> int:
         return int(self.data.warning.number.sum())  # the array view: 3 µs, not 70
 
     def _height(self) -> float:
-        """Body height above the ground under it [m]: on the slope (tilted about y through
-        the origin, ``z = −x tan(slope)``) the world z alone would read walking downhill as
-        a fall and uphill as a stability error; rough bumps are centred on 0."""
-        x, z = float(self.data.qpos[0]), float(self.data.qpos[2])
+        """Body height above the ground under it [m] (`_height_at`)."""
+        return self._height_at(float(self.data.qpos[0]), float(self.data.qpos[2]))
+
+    def _height_at(self, x: float, z: float) -> float:
+        """Body height above the ground under it [m] at body x, z: on the slope (tilted
+        about y through the origin, ``z = −x tan(slope)``) the world z alone would read
+        walking downhill as a fall and uphill as a stability error; rough bumps are centred
+        on 0."""
         if self.terrain == "slope":
-            return z + x * math.tan(math.radians(self.slope_deg))
+            return z + x * self._tan_slope
         return z
-
-    def _roll_pitch(self) -> tuple[float, float]:
-        w, x, y, z = self.data.qpos[3:7]
-        roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-        pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
-        return roll, pitch
-
-    def _body_velocity(self) -> tuple[Array, float]:
-        """Linear velocity (x, y) in the body's heading frame and the yaw rate."""
-        d = self.data
-        w, x, y, z = d.qpos[3:7]
-        yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-        c, s = math.cos(yaw), math.sin(yaw)
-        vx, vy = d.qvel[0], d.qvel[1]
-        return np.array([c * vx + s * vy, -s * vx + c * vy]), float(d.qvel[5])
 
     def _reward_terms(
         self,
-        v: Array,
+        v_fwd: float,
+        v_side: float,
         yaw_rate: float,
         energy: float,
         roll: float,
         pitch: float,
+        height: float,
         fell: bool,
         diverged: bool,
     ) -> dict[str, float]:
@@ -526,11 +561,12 @@ class HexapodCPGEnv(CpgActionInterface, gym.Env):
                 "reward_stability": 0.0,
                 "reward_fall": -w["fall"],
             }
-        dv = v - self._command[:2]
-        dh = self._height() - self._h0
+        cmd_x, cmd_y, cmd_yaw = self._command.tolist()
+        e, dh = np.array((v_fwd - cmd_x, v_side - cmd_y)), height - self._h0
         return {
-            "reward_velocity": w["velocity"] * math.exp(-float(dv @ dv) / 0.01),
-            "reward_yaw": w["yaw"] * math.exp(-((yaw_rate - self._command[2]) ** 2) / 0.25),
+            # numpy's dot (not ex² + ey²): the bits of the runs the README reports.
+            "reward_velocity": w["velocity"] * math.exp(-float(e @ e) / 0.01),
+            "reward_yaw": w["yaw"] * math.exp(-((yaw_rate - cmd_yaw) ** 2) / 0.25),
             "reward_energy": -w["energy"] * energy,
             "reward_stability": -w["stability"] * (roll**2 + pitch**2 + (100.0 * dh) ** 2),
             "reward_fall": -w["fall"] if fell else 0.0,
@@ -539,7 +575,10 @@ class HexapodCPGEnv(CpgActionInterface, gym.Env):
     def _observation(self) -> Array:
         d = self.data
         assert self.servos is not None
-        r = self.servos.readings(d.qpos[7:].copy(), d.qvel[6:].copy(), d.actuator_force.copy(), 1.5)
+        q, qd = d.qpos[7:].copy(), d.qvel[6:].copy()
+        r = self.servos.readings(q, qd, self._torque(q, qd, d.ctrl), 1.5)
+        if self.use_imu or self.privileged_obs:
+            self._forward()  # sensors and contacts of the state reached
         imu = None
         if self.use_imu:
             imu = (
@@ -566,6 +605,7 @@ class HexapodCPGEnv(CpgActionInterface, gym.Env):
             if self._renderer is None:
                 _import_triton_before_egl()
                 self._renderer = mujoco.Renderer(self.model, self.height, self.width)
+            self._forward()
             cam = mujoco.MjvCamera()
             cam.lookat[:] = [self.data.qpos[0], self.data.qpos[1], 0.05]
             cam.distance, cam.azimuth, cam.elevation = 0.9, 135.0, -25.0
@@ -576,6 +616,7 @@ class HexapodCPGEnv(CpgActionInterface, gym.Env):
                 from mujoco import viewer
 
                 self._viewer = viewer.launch_passive(self.model, self.data)
+            self._forward()
             self._viewer.sync()
         return None
 

@@ -96,7 +96,7 @@ class RealHexapodEnv(CpgActionInterface, gym.Env):  # type: ignore[type-arg]
             self._started = True
         else:
             self.runtime.settle()
-        self._gait = "tripod"
+        self._reset_actions()
         self._time = 0.0
         return self._observation(), {"command": self._task.copy()}
 

@@ -172,7 +172,7 @@ fn command_dict<'py>(py: Python<'py>, c: &Command) -> PyResult<Bound<'py, PyDict
 /// (position, moving speed), foot targets and swing flags out, one `step(dt)` at a time.
 #[pyclass(name = "Controller", module = "hexapod_env._core")]
 pub struct PyController {
-    inner: Controller,
+    pub(crate) inner: Controller,
 }
 
 #[pymethods]

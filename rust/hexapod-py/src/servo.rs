@@ -1,15 +1,26 @@
 //! `SimServos`: wraps `hexapod_core::servo::ServoBank` and `readings_from_joints`, the
 //! simulated AX-12A servos of the MuJoCo environment.
 
+use crate::controller::PyController;
 use crate::convert::fixed;
-use crate::error::value_error;
+use crate::error::{value_error, IntoPy as _};
 use crate::kinematics::PyRobotGeometry;
+use hexapod_core::controller::TickOutput;
 use hexapod_core::kinematics::RobotGeometry;
 use hexapod_core::servo::{readings_from_joints, ServoBank, ServoGoal, ServoMap};
 use hexapod_core::NUM_JOINTS;
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+
+fn check_steps(dt: f64, substeps: usize) -> PyResult<()> {
+    if !(dt > 0.0 && dt <= 1.0) || substeps == 0 || substeps > 10_000 {
+        return Err(value_error(format!(
+            "dt = {dt} must be in (0, 1] and substeps = {substeps} in 1 ..= 10000"
+        )));
+    }
+    Ok(())
+}
 
 /// 18 simulated AX-12A servos: set-points that move towards the goals at the moving speed.
 #[pyclass(name = "SimServos", module = "hexapod_env._core")]
@@ -46,11 +57,7 @@ impl PySimServos {
                 g.shape()
             )));
         }
-        if !(dt > 0.0 && dt <= 1.0) || substeps == 0 || substeps > 10_000 {
-            return Err(value_error(format!(
-                "dt = {dt} must be in (0, 1] and substeps = {substeps} in 1 ..= 10000"
-            )));
-        }
+        check_steps(dt, substeps)?;
         let mut goal = [ServoGoal::default(); NUM_JOINTS];
         for (k, x) in goal.iter_mut().enumerate() {
             *x = ServoGoal {
@@ -66,6 +73,42 @@ impl PySimServos {
         }
         Ok(PyArray1::from_vec(py, out)
             .reshape([substeps, NUM_JOINTS])?
+            .into_any())
+    }
+
+    /// One policy step of the simulation in one call: `ticks` controller ticks of
+    /// `control_dt` [s], after each the set-points follow that tick's goals for `substeps`
+    /// steps of `dt` [s]. Returns the set-points after every step, (ticks · substeps, 18)
+    /// [rad]: the same as `follow(controller.step(control_dt)["servo_goals"], dt, substeps)`
+    /// per tick, without a dict per tick.
+    fn drive<'py>(
+        &mut self,
+        py: Python<'py>,
+        controller: &mut PyController,
+        ticks: usize,
+        control_dt: f64,
+        dt: f64,
+        substeps: usize,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        check_steps(dt, substeps)?;
+        if ticks > 10_000 {
+            return Err(value_error(format!(
+                "ticks = {ticks} is out of range: allowed 0 ..= 10000"
+            )));
+        }
+        let mut tick = TickOutput::default();
+        let mut out = Vec::with_capacity(ticks * substeps * NUM_JOINTS);
+        let mut angles = [0.0; NUM_JOINTS];
+        for _ in 0..ticks {
+            controller.inner.tick(control_dt, &mut tick).py()?;
+            for _ in 0..substeps {
+                self.bank
+                    .follow(&self.map, &tick.servo_goals, dt, &mut angles);
+                out.extend_from_slice(&angles);
+            }
+        }
+        Ok(PyArray1::from_vec(py, out)
+            .reshape([ticks * substeps, NUM_JOINTS])?
             .into_any())
     }
 
