@@ -137,7 +137,8 @@ def test_walk_records_the_start_loop_and_stop_sequences(emu: Emu, tmp_path: Path
     # SYNC_WRITE moves to the stance.
     first_write = next(i for i, p in enumerate(pk) if p["raw"][4] in (WRITE, SYNC_WRITE))
     before = pk[:first_write]
-    assert all(p["raw"][4] == READ and p["raw"][5] == 36 for p in before)
+    # Present positions (36) and the health block (42: voltage, temperature) only.
+    assert all(p["raw"][4] == READ and p["raw"][5] in (36, 42) for p in before)
     assert {p["raw"][2] for p in before} == set(range(1, 19))
     first_sync = next(i for i, p in enumerate(pk) if p["raw"][4] == SYNC_WRITE)
     torque = [p for p in pk[first_write:first_sync] if p["raw"][4] == WRITE]
@@ -527,21 +528,53 @@ def test_a_robot_log_replays_in_mujoco(emu: Emu, tmp_path: Path):
         replay_log(bad)
 
 
-def test_a_low_supply_voltage_stops_the_gait(tmp_path: Path):
-    with emulator(tmp_path, "--voltage", "7.5") as e:
-        log = tmp_path / "tele.jsonl"
-        r = hexapod(
-            "walk",
-            "--port",
-            e.path,
-            "--config",
-            str(config(tmp_path)),
-            "--duration",
-            "4",
-            "--log",
-            str(log),
-        )
+def walk_on(e: Emu, tmp_path: Path, seconds: str) -> tuple[subprocess.CompletedProcess, Path]:
+    log = tmp_path / "tele.jsonl"
+    args = ["--port", e.path, "--config", str(config(tmp_path)), "--duration", seconds]
+    return hexapod("walk", *args, "--log", str(log)), log
+
+
+def torque_on_writes(e: Emu) -> list[bytes]:
+    """WRITEs of 1 to Torque Enable (address 24)."""
+    return [p["raw"] for p in e.packets() if p["raw"][4] == WRITE and p["raw"][5:7] == b"\x18\x01"]
+
+
+@pytest.mark.parametrize(
+    ("fault", "message"),
+    [
+        (("--voltage", "7.5"), "servo 1 (LF coxa): voltage 7.5 V outside 9 ..= 13.5 V"),
+        # 67 °C: below the servo's own 70 °C limit, above the config's 65 °C.
+        (("--hot", "8:67"), "servo 8 (LR femur): temperature 67 °C above 65 °C"),
+        # 75 °C: the servo's overheating alarm has already turned its torque off.
+        (("--hot", "8:75"), "servo 8 (LR femur): temperature 75 °C above 65 °C"),
+    ],
+)
+def test_a_servo_fault_before_the_start_refuses_it_before_any_torque(
+    tmp_path: Path, fault: tuple[str, str], message: str
+):
+    with emulator(tmp_path, *fault) as e:
+        r, _ = walk_on(e, tmp_path, "3")
         assert r.returncode == 3, r.stderr
-        assert "voltage 7.5 V outside 9 ..= 13.5 V" in r.stderr
-        events = [x["what"] for x in read_log(log) if x["type"] == "event"]
-        assert "fault" in events and "recovered" not in events  # nothing to reset
+        assert f"start refused: {message}" in r.stderr
+        assert torque_on_writes(e) == []
+        assert not any(p["raw"][4] == SYNC_WRITE for p in e.packets())
+
+
+def test_a_servo_that_stops_answering_stops_the_gait_and_the_rest_settle(tmp_path: Path):
+    """Servo 8 answers the start and then falls silent (the emulator mutes it 3.5 s after
+    it started): the gait stops with the servo named, the others settle in stance."""
+    with emulator(tmp_path, "--mute", "8@3.5") as e:
+        r, log = walk_on(e, tmp_path, "8")
+        assert r.returncode == 3, r.stderr
+        assert "stopped by a fault: servo 8 (LR femur): no reply to" in r.stderr
+        lines = read_log(log)
+        events = [(x["what"], x["detail"]) for x in lines if x["type"] == "event"]
+        whats = [w for w, _ in events]
+        assert whats.index("start") < whats.index("fault") < whats.index("stop")
+        assert ("stop", "holding in stance after the fault") in events
+        times = [x["t"] for x in lines if x["type"] in ("event", "cycle")]
+        assert times == sorted(times), "one time axis for events and cycles"
+        cycles = [x for x in lines if x["type"] == "cycle"]
+        assert cycles[-1]["phase"] == "settle"
+        assert cycles[-1]["command"]["step_size"] == [0.0] * 6
+        assert len(torque_on_writes(e)) == 18

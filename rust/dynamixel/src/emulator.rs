@@ -26,6 +26,12 @@ pub struct Faults {
     pub supply_voltage: Option<f64>,
     /// Answer nothing at all.
     pub silent: bool,
+    /// This servo's temperature [°C] (the others stay at 32 °C): at or above its
+    /// Temperature Limit it raises the overheating alarm and, as its Shutdown register says
+    /// (the default does), turns its torque off; the alarm clears when it is cooler again.
+    pub hot: Option<(u8, f64)>,
+    /// This servo stops answering once the emulated time reaches this many seconds.
+    pub mute: Option<(u8, f64)>,
     /// Seed of the fault generator.
     pub seed: u64,
 }
@@ -157,8 +163,21 @@ impl Servo {
         Some(self.table[usize::from(addr)..end].to_vec())
     }
 
-    /// Advances the servo by `dt` [s] with `overloaded` and `supply` [V] conditions.
-    fn advance(&mut self, dt: f64, overloaded: bool, supply: f64) {
+    /// Advances the servo by `dt` [s] with `overloaded`, `supply` [V] and, when given,
+    /// `temperature` [°C] conditions.
+    fn advance(&mut self, dt: f64, overloaded: bool, supply: f64, temperature: Option<f64>) {
+        if let Some(t) = temperature {
+            let c = t.round().clamp(0.0, 255.0) as u16;
+            self.put(&ax12::PRESENT_TEMPERATURE, c);
+            if c >= self.get(&ax12::TEMPERATURE_LIMIT) {
+                self.alarm |= StatusError::OVERHEATING;
+                if self.get(&ax12::SHUTDOWN) & u16::from(StatusError::OVERHEATING) != 0 {
+                    self.put(&ax12::TORQUE_ENABLE, 0);
+                }
+            } else {
+                self.alarm &= !StatusError::OVERHEATING;
+            }
+        }
         let torque = self.get(&ax12::TORQUE_ENABLE) == 1 && self.get(&ax12::TORQUE_LIMIT) > 0;
         let goal = self.get(&ax12::GOAL_POSITION);
         let (lo, hi) = self.limits();
@@ -228,6 +247,7 @@ pub struct Emulator {
     parser: Parser,
     faults: Faults,
     rng: u64,
+    clock_s: f64,
 }
 
 impl Emulator {
@@ -240,6 +260,7 @@ impl Emulator {
             parser: Parser::new(),
             faults,
             rng,
+            clock_s: 0.0,
         };
         e.advance(0.0); // present values (voltage, load) from the start
         e
@@ -257,9 +278,17 @@ impl Emulator {
 
     /// Advances every servo by `dt` [s].
     pub fn advance(&mut self, dt: f64) {
+        self.clock_s += dt;
         let supply = self.faults.supply_voltage.unwrap_or(12.0);
+        let hot = self.faults.hot;
         for (id, s) in self.servos.iter_mut() {
-            s.advance(dt, self.faults.overload_id == Some(*id), supply);
+            let temperature = hot.filter(|(h, _)| h == id).map(|(_, t)| t);
+            s.advance(
+                dt,
+                self.faults.overload_id == Some(*id),
+                supply,
+                temperature,
+            );
         }
     }
 
@@ -276,7 +305,12 @@ impl Emulator {
         self.parser.push(bytes);
         let mut events = Vec::new();
         while let Some(frame) = self.parser.next_frame() {
-            let reply = self.execute(&frame).and_then(|r| self.inject(r));
+            let muted =
+                matches!(self.faults.mute, Some((id, t)) if id == frame.id && self.clock_s >= t);
+            let reply = self
+                .execute(&frame)
+                .filter(|_| !muted)
+                .and_then(|r| self.inject(r));
             events.push(Event {
                 received: frame,
                 reply,
@@ -594,5 +628,34 @@ mod tests {
             },
         );
         assert_eq!(one(&mut e, protocol::ping(1).unwrap()), None);
+    }
+
+    #[test]
+    fn a_hot_servo_shuts_down_and_a_muted_one_falls_silent() {
+        let mut e = Emulator::new(
+            &[1, 2],
+            Faults {
+                hot: Some((2, 75.0)),
+                mute: Some((1, 0.5)),
+                ..Faults::default()
+            },
+        );
+        one(&mut e, protocol::write(2, 24, &[1]).unwrap());
+        e.advance(0.01);
+        let s2 = e.servo(2).unwrap();
+        assert_eq!(s2.get(&ax12::PRESENT_TEMPERATURE), 75);
+        assert_eq!(s2.get(&ax12::TORQUE_ENABLE), 0, "overheating shutdown");
+        assert_eq!(e.servo(1).unwrap().get(&ax12::PRESENT_TEMPERATURE), 32);
+        let (_, err, _) = status(one(&mut e, protocol::ping(2).unwrap()));
+        assert_eq!(err, StatusError::OVERHEATING);
+        // Below the limit (raised to 80 °C) the alarm clears.
+        one(&mut e, protocol::write(2, 11, &[80]).unwrap());
+        e.advance(0.01);
+        assert_eq!(e.servo(2).unwrap().error_bits(), 0);
+        // Servo 1 answers until 0.5 s of emulated time, then never again; servo 2 still does.
+        assert!(one(&mut e, protocol::ping(1).unwrap()).is_some());
+        e.advance(0.5);
+        assert_eq!(one(&mut e, protocol::ping(1).unwrap()), None);
+        assert!(one(&mut e, protocol::ping(2).unwrap()).is_some());
     }
 }

@@ -7,6 +7,8 @@
 //! | `event` | `t`, `what` (`start`, `stop`, `watchdog`, `fault`, `recovered`, `clamp`, `torque`, `rejected`), `detail` |
 //! | `summary` | `cycles`, `rate_hz`, `jitter_mean_us`, `jitter_max_us`, `overruns`, `work_max_us`, `missed_replies` |
 //!
+//! Every `t` is seconds since the port was opened: one time axis for events and cycles.
+//!
 //! `hexapod_env.replay` feeds the `goals` of the `cycle` lines to the simulated servos, so the
 //! simulation and the robot can be compared on the same command stream.
 

@@ -75,6 +75,13 @@ struct EmulateArgs {
     /// Answer nothing at all.
     #[arg(long)]
     silent: bool,
+    /// One servo runs hot, `ID:CELSIUS`, e.g. `7:75`: at or above its Temperature Limit
+    /// (70 °C by default) it reports overheating and turns its torque off.
+    #[arg(long, value_parser = parse_hot)]
+    hot: Option<(u8, f64)>,
+    /// One servo stops answering after some seconds, `ID@SECONDS`, e.g. `7@2.5`.
+    #[arg(long, value_parser = parse_mute)]
+    mute: Option<(u8, f64)>,
     /// Seed of the fault generator.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -111,6 +118,34 @@ fn parse_ids(text: &str) -> Result<Vec<u8>, String> {
     Ok(ids)
 }
 
+/// `ID<sep>VALUE` with the id in 0 ..= 253 and the value in `lo ..= hi`.
+fn id_and_value(text: &str, sep: char, what: &str, lo: f64, hi: f64) -> Result<(u8, f64), String> {
+    let (id, v) = text
+        .split_once(sep)
+        .ok_or_else(|| format!("{text:?}: expected ID{sep}{what}"))?;
+    let id = id
+        .trim()
+        .parse::<u8>()
+        .ok()
+        .filter(|i| *i <= 253)
+        .ok_or_else(|| format!("{text:?}: the id must be in 0 ..= 253"))?;
+    let v = v
+        .trim()
+        .parse::<f64>()
+        .ok()
+        .filter(|v| (lo..=hi).contains(v))
+        .ok_or_else(|| format!("{text:?}: {what} must be a number in {lo} ..= {hi}"))?;
+    Ok((id, v))
+}
+
+fn parse_hot(text: &str) -> Result<(u8, f64), String> {
+    id_and_value(text, ':', "CELSIUS", 0.0, 255.0)
+}
+
+fn parse_mute(text: &str) -> Result<(u8, f64), String> {
+    id_and_value(text, '@', "SECONDS", 0.0, 1.0e6)
+}
+
 fn fraction(name: &str, v: f64) -> Result<f64, String> {
     if (0.0..=1.0).contains(&v) {
         Ok(v)
@@ -134,6 +169,8 @@ fn emulate(a: EmulateArgs) -> Result<(), String> {
         overload_id: a.overload,
         supply_voltage: Some(a.voltage),
         silent: a.silent,
+        hot: a.hot,
+        mute: a.mute,
         seed: a.seed,
     };
     let mut emu = Emulator::new(&ids, faults);

@@ -166,6 +166,10 @@ fn exit(outcome: Result<Outcome, RunError>) -> ExitCode {
             eprintln!("hexapod: stopped by a fault: {f}");
             ExitCode::from(3)
         }
+        Err(e @ RunError::StartFault(_)) => {
+            eprintln!("hexapod: {e}");
+            ExitCode::from(3)
+        }
         Err(e) => {
             eprintln!("hexapod: {e}");
             ExitCode::FAILURE

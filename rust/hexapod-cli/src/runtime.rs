@@ -8,7 +8,8 @@
 //! measured and logged.
 //!
 //! Safety:
-//! - start: every servo's present position is read (a silent servo refuses the start), the
+//! - start: every servo's present position is read (a silent servo refuses the start), and
+//!   its health block (a fault refuses the start before any torque is on), the
 //!   torque is enabled and the legs move to the stance at `pose_speed_rad_s`, never jumping;
 //! - stop (Ctrl-C, SIGTERM, end of the source): the gait stops (step sizes and heights 0),
 //!   the CPG settles into the stance, then the robot holds or switches the torque off;
@@ -16,7 +17,8 @@
 //!   stance); the next command resumes;
 //! - faults (overload, overheating, voltage, a servo that stops answering): the gait stops
 //!   and settles, the servo and the reason are reported, an overload shutdown is recovered by
-//!   rewriting the torque limit (as the e-manual says), and the run ends as a fault.
+//!   rewriting the torque limit (as the e-manual says), and the run ends as a fault,
+//!   holding the stance.
 
 use crate::config::{RobotConfig, StopMode};
 use crate::log::TelemetryLog;
@@ -186,6 +188,38 @@ impl Runtime {
         Ok(q)
     }
 
+    /// Reads every servo's health block (voltage, temperature, alarm bits) and refuses the
+    /// start, before any torque is on, when one reports a fault.
+    fn check_health(&mut self) -> Result<(), RunError> {
+        let mut results = Vec::with_capacity(NUM_JOINTS);
+        for k in 0..NUM_JOINTS {
+            let id = self.ids[k];
+            let health = Read {
+                id,
+                block: Block::Health,
+            };
+            let mut r = self.read(health);
+            for _ in 0..START_READ_ATTEMPTS {
+                if !matches!(r, ReadResult::Missed { .. }) {
+                    break;
+                }
+                r = self.read(health);
+            }
+            // One that never answers is left to the loop's missed-reply count.
+            if !matches!(r, ReadResult::Missed { .. }) {
+                results.push(r);
+            }
+        }
+        self.missed = [0; NUM_JOINTS];
+        let saved = std::mem::replace(&mut self.results, results);
+        let fault = self.check_faults();
+        self.results = saved;
+        match fault {
+            Some(f) => Err(RunError::StartFault(f)),
+            None => Ok(()),
+        }
+    }
+
     /// A register write, retried a few times (start, stop and recovery are not timed).
     fn write_patiently(&mut self, id: u8, r: &ax12::Register, value: u16) -> Result<(), BusError> {
         self.patiently(|rt| rt.bus.write_register(id, r, value))
@@ -276,6 +310,7 @@ impl Runtime {
     /// Start sequence: read the positions, torque on, move slowly to the stance.
     pub fn start(&mut self, stop: &AtomicBool) -> Result<(), RunError> {
         self.read_positions()?;
+        self.check_health()?;
         if let Some(log) = self.log.as_mut() {
             log.start(&self.cfg, &self.ids);
         }
@@ -322,8 +357,9 @@ impl Runtime {
     ) -> Result<Outcome, RunError> {
         let period = Duration::from_secs_f64(self.cfg.period_s());
         self.next_deadline = Instant::now();
-        self.t0 = Instant::now();
-        let mut last_alive = 0.0;
+        // One time axis for the whole log: events and cycles count from the port's opening.
+        let loop_start = self.t0.elapsed().as_secs_f64();
+        let mut last_alive = loop_start;
         let mut stalled = false;
         let mut phase = Phase::Walk;
         let mut settle_since = 0.0;
@@ -338,7 +374,7 @@ impl Runtime {
                     settle_since = t;
                 } else {
                     let view = CycleView {
-                        t_s: t,
+                        t_s: t - loop_start,
                         cycle: self.stats.cycles,
                         controller: &self.ctl,
                         map: &self.map,
@@ -411,6 +447,12 @@ impl Runtime {
         }
         if let Some(f) = fault {
             self.recover(&f);
+            let how = if self.settled() {
+                "holding in stance after the fault"
+            } else {
+                "holding after the fault (settle timed out)"
+            };
+            self.event("stop", how);
             self.finish();
             return Ok(Outcome::Fault(f));
         }

@@ -18,6 +18,7 @@ fn to_py(e: RunError) -> PyErr {
         RunError::Core(e) => crate::error::to_py(e),
         RunError::Bus(e) => PyOSError::new_err(format!("bus: {e}")),
         RunError::Log(e) => PyOSError::new_err(format!("telemetry log: {e}")),
+        e @ RunError::StartFault(_) => PyRuntimeError::new_err(e.to_string()),
     }
 }
 

@@ -18,7 +18,6 @@ impl Runtime {
     ) -> Result<Option<Fault>, RunError> {
         let period = Duration::from_secs_f64(self.cfg.period_s());
         if self.last_start.is_none() {
-            self.t0 = Instant::now();
             self.next_deadline = Instant::now();
         }
         self.ctl.set_command(command)?;

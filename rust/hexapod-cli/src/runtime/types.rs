@@ -18,6 +18,8 @@ pub enum RunError {
     Core(hexapod_core::Error),
     /// The log file.
     Log(std::io::Error),
+    /// A servo reported a fault before the start: nothing moved.
+    StartFault(Fault),
 }
 
 impl std::fmt::Display for RunError {
@@ -27,6 +29,7 @@ impl std::fmt::Display for RunError {
             RunError::Bus(e) => write!(f, "bus: {e}"),
             RunError::Core(e) => write!(f, "{e}"),
             RunError::Log(e) => write!(f, "telemetry log: {e}"),
+            RunError::StartFault(fault) => write!(f, "start refused: {fault}"),
         }
     }
 }
