@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from dynamixel_sdk import COMM_SUCCESS, PacketHandler, PortHandler
 
 from hexapod_env.core import Controller, RobotGeometry
 
@@ -381,10 +382,21 @@ def test_scan_flags_missing_ids(tmp_path: Path):
         r = hexapod("scan", "--port", e.path, "--config", str(config(tmp_path)), "--max-id", "20")
         assert r.returncode == 1
         assert "missing ids: [6]" in r.stdout
+        # The emulated servo 1 still has the factory registers a brownout leaves behind.
+        assert "id 1 has factory-default registers" in r.stdout
         # A start is refused when a servo does not answer, before anything moves.
         r = hexapod("walk", "--port", e.path, "--config", str(config(tmp_path)), "--duration", "1")
         assert r.returncode == 1 and "start refused" in r.stderr and "servo 6" in r.stderr
         assert not [p for p in e.packets() if p["raw"][4] in (WRITE, SYNC_WRITE)]
+        # Once servo 1 is set up (return delay lowered), it is not taken for a reset servo.
+        port = PortHandler(e.path)
+        assert port.openPort() and port.setBaudRate(1_000_000)
+        try:
+            assert PacketHandler(1.0).write1ByteTxRx(port, 1, 5, 0) == (COMM_SUCCESS, 0)
+        finally:
+            port.closePort()
+        r = hexapod("scan", "--port", e.path, "--config", str(config(tmp_path)), "--max-id", "20")
+        assert "missing ids: [6]" in r.stdout and "factory-default" not in r.stdout
 
 
 def test_bad_config_and_flags_are_refused_with_the_field(tmp_path: Path):
