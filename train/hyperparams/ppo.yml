@@ -11,7 +11,7 @@
 HexapodCPG-v0:
   quick:
     # Measured with the committed code (README): on 2 cores, under 15 minutes end to end.
-    total_timesteps: 150000
+    total_timesteps: 180000
     n_envs: 2
     env_kwargs: {action_mode: shared}
     normalize: {norm_obs: true, norm_reward: true, clip_obs: 10.0, gamma: 0.95}
