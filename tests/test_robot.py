@@ -322,8 +322,10 @@ def test_dropped_and_corrupt_replies_do_not_stop_the_loop(tmp_path: Path):
         assert any(x.get("missed") for x in reads) and sum("position" in x for x in reads) > 400
 
 
-@pytest.mark.parametrize("stop", ["hold", "torque_off"])
-def test_sigint_settles_and_ends_in_the_configured_state(emu: Emu, tmp_path: Path, stop: str):
+@pytest.mark.parametrize(("stop", "sig"), [("hold", signal.SIGINT), ("torque_off", signal.SIGTERM)])
+def test_a_signal_settles_and_ends_in_the_configured_state(
+    emu: Emu, tmp_path: Path, stop: str, sig: signal.Signals
+):
     log = tmp_path / "tele.jsonl"
     p = subprocess.Popen(
         [
@@ -340,7 +342,7 @@ def test_sigint_settles_and_ends_in_the_configured_state(emu: Emu, tmp_path: Pat
         text=True,
     )
     time.sleep(3.5)
-    p.send_signal(signal.SIGINT)
+    p.send_signal(sig)
     _, err = p.communicate(timeout=20)
     assert p.returncode == 0, err
     lines = read_log(log)
