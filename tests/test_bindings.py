@@ -323,3 +323,5 @@ def test_drive_equals_a_follow_per_controller_tick():
         assert np.array_equal(fused, ref)
     with pytest.raises(ValueError, match="substeps = 0"):
         sa.drive(a, 5, 0.02, 0.002, 0)
+    with pytest.raises(ValueError, match=r"ticks · substeps \(100000000\) at most 1000000"):
+        sa.drive(a, 10_000, 0.02, 0.002, 10_000)

@@ -239,6 +239,9 @@ def test_rollout_stepper_equals_the_loop_bit_for_bit(kwargs):
         oa, ra, ta, _, ia = fast.step(act)
         ob, rb, tb, _, ib = ref.step(act)
         assert oa.tobytes() == ob.tobytes()
+        # The rollout leaves `data` where the loop does: the next step starts from it.
+        for field in ("qpos", "qvel", "ctrl", "qacc_warmstart"):
+            assert getattr(fast.data, field).tobytes() == getattr(ref.data, field).tobytes()
         assert ia["reward_energy"] == pytest.approx(ib["reward_energy"], rel=1e-12)
         assert (ra, ta) == pytest.approx((rb, tb), rel=1e-12)
         if ta:

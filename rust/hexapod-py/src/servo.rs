@@ -91,9 +91,11 @@ impl PySimServos {
         substeps: usize,
     ) -> PyResult<Bound<'py, PyAny>> {
         check_steps(dt, substeps)?;
-        if ticks > 10_000 {
+        if ticks > 10_000 || ticks * substeps > 1_000_000 {
             return Err(value_error(format!(
-                "ticks = {ticks} is out of range: allowed 0 ..= 10000"
+                "ticks = {ticks} is out of range: allowed 0 ..= 10000, and ticks · substeps \
+                 ({}) at most 1000000",
+                ticks * substeps
             )));
         }
         let mut tick = TickOutput::default();
