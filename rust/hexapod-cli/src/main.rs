@@ -8,7 +8,8 @@
 //!   stdout, and behaves as a bus of AX-12A servos until stopped (Ctrl-C, SIGTERM, or
 //!   `--duration`).
 //!
-//! Exit codes: 0 stopped cleanly, 1 an error (config, port, start refused), 3 a servo fault.
+//! Exit codes: 0 stopped cleanly, 1 an error (config, port, a servo that does not answer the
+//! start), 3 a servo fault (in the loop, or found by the start before any torque is on).
 
 mod robot;
 
