@@ -3,6 +3,7 @@ over a pseudo-terminal: the recorded packets, the telemetry log, the watchdog, f
 SIGINT, and byte-for-byte parity of the servo goals with the simulation's core."""
 
 import json
+import re
 import signal
 import subprocess
 import time
@@ -572,6 +573,24 @@ def test_a_servo_fault_before_the_start_refuses_it_before_any_torque(
         assert f"start refused: {message}" in r.stderr
         assert torque_on_writes(e) == []
         assert not any(p["raw"][4] == SYNC_WRITE for p in e.packets())
+
+
+def test_a_servo_that_overheats_mid_walk_stops_the_gait(tmp_path: Path):
+    """Servo 8 turns 75 °C hot 3.5 s after the emulator started (after the start): its
+    overheating alarm bit or its temperature reading stops the gait, naming it."""
+    with emulator(tmp_path, "--hot", "8:75@3.5") as e:
+        r, log = walk_on(e, tmp_path, "8")
+        assert r.returncode == 3, r.stderr
+        assert re.search(
+            r"stopped by a fault: servo 8 \(LR femur\): "
+            r"(overheating|temperature 75 °C above 65 °C)",
+            r.stderr,
+        ), r.stderr
+        lines = read_log(log)
+        whats = [x["what"] for x in lines if x["type"] == "event"]
+        assert whats.index("start") < whats.index("fault") < whats.index("stop")
+        assert [x for x in lines if x["type"] == "cycle"][-1]["phase"] == "settle"
+        assert len(torque_on_writes(e)) == 18  # not "recovered": cooling is the only cure
 
 
 def test_a_servo_that_stops_answering_stops_the_gait_and_the_rest_settle(tmp_path: Path):

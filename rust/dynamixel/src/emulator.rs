@@ -26,14 +26,26 @@ pub struct Faults {
     pub supply_voltage: Option<f64>,
     /// Answer nothing at all.
     pub silent: bool,
-    /// This servo's temperature [°C] (the others stay at 32 °C): at or above its
-    /// Temperature Limit it raises the overheating alarm and, as its Shutdown register says
-    /// (the default does), turns its torque off; the alarm clears when it is cooler again.
-    pub hot: Option<(u8, f64)>,
+    /// One servo that runs hot (the others stay at 32 °C).
+    pub hot: Option<HotServo>,
     /// This servo stops answering once the emulated time reaches this many seconds.
     pub mute: Option<(u8, f64)>,
     /// Seed of the fault generator.
     pub seed: u64,
+}
+
+/// A servo whose temperature is `celsius` once the emulated time reaches `after_s` (32 °C
+/// before): at or above its Temperature Limit it raises the overheating alarm and, as its
+/// Shutdown register says (the default does), turns its torque off; the alarm clears when it
+/// is cooler again.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HotServo {
+    /// Servo id.
+    pub id: u8,
+    /// Its temperature [°C].
+    pub celsius: f64,
+    /// From this emulated time on [s].
+    pub after_s: f64,
 }
 
 /// One emulated servo.
@@ -282,7 +294,9 @@ impl Emulator {
         let supply = self.faults.supply_voltage.unwrap_or(12.0);
         let hot = self.faults.hot;
         for (id, s) in self.servos.iter_mut() {
-            let temperature = hot.filter(|(h, _)| h == id).map(|(_, t)| t);
+            let temperature = hot
+                .filter(|h| h.id == *id && self.clock_s >= h.after_s)
+                .map(|h| h.celsius);
             s.advance(
                 dt,
                 self.faults.overload_id == Some(*id),
@@ -635,7 +649,11 @@ mod tests {
         let mut e = Emulator::new(
             &[1, 2],
             Faults {
-                hot: Some((2, 75.0)),
+                hot: Some(HotServo {
+                    id: 2,
+                    celsius: 75.0,
+                    after_s: 0.0,
+                }),
                 mute: Some((1, 0.5)),
                 ..Faults::default()
             },

@@ -14,7 +14,7 @@
 mod robot;
 
 use clap::{Args, Parser, Subcommand};
-use dynamixel::emulator::{Emulator, Faults};
+use dynamixel::emulator::{Emulator, Faults, HotServo};
 use dynamixel::pty::{serve, Pty};
 use std::io::Write;
 use std::path::PathBuf;
@@ -76,10 +76,11 @@ struct EmulateArgs {
     /// Answer nothing at all.
     #[arg(long)]
     silent: bool,
-    /// One servo runs hot, `ID:CELSIUS`, e.g. `7:75`: at or above its Temperature Limit
-    /// (70 °C by default) it reports overheating and turns its torque off.
+    /// One servo runs hot, `ID:CELSIUS` or `ID:CELSIUS@SECONDS` (from that time on), e.g.
+    /// `7:75`: at or above its Temperature Limit (70 °C by default) it reports overheating
+    /// and turns its torque off.
     #[arg(long, value_parser = parse_hot)]
-    hot: Option<(u8, f64)>,
+    hot: Option<HotServo>,
     /// One servo stops answering after some seconds, `ID@SECONDS`, e.g. `7@2.5`.
     #[arg(long, value_parser = parse_mute)]
     mute: Option<(u8, f64)>,
@@ -139,8 +140,24 @@ fn id_and_value(text: &str, sep: char, what: &str, lo: f64, hi: f64) -> Result<(
     Ok((id, v))
 }
 
-fn parse_hot(text: &str) -> Result<(u8, f64), String> {
-    id_and_value(text, ':', "CELSIUS", 0.0, 255.0)
+fn parse_hot(text: &str) -> Result<HotServo, String> {
+    let (spec, after_s) = match text.split_once('@') {
+        Some((spec, t)) => (
+            spec,
+            t.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|t| (0.0..=1.0e6).contains(t))
+                .ok_or_else(|| format!("{text:?}: SECONDS must be a number in 0 ..= 1000000"))?,
+        ),
+        None => (text, 0.0),
+    };
+    let (id, celsius) = id_and_value(spec, ':', "CELSIUS", 0.0, 255.0)?;
+    Ok(HotServo {
+        id,
+        celsius,
+        after_s,
+    })
 }
 
 fn parse_mute(text: &str) -> Result<(u8, f64), String> {
