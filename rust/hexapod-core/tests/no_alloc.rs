@@ -1,5 +1,7 @@
 //! The control tick allocates nothing: a counting global allocator sees zero allocations
-//! across thousands of ticks and command changes (including gait changes).
+//! across thousands of ticks and command changes (including gait changes). It counts only
+//! on the test's own thread: the test harness's main thread may allocate meanwhile (a run
+//! once saw one such allocation).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // test code
 
@@ -9,14 +11,22 @@
 use hexapod_core::controller::{Command, Controller, TickOutput};
 use hexapod_core::gait::Gait;
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 struct Counting;
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    /// Set on the thread whose allocations count (const-initialised: no allocation itself).
+    static COUNT_HERE: Cell<bool> = const { Cell::new(false) };
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        if COUNT_HERE.try_with(Cell::get).unwrap_or(false) {
+            ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        }
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
@@ -33,6 +43,7 @@ fn tick_and_set_command_do_not_allocate() {
     let mut out = TickOutput::default();
     let gaits = [Gait::tripod(), Gait::wave(), Gait::rice(), Gait::tetrapod()];
     let before = ALLOCATIONS.load(Ordering::SeqCst);
+    COUNT_HERE.with(|c| c.set(true));
     for k in 0..5000 {
         if k % 500 == 0 {
             let cmd = Command {
@@ -47,6 +58,7 @@ fn tick_and_set_command_do_not_allocate() {
         }
         c.tick(0.02, &mut out).unwrap();
     }
+    COUNT_HERE.with(|c| c.set(false));
     let after = ALLOCATIONS.load(Ordering::SeqCst);
     assert_eq!(after - before, 0);
     assert!(out.time_s > 99.0);
