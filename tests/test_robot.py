@@ -509,6 +509,19 @@ def test_real_env_has_the_simulated_env_interface(emu: Emu, tmp_path: Path):
     assert [x["detail"] for x in lines if x["type"] == "event"][-1] == "settled in stance"
 
 
+def test_real_env_reset_refuses_a_start_with_a_servo_fault(tmp_path: Path):
+    from hexapod_env import RealHexapodEnv
+
+    with emulator(tmp_path, "--hot", "8:67") as e:
+        env = RealHexapodEnv(config=config(tmp_path), port=e.path, action_mode="shared")
+        with pytest.raises(RuntimeError, match=r"start refused: servo 8 \(LR femur\): temp"):
+            env.reset()
+        with pytest.raises(RuntimeError, match="call reset"):
+            env.step(np.zeros(env.action_space.shape))
+        env.close()
+        assert torque_on_writes(e) == []
+
+
 def test_a_robot_log_replays_in_mujoco(emu: Emu, tmp_path: Path):
     from hexapod_env.replay import main, replay_log
 

@@ -8,8 +8,10 @@ runs in the Rust robot runtime (``hexapod_env._core.RobotRuntime``, the code of
 ``hexapod walk``): fixed-rate SYNC_WRITEs, round-robin telemetry, limits, start and stop
 sequences, fault handling.
 
-- ``reset()``: the first call runs the start sequence (read positions, torque on, move slowly
-  to the stance); later calls settle in the stance. The task command comes from
+- ``reset()``: the first call runs the start sequence (read positions and every servo's
+  voltage, temperature and alarm bits, torque on, move slowly to the stance; a servo fault
+  found there raises ``RuntimeError`` naming the servo and the reason, before any torque is
+  on); later calls settle in the stance. The task command comes from
   ``set_task_command`` (default ``task_command``), not from a random draw.
 - ``step(action)``: the command runs for ``policy_dt`` (``policy_dt / control_dt`` cycles of
   the config's loop rate). The robot measures no reward: ``reward`` is 0.0 and ``info`` says

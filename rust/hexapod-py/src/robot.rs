@@ -72,7 +72,9 @@ impl PyRobotRuntime {
         Ok(self.rt()?.config().period_s())
     }
 
-    /// Start sequence: read every position, torque on, move slowly to the stance.
+    /// Start sequence: read every position and every servo's health, torque on, move slowly
+    /// to the stance. A servo fault found before the torque is on raises `RuntimeError`
+    /// naming the servo and the reason; a servo that does not answer, `ValueError`.
     fn start(&mut self, py: Python<'_>) -> PyResult<()> {
         let (rt, stop) = self.parts()?;
         py.detach(|| rt.start(stop)).map_err(to_py)
