@@ -87,6 +87,16 @@ def hexapod(
     )
 
 
+def walk_on(
+    e: Emu, tmp_path: Path, seconds: str, *extra: str
+) -> tuple[subprocess.CompletedProcess, Path]:
+    """`hexapod walk` on the emulated bus for `seconds` with the test config, logging to
+    tmp_path/tele.jsonl; returns the finished process and the log's path."""
+    log = tmp_path / "tele.jsonl"
+    args = ["--port", e.path, "--config", str(config(tmp_path)), "--duration", seconds]
+    return hexapod("walk", *args, "--log", str(log), *extra), log
+
+
 def read_log(path: Path) -> list[dict]:
     return [json.loads(x) for x in path.read_text().splitlines()]
 
@@ -116,22 +126,7 @@ def goal_limits() -> list[tuple[int, int]]:
 
 
 def test_walk_records_the_start_loop_and_stop_sequences(emu: Emu, tmp_path: Path):
-    log = tmp_path / "tele.jsonl"
-    r = hexapod(
-        "walk",
-        "--port",
-        emu.path,
-        "--config",
-        str(config(tmp_path)),
-        "--duration",
-        "3",
-        "--log",
-        str(log),
-        "--step",
-        "0.05",
-        "--gait",
-        "wave",
-    )
+    r, log = walk_on(emu, tmp_path, "3", "--step", "0.05", "--gait", "wave")
     assert r.returncode == 0, r.stderr
     pk = emu.packets()
     # Start: before anything is written, the present position of every servo is read
@@ -275,18 +270,7 @@ def test_a_stalled_stdin_trips_the_watchdog_and_a_new_line_resumes(emu: Emu, tmp
 
 def test_an_overload_stops_the_gait_is_reported_and_recovered(tmp_path: Path):
     with emulator(tmp_path, "--overload", "7") as e:
-        log = tmp_path / "tele.jsonl"
-        r = hexapod(
-            "walk",
-            "--port",
-            e.path,
-            "--config",
-            str(config(tmp_path)),
-            "--duration",
-            "5",
-            "--log",
-            str(log),
-        )
+        r, log = walk_on(e, tmp_path, "5")
         assert r.returncode == 3, r.stderr
         assert "servo 7 (LR coxa): overload" in r.stderr
         lines = read_log(log)
@@ -302,18 +286,7 @@ def test_an_overload_stops_the_gait_is_reported_and_recovered(tmp_path: Path):
 
 def test_dropped_and_corrupt_replies_do_not_stop_the_loop(tmp_path: Path):
     with emulator(tmp_path, "--drop", "0.1", "--corrupt", "0.05", "--seed", "3") as e:
-        log = tmp_path / "tele.jsonl"
-        r = hexapod(
-            "walk",
-            "--port",
-            e.path,
-            "--config",
-            str(config(tmp_path)),
-            "--duration",
-            "3",
-            "--log",
-            str(log),
-        )
+        r, log = walk_on(e, tmp_path, "3")
         assert r.returncode == 0, r.stderr
         lines = read_log(log)
         walk = [c for c in lines if c["type"] == "cycle" and c["phase"] == "walk"]
@@ -525,20 +498,7 @@ def test_real_env_reset_refuses_a_start_with_a_servo_fault(tmp_path: Path):
 def test_a_robot_log_replays_in_mujoco(emu: Emu, tmp_path: Path):
     from hexapod_env.replay import main, replay_log
 
-    log = tmp_path / "tele.jsonl"
-    r = hexapod(
-        "walk",
-        "--port",
-        emu.path,
-        "--config",
-        str(config(tmp_path)),
-        "--duration",
-        "3",
-        "--log",
-        str(log),
-        "--step",
-        "0.04",
-    )
+    r, log = walk_on(emu, tmp_path, "3", "--step", "0.04")
     assert r.returncode == 0, r.stderr
     out = replay_log(log)
     n = len(out["t"])
@@ -554,12 +514,6 @@ def test_a_robot_log_replays_in_mujoco(emu: Emu, tmp_path: Path):
     bad.write_text('{"type": "cycle"}\n')
     with pytest.raises(ValueError, match="no 'start' line"):
         replay_log(bad)
-
-
-def walk_on(e: Emu, tmp_path: Path, seconds: str) -> tuple[subprocess.CompletedProcess, Path]:
-    log = tmp_path / "tele.jsonl"
-    args = ["--port", e.path, "--config", str(config(tmp_path)), "--duration", seconds]
-    return hexapod("walk", *args, "--log", str(log)), log
 
 
 def torque_on_writes(e: Emu) -> list[bytes]:
