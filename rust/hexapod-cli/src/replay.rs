@@ -5,6 +5,12 @@
 //! in simulation, the task command (v_x, v_y, yaw rate: flags or stdin `vx= vy= yaw=`) is
 //! appended, the policy acts, and `hexapod_core::action` decodes the action into the command
 //! exactly as the environment does. The loop rate must be the env's `control_dt`.
+//!
+//! Watchdog: only a valid action resets the runtime's watchdog. The cycles between two
+//! decisions, a decision whose action is refused (not finite, wrong length) and a decision
+//! without an observation report nothing, so a policy that produces no valid action for
+//! `watchdog_s` stops the gait like a stalled stdin does, within `watchdog_s` plus one
+//! policy period of its last valid action; its next valid action resumes the walk.
 
 use crate::runtime::{CommandSource, CycleView, SourceEvent};
 use crate::source::FlagSource;
@@ -14,9 +20,32 @@ use hexapod_core::policy::Policy;
 use serde_json::Value;
 use std::time::Instant;
 
+/// What turns an observation into an action in [-1, 1]: an exported [`Policy`], or a
+/// stand-in (a test's failing policy).
+pub trait Actor {
+    /// Length of the observation it takes.
+    fn obs_dim(&self) -> usize;
+    /// Length of the action it returns.
+    fn action_dim(&self) -> usize;
+    /// Writes the action for `obs` into `action`; an error leaves the command in force.
+    fn act(&mut self, obs: &[f64], action: &mut [f64]) -> hexapod_core::Result<()>;
+}
+
+impl Actor for Policy {
+    fn obs_dim(&self) -> usize {
+        Policy::obs_dim(self)
+    }
+    fn action_dim(&self) -> usize {
+        Policy::action_dim(self)
+    }
+    fn act(&mut self, obs: &[f64], action: &mut [f64]) -> hexapod_core::Result<()> {
+        Policy::act(self, obs, action)
+    }
+}
+
 /// The policy as a command source.
 pub struct PolicySource {
-    policy: Policy,
+    actor: Box<dyn Actor + Send>,
     decoder: ActionDecoder,
     every: u64,
     obs: Vec<f64>,
@@ -28,6 +57,10 @@ pub struct PolicySource {
     pub act_max_us: f64,
     /// Actions taken.
     pub actions: u64,
+    /// Decisions without a valid action (refused actions, missing observations).
+    pub failures: u64,
+    /// Decisions without a valid action since the last valid one.
+    streak: u64,
 }
 
 fn pair(v: &Value, key: &str, default: (f64, f64)) -> Result<(f64, f64), String> {
@@ -93,6 +126,18 @@ impl PolicySource {
             ));
         }
         let every = (policy_dt / control_dt).round().max(1.0) as u64;
+        Self::with_actor(Box::new(policy), spec, every, input, duration_s)
+    }
+
+    /// A source around any [`Actor`]: decides every `every` cycles and decodes with `spec`.
+    pub fn with_actor(
+        actor: Box<dyn Actor + Send>,
+        spec: ActionSpec,
+        every: u64,
+        input: FlagSource,
+        duration_s: Option<f64>,
+    ) -> Result<Self, String> {
+        let policy = actor;
         let obs_len = ObservationLayout { imu: false }.len() + 3;
         if policy.obs_dim() != obs_len {
             return Err(format!(
@@ -110,13 +155,15 @@ impl PolicySource {
         Ok(PolicySource {
             action: vec![0.0; policy.action_dim()],
             obs: vec![0.0; obs_len],
-            policy,
+            actor: policy,
             decoder: ActionDecoder::new(spec),
-            every,
+            every: every.max(1),
             input,
             duration_s,
             act_max_us: 0.0,
             actions: 0,
+            failures: 0,
+            streak: 0,
         })
     }
 }
@@ -131,7 +178,9 @@ impl CommandSource for PolicySource {
             return SourceEvent::End;
         }
         if view.cycle % self.every != 0 {
-            return SourceEvent::Alive;
+            // Between decisions: nothing new, and not a sign of life (the watchdog counts
+            // from the last valid action).
+            return SourceEvent::Idle;
         }
         let t0 = Instant::now();
         let n = ObservationLayout { imu: false }.len();
@@ -144,23 +193,34 @@ impl CommandSource for PolicySource {
         )
         .is_none()
         {
+            self.failures += 1;
+            self.streak += 1;
             return SourceEvent::Idle;
         }
         self.obs[n..n + 3].copy_from_slice(&self.input.task);
         let result = self
-            .policy
+            .actor
             .act(&self.obs, &mut self.action)
             .and_then(|_| self.decoder.decode(&self.action));
         self.act_max_us = self.act_max_us.max(t0.elapsed().as_secs_f64() * 1e6);
         match result {
             Ok(cmd) => {
+                if self.streak > 0 {
+                    eprintln!("policy: a valid action again after {} refused", self.streak);
+                    self.streak = 0;
+                }
                 self.actions += 1;
                 SourceEvent::Command(cmd)
             }
             Err(e) => {
-                // A refused action leaves the command in force; the watchdog notices a
-                // policy that keeps failing.
-                eprintln!("policy: {e}");
+                // A refused action leaves the command in force and is not a sign of life:
+                // the watchdog stops a policy that keeps failing. Only the first refusal
+                // of a streak is printed.
+                self.failures += 1;
+                self.streak += 1;
+                if self.streak == 1 {
+                    eprintln!("policy: action refused: {e}");
+                }
                 SourceEvent::Idle
             }
         }

@@ -346,8 +346,8 @@ pub fn replay(a: ReplayArgs) -> ExitCode {
         let rt = open_with(cfg, &a.common)?;
         let out = drive(rt, &mut src);
         eprintln!(
-            "policy: {} actions, longest inference {:.1} µs",
-            src.actions, src.act_max_us
+            "policy: {} actions, {} decisions without a valid action, longest inference {:.1} µs",
+            src.actions, src.failures, src.act_max_us
         );
         out
     };

@@ -382,12 +382,17 @@ impl Runtime {
                     };
                     match source.poll(&view) {
                         SourceEvent::Command(c) => {
-                            last_alive = t;
-                            if let Err(e) = self.ctl.set_command(&c) {
-                                self.event("rejected", &e.to_string());
-                            } else if stalled {
-                                stalled = false;
-                                self.event("watchdog", "source alive again: walking");
+                            // Only a command the controller takes is a sign of life: a
+                            // source whose every command is refused trips the watchdog.
+                            match self.ctl.set_command(&c) {
+                                Err(e) => self.event("rejected", &e.to_string()),
+                                Ok(()) => {
+                                    last_alive = t;
+                                    if stalled {
+                                        stalled = false;
+                                        self.event("watchdog", "source alive again: walking");
+                                    }
+                                }
                             }
                         }
                         SourceEvent::Alive => last_alive = t,
@@ -409,7 +414,7 @@ impl Runtime {
                         self.event(
                             "watchdog",
                             &format!(
-                                "no command for {:.2} s (limit {} s): gait stopped, settling",
+                                "no valid command or policy action for {:.2} s (limit {} s): gait stopped, settling",
                                 t - last_alive,
                                 self.cfg.watchdog_s
                             ),

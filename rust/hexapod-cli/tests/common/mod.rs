@@ -1,0 +1,81 @@
+//! An emulated AX-12A bus on a pseudo-terminal, served by a thread of the test, and the
+//! telemetry log read back.
+
+#![allow(dead_code, missing_docs, clippy::unwrap_used, clippy::expect_used)] // test code
+
+use dynamixel::emulator::{Emulator, Faults};
+use dynamixel::pty::{serve, Pty};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+
+/// A running emulator; stops when dropped.
+pub struct Bus {
+    pub path: String,
+    stop: Arc<AtomicBool>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl Bus {
+    /// Servos 1–18 with `faults`.
+    pub fn start(faults: Faults) -> Bus {
+        let ids: Vec<u8> = (1..=18).collect();
+        let mut emu = Emulator::new(&ids, faults);
+        let mut pty = Pty::open().expect("a pseudo-terminal");
+        let path = pty.path.clone();
+        let stop = Arc::new(AtomicBool::new(false));
+        let s = stop.clone();
+        let thread = std::thread::spawn(move || {
+            if let Err(e) = serve(&mut emu, &mut pty.master, &s, None) {
+                eprintln!("emulator: {e}");
+            }
+        });
+        Bus {
+            path,
+            stop,
+            thread: Some(thread),
+        }
+    }
+}
+
+impl Drop for Bus {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// A fresh path for a test's log file.
+pub fn temp_path(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("hexapod-cli-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("a temporary directory");
+    dir.join(name)
+}
+
+/// The log's lines.
+pub fn read_log(path: &Path) -> Vec<Value> {
+    std::fs::read_to_string(path)
+        .expect("the log")
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("a JSON line"))
+        .collect()
+}
+
+/// `(t, what, detail)` of every event.
+pub fn events(lines: &[Value]) -> Vec<(f64, String, String)> {
+    lines
+        .iter()
+        .filter(|l| l["type"] == "event")
+        .map(|l| {
+            (
+                l["t"].as_f64().unwrap_or(f64::NAN),
+                l["what"].as_str().unwrap_or("").to_string(),
+                l["detail"].as_str().unwrap_or("").to_string(),
+            )
+        })
+        .collect()
+}
