@@ -5,6 +5,7 @@ Layout of ``runs/NAME/``::
     config.yml            the resolved config (algo, env id, preset, seed, hyperparameters)
     model.zip             the final model          vecnormalize.pkl       its statistics
     best_model.zip        the best evaluated model best_vecnormalize.pkl  its statistics
+    warm_start_model.zip  the behaviour-cloned policy before RL, warm_start_vecnormalize.pkl
     checkpoints/          model_N_steps.zip and model_vecnormalize_N_steps.pkl (resume)
     eval/evaluations.npz  EvalCallback's log;  evaluation.json: the run's own evaluation
     tb/                   tensorboard logs
@@ -59,13 +60,20 @@ def read_config(path: Path) -> dict[str, Any]:
     return cfg
 
 
+#: The models a run folder keeps: which → (model file, statistics file).
+MODELS = {
+    "best": ("best_model.zip", "best_vecnormalize.pkl"),
+    "final": ("model.zip", "vecnormalize.pkl"),
+    "warm_start": ("warm_start_model.zip", "warm_start_vecnormalize.pkl"),
+}
+
+
 def files(path: Path, which: str) -> tuple[Path, Path]:
-    """The model and statistics files of ``which`` ("best" or "final")."""
-    if which == "best":
-        return path / "best_model.zip", path / "best_vecnormalize.pkl"
-    if which == "final":
-        return path / "model.zip", path / "vecnormalize.pkl"
-    raise RunError(f"which = {which!r}: expected 'best' or 'final'")
+    """The model and statistics files of ``which`` ("best", "final" or "warm_start")."""
+    if which not in MODELS:
+        raise RunError(f"which = {which!r}: expected one of {', '.join(MODELS)}")
+    model, stats = MODELS[which]
+    return path / model, path / stats
 
 
 def load_vecnormalize(stats: Path) -> Any:

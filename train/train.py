@@ -1,8 +1,10 @@
 """Train a gait-selection policy: ``python -m train.train --algo ppo --preset quick``.
 
 Writes a run folder (layout in ``train/runs.py``): the resolved config, the final and the
-best model with their VecNormalize statistics, checkpoints (``--resume`` continues from the
-latest), tensorboard logs and ``evaluation.json``.
+best model with their VecNormalize statistics, the warm-started model before RL, checkpoints
+(``--resume`` continues from the latest), tensorboard logs and ``evaluation.json``. Seeds:
+``--seed`` is a training seed, the evaluations during training run on validation seeds
+(``train/seeds.py``).
 """
 
 from __future__ import annotations
@@ -19,14 +21,11 @@ from typing import Any
 import gymnasium as gym
 import yaml
 
+from train import seeds
 from train.config import ConfigError, algo_kwargs, resolve
 from train.runs import RunError, load_vecnormalize, read_config
 
 ENV_ID = "HexapodCPG-v0"
-
-
-#: Seeds of the evaluation episodes during training (apart from train.evaluate's).
-EVAL_SEED0 = 20_000
 
 
 def _make_env(env_id: str, kwargs: dict[str, Any], eval_seeds: int = 0) -> Any:
@@ -37,15 +36,17 @@ def _make_env(env_id: str, kwargs: dict[str, Any], eval_seeds: int = 0) -> Any:
 
         env = gym.make(env_id, **kwargs)
         if eval_seeds:
-            env = SeedCycle(env, list(range(EVAL_SEED0, EVAL_SEED0 + eval_seeds)))
+            env = SeedCycle(env, seeds.take(seeds.EVAL_DURING_TRAINING, eval_seeds))
         return Monitor(env)
 
     return thunk
 
 
 class SeedCycle(gym.Wrapper):  # type: ignore[type-arg]
-    """Unseeded resets cycle through fixed seeds; ``restart()`` starts the cycle again, so
-    every evaluation meets the same episodes and "best" compares like with like."""
+    """Every reset takes the next of fixed seeds; ``restart()`` starts the cycle again, so
+    every evaluation meets the same episodes and "best" compares like with like. A seed
+    passed to ``reset`` is ignored: the vector env passes its own (``venv.seed``) on the
+    first reset, which made the first evaluation meet another episode than the later ones."""
 
     def __init__(self, env: gym.Env, seeds: list[int]) -> None:  # type: ignore[type-arg]
         super().__init__(env)
@@ -55,9 +56,8 @@ class SeedCycle(gym.Wrapper):  # type: ignore[type-arg]
         self.i = 0
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
-        if seed is None:
-            seed = self.seeds[self.i % len(self.seeds)]
-            self.i += 1
+        seed = self.seeds[self.i % len(self.seeds)]
+        self.i += 1
         return self.env.reset(seed=seed, options=options)
 
 
@@ -114,6 +114,7 @@ def train(
     env_kwargs = dict(hp.get("env_kwargs") or {})
     n_envs = int(hp["n_envs"])
     seed = int(cfg["seed"])
+    seeds.check_training_seed(seed, n_envs)
     cls = {"ppo": PPO, "sac": SAC}[cfg["algo"]]
     venv = _vec(cfg["env_id"], env_kwargs, n_envs, seed)
     norm = dict(hp.get("normalize") or {})
@@ -148,6 +149,9 @@ def train(
         if ws:
             warm = warm_start(model, venv, env_kwargs, seed=seed, **ws)
             print(f"warm start from {ws['baseline']}: {warm}", flush=True)
+            # The behaviour-cloned policy before RL: the report's warm-start-only row.
+            model.save(str(out / "warm_start_model.zip"))
+            venv.save(str(out / "warm_start_vecnormalize.pkl"))
 
     class SaveStatsOnBest(BaseCallback):
         def _on_step(self) -> bool:
@@ -276,7 +280,7 @@ def main(argv: list[str] | None = None) -> int:
         overrides["total_timesteps"] = a.timesteps
     try:
         run = train(a.algo, a.preset, a.seed, out, a.resume, overrides, not a.no_progress)
-    except (ConfigError, RunError) as e:
+    except (ConfigError, RunError, seeds.SeedError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     print(f"run written to {run}")
