@@ -11,6 +11,10 @@ from hexapod_env.core import *  # noqa: F403  (the public names, listed once in 
 from hexapod_env.core import __all__ as _core_names
 from hexapod_env.envs.real_env import RealHexapodEnv
 
-_gym.register(id="HexapodCPG-v0", entry_point="hexapod_env.envs:HexapodCPGEnv")
+_gym.register(
+    id="HexapodCPG-v0",
+    entry_point="hexapod_env.envs:HexapodCPGEnv",
+    vector_entry_point="hexapod_env.envs.vector_env:HexapodCPGVectorEnv",
+)
 
 __all__ = [*_core_names, "RealHexapodEnv", "__version__"]

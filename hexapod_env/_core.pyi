@@ -11,6 +11,7 @@ __version__: str
 __all__ = [
     "ActionDecoder",
     "BatchController",
+    "BatchEngine",
     "Controller",
     "CpgNetwork",
     "Policy",
@@ -298,3 +299,89 @@ class BatchController:
     ) -> None: ...
     def step(self, dt: float) -> _TickResult: ...
     def command(self, k: int) -> _CommandDict: ...
+
+@final
+class BatchEngine:
+    """N simulated robots' policy steps (``hexapod_core::engine``); keywords left out take
+    the core's defaults (``BatchEngine.defaults()``)."""
+
+    def __new__(
+        cls,
+        n: int,
+        *,
+        nq: int,
+        nv: int,
+        state_size: int,
+        mass: float,
+        geometry: RobotGeometry | None = None,
+        action_mode: str | None = None,
+        step_size_range: tuple[float, float] | None = None,
+        step_height_range: tuple[float, float] | None = None,
+        frequency_range: tuple[float, float] | None = None,
+        gait_hysteresis: float | None = None,
+        physics_dt: float | None = None,
+        control_dt: float | None = None,
+        policy_dt: float | None = None,
+        use_imu: bool | None = None,
+        w_velocity: float | None = None,
+        w_yaw: float | None = None,
+        w_energy: float | None = None,
+        w_stability: float | None = None,
+        w_fall: float | None = None,
+        velocity_width: float | None = None,
+        yaw_width: float | None = None,
+        height_scale: float | None = None,
+        fall_height: float | None = None,
+        fall_tilt: float | None = None,
+        slope_tan: float | None = None,
+        stall_torque: float | None = None,
+    ) -> BatchEngine: ...
+    @staticmethod
+    def defaults() -> dict[str, Any]: ...
+    @property
+    def resolved(self) -> dict[str, Any]: ...
+    def __len__(self) -> int: ...
+    @property
+    def action_len(self) -> int: ...
+    @property
+    def observation_len(self) -> int: ...
+    @property
+    def command_index(self) -> int: ...
+    @property
+    def physics_steps(self) -> int: ...
+    @property
+    def ticks_per_step(self) -> int: ...
+    @staticmethod
+    def stats_names() -> list[str]: ...
+    @staticmethod
+    def observation_structure(use_imu: bool = False) -> dict[str, tuple[int, int]]: ...
+    @staticmethod
+    def reward_names() -> list[str]: ...
+    def reset(
+        self, env: int, qpos: _FloatArray, actuators_: _FloatArray, latency_ticks: int
+    ) -> None: ...
+    def set_actuators(self, env: int, actuators_: _FloatArray) -> None: ...
+    def observe_reset(
+        self,
+        env: int,
+        qpos: _FloatArray,
+        qvel: _FloatArray,
+        ctrl: _FloatArray,
+        task_command: tuple[float, float, float],
+        out: _FloatArray,
+        imu: _FloatArray | None = None,
+    ) -> None: ...
+    def act(self, actions: _FloatArray, setpoints: _FloatArray) -> None: ...
+    def finish(
+        self,
+        states: _FloatArray,
+        setpoints: _FloatArray,
+        task_commands: _FloatArray,
+        warned: npt.NDArray[np.bool_],
+        obs: _FloatArray,
+        stats: _FloatArray,
+        imu: _FloatArray | None = None,
+    ) -> None: ...
+    def gait(self, env: int) -> str: ...
+    def command(self, env: int) -> _CommandDict: ...
+    def phase(self, env: int) -> _FloatArray: ...

@@ -3,6 +3,7 @@
 from hexapod_env._core import (
     ActionDecoder,
     BatchController,
+    BatchEngine,
     Controller,
     CpgNetwork,
     Policy,
@@ -16,6 +17,7 @@ from hexapod_env._core import (
 __all__ = [
     "ActionDecoder",
     "BatchController",
+    "BatchEngine",
     "Controller",
     "CpgNetwork",
     "Policy",

@@ -63,7 +63,7 @@ def replay_log(path: str | Path, **env_kwargs: Any) -> dict[str, Any]:
     for k, c in enumerate(cycles):
         goals = np.asarray(c["goals"], dtype=np.uint16)
         setpoints = servos.follow(goals, env.model.opt.timestep, env.substeps)
-        env._advance_rollout(setpoints)
+        env.advance(setpoints)
         sim_q[k] = env.data.qpos[7:]
         sim_ticks[k] = 512.0 + sim_q[k] / rad_per_tick
         base[k] = env.data.qpos[:3]

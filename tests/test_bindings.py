@@ -297,7 +297,11 @@ def test_the_env_and_the_robot_runtime_decode_actions_by_the_table(mode):
     for _ in range(2000):
         a = rng.uniform(-1.3, 1.3, env.action_space.shape).astype(np.float32)
         want = _table_decode(a, mode, gait, *ranges, 0.1)
-        got = env.decode_action(a)
+        env.step(a)
+        # The command the env's controller is given, as plain values.
+        got = {
+            k: getattr(v, "tolist", lambda v=v: v)() for k, v in env.batch.engine.command(0).items()
+        }
         assert got == want
         assert rust.decode(a.astype(np.float64)) == got
         gait = want["gait"]

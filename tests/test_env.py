@@ -50,12 +50,17 @@ def test_bad_actions_are_named_and_out_of_range_is_clipped():
     env.reset(seed=0)
     bad = np.zeros(19)
     bad[7] = np.nan
-    with pytest.raises(ValueError, match=r"action\[7\] = NaN is not finite"):
+    with pytest.raises(ValueError, match=r"action\[7\] = nan is not finite"):
         env.step(bad)
-    with pytest.raises(ValueError, match="shape"):
-        env.step(np.zeros(5))
-    big = np.full(19, 5.0)
-    assert env.decode_action(big) == env.decode_action(np.ones(19))
+    for wrong in (np.zeros(5), np.zeros((1, 19)), np.array(["a"] * 19), np.zeros(19, bool)):
+        with pytest.raises(ValueError, match="shape|dtype"):
+            env.step(wrong)
+    with pytest.raises(ValueError, match="dtype"):
+        env.step(np.zeros(19, complex))
+    # Nothing above changed the env: it steps as a fresh one does.
+    fresh = HexapodCPGEnv()
+    fresh.reset(seed=0)
+    assert env.step(np.full(19, 5.0))[0].tobytes() == fresh.step(np.ones(19))[0].tobytes()
 
 
 def test_gait_hysteresis_stops_chatter():
@@ -63,11 +68,29 @@ def test_gait_hysteresis_stops_chatter():
     env.reset(seed=0)
     a = np.zeros(19)
     a[:4] = [0.0, 0.0, 0.0, 0.5]
-    assert env.decode_action(a)["gait"] == "tripod"
+    assert env.step(a)[4]["gait"] == "tripod"
     a[:4] = [0.6, 0.0, 0.0, 0.5]  # wave better by 0.1 < 0.2: stays
-    assert env.decode_action(a)["gait"] == "tripod"
+    assert env.step(a)[4]["gait"] == "tripod"
     a[:4] = [0.8, 0.0, 0.0, 0.5]
-    assert env.decode_action(a)["gait"] == "wave"
+    assert env.step(a)[4]["gait"] == "wave"
+
+
+def test_constructor_arguments_are_checked_at_construction():
+    cases = {
+        "physics_dt": {"physics_dt": 0.0},
+        "policy_dt": {"policy_dt": -0.1},
+        "step_size_range": {"step_size_range": (0.0, 1.0)},
+        "friction_range": {"friction_range": (-1.0, -1.0)},
+        "action_mode": {"action_mode": 5},
+        "command_speed_range": {"command_speed_range": (0.2, 0.1)},
+        "max_episode_s": {"max_episode_s": float("nan")},
+        "control_dt": {"control_dt": 0.003},
+    }
+    for name, kwargs in cases.items():
+        with pytest.raises(ValueError, match=name):
+            HexapodCPGEnv(**kwargs)
+    with pytest.raises(TypeError, match="unknown env arguments"):
+        HexapodCPGEnv(no_such_option=1)
 
 
 @pytest.mark.skipif(os.environ.get("MUJOCO_GL") != "egl", reason="needs MUJOCO_GL=egl")
@@ -191,6 +214,7 @@ def test_disabled_leg_is_limp_and_randomisation_is_off_by_default():
     env = HexapodCPGEnv(disabled_legs=[4])
     env.reset(seed=0)
     env.step(np.zeros(19))
+    mujoco.mj_forward(env.model, env.data)  # the forces of the state reached
     assert np.all(env.data.actuator_force[12:15] == 0.0)
     assert np.any(env.data.actuator_force[:12] != 0.0)
     plain = HexapodCPGEnv()
@@ -215,7 +239,9 @@ def test_random_actions_for_one_second_give_no_warnings_and_no_divergence():
         assert not info["sim_diverged"]
         if term:
             break
-    assert env.data.warning.number.sum() == 0
+    # The physics ran in the rollout's workspace: no warning there either.
+    assert env.batch._scratch[0].warning.number.sum() == 0
+    assert np.isfinite(env.data.qpos).all()
 
 
 @pytest.mark.parametrize("kwargs", [{}, {"action_mode": "shared"}, *OPTION_SETS])
@@ -240,7 +266,7 @@ def test_rollout_stepper_equals_the_loop_bit_for_bit(kwargs):
         ob, rb, tb, _, ib = ref.step(act)
         assert oa.tobytes() == ob.tobytes()
         # The rollout leaves `data` where the loop does: the next step starts from it.
-        for field in ("qpos", "qvel", "ctrl", "qacc_warmstart"):
+        for field in ("qpos", "qvel", "ctrl"):
             assert getattr(fast.data, field).tobytes() == getattr(ref.data, field).tobytes()
         assert ia["reward_energy"] == pytest.approx(ib["reward_energy"], rel=1e-12)
         assert (ra, ta) == pytest.approx((rb, tb), rel=1e-12)
@@ -254,31 +280,32 @@ def test_slope_height_is_measured_above_the_ground(heading: float):
     height above the ground stays near the stance while the world z changes by cm."""
     env = HexapodCPGEnv(terrain="slope", command_speed_range=(0.1, 0.1), command_yaw_range=(0, 0))
     base = FixedGaitBaseline(env, "tripod")
-    obs, _ = env.reset(seed=1)
-    env._command = np.array([0.1 * math.cos(heading), 0.1 * math.sin(heading), 0.0])
-    env._next_resample = 1e9
-    obs = env._observation()
+    env.reset(seed=1)
+    obs = env.pin_command([0.1 * math.cos(heading), 0.1 * math.sin(heading), 0.0])
     z0 = float(env.data.qpos[2])
     heights = []
     for _ in range(80):
         obs, _, term, _, info = env.step(base.predict(obs)[0])
         assert not term
-        heights.append(env._height())
+        heights.append(env.body_height())
     assert abs(float(env.data.qpos[2]) - z0) > 0.05  # it went 0.4 m or more along the slope
     assert max(heights) - min(heights) < 0.01
     assert info["reward_stability"] > -0.5
 
 
 def test_loads_come_from_the_torques_mujoco_computes():
-    """The observation's loads use `_torque` instead of a final mj_forward: the same values
-    as MuJoCo's actuator forces for the state reached, with randomised gains and a limp leg."""
+    """The observation's loads come from the core's actuator torques instead of a final
+    mj_forward: the same register values as MuJoCo's actuator forces for the state reached,
+    with randomised gains and a limp leg."""
     env = HexapodCPGEnv(disabled_legs=[2], servo_gain_range=(0.7, 1.3))
     env.reset(seed=2)
     rng = np.random.default_rng(0)
+    load = slice(36, 54)
     for _ in range(20):
-        env.step(rng.uniform(-1, 1, env.action_space.shape))
-        d = env.data
-        tau = env._torque(d.qpos[7:].copy(), d.qvel[6:].copy(), d.ctrl.copy())
-        mujoco.mj_forward(env.model, d)
-        np.testing.assert_allclose(tau, d.actuator_force, rtol=0, atol=1e-12)
-    assert np.all(tau[6:9] == 0.0) and np.any(tau != 0.0)
+        obs, *_ = env.step(rng.uniform(-1, 1, env.action_space.shape))
+        mujoco.mj_forward(env.model, env.data)
+        tau = env.data.actuator_force
+        # The present-load register: |τ| / stall torque in 1023 steps, signed like τ.
+        want = np.sign(tau) * np.minimum(np.round(np.abs(tau) / 1.5 * 1023), 1023) / 1023
+        np.testing.assert_array_equal(obs[load], want)
+    assert np.all(obs[load][6:9] == 0.0) and np.any(obs[load] != 0.0)

@@ -62,10 +62,17 @@ class SeedCycle(gym.Wrapper):  # type: ignore[type-arg]
 
 
 def _vec(env_id: str, kwargs: dict[str, Any], n: int, seed: int, eval_seeds: int = 0) -> Any:
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+    """The training envs: the native vector env (train/vec_env.py, every core in one
+    process) for more than one env, SB3's DummyVecEnv for one (and for the evaluation env,
+    whose episodes cycle through fixed seeds)."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
 
-    fns = [_make_env(env_id, kwargs, eval_seeds) for _ in range(n)]
-    venv = SubprocVecEnv(fns, start_method="forkserver") if n > 1 else DummyVecEnv(fns)
+    if n > 1 and not eval_seeds:
+        from train.vec_env import NativeVecEnv
+
+        venv: Any = NativeVecEnv(env_id, n, kwargs)
+    else:
+        venv = DummyVecEnv([_make_env(env_id, kwargs, eval_seeds) for _ in range(n)])
     venv.seed(seed)
     return venv
 

@@ -2,6 +2,11 @@
 
 Description
 -----------
+``HexapodCPGEnv`` is one env of ``hexapod_env.envs.batch.HexapodBatch``, the code path it
+shares with the native vector env (``gymnasium.make_vec("HexapodCPG-v0", num_envs=N)``,
+``hexapod_env.envs.vector_env``): env ``i`` of a vector env seeded ``s`` gives the same
+observations, rewards and terminations, bit for bit, as this env seeded ``s``.
+
 A policy chooses the CPG command of the paper's controller (gait, per-leg step size and step
 height, direction of travel, turning, frequency) every ``policy_dt``; the Rust core turns it
 into AX-12A servo goals at the servo command rate ``control_dt`` (50 Hz, like the robot
@@ -9,7 +14,8 @@ runtime); the simulated servos (``hexapod_core::servo::ServoBank``, the same mod
 emulated bus) move their set-points towards the goals at the commanded moving speed, and
 MuJoCo's position actuators follow the set-points every ``physics_dt``.
 
-Action space (``Box(-1, 1)``; values outside are clipped, NaN or inf raise ``ValueError``)
+Action space (``Box(-1, 1)``; values outside are clipped; NaN, inf, another shape or a
+non-numeric dtype raise ``ValueError``)
 -----------------------------------------------------------------------------------------
 | index (per_leg) | index (shared) | meaning | mapping from [-1, 1] |
 |---|---|---|---|
@@ -35,13 +41,19 @@ angular velocity (3) [rad/s] in the world frame, foot contacts (6).
 
 Rewards (each in ``info``; the reward is their sum)
 ---------------------------------------------------
+Computed by the core (``hexapod_core::engine::TaskParams``); each weight and kernel width is
+a keyword whose default (in brackets) lives in the core, ``BatchEngine.defaults()``.
+
 | term | value | weight keyword |
 |---|---|---|
-| ``reward_velocity`` | w · exp(−‖v_xy − v_cmd‖² / 0.01) | ``w_velocity`` (1.0) |
-| ``reward_yaw`` | w · exp(−(ω_z − ω_cmd)² / 0.25) | ``w_yaw`` (0.5) |
-| ``reward_energy`` | −w · ∫ Σ|τ·q̇| dt over the step (mechanical energy, J) | ``w_energy`` (0.05) |
-| ``reward_stability`` | −w · (roll² + pitch² + (100 · Δh)²) | ``w_stability`` (0.2) |
+| ``reward_velocity`` | w · exp(−‖v_xy − v_cmd‖² / ``velocity_width``) | ``w_velocity`` (1.0) |
+| ``reward_yaw`` | w · exp(−(ω_z − ω_cmd)² / ``yaw_width``) | ``w_yaw`` (0.5) |
+| ``reward_energy`` | −w · ∫ Σ|τ·q̇| dt over the step (energy, J) | ``w_energy`` (0.05) |
+| ``reward_stability`` | −w · (roll² + pitch² + (``height_scale`` · Δh)²) | ``w_stability`` (0.2) |
 | ``reward_fall`` | −w on the step that ends in a fall | ``w_fall`` (10.0) |
+
+Kernel widths and scale: ``velocity_width`` 0.01 (m/s)², ``yaw_width`` 0.25 (rad/s)²,
+``height_scale`` 100 /m.
 
 ``info`` also carries ``cost_of_transport`` (energy / (m g distance) over the episode so far),
 ``gait``, ``command`` (v_x, v_y, yaw rate), ``velocity`` (the measured v_x, v_y in the body's
@@ -61,6 +73,11 @@ Arguments (besides the weights, ranges and timings above)
 | ``servo_gain_range`` | None | each servo's position gain scaled per episode |
 | ``latency_ticks_range`` | None | command latency in 20 ms ticks (0–4), sampled per episode |
 | ``stepper`` | ``"rollout"`` | ``"loop"``: one ``mj_step`` per set-point (the reference) |
+| ``physics_dt`` / ``control_dt`` / ``policy_dt`` | 0.002 / 0.02 / 0.1 s | the timings |
+| ``fall_height`` / ``fall_tilt`` | 0.04 m / 60° | the fall test (core defaults) |
+
+Every argument is checked when the env is made: a bad one raises ``ValueError`` naming it,
+its value and what is allowed.
 
 ``"rough"`` is a heightfield of smooth bumps up to ``rough_height`` [m], new and seeded every
 episode; ``"slope"`` tilts the floor by ``slope_deg`` about y. The latency delays the policy's
@@ -78,28 +95,27 @@ Episode end: terminated on a fall (body below ``fall_height`` above the ground, 
 from __future__ import annotations
 
 import math
-from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import mujoco
 import numpy as np
 import numpy.typing as npt
-from mujoco import rollout
 
-from hexapod_env.core import Controller, SimServos, gait_names
-from hexapod_env.envs.action import CpgActionInterface
+from hexapod_env.envs.batch import (
+    CORE_OBS_LEN,
+    GAITS,
+    LEGS,
+    OBS_BOUND,
+    STATE_SPEC,
+    HexapodBatch,
+)
+from hexapod_env.envs.terrain import model_path
 
-GAITS = gait_names()
-LEGS = ["LF", "LM", "LR", "RR", "RM", "RF"]
+__all__ = ["CORE_OBS_LEN", "GAITS", "LEGS", "OBS_BOUND", "HexapodCPGEnv", "model_path"]
 Array = npt.NDArray[np.float64]
-#: Bounds of the observation box: finite (Gymnasium warns on infinite ones) and far beyond
-#: anything the robot reports (joint speeds < 15 rad/s, accelerations < 200 m/s²).
-OBS_BOUND = 1.0e3
-#: Entries of the core's observation without the IMU block (hexapod_core::observation).
-CORE_OBS_LEN = 98
-#: What a rollout carries from step to step.
-STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
+#: Steppers: MuJoCo's rollout, or the reference loop of one mj_step per set-point.
+STEPPERS = ("rollout", "loop")
 
 
 def _import_triton_before_egl() -> None:
@@ -113,512 +129,39 @@ def _import_triton_before_egl() -> None:
         pass
 
 
-def model_path() -> Path:
-    """The scene file: next to the package when installed, else the repository's mjcf/."""
-    here = Path(__file__).resolve().parent.parent
-    for candidate in (here / "mjcf" / "scene.xml", here.parent / "mjcf" / "scene.xml"):
-        if candidate.exists():
-            return candidate
-    raise FileNotFoundError("mjcf/scene.xml not found next to hexapod_env or in its parent")
+class Renderer:
+    """Offscreen (``rgb_array``) or passive-viewer (``human``) rendering of one env."""
 
-
-class HexapodCPGEnv(CpgActionInterface, gym.Env):
-    """The spec is the module docstring (action, observation, rewards, episode end)."""
-
-    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
-
-    def __init__(
-        self,
-        render_mode: str | None = None,
-        *,
-        action_mode: str = "per_leg",
-        privileged_obs: bool = False,
-        use_imu: bool = False,
-        physics_dt: float = 0.002,
-        control_dt: float = 0.02,
-        policy_dt: float = 0.1,
-        step_size_range: tuple[float, float] = (0.0, 0.08),
-        step_height_range: tuple[float, float] = (0.0, 0.05),
-        frequency_range: tuple[float, float] = (0.5, 2.0),
-        gait_hysteresis: float = 0.1,
-        command_speed_range: tuple[float, float] = (0.0, 0.15),
-        command_yaw_range: tuple[float, float] = (-0.4, 0.4),
-        command_resample_s: float = 5.0,
-        w_velocity: float = 1.0,
-        w_yaw: float = 0.5,
-        w_energy: float = 0.05,
-        w_stability: float = 0.2,
-        w_fall: float = 10.0,
-        fall_height: float = 0.04,
-        fall_tilt: float = math.radians(60),
-        max_episode_s: float = 20.0,
-        terrain: str = "flat",
-        slope_deg: float = 8.0,
-        rough_height: float = 0.015,
-        disabled_legs: tuple[int, ...] | list[int] = (),
-        friction_range: tuple[float, float] | None = None,
-        mass_scale_range: tuple[float, float] | None = None,
-        servo_gain_range: tuple[float, float] | None = None,
-        latency_ticks_range: tuple[int, int] | None = None,
-        stepper: str = "rollout",
-        width: int = 480,
-        height: int = 360,
-    ) -> None:
-        self._init_actions(
-            action_mode, step_size_range, step_height_range, frequency_range, gait_hysteresis
-        )
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode = {render_mode!r}: expected one of rgb_array, human")
-        ticks = control_dt / physics_dt
-        decisions = policy_dt / control_dt
-        if abs(ticks - round(ticks)) > 1e-9 or abs(decisions - round(decisions)) > 1e-9:
-            raise ValueError(
-                f"control_dt = {control_dt} must be a multiple of physics_dt = {physics_dt} "
-                f"and policy_dt = {policy_dt} a multiple of control_dt"
-            )
-        self.render_mode = render_mode
-        self.privileged_obs = privileged_obs
-        self.use_imu = use_imu
-        self.control_dt = control_dt
-        self.policy_dt = policy_dt
-        self.substeps = round(ticks)
-        self.ticks = round(decisions)
-        self.command_speed_range = command_speed_range
-        self.command_yaw_range = command_yaw_range
-        self.command_resample_s = command_resample_s
-        self.weights = {
-            "velocity": w_velocity,
-            "yaw": w_yaw,
-            "energy": w_energy,
-            "stability": w_stability,
-            "fall": w_fall,
-        }
-        self.fall_height = fall_height
-        self.fall_tilt = fall_tilt
-        self.max_episode_s = max_episode_s
-        self.width, self.height = width, height
-
-        if stepper not in ("rollout", "loop"):
-            raise ValueError(f"stepper = {stepper!r}: expected 'rollout' or 'loop'")
-        self.stepper = stepper
-        if terrain not in ("flat", "rough", "slope"):
-            raise ValueError(f"terrain = {terrain!r}: expected 'flat', 'rough' or 'slope'")
-        bad_legs = [leg for leg in disabled_legs if leg not in range(6)]
-        if bad_legs:
-            raise ValueError(f"disabled_legs = {list(disabled_legs)}: legs are 0 ..= 5")
-        self.terrain = terrain
-        self.slope_deg = slope_deg
-        self._tan_slope = math.tan(math.radians(slope_deg))
-        self.rough_height = rough_height
-        self.disabled_legs = tuple(sorted(set(disabled_legs)))
-        self.randomization = {
-            "friction": friction_range,
-            "mass_scale": mass_scale_range,
-            "servo_gain": servo_gain_range,
-            "latency_ticks": latency_ticks_range,
-        }
-        lat = latency_ticks_range
-        if lat is not None and not (0 <= lat[0] <= lat[1] < round(decisions)):
-            raise ValueError(
-                f"latency_ticks_range = {lat}: allowed 0 ..= {round(decisions) - 1} control ticks"
-            )
-        self.model = self._build_model()
-        self.model.opt.timestep = physics_dt
-        self.data = mujoco.MjData(self.model)
-        self.home = self.model.key("home").id
-        self.mass = float(self.model.body_subtreemass[self.model.body("base").id])
-        self.foot_geoms = [self.model.geom(f"{leg}_foot").id for leg in LEGS]
-        self.floor = self.model.geom("floor").id
-        self.controller = Controller()
-        self.servos: SimServos | None = None
-        self._nominal = {
-            "friction": self.model.geom_friction.copy(),
-            "mass": self.model.body_mass.copy(),
-            "inertia": self.model.body_inertia.copy(),
-            "gain": self.model.actuator_gainprm.copy(),
-            "bias": self.model.actuator_biasprm.copy(),
-        }
-        self._latency = 0
-        self._pending: list[dict[str, Any]] = []
-        self._disable_legs()
-        self._actuators: tuple[Array, ...] = ()
-        self._cache_actuators()
-        self._rollout = rollout.Rollout(nthread=0)
-        self._state_size = mujoco.mj_stateSize(self.model, STATE_SPEC)
-        self._state0 = np.empty(self._state_size)
-        self._states: Array | None = None
-        self._warmstart = np.empty((1, self.model.nv))
+    def __init__(self, mode: str | None, width: int, height: int) -> None:
+        self.mode, self.width, self.height = mode, width, height
         self._renderer: mujoco.Renderer | None = None
         self._viewer: Any = None
 
-        #: Index of the task command (v_x, v_y, yaw rate) in the observation.
-        self.command_index = CORE_OBS_LEN + (10 if use_imu else 0)
-        obs_len = self.command_index + 3 + (16 if privileged_obs else 0)
-        self.observation_space = gym.spaces.Box(
-            -OBS_BOUND, OBS_BOUND, shape=(obs_len,), dtype=np.float64
-        )
-        self._time = 0.0
-        self._energy = 0.0
-        self._start_xy = np.zeros(2)
-        self._command = np.zeros(3)
-        self._next_resample = 0.0
-        self._h0 = 0.0
-        self._warning_count = 0
-
-    # ---------------------------------------------------------------- model and options
-    def _build_model(self, seed: int = 0) -> mujoco.MjModel:
-        """The scene with the chosen terrain: flat, a seeded rough heightfield, or a slope."""
-        spec = mujoco.MjSpec.from_file(str(model_path()))
-        if self.terrain == "slope":
-            floor = spec.geom("floor")
-            floor.quat = [
-                math.cos(math.radians(self.slope_deg) / 2),
-                0.0,
-                math.sin(math.radians(self.slope_deg) / 2),
-                0.0,
-            ]
-        elif self.terrain == "rough":
-            z = self._rough_field(np.random.default_rng(seed))
-            n = z.shape[0]
-            hf = spec.add_hfield()
-            hf.name = "rough"
-            hf.nrow = hf.ncol = n
-            hf.size = [2.0, 2.0, self.rough_height, 0.01]
-            hf.userdata = z.ravel().tolist()
-            floor = spec.geom("floor")
-            floor.conaffinity = 0
-            floor.contype = 0
-            floor.pos = [0.0, 0.0, -self.rough_height]  # out of sight under the bumps
-            g = spec.worldbody.add_geom()
-            g.name = "rough_ground"
-            g.type = mujoco.mjtGeom.mjGEOM_HFIELD
-            g.hfieldname = "rough"
-            g.pos = [0.0, 0.0, -self.rough_height / 2]
-            g.friction = [0.8, 0.02, 0.001]
-        return spec.compile()
-
-    @staticmethod
-    def _rough_field(rng: np.random.Generator, n: int = 96) -> Array:
-        """Smooth bumps: white noise blurred over 5 cells, normalised to [0, 1]."""
-        z = rng.random((n, n))
-        kernel = np.ones(5) / 5
-        for axis in (0, 1):
-            z = np.apply_along_axis(lambda r: np.convolve(r, kernel, mode="same"), axis, z)
-        return (z - z.min()) / max(float(z.max() - z.min()), 1e-9)
-
-    def _disable_legs(self) -> None:
-        """A broken leg: its three servos give no torque (limp), as after a failure."""
-        for leg in self.disabled_legs:
-            for j in range(3):
-                a = 3 * leg + j
-                self.model.actuator_gainprm[a, 0] = 0.0
-                self.model.actuator_biasprm[a, 1] = 0.0
-                self._nominal["gain"][a, 0] = 0.0
-                self._nominal["bias"][a, 1] = 0.0
-
-    def _randomize(self) -> None:
-        """Domain randomisation at reset; each range None (the default) leaves it nominal."""
-        m, r, nom = self.model, self.randomization, self._nominal
-        m.geom_friction[:] = nom["friction"]
-        m.body_mass[:] = nom["mass"]
-        m.body_inertia[:] = nom["inertia"]
-        m.actuator_gainprm[:] = nom["gain"]
-        m.actuator_biasprm[:] = nom["bias"]
-        if r["friction"] is not None:
-            m.geom_friction[:, 0] = nom["friction"][:, 0] * 0 + self.np_random.uniform(
-                *r["friction"]
-            )
-        if r["mass_scale"] is not None:
-            k = self.np_random.uniform(*r["mass_scale"], size=m.nbody)
-            m.body_mass[:] = nom["mass"] * k
-            m.body_inertia[:] = nom["inertia"] * k[:, None]
-        if r["servo_gain"] is not None:
-            k = self.np_random.uniform(*r["servo_gain"], size=m.nu)
-            m.actuator_gainprm[:, 0] = nom["gain"][:, 0] * k
-            m.actuator_biasprm[:, 1] = nom["bias"][:, 1] * k
-        if self.terrain == "rough":
-            # A new seeded heightfield per episode: the same seed, the same ground.
-            n = int(m.hfield_nrow[0])
-            m.hfield_data[:] = self._rough_field(self.np_random, n).ravel()
-            if self._renderer is not None:  # re-created with the new ground on the next render
-                self._renderer.close()
-                self._renderer = None
-        lat = r["latency_ticks"]
-        self._latency = int(self.np_random.integers(lat[0], lat[1] + 1)) if lat is not None else 0
-        self._pending = []
-
-    # ---------------------------------------------------------------- command and action
-    def _sample_command(self) -> None:
-        speed = self.np_random.uniform(*self.command_speed_range)
-        direction = self.np_random.uniform(-math.pi, math.pi)
-        yaw = self.np_random.uniform(*self.command_yaw_range)
-        self._command = np.array([speed * math.cos(direction), speed * math.sin(direction), yaw])
-        self._next_resample = self._time + self.command_resample_s
-
-    # ---------------------------------------------------------------- gym API
-    def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[Array, dict[str, Any]]:
-        super().reset(seed=seed)
-        self._randomize()
-        self._cache_actuators()
-        mujoco.mj_resetDataKeyframe(self.model, self.data, self.home)
-        mujoco.mj_forward(self.model, self.data)
-        self.controller = Controller()
-        self._reset_actions()
-        self.controller.set_command(gait="tripod")
-        self.servos = SimServos(self.data.qpos[7:].copy())
-        self._time = 0.0
-        self._energy = 0.0
-        self._start_xy = self.data.qpos[:2].copy()
-        self._h0 = self._height()
-        self._warning_count = self._warnings()
-        self._sample_command()
-        return self._observation(), {"command": self._command.copy()}
-
-    def step(self, action: npt.ArrayLike) -> tuple[Array, float, bool, bool, dict[str, Any]]:
-        cmd = self.decode_action(action)
-        assert self.servos is not None, "call reset() first"
-        self._pending.append(cmd)
-        if self._latency == 0:
-            self.controller.set_command(**self._pending.pop(0))
-        d = self.data
-        setpoints = self._setpoints()
-        if self.stepper == "rollout":
-            energy, diverged = self._advance_rollout(setpoints)
-        else:
-            energy, diverged = self._advance_loop(setpoints)
-        # MuJoCo counts warnings until the next reset: one look per policy step suffices.
-        if self._warnings() > self._warning_count:
-            diverged = True
-        self._time += self.policy_dt
-        self._energy += energy
-        if self._time >= self._next_resample:
-            self._sample_command()
-        obs = self._observation() if not diverged else np.zeros(self.observation_space.shape)
-        # The body's state as plain floats: a few dozen scalar operations, cheaper in Python
-        # floats than in numpy scalars or small arrays.
-        x, y, z, qw, qx, qy, qz = d.qpos[:7].tolist()
-        vx, vy, _, _, _, yaw_rate = d.qvel[:6].tolist()
-        height = self._height_at(x, z)
-        roll = math.atan2(2 * (qw * qx + qy * qz), 1 - 2 * (qx * qx + qy * qy))
-        pitch = math.asin(max(-1.0, min(1.0, 2 * (qw * qy - qz * qx))))
-        fell = bool(
-            diverged
-            or height < self.fall_height
-            or abs(roll) > self.fall_tilt
-            or abs(pitch) > self.fall_tilt
-        )
-        if diverged:
-            v_fwd = v_side = yaw_rate = distance = 0.0
-        else:
-            # Linear velocity in the body's heading frame.
-            yaw = math.atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
-            c, sn = math.cos(yaw), math.sin(yaw)
-            v_fwd, v_side = c * vx + sn * vy, -sn * vx + c * vy
-            dxy = np.array((x, y)) - self._start_xy
-            distance = math.sqrt(float(dxy @ dxy))  # = np.linalg.norm, bit for bit
-        terms = self._reward_terms(
-            v_fwd, v_side, yaw_rate, energy, roll, pitch, height, fell, diverged
-        )
-        reward = float(sum(terms.values()))
-        info: dict[str, Any] = dict(terms)
-        info.update(
-            gait=self._gait,
-            command=self._command.copy(),
-            velocity=np.array([v_fwd, v_side, yaw_rate]),
-            energy=energy,
-            distance=distance,
-            cost_of_transport=self._energy / (self.mass * 9.81 * distance) if distance > 0 else 0.0,
-            sim_diverged=diverged,
-        )
-        truncated = self._time >= self.max_episode_s - 1e-9
-        if self.render_mode == "human":
-            self.render()
-        return obs, reward, fell, truncated and not fell, info
-
-    # ---------------------------------------------------------------- stepping
-    def _setpoints(self) -> Array:
-        """The servo set-points of one policy step, (ticks · substeps, 18) [rad]: the core
-        is open-loop within a policy step, so they are known before the physics runs."""
-        assert self.servos is not None, "call reset() first"
-        args = (self.control_dt, self.model.opt.timestep, self.substeps)
-        lat = self._latency if self._pending else 0
-        if lat == 0:
-            return self.servos.drive(self.controller, self.ticks, *args)
-        # Command latency: the policy's command reaches the core `lat` ticks late.
-        early = self.servos.drive(self.controller, lat, *args)
-        self.controller.set_command(**self._pending.pop(0))
-        return np.concatenate([early, self.servos.drive(self.controller, self.ticks - lat, *args)])
-
-    def _power(self, q: Array, qd: Array, ctrl: Array) -> Array:
-        """Mechanical power Σ|τ q̇| per row [W] (τ from `_torque`)."""
-        return np.abs(self._torque(q, qd, ctrl) * qd).sum(axis=-1)
-
-    def _torque(self, q: Array, qd: Array, ctrl: Array) -> Array:
-        """The position actuators' torques [N·m] as MuJoCo computes them: gain · ctrl + bias
-        (b0 + b1 q + b2 q̇), clamped to the force range (gear 1, no activation)."""
-        gain, b0, b1, b2, lo, hi = self._actuators
-        tau = gain * ctrl
-        tau += b0
-        tau += b1 * q
-        tau += b2 * qd
-        return np.minimum(np.maximum(tau, lo, out=tau), hi, out=tau)
-
-    def _cache_actuators(self) -> None:
-        """Contiguous copies of the actuator parameters `_torque` uses (after randomisation)."""
-        m = self.model
-        self._actuators = tuple(
-            np.ascontiguousarray(a)
-            for a in (
-                m.actuator_gainprm[:, 0],
-                m.actuator_biasprm[:, 0],
-                m.actuator_biasprm[:, 1],
-                m.actuator_biasprm[:, 2],
-                m.actuator_forcerange[:, 0],
-                m.actuator_forcerange[:, 1],
-            )
-        )
-
-    def _advance_loop(self, setpoints: Array) -> tuple[float, bool]:
-        """The reference: one mj_step per set-point from Python."""
-        m, d = self.model, self.data
-        energy = 0.0
-        for ctrl in setpoints:
-            d.ctrl[:] = ctrl
-            mujoco.mj_step(m, d)
-            energy += float(self._power(d.qpos[7:], d.qvel[6:], ctrl)) * m.opt.timestep
-        return energy, not np.isfinite(d.qpos).all()
-
-    def _advance_rollout(self, setpoints: Array) -> tuple[float, bool]:
-        """The same steps in one `mujoco.rollout` call (bit-identical to the loop, tested).
-        The rollout steps `data` itself, so it ends in the state reached, as the loop does."""
-        m, d = self.model, self.data
-        n = setpoints.shape[0]
-        if self._states is None or self._states.shape[1] != n:
-            self._states = np.empty((1, n, self._state_size))
-        mujoco.mj_getState(m, d, self._state0, STATE_SPEC)
-        self._warmstart[0] = d.qacc_warmstart
-        self._rollout.rollout(
-            [m],
-            [d],
-            self._state0[None],
-            setpoints[None],
-            skip_checks=True,  # shapes and types are fixed here, checked once by the tests
-            nstep=n,
-            initial_warmstart=self._warmstart,
-            state=self._states,
-            sensordata=None,
-        )
-        states = self._states[0]
-        q = states[:, 1 + 7 : 1 + m.nq]
-        qd = states[:, 1 + m.nq + 6 : 1 + m.nq + m.nv]
-        energy = float(self._power(q, qd, setpoints).sum()) * m.opt.timestep
-        return energy, not np.isfinite(states[-1]).all()
-
-    # ---------------------------------------------------------------- pieces
-    def _forward(self) -> None:
-        """Positions, contacts, forces and sensors of the state reached. A physics step leaves
-        those of the state 2 ms before (as Gymnasium's MujocoEnv does); the default
-        observation needs none of them (loads come from `_torque`), so `step` calls this only
-        for the IMU, the privileged block and rendering. It changes no state."""
-        mujoco.mj_forward(self.model, self.data)
-
-    def _warnings(self) -> int:
-        return int(self.data.warning.number.sum())  # the array view: 3 µs, not 70
-
-    def _height(self) -> float:
-        """Body height above the ground under it [m] (`_height_at`)."""
-        return self._height_at(float(self.data.qpos[0]), float(self.data.qpos[2]))
-
-    def _height_at(self, x: float, z: float) -> float:
-        """Body height above the ground under it [m] at body x, z: on the slope (tilted
-        about y through the origin, ``z = −x tan(slope)``) the world z alone would read
-        walking downhill as a fall and uphill as a stability error; rough bumps are centred
-        on 0."""
-        if self.terrain == "slope":
-            return z + x * self._tan_slope
-        return z
-
-    def _reward_terms(
-        self,
-        v_fwd: float,
-        v_side: float,
-        yaw_rate: float,
-        energy: float,
-        roll: float,
-        pitch: float,
-        height: float,
-        fell: bool,
-        diverged: bool,
-    ) -> dict[str, float]:
-        w = self.weights
-        if diverged:
-            return {
-                "reward_velocity": 0.0,
-                "reward_yaw": 0.0,
-                "reward_energy": 0.0,
-                "reward_stability": 0.0,
-                "reward_fall": -w["fall"],
-            }
-        cmd_x, cmd_y, cmd_yaw = self._command.tolist()
-        e, dh = np.array((v_fwd - cmd_x, v_side - cmd_y)), height - self._h0
-        return {
-            # numpy's dot (not ex² + ey²): the bits of the runs the README reports.
-            "reward_velocity": w["velocity"] * math.exp(-float(e @ e) / 0.01),
-            "reward_yaw": w["yaw"] * math.exp(-((yaw_rate - cmd_yaw) ** 2) / 0.25),
-            "reward_energy": -w["energy"] * energy,
-            "reward_stability": -w["stability"] * (roll**2 + pitch**2 + (100.0 * dh) ** 2),
-            "reward_fall": -w["fall"] if fell else 0.0,
-        }
-
-    def _observation(self) -> Array:
-        d = self.data
-        assert self.servos is not None
-        q, qd = d.qpos[7:].copy(), d.qvel[6:].copy()
-        r = self.servos.readings(q, qd, self._torque(q, qd, d.ctrl), 1.5)
-        if self.use_imu or self.privileged_obs:
-            self._forward()  # sensors and contacts of the state reached
-        imu = None
-        if self.use_imu:
-            imu = (
-                d.sensor("imu_gyro").data.tolist(),
-                d.sensor("imu_accel").data.tolist(),
-                d.sensor("imu_quat").data.tolist(),
-            )
-        parts = [
-            self.controller.observation(r["position"], r["speed"], r["load"], imu),
-            self._command,
-        ]
-        if self.privileged_obs:
-            contacts = np.zeros(6)
-            for i in range(d.ncon):
-                c = d.contact[i]
-                for k, g in enumerate(self.foot_geoms):
-                    if g in (c.geom1, c.geom2):
-                        contacts[k] = 1.0
-            parts += [d.qpos[3:7], d.qvel[:3], d.qvel[3:6], contacts]
-        return np.concatenate(parts).astype(np.float64)
-
-    def render(self) -> npt.NDArray[np.uint8] | None:
-        if self.render_mode == "rgb_array":
-            if self._renderer is None:
+    def render(self, model: mujoco.MjModel, data: mujoco.MjData) -> npt.NDArray[np.uint8] | None:
+        mujoco.mj_forward(model, data)
+        if self.mode == "rgb_array":
+            if self._renderer is None or self._renderer.model is not model:
                 _import_triton_before_egl()
-                self._renderer = mujoco.Renderer(self.model, self.height, self.width)
-            self._forward()
+                self.close()
+                self._renderer = mujoco.Renderer(model, self.height, self.width)
             cam = mujoco.MjvCamera()
-            cam.lookat[:] = [self.data.qpos[0], self.data.qpos[1], 0.05]
+            cam.lookat[:] = [data.qpos[0], data.qpos[1], 0.05]
             cam.distance, cam.azimuth, cam.elevation = 0.9, 135.0, -25.0
-            self._renderer.update_scene(self.data, cam)
+            self._renderer.update_scene(data, cam)
             return self._renderer.render()
-        if self.render_mode == "human":
+        if self.mode == "human":
             if self._viewer is None:
                 from mujoco import viewer
 
-                self._viewer = viewer.launch_passive(self.model, self.data)
-            self._forward()
+                self._viewer = viewer.launch_passive(model, data)
             self._viewer.sync()
         return None
+
+    def invalidate(self) -> None:
+        """The ground changed (a new rough heightfield): upload it again on the next frame."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
 
     def close(self) -> None:
         if self._renderer is not None:
@@ -627,3 +170,134 @@ class HexapodCPGEnv(CpgActionInterface, gym.Env):
         if self._viewer is not None:
             self._viewer.close()
             self._viewer = None
+
+
+def check_render_mode(render_mode: str | None, modes: list[str]) -> None:
+    if render_mode is not None and render_mode not in modes:
+        raise ValueError(f"render_mode = {render_mode!r}: expected one of {', '.join(modes)}")
+
+
+class HexapodCPGEnv(gym.Env):
+    """The spec is the module docstring (action, observation, rewards, episode end)."""
+
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
+
+    def __init__(
+        self,
+        render_mode: str | None = None,
+        *,
+        stepper: str = "rollout",
+        width: int = 480,
+        height: int = 360,
+        **kwargs: Any,
+    ) -> None:
+        check_render_mode(render_mode, self.metadata["render_modes"])
+        if stepper not in STEPPERS:
+            raise ValueError(f"stepper = {stepper!r}: expected 'rollout' or 'loop'")
+        self.render_mode = render_mode
+        self.stepper = stepper
+        self.batch = HexapodBatch(1, **kwargs)
+        b = self.batch
+        self.options = b.options
+        self.model, self.data = b.models[0], b.datas[0]
+        self.mass = b.mass
+        self.policy_dt = b.policy_dt
+        #: Physics steps per control tick.
+        self.substeps = b.engine.physics_steps // b.engine.ticks_per_step
+        self.command_index = b.command_index
+        spec = b.spec
+        self.action_mode: str = spec["action_mode"]
+        self.step_size_range: tuple[float, float] = spec["step_size_range"]
+        self.step_height_range: tuple[float, float] = spec["step_height_range"]
+        self.frequency_range: tuple[float, float] = spec["frequency_range"]
+        self.gait_hysteresis: float = spec["gait_hysteresis"]
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(b.action_len,), dtype=np.float32)
+        self.observation_space = gym.spaces.Box(
+            -OBS_BOUND, OBS_BOUND, shape=(b.obs_len,), dtype=np.float64
+        )
+        self._renderer = Renderer(render_mode, width, height)
+        self._reset_done = False
+
+    # ---------------------------------------------------------------- gym API
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Array, dict[str, Any]]:
+        super().reset(seed=seed)
+        obs = self.batch.reset_env(0, self.np_random).copy()
+        if self.options.terrain == "rough":
+            self._renderer.invalidate()
+        self._reset_done = True
+        return obs, {"command": self.batch.commands[0].copy()}
+
+    def step(self, action: npt.ArrayLike) -> tuple[Array, float, bool, bool, dict[str, Any]]:
+        if not self._reset_done:
+            raise RuntimeError("call reset() before step()")
+        a = np.asarray(action)
+        if a.ndim != 1:
+            raise ValueError(f"action has shape {a.shape}, expected {self.action_space.shape}")
+        if self.stepper == "loop":
+            obs, stats = self._step_loop(a[None])
+        else:
+            obs, stats = self.batch.step(a[None])
+        s = stats[0]
+        terminated = bool(s[6])
+        truncated = bool(self.batch.truncated()[0]) and not terminated
+        if self.render_mode == "human":
+            self.render()
+        return obs[0].copy(), float(s[5]), terminated, truncated, self.batch.info(0)
+
+    def _step_loop(self, actions: Array) -> tuple[Array, Array]:
+        """The reference stepper: the batch's step with one mj_step per set-point from Python
+        instead of the rollout (tested bit-identical)."""
+        b = self.batch
+        m = self.model
+
+        class Loop:
+            def rollout(
+                self, models: Any, datas: Any, state0: Array, control: Array, **kw: Any
+            ) -> None:
+                out, d = kw["state"], datas[0]
+                mujoco.mj_setState(m, d, state0[0], STATE_SPEC)
+                d.qacc_warmstart[:] = 0.0
+                for t, ctrl in enumerate(control[0]):
+                    d.ctrl[:] = ctrl
+                    mujoco.mj_step(m, d)
+                    mujoco.mj_getState(m, d, out[0, t], STATE_SPEC)
+
+        fast, b._rollout = b._rollout, Loop()  # type: ignore[assignment]
+        try:
+            return b.step(actions)
+        finally:
+            b._rollout = fast
+
+    def advance(self, setpoints: npt.ArrayLike) -> Array:
+        """Steps the physics alone with servo set-points ((k, 18) [rad], one row per physics
+        step), bypassing the controller: the replay of a robot log's goals. Returns the
+        recorded states (k, state_size)."""
+        return self.batch.advance(0, setpoints)
+
+    def pin_command(self, command: npt.ArrayLike) -> Array:
+        """Holds the task command at ``command`` (v_x, v_y [m/s], yaw rate [rad/s]) for the
+        rest of the episode (no resampling); returns the observation with it."""
+        c = np.asarray(command, dtype=np.float64)
+        if c.shape != (3,) or not np.isfinite(c).all():
+            raise ValueError(f"command = {command!r}: expected three finite numbers")
+        b = self.batch
+        b.commands[0] = c
+        b.next_resample[0] = math.inf
+        obs = b.obs[0].copy()
+        obs[b.command_index : b.command_index + 3] = c
+        return obs
+
+    def body_height(self) -> float:
+        """The body's height above the ground under it [m] (on the slope, above the tilted
+        floor)."""
+        x, z = float(self.data.qpos[0]), float(self.data.qpos[2])
+        o = self.options
+        return z + x * math.tan(math.radians(o.slope_deg)) if o.terrain == "slope" else z
+
+    def render(self) -> npt.NDArray[np.uint8] | None:
+        return self._renderer.render(self.model, self.data)
+
+    def close(self) -> None:
+        self._renderer.close()

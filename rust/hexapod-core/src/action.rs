@@ -98,6 +98,11 @@ impl ActionDecoder {
         &self.spec
     }
 
+    /// The gait the decoder holds (the hysteresis compares new scores with it).
+    pub fn gait(&self) -> GaitKind {
+        self.gait
+    }
+
     /// The command of `action`; on error nothing changes.
     pub fn decode(&mut self, action: &[f64]) -> Result<Command> {
         let n = self.spec.len();

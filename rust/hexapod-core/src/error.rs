@@ -61,6 +61,14 @@ pub enum Error {
     /// TOML that does not parse or does not match the schema.
     #[error("malformed TOML: {0}")]
     Toml(String),
+    /// An error of one robot of a batch.
+    #[error("env {index}: {source}")]
+    InEnv {
+        /// The robot's index in the batch.
+        index: usize,
+        /// What went wrong there.
+        source: Box<Error>,
+    },
     /// A file that could not be read.
     #[error("cannot read {path}: {reason}")]
     Io {

@@ -43,6 +43,7 @@ pub mod analysis;
 pub mod angle;
 pub mod controller;
 pub mod cpg;
+pub mod engine;
 pub mod error;
 pub mod gait;
 pub mod kinematics;

@@ -29,6 +29,8 @@ pub const RAD_S_PER_SPEED_UNIT: f64 = 0.111 * 2.0 * PI / 60.0;
 pub const MAX_SPEED_UNITS: u16 = 1023;
 /// No-load speed of the AX-12A at 12 V [rad/s] (59 rpm).
 pub const NO_LOAD_SPEED_RAD_S: f64 = 59.0 * 2.0 * PI / 60.0;
+/// Stall torque at 12 V [N·m] (AX-12A e-manual): the full scale of the present-load register.
+pub const STALL_TORQUE_NM: f64 = 1.5;
 
 /// One joint's servo: bus id, mounting sign and offset, limits.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -157,7 +157,7 @@ impl Buffers {
     }
 }
 
-fn command_dict<'py>(py: Python<'py>, c: &Command) -> PyResult<Bound<'py, PyDict>> {
+pub(crate) fn command_dict<'py>(py: Python<'py>, c: &Command) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("gait", c.gait.name())?;
     d.set_item("step_size", PyArray1::from_slice(py, &c.step_size_m))?;

@@ -10,6 +10,7 @@ mod analysis;
 mod controller;
 mod convert;
 mod cpg;
+mod engine;
 mod error;
 mod kinematics;
 mod policy;
@@ -44,6 +45,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<controller::PyController>()?;
     m.add_class::<controller::PyBatchController>()?;
     m.add_class::<servo::PySimServos>()?;
+    m.add_class::<engine::PyBatchEngine>()?;
     m.add_class::<policy::PyPolicy>()?;
     m.add_class::<action::PyActionDecoder>()?;
     m.add_class::<robot::PyRobotRuntime>()?;

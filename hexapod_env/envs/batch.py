@@ -1,0 +1,400 @@
+"""``HexapodBatch``: N simulated hexapods stepped together, the one code path of the single
+env (a batch of one) and of the native vector env.
+
+A policy step is two calls into the Rust core and one ``mujoco.rollout`` call:
+``BatchEngine.act`` (decode the actions, tick the CPG controllers, move the simulated servos:
+the set-points of the whole step, for every env, without the GIL), the rollout (all N
+MuJoCo datas, one thread per core, a persistent thread pool), and ``BatchEngine.finish``
+(energy, velocity, reward terms, fall test and observation, for every env, without the
+GIL). Python keeps what needs a random generator or MuJoCo's own objects: the per-env
+random streams, task commands, resets, domain randomisation and the optional IMU and
+privileged blocks.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from typing import Any
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+from mujoco import rollout
+
+from hexapod_env.core import BatchEngine, gait_names
+from hexapod_env.envs.randomization import ModelVariation, Randomization
+from hexapod_env.envs.tasks import sample_command
+from hexapod_env.envs.terrain import TERRAINS, build_model, slope_tan
+
+Array = npt.NDArray[np.float64]
+GAITS = gait_names()
+LEGS = ["LF", "LM", "LR", "RR", "RM", "RF"]
+#: What a rollout carries from step to step.
+STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
+#: Bounds of the observation box: finite (Gymnasium warns on infinite ones) and far beyond
+#: anything the robot reports (joint speeds < 15 rad/s, accelerations < 200 m/s²).
+OBS_BOUND = 1.0e3
+#: Entries of the privileged block: orientation (4), linear (3) and angular (3) velocity,
+#: foot contacts (6).
+PRIVILEGED_LEN = 16
+#: The observation's slices without and with the IMU block: name → (start, stop).
+OBSERVATION_STRUCTURE = BatchEngine.observation_structure(False)
+OBSERVATION_STRUCTURE_IMU = BatchEngine.observation_structure(True)
+#: Entries of the core's observation without the IMU block (before the task command).
+CORE_OBS_LEN = OBSERVATION_STRUCTURE["task_command"][0]
+#: Entries of the IMU block: gyro (3), accelerometer (3), quaternion (4).
+IMU_LEN = 10
+#: Keywords handed to the core's engine unchanged (defaults: ``BatchEngine.defaults()``).
+ENGINE_KEYS = (
+    "action_mode",
+    "step_size_range",
+    "step_height_range",
+    "frequency_range",
+    "gait_hysteresis",
+    "physics_dt",
+    "control_dt",
+    "policy_dt",
+    "use_imu",
+    "w_velocity",
+    "w_yaw",
+    "w_energy",
+    "w_stability",
+    "w_fall",
+    "velocity_width",
+    "yaw_width",
+    "height_scale",
+    "fall_height",
+    "fall_tilt",
+)
+
+
+@dataclass(frozen=True)
+class EnvOptions:
+    """Every option of the simulated env but the engine's (``ENGINE_KEYS``)."""
+
+    privileged_obs: bool = False
+    command_speed_range: tuple[float, float] = (0.0, 0.15)
+    command_yaw_range: tuple[float, float] = (-0.4, 0.4)
+    command_resample_s: float = 5.0
+    max_episode_s: float = 20.0
+    terrain: str = "flat"
+    slope_deg: float = 8.0
+    rough_height: float = 0.015
+    disabled_legs: tuple[int, ...] = ()
+    randomization: Randomization = field(default_factory=Randomization)
+
+    def check(self, ticks_per_step: int) -> None:
+        """``ValueError`` naming the argument, its value and what is allowed."""
+
+        def finite_range(name: str, r: Any, lo: float, hi: float) -> None:
+            ok = (
+                isinstance(r, tuple | list)
+                and len(r) == 2
+                and all(isinstance(x, int | float) and math.isfinite(x) for x in r)
+                and lo <= r[0] <= r[1] <= hi
+            )
+            if not ok:
+                raise ValueError(
+                    f"{name} = {r!r}: expected (low, high) with {lo} <= low <= high <= {hi}"
+                )
+
+        finite_range("command_speed_range", self.command_speed_range, 0.0, 1.0)
+        finite_range("command_yaw_range", self.command_yaw_range, -5.0, 5.0)
+        for name, v, lo, hi in (
+            ("command_resample_s", self.command_resample_s, 1e-3, math.inf),
+            ("max_episode_s", self.max_episode_s, 1e-3, math.inf),
+            ("slope_deg", self.slope_deg, -45.0, 45.0),
+            ("rough_height", self.rough_height, 1e-4, 0.2),
+        ):
+            if not (isinstance(v, int | float) and lo <= v <= hi):
+                raise ValueError(f"{name} = {v!r} is out of range: allowed {lo} ..= {hi}")
+        if self.terrain not in TERRAINS:
+            raise ValueError(f"terrain = {self.terrain!r}: expected 'flat', 'rough' or 'slope'")
+        if not isinstance(self.privileged_obs, bool):
+            raise ValueError(f"privileged_obs = {self.privileged_obs!r}: expected a bool")
+        bad = [leg for leg in self.disabled_legs if leg not in range(6)]
+        if bad:
+            raise ValueError(f"disabled_legs = {list(self.disabled_legs)}: legs are 0 ..= 5")
+        self.randomization.check(ticks_per_step)
+
+
+def split_options(
+    kwargs: dict[str, Any],
+) -> tuple[dict[str, Any], EnvOptions]:
+    """The engine's keywords (left out: the core's defaults) and the env's options."""
+    engine = {k: kwargs.pop(k) for k in ENGINE_KEYS if k in kwargs}
+    if "action_mode" in engine and engine["action_mode"] not in ("per_leg", "shared"):
+        raise ValueError(f"action_mode = {engine['action_mode']!r}: expected 'per_leg' or 'shared'")
+    randomization = Randomization(
+        friction=kwargs.pop("friction_range", None),
+        mass_scale=kwargs.pop("mass_scale_range", None),
+        servo_gain=kwargs.pop("servo_gain_range", None),
+        latency_ticks=kwargs.pop("latency_ticks_range", None),
+    )
+    legs = kwargs.pop("disabled_legs", ())
+    options = EnvOptions(
+        disabled_legs=tuple(sorted(set(legs))), randomization=randomization, **kwargs
+    )
+    return engine, options
+
+
+class HexapodBatch:
+    """``num_envs`` hexapods, one MuJoCo model and data each (so terrain and randomisation
+    are per env), one core engine for all. See the module docstring."""
+
+    def __init__(self, num_envs: int, num_threads: int | None = None, **kwargs: Any) -> None:
+        if not isinstance(num_envs, int | np.integer) or isinstance(num_envs, bool):
+            raise ValueError(f"num_envs = {num_envs!r}: expected an integer >= 1")
+        if num_envs < 1:
+            raise ValueError(f"num_envs = {num_envs} is out of range: allowed 1 ..= 100000")
+        unknown = (
+            set(kwargs)
+            - set(ENGINE_KEYS)
+            - set(EnvOptions.__dataclass_fields__)
+            - {
+                "friction_range",
+                "mass_scale_range",
+                "servo_gain_range",
+                "latency_ticks_range",
+            }
+        )
+        if unknown:
+            raise TypeError(f"unknown env arguments: {sorted(unknown)}")
+        engine_kwargs, self.options = split_options(dict(kwargs))
+        o = self.options
+        self.n = int(num_envs)
+        defaults = BatchEngine.defaults()
+        physics_dt = engine_kwargs.get("physics_dt", defaults["physics_dt"])
+        models = []
+        for _ in range(self.n):
+            if not (isinstance(physics_dt, int | float) and 1e-5 <= physics_dt <= 0.1):
+                raise ValueError(
+                    f"physics_dt = {physics_dt!r} is out of range: allowed 1e-05 ..= 0.1"
+                )
+            m = build_model(o.terrain, o.slope_deg, o.rough_height)
+            m.opt.timestep = physics_dt
+            models.append(m)
+        self.models = models
+        m0 = models[0]
+        self.mass = float(m0.body_subtreemass[m0.body("base").id])
+        self.state_size = mujoco.mj_stateSize(m0, STATE_SPEC)
+        self.engine = BatchEngine(
+            self.n,
+            nq=m0.nq,
+            nv=m0.nv,
+            state_size=self.state_size,
+            mass=self.mass,
+            slope_tan=slope_tan(o.terrain, o.slope_deg),
+            **engine_kwargs,
+        )
+        self.options.check(self.engine.ticks_per_step)
+        self.variations = [ModelVariation(m, o.disabled_legs) for m in models]
+        self.datas = [mujoco.MjData(m) for m in models]
+        self.home = m0.key("home").id
+        self.foot_geoms = [m0.geom(f"{leg}_foot").id for leg in LEGS]
+        self.physics_dt = float(m0.opt.timestep)
+        self.use_imu = bool(engine_kwargs.get("use_imu", defaults["use_imu"]))
+        self.policy_dt = self.engine.ticks_per_step * float(
+            engine_kwargs.get("control_dt", defaults["control_dt"])
+        )
+        self.command_index = self.engine.command_index
+        #: Every engine keyword with the value in force (the core's defaults filled in).
+        self.spec: dict[str, Any] = dict(self.engine.resolved)
+        self.obs_len = self.engine.observation_len + (PRIVILEGED_LEN if o.privileged_obs else 0)
+        self.action_len = self.engine.action_len
+        steps = self.engine.physics_steps
+        n = self.n
+        self.setpoints = np.zeros((n, steps, m0.nu))
+        self.states = np.zeros((n, steps, self.state_size))
+        self.state0 = np.zeros((n, self.state_size))
+        self.obs = np.zeros((n, self.obs_len))
+        self._core_obs = (
+            self.obs if not o.privileged_obs else np.zeros((n, self.engine.observation_len))
+        )
+        self.stats = np.zeros((n, len(BatchEngine.stats_names())))
+        self.commands = np.zeros((n, 3))
+        self.time = np.zeros(n)
+        self.next_resample = np.zeros(n)
+        self.imu = np.zeros((n, IMU_LEN)) if self.use_imu else None
+        self.rngs: list[np.random.Generator | None] = [None] * n
+        threads = num_threads if num_threads is not None else (os.cpu_count() or 1)
+        # One env: step in the calling thread; more: one thread per core, each with its
+        # own scratch MjData (the rollout's workspace; every env's state is in `state0`).
+        nthread = 0 if self.n == 1 else max(1, min(threads, self.n))
+        self._rollout = rollout.Rollout(nthread=nthread)
+        self._scratch = [mujoco.MjData(m0) for _ in range(max(1, nthread))]
+
+    # ------------------------------------------------------------------ reset
+    def reset_env(self, i: int, rng: np.random.Generator) -> Array:
+        """Starts env ``i``'s episode with the random stream ``rng``; returns its
+        observation (a view into ``self.obs``)."""
+        o, var, d = self.options, self.variations[i], self.datas[i]
+        self.rngs[i] = rng
+        latency = var.randomize(rng, o.randomization, o.terrain == "rough")
+        m = self.models[i]
+        mujoco.mj_resetDataKeyframe(m, d, self.home)
+        mujoco.mj_forward(m, d)
+        self.engine.reset(i, d.qpos, var.actuators(), latency)
+        self.time[i] = 0.0
+        self._sample_command(i)
+        mujoco.mj_getState(m, d, self.state0[i], STATE_SPEC)
+        imu = self._imu_of(i) if self.use_imu else None
+        self.engine.observe_reset(
+            i, d.qpos, d.qvel, d.ctrl, tuple(self.commands[i]), self._core_obs[i], imu
+        )
+        if o.privileged_obs:
+            self._privileged(i)
+        return self.obs[i]
+
+    def _sample_command(self, i: int) -> None:
+        o, rng = self.options, self.rngs[i]
+        assert rng is not None
+        self.commands[i] = sample_command(rng, o.command_speed_range, o.command_yaw_range)
+        self.next_resample[i] = self.time[i] + o.command_resample_s
+
+    # ------------------------------------------------------------------ step
+    def check_actions(self, actions: npt.ArrayLike) -> Array:
+        """The actions as a C-contiguous (n, action_len) float64 array; ``ValueError`` for
+        another shape, a non-numeric type or a non-finite entry (naming the env and the
+        entry). Nothing changes on error."""
+        a = np.asarray(actions)
+        if a.dtype.kind not in "fiu" or a.dtype == np.bool_:
+            raise ValueError(f"actions must be a real numeric array, got dtype {a.dtype}")
+        shape = (self.n, self.action_len)
+        if a.shape != shape:
+            raise ValueError(f"actions have shape {a.shape}, expected {shape}")
+        a = np.ascontiguousarray(a, dtype=np.float64)
+        bad = np.argwhere(~np.isfinite(a))
+        if bad.size:
+            i, k = (int(x) for x in bad[0])
+            raise ValueError(f"env {i}: action[{k}] = {a[i, k]} is not finite")
+        return a
+
+    def step(self, actions: npt.ArrayLike) -> tuple[Array, Array]:
+        """Steps every env by one policy step; returns the observations and the stats
+        (``BatchEngine.stats_names()``), both views into buffers the next step overwrites."""
+        a = self.check_actions(actions)
+        self.engine.act(a, self.setpoints)
+        # The rollout's datas are its threads' workspaces: each env's state goes in through
+        # `state0` and comes out in `states`; the solver starts each policy step cold (no
+        # warm start passed), so the result does not depend on which thread ran an env.
+        self._rollout.rollout(
+            self.models,
+            self._scratch,
+            self.state0,
+            self.setpoints,
+            skip_checks=True,  # shapes and types are fixed here, checked once by the tests
+            nstep=self.setpoints.shape[1],
+            initial_warmstart=None,
+            state=self.states,
+            sensordata=None,
+        )
+        return self._after_physics()
+
+    def _after_physics(self) -> tuple[Array, Array]:
+        """Everything of a step after the physics: divergence, task commands, the core's
+        reward and observation, each env's MjData brought to the state reached."""
+        # MuJoCo resets a simulation whose accelerations blow up (a warning, time back to
+        # 0): a state time that did not advance by the step's length is a divergence, as a
+        # non-finite state is (the core checks that).
+        advanced = self.states[:, -1, 0] - self.state0[:, 0]
+        diverged_by_reset = np.abs(advanced - self.policy_dt) > 0.5 * self.physics_dt
+        self.time += self.policy_dt
+        for i in np.flatnonzero(self.time >= self.next_resample):
+            self._sample_command(int(i))
+        final = self.states[:, -1]
+        for i, (m, d) in enumerate(zip(self.models, self.datas, strict=True)):
+            mujoco.mj_setState(m, d, final[i], STATE_SPEC)
+            d.ctrl[:] = self.setpoints[i, -1]
+        if self.use_imu:
+            for i in range(self.n):
+                self._forward(i)
+                self._imu_of(i, out=self.imu[i])  # type: ignore[index]
+        self.engine.finish(
+            self.states,
+            self.setpoints,
+            self.commands,
+            diverged_by_reset,
+            self._core_obs,
+            self.stats,
+            self.imu,
+        )
+        self.state0[:] = final
+        if self.options.privileged_obs:
+            for i in range(self.n):
+                if self.stats[i, 7] == 0.0:
+                    if not self.use_imu:
+                        self._forward(i)
+                    self._privileged(i)
+                else:
+                    self.obs[i] = 0.0
+        return self.obs, self.stats
+
+    def advance(self, i: int, setpoints: npt.ArrayLike) -> Array:
+        """Steps env ``i``'s physics alone with the given servo set-points ((k, 18) [rad],
+        one row per physics step), without the controller (the replay of a robot log);
+        returns the recorded states (k, state_size)."""
+        sp = np.ascontiguousarray(setpoints, dtype=np.float64)
+        m = self.models[i]
+        if sp.ndim != 2 or sp.shape[1] != m.nu or not np.isfinite(sp).all():
+            raise ValueError(f"setpoints must be a finite (k, {m.nu}) array, got {sp.shape}")
+        states = np.empty((1, sp.shape[0], self.state_size))
+        rollout.Rollout(nthread=0).rollout(
+            [m], [self._scratch[0]], self.state0[i : i + 1], sp[None], state=states
+        )
+        d = self.datas[i]
+        self.state0[i] = states[0, -1]
+        mujoco.mj_setState(m, d, self.state0[i], STATE_SPEC)
+        d.ctrl[:] = sp[-1]
+        return states[0]
+
+    def truncated(self) -> npt.NDArray[np.bool_]:
+        """Which envs reached the episode's length."""
+        return self.time >= self.options.max_episode_s - 1e-9
+
+    # ------------------------------------------------------------------ pieces
+    def _forward(self, i: int) -> None:
+        """Positions, contacts, forces and sensors of env ``i``'s state reached (a physics
+        step leaves those of the state one step before; the default observation needs none
+        of them). Changes no state."""
+        mujoco.mj_forward(self.models[i], self.datas[i])
+
+    def _imu_of(self, i: int, out: Array | None = None) -> Array:
+        d = self.datas[i]
+        v = np.concatenate(
+            [d.sensor("imu_gyro").data, d.sensor("imu_accel").data, d.sensor("imu_quat").data]
+        )
+        if out is not None:
+            out[:] = v
+            return out
+        return v
+
+    def _privileged(self, i: int) -> None:
+        d, k = self.datas[i], self.engine.observation_len
+        self.obs[i, :k] = self._core_obs[i]
+        contacts = np.zeros(6)
+        for c in d.contact[: d.ncon]:
+            for leg, g in enumerate(self.foot_geoms):
+                if g in (c.geom1, c.geom2):
+                    contacts[leg] = 1.0
+        self.obs[i, k:] = np.concatenate([d.qpos[3:7], d.qvel[:3], d.qvel[3:6], contacts])
+
+    def info(self, i: int) -> dict[str, Any]:
+        """Env ``i``'s ``info`` of the last step: every reward term, and the diagnostics."""
+        s = self.stats[i]
+        info: dict[str, Any] = dict(zip(REWARD_NAMES, s[:5].tolist(), strict=True))
+        info.update(
+            gait=GAITS[int(s[14])] if int(s[14]) < len(GAITS) else "custom",
+            command=self.commands[i].copy(),
+            velocity=s[9:12].copy(),
+            energy=float(s[8]),
+            distance=float(s[12]),
+            cost_of_transport=float(s[13]),
+            sim_diverged=bool(s[7]),
+        )
+        return info
+
+
+REWARD_NAMES = BatchEngine.reward_names()

@@ -1,0 +1,486 @@
+//! `BatchEngine`: wraps `hexapod_core::engine::BatchEngine`, the policy-step engine of the
+//! simulated env (single and vector): two calls per policy step, `act` and `finish`, both
+//! without the GIL. Keyword arguments left out take the core's defaults
+//! (`hexapod_core::engine`, `hexapod_core::action`); `BatchEngine.defaults()` lists them.
+
+use crate::error::{value_error, IntoPy};
+use crate::kinematics::PyRobotGeometry;
+use hexapod_core::action::{ActionMode, ActionSpec};
+use hexapod_core::controller::Controller;
+use hexapod_core::engine::{
+    Actuators, BatchEngine, EngineParams, PolicyStep, StateLayout, StepOutcome, StepTimings,
+    TaskParams, NUM_REWARD_TERMS, REWARD_TERM_NAMES, TASK_COMMAND_LEN,
+};
+use hexapod_core::kinematics::RobotGeometry;
+use hexapod_core::observation::{ImuReading, ObservationLayout};
+use hexapod_core::servo::ServoMap;
+use hexapod_core::NUM_JOINTS;
+use numpy::{
+    PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3,
+    PyReadwriteArray2, PyReadwriteArray3,
+};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+/// Columns of the `stats` array `finish` writes, one row per robot.
+const STATS: [&str; 14] = [
+    "reward_velocity",
+    "reward_yaw",
+    "reward_energy",
+    "reward_stability",
+    "reward_fall",
+    "reward",
+    "terminated",
+    "sim_diverged",
+    "energy",
+    "velocity_x",
+    "velocity_y",
+    "yaw_rate",
+    "distance",
+    "cost_of_transport",
+];
+/// The gait index column after `STATS`.
+const STATS_LEN: usize = STATS.len() + 1;
+
+fn mode(name: &str) -> PyResult<ActionMode> {
+    match name {
+        "per_leg" => Ok(ActionMode::PerLeg),
+        "shared" => Ok(ActionMode::Shared),
+        other => Err(value_error(format!(
+            "action_mode = {other:?}: expected 'per_leg' or 'shared'"
+        ))),
+    }
+}
+
+fn actuators(a: PyReadonlyArray2<'_, f64>) -> PyResult<Actuators> {
+    let v = a.as_array();
+    if v.shape() != [6, NUM_JOINTS] {
+        return Err(value_error(format!(
+            "actuators must have shape (6, 18) (gain, bias0, bias1, bias2, force_lo, \
+             force_hi), got {:?}",
+            v.shape()
+        )));
+    }
+    let row = |r: usize| -> [f64; NUM_JOINTS] { core::array::from_fn(|k| v[[r, k]]) };
+    Ok(Actuators {
+        gain: row(0),
+        bias0: row(1),
+        bias1: row(2),
+        bias2: row(3),
+        force_lo: row(4),
+        force_hi: row(5),
+    })
+}
+
+/// Every keyword of the engine with its value in `p`.
+fn params_dict<'py>(py: Python<'py>, p: &EngineParams) -> PyResult<Bound<'py, PyDict>> {
+    let out = PyDict::new(py);
+    let mode = match p.action.mode {
+        ActionMode::PerLeg => "per_leg",
+        ActionMode::Shared => "shared",
+    };
+    out.set_item("action_mode", mode)?;
+    out.set_item("step_size_range", p.action.step_size_range_m)?;
+    out.set_item("step_height_range", p.action.step_height_range_m)?;
+    out.set_item("frequency_range", p.action.frequency_range_hz)?;
+    out.set_item("gait_hysteresis", p.action.gait_hysteresis)?;
+    out.set_item("physics_dt", p.timings.physics_dt_s)?;
+    out.set_item("control_dt", p.timings.control_dt_s)?;
+    out.set_item("policy_dt", p.timings.policy_dt_s())?;
+    out.set_item("use_imu", p.use_imu)?;
+    let k = p.task;
+    for (name, v) in [
+        ("w_velocity", k.w_velocity),
+        ("w_yaw", k.w_yaw),
+        ("w_energy", k.w_energy),
+        ("w_stability", k.w_stability),
+        ("w_fall", k.w_fall),
+        ("velocity_width", k.velocity_width),
+        ("yaw_width", k.yaw_width),
+        ("height_scale", k.height_scale),
+        ("fall_height", k.fall_height_m),
+        ("fall_tilt", k.fall_tilt_rad),
+        ("slope_tan", k.slope_tan),
+        ("stall_torque", k.stall_torque_nm),
+    ] {
+        out.set_item(name, v)?;
+    }
+    Ok(out)
+}
+
+/// N simulated robots' policy steps (action decoding, CPG controller, command latency,
+/// simulated AX-12A servos, energy, task reward, fall test and observation).
+#[pyclass(name = "BatchEngine", module = "hexapod_env._core")]
+pub struct PyBatchEngine {
+    inner: BatchEngine,
+    layout: StateLayout,
+    params: EngineParams,
+    outcomes: Vec<StepOutcome>,
+}
+
+impl PyBatchEngine {
+    fn engine(&mut self, i: usize) -> PyResult<&mut PolicyStep> {
+        let n = self.inner.len();
+        self.inner.get_mut(i).ok_or_else(|| {
+            value_error(format!(
+                "env = {i} is out of range: allowed 0 ..= {}",
+                n - 1
+            ))
+        })
+    }
+}
+
+#[pymethods]
+impl PyBatchEngine {
+    /// `n` robots of `geometry` (default: the paper's), for a physics model with `nq`
+    /// positions, `nv` velocities and state rows of `state_size` entries, whose bodies
+    /// weigh `mass` [kg]. Every other keyword overrides one default of the core.
+    #[new]
+    #[pyo3(signature = (n, *, nq, nv, state_size, mass, geometry=None, action_mode=None, step_size_range=None, step_height_range=None, frequency_range=None, gait_hysteresis=None, physics_dt=None, control_dt=None, policy_dt=None, use_imu=None, w_velocity=None, w_yaw=None, w_energy=None, w_stability=None, w_fall=None, velocity_width=None, yaw_width=None, height_scale=None, fall_height=None, fall_tilt=None, slope_tan=None, stall_torque=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        n: usize,
+        nq: usize,
+        nv: usize,
+        state_size: usize,
+        mass: f64,
+        geometry: Option<PyRobotGeometry>,
+        action_mode: Option<&str>,
+        step_size_range: Option<(f64, f64)>,
+        step_height_range: Option<(f64, f64)>,
+        frequency_range: Option<(f64, f64)>,
+        gait_hysteresis: Option<f64>,
+        physics_dt: Option<f64>,
+        control_dt: Option<f64>,
+        policy_dt: Option<f64>,
+        use_imu: Option<bool>,
+        w_velocity: Option<f64>,
+        w_yaw: Option<f64>,
+        w_energy: Option<f64>,
+        w_stability: Option<f64>,
+        w_fall: Option<f64>,
+        velocity_width: Option<f64>,
+        yaw_width: Option<f64>,
+        height_scale: Option<f64>,
+        fall_height: Option<f64>,
+        fall_tilt: Option<f64>,
+        slope_tan: Option<f64>,
+        stall_torque: Option<f64>,
+    ) -> PyResult<Self> {
+        if n == 0 || n > 100_000 {
+            return Err(value_error(format!(
+                "num_envs = {n} is out of range: allowed 1 ..= 100000"
+            )));
+        }
+        let d = EngineParams::default();
+        let t = d.timings;
+        let timings = StepTimings::from_periods(
+            physics_dt.unwrap_or(t.physics_dt_s),
+            control_dt.unwrap_or(t.control_dt_s),
+            policy_dt.unwrap_or(t.policy_dt_s()),
+        )
+        .py()?;
+        let a = d.action;
+        let k = d.task;
+        let params = EngineParams {
+            action: ActionSpec {
+                mode: action_mode.map(mode).transpose()?.unwrap_or(a.mode),
+                step_size_range_m: step_size_range.unwrap_or(a.step_size_range_m),
+                step_height_range_m: step_height_range.unwrap_or(a.step_height_range_m),
+                frequency_range_hz: frequency_range.unwrap_or(a.frequency_range_hz),
+                gait_hysteresis: gait_hysteresis.unwrap_or(a.gait_hysteresis),
+            },
+            timings,
+            task: TaskParams {
+                w_velocity: w_velocity.unwrap_or(k.w_velocity),
+                w_yaw: w_yaw.unwrap_or(k.w_yaw),
+                w_energy: w_energy.unwrap_or(k.w_energy),
+                w_stability: w_stability.unwrap_or(k.w_stability),
+                w_fall: w_fall.unwrap_or(k.w_fall),
+                velocity_width: velocity_width.unwrap_or(k.velocity_width),
+                yaw_width: yaw_width.unwrap_or(k.yaw_width),
+                height_scale: height_scale.unwrap_or(k.height_scale),
+                fall_height_m: fall_height.unwrap_or(k.fall_height_m),
+                fall_tilt_rad: fall_tilt.unwrap_or(k.fall_tilt_rad),
+                slope_tan: slope_tan.unwrap_or(k.slope_tan),
+                stall_torque_nm: stall_torque.unwrap_or(k.stall_torque_nm),
+            },
+            use_imu: use_imu.unwrap_or(d.use_imu),
+        };
+        let g: RobotGeometry = geometry.map(|g| g.inner).unwrap_or_default();
+        let servos = ServoMap::for_geometry(&g);
+        let controller = Controller::new(g, servos, Default::default()).py()?;
+        let one = PolicyStep::new(controller, params, mass).py()?;
+        let layout = StateLayout::full_physics(nq, nv, state_size).py()?;
+        Ok(PyBatchEngine {
+            inner: BatchEngine::new(one, n).py()?,
+            layout,
+            params,
+            outcomes: vec![StepOutcome::default(); n],
+        })
+    }
+
+    /// The core's defaults of every keyword, as a dict.
+    #[staticmethod]
+    fn defaults<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        params_dict(py, &EngineParams::default())
+    }
+
+    /// The resolved parameters (every keyword with the value in force), as a dict.
+    #[getter]
+    fn resolved<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        params_dict(py, &self.params)
+    }
+
+    /// Number of robots.
+    fn __len__(&self) -> usize {
+        self.inner.len()
+    }
+
+    /// Entries of an action.
+    #[getter]
+    fn action_len(&self) -> usize {
+        self.params.action.len()
+    }
+
+    /// Entries of an observation (the core's, then the task command).
+    #[getter]
+    fn observation_len(&self) -> usize {
+        self.params.observation_len()
+    }
+
+    /// Index of the task command in the observation.
+    #[getter]
+    fn command_index(&self) -> usize {
+        ObservationLayout {
+            imu: self.params.use_imu,
+        }
+        .len()
+    }
+
+    /// Physics steps per policy step.
+    #[getter]
+    fn physics_steps(&self) -> usize {
+        self.params.timings.physics_steps()
+    }
+
+    /// Controller ticks per policy step.
+    #[getter]
+    fn ticks_per_step(&self) -> usize {
+        self.params.timings.ticks_per_step
+    }
+
+    /// Names of the columns of `finish`'s stats array (the last column, `gait`, is the
+    /// index of the gait in `gait_names()`).
+    #[staticmethod]
+    fn stats_names() -> Vec<&'static str> {
+        STATS.iter().copied().chain(["gait"]).collect()
+    }
+
+    /// The observation's layout: name → (start, stop) of each slice (the core's table in
+    /// `hexapod_core::observation`, then `task_command`), like Gymnasium's
+    /// `observation_structure`.
+    #[staticmethod]
+    #[pyo3(signature = (use_imu=false))]
+    fn observation_structure<'py>(py: Python<'py>, use_imu: bool) -> PyResult<Bound<'py, PyDict>> {
+        let mut sizes: Vec<(&str, usize)> = vec![
+            ("joint_position", NUM_JOINTS),
+            ("joint_speed", NUM_JOINTS),
+            ("joint_load", NUM_JOINTS),
+        ];
+        if use_imu {
+            sizes.push(("imu", ObservationLayout::IMU));
+        }
+        sizes.extend([
+            ("phase", 12),
+            ("amplitude", 6),
+            ("offset", 6),
+            ("gait", 4),
+            ("command", 16),
+            ("task_command", TASK_COMMAND_LEN),
+        ]);
+        let out = PyDict::new(py);
+        let mut start = 0;
+        for (name, len) in sizes {
+            out.set_item(name, (start, start + len))?;
+            start += len;
+        }
+        if start != (ObservationLayout { imu: use_imu }).len() + TASK_COMMAND_LEN {
+            return Err(value_error("observation layout out of step with the core"));
+        }
+        Ok(out)
+    }
+
+    /// Names of the reward terms.
+    #[staticmethod]
+    fn reward_names() -> Vec<&'static str> {
+        REWARD_TERM_NAMES.to_vec()
+    }
+
+    /// Starts robot `env`'s episode from its qpos (25) with its `actuators` ((6, 18): gain,
+    /// bias0, bias1, bias2, force_lo, force_hi) and `latency_ticks` of command latency.
+    fn reset(
+        &mut self,
+        env: usize,
+        qpos: PyReadonlyArray1<'_, f64>,
+        actuators_: PyReadonlyArray2<'_, f64>,
+        latency_ticks: usize,
+    ) -> PyResult<()> {
+        let acts = actuators(actuators_)?;
+        let q = qpos.to_vec()?;
+        self.engine(env)?.reset(&q, &acts, latency_ticks).py()
+    }
+
+    /// Replaces robot `env`'s actuators mid-episode ((6, 18)).
+    fn set_actuators(&mut self, env: usize, actuators_: PyReadonlyArray2<'_, f64>) -> PyResult<()> {
+        let acts = actuators(actuators_)?;
+        self.engine(env)?.set_actuators(&acts).py()
+    }
+
+    /// Robot `env`'s observation at the start of its episode into `out` (observation_len,).
+    #[pyo3(signature = (env, qpos, qvel, ctrl, task_command, out, imu=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn observe_reset(
+        &mut self,
+        env: usize,
+        qpos: PyReadonlyArray1<'_, f64>,
+        qvel: PyReadonlyArray1<'_, f64>,
+        ctrl: PyReadonlyArray1<'_, f64>,
+        task_command: (f64, f64, f64),
+        mut out: numpy::PyReadwriteArray1<'_, f64>,
+        imu: Option<PyReadonlyArray1<'_, f64>>,
+    ) -> PyResult<()> {
+        let reading = match &imu {
+            Some(m) => {
+                let v = m
+                    .as_slice()
+                    .map_err(|_| value_error("imu must be contiguous"))?;
+                if v.len() != ObservationLayout::IMU {
+                    return Err(value_error(format!(
+                        "imu must have 10 entries, got {}",
+                        v.len()
+                    )));
+                }
+                let mut r = ImuReading::default();
+                r.gyro.copy_from_slice(&v[0..3]);
+                r.accel.copy_from_slice(&v[3..6]);
+                r.quat.copy_from_slice(&v[6..10]);
+                Some(r)
+            }
+            None => None,
+        };
+        let (q, qd, c) = (qpos.to_vec()?, qvel.to_vec()?, ctrl.to_vec()?);
+        let cmd = [task_command.0, task_command.1, task_command.2];
+        let o = out
+            .as_slice_mut()
+            .map_err(|_| value_error("out must be contiguous"))?;
+        self.engine(env)?
+            .observe_reset(&q, &qd, &c, &cmd, reading.as_ref(), o)
+            .py()
+    }
+
+    /// Applies `actions` ((n, action_len) float64) and drives every robot through the
+    /// policy step without the GIL, writing the servo set-points into `setpoints`
+    /// ((n, physics_steps, 18) [rad]). Every action is checked first: a `ValueError` names
+    /// the env and the entry, and then no env's state has changed.
+    fn act(
+        &mut self,
+        py: Python<'_>,
+        actions: PyReadonlyArray2<'_, f64>,
+        mut setpoints: PyReadwriteArray3<'_, f64>,
+    ) -> PyResult<()> {
+        let acts = actions
+            .as_slice()
+            .map_err(|_| value_error("actions must be a C-contiguous array"))?;
+        let out = setpoints
+            .as_slice_mut()
+            .map_err(|_| value_error("setpoints must be a C-contiguous array"))?;
+        let inner = &mut self.inner;
+        py.detach(|| inner.act(acts, out)).py()
+    }
+
+    /// Finishes the step of every robot without the GIL: `states` ((n, physics_steps,
+    /// state_size), as `rollout` records them), `setpoints` (from `act`), `task_commands`
+    /// ((n, 3)), `warned` ((n,) bool: the simulator warned), `imu` ((n, 10), with
+    /// `use_imu`). Writes the observations into `obs` ((n, observation_len)) and the stats
+    /// into `stats` ((n, 15), columns `stats_names()`).
+    #[pyo3(signature = (states, setpoints, task_commands, warned, obs, stats, imu=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn finish(
+        &mut self,
+        py: Python<'_>,
+        states: PyReadonlyArray3<'_, f64>,
+        setpoints: PyReadonlyArray3<'_, f64>,
+        task_commands: PyReadonlyArray2<'_, f64>,
+        warned: PyReadonlyArray1<'_, bool>,
+        mut obs: PyReadwriteArray2<'_, f64>,
+        mut stats: PyReadwriteArray2<'_, f64>,
+        imu: Option<PyReadonlyArray2<'_, f64>>,
+    ) -> PyResult<()> {
+        let contiguous = |name: &str| value_error(format!("{name} must be a C-contiguous array"));
+        let st = states.as_slice().map_err(|_| contiguous("states"))?;
+        let sp = setpoints.as_slice().map_err(|_| contiguous("setpoints"))?;
+        let cmd = task_commands
+            .as_slice()
+            .map_err(|_| contiguous("task_commands"))?;
+        if task_commands.as_array().shape()[1] != TASK_COMMAND_LEN {
+            return Err(value_error("task_commands must have shape (n, 3)"));
+        }
+        let w = warned.as_slice().map_err(|_| contiguous("warned"))?;
+        let m = match &imu {
+            Some(a) => Some(a.as_slice().map_err(|_| contiguous("imu"))?),
+            None => None,
+        };
+        let o = obs.as_slice_mut().map_err(|_| contiguous("obs"))?;
+        let n = self.inner.len();
+        let s = stats.as_slice_mut().map_err(|_| contiguous("stats"))?;
+        if s.len() != n * STATS_LEN {
+            return Err(value_error(format!(
+                "stats must have shape ({n}, {STATS_LEN}), got {} entries",
+                s.len()
+            )));
+        }
+        let (inner, layout, outcomes) = (&mut self.inner, &self.layout, &mut self.outcomes);
+        py.detach(|| inner.finish(st, layout, sp, cmd, m, w, o, outcomes))
+            .py()?;
+        for (row, r) in s.chunks_exact_mut(STATS_LEN).zip(outcomes.iter()) {
+            row[..NUM_REWARD_TERMS].copy_from_slice(&r.terms.as_array());
+            row[5] = r.terms.total();
+            row[6] = f64::from(u8::from(r.terminated));
+            row[7] = f64::from(u8::from(r.diverged));
+            row[8] = r.energy_j;
+            row[9..12].copy_from_slice(&r.velocity);
+            row[12] = r.distance_m;
+            row[13] = r.cost_of_transport;
+            row[14] = r.gait as f64;
+        }
+        Ok(())
+    }
+
+    /// The gait robot `env`'s action decoder holds (the gait of its last action).
+    fn gait(&self, env: usize) -> PyResult<&'static str> {
+        let e = self
+            .inner
+            .get(env)
+            .ok_or_else(|| value_error(format!("env = {env} is out of range")))?;
+        Ok(e.decoder_gait().name())
+    }
+
+    /// The command in force in robot `env`'s controller, as a dict (`Controller.command`).
+    fn command<'py>(&self, py: Python<'py>, env: usize) -> PyResult<Bound<'py, PyDict>> {
+        let e = self
+            .inner
+            .get(env)
+            .ok_or_else(|| value_error(format!("env = {env} is out of range")))?;
+        crate::controller::command_dict(py, e.controller().command())
+    }
+
+    /// CPG phases θ [rad] of robot `env`.
+    fn phase<'py>(&self, py: Python<'py>, env: usize) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let e = self
+            .inner
+            .get(env)
+            .ok_or_else(|| value_error(format!("env = {env} is out of range")))?;
+        Ok(PyArray1::from_slice(py, e.controller().cpg().phase()))
+    }
+}
