@@ -1,111 +1,252 @@
-"""HexapodCPG-v0 speed: env.step against the same number of bare mj_step calls, and
-steps per second for one and two workers (gymnasium AsyncVectorEnv, SB3 SubprocVecEnv).
+"""HexapodCPG-v0 throughput: one env, the native vector env, Gymnasium's AsyncVectorEnv and
+SB3's SubprocVecEnv, side by side in one run; the native vector env against a bare
+``mujoco.rollout`` of the same physics; memory per env.
 
-The bare steps replay the very physics the env ran: the same start state and the same
-servo set-points (recorded during the env steps), so contacts and solver work are equal and
-the difference is the env's own cost. Env and bare steps alternate in short blocks, so a
-slow spell of the machine hits both; the script reports the median overhead over blocks.
-(Stepping on from the final pose with a frozen control would measure a robot standing
-still: cheaper physics, a flattering baseline.)
+    .venv/bin/python scripts/bench_env.py [--rounds 7] [--steps 40] [--out results/bench_env]
 
-    .venv/bin/python scripts/bench_env.py [--steps 300] [--block 10]
+Every configuration is built once, then measured in ``--rounds`` rounds, each a block of
+``--steps`` policy steps per configuration in turn, so that a slow spell of the machine hits
+all of them; the table gives the median env steps per second over the rounds. Every env
+walks in tripod with the action table's middle values (all actions 0) and resets when its
+episode ends.
+
+The bare rollout replays the physics the N = 16 vector env ran in its measured blocks: the
+same start states, the same servo set-points, the same models, the same thread count, into
+the same output arrays (recorded while the vector env stepped), so the difference is the
+vector env's own cost: action decoding, CPG ticks and servo model, reward, observation,
+``info`` and Python.
+
+Peak memory per env: the peak resident size of a process that builds the native vector env
+of 17 envs and steps it, minus that of a process with one env, over 16 (each in a fresh
+interpreter).
+
+Writes ``OUT.json`` (every figure, the machine's core count and the commit) and ``OUT.md``.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import subprocess
+import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
-import mujoco
 import numpy as np
+from mujoco import rollout
 
-import hexapod_env  # noqa: F401
+import hexapod_env  # noqa: F401  (registers the env)
 from hexapod_env.envs.cpg_env import HexapodCPGEnv
+from hexapod_env.envs.vector_env import HexapodCPGVectorEnv
+
+Stepper = Callable[[int], None]
+
+
+def single() -> Stepper:
+    env = HexapodCPGEnv()
+    env.reset(seed=0)
+    a = np.zeros(env.action_space.shape)
+
+    def run(k: int) -> None:
+        for _ in range(k):
+            _, _, term, trunc, _ = env.step(a)
+            if term or trunc:
+                env.reset()
+
+    return run
+
+
+def native(n: int, record: list[Any] | None = None) -> tuple[Stepper, HexapodCPGVectorEnv]:
+    venv = HexapodCPGVectorEnv(n)
+    venv.reset(seed=0)
+    a = np.zeros((n, 19))
+    batch = venv.batch
+    if record is not None:
+        inner = batch._rollout
+
+        class Recording:
+            """Keeps the start states and set-points of every rollout call."""
+
+            def rollout(self, models: Any, datas: Any, s0: Any, sp: Any, **kw: Any) -> Any:
+                record.append((s0.copy(), sp.copy()))
+                return inner.rollout(models, datas, s0, sp, **kw)
+
+        batch._rollout = Recording()  # type: ignore[assignment]
+
+    def run(k: int) -> None:
+        for _ in range(k):
+            venv.step(a)
+
+    return run, venv
+
+
+def bare(venv: HexapodCPGVectorEnv, record: list[Any]) -> Stepper:
+    """The recorded physics of the vector env, rollout calls only."""
+    b = venv.batch
+    pool = rollout.Rollout(nthread=len(b._scratch))
+    scratch = b._scratch
+    states = np.empty_like(b.states)
+    pos = [0]
+
+    def run(k: int) -> None:
+        for _ in range(k):
+            s0, sp = record[pos[0] % len(record)]
+            pos[0] += 1
+            pool.rollout(
+                b.models,
+                scratch,
+                s0,
+                sp,
+                skip_checks=True,
+                nstep=sp.shape[1],
+                initial_warmstart=None,
+                state=states,
+                sensordata=None,
+            )
+
+    return run
+
+
+def async_env(n: int) -> Stepper:
+    venv = gym.make_vec("HexapodCPG-v0", num_envs=n, vectorization_mode="async")
+    venv.reset(seed=0)
+    a = np.zeros((n, 19), dtype=np.float32)
+
+    def run(k: int) -> None:
+        for _ in range(k):
+            venv.step(a)
+
+    return run
+
+
+def subproc(n: int) -> Stepper:
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    def make() -> Any:
+        import hexapod_env as _registers  # noqa: F401  (in the worker process)
+
+        return gym.make("HexapodCPG-v0")
+
+    venv = SubprocVecEnv([make] * n, start_method="forkserver")
+    venv.seed(0)
+    venv.reset()
+    a = np.zeros((n, 19), dtype=np.float32)
+
+    def run(k: int) -> None:
+        for _ in range(k):
+            venv.step(a)
+
+    return run
+
+
+PEAK_RSS = """
+import resource, sys, numpy as np
+import hexapod_env
+from hexapod_env.envs.vector_env import HexapodCPGVectorEnv
+n = int(sys.argv[1])
+v = HexapodCPGVectorEnv(n); v.reset(seed=0)
+for _ in range(20): v.step(np.zeros((n, 19)))
+print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+"""
+
+
+def peak_rss_kib(n: int) -> int:
+    out = subprocess.run(
+        [sys.executable, "-c", PEAK_RSS, str(n)], capture_output=True, text=True, check=True
+    )
+    return int(out.stdout.strip().splitlines()[-1])
+
+
+def commit() -> str:
+    try:
+        return subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__)
-    p.add_argument("--steps", type=int, default=300)
-    p.add_argument("--block", type=int, default=10, help="env steps per interleaved block")
+    p.add_argument("--rounds", type=int, default=7)
+    p.add_argument("--steps", type=int, default=40, help="policy steps per block")
+    p.add_argument("--out", type=Path, default=Path("results/bench_env"))
     a = p.parse_args()
-    env = HexapodCPGEnv()
-    env.reset(seed=0)
-    action = np.zeros(env.action_space.shape, dtype=np.float32)
-    for _ in range(5):
-        env.step(action)
-    m, d = env.model, env.data
-    spec = mujoco.mjtState.mjSTATE_INTEGRATION
-    start = np.empty(mujoco.mj_stateSize(m, spec))
-    end = np.empty_like(start)
-    recorded: list[np.ndarray] = []
-    advance = env._advance_rollout
-
-    def recording(setpoints: np.ndarray) -> tuple[float, bool]:
-        recorded.append(setpoints)
-        return advance(setpoints)
-
-    env._advance_rollout = recording  # type: ignore[method-assign]
-    # Interleaved blocks: `block` env steps, then the same physics bare from the same start
-    # state, so both see the same moment of this (noisy, shared) machine. The bare replay
-    # ends in the env's end state bit for bit (checked), and the env carries on from there.
-    t_env, t_bare = [], []
-    for _ in range(a.steps // a.block):
-        mujoco.mj_getState(m, d, start, spec)
-        recorded.clear()
+    # First, while this process is small: Linux keeps the parent's peak RSS across the
+    # child's exec, so a child started from a large parent would report the parent's peak.
+    rss1, rss17 = peak_rss_kib(1), peak_rss_kib(17)
+    record: list[Any] = []
+    run16, venv16 = native(16, record)
+    configs: dict[str, tuple[int, Stepper]] = {
+        "single env (1 core)": (1, single()),
+        "native vector env, N = 2": (2, native(2)[0]),
+        "native vector env, N = 8": (8, native(8)[0]),
+        "native vector env, N = 16": (16, run16),
+        "AsyncVectorEnv, 2 workers": (2, async_env(2)),
+        "SubprocVecEnv, 2 workers": (2, subproc(2)),
+    }
+    # Warm up every configuration (first rollouts, page faults, worker start-up), and fill
+    # the recording the bare rollout replays.
+    for _, run in configs.values():
+        run(5)
+    record.clear()
+    rates: dict[str, list[float]] = {name: [] for name in configs}
+    rates["bare rollout of the N = 16 physics"] = []
+    bare16: Stepper | None = None
+    for r in range(a.rounds):
+        for name, (n, run) in configs.items():
+            t0 = time.perf_counter()
+            run(a.steps)
+            rates[name].append(n * a.steps / (time.perf_counter() - t0))
+        if bare16 is None:
+            bare16 = bare(venv16, record)
         t0 = time.perf_counter()
-        for _ in range(a.block):
-            env.step(action)
-        t_env.append((time.perf_counter() - t0) / a.block)
-        mujoco.mj_getState(m, d, end, spec)
-        ctrl = np.concatenate(recorded)
-        mujoco.mj_setState(m, d, start, spec)
-        t0 = time.perf_counter()
-        for row in ctrl:
-            d.ctrl[:] = row
-            mujoco.mj_step(m, d)
-        t_bare.append((time.perf_counter() - t0) / a.block)
-        mujoco.mj_getState(m, d, start, spec)
-        assert np.array_equal(start, end), "the bare replay left the env's physics"
-    n = env.ticks * env.substeps
-    ratio = np.array(t_env) / np.array(t_bare) - 1
-    q1, med, q3 = np.percentile(100 * ratio, [25, 50, 75])
-    total = 100 * (sum(t_env) / sum(t_bare) - 1)
-    print(
-        f"env.step {1e3 * float(np.median(t_env)):.3f} ms vs {n} bare mj_step "
-        f"{1e3 * float(np.median(t_bare)):.3f} ms (medians of {len(t_env)} blocks of "
-        f"{a.block}): overhead median {med:.1f} % (quartiles {q1:.1f}, {q3:.1f}; "
-        f"all blocks {total:.1f} %), {1 / float(np.median(t_env)):.0f} env steps/s"
-    )
-    shape = env.action_space.shape
-    for workers in (1, 2):
-        vec = gym.make_vec("HexapodCPG-v0", num_envs=workers, vectorization_mode="async")
-        vec.reset(seed=0)
-        rate = steps_per_s(vec.step, workers, shape, a.steps)
-        print(f"AsyncVectorEnv with {workers} worker(s): {rate:.0f} env steps/s")
-        vec.close()
-    from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.vec_env import SubprocVecEnv
-
-    for workers in (1, 2):
-        sb3 = make_vec_env("HexapodCPG-v0", n_envs=workers, vec_env_cls=SubprocVecEnv, seed=0)
-        sb3.reset()
-        rate = steps_per_s(sb3.step, workers, shape, a.steps)
-        print(f"SubprocVecEnv with {workers} worker(s): {rate:.0f} env steps/s")
-        sb3.close()
-
-
-def steps_per_s(step: Callable[[Any], Any], workers: int, shape: tuple[int, ...], n: int) -> float:
-    """Env steps per second of a vector env's ``step``, after 5 warm-up steps."""
-    acts = np.zeros((workers, *shape), dtype=np.float32)
-    for _ in range(5):
-        step(acts)
-    t0 = time.perf_counter()
-    for _ in range(n):
-        step(acts)
-    return workers * n / (time.perf_counter() - t0)
+        bare16(a.steps)
+        rates["bare rollout of the N = 16 physics"].append(
+            16 * a.steps / (time.perf_counter() - t0)
+        )
+        print(f"round {r + 1}/{a.rounds} done", flush=True)
+    median = {k: float(np.median(v)) for k, v in rates.items()}
+    base = median["single env (1 core)"]
+    vec16 = median["native vector env, N = 16"]
+    bare_rate = median["bare rollout of the N = 16 physics"]
+    result = {
+        "commit": commit(),
+        "cores": os.cpu_count(),
+        "rounds": a.rounds,
+        "steps_per_block": a.steps,
+        "env_steps_per_s_median": median,
+        "env_steps_per_s_all": rates,
+        "ratio_to_single_env": {k: v / base for k, v in median.items()},
+        "native16_step_cost_over_bare_rollout": bare_rate / vec16,
+        "peak_rss_kib": {"1 env": rss1, "17 envs": rss17},
+        "peak_memory_per_env_mib": (rss17 - rss1) / 16 / 1024,
+    }
+    a.out.parent.mkdir(parents=True, exist_ok=True)
+    a.out.with_suffix(".json").write_text(json.dumps(result, indent=2) + "\n")
+    lines = [
+        f"`{' '.join(['.venv/bin/python', 'scripts/bench_env.py', *sys.argv[1:]])}` at commit "
+        f"{result['commit']}, {result['cores']} cores; median of {a.rounds} interleaved rounds "
+        f"of {a.steps} policy steps each.",
+        "",
+        "| configuration | env steps/s | × single env |",
+        "|---|---|---|",
+    ]
+    for k, v in median.items():
+        lines.append(f"| {k} | {v:.0f} | {v / base:.2f} |")
+    lines += [
+        "",
+        f"Native vector env (N = 16) step cost / bare rollout of the same physics: "
+        f"{result['native16_step_cost_over_bare_rollout']:.3f}.",
+        f"Peak memory per env: {result['peak_memory_per_env_mib']:.2f} MiB "
+        f"(peak RSS {rss1 / 1024:.0f} MiB with 1 env, {rss17 / 1024:.0f} MiB with 17).",
+    ]
+    a.out.with_suffix(".md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
 
 
 if __name__ == "__main__":

@@ -192,6 +192,7 @@ class HexapodBatch:
         self.options.check(self.engine.ticks_per_step)
         self.variations = [ModelVariation(m, o.disabled_legs) for m in models]
         self.datas = [mujoco.MjData(m) for m in models]
+        self._stale = np.zeros(self.n, dtype=bool)
         self.home = m0.key("home").id
         self.foot_geoms = [m0.geom(f"{leg}_foot").id for leg in LEGS]
         self.physics_dt = float(m0.opt.timestep)
@@ -236,6 +237,7 @@ class HexapodBatch:
         m = self.models[i]
         mujoco.mj_resetDataKeyframe(m, d, self.home)
         mujoco.mj_forward(m, d)
+        self._stale[i] = False
         self.engine.reset(i, d.qpos, var.actuators(), latency)
         self.time[i] = 0.0
         self._sample_command(i)
@@ -266,9 +268,8 @@ class HexapodBatch:
         if a.shape != shape:
             raise ValueError(f"actions have shape {a.shape}, expected {shape}")
         a = np.ascontiguousarray(a, dtype=np.float64)
-        bad = np.argwhere(~np.isfinite(a))
-        if bad.size:
-            i, k = (int(x) for x in bad[0])
+        if not np.isfinite(a).all():
+            i, k = (int(x) for x in np.argwhere(~np.isfinite(a))[0])
             raise ValueError(f"env {i}: action[{k}] = {a[i, k]} is not finite")
         return a
 
@@ -305,9 +306,11 @@ class HexapodBatch:
         for i in np.flatnonzero(self.time >= self.next_resample):
             self._sample_command(int(i))
         final = self.states[:, -1]
-        for i, (m, d) in enumerate(zip(self.models, self.datas, strict=True)):
-            mujoco.mj_setState(m, d, final[i], STATE_SPEC)
-            d.ctrl[:] = self.setpoints[i, -1]
+        # Each env's MjData follows its state lazily (`data(i)`), but one env's at once: a
+        # single env's user reads `env.data` after every step.
+        self._stale[:] = True
+        if self.n == 1:
+            self.data(0)
         if self.use_imu:
             for i in range(self.n):
                 self._forward(i)
@@ -348,6 +351,7 @@ class HexapodBatch:
         self.state0[i] = states[0, -1]
         mujoco.mj_setState(m, d, self.state0[i], STATE_SPEC)
         d.ctrl[:] = sp[-1]
+        self._stale[i] = False
         return states[0]
 
     def truncated(self) -> npt.NDArray[np.bool_]:
@@ -355,14 +359,24 @@ class HexapodBatch:
         return self.time >= self.options.max_episode_s - 1e-9
 
     # ------------------------------------------------------------------ pieces
+    def data(self, i: int) -> mujoco.MjData:
+        """Env ``i``'s MjData, in the state its last step reached (positions, velocities,
+        the last set-points as controls; forces and contacts need ``mj_forward``)."""
+        d = self.datas[i]
+        if self._stale[i]:
+            mujoco.mj_setState(self.models[i], d, self.state0[i], STATE_SPEC)
+            d.ctrl[:] = self.setpoints[i, -1]
+            self._stale[i] = False
+        return d
+
     def _forward(self, i: int) -> None:
         """Positions, contacts, forces and sensors of env ``i``'s state reached (a physics
         step leaves those of the state one step before; the default observation needs none
         of them). Changes no state."""
-        mujoco.mj_forward(self.models[i], self.datas[i])
+        mujoco.mj_forward(self.models[i], self.data(i))
 
     def _imu_of(self, i: int, out: Array | None = None) -> Array:
-        d = self.datas[i]
+        d = self.data(i)
         v = np.concatenate(
             [d.sensor("imu_gyro").data, d.sensor("imu_accel").data, d.sensor("imu_quat").data]
         )
@@ -372,7 +386,7 @@ class HexapodBatch:
         return v
 
     def _privileged(self, i: int) -> None:
-        d, k = self.datas[i], self.engine.observation_len
+        d, k = self.data(i), self.engine.observation_len
         self.obs[i, :k] = self._core_obs[i]
         contacts = np.zeros(6)
         for c in d.contact[: d.ncon]:

@@ -175,7 +175,7 @@ class HexapodCPGVectorEnv(VectorEnv):
         return infos
 
     def render(self) -> npt.NDArray[np.uint8] | None:
-        return self._renderer.render(self.batch.models[0], self.batch.datas[0])
+        return self._renderer.render(self.batch.models[0], self.batch.data(0))
 
     def close_extras(self, **kwargs: Any) -> None:
         self._renderer.close()
