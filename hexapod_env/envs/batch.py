@@ -308,6 +308,7 @@ class HexapodBatch:
         final = self.states[:, -1]
         # Each env's MjData follows its state lazily (`data(i)`), but one env's at once: a
         # single env's user reads `env.data` after every step.
+        self.state0[:] = final
         self._stale[:] = True
         if self.n == 1:
             self.data(0)
@@ -324,7 +325,6 @@ class HexapodBatch:
             self.stats,
             self.imu,
         )
-        self.state0[:] = final
         if self.options.privileged_obs:
             for i in range(self.n):
                 if self.stats[i, 7] == 0.0:
