@@ -24,7 +24,8 @@ import numpy.typing as npt
 from mujoco import rollout
 
 from hexapod_env.core import BatchEngine, gait_names
-from hexapod_env.envs.randomization import ModelVariation, Randomization
+from hexapod_env.envs.randomization import JOINTS_PER_LEG, ModelVariation, Randomization
+from hexapod_env.envs.scenarios import EpisodeEvents, Scenario, draw, push_velocity
 from hexapod_env.envs.tasks import sample_command
 from hexapod_env.envs.terrain import TERRAINS, build_model, slope_tan
 
@@ -70,6 +71,10 @@ ENGINE_KEYS = (
 )
 
 
+#: The scenario keywords (``hexapod_env.envs.scenarios``).
+SCENARIO_KEYS = tuple(k for k in Scenario.__dataclass_fields__ if k != "payload")
+
+
 @dataclass(frozen=True)
 class EnvOptions:
     """Every option of the simulated env but the engine's (``ENGINE_KEYS``)."""
@@ -84,6 +89,7 @@ class EnvOptions:
     rough_height: float = 0.015
     disabled_legs: tuple[int, ...] = ()
     randomization: Randomization = field(default_factory=Randomization)
+    scenario: Scenario = field(default_factory=Scenario)
 
     def check(self, ticks_per_step: int) -> None:
         """``ValueError`` naming the argument, its value and what is allowed."""
@@ -134,8 +140,12 @@ def split_options(
         latency_ticks=kwargs.pop("latency_ticks_range", None),
     )
     legs = kwargs.pop("disabled_legs", ())
+    scenario = Scenario(**{k: kwargs.pop(k) for k in SCENARIO_KEYS if k in kwargs})
     options = EnvOptions(
-        disabled_legs=tuple(sorted(set(legs))), randomization=randomization, **kwargs
+        disabled_legs=tuple(sorted(set(legs))),
+        randomization=randomization,
+        scenario=scenario,
+        **kwargs,
     )
     return engine, options
 
@@ -152,7 +162,8 @@ class HexapodBatch:
         unknown = (
             set(kwargs)
             - set(ENGINE_KEYS)
-            - set(EnvOptions.__dataclass_fields__)
+            - set(SCENARIO_KEYS)
+            - (set(EnvOptions.__dataclass_fields__) - {"randomization", "scenario"})
             - {
                 "friction_range",
                 "mass_scale_range",
@@ -220,6 +231,14 @@ class HexapodBatch:
         self.next_resample = np.zeros(n)
         self.imu = np.zeros((n, IMU_LEN)) if self.use_imu else None
         self.rngs: list[np.random.Generator | None] = [None] * n
+        sc = o.scenario
+        for i in range(n):
+            self.engine.set_observation_delay(i, sc.observation_delay_ticks)
+        self.base_body = m0.body("base").id
+        #: Each env's scenario events of the episode under way.
+        self.events = [EpisodeEvents() for _ in range(n)]
+        self.lock_angles = np.zeros((n, m0.nu))
+        self._locked = np.array(sc.locked_joints, dtype=np.int64)
         threads = num_threads if num_threads is not None else (os.cpu_count() or 1)
         # One env: step in the calling thread; more: one thread per core, each with its
         # own scratch MjData (the rollout's workspace; every env's state is in `state0`).
@@ -235,9 +254,17 @@ class HexapodBatch:
         self.rngs[i] = rng
         latency = var.randomize(rng, o.randomization, o.terrain == "rough")
         m = self.models[i]
+        if o.scenario.active:
+            payload, self.events[i] = draw(o.scenario, rng)
+            if payload > 0:
+                # A payload carried like the body itself: its mass, and its inertia in scale.
+                b, m_base = self.base_body, float(m.body_mass[self.base_body])
+                m.body_mass[b] = m_base + payload * self.mass
+                m.body_inertia[b] *= m.body_mass[b] / m_base
         mujoco.mj_resetDataKeyframe(m, d, self.home)
         mujoco.mj_forward(m, d)
         self._stale[i] = False
+        self.lock_angles[i] = d.qpos[7:]
         self.engine.reset(i, d.qpos, var.actuators(), latency)
         self.time[i] = 0.0
         self._sample_command(i)
@@ -278,6 +305,8 @@ class HexapodBatch:
         (``BatchEngine.stats_names()``), both views into buffers the next step overwrites."""
         a = self.check_actions(actions)
         self.engine.act(a, self.setpoints)
+        if self.options.scenario.active:
+            self._scenario_events()
         # The rollout's datas are its threads' workspaces: each env's state goes in through
         # `state0` and comes out in `states`; the solver starts each policy step cold (no
         # warm start passed), so the result does not depend on which thread ran an env.
@@ -293,6 +322,29 @@ class HexapodBatch:
             sensordata=None,
         )
         return self._after_physics()
+
+    def _scenario_events(self) -> None:
+        """Locked joints hold their set-points; pushes and leg failures that are due happen
+        at the start of this step."""
+        if self._locked.size:
+            self.setpoints[:, :, self._locked] = self.lock_angles[:, None, self._locked]
+        sc, qvel = self.options.scenario, 1 + self.models[0].nq
+        for i, ev in enumerate(self.events):
+            t = self.time[i] + 1e-9
+            if not ev.pushed and t >= ev.push_at_s:
+                quat = self.state0[i, 1 + 3 : 1 + 7]
+                self.state0[i, qvel : qvel + 2] += push_velocity(
+                    sc.push_impulse, self.mass, quat, ev.push_sign
+                )
+                ev.pushed = True
+            if not ev.failed and t >= ev.fail_at_s:
+                m = self.models[i]
+                for leg in ev.fail_legs:
+                    for j in range(JOINTS_PER_LEG):
+                        m.actuator_gainprm[JOINTS_PER_LEG * leg + j, 0] = 0.0
+                        m.actuator_biasprm[JOINTS_PER_LEG * leg + j, 1] = 0.0
+                self.engine.set_actuators(i, self.variations[i].actuators())
+                ev.failed = True
 
     def _after_physics(self) -> tuple[Array, Array]:
         """Everything of a step after the physics: divergence, task commands, the core's

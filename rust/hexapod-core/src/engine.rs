@@ -528,6 +528,8 @@ pub struct PolicyStep {
     /// A decoded command waiting for its latency to pass.
     pending: Option<Command>,
     latency_ticks: usize,
+    /// How many physics steps old the servo readings of the observation are.
+    observation_delay_steps: usize,
     tick: TickOutput,
     mass_kg: f64,
     start_xy: [f64; 2],
@@ -551,6 +553,7 @@ impl PolicyStep {
             actuators: Actuators::default(),
             pending: None,
             latency_ticks: 0,
+            observation_delay_steps: 0,
             tick: TickOutput::default(),
             mass_kg,
             start_xy: [0.0; 2],
@@ -614,6 +617,21 @@ impl PolicyStep {
         self.start_xy = [qpos[0], qpos[1]];
         self.h0 = self.height(qpos[0], qpos[2]);
         self.episode_energy_j = 0.0;
+        Ok(())
+    }
+
+    /// Makes the servo readings of the observation `ticks` control ticks old (a slow
+    /// telemetry link): they come from the physics state that many ticks before the end of
+    /// the step. Fewer ticks than a policy step; 0 (the default) is the state reached.
+    pub fn set_observation_delay(&mut self, ticks: usize) -> Result<()> {
+        let t = self.params.timings;
+        in_range(
+            || "observation_delay_ticks".into(),
+            ticks as f64,
+            0.0,
+            (t.ticks_per_step - 1) as f64,
+        )?;
+        self.observation_delay_steps = ticks * t.substeps;
         Ok(())
     }
 
@@ -772,9 +790,11 @@ impl PolicyStep {
         self.episode_energy_j += energy;
 
         // The observation: what the servos report of the state reached.
-        let q = &last[layout.qpos + FREE_QPOS..layout.qpos + FREE_QPOS + NUM_JOINTS];
-        let qd = &last[layout.qvel + FREE_QVEL..layout.qvel + FREE_QVEL + NUM_JOINTS];
-        let ctrl = &setpoints[(steps - 1) * NUM_JOINTS..];
+        let seen = steps - 1 - self.observation_delay_steps;
+        let row = &states[seen * layout.state_size..(seen + 1) * layout.state_size];
+        let q = &row[layout.qpos + FREE_QPOS..layout.qpos + FREE_QPOS + NUM_JOINTS];
+        let qd = &row[layout.qvel + FREE_QVEL..layout.qvel + FREE_QVEL + NUM_JOINTS];
+        let ctrl = &setpoints[seen * NUM_JOINTS..(seen + 1) * NUM_JOINTS];
         let mut angles = [0.0; NUM_JOINTS];
         let mut speeds = [0.0; NUM_JOINTS];
         let mut torques = [0.0; NUM_JOINTS];

@@ -331,6 +331,11 @@ impl PyBatchEngine {
         self.engine(env)?.reset(&q, &acts, latency_ticks).py()
     }
 
+    /// Makes robot `env`'s servo readings `ticks` control ticks old (fewer than a step).
+    fn set_observation_delay(&mut self, env: usize, ticks: usize) -> PyResult<()> {
+        self.engine(env)?.set_observation_delay(ticks).py()
+    }
+
     /// Replaces robot `env`'s actuators mid-episode ((6, 18)).
     fn set_actuators(&mut self, env: usize, actuators_: PyReadonlyArray2<'_, f64>) -> PyResult<()> {
         let acts = actuators(actuators_)?;
