@@ -101,7 +101,8 @@ def test_bad_actions_name_the_env_and_change_no_state():
             HexapodCPGVectorEnv(n)
 
 
-def test_a_diverging_env_is_reset_alone_and_flagged():
+def test_a_diverging_env_is_reset_alone_and_flagged(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warning to MUJOCO_LOG.TXT here
     venv = HexapodCPGVectorEnv(3)
     venv.reset(seed=0)
     # Env 1's servos become violently unstable (a gain with the wrong sign, far too large).
