@@ -12,11 +12,29 @@ body frame [m/s], yaw rate [rad/s]) into the CPG command open-loop:
 
 ``SpeedRuleBaseline`` picks the gait from the commanded speed (slow: wave, then tetrapod,
 rice, tripod) and then acts as that gait's fixed baseline.
+
+Calibrated baselines (``CalibratedGaitBaseline``, ``CalibratedSpeedRule``; the defaults of
+``train.evaluate``) keep the same open-loop structure, one gait and no feedback beyond the
+command, but replace the no-slip relations by tables measured in simulation
+(``hexapod_env/data/baseline_calibration.json``, written by ``python -m train.calibrate``;
+the fit is documented in ``docs/baselines.md``): per gait, a frequency schedule ν(S) over the
+no-slip foot speed S = a ν / β, the speed reached along each of four directions of travel
+(forward, left, backward, right) and the yaw rate reached turning on the spot, at each S of
+the schedule, slip included, and the heading error per direction. A command (v, δ, ω) asks
+for the foot speed S_v that reaches v along δ (the inverse of the tables, interpolated
+between the two nearest directions with weights cos² and sin²) plus the foot speed S_ω that
+reaches |ω| on the spot (times a yaw gain tuned on calibration episodes); the turn blend is
+sign(ω) S_ω / (S_v + S_ω), the frequency ν(S), the step size a = S β / ν with
+S = S_v + S_ω kept within the schedule (a command beyond the gait's reach walks at the
+largest foot speed measured), and the heading δ minus the measured heading error.
 """
 
 from __future__ import annotations
 
+import json
 import math
+from functools import cache
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -26,6 +44,10 @@ from hexapod_env.core import gait_names, gait_table
 from hexapod_env.envs.cpg_env import HexapodCPGEnv
 
 GAITS = gait_names()
+#: The fitted tables of the calibrated baselines (``python -m train.calibrate``).
+CALIBRATION_FILE = Path(__file__).resolve().parent / "data" / "baseline_calibration.json"
+#: Directions of travel of the calibration tables [rad], in the order of a full turn.
+DIRECTIONS = {"forward": 0.0, "left": math.pi / 2, "backward": math.pi, "right": -math.pi / 2}
 
 
 def _inv(x: float, lo: float, hi: float) -> float:
@@ -121,3 +143,139 @@ class SpeedRuleBaseline(FixedGaitBaseline):
         s = math.hypot(vx, vy) + abs(yaw) * self.foot_radius
         k = sum(s >= t for t in self.thresholds)
         return self.fixed[GAITS[k]].command(obs)
+
+
+@cache
+def _load(path: str) -> dict[str, Any]:
+    return dict(json.loads(Path(path).read_text()))
+
+
+def load_calibration(path: str | Path | None = None) -> dict[str, Any]:
+    """The calibration tables (default: the file shipped in the package)."""
+    p = Path(path) if path is not None else CALIBRATION_FILE
+    if not p.is_file():
+        raise FileNotFoundError(f"{p}: no calibration tables (python -m train.calibrate)")
+    return _load(str(p.resolve()))
+
+
+def _inverse(speed: float, foot_speed: npt.NDArray[np.float64], reached: Any) -> float:
+    """The foot speed S that reaches ``speed`` by a table reached(S): the table made
+    monotone and interpolated; beyond its reach, the table's last foot speed."""
+    r = np.maximum.accumulate(np.asarray(reached, dtype=np.float64))
+    if float(r[-1]) <= 0.0:
+        return 0.0
+    return float(np.interp(speed, r, foot_speed))
+
+
+def _wrap(angle: float) -> float:
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+class CalibratedGaitBaseline(FixedGaitBaseline):
+    """One gait, open-loop, through the calibration tables (module doc)."""
+
+    def __init__(
+        self,
+        env: HexapodCPGEnv,
+        gait: str,
+        calibration: dict[str, Any] | None = None,
+        yaw_gain: float | None = None,
+    ) -> None:
+        cal = calibration if calibration is not None else load_calibration()
+        super().__init__(env, gait, step_height=float(cal["step_height_m"]))
+        if gait not in cal["gaits"]:
+            raise ValueError(f"gait = {gait!r}: the calibration has {', '.join(cal['gaits'])}")
+        t = cal["gaits"][gait]
+        self.foot_speed = np.asarray(t["foot_speed_mps"], dtype=np.float64)
+        self.schedule = np.asarray(t["frequency_hz"], dtype=np.float64)
+        self.reached = {d: np.asarray(t["speed_mps"][d]) for d in DIRECTIONS}
+        self.heading_error = {d: np.asarray(t["heading_error_rad"][d]) for d in DIRECTIONS}
+        self.yaw_reached = {k: np.asarray(t["yaw_rate_radps"][k]) for k in ("left", "right")}
+        self.yaw_gain = float(t.get("yaw_gain", 1.0) if yaw_gain is None else yaw_gain)
+
+    def _neighbours(self, delta: float) -> list[tuple[str, float]]:
+        """The two calibrated directions around ``delta`` with weights cos², sin²."""
+        names = list(DIRECTIONS)  # forward, left, backward, right: a quarter turn apart
+        k = math.floor(_wrap(delta) / (math.pi / 2)) % 4
+        lo, hi = names[k], names[(k + 1) % 4]
+        frac = _wrap(delta - DIRECTIONS[lo]) / (math.pi / 2)
+        return [(lo, math.cos(frac * math.pi / 2) ** 2), (hi, math.sin(frac * math.pi / 2) ** 2)]
+
+    def command(self, obs: npt.ArrayLike) -> dict[str, Any]:
+        vx, vy, yaw = self.task_command(obs)
+        v = math.hypot(vx, vy)
+        delta = math.atan2(vy, vx) if v > 0 else 0.0
+        near = self._neighbours(delta)
+        s_v = sum(w * _inverse(v, self.foot_speed, self.reached[d]) for d, w in near) if v else 0.0
+        err = sum(
+            w * float(np.interp(s_v, self.foot_speed, self.heading_error[d])) for d, w in near
+        )
+        side = "left" if yaw >= 0 else "right"
+        s_w = self.yaw_gain * _inverse(abs(yaw), self.foot_speed, self.yaw_reached[side])
+        s = s_v + s_w
+        turn = math.copysign(s_w / s, yaw) if s > 0 else 0.0
+        # Beyond the measured schedule the gait was never seen to walk: keep to its end.
+        s = min(s, float(self.foot_speed[-1]))
+        lo_f, hi_f = self.env.frequency_range
+        nu = float(np.clip(np.interp(s, self.foot_speed, self.schedule), lo_f, hi_f))
+        a = s * self.duty / nu
+        a_max = self.env.step_size_range[1]
+        if a > a_max:
+            nu = float(np.clip(s * self.duty / a_max, lo_f, hi_f))
+            a = min(a_max, s * self.duty / nu)
+        return {
+            "gait": self.gait,
+            "step_size": a,
+            "step_height": self.step_height if s > 0 else 0.0,
+            "heading": _wrap(delta - err) if v > 0 else 0.0,
+            "turn": turn,
+            "frequency": nu,
+        }
+
+
+class CalibratedSpeedRule(CalibratedGaitBaseline):
+    """The speed rule through calibrated gaits, with thresholds tuned on calibration episodes:
+    commanded speed ‖v‖ below ``thresholds[k]`` [m/s] and at or above the one before walks
+    ``gaits[k]``, the rest ``gaits[-1]``."""
+
+    def __init__(self, env: HexapodCPGEnv, calibration: dict[str, Any] | None = None) -> None:
+        cal = calibration if calibration is not None else load_calibration()
+        rule = cal["speed_rule"]
+        self.thresholds = tuple(float(t) for t in rule["thresholds_mps"])
+        self.order = tuple(str(g) for g in rule["gaits"])
+        if len(self.order) != len(self.thresholds) + 1:
+            raise ValueError("speed_rule: one gait more than thresholds expected")
+        super().__init__(env, self.order[-1], cal)
+        self.fixed = {g: CalibratedGaitBaseline(env, g, cal) for g in set(self.order)}
+
+    def command(self, obs: npt.ArrayLike) -> dict[str, Any]:
+        vx, vy, _ = self.task_command(obs)
+        v = math.hypot(vx, vy)
+        k = sum(v >= t for t in self.thresholds)
+        return self.fixed[self.order[k]].command(obs)
+
+
+#: Every baseline by name: the calibrated ones under the gait's name and ``speed_rule``,
+#: the paper's uncalibrated ones with the suffix ``_uncalibrated``.
+BASELINES = (
+    *GAITS,
+    "speed_rule",
+    *(f"{g}_uncalibrated" for g in GAITS),
+    "speed_rule_uncalibrated",
+)
+
+
+def make_baseline(
+    name: str, env: HexapodCPGEnv, calibration: dict[str, Any] | None = None
+) -> FixedGaitBaseline:
+    """A baseline by name (``BASELINES``)."""
+    if name == "speed_rule":
+        return CalibratedSpeedRule(env, calibration)
+    if name in GAITS:
+        return CalibratedGaitBaseline(env, name, calibration)
+    if name == "speed_rule_uncalibrated":
+        return SpeedRuleBaseline(env)
+    base = name.removesuffix("_uncalibrated")
+    if name.endswith("_uncalibrated") and base in GAITS:
+        return FixedGaitBaseline(env, base)
+    raise ValueError(f"baseline = {name!r}: expected one of {', '.join(BASELINES)}")

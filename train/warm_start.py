@@ -16,20 +16,10 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from hexapod_env.baselines import FixedGaitBaseline, SpeedRuleBaseline
-from hexapod_env.core import gait_names
+from hexapod_env.baselines import BASELINES, make_baseline
 from hexapod_env.envs.cpg_env import HexapodCPGEnv
 
-BASELINES = (*gait_names(), "speed_rule")
-
-
-def make_baseline(name: str, env: HexapodCPGEnv) -> FixedGaitBaseline:
-    """A baseline by name: a gait (fixed-gait baseline) or ``speed_rule``."""
-    if name == "speed_rule":
-        return SpeedRuleBaseline(env)
-    if name in gait_names():
-        return FixedGaitBaseline(env, name)
-    raise ValueError(f"baseline = {name!r}: expected one of {', '.join(BASELINES)}")
+__all__ = ["BASELINES", "make_baseline", "warm_start"]
 
 
 def _returns(rewards: npt.NDArray[np.float64], dones: npt.NDArray[np.bool_], gamma: float) -> Any:

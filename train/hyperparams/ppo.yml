@@ -4,7 +4,9 @@
 #   n_envs           SubprocVecEnv workers (one per core here)
 #   env_kwargs       keyword arguments of the env (see the class docstring)
 #   normalize        VecNormalize arguments
-#   warm_start       behaviour cloning of a baseline before RL (train/warm_start.py); null: none
+#   warm_start       behaviour cloning of a baseline before RL (train/warm_start.py); null: none.
+#                    The paper's uncalibrated speed rule, as in the runs the README reports;
+#                    "speed_rule" is the calibrated one (hexapod_env/baselines.py)
 #   policy_kwargs    net_arch, activation_fn (tanh | relu), log_std_init
 #   eval_*           EvalCallback; checkpoint_freq: CheckpointCallback (env steps)
 #   everything else  the algorithm's keyword arguments
@@ -15,7 +17,7 @@ HexapodCPG-v0:
     n_envs: 2
     env_kwargs: {action_mode: shared}
     normalize: {norm_obs: true, norm_reward: true, clip_obs: 10.0, gamma: 0.95}
-    warm_start: {baseline: speed_rule, steps: 16000, epochs: 100, noise: 0.25, learning_rate: 0.001}
+    warm_start: {baseline: speed_rule_uncalibrated, steps: 16000, epochs: 100, noise: 0.25, learning_rate: 0.001}
     policy: MlpPolicy
     policy_kwargs: {net_arch: {pi: [64, 64], vf: [64, 64]}, activation_fn: tanh, log_std_init: -1.6}
     learning_rate: 0.0001
@@ -43,7 +45,7 @@ HexapodCPG-v0:
       servo_gain_range: [0.8, 1.2]
       latency_ticks_range: [0, 1]
     normalize: {norm_obs: true, norm_reward: true, clip_obs: 10.0, gamma: 0.99}
-    warm_start: {baseline: speed_rule, steps: 20000, epochs: 30, noise: 0.25, learning_rate: 0.001}
+    warm_start: {baseline: speed_rule_uncalibrated, steps: 20000, epochs: 30, noise: 0.25, learning_rate: 0.001}
     policy: MlpPolicy
     policy_kwargs: {net_arch: {pi: [64, 64], vf: [64, 64]}, activation_fn: tanh, log_std_init: -1.2}
     learning_rate: 0.0001

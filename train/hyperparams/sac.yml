@@ -5,7 +5,7 @@ HexapodCPG-v0:
     n_envs: 2
     env_kwargs: {}
     normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0, gamma: 0.99}
-    warm_start: {baseline: speed_rule, steps: 12000, epochs: 30, noise: 0.25, learning_rate: 0.001}
+    warm_start: {baseline: speed_rule_uncalibrated, steps: 12000, epochs: 30, noise: 0.25, learning_rate: 0.001}
     policy: MlpPolicy
     policy_kwargs: {net_arch: [256, 256], activation_fn: relu}
     learning_rate: 0.0003
@@ -29,7 +29,7 @@ HexapodCPG-v0:
       servo_gain_range: [0.8, 1.2]
       latency_ticks_range: [0, 1]
     normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0, gamma: 0.99}
-    warm_start: {baseline: speed_rule, steps: 20000, epochs: 30, noise: 0.25, learning_rate: 0.001}
+    warm_start: {baseline: speed_rule_uncalibrated, steps: 20000, epochs: 30, noise: 0.25, learning_rate: 0.001}
     policy: MlpPolicy
     policy_kwargs: {net_arch: [256, 256], activation_fn: relu}
     learning_rate: 0.0003

@@ -1,0 +1,143 @@
+"""Calibrated fixed CPG baselines: the shipped tables, the fit's pieces, held-command tracking."""
+
+import math
+
+import numpy as np
+import pytest
+
+import hexapod_env
+from hexapod_env.baselines import (
+    BASELINES,
+    CALIBRATION_FILE,
+    DIRECTIONS,
+    GAITS,
+    CalibratedGaitBaseline,
+    CalibratedSpeedRule,
+    FixedGaitBaseline,
+    load_calibration,
+    make_baseline,
+)
+from hexapod_env.envs.cpg_env import HexapodCPGEnv
+from train import seeds
+from train.calibrate import schedule, speed_rule
+
+
+def test_the_calibration_ships_in_the_package_and_covers_every_gait():
+    from pathlib import Path
+
+    assert CALIBRATION_FILE.is_relative_to(Path(hexapod_env.__file__).parent)
+    cal = load_calibration()
+    assert set(cal["gaits"]) == set(GAITS)
+    for g, t in cal["gaits"].items():
+        s = np.array(t["foot_speed_mps"])
+        assert s[0] == 0.0 and np.all(np.diff(s) > 0), g
+        assert set(t["speed_mps"]) == set(DIRECTIONS) and set(t["yaw_rate_radps"]) == {
+            "left",
+            "right",
+        }
+        lo, hi = HexapodCPGEnv().frequency_range
+        assert all(lo <= f <= hi for f in t["frequency_hz"]), g
+    rule = cal["speed_rule"]
+    assert len(rule["gaits"]) == len(rule["thresholds_mps"]) + 1
+    assert rule["thresholds_mps"] == sorted(rule["thresholds_mps"])
+    order = [GAITS.index(g) for g in rule["gaits"]]
+    assert order == sorted(order)  # slower gaits at slower speeds
+    assert set(cal["oracle"]) >= {"flat", "rough", "slope", "leg_disabled"}
+    assert all(o["gait"] in GAITS for o in cal["oracle"].values())
+    # Calibrated on validation seeds only.
+    used = [s for pair in cal["fit"]["seeds"].values() for s in pair]
+    assert all(s in seeds.VALIDATION for s in used), used
+
+
+def test_every_baseline_is_made_by_name_and_a_bad_name_is_refused():
+    env = HexapodCPGEnv()
+    kinds = {name: type(make_baseline(name, env)) for name in BASELINES}
+    assert kinds["tripod"] is CalibratedGaitBaseline
+    assert kinds["speed_rule"] is CalibratedSpeedRule
+    assert kinds["tripod_uncalibrated"] is FixedGaitBaseline
+    with pytest.raises(ValueError, match="expected one of"):
+        make_baseline("tripod_calibrated", env)
+
+
+def test_directions_between_the_tables_blend_with_weights_summing_to_one():
+    b = CalibratedGaitBaseline(HexapodCPGEnv(), "tripod")
+    assert b._neighbours(0.0) == [("forward", 1.0), ("left", 0.0)]
+    for delta in np.linspace(-math.pi, math.pi, 17):
+        (d1, w1), (d2, w2) = b._neighbours(float(delta))
+        assert w1 + w2 == pytest.approx(1.0)
+        assert {d1, d2} <= set(DIRECTIONS)
+    (d1, w1), (d2, w2) = b._neighbours(-math.pi / 4)  # between right and forward
+    assert {d1, d2} == {"right", "forward"} and w1 == pytest.approx(0.5)
+
+
+def test_a_standstill_command_stands_still():
+    env = HexapodCPGEnv()
+    obs = np.zeros(env.observation_space.shape)
+    cmd = make_baseline("rice", env).command(obs)
+    assert cmd["step_size"] == 0.0 and cmd["step_height"] == 0.0 and cmd["turn"] == 0.0
+
+
+def _held_speed(base, env, vx: float, seconds: float = 8.0) -> float:
+    """Mean forward speed over the second half of a held forward command."""
+    obs, _ = env.reset(seed=seeds.CALIBRATION.start)
+    i = env.command_index
+    vel = []
+    for k in range(round(seconds / env.policy_dt)):
+        obs = np.array(obs)
+        obs[i : i + 3] = [vx, 0.0, 0.0]
+        obs, _, term, _, info = env.step(base.predict(obs)[0])
+        assert not term
+        if k * env.policy_dt >= seconds / 2:
+            vel.append(info["velocity"][0])
+    return float(np.mean(vel))
+
+
+@pytest.mark.parametrize("gait", ["wave", "tetrapod", "tripod"])
+def test_calibration_brings_a_held_speed_closer_to_the_command(gait: str):
+    """Measured at 0.08 m/s (uncalibrated → calibrated): wave 0.0755 → 0.0800, tetrapod
+    0.0688 → 0.0809, tripod 0.0727 → 0.0801 m/s (rice was already at 0.0802: 0.0792)."""
+    env = HexapodCPGEnv()
+    before = _held_speed(make_baseline(f"{gait}_uncalibrated", env), env, 0.08)
+    after = _held_speed(make_baseline(gait, env), env, 0.08)
+    assert abs(after - 0.08) < 0.004, after
+    assert abs(after - 0.08) < 0.5 * abs(before - 0.08), (before, after)
+
+
+def _row(f: float, a: float, vx: float, spread: float = 0.01) -> dict:
+    return {
+        "frequency_hz": f,
+        "step_size_m": a,
+        "vx_mps": vx,
+        "v_spread_mps": spread,
+        "yaw_spread_radps": 0.0,
+        "power_w": 10.0 * f * a,
+        "stability": 0.0,
+        "fell": False,
+    }
+
+
+def test_the_schedule_reaches_each_speed_with_non_decreasing_frequency():
+    # Two frequencies; the slow one reaches 0.04 m/s at most, the fast one more.
+    rows = [_row(0.5, a, 0.5 * a) for a in (0.02, 0.04, 0.06, 0.08)]
+    rows += [_row(1.0, a, 1.0 * a, spread=0.02) for a in (0.02, 0.04, 0.06, 0.08)]
+    w = {"velocity": 1.0, "yaw": 0.5, "energy": 0.05}
+    sched = schedule(rows, w, 0.1)
+    speeds = [v for v, _, _ in sched]
+    freqs = [f for _, f, _ in sched]
+    assert speeds[-1] == pytest.approx(0.08)  # the fast frequency's reach ends it
+    assert freqs == sorted(freqs) and freqs[0] == 0.5 and freqs[-1] == 1.0
+    for v, f, a in sched:
+        assert a * f == pytest.approx(v)  # on these rows v = a ν
+
+
+def test_the_speed_rule_takes_the_gait_with_the_most_reward_per_bin_in_order():
+    # wave earns most below 0.03 m/s, rice from 0.03 on, tripod never: thresholds at 0.03.
+    speeds = list(np.linspace(0.0005, 0.0995, 100))  # bin centres of 1 mm/s
+    res = {
+        "wave": {"speeds": speeds, "rewards": [1.0 if v < 0.03 else 0.0 for v in speeds]},
+        "tetrapod": {"speeds": speeds, "rewards": [0.1] * len(speeds)},
+        "rice": {"speeds": speeds, "rewards": [0.0 if v < 0.03 else 1.0 for v in speeds]},
+        "tripod": {"speeds": speeds, "rewards": [0.5] * len(speeds)},
+    }
+    rule = speed_rule(res, ["wave", "tetrapod", "rice", "tripod"])
+    assert rule["gaits"] == ["wave", "rice"] and rule["thresholds_mps"] == [0.03]

@@ -1,0 +1,496 @@
+"""Calibrate the fixed CPG baselines open-loop on validation seeds.
+
+``python -m train.calibrate --out hexapod_env/data/baseline_calibration.json``
+
+Per gait (``docs/baselines.md`` describes the fit and its figures):
+
+1. **Measurements.** Every frequency of ``FREQUENCIES_HZ`` and step size of
+   ``STEP_SIZES_M`` is held walking forward, left, backward and right and turning on the
+   spot both ways (``train.envelope.hold``, flat ground).
+2. **Frequency schedule.** For each target speed of ``SPEEDS_MPS`` and each frequency, the
+   step size that reaches it forward is interpolated, and so is the reward a step earns when
+   the command is met on average (velocity and yaw terms from the per-step spread about the
+   mean, energy, stability; the env's weights). The schedule is the frequency per target
+   speed that maximises the summed reward with frequencies non-decreasing in speed and at
+   least ν_min (a dynamic programme); unreachable speeds end the schedule. Along it (foot
+   speed S = a ν / β), the measurements interpolated in the step size give the tables: the
+   speed reached along each direction, its heading error, and the yaw rate on the spot.
+3. **Tuning.** The steady-state reward ignores how fast a gait answers a new command (the
+   CPG needs periods, and the task's command changes every few seconds), so ν_min of
+   ``MIN_FREQUENCIES_HZ`` is chosen by the mean return on the tuning episodes; then the
+   gain on the command's turning foot speed (``YAW_GAINS``) the same way.
+4. **Speed rule.** On the same episodes, the per-step reward of every calibrated gait is
+   binned by commanded speed; the thresholds are the bin edges of the monotone assignment
+   wave → tetrapod → rice → tripod (any gait may be skipped) with the most reward.
+5. **Check.** On other calibration episodes, every gait before (the paper's open-loop
+   rule) and after calibration: return, velocity and yaw-rate RMSE; and the steady speed
+   error of held commands (``HELD_SPEEDS_MPS`` along the four directions, no turning, after
+   ``train.episodes.GRID_SETTLE_S``): the error of the mean velocity (the calibration's
+   target) and the RMS of the per-step error (which adds the oscillation within a stride).
+6. **Oracle.** On the oracle block, every calibrated gait in every scenario of
+   ``train.evaluate``; the best mean return names the oracle's gait per scenario.
+
+Every episode is reset with a seed of the validation range (``train/seeds.py``), never a
+test seed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import math
+import multiprocessing as mp
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hexapod_env.core import gait_names, gait_table
+from train import seeds
+from train.envelope import STEP_HEIGHT_M, hold
+
+FREQUENCIES_HZ = (0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0)
+#: Candidate lowest frequencies of the schedule [Hz] (stage 3).
+MIN_FREQUENCIES_HZ = (0.5, 0.75, 1.0, 1.25)
+STEP_SIZES_M = (0.01, 0.02, 0.03, 0.04, 0.05, 0.06, 0.07, 0.08)
+#: Target forward speeds of the schedule [m/s].
+SPEEDS_MPS = tuple(round(0.01 * k, 2) for k in range(1, 41))
+#: Candidate yaw gains (stage 3).
+YAW_GAINS = (0.0, 0.1, 0.2, 0.4, 0.6, 1.0)
+#: Held commands of the check (stage 5): speeds [m/s] along the four table directions.
+HELD_SPEEDS_MPS = (0.03, 0.06, 0.09, 0.12)
+#: Directions of the tables: name → (direction of travel [rad], turn).
+TABLE_MOTIONS = {
+    "forward": (0.0, 0.0),
+    "left": (math.pi / 2, 0.0),
+    "backward": (math.pi, 0.0),
+    "right": (-math.pi / 2, 0.0),
+    "turn_left": (0.0, 1.0),
+    "turn_right": (0.0, -1.0),
+}
+#: The env's default reward weights (its class docstring), for envs that do not expose them.
+REWARD_WEIGHTS = {"velocity": 1.0, "yaw": 0.5, "energy": 0.05, "stability": 0.2, "fall": 10.0}
+#: A heading error larger than this [rad] is not corrected (a gait that does not walk that
+#: way at that speed; correcting it would steer by noise).
+MAX_HEADING_ERROR_RAD = 0.5
+
+
+def _hold(args: tuple[str, float, float, float, float]) -> dict[str, Any]:
+    from hexapod_env.envs.cpg_env import HexapodCPGEnv
+
+    gait, step, freq, heading, turn = args
+    env = HexapodCPGEnv()
+    m = hold(env, gait, step, freq, heading, turn)
+    env.close()
+    return {k: getattr(m, k) for k in m.__dataclass_fields__}
+
+
+def step_reward(m: dict[str, Any], weights: dict[str, float], policy_dt: float) -> float:
+    """The reward a policy step earns holding ``m`` when the command equals its mean."""
+    return (
+        weights["velocity"] * math.exp(-(m["v_spread_mps"] ** 2) / 0.01)
+        + weights["yaw"] * math.exp(-(m["yaw_spread_radps"] ** 2) / 0.25)
+        - weights["energy"] * m["power_w"] * policy_dt
+        + m["stability"]
+    )
+
+
+def schedule(
+    rows: list[dict[str, Any]], weights: dict[str, float], policy_dt: float
+) -> list[tuple[float, float, float]]:
+    """(target speed, frequency, step size) of one gait's forward sweep (module doc, 1)."""
+    freqs = sorted({r["frequency_hz"] for r in rows})
+    # Per frequency: step size and reward against the speed reached, from the sweep.
+    options: list[list[tuple[float, float] | None]] = []
+    for f in freqs:
+        pts = sorted(
+            (r["step_size_m"], r["vx_mps"], step_reward(r, weights, policy_dt))
+            for r in rows
+            if r["frequency_hz"] == f and not r["fell"]
+        )
+        col: list[tuple[float, float] | None] = []
+        for v in SPEEDS_MPS if pts else ():
+            found = None
+            for (a0, v0, r0), (a1, v1, r1) in itertools.pairwise([(0.0, 0.0, pts[0][2]), *pts]):
+                if v0 <= v <= v1 and v1 > v0:
+                    t = (v - v0) / (v1 - v0)
+                    found = (a0 + t * (a1 - a0), r0 + t * (r1 - r0))
+                    break
+            col.append(found)
+        options.append(col or [None] * len(SPEEDS_MPS))
+    # Dynamic programme over speeds: best summed reward ending at frequency j, with
+    # frequencies non-decreasing in speed.
+    n_v, n_f = len(SPEEDS_MPS), len(freqs)
+    best = np.full((n_v, n_f), -np.inf)
+    back = np.zeros((n_v, n_f), dtype=int)
+    for i in range(n_v):
+        for j in range(n_f):
+            o = options[j][i]
+            if o is None:
+                continue
+            if i == 0:
+                best[i, j] = o[1]
+                continue
+            k = int(np.argmax(best[i - 1, : j + 1]))
+            if np.isfinite(best[i - 1, k]):
+                best[i, j] = best[i - 1, k] + o[1]
+                back[i, j] = k
+    reach = [i for i in range(n_v) if np.isfinite(best[i]).any()]
+    if not reach:
+        return []
+    last = max(i for i in range(n_v) if all(np.isfinite(best[k]).any() for k in range(i + 1)))
+    j = int(np.argmax(best[last]))
+    out = []
+    for i in range(last, -1, -1):
+        o = options[j][i]
+        assert o is not None
+        out.append((SPEEDS_MPS[i], freqs[j], o[0]))
+        j = int(back[i, j])
+    return out[::-1]
+
+
+def _at(rows: list[dict[str, Any]], motion: str, freq: float, step: float) -> dict[str, float]:
+    """The measurements of ``motion`` at ``freq``, interpolated in the step size (from a
+    standstill at a = 0); a fall counts as no motion."""
+    pts = sorted(
+        (r["step_size_m"], r) for r in rows if r["motion"] == motion and r["frequency_hz"] == freq
+    )
+    a = [0.0] + [p[0] for p in pts]
+    out = {}
+    for key in ("vx_mps", "vy_mps", "yaw_rate_radps"):
+        out[key] = float(np.interp(step, a, [0.0] + [0.0 if r["fell"] else r[key] for _, r in pts]))
+    return out
+
+
+def tables(
+    gait: str, sched: list[tuple[float, float, float]], rows: list[dict[str, Any]]
+) -> dict[str, Any]:
+    """The calibration tables of one gait along its schedule, from its measurements. Where
+    the frequency steps up, the slip can change so that a faster target needs a smaller foot
+    speed; such points are dropped, so the foot speed increases along the table."""
+    duty = gait_table(gait)[2]
+    kept: list[tuple[float, float, float]] = []
+    for v, f, a in sched:
+        if not kept or a * f / duty > kept[-1][2] * kept[-1][1] / duty + 1e-9:
+            kept.append((v, f, a))
+    sched = kept
+    foot = [0.0] + [a * f / duty for _, f, a in sched]
+    freq = [sched[0][1]] + [f for _, f, _ in sched]
+    speed: dict[str, list[float]] = {}
+    error: dict[str, list[float]] = {}
+    yaw: dict[str, list[float]] = {}
+    for name, (heading, turn) in TABLE_MOTIONS.items():
+        ms = [_at(rows, name, f, a) for _, f, a in sched]
+        if turn:
+            yaw[name.removeprefix("turn_")] = [0.0] + [
+                max(0.0, math.copysign(1.0, turn) * m["yaw_rate_radps"]) for m in ms
+            ]
+            continue
+        along, err = [0.0], [0.0]
+        for m in ms:
+            vx, vy = m["vx_mps"], m["vy_mps"]
+            along.append(vx * math.cos(heading) + vy * math.sin(heading))
+            e = (math.atan2(vy, vx) - heading + math.pi) % (2 * math.pi) - math.pi
+            err.append(e if abs(e) <= MAX_HEADING_ERROR_RAD else 0.0)
+        err[0] = err[1] if len(err) > 1 else 0.0
+        speed[name] = along
+        error[name] = err
+    return {
+        "foot_speed_mps": foot,
+        "frequency_hz": freq,
+        "step_size_m": [0.0] + [a for _, _, a in sched],
+        "speed_mps": speed,
+        "heading_error_rad": error,
+        "yaw_rate_radps": yaw,
+        "yaw_gain": 1.0,
+    }
+
+
+def episode_job(job: dict[str, Any]) -> dict[str, Any]:
+    """Episodes of one baseline: per episode the return, falls and squared errors, and per
+    step the commanded speed and reward (for the speed rule's thresholds)."""
+    from hexapod_env.baselines import CalibratedGaitBaseline, make_baseline
+    from hexapod_env.envs.cpg_env import HexapodCPGEnv
+
+    env = HexapodCPGEnv(**job["env_kwargs"])
+    if job.get("tuning"):
+        ctl: Any = CalibratedGaitBaseline(env, job["name"], job["calibration"])
+    else:
+        ctl = make_baseline(job["name"], env, job["calibration"])
+    returns, falls, v_sq, y_sq, speeds, rewards = [], 0, [], [], [], []
+    for s in job["seeds"]:
+        obs, _ = env.reset(seed=s)
+        ret, done = 0.0, False
+        while not done:
+            action, _ = ctl.predict(obs)
+            obs, r, term, trunc, info = env.step(action)
+            cmd, vel = info["command"], info["velocity"]
+            ret += float(r)
+            v_sq.append(float(np.sum((vel[:2] - cmd[:2]) ** 2)))
+            y_sq.append(float((vel[2] - cmd[2]) ** 2))
+            speeds.append(float(np.hypot(cmd[0], cmd[1])))
+            rewards.append(float(r))
+            falls += int(term)
+            done = term or trunc
+        returns.append(ret)
+    env.close()
+    return {
+        "name": job["name"],
+        "tuning": job.get("tuning"),
+        "scenario": job.get("scenario"),
+        "returns": returns,
+        "return_mean": float(np.mean(returns)),
+        "falls": falls,
+        "velocity_rmse": float(np.sqrt(np.mean(v_sq))),
+        "yaw_rmse": float(np.sqrt(np.mean(y_sq))),
+        "speeds": speeds,
+        "rewards": rewards,
+    }
+
+
+def held_job(job: dict[str, Any]) -> dict[str, Any]:
+    """Held commands of one baseline (module doc, 5): per speed, the RMS over the four
+    directions of the mean velocity's error, and the per-step velocity RMSE."""
+    from hexapod_env.baselines import make_baseline
+    from hexapod_env.envs.cpg_env import HexapodCPGEnv
+    from train.episodes import GRID_EPISODE_S, GRID_SETTLE_S, episode
+
+    env = HexapodCPGEnv(max_episode_s=GRID_EPISODE_S)
+    ctl = make_baseline(job["name"], env, job["calibration"])
+    bias, rmse = {}, {}
+    for v in HELD_SPEEDS_MPS:
+        err, mean_err = [], []
+        for heading, _ in list(TABLE_MOTIONS.values())[:4]:
+            ep = episode(env, ctl, job["seed"], (v * math.cos(heading), v * math.sin(heading), 0.0))
+            keep = ep["time"] > GRID_SETTLE_S
+            e = ep["velocity"][keep, :2] - ep["command"][keep, :2]
+            err.append(np.mean(np.sum(e**2, axis=1)))
+            mean_err.append(np.sum(e.mean(axis=0) ** 2))
+        rmse[str(v)] = round(float(np.sqrt(np.mean(err))), 4)
+        bias[str(v)] = round(float(np.sqrt(np.mean(mean_err))), 4)
+    env.close()
+    return {"name": job["name"], "held_mean_error_mps": bias, "held_rmse_mps": rmse}
+
+
+#: Width of the commanded-speed bins of the speed rule's tuning [m/s].
+RULE_BIN_MPS = 0.01
+
+
+def speed_rule(results: dict[str, dict[str, Any]], order: list[str]) -> dict[str, Any]:
+    """The monotone assignment of gaits to speed bins with the most reward (module doc, 4)."""
+    top = max(max(r["speeds"]) for r in results.values())
+    n_bins = int(math.ceil(top / RULE_BIN_MPS)) + 1
+    total = np.zeros((len(order), n_bins))
+    for k, g in enumerate(order):
+        b = np.minimum((np.array(results[g]["speeds"]) / RULE_BIN_MPS).astype(int), n_bins - 1)
+        np.add.at(total[k], b, np.array(results[g]["rewards"]))
+    # best[k, i]: the most reward for bins 0..i with bin i walking order[k], non-decreasing.
+    best = np.zeros_like(total)
+    choice = np.zeros((len(order), n_bins), dtype=int)
+    for i in range(n_bins):
+        for k in range(len(order)):
+            prev = 0.0
+            if i:
+                j = int(np.argmax(best[: k + 1, i - 1]))
+                prev, choice[k, i] = best[j, i - 1], j
+            best[k, i] = prev + total[k, i]
+    k = int(np.argmax(best[:, -1]))
+    walk = [k]
+    for i in range(n_bins - 1, 0, -1):
+        k = int(choice[k, i])
+        walk.append(k)
+    walk = walk[::-1]
+    used = sorted(set(walk))
+    gaits = [order[k] for k in used]
+    thresholds = [
+        round(RULE_BIN_MPS * walk.index(k), 4) for k in used[1:]
+    ]  # first bin walking each later gait
+    return {"gaits": gaits, "thresholds_mps": thresholds, "bin_mps": RULE_BIN_MPS}
+
+
+def _round(x: Any) -> Any:
+    """Measurements as stored: floats to 1e-6 (µm/s, µrad/s, µW)."""
+    return round(x, 6) if isinstance(x, float) else x
+
+
+def _pool(workers: int) -> Any:
+    return mp.get_context("forkserver").Pool(workers)
+
+
+def calibrate(
+    workers: int,
+    tune_episodes: int,
+    check_episodes: int,
+    oracle_episodes: int,
+    measurements: Path | None = None,
+) -> dict[str, Any]:
+    """Every stage of the module doc; ``measurements``: stage 1's rows are read from this
+    JSON file when it exists (a previous run's), else measured and written there."""
+    from hexapod_env.envs.cpg_env import HexapodCPGEnv
+    from train.evaluate import SCENARIOS
+
+    ref = HexapodCPGEnv()
+    weights, policy_dt = getattr(ref, "weights", REWARD_WEIGHTS), ref.policy_dt
+    ref.close()
+    gaits = gait_names()
+    t0 = time.monotonic()
+    with _pool(workers) as pool:
+        # 1. Measurements.
+        if measurements is not None and measurements.is_file():
+            rows = json.loads(measurements.read_text())["measurements"]
+        else:
+            grid = list(itertools.product(gaits, TABLE_MOTIONS, FREQUENCIES_HZ, STEP_SIZES_M))
+            jobs1 = [(g, a, f, *TABLE_MOTIONS[m]) for g, m, f, a in grid]
+            rows = pool.map(_hold, jobs1, chunksize=8)
+            for r, (g, m, _, _) in zip(rows, grid, strict=True):
+                r["gait"], r["motion"] = g, m
+            # Rounded before use, so a rerun from the written file gives the same tables.
+            rows = [{k: _round(v) for k, v in r.items()} for r in rows]
+            if measurements is not None:
+                measurements.parent.mkdir(parents=True, exist_ok=True)
+                measurements.write_text(json.dumps({"measurements": rows}) + "\n")
+        print(f"measurements ({time.monotonic() - t0:.0f} s)", flush=True)
+        # 2. Schedules and tables for every lowest frequency.
+        mine = {g: [r for r in rows if r["gait"] == g] for g in gaits}
+        candidates: dict[str, dict[float, dict[str, Any]]] = {g: {} for g in gaits}
+        for g in gaits:
+            fwd = [r for r in mine[g] if r["motion"] == "forward"]
+            for nu_min in MIN_FREQUENCIES_HZ:
+                sched = schedule(
+                    [r for r in fwd if r["frequency_hz"] >= nu_min], weights, policy_dt
+                )
+                if sched:
+                    candidates[g][nu_min] = tables(g, sched, mine[g])
+        # 3. Tuning: the lowest frequency, then the yaw gain, by the mean return.
+        tune_seeds = seeds.take(seeds.CALIBRATION, tune_episodes)
+
+        def tune(options: dict[str, dict[Any, dict[str, Any]]]) -> dict[str, Any]:
+            jobs = [
+                {
+                    "name": g,
+                    "tuning": [g, key],
+                    "calibration": {"step_height_m": STEP_HEIGHT_M, "gaits": {g: t}},
+                    "env_kwargs": {},
+                    "seeds": tune_seeds,
+                }
+                for g, per in options.items()
+                for key, t in per.items()
+            ]
+            return {tuple(r["tuning"]): r for r in pool.map(episode_job, jobs, chunksize=1)}
+
+        by_nu = tune(candidates)
+        chosen: dict[str, dict[str, Any]] = {}
+        tuning: dict[str, Any] = {}
+        for g in gaits:
+            nu = max(candidates[g], key=lambda k: by_nu[(g, k)]["return_mean"])
+            chosen[g] = dict(candidates[g][nu], min_frequency_hz=nu)
+            tuning[g] = {
+                "min_frequency_hz": {
+                    str(k): round(by_nu[(g, k)]["return_mean"], 2) for k in candidates[g]
+                }
+            }
+        by_gain = tune({g: {k: dict(chosen[g], yaw_gain=k) for k in YAW_GAINS} for g in gaits})
+        best_runs = {}
+        for g in gaits:
+            k = max(YAW_GAINS, key=lambda k: by_gain[(g, k)]["return_mean"])
+            chosen[g]["yaw_gain"] = k
+            best_runs[g] = by_gain[(g, k)]
+            tuning[g]["yaw_gain"] = {
+                str(k): round(by_gain[(g, k)]["return_mean"], 2) for k in YAW_GAINS
+            }
+        cal: dict[str, Any] = {"version": 1, "step_height_m": STEP_HEIGHT_M, "gaits": chosen}
+        print(f"tuning ({time.monotonic() - t0:.0f} s)", flush=True)
+        # 4. Speed rule from the tuned gaits on the same episodes.
+        cal["speed_rule"] = speed_rule(best_runs, gaits)
+        # 5. Check on other calibration episodes: before and after.
+        check_seeds = seeds.take(seeds.CALIBRATION, tune_episodes + check_episodes)[tune_episodes:]
+        names = [*gaits, "speed_rule"]
+        jobs5 = [
+            {"name": n, "calibration": cal, "env_kwargs": {}, "seeds": check_seeds}
+            for n in [*names, *(f"{n}_uncalibrated" for n in names)]
+        ]
+        checked = pool.map(episode_job, jobs5, chunksize=1)
+        held_seed = check_seeds[0]
+        held = {
+            h["name"]: h
+            for h in pool.map(
+                held_job,
+                [{"name": j["name"], "calibration": cal, "seed": held_seed} for j in jobs5],
+                chunksize=1,
+            )
+        }
+        check = {
+            c["name"]: {
+                "return_mean": round(c["return_mean"], 2),
+                "velocity_rmse_mps": round(c["velocity_rmse"], 4),
+                "yaw_rmse_radps": round(c["yaw_rmse"], 4),
+                "falls": c["falls"],
+                "held_mean_error_mps": held[c["name"]]["held_mean_error_mps"],
+                "held_rmse_mps": held[c["name"]]["held_rmse_mps"],
+            }
+            for c in checked
+        }
+        print(f"check ({time.monotonic() - t0:.0f} s)", flush=True)
+        # 6. Oracle per scenario.
+        oracle_seeds = seeds.take(seeds.ORACLE, oracle_episodes)
+        jobs6 = [
+            {"name": g, "scenario": s, "calibration": cal, "env_kwargs": kw, "seeds": oracle_seeds}
+            for s, kw in SCENARIOS.items()
+            for g in gaits
+        ]
+        orc = pool.map(episode_job, jobs6, chunksize=1)
+    oracle = {}
+    for s, kw in SCENARIOS.items():
+        mine = {o["name"]: round(o["return_mean"], 2) for o in orc if o["scenario"] == s}
+        oracle[s] = {"env_kwargs": kw, "gait": max(mine, key=lambda g: mine[g]), "returns": mine}
+    cal["oracle"] = oracle
+    cal["fit"] = {
+        "seeds": {
+            "tables": [seeds.CALIBRATION.start],
+            "tuning": [tune_seeds[0], tune_seeds[-1]],
+            "check": [check_seeds[0], check_seeds[-1]],
+            "oracle": [oracle_seeds[0], oracle_seeds[-1]],
+        },
+        "tuning_returns": tuning,
+        "check": check,
+        "wall_time_s": round(time.monotonic() - t0, 1),
+    }
+    return cal
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(
+        prog="python -m train.calibrate",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--out", type=Path, required=True, help="calibration JSON to write")
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--tune-episodes", type=int, default=8)
+    p.add_argument("--check-episodes", type=int, default=10)
+    p.add_argument("--oracle-episodes", type=int, default=8)
+    p.add_argument(
+        "--measurements",
+        type=Path,
+        help="JSON of stage 1's measurements: read when it exists, else written",
+    )
+    a = p.parse_args(argv)
+    cal = calibrate(a.workers, a.tune_episodes, a.check_episodes, a.oracle_episodes, a.measurements)
+    cal["command"] = "python -m train.calibrate " + " ".join(
+        argv if argv is not None else sys.argv[1:]
+    )
+    a.out.parent.mkdir(parents=True, exist_ok=True)
+    a.out.write_text(json.dumps(cal, indent=1) + "\n")
+    print(
+        json.dumps(
+            {"speed_rule": cal["speed_rule"], "oracle": cal["oracle"], **cal["fit"]}, indent=1
+        )
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
