@@ -1,7 +1,9 @@
 """train/: the training, evaluation and export commands, parity of the Rust policy, errors."""
 
 import json
+import math
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -13,6 +15,7 @@ import yaml
 pytest.importorskip("stable_baselines3")
 
 from hexapod_env.core import Policy  # noqa: E402
+from train import seeds  # noqa: E402
 from train.export import export  # noqa: E402
 from train.runs import RunError, load_run  # noqa: E402
 
@@ -66,6 +69,8 @@ def test_train_writes_a_complete_run_folder(tiny_run: Path):
         "vecnormalize.pkl",
         "best_model.zip",
         "best_vecnormalize.pkl",
+        "warm_start_model.zip",
+        "warm_start_vecnormalize.pkl",
         "eval/evaluations.npz",
         "checkpoints/model_256_steps.zip",
     ):
@@ -76,6 +81,44 @@ def test_train_writes_a_complete_run_folder(tiny_run: Path):
     assert ev["timesteps"] == 512 and [e["timesteps"] for e in ev["evaluations"]] == [0, 256, 512]
     assert np.isfinite(ev["warm_start"]["action_mse"])
     assert load_run(tiny_run, "final").model.num_timesteps == 512
+    # The warm start is the policy before RL: no RL step taken.
+    assert load_run(tiny_run, "warm_start").model.num_timesteps == 0
+
+
+def test_seed_ranges_are_disjoint_and_the_blocks_lie_in_validation():
+    assert seeds.disjoint()
+    for block in (seeds.EVAL_DURING_TRAINING, seeds.CALIBRATION, seeds.ORACLE):
+        assert block.start in seeds.VALIDATION and block[-1] in seeds.VALIDATION
+    assert seeds.take(seeds.TEST, 3) == [10_000, 10_001, 10_002]
+    with pytest.raises(seeds.SeedError):
+        seeds.take(seeds.ORACLE, len(seeds.ORACLE) + 1)
+    with pytest.raises(seeds.SeedError, match="training seeds are 0 ..= 9999"):
+        seeds.check_training_seed(9_999, n_envs=2)  # its second env would take seed 10000
+
+
+def test_train_refuses_a_seed_outside_the_training_range(tmp_path: Path):
+    r = _run("train.train", f"--out={tmp_path / 'r'}", "--seed=20000", *TINY)
+    assert r.returncode == 2 and "training seeds are" in r.stderr, r.stderr
+
+
+def test_every_evaluation_during_training_meets_the_same_episodes():
+    """The evaluation env is built as train.train builds it (seeded through the vector env);
+    its first evaluation meets the same episodes as every later one, the validation block's.
+    Before the fix the first reset took the vector env's seed instead."""
+    from hexapod_env.envs.cpg_env import HexapodCPGEnv
+    from train.train import ENV_ID, _vec
+
+    kwargs = {"max_episode_s": 0.2}
+    venv = _vec(ENV_ID, kwargs, 1, 3 + 1000, eval_seeds=2)
+    i = venv.get_attr("command_index")[0]
+    firsts = []
+    for _ in range(3):  # SeededEval restarts the cycle, then EvalCallback resets
+        venv.env_method("restart")
+        firsts.append(venv.reset()[0, i : i + 3].copy())
+    venv.close()
+    ref = HexapodCPGEnv(**kwargs).reset(seed=seeds.EVAL_DURING_TRAINING.start)[0][i : i + 3]
+    for command in firsts:
+        np.testing.assert_array_equal(command, ref)
 
 
 def test_sac_trains_and_exports(tmp_path: Path):
@@ -116,27 +159,66 @@ def test_resume_continues_from_the_latest_checkpoint(tmp_path: Path):
     assert [e["timesteps"] for e in ev["evaluations"]] == [0, 256, 512, 768]
 
 
-def test_evaluate_writes_the_report(tiny_run: Path, tmp_path: Path):
+def test_evaluate_writes_the_report_across_runs(tiny_run: Path, tmp_path: Path):
+    # A second "training seed": a copy of the run (the report's machinery, not its numbers).
+    twin = tmp_path / "tiny_twin"
+    shutil.copytree(tiny_run, twin, ignore=shutil.ignore_patterns("report*"))
     out = tmp_path / "report"
-    args = ["train.evaluate", f"--run={tiny_run}", "--episodes=2", f"--out={out}", "--workers=2"]
+    args = [
+        "train.evaluate",
+        "--runs",
+        str(tiny_run),
+        str(twin),
+        "--episodes=2",
+        f"--out={out}",
+        "--workers=2",
+        "--no-grid",
+        "--recovery-cases=2",
+        "--recovery-seeds=2",
+        "--oracle-episodes=2",
+        "--scenario=heavy={mass_scale_range: [1.3, 1.3]}",
+        "--scenarios",
+        "flat",
+        "leg_disabled",
+        "heavy",
+    ]
     if not os.environ.get("MUJOCO_GL"):
         args.append("--no-video")
     r = _run(*args)
     assert r.returncode == 0, r.stderr
     text = (out / "report.md").read_text()
-    for scenario in ("flat", "rough", "slope", "leg_disabled"):
-        assert f"## {scenario}" in text
+    for heading in ("## flat", "## leg_disabled", "## heavy", "## Leg-failure recovery"):
+        assert heading in text, heading
     for name in ("tracking.png", "gait_use.png", "cot.png"):
         assert (out / name).stat().st_size > 10_000, name
-    metrics = json.loads((out / "metrics.json").read_text())["summary"]
-    assert set(metrics) == {"policy", "wave", "tetrapod", "rice", "tripod", "speed_rule"}
-    flat = metrics["tripod"]["flat"]
-    assert flat["episodes"] == 2 and flat["velocity_rmse"] > 0 and flat["return_ci95"] >= 0
-    shares = [u for u in metrics["speed_rule"]["flat"]["gait_use"] if None not in u.values()]
+    rep = json.loads((out / "metrics.json").read_text())
+    labels = {"policy@tiny", "policy@tiny_twin", "warm_start@tiny", "warm_start@tiny_twin"}
+    assert set(rep["summary"]) == labels | {"wave", "tetrapod", "rice", "tripod", "speed_rule"}
+    assert rep["scenario_kwargs"]["heavy"] == {"mass_scale_range": [1.3, 1.3]}
+    assert rep["meta"]["seeds"] == [10_000, 10_001]  # test seeds
+    flat = rep["policy"]["flat"]
+    assert flat["runs"] == 2 and flat["return_mean_ci95"] == 0.0  # identical twins
+    d = rep["paired"]["flat"]["best"]
+    assert d["over"] == "runs" and len(d["per_run"]) == 2
+    best = rep["best"]["flat"]
+    own = np.mean(rep["summary"]["policy@tiny"]["flat"]["returns"])
+    assert d["mean"] == pytest.approx(own - rep["summary"][best]["flat"]["return_mean"])
+    assert rep["oracle"]["heavy"]["source"] == "measured"
+    assert rep["oracle"]["flat"]["gait"] in ("wave", "tetrapod", "rice", "tripod")
+    rec = rep["recovery"]
+    assert rec["cases"] == ["0", "1"] and rec["seeds"] == 2
+    assert set(rec["table"]) == labels - {"warm_start@tiny", "warm_start@tiny_twin"} | {
+        "wave",
+        "tetrapod",
+        "rice",
+        "tripod",
+        "speed_rule",
+    }
+    shares = [u for u in rep["gait_use"]["flat"] if None not in u.values()]
     assert shares and all(abs(sum(u.values()) - 1.0) < 1e-9 for u in shares)
     if os.environ.get("MUJOCO_GL"):
         gifs = sorted(p.name for p in (out / "videos").glob("*.gif"))
-        assert len(gifs) == 6 and all((out / "videos" / g).stat().st_size > 10_000 for g in gifs)
+        assert len(gifs) == 9 and all((out / "videos" / g).stat().st_size > 10_000 for g in gifs)
 
 
 def _parity(run: Path) -> float:
@@ -227,3 +309,58 @@ def test_cli_reports_a_broken_run_without_a_traceback(tmp_path: Path):
         r = _run(cmd, f"--run={run}")
         assert r.returncode == 2
         assert "error:" in r.stderr and "Traceback" not in r.stderr, r.stderr
+
+
+def _synthetic_episode(share: float, fell: bool = False, stop_at: float = 99.0) -> dict:
+    t = np.arange(1, 141) * 0.1
+    cmd = np.tile([0.06, 0.08, 0.0], (140, 1))  # 0.1 m/s
+    vel = cmd * share
+    vel[t > stop_at] = 0.0
+    return {"time": t, "command": cmd, "velocity": vel, "fell": fell}
+
+
+def test_the_recovery_verdict_follows_the_protocol():
+    from train.episodes import recovered
+
+    assert recovered(_synthetic_episode(0.6)) == (True, pytest.approx(0.6))
+    assert recovered(_synthetic_episode(0.4))[0] is False
+    assert recovered(_synthetic_episode(0.9, fell=True)) == (False, 0.0)
+    # Walking well until 9 s and standing after: 3 of the last 8 s held, 37.5 %.
+    ok, share = recovered(_synthetic_episode(1.0, stop_at=9.0))
+    assert not ok and share == pytest.approx(3.0 / 8.0)
+
+
+def test_recovery_and_grid_jobs_on_a_real_failure():
+    """A healthy tripod recovers; with the three left legs limp it cannot hold half the
+    speed. Over a held forward command of 0.1 m/s the calibrated tripod's per-step velocity
+    RMSE (the stride's oscillation included) is 0.030 m/s, measured."""
+    from train.episodes import run_job
+    from train.evaluate import failure_kwargs
+
+    job = {
+        "kind": "recovery",
+        "label": "tripod",
+        "source": {"kind": "baseline", "name": "tripod"},
+        "env_kwargs": {},
+        "cases": [
+            ("none", failure_kwargs((), "disabled_legs", {})),
+            ("0+1+2", failure_kwargs((0, 1, 2), "disabled_legs", {})),
+            ("0+1+2 at 4 s", failure_kwargs((0, 1, 2), "failed_legs", {"failure_time_s": 4.0})),
+        ],
+        "seeds": [10_000],
+    }
+    rows = {r["case"]: r for r in run_job(job)["rows"]}
+    assert rows["none"]["recovered"] and rows["none"]["share"] > 0.8, rows
+    assert not rows["0+1+2"]["recovered"] and not rows["0+1+2 at 4 s"]["recovered"], rows
+    grid = run_job(
+        {
+            "kind": "grid",
+            "label": "tripod",
+            "source": {"kind": "baseline", "name": "tripod"},
+            "env_kwargs": {},
+            "commands": [(0.1, 0.0, 0.0)],
+            "seeds": [10_000],
+        }
+    )
+    cell = grid["cells"][0]
+    assert not cell["fell"] and 0 < math.sqrt(cell["v_sq_err"]) < 0.04, cell

@@ -1,24 +1,45 @@
-"""Compare a trained policy with every fixed CPG baseline on a fixed, seeded test set.
+"""Compare trained policies (one or several training seeds) with the calibrated fixed CPG
+baselines on test seeds.
 
-``python -m train.evaluate --run runs/NAME [--episodes 20] [--out DIR]``
+``python -m train.evaluate --runs runs/ppo_quick_s0 runs/ppo_quick_s1 runs/ppo_quick_s2``
+(or ``--run DIR`` for one; ``--out DIR``, default ``RUN/report`` or, for several runs,
+``report/`` next to the first). Without runs, ``--baselines-only --env-kwargs YAML --out DIR``
+reports the baselines alone (e.g. over another command range).
 
-Controllers: the run's policy (``--policy FILE`` evaluates an exported policy file through the
-Rust core instead), the fixed-gait baselines (wave, tetrapod, rice, tripod) and the
-speed-rule baseline. Scenarios: ``flat``, ``rough``, ``slope`` and ``leg_disabled`` (leg LM
-limp), each on the run's env options. Episode ``i`` of every controller and scenario is reset
-with seed ``SEED0 + i``, so all controllers meet the same commands on the same ground.
+Controllers: each run's policy (``--policy FILE`` evaluates an exported policy file of a
+single run through the Rust core instead) and, where the run folder keeps it, its
+warm-started policy before RL; the calibrated fixed gaits (wave, tetrapod, rice, tripod) and
+the calibrated speed rule (``hexapod_env/baselines.py``); the uncalibrated ones by name
+(``--controllers tripod_uncalibrated …``); and the oracle, per scenario the calibrated gait
+with the best mean return on the validation block ``seeds.ORACLE`` (from the calibration
+file when it holds that scenario, else measured here, before any test episode).
 
-Per controller and scenario: mean return with a 95 % interval (t distribution), velocity
-tracking RMSE (body-frame v_x, v_y against the command, every policy step), yaw-rate RMSE,
-cost of transport (total mechanical energy / (m g · total distance)), falls, gait switches
-per episode and gait use against commanded speed. Written to ``DIR/report.md``,
-``DIR/metrics.json``, ``DIR/tracking.png``, ``DIR/gait_use.png``, ``DIR/cot.png`` and one
-GIF per controller (``DIR/videos/``, first flat episode; headless with ``MUJOCO_GL=egl``).
+Scenarios are dicts of env keyword arguments laid over the run's env options: ``flat``,
+``rough``, ``slope``, ``leg_disabled`` (leg LM limp from the start) and ``leg_failure`` (leg
+LM loses torque at 4 s) by default; payload, pushes, command and observation delays, low
+friction and a locked joint by name (``SCENARIOS``; ``--scenarios all``); and any other with
+``--scenario NAME=YAML`` (e.g. ``--scenario 'heavy={mass_scale_range: [1.3, 1.3]}'``).
+Episode ``i`` of every controller and scenario is reset with the ``i``-th test seed
+(``train/seeds.py``), so all controllers meet the same commands on the same ground.
+
+The report (``DIR/report.md``, ``DIR/metrics.json``; ``train/report.py`` says how each
+interval is taken): per scenario the mean return ± 95 % interval (for the policy over the
+per-run means), paired differences against the best calibrated baseline and the oracle,
+velocity and yaw-rate RMSE, cost of transport, falls, gait switches; velocity and yaw-rate
+RMSE over a grid of held commands (speed × direction × yaw rate, ``tracking.png``); cost of
+transport against commanded speed (``cot.png``); the policy's gait use against commanded
+speed per scenario (``gait_use.png``, a heatmap); the leg-failure recovery table (every
+single leg and pair of legs failing at 4 s, ``train.episodes.RECOVERY_PROTOCOL``; the
+failure is given as env kwargs, ``--failure-key`` and ``--failure-extra``, so
+``--failure-key disabled_legs --failure-extra {}`` makes the legs limp from the start); one
+GIF per controller
+(``DIR/videos/``, the first episode of ``--video-scenario``; headless with ``MUJOCO_GL=egl``).
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import math
 import multiprocessing as mp
@@ -28,229 +49,93 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 
-from hexapod_env.core import gait_names
+from hexapod_env.baselines import BASELINES, GAITS
+from train import report, seeds
+from train.episodes import (
+    ENV_ID,
+    GRID_EPISODE_S,
+    GRID_SETTLE_S,
+    RECOVERY_PROTOCOL,
+    RECOVERY_SHARE,
+    RECOVERY_WINDOW_S,
+    controller,
+    run_job,
+)
 
-ENV_ID = "HexapodCPG-v0"
-SEED0 = 10_000
+#: Every named scenario (env kwargs over the run's; ``hexapod_env/envs/scenarios.py`` and the
+#: env's docstring define the options). Delays in 20 ms control ticks.
 SCENARIOS: dict[str, dict[str, Any]] = {
     "flat": {},
     "rough": {"terrain": "rough"},
     "slope": {"terrain": "slope"},
     "leg_disabled": {"disabled_legs": [1]},
+    "leg_failure": {"failed_legs": [1], "failure_time_s": 4.0},
+    "payload_30": {"payload_fraction": 0.3},
+    "payload_60": {"payload_fraction": 0.6},
+    "push": {"push_impulse": 0.3},
+    "command_delay_40ms": {"latency_ticks_range": [2, 2]},
+    "command_delay_80ms": {"latency_ticks_range": [4, 4]},
+    "observation_delay_40ms": {"observation_delay_ticks": 2},
+    "observation_delay_80ms": {"observation_delay_ticks": 4},
+    "low_friction": {"friction_range": [0.4, 0.4]},
+    "locked_joint": {"locked_joints": [4]},
 }
-BASELINES = [*gait_names(), "speed_rule"]
-#: Commanded-speed bins [m/s] for the gait-use table.
-SPEED_BINS = (0.0, 0.03, 0.06, 0.09, 0.12, 0.1500001)
-#: Two-sided 95 % quantiles of Student's t for n − 1 degrees of freedom (n ≥ 2).
-T95 = {
-    1: 12.706,
-    2: 4.303,
-    3: 3.182,
-    4: 2.776,
-    5: 2.571,
-    6: 2.447,
-    7: 2.365,
-    8: 2.306,
-    9: 2.262,
-    10: 2.228,
-    15: 2.131,
-    19: 2.093,
-    20: 2.086,
-    29: 2.045,
-    30: 2.042,
-    50: 2.009,
-}
+#: The scenarios of a report unless ``--scenarios`` names others (``all``: every one).
+DEFAULT_SCENARIOS = ("flat", "rough", "slope", "leg_disabled", "leg_failure")
+#: The calibrated baselines every report runs (the oracle picks among the gaits).
+CALIBRATED = [*GAITS, "speed_rule"]
+#: The command grid: fractions of the env's largest commanded speed and yaw rate, and the
+#: directions of travel [rad].
+GRID_SPEED_SHARES = (0.2, 0.4, 0.6, 0.8, 1.0)
+GRID_YAW_SHARES = (-0.75, 0.0, 0.75)
+GRID_DIRECTIONS = (0.0, math.pi / 2, math.pi, -math.pi / 2)
+#: Leg-failure cases: every single leg and every pair of legs (0–5 = LF LM LR RR RM RF).
+FAILURE_CASES = [(leg,) for leg in range(6)] + list(itertools.combinations(range(6), 2))
+#: Seeds of a recovery case, and how many must recover for the case to pass.
+RECOVERY_SEEDS = 10
+RECOVERY_PASS = 7
 
 
-def t95(dof: int) -> float:
-    keys = sorted(k for k in T95 if k <= dof)
-    return T95[keys[-1]] if keys else float("nan")
+def failure_kwargs(legs: tuple[int, ...], key: str, extra: dict[str, Any]) -> dict[str, Any]:
+    """The env kwargs of a leg-failure case: ``{key: legs, **extra}``."""
+    return {key: list(legs), **extra}
 
 
-def _controller(name: str, env: Any, source: dict[str, Any]) -> Any:
-    from train.warm_start import make_baseline
-
-    if name != "policy":
-        return make_baseline(name, env)
-    if source.get("policy_file"):
-        from train.export import RustPolicy
-
-        return RustPolicy(source["policy_file"])
-    import torch
-
-    from train.runs import TrainedPolicy, load_run
-
-    torch.set_num_threads(1)
-    return TrainedPolicy(load_run(source["run"], source.get("which", "best"), ENV_ID))
+def _baseline_env_key(env_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The env options that change what a baseline does (not the action layout)."""
+    return {k: v for k, v in env_kwargs.items() if k != "action_mode"}
 
 
-def run_job(job: dict[str, Any]) -> dict[str, Any]:
-    """Episodes of one controller in one scenario; the per-episode records."""
-    from hexapod_env.envs.cpg_env import HexapodCPGEnv
+def oracle_choice(
+    scenario: str, kwargs: dict[str, Any], env_kwargs: dict[str, Any], episodes: int, pool: Any
+) -> dict[str, Any]:
+    """The calibrated gait with the best mean return on the oracle block, from the
+    calibration file when it was measured for the same options, else measured now."""
+    from hexapod_env.baselines import load_calibration
 
-    env = HexapodCPGEnv(**{**job["env_kwargs"], **SCENARIOS[job["scenario"]]})
-    ctl = _controller(job["controller"], env, job["source"])
-    episodes = []
-    for i in range(job["episodes"]):
-        obs, info = env.reset(seed=SEED0 + i)
-        ret, fell, energy, switches = 0.0, False, 0.0, 0
-        v_err, yaw_err, speeds, gaits = [], [], [], []
-        last_gait = None
-        done = False
-        while not done:
-            action, _ = ctl.predict(obs, deterministic=True)
-            obs, r, term, trunc, info = env.step(action)
-            ret += float(r)
-            energy += float(info["energy"])
-            cmd, vel = info["command"], info["velocity"]
-            v_err.append(float(np.sum((vel[:2] - cmd[:2]) ** 2)))
-            yaw_err.append(float((vel[2] - cmd[2]) ** 2))
-            speeds.append(float(np.hypot(cmd[0], cmd[1])))
-            gaits.append(info["gait"])
-            switches += int(last_gait is not None and info["gait"] != last_gait)
-            last_gait = info["gait"]
-            fell = fell or bool(term)
-            done = term or trunc
-        episodes.append(
-            {
-                "return": ret,
-                "fell": fell,
-                "energy": energy,
-                "distance": float(info["distance"]),
-                "switches": switches,
-                "v_sq_err": v_err,
-                "yaw_sq_err": yaw_err,
-                "speeds": speeds,
-                "gaits": gaits,
-            }
-        )
-    env.close()
-    return {
-        "controller": job["controller"],
-        "scenario": job["scenario"],
-        "mass": env.mass,
-        "episodes": episodes,
-    }
+    cal = load_calibration()
+    stored = cal.get("oracle", {}).get(scenario)
+    if stored and stored["env_kwargs"] == kwargs and not _baseline_env_key(env_kwargs):
+        return {"gait": stored["gait"], "validation": stored["returns"], "source": "calibration"}
+    from train.calibrate import episode_job
 
-
-def summarise(res: dict[str, Any]) -> dict[str, Any]:
-    eps = res["episodes"]
-    returns = np.array([e["return"] for e in eps])
-    n = len(returns)
-    half = t95(n - 1) * returns.std(ddof=1) / math.sqrt(n) if n > 1 else float("nan")
-    v = np.concatenate([e["v_sq_err"] for e in eps])
-    y = np.concatenate([e["yaw_sq_err"] for e in eps])
-    dist = sum(e["distance"] for e in eps)
-    energy = sum(e["energy"] for e in eps)
-    speeds = np.concatenate([e["speeds"] for e in eps])
-    gaits = np.concatenate([e["gaits"] for e in eps])
-    use = []
-    for lo, hi in zip(SPEED_BINS[:-1], SPEED_BINS[1:], strict=True):
-        sel = (speeds >= lo) & (speeds < hi)
-        k = int(sel.sum())
-        # None: no policy step was commanded at these speeds.
-        use.append({g: float((gaits[sel] == g).sum() / k) if k else None for g in gait_names()})
-    return {
-        "episodes": n,
-        "return_mean": float(returns.mean()),
-        "return_ci95": float(half),
-        "velocity_rmse": float(np.sqrt(v.mean())),
-        "yaw_rmse": float(np.sqrt(y.mean())),
-        "cost_of_transport": energy / (res["mass"] * 9.81 * dist) if dist > 0 else float("inf"),
-        "falls": int(sum(e["fell"] for e in eps)),
-        "switches_per_episode": float(np.mean([e["switches"] for e in eps])),
-        "gait_use": use,
-        "returns": returns.tolist(),
-    }
-
-
-def paired(summary: dict[str, Any], scenario: str) -> tuple[str, float, float] | None:
-    """The policy's return minus the best baseline's, paired over the same seeds: the best
-    baseline's name, the mean difference and its 95 % half-interval."""
-    if "policy" not in summary:
-        return None
-    others = [c for c in summary if c != "policy"]
-    if not others:
-        return None
-    best = max(others, key=lambda c: summary[c][scenario]["return_mean"])
-    d = np.array(summary["policy"][scenario]["returns"]) - np.array(
-        summary[best][scenario]["returns"]
-    )
-    half = t95(len(d) - 1) * d.std(ddof=1) / math.sqrt(len(d)) if len(d) > 1 else float("nan")
-    return best, float(d.mean()), float(half)
-
-
-def _plots(
-    out: Path, results: list[dict[str, Any]], summary: dict[str, Any], scenarios: list[str]
-) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    controllers = list(summary)
-    # Tracking: achieved against commanded speed on flat ground (policy-step averages).
-    fig, ax = plt.subplots(figsize=(6, 4.5))
-    for res in results:
-        if res["scenario"] != scenarios[0]:
-            continue
-        vs = np.concatenate([e["speeds"] for e in res["episodes"]])
-        err = np.sqrt(np.concatenate([e["v_sq_err"] for e in res["episodes"]]))
-        bins = np.digitize(vs, SPEED_BINS[1:-1])
-        centres = [(SPEED_BINS[k] + SPEED_BINS[k + 1]) / 2 for k in range(len(SPEED_BINS) - 1)]
-        rms = [
-            float(np.sqrt(np.mean(err[bins == k] ** 2))) if (bins == k).any() else np.nan
-            for k in range(len(centres))
-        ]
-        ax.plot(centres, rms, marker="o", label=res["controller"])
-    ax.set_xlabel("commanded speed [m/s]")
-    ax.set_ylabel("velocity tracking RMSE [m/s]")
-    ax.set_title(f"Tracking error against commanded speed ({scenarios[0]})")
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(out / "tracking.png", dpi=120)
-    plt.close(fig)
-    # Gait use against commanded speed, flat ground, policy and speed rule.
-    shown = [c for c in ("policy", "speed_rule") if c in controllers]
-    fig, axes = plt.subplots(1, len(shown), figsize=(5 * len(shown), 4), squeeze=False)
-    labels = [
-        f"{lo:.2f}–{min(hi, 0.15):.2f}"
-        for lo, hi in zip(SPEED_BINS[:-1], SPEED_BINS[1:], strict=True)
+    jobs = [
+        {
+            "name": g,
+            "calibration": cal,
+            "env_kwargs": {**env_kwargs, **kwargs},
+            "seeds": seeds.take(seeds.ORACLE, episodes),
+        }
+        for g in GAITS
     ]
-    for ax, c in zip(axes[0], shown, strict=True):
-        use = summary[c][scenarios[0]]["gait_use"]
-        bottom = np.zeros(len(use))
-        for g in gait_names():
-            share = np.array([u[g] or 0.0 for u in use])
-            ax.bar(labels, share, bottom=bottom, label=g)
-            bottom += share
-        ax.set_title(f"{c}: gait use ({scenarios[0]})")
-        ax.set_xlabel("commanded speed [m/s]")
-        ax.set_ylabel("share of policy steps")
-        ax.tick_params(axis="x", labelsize=7)
-    axes[0][-1].legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "gait_use.png", dpi=120)
-    plt.close(fig)
-    # Cost of transport per scenario.
-    fig, ax = plt.subplots(figsize=(7, 4))
-    width = 0.8 / len(controllers)
-    for k, c in enumerate(controllers):
-        vals = [summary[c][s]["cost_of_transport"] for s in scenarios]
-        ax.bar(np.arange(len(scenarios)) + k * width, vals, width, label=c)
-    ax.set_xticks(np.arange(len(scenarios)) + 0.4 - width / 2, scenarios)
-    ax.set_ylabel("cost of transport")
-    ax.set_title("Mechanical cost of transport")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "cot.png", dpi=120)
-    plt.close(fig)
+    res = {r["name"]: round(r["return_mean"], 2) for r in pool.map(episode_job, jobs)}
+    return {"gait": max(res, key=lambda g: res[g]), "validation": res, "source": "measured"}
 
 
 def video(job: dict[str, Any]) -> str:
-    """A GIF of the first flat episode of one controller."""
+    """A GIF of the first episode of one controller in the video scenario."""
     import imageio.v2 as imageio
 
     from hexapod_env.envs.cpg_env import HexapodCPGEnv
@@ -261,8 +146,8 @@ def video(job: dict[str, Any]) -> str:
         height=240,
         **{**job["env_kwargs"], "max_episode_s": job["seconds"]},
     )
-    ctl = _controller(job["controller"], env, job["source"])
-    obs, _ = env.reset(seed=SEED0)
+    ctl = controller(job["source"], env)
+    obs, _ = env.reset(seed=seeds.TEST.start)
     frames = [env.render()]
     done = False
     while not done:
@@ -271,131 +156,290 @@ def video(job: dict[str, Any]) -> str:
         frames.append(env.render())
         done = term or trunc
     env.close()
-    path = Path(job["out"]) / f"{job['controller']}.gif"
+    path = Path(job["out"]) / f"{job['label'].replace('@', '_')}.gif"
     imageio.mimsave(path, frames, duration=1000 * env.policy_dt, loop=0)
     return str(path)
 
 
-def report(out: Path, summary: dict[str, Any], meta: dict[str, Any], scenarios: list[str]) -> str:
-    lines = [
-        "# Evaluation report",
-        "",
-        f"Policy: `{meta['policy']}`; env `{ENV_ID}` with {meta['env_kwargs'] or 'defaults'}; "
-        f"{meta['episodes']} episodes per controller and scenario, seeds {SEED0} … "
-        f"{SEED0 + meta['episodes'] - 1} (the same commands for every controller).",
-        "",
-        "Return: mean ± 95 % interval (t distribution). RMSE over every policy step. CoT: total "
-        "mechanical energy / (m g · total distance). Switches: gait changes per episode.",
-        "",
-    ]
-    for s in scenarios:
-        best = max(summary, key=lambda c: summary[c][s]["return_mean"])
-        lines += [
-            f"## {s}",
-            "",
-            "| controller | return | velocity RMSE [m/s] | yaw-rate RMSE [rad/s] | CoT | falls "
-            "| switches |",
-            "|---|---|---|---|---|---|---|",
-        ]
-        for c in summary:
-            m = summary[c][s]
-            name = f"**{c}**" if c == best else c
-            lines.append(
-                f"| {name} | {m['return_mean']:.1f} ± {m['return_ci95']:.1f} "
-                f"| {m['velocity_rmse']:.4f} | {m['yaw_rmse']:.3f} "
-                f"| {m['cost_of_transport']:.2f} | {m['falls']}/{m['episodes']} "
-                f"| {m['switches_per_episode']:.1f} |"
-            )
-        diff = paired(summary, s)
-        if diff is not None:
-            lines += [
-                "",
-                f"Policy − best baseline ({diff[0]}), paired over the same seeds: "
-                f"{diff[1]:+.1f} ± {diff[2]:.1f}.",
-            ]
-        lines.append("")
-    lines += [f"## Gait use against commanded speed ({scenarios[0]})", ""]
-    labels = [
-        f"{lo:.2f}–{min(hi, 0.15):.2f}"
-        for lo, hi in zip(SPEED_BINS[:-1], SPEED_BINS[1:], strict=True)
-    ]
-    lines += [
-        "| controller | speed [m/s] | " + " | ".join(gait_names()) + " |",
-        "|---|---|" + "---|" * len(gait_names()),
-    ]
-    for c in ("policy", "speed_rule"):
-        if c not in summary:
-            continue
-        for label, use in zip(labels, summary[c][scenarios[0]]["gait_use"], strict=True):
-            cells = ["–" if use[g] is None else f"{use[g]:.2f}" for g in gait_names()]
-            lines.append(f"| {c} | {label} | " + " | ".join(cells) + " |")
-    lines += ["", "![tracking](tracking.png)", "![gait use](gait_use.png)", "![CoT](cot.png)", ""]
-    if meta.get("videos"):
-        lines += [
-            "Videos (first flat episode): "
-            + ", ".join(f"[{Path(v).stem}](videos/{Path(v).name})" for v in meta["videos"]),
-            "",
-        ]
-    text = "\n".join(lines)
-    (out / "report.md").write_text(text)
-    return text
+def _sources(
+    runs: list[Path], names: list[str], which: str, policy_file: str | None
+) -> dict[str, dict[str, Any]]:
+    """Label → source of every controller."""
+    src: dict[str, dict[str, Any]] = {}
+    tags = [r.name for r in runs]
+    if len(set(tags)) < len(tags):
+        tags = [str(r) for r in runs]
+    for run, tag in zip(runs, tags, strict=True):
+        if "policy" in names:
+            src[f"policy@{tag}"] = {
+                "kind": "policy",
+                "run": str(run),
+                "which": which,
+                "policy_file": policy_file,
+            }
+        if "warm_start" in names and (run / "warm_start_model.zip").is_file():
+            src[f"warm_start@{tag}"] = {"kind": "warm_start", "run": str(run)}
+    for b in [*CALIBRATED, *(n for n in names if n in BASELINES and n not in CALIBRATED)]:
+        src[b] = {"kind": "baseline", "name": b}
+    return src
 
 
 def evaluate(
-    source: dict[str, Any],
+    runs: list[Path],
     out: Path,
+    env_kwargs: dict[str, Any],
     episodes: int = 20,
     workers: int | None = None,
     videos: bool = True,
     video_seconds: float = 8.0,
+    video_scenario: str = "leg_failure",
     controllers: list[str] | None = None,
-    scenarios: list[str] | None = None,
+    scenarios: dict[str, dict[str, Any]] | None = None,
+    which: str = "best",
+    policy_file: str | None = None,
+    grid: bool = True,
+    recovery: bool = True,
+    recovery_seeds: int = RECOVERY_SEEDS,
+    recovery_cases: list[tuple[int, ...]] | None = None,
+    failure_key: str = "failed_legs",
+    failure_extra: dict[str, Any] | None = None,
+    oracle_episodes: int = 8,
 ) -> dict[str, Any]:
     out.mkdir(parents=True, exist_ok=True)
-    env_kwargs = dict(source.get("env_kwargs") or {})
-    names = controllers or ["policy", *BASELINES]
-    scen = scenarios or list(SCENARIOS)
-    jobs = [
+    names = controllers or ["policy", "warm_start", *CALIBRATED]
+    scen = dict(
+        scenarios if scenarios is not None else {s: SCENARIOS[s] for s in DEFAULT_SCENARIOS}
+    )
+    src = _sources(runs, names, which, policy_file)
+    test_seeds = seeds.take(seeds.TEST, episodes)
+    jobs: list[dict[str, Any]] = [
         {
-            "controller": c,
-            "scenario": s,
-            "episodes": episodes,
-            "env_kwargs": env_kwargs,
+            "kind": "scenario",
+            "label": label,
             "source": source,
+            "scenario": s,
+            "scenario_kwargs": kw,
+            "env_kwargs": env_kwargs,
+            "seeds": test_seeds,
         }
-        for c in names
-        for s in scen
+        for label, source in src.items()
+        for s, kw in scen.items()
     ]
+    speed_hi = float(env_kwargs.get("command_speed_range", (0.0, 0.15))[1])
+    yaw_hi = float(np.max(np.abs(env_kwargs.get("command_yaw_range", (-0.4, 0.4)))))
+    grid_speeds = [round(f * speed_hi, 4) for f in GRID_SPEED_SHARES]
+    grid_yaws = [round(f * yaw_hi, 4) for f in GRID_YAW_SHARES]
+    commands = [
+        (v * math.cos(d), v * math.sin(d), w)
+        for v, d, w in itertools.product(grid_speeds, GRID_DIRECTIONS, grid_yaws)
+    ]
+    if grid:
+        jobs += [
+            {
+                "kind": "grid",
+                "label": label,
+                "source": source,
+                "env_kwargs": env_kwargs,
+                "commands": commands,
+                "seeds": seeds.take(seeds.TEST, len(commands)),
+            }
+            for label, source in src.items()
+        ]
+    cases = recovery_cases if recovery_cases is not None else FAILURE_CASES
+    extra = dict(failure_extra or {})
+    case_names = {c: "+".join(str(x) for x in c) for c in cases}
+    if recovery:
+        chunks = [cases[i : i + 7] for i in range(0, len(cases), 7)]
+        jobs += [
+            {
+                "kind": "recovery",
+                "label": label,
+                "source": source,
+                "env_kwargs": env_kwargs,
+                "cases": [(case_names[c], failure_kwargs(c, failure_key, extra)) for c in chunk],
+                "seeds": seeds.take(seeds.TEST, recovery_seeds),
+            }
+            for label, source in src.items()
+            if not label.startswith("warm_start")
+            for chunk in chunks
+        ]
     ctx = mp.get_context("forkserver")
     with ctx.Pool(workers or os.cpu_count() or 1) as pool:
+        # The oracle is chosen on validation episodes before any test episode runs.
+        oracle = {
+            s: oracle_choice(s, kw, env_kwargs, oracle_episodes, pool) for s, kw in scen.items()
+        }
         results = pool.map(run_job, jobs, chunksize=1)
         made: list[str] = []
         if videos:
             (out / "videos").mkdir(exist_ok=True)
+            vkw = {**env_kwargs, **{**SCENARIOS, **scen}[video_scenario]}
             vjobs = [
                 {
-                    "controller": c,
-                    "env_kwargs": env_kwargs,
+                    "label": label,
                     "source": source,
+                    "env_kwargs": vkw,
                     "seconds": video_seconds,
                     "out": str(out / "videos"),
                 }
-                for c in names
+                for label, source in src.items()
             ]
             made = pool.map(video, vjobs, chunksize=1)
-    summary: dict[str, Any] = {c: {} for c in names}
-    for res in results:
-        summary[res["controller"]][res["scenario"]] = summarise(res)
-    meta = {
-        "policy": source.get("policy_file") or source.get("run"),
+    rep = collect(results, src, scen, oracle, test_seeds)
+    if grid:
+        rep["grid"] = grid_table(results, grid_speeds, grid_yaws)
+    if recovery:
+        rep["recovery"] = recovery_table(
+            results, cases, case_names, recovery_seeds, failure_key, extra
+        )
+    rep["meta"] = {
+        "runs": [str(r) for r in runs],
+        "env_id": ENV_ID,
         "env_kwargs": env_kwargs,
         "episodes": episodes,
+        "seeds": test_seeds,
         "videos": made,
+        "which": which,
+        "policy_file": policy_file,
     }
-    _plots(out, results, summary, scen)
-    report(out, summary, meta, scen)
-    (out / "metrics.json").write_text(json.dumps({"meta": meta, "summary": summary}, indent=2))
-    return summary
+    report.plots(out, rep)
+    (out / "report.md").write_text(report.markdown(rep))
+    (out / "metrics.json").write_text(json.dumps(rep, indent=1, default=_json))
+    return rep
+
+
+def _json(x: Any) -> Any:
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, tuple):
+        return list(x)
+    raise TypeError(type(x).__name__)
+
+
+def collect(
+    results: list[dict[str, Any]],
+    src: dict[str, dict[str, Any]],
+    scen: dict[str, dict[str, Any]],
+    oracle: dict[str, dict[str, Any]],
+    test_seeds: list[int],
+) -> dict[str, Any]:
+    """Summaries, the policy over runs, the best baseline, paired differences, gait use."""
+    summary: dict[str, dict[str, Any]] = {label: {} for label in src}
+    by_scenario: dict[tuple[str, str], dict[str, Any]] = {}
+    for res in results:
+        if res["kind"] == "scenario":
+            summary[res["label"]][res["scenario"]] = report.summarise(res)
+            by_scenario[(res["label"], res["scenario"])] = res
+    policies = [lab for lab in src if src[lab]["kind"] == "policy"]
+    warm = [lab for lab in src if src[lab]["kind"] == "warm_start"]
+    rep: dict[str, Any] = {
+        "scenarios": list(scen),
+        "scenario_kwargs": scen,
+        "summary": summary,
+        "oracle": oracle,
+        "policy": {},
+        "warm_start": {},
+        "best": {},
+        "paired": {},
+        "gait_use": {},
+    }
+    for s in scen:
+        best = max(CALIBRATED, key=lambda c: summary[c][s]["return_mean"])
+        rep["best"][s] = best
+        if policies:
+            rep["policy"][s] = report.across_runs([summary[p][s] for p in policies])
+            runs = [summary[p][s]["returns"] for p in policies]
+            rep["paired"][s] = {
+                "best": report.paired(runs, summary[best][s]["returns"]),
+                "oracle": report.paired(runs, summary[oracle[s]["gait"]][s]["returns"]),
+            }
+            pooled = {
+                "mass": by_scenario[(policies[0], s)]["mass"],
+                "policy_dt": by_scenario[(policies[0], s)]["policy_dt"],
+                "episodes": [e for p in policies for e in by_scenario[(p, s)]["episodes"]],
+            }
+            rep["gait_use"][s] = report.summarise(pooled)["gait_use"]
+        else:
+            rep["paired"][s] = None
+        if warm:
+            rep["warm_start"][s] = report.across_runs([summary[w][s] for w in warm])
+    return rep
+
+
+def grid_table(
+    results: list[dict[str, Any]], speeds: list[float], yaws: list[float]
+) -> dict[str, Any]:
+    """Velocity / yaw-rate RMSE per commanded speed and over the grid, per controller."""
+    table = {}
+    for res in results:
+        if res["kind"] != "grid":
+            continue
+        cells = res["cells"]
+        by_speed = []
+        for v in speeds:
+            mine = [c for c in cells if abs(math.hypot(*c["command"][:2]) - v) < 1e-9]
+            by_speed.append(
+                {
+                    "v": float(np.sqrt(np.nanmean([c["v_sq_err"] for c in mine]))),
+                    "yaw": float(np.sqrt(np.nanmean([c["yaw_sq_err"] for c in mine]))),
+                }
+            )
+        table[res["label"]] = {
+            "by_speed": by_speed,
+            "all": {
+                "v": float(np.sqrt(np.nanmean([c["v_sq_err"] for c in cells]))),
+                "yaw": float(np.sqrt(np.nanmean([c["yaw_sq_err"] for c in cells]))),
+            },
+            "falls": int(sum(c["fell"] for c in cells)),
+            "cells": cells,
+        }
+    return {
+        "speeds": speeds,
+        "yaws": yaws,
+        "directions": list(GRID_DIRECTIONS),
+        "episode_s": GRID_EPISODE_S,
+        "settle_s": GRID_SETTLE_S,
+        "table": table,
+    }
+
+
+def recovery_table(
+    results: list[dict[str, Any]],
+    cases: list[tuple[int, ...]],
+    case_names: dict[tuple[int, ...], str],
+    n_seeds: int,
+    key: str,
+    extra: dict[str, Any],
+) -> dict[str, Any]:
+    """Seeds recovered per case and controller (``train.episodes.recovered``)."""
+    table: dict[str, dict[str, int]] = {}
+    rows: dict[str, list[dict[str, Any]]] = {}
+    for res in results:
+        if res["kind"] != "recovery":
+            continue
+        t = table.setdefault(res["label"], {case_names[c]: 0 for c in cases})
+        for r in res["rows"]:
+            t[r["case"]] += int(r["recovered"])
+        rows.setdefault(res["label"], []).extend(res["rows"])
+    return {
+        "cases": [case_names[c] for c in cases],
+        "table": table,
+        "rows": rows,
+        "seeds": n_seeds,
+        "need": min(RECOVERY_PASS, n_seeds),
+        "share": RECOVERY_SHARE,
+        "window_s": RECOVERY_WINDOW_S,
+        "template": f"{{{key!r}: legs{', ' if extra else ''}{str(extra)[1:-1]}}}",
+        "protocol": RECOVERY_PROTOCOL,
+    }
+
+
+def _scenario_arg(text: str) -> tuple[str, dict[str, Any]]:
+    name, sep, value = text.partition("=")
+    kwargs = yaml.safe_load(value) if sep else None
+    if not name or not isinstance(kwargs, dict):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected NAME=YAML mapping of env kwargs")
+    return name, kwargs
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -406,39 +450,103 @@ def main(argv: list[str] | None = None) -> int:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--run", type=Path, required=True, help="run folder written by train.train")
+    p.add_argument("--run", type=Path, action="append", default=[], help="a run folder")
+    p.add_argument("--runs", type=Path, nargs="+", default=[], help="run folders (seeds)")
     p.add_argument("--which", default="best", choices=["best", "final"])
-    p.add_argument("--policy", type=Path, help="evaluate this exported policy file instead")
+    p.add_argument("--policy", type=Path, help="evaluate this exported policy file (one run)")
     p.add_argument("--episodes", type=int, default=20)
     p.add_argument("--out", type=Path, help="report folder (default RUN/report)")
     p.add_argument("--workers", type=int, help="processes (default: the machine's cores)")
     p.add_argument("--no-video", action="store_true")
-    p.add_argument("--scenarios", nargs="+", choices=list(SCENARIOS))
-    p.add_argument("--controllers", nargs="+", choices=["policy", *BASELINES])
+    p.add_argument("--video-scenario", default="leg_failure")
+    p.add_argument(
+        "--scenarios",
+        nargs="+",
+        help=f"names of the scenarios to run (default {' '.join(DEFAULT_SCENARIOS)}; all: "
+        f"{' '.join(SCENARIOS)})",
+    )
+    p.add_argument(
+        "--scenario",
+        type=_scenario_arg,
+        action="append",
+        default=[],
+        metavar="NAME=YAML",
+        help="add a scenario: env kwargs over the run's, e.g. 'icy={friction_range: [0.4, 0.4]}'",
+    )
+    p.add_argument("--controllers", nargs="+", choices=["policy", "warm_start", *BASELINES])
+    p.add_argument("--no-grid", action="store_true", help="no command-grid tracking")
+    p.add_argument("--no-recovery", action="store_true", help="no leg-failure table")
+    p.add_argument("--recovery-seeds", type=int, default=RECOVERY_SEEDS)
+    p.add_argument("--recovery-cases", type=int, help="only the first N failure cases")
+    p.add_argument("--failure-key", default="failed_legs", help="env kwarg taking the legs")
+    p.add_argument(
+        "--failure-extra",
+        type=yaml.safe_load,
+        default={"failure_time_s": 4.0},
+        help="YAML mapping of further env kwargs of a failure case",
+    )
+    p.add_argument("--oracle-episodes", type=int, default=8)
+    p.add_argument("--baselines-only", action="store_true", help="no runs: the baselines alone")
+    p.add_argument(
+        "--env-kwargs", type=yaml.safe_load, default={}, help="env options (--baselines-only)"
+    )
     a = p.parse_args(argv)
+    runs = [*a.run, *a.runs]
+    if a.baselines_only:
+        if runs or not a.out:
+            p.error("--baselines-only takes no runs and needs --out")
+        names = [c for c in (a.controllers or []) if c not in ("policy", "warm_start")]
+        a.controllers = names or list(CALIBRATED)
+    elif not runs:
+        p.error("give --run DIR or --runs DIR [DIR ...] (or --baselines-only)")
+    elif a.env_kwargs:
+        p.error("--env-kwargs is for --baselines-only: a run brings its own env options")
     if a.episodes < 2:
         p.error(f"--episodes = {a.episodes}: at least 2 (the interval needs a spread)")
+    if a.policy and len(runs) > 1:
+        p.error("--policy evaluates one exported policy: give one run")
+    known = {**SCENARIOS, **dict(a.scenario)}
+    names = a.scenarios or [*DEFAULT_SCENARIOS, *(n for n, _ in a.scenario)]
+    if names == ["all"]:
+        names = list(known)
+    unknown = [s for s in names if s not in known]
+    if unknown:
+        p.error(f"--scenarios {unknown}: known are {', '.join(known)}")
+    scen = {s: known[s] for s in dict.fromkeys(names)}
+    if a.video_scenario not in known:
+        p.error(f"--video-scenario {a.video_scenario!r}: known are {', '.join(known)}")
     try:
-        cfg = read_config(a.run)
-        load_run(a.run, a.which, ENV_ID)  # fail here, with a clear message, not in a worker
+        kwargs = [dict(a.env_kwargs or {})] if a.baselines_only else []
+        for run in runs:
+            cfg = read_config(run)
+            load_run(run, a.which, ENV_ID)  # fail here, with a clear message, not in a worker
+            kwargs.append(cfg["hyperparams"].get("env_kwargs") or {})
+        if any(k != kwargs[0] for k in kwargs):
+            raise RunError(f"the runs differ in env_kwargs ({kwargs}): compare like with like")
     except RunError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    source = {
-        "run": str(a.run),
-        "which": a.which,
-        "policy_file": str(a.policy) if a.policy else None,
-        "env_kwargs": cfg["hyperparams"].get("env_kwargs") or {},
-    }
-    out = a.out or a.run / "report"
+    out = a.out or (runs[0] / "report" if len(runs) == 1 else runs[0].parent / "report")
+    cases = FAILURE_CASES[: a.recovery_cases] if a.recovery_cases else None
     evaluate(
-        source,
+        runs,
         out,
+        kwargs[0],
         a.episodes,
         a.workers,
         not a.no_video,
+        video_scenario=a.video_scenario,
         controllers=a.controllers,
-        scenarios=a.scenarios,
+        scenarios=scen,
+        which=a.which,
+        policy_file=str(a.policy) if a.policy else None,
+        grid=not a.no_grid,
+        recovery=not a.no_recovery,
+        recovery_seeds=a.recovery_seeds,
+        recovery_cases=cases,
+        failure_key=a.failure_key,
+        failure_extra=a.failure_extra,
+        oracle_episodes=a.oracle_episodes,
     )
     print((out / "report.md").read_text())
     return 0
