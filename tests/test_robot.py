@@ -3,6 +3,7 @@ over a pseudo-terminal: the recorded packets, the telemetry log, the watchdog, f
 SIGINT, and byte-for-byte parity of the servo goals with the simulation's core."""
 
 import json
+import os
 import re
 import signal
 import subprocess
@@ -19,7 +20,8 @@ from dynamixel_sdk import COMM_SUCCESS, PacketHandler, PortHandler
 from hexapod_env.core import Controller, RobotGeometry
 
 ROOT = Path(__file__).resolve().parents[1]
-HEXAPOD = ROOT / "target" / "release" / "hexapod"
+# HEXAPOD_BIN: another build of the binary (e.g. an older commit's, to see a test fail).
+HEXAPOD = Path(os.environ.get("HEXAPOD_BIN", ROOT / "target" / "release" / "hexapod"))
 SYNC_WRITE, WRITE, READ = 0x83, 0x03, 0x02
 FAST = "latency_us = 2000\n"  # the default; a loaded machine can delay a pty reply by 1 ms
 
@@ -88,12 +90,13 @@ def hexapod(
 
 
 def walk_on(
-    e: Emu, tmp_path: Path, seconds: str, *extra: str
+    e: Emu, tmp_path: Path, seconds: str, *extra: str, cfg: str = ""
 ) -> tuple[subprocess.CompletedProcess, Path]:
-    """`hexapod walk` on the emulated bus for `seconds` with the test config, logging to
-    tmp_path/tele.jsonl; returns the finished process and the log's path."""
+    """`hexapod walk` on the emulated bus for `seconds` with the test config (plus the TOML
+    lines `cfg`), logging to tmp_path/tele.jsonl; returns the finished process and the
+    log's path."""
     log = tmp_path / "tele.jsonl"
-    args = ["--port", e.path, "--config", str(config(tmp_path)), "--duration", seconds]
+    args = ["--port", e.path, "--config", str(config(tmp_path, cfg)), "--duration", seconds]
     return hexapod("walk", *args, "--log", str(log), *extra), log
 
 
@@ -578,3 +581,129 @@ def test_a_servo_that_stops_answering_stops_the_gait_and_the_rest_settle(tmp_pat
         assert cycles[-1]["phase"] == "settle"
         assert cycles[-1]["command"]["step_size"] == [0.0] * 6
         assert len(torque_on_writes(e)) == 18
+
+
+def wait_for_event(log: Path, detail: str, timeout: float = 20.0) -> None:
+    """Waits until the log has an event whose detail contains `detail`."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if log.exists() and detail in log.read_text():
+            return
+        time.sleep(0.05)
+    pytest.fail(f"no event {detail!r} in {log} after {timeout} s")
+
+
+def test_a_vanished_port_logs_a_fault_and_the_summary_and_exits_4(tmp_path: Path):
+    """The emulator is killed mid-walk: the runtime logs a fault and the summary and exits
+    with code 4; the servos, which nothing can reach, hold their last goal."""
+    e = start_emulator(tmp_path)
+    log = tmp_path / "tele.jsonl"
+    args = ["--port", e.path, "--config", str(config(tmp_path)), "--duration", "30"]
+    p = subprocess.Popen(
+        [str(HEXAPOD), "walk", *args, "--log", str(log)], stderr=subprocess.PIPE, text=True
+    )
+    try:
+        wait_for_event(log, "in stance")
+        time.sleep(0.5)
+    finally:
+        e.proc.kill()
+        e.proc.communicate(timeout=10)
+    _, err = p.communicate(timeout=20)
+    assert p.returncode == 4, err
+    assert "bus lost" in err and "the servos hold their last goal" in err
+    lines = read_log(log)
+    assert lines[-1]["type"] == "summary" and lines[-1]["cycles"] > 10
+    events = [(x["what"], x["detail"]) for x in lines if x["type"] == "event"]
+    assert events[-2][0] == "fault" and "the loop cannot go on" in events[-2][1], events
+    assert events[-1] == ("stop", "bus lost: the servos hold their last goal")
+
+
+def test_a_start_refused_after_torque_on_switches_the_torque_off_again(tmp_path: Path):
+    """Servo 10 stops confirming writes (status return level 1): the torque-on sequence fails
+    there, after servos 1-9 took their torque; the start switches every torque off again."""
+    with emulator(tmp_path) as e:
+        port = PortHandler(e.path)
+        handler = PacketHandler(1.0)
+        assert port.openPort() and port.setBaudRate(1_000_000)
+        try:
+            handler.write1ByteTxOnly(port, 10, 16, 1)  # Status Return Level 1: READs only
+        finally:
+            port.closePort()
+        r, log = walk_on(e, tmp_path, "3")
+        assert r.returncode == 1, r.stderr
+        assert "torque off after a refused start" in r.stderr, r.stderr
+        assert torque_on_writes(e), "the torque was switched on first"
+        assert not any(p["raw"][4] == SYNC_WRITE for p in e.packets())
+        assert port.openPort() and port.setBaudRate(1_000_000)
+        try:
+            torque = [handler.read1ByteTxRx(port, i, 24) for i in range(1, 19)]
+        finally:
+            port.closePort()
+        assert [(v, comm) for v, comm, _ in torque] == [(0, COMM_SUCCESS)] * 18
+        events = [x["what"] for x in read_log(log) if x["type"] == "event"]
+        assert events[-1] == "torque"
+
+
+def walk_stdin(e: Emu, tmp_path: Path) -> tuple[subprocess.Popen, Path]:
+    """`hexapod walk --stdin` on the emulated bus (binary pipes), logging to tele.jsonl."""
+    log = tmp_path / "tele.jsonl"
+    args = ["--port", e.path, "--config", str(config(tmp_path)), "--stdin", "--log", str(log)]
+    p = subprocess.Popen(
+        [str(HEXAPOD), "walk", *args], stdin=subprocess.PIPE, stderr=subprocess.PIPE
+    )
+    return p, log
+
+
+def peak_rss_kib(pid: int) -> int:
+    """The process's peak resident set (VmHWM) [KiB]."""
+    status = Path(f"/proc/{pid}/status").read_text()
+    return int(re.search(r"VmHWM:\s+(\d+) kB", status).group(1))  # type: ignore[union-attr]
+
+
+def test_an_invalid_utf8_line_is_refused_and_the_walk_goes_on(emu: Emu, tmp_path: Path):
+    p, log = walk_stdin(emu, tmp_path)
+    assert p.stdin is not None
+    p.stdin.write(b"gait=tripod step=0.05 height=0.03\n")
+    p.stdin.flush()
+    wait_for_event(log, "in stance")
+    p.stdin.write(b"\xff\xfe step=0.01\n")
+    p.stdin.write(b"step=0.03\n")
+    p.stdin.flush()
+    time.sleep(0.3)
+    p.stdin.write(b"stop\n")
+    p.stdin.flush()
+    _, err = p.communicate(timeout=20)
+    assert p.returncode == 0, err
+    assert 'rejected: stdin line 2 is not UTF-8: "\ufffd\ufffd step=0.01"' in err.decode()
+    walk = [c for c in read_log(log) if c["type"] == "cycle" and c["phase"] == "walk"]
+    sizes = [c["command"]["step_size"][0] for c in walk]
+    assert sizes[-1] == 0.03 and 0.01 not in sizes
+
+
+def test_a_huge_stdin_line_is_refused_unbuffered_with_a_bounded_echo(emu: Emu, tmp_path: Path):
+    """A 32 MiB line (over the 4 KiB limit) neither grows the process nor stalls the loop;
+    its echo is one short line; the next line is taken."""
+    p, log = walk_stdin(emu, tmp_path)
+    assert p.stdin is not None
+    p.stdin.write(b"gait=tripod step=0.05 height=0.03\n")
+    p.stdin.flush()
+    wait_for_event(log, "in stance")
+    rss_before = peak_rss_kib(p.pid)
+    p.stdin.write(b"step=0.02 " + b"x" * (32 << 20) + b"\n")
+    p.stdin.write(b"step=0.03\n")
+    p.stdin.flush()
+    time.sleep(0.5)
+    rss_after = peak_rss_kib(p.pid)
+    p.stdin.write(b"stop\n")
+    p.stdin.flush()
+    _, err = p.communicate(timeout=20)
+    assert p.returncode == 0, err
+    assert rss_after - rss_before < 2048, (rss_before, rss_after)  # KiB: nothing held whole
+    rejected = [x for x in err.decode().splitlines() if x.startswith("rejected:")]
+    assert rejected == [
+        f'rejected: stdin line 2 is longer than 4096 bytes: "step=0.02 {"x" * 50}"…'
+    ], rejected
+    lines = read_log(log)
+    walk = [c for c in lines if c["type"] == "cycle" and c["phase"] == "walk"]
+    assert walk[-1]["command"]["step_size"][0] == 0.03
+    assert lines[-1]["jitter_max_us"] < 40_000

@@ -17,6 +17,10 @@ use serialport::SerialPort;
 use std::io::{Read, Write};
 use std::time::{Duration, Instant};
 
+/// Read timeout of the port: how long one read call may block while a reply is awaited,
+/// and so the most a wait can overshoot its deadline.
+pub const PORT_POLL: Duration = Duration::from_millis(1);
+
 /// Settings of the bus.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct BusConfig {
@@ -70,14 +74,14 @@ impl Bus {
     /// Opens a serial device at the configured baud rate.
     pub fn open(path: &str, config: BusConfig) -> Result<Self> {
         let port = serialport::new(path, config.baud)
-            .timeout(Duration::from_millis(1))
+            .timeout(PORT_POLL)
             .open()?;
         Ok(Self::new(port, config))
     }
 
     /// A bus on an already open port.
     pub fn new(mut port: Box<dyn SerialPort>, config: BusConfig) -> Self {
-        let _ = port.set_timeout(Duration::from_millis(1));
+        let _ = port.set_timeout(PORT_POLL);
         Bus {
             port,
             config,
@@ -116,10 +120,34 @@ impl Bus {
         packet: &[u8],
         rx_len: usize,
     ) -> Result<Option<Status>> {
+        self.transact_until(id, instr, packet, rx_len, None)
+    }
+
+    /// [`Bus::transact`], ending by `deadline` if one is given: no attempt starts that
+    /// could not wait its whole reply timeout before it, and the waits stop there (the
+    /// port's read timeout, [`PORT_POLL`], is the only overshoot).
+    fn transact_until(
+        &mut self,
+        id: u8,
+        instr: Instruction,
+        packet: &[u8],
+        rx_len: usize,
+        deadline: Option<Instant>,
+    ) -> Result<Option<Status>> {
         let expect = self.expects_reply(id, instr);
         let timeout = Duration::from_micros(self.config.reply_timeout_us(packet.len(), rx_len));
         let attempts = 1 + if expect { self.config.retries } else { 0 };
-        for _ in 0..attempts {
+        let mut made = 0;
+        for attempt in 0..attempts {
+            let start = Instant::now();
+            let mut wait_end = start + timeout;
+            if let Some(d) = deadline {
+                if attempt > 0 && wait_end > d {
+                    break;
+                }
+                wait_end = wait_end.min(d);
+            }
+            made += 1;
             let _ = self.port.clear(serialport::ClearBuffer::Input);
             self.parser.clear();
             self.port.write_all(packet)?;
@@ -127,25 +155,28 @@ impl Bus {
             if !expect {
                 return Ok(None);
             }
-            if let Some(s) = self.wait_status(id, rx_len, timeout)? {
+            if let Some(s) = self.wait_status(id, rx_len, wait_end)? {
                 return Ok(Some(s));
             }
             self.missed_replies += 1;
             // A reply that comes after its timeout would otherwise be taken for the answer to
             // the next request to this servo (Protocol 1.0 statuses do not say which request
             // they answer): wait it out once more and throw it away.
-            self.discard_for(timeout)?;
+            let mut discard_end = Instant::now() + timeout;
+            if let Some(d) = deadline {
+                discard_end = discard_end.min(d);
+            }
+            self.discard_until(discard_end)?;
         }
         Err(Error::Timeout {
             id,
             timeout_us: timeout.as_micros() as u64,
-            attempts,
+            attempts: made,
         })
     }
 
-    /// Reads and drops whatever arrives during `time`.
-    fn discard_for(&mut self, time: Duration) -> Result<()> {
-        let deadline = Instant::now() + time;
+    /// Reads and drops whatever arrives until `deadline`.
+    fn discard_until(&mut self, deadline: Instant) -> Result<()> {
         let mut chunk = [0u8; 256];
         while Instant::now() < deadline {
             match self.port.read(&mut chunk) {
@@ -160,9 +191,8 @@ impl Bus {
     }
 
     /// The status from `id` of the expected length (`rx_len` bytes on the wire), or None at
-    /// the timeout; frames of another servo or another length are not the answer.
-    fn wait_status(&mut self, id: u8, rx_len: usize, timeout: Duration) -> Result<Option<Status>> {
-        let deadline = Instant::now() + timeout;
+    /// `deadline`; frames of another servo or another length are not the answer.
+    fn wait_status(&mut self, id: u8, rx_len: usize, deadline: Instant) -> Result<Option<Status>> {
         let mut chunk = [0u8; 256];
         let params = rx_len.saturating_sub(6);
         loop {
@@ -219,6 +249,30 @@ impl Bus {
                 id,
                 reason: "no status for READ (status return level 0)".into(),
             })
+    }
+
+    /// [`Bus::read_status`] that ends by `deadline`: retries that could not wait their
+    /// whole reply timeout before it are not made, and waits stop there (a [`Error::Timeout`]
+    /// then). For a fixed-rate loop whose reads must not overrun the cycle.
+    pub fn read_status_until(
+        &mut self,
+        id: u8,
+        addr: u8,
+        len: u8,
+        deadline: Instant,
+    ) -> Result<Status> {
+        let p = protocol::read(id, addr, len)?;
+        self.transact_until(
+            id,
+            Instruction::Read,
+            &p,
+            6 + usize::from(len),
+            Some(deadline),
+        )?
+        .ok_or(Error::BadReply {
+            id,
+            reason: "no status for READ (status return level 0)".into(),
+        })
     }
 
     /// READ `len` bytes from `addr`.

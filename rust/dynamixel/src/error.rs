@@ -119,5 +119,13 @@ impl From<serialport::Error> for Error {
     }
 }
 
+impl Error {
+    /// The port itself failed (an unplugged adapter, the other side of a pseudo-terminal
+    /// closed): nothing more can be sent, unlike a missing or corrupt reply.
+    pub fn is_port_failure(&self) -> bool {
+        matches!(self, Error::Io(_) | Error::Port(_))
+    }
+}
+
 /// Result with the crate's [`Error`].
 pub type Result<T> = std::result::Result<T, Error>;

@@ -5,6 +5,11 @@
 use crate::ax12;
 use crate::bus::BusConfig;
 
+/// Bytes of a READ request: header (2), id, length, instruction, address, count, checksum.
+const READ_REQUEST_BYTES: usize = 8;
+/// Bytes of a status packet besides its parameters: header (2), id, length, error, checksum.
+const STATUS_OVERHEAD_BYTES: usize = 6;
+
 /// A block of registers read with one READ.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Block {
@@ -25,7 +30,16 @@ impl Block {
 
     /// Bytes on the wire for the request and the reply.
     pub fn wire_bytes(self) -> usize {
-        8 + 6 + usize::from(self.span().1)
+        let (tx, rx) = self.request_reply_bytes();
+        tx + rx
+    }
+
+    /// Bytes of the READ request and of the status that answers it.
+    pub fn request_reply_bytes(self) -> (usize, usize) {
+        (
+            READ_REQUEST_BYTES,
+            STATUS_OVERHEAD_BYTES + usize::from(self.span().1),
+        )
     }
 }
 
@@ -72,6 +86,29 @@ impl Scheduler {
         config.wire_time_us(block.wire_bytes()).ceil() as u64
             + config.return_delay_us
             + config.latency_us
+    }
+
+    /// The next read in round-robin order, without advancing.
+    pub fn peek(&self) -> Option<Read> {
+        self.ring.get(self.cursor).copied()
+    }
+
+    /// Moves past the read [`Scheduler::peek`] returned.
+    pub fn advance(&mut self) {
+        if !self.ring.is_empty() {
+            self.cursor = (self.cursor + 1) % self.ring.len();
+        }
+    }
+
+    /// Reads in one round (every servo's motion block `health_every` times, its health
+    /// block once).
+    pub fn len(&self) -> usize {
+        self.ring.len()
+    }
+
+    /// No servo to read.
+    pub fn is_empty(&self) -> bool {
+        self.ring.is_empty()
     }
 
     /// The reads that fit in `budget_us`, in round-robin order, advancing the cursor.

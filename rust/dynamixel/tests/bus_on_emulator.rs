@@ -3,13 +3,14 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)] // test code
 
 use dynamixel::ax12;
-use dynamixel::bus::{Bus, BusConfig};
+use dynamixel::bus::{Bus, BusConfig, PORT_POLL};
 use dynamixel::emulator::{Emulator, Faults};
 use dynamixel::pty::{serve, Pty};
 use dynamixel::Error;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
 
 struct Running {
     path: String,
@@ -203,4 +204,36 @@ fn overload_is_reported_with_the_servo_and_reason() {
         dynamixel::StatusError::OVERLOAD
     );
     b.ping(1).unwrap();
+}
+
+#[test]
+fn a_read_with_a_deadline_ends_there_and_skips_the_retries_that_do_not_fit() {
+    let emu = start(
+        &[1],
+        Faults {
+            silent: true,
+            ..Faults::default()
+        },
+    );
+    let config = BusConfig {
+        latency_us: 2_000,
+        retries: 3,
+        ..BusConfig::default()
+    };
+    let mut b = Bus::open(&emu.path, config).unwrap();
+    let timeout = Duration::from_micros(config.reply_timeout_us(8, 12));
+    // Without a deadline: 4 attempts, each its timeout and the wait for a late reply.
+    let t = Instant::now();
+    assert!(b.read_status(1, 36, 6).is_err());
+    assert!(t.elapsed() >= 8 * timeout, "{:?}", t.elapsed());
+    // With one: the first attempt is cut at the deadline, no retry starts after it.
+    let t = Instant::now();
+    let deadline = t + timeout.mul_f64(1.5);
+    match b.read_status_until(1, 36, 6, deadline) {
+        Err(Error::Timeout { attempts: 1, .. }) => {}
+        other => panic!("{other:?}"),
+    }
+    // The only overshoot is the port's read timeout (and the scheduler's wake-up).
+    let over = Instant::now().saturating_duration_since(deadline);
+    assert!(over < PORT_POLL * 3, "{over:?} past the deadline");
 }

@@ -9,7 +9,10 @@
 //!   `--duration`).
 //!
 //! Exit codes: 0 stopped cleanly, 1 an error (config, port, a servo that does not answer the
-//! start), 3 a servo fault (in the loop, or found by the start before any torque is on).
+//! start), 3 a servo fault (in the loop, or found by the start before any torque is on),
+//! 4 the serial port failed during the start or the loop (an unplugged adapter, the
+//! emulator gone): the log has a `fault` event and the summary, and the servos, which
+//! nothing can reach any more, hold their last goal.
 
 mod robot;
 

@@ -16,6 +16,12 @@ use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
+/// Exit code of a servo fault (in the loop, or found by the start before any torque).
+pub const EXIT_FAULT: u8 = 3;
+/// Exit code of a serial port that failed (unplugged adapter, emulator gone) during the
+/// start or the loop: nothing more can be sent, the servos hold their last goal.
+pub const EXIT_BUS_LOST: u8 = 4;
+
 /// Attempts per register read of `scan`.
 const SCAN_ATTEMPTS: usize = 3;
 
@@ -164,11 +170,15 @@ fn exit(outcome: Result<Outcome, RunError>) -> ExitCode {
         Ok(Outcome::Stopped) => ExitCode::SUCCESS,
         Ok(Outcome::Fault(f)) => {
             eprintln!("hexapod: stopped by a fault: {f}");
-            ExitCode::from(3)
+            ExitCode::from(EXIT_FAULT)
         }
         Err(e @ RunError::StartFault(_)) => {
             eprintln!("hexapod: {e}");
-            ExitCode::from(3)
+            ExitCode::from(EXIT_FAULT)
+        }
+        Err(RunError::Bus(e)) if e.is_port_failure() => {
+            eprintln!("hexapod: bus lost: {e}; the servos hold their last goal");
+            ExitCode::from(EXIT_BUS_LOST)
         }
         Err(e) => {
             eprintln!("hexapod: {e}");
@@ -269,8 +279,7 @@ pub fn pose(a: PoseArgs) -> ExitCode {
                 };
                 let q = pose_angles(rt.config(), h);
                 rt.read_positions()?;
-                rt.torque(true)?;
-                rt.move_to(&q, &stop)?;
+                rt.torque_on_and_move_to(&q, &stop)?;
             }
         }
         Ok(Outcome::Stopped)

@@ -40,6 +40,17 @@ pub use types::*;
 /// Extra rounds of reads of a servo's position before the start is refused.
 const START_READ_ATTEMPTS: usize = 4;
 
+/// Share of the period kept free after the telemetry reads, for the log line and the
+/// operating system's wake-up.
+const CYCLE_RESERVE_FRACTION: f64 = 0.1;
+
+/// Most telemetry reads in one cycle (the result buffer is sized for it once).
+const MAX_READS_PER_CYCLE: usize = 64;
+
+/// Bytes of the goal SYNC_WRITE besides 5 per servo: header (2), id, length, instruction,
+/// address, data length, checksum.
+const SYNC_WRITE_OVERHEAD_BYTES: usize = 8;
+
 /// The runtime.
 pub struct Runtime {
     bus: Bus,
@@ -50,7 +61,6 @@ pub struct Runtime {
     out: TickOutput,
     readings: ServoReadings,
     sched: Scheduler,
-    plan: Vec<Read>,
     results: Vec<ReadResult>,
     missed: [u32; NUM_JOINTS],
     log: Option<TelemetryLog>,
@@ -120,8 +130,7 @@ impl Runtime {
             out: TickOutput::default(),
             readings: ServoReadings::default(),
             sched,
-            plan: Vec::with_capacity(64),
-            results: Vec::with_capacity(64),
+            results: Vec::with_capacity(MAX_READS_PER_CYCLE),
             missed: [0; NUM_JOINTS],
             log,
             t0: now,
@@ -198,12 +207,12 @@ impl Runtime {
                 id,
                 block: Block::Health,
             };
-            let mut r = self.read(health);
+            let mut r = self.read(health, None)?;
             for _ in 0..START_READ_ATTEMPTS {
                 if !matches!(r, ReadResult::Missed { .. }) {
                     break;
                 }
-                r = self.read(health);
+                r = self.read(health, None)?;
             }
             // One that never answers is left to the loop's missed-reply count.
             if !matches!(r, ReadResult::Missed { .. }) {
@@ -314,11 +323,42 @@ impl Runtime {
         if let Some(log) = self.log.as_mut() {
             log.start(&self.cfg, &self.ids);
         }
-        self.torque(true)?;
         let stance = pose_angles(&self.cfg, self.cfg.geometry.body_height_m);
-        self.move_to(&stance, stop)?;
+        self.torque_on_and_move_to(&stance, stop)?;
         self.event("start", "in stance");
         Ok(())
+    }
+
+    /// Torque on, then [`Runtime::move_to`] `target`. If either fails (a servo stops
+    /// answering half-way), the torque is switched off again on every servo before the
+    /// error is returned: a refused start never leaves some servos powered.
+    pub fn torque_on_and_move_to(
+        &mut self,
+        target: &[f64; NUM_JOINTS],
+        stop: &AtomicBool,
+    ) -> Result<(), RunError> {
+        let result = self.torque(true).and_then(|()| self.move_to(target, stop));
+        if let Err(e) = result {
+            self.torque_off_after_refusal(&e);
+            return Err(e);
+        }
+        Ok(())
+    }
+
+    /// Best effort: torque off on every servo, each write tried patiently, failures counted.
+    fn torque_off_after_refusal(&mut self, cause: &RunError) {
+        let mut failed = 0;
+        for id in self.ids {
+            if self.write_patiently(id, &ax12::TORQUE_ENABLE, 0).is_err() {
+                failed += 1;
+            }
+        }
+        let detail = if failed == 0 {
+            format!("torque off after a refused start ({cause})")
+        } else {
+            format!("torque off after a refused start ({cause}); {failed} servo(s) did not confirm")
+        };
+        self.event("torque", &detail);
     }
 
     fn stand_command(&self) -> Command {
@@ -428,7 +468,9 @@ impl Runtime {
                     self.ctl.set_command(&cmd)?;
                 }
             }
-            self.cycle(phase, period)?;
+            if let Err(e) = self.cycle(phase, period) {
+                return Err(self.lost(e));
+            }
             if fault.is_none() {
                 if let Some(f) = self.check_faults() {
                     self.event("fault", &f.to_string());
@@ -463,6 +505,15 @@ impl Runtime {
         }
         self.end_in_stop_mode()?;
         Ok(Outcome::Stopped)
+    }
+
+    /// The loop cannot go on (the port failed mid-walk): a `fault` and a `stop` event and
+    /// the summary go to the log. The servos keep their last goal: they hold it.
+    pub(crate) fn lost(&mut self, e: RunError) -> RunError {
+        self.event("fault", &format!("{e}: the loop cannot go on"));
+        self.event("stop", "bus lost: the servos hold their last goal");
+        self.finish();
+        e
     }
 
     /// After settling: the configured stop mode, the `stop` event and the log's summary.
@@ -523,18 +574,7 @@ impl Runtime {
             self.goals.push((self.ids[k], g.position, g.speed));
         }
         self.bus.sync_write_goals(&self.goals)?;
-        let config = *self.bus.config();
-        let write_us = config.wire_time_us(8 + 5 * NUM_JOINTS).ceil() as u64;
-        let used = start.elapsed().as_micros() as u64 + write_us;
-        let budget =
-            (period.as_micros() as u64).saturating_sub(used + period.as_micros() as u64 / 10);
-        self.sched.plan(&config, budget, &mut self.plan);
-        self.results.clear();
-        for i in 0..self.plan.len() {
-            let r = self.plan[i];
-            let res = self.read(r);
-            self.results.push(res);
-        }
+        self.telemetry(start, period)?;
         let work = start.elapsed().as_secs_f64() * 1e6;
         self.stats.work_max_us = self.stats.work_max_us.max(work);
         let clamped: Vec<usize> = (0..NUM_JOINTS)
@@ -549,12 +589,50 @@ impl Runtime {
         Ok(())
     }
 
-    fn read(&mut self, r: Read) -> ReadResult {
+    /// Round-robin telemetry reads for the rest of the cycle that began at `start`. A read
+    /// starts when one whole attempt of it fits before the cycle's reserve (its reply
+    /// timeout and, for a missed reply, the wait for a late one), and the bus ends it there
+    /// ([`Bus::read_status_until`]): the timeout, that wait and the retries of a missed or
+    /// corrupt reply count against the cycle's budget, a retry that does not fit is not
+    /// made, and the reads that do not fit move to the next cycle, so a failing bus cannot
+    /// make the cycle overrun.
+    fn telemetry(&mut self, start: Instant, period: Duration) -> Result<(), RunError> {
+        let config = *self.bus.config();
+        // The SYNC_WRITE may still be on the wire when the first request is queued.
+        let write = Duration::from_secs_f64(
+            config.wire_time_us(SYNC_WRITE_OVERHEAD_BYTES + 5 * NUM_JOINTS) * 1e-6,
+        );
+        let end = start + period.mul_f64(1.0 - CYCLE_RESERVE_FRACTION);
+        self.results.clear();
+        let most = MAX_READS_PER_CYCLE.min(self.sched.len());
+        while self.results.len() < most {
+            let Some(r) = self.sched.peek() else { break };
+            // A whole first attempt must fit: its reply timeout and, if the reply is missed,
+            // the wait for a late one; only retries can be cut short by the cycle's end.
+            let (tx, rx) = r.block.request_reply_bytes();
+            let attempt = Duration::from_micros(2 * config.reply_timeout_us(tx, rx));
+            if Instant::now() + write + attempt > end {
+                break;
+            }
+            self.sched.advance();
+            let res = self.read(r, Some(end))?;
+            self.results.push(res);
+        }
+        Ok(())
+    }
+
+    /// One telemetry read. A missing or corrupt reply is a [`ReadResult::Missed`]; a port
+    /// that failed is an error (the loop cannot go on).
+    fn read(&mut self, r: Read, deadline: Option<Instant>) -> Result<ReadResult, RunError> {
         let (addr, len) = r.block.span();
         let Some(k) = self.joint_of(r.id) else {
-            return ReadResult::Missed { id: r.id };
+            return Ok(ReadResult::Missed { id: r.id });
         };
-        match self.bus.read_status(r.id, addr, len) {
+        let status = match deadline {
+            Some(d) => self.bus.read_status_until(r.id, addr, len, d),
+            None => self.bus.read_status(r.id, addr, len),
+        };
+        Ok(match status {
             Ok(s) if s.params.len() == usize::from(len) => {
                 self.missed[k] = 0;
                 let p = &s.params;
@@ -580,11 +658,12 @@ impl Runtime {
                     },
                 }
             }
+            Err(e) if e.is_port_failure() => return Err(RunError::Bus(e)),
             _ => {
                 self.missed[k] += 1;
                 ReadResult::Missed { id: r.id }
             }
-        }
+        })
     }
 
     /// The first fault in this cycle's reads, if any.

@@ -14,7 +14,13 @@
 //!
 //! An empty line is a keep-alive (it resets the watchdog). `#` starts a comment. A line with
 //! an error is refused as a whole, with the field, the value and the allowed range, and the
-//! command in force does not change.
+//! command in force does not change; the walk goes on.
+//!
+//! Limits: a line is at most [`MAX_LINE_BYTES`] (4 KiB) long; a longer one is refused
+//! without being buffered whole (its bytes are skipped up to the next newline), and so is a
+//! line that is not UTF-8. A refusal echoes at most [`ECHO_CHARS`] characters of the line.
+//! Lines are read on their own thread and queue up to [`LINE_QUEUE`] deep (then the reader
+//! waits); the control thread takes at most [`MAX_LINES_PER_CYCLE`] per cycle.
 
 use crate::runtime::{CommandSource, CycleView, SourceEvent};
 use hexapod_core::controller::{Command, Controller};
@@ -22,6 +28,125 @@ use hexapod_core::gait::Gait;
 use hexapod_core::script::ScriptEntry;
 use std::io::BufRead;
 use std::sync::mpsc::{Receiver, TryRecvError};
+
+/// Longest stdin line taken [bytes], newline excluded.
+pub const MAX_LINE_BYTES: usize = 4096;
+/// Most characters of a refused line echoed in its message.
+pub const ECHO_CHARS: usize = 60;
+/// Lines read ahead of the control thread; the reader waits when the queue is full.
+pub const LINE_QUEUE: usize = 64;
+/// Most lines the control thread takes in one cycle; the rest wait for the next cycle.
+pub const MAX_LINES_PER_CYCLE: usize = 16;
+
+/// Why a stdin line was refused before it was parsed.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Refusal {
+    /// The line is not UTF-8.
+    NotUtf8 {
+        /// Line number (from 1).
+        line: u64,
+        /// Its start, invalid bytes replaced.
+        echo: String,
+    },
+    /// The line is longer than [`MAX_LINE_BYTES`].
+    TooLong {
+        /// Line number (from 1).
+        line: u64,
+        /// Its start.
+        echo: String,
+    },
+}
+
+impl std::fmt::Display for Refusal {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Refusal::NotUtf8 { line, echo } => {
+                write!(f, "stdin line {line} is not UTF-8: {echo:?}")
+            }
+            Refusal::TooLong { line, echo } => write!(
+                f,
+                "stdin line {line} is longer than {MAX_LINE_BYTES} bytes: {echo:?}…"
+            ),
+        }
+    }
+}
+
+/// A line from stdin: its text, or why it was refused.
+pub type StdinLine = Result<String, Refusal>;
+
+/// At most [`ECHO_CHARS`] characters of `text`, cut at a character boundary.
+pub fn echo(text: &str) -> &str {
+    match text.char_indices().nth(ECHO_CHARS) {
+        Some((i, _)) => &text[..i],
+        None => text,
+    }
+}
+
+fn echo_bytes(bytes: &[u8]) -> String {
+    let start = &bytes[..bytes.len().min(4 * ECHO_CHARS)];
+    echo(&String::from_utf8_lossy(start)).to_string()
+}
+
+/// Reads the next line of `input` into `buf` (cleared first) without ever holding more than
+/// [`MAX_LINE_BYTES`] of it: a longer line is skipped to its newline and refused, a line
+/// that is not UTF-8 is refused. `line` numbers the lines. `None` at the end of the input.
+pub fn next_line<R: BufRead>(
+    input: &mut R,
+    buf: &mut Vec<u8>,
+    line: u64,
+) -> std::io::Result<Option<StdinLine>> {
+    buf.clear();
+    let mut too_long = false;
+    let mut any = false;
+    loop {
+        let chunk = match input.fill_buf() {
+            Ok(c) => c,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(e),
+        };
+        if chunk.is_empty() {
+            if !any {
+                return Ok(None);
+            }
+            break;
+        }
+        any = true;
+        let (part, done) = match chunk.iter().position(|b| *b == b'\n') {
+            Some(i) => (&chunk[..i], Some(i + 1)),
+            None => (chunk, None),
+        };
+        if !too_long {
+            let room = MAX_LINE_BYTES - buf.len();
+            if part.len() > room {
+                buf.extend_from_slice(&part[..room]);
+                too_long = true;
+            } else {
+                buf.extend_from_slice(part);
+            }
+        }
+        let used = done.unwrap_or(chunk.len());
+        input.consume(used);
+        if done.is_some() {
+            break;
+        }
+    }
+    if buf.last() == Some(&b'\r') {
+        buf.pop();
+    }
+    if too_long {
+        return Ok(Some(Err(Refusal::TooLong {
+            line,
+            echo: echo_bytes(buf),
+        })));
+    }
+    Ok(Some(match std::str::from_utf8(buf) {
+        Ok(text) => Ok(text.to_string()),
+        Err(_) => Err(Refusal::NotUtf8 {
+            line,
+            echo: echo_bytes(buf),
+        }),
+    }))
+}
 
 /// What a line asks for.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -53,6 +178,17 @@ fn six(key: &str, v: &str) -> Result<[f64; 6], String> {
             Ok(out)
         }
         n => Err(format!("{key} has {n} values: give one or six")),
+    }
+}
+
+/// Most characters of a rejection message printed (the message quotes the line's tokens).
+const MESSAGE_CHARS: usize = 4 * ECHO_CHARS;
+
+/// `message`, cut to [`MESSAGE_CHARS`] characters.
+fn echo_message(message: &str) -> std::borrow::Cow<'_, str> {
+    match message.char_indices().nth(MESSAGE_CHARS) {
+        Some((i, _)) => format!("{}…", &message[..i]).into(),
+        None => message.into(),
     }
 }
 
@@ -101,14 +237,32 @@ pub fn apply_line(
     Ok(Line::Update)
 }
 
-/// Reads stdin on a thread; lines arrive through a channel, EOF closes it.
-pub fn stdin_lines() -> Receiver<String> {
-    let (tx, rx) = std::sync::mpsc::channel();
+/// Reads stdin on a thread ([`next_line`]); lines arrive through a bounded channel, the
+/// end of stdin (or a read error) closes it.
+pub fn stdin_lines() -> Receiver<StdinLine> {
+    lines_of(std::io::stdin())
+}
+
+/// [`stdin_lines`] of any input.
+pub fn lines_of<R: std::io::Read + Send + 'static>(input: R) -> Receiver<StdinLine> {
+    let (tx, rx) = std::sync::mpsc::sync_channel(LINE_QUEUE);
     std::thread::spawn(move || {
-        for line in std::io::stdin().lock().lines() {
-            let Ok(line) = line else { break };
-            if tx.send(line).is_err() {
-                break;
+        let mut input = std::io::BufReader::new(input);
+        let mut buf = Vec::with_capacity(MAX_LINE_BYTES);
+        let mut n = 0;
+        loop {
+            n += 1;
+            match next_line(&mut input, &mut buf, n) {
+                Ok(Some(line)) => {
+                    if tx.send(line).is_err() {
+                        break;
+                    }
+                }
+                Ok(None) => break,
+                Err(e) => {
+                    eprintln!("stdin: {e}: no more commands");
+                    break;
+                }
             }
         }
     });
@@ -121,14 +275,18 @@ pub struct FlagSource {
     pub command: Command,
     /// The task command (for a policy).
     pub task: [f64; 3],
-    lines: Option<Receiver<String>>,
+    lines: Option<Receiver<StdinLine>>,
     sent: bool,
     duration_s: Option<f64>,
 }
 
 impl FlagSource {
     /// From the flags; `lines`: stdin (then the watchdog applies and EOF ends the walk).
-    pub fn new(command: Command, lines: Option<Receiver<String>>, duration_s: Option<f64>) -> Self {
+    pub fn new(
+        command: Command,
+        lines: Option<Receiver<StdinLine>>,
+        duration_s: Option<f64>,
+    ) -> Self {
         FlagSource {
             command,
             task: [0.0; 3],
@@ -138,35 +296,38 @@ impl FlagSource {
         }
     }
 
-    /// Drains the lines that arrived; the event of the last one.
+    /// Takes the lines that arrived (at most [`MAX_LINES_PER_CYCLE`]); the event of the
+    /// last one. A refused line is reported (its echo bounded) and changes nothing; the
+    /// source stays alive.
     pub fn drain(&mut self, controller: &Controller) -> SourceEvent {
         let mut event = SourceEvent::Idle;
         let Some(rx) = self.lines.as_ref() else {
             return event;
         };
-        loop {
-            match rx.try_recv() {
-                Ok(line) => {
-                    match apply_line(&line, controller, &mut self.command, &mut self.task) {
-                        Ok(Line::Update) => event = SourceEvent::Command(self.command),
-                        Ok(Line::Alive) => {
-                            if event == SourceEvent::Idle {
-                                event = SourceEvent::Alive;
-                            }
-                        }
-                        Ok(Line::Stop) => return SourceEvent::End,
-                        Err(e) => {
-                            eprintln!("rejected: {e}");
-                            if event == SourceEvent::Idle {
-                                event = SourceEvent::Alive;
-                            }
-                        }
-                    }
-                }
+        for _ in 0..MAX_LINES_PER_CYCLE {
+            let line = match rx.try_recv() {
+                Ok(line) => line,
                 Err(TryRecvError::Empty) => return event,
                 Err(TryRecvError::Disconnected) => return SourceEvent::End,
+            };
+            let result = match &line {
+                Ok(text) => apply_line(text, controller, &mut self.command, &mut self.task),
+                Err(refusal) => Err(refusal.to_string()),
+            };
+            match result {
+                Ok(Line::Update) => event = SourceEvent::Command(self.command),
+                Ok(Line::Stop) => return SourceEvent::End,
+                Ok(Line::Alive) | Err(_) => {
+                    if let Err(e) = result {
+                        eprintln!("rejected: {}", echo_message(&e));
+                    }
+                    if event == SourceEvent::Idle {
+                        event = SourceEvent::Alive;
+                    }
+                }
             }
         }
+        event
     }
 }
 
@@ -274,5 +435,105 @@ mod tests {
         .unwrap();
         assert!((cmd.direction_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
         assert_eq!(cmd.step_size_m[3], 0.01);
+    }
+
+    /// An endless run of one byte: a client that sends no newline.
+    struct Endless(u8, usize);
+
+    impl std::io::Read for Endless {
+        fn read(&mut self, out: &mut [u8]) -> std::io::Result<usize> {
+            let n = out.len().min(self.1);
+            out[..n].fill(self.0);
+            self.1 -= n;
+            Ok(n)
+        }
+    }
+
+    fn lines(input: &[u8]) -> Vec<StdinLine> {
+        let mut r = std::io::Cursor::new(input.to_vec());
+        let mut buf = Vec::new();
+        let mut out = Vec::new();
+        let mut n = 0;
+        while let Some(l) = next_line(&mut r, &mut buf, n + 1).unwrap() {
+            n += 1;
+            out.push(l);
+        }
+        out
+    }
+
+    #[test]
+    fn invalid_utf8_and_overlong_lines_are_refused_and_the_next_ones_read() {
+        let mut input = b"step=0.04\r\n\xff\xfe step=0.02\n".to_vec();
+        input.extend(std::iter::repeat_n(b'x', MAX_LINE_BYTES + 1));
+        input.extend(b"\n".iter());
+        input.extend(std::iter::repeat_n(b'y', MAX_LINE_BYTES));
+        input.extend(b"\nstop");
+        let got = lines(&input);
+        assert_eq!(got.len(), 5);
+        assert_eq!(got[0], Ok("step=0.04".to_string()));
+        assert_eq!(
+            got[1],
+            Err(Refusal::NotUtf8 {
+                line: 2,
+                echo: "\u{fffd}\u{fffd} step=0.02".into()
+            })
+        );
+        match &got[2] {
+            Err(r @ Refusal::TooLong { line: 3, echo }) => {
+                assert_eq!(echo.chars().count(), ECHO_CHARS);
+                assert!(r
+                    .to_string()
+                    .starts_with("stdin line 3 is longer than 4096 bytes"));
+            }
+            other => panic!("{other:?}"),
+        }
+        // Exactly the limit is taken.
+        assert_eq!(got[3].as_ref().map(String::len), Ok(MAX_LINE_BYTES));
+        assert_eq!(got[4], Ok("stop".to_string()));
+    }
+
+    #[test]
+    fn a_line_without_end_is_never_held_whole() {
+        let total = 64 << 20;
+        let mut r = std::io::BufReader::new(Endless(b'a', total));
+        let mut buf = Vec::with_capacity(MAX_LINE_BYTES);
+        let line = next_line(&mut r, &mut buf, 1).unwrap().unwrap();
+        assert!(matches!(line, Err(Refusal::TooLong { line: 1, .. })));
+        assert_eq!(
+            buf.capacity(),
+            MAX_LINE_BYTES,
+            "64 MiB read through a 4 KiB buffer"
+        );
+        assert!(next_line(&mut r, &mut buf, 2).unwrap().is_none());
+    }
+
+    #[test]
+    fn a_flood_of_lines_is_taken_a_bounded_number_per_cycle() {
+        let ctl = Controller::paper().unwrap();
+        let (tx, rx) = std::sync::mpsc::sync_channel(LINE_QUEUE);
+        for k in 0..LINE_QUEUE {
+            tx.send(Ok(format!("freq={}", 1.0 + k as f64 * 0.01)))
+                .unwrap();
+        }
+        let mut src = FlagSource::new(Command::default(), Some(rx), None);
+        assert!(matches!(src.drain(&ctl), SourceEvent::Command(_)));
+        let f = 1.0 + (MAX_LINES_PER_CYCLE - 1) as f64 * 0.01;
+        assert!((src.command.frequency_hz - f).abs() < 1e-12);
+        // A refused line and a rejected one leave the command as it was.
+        tx.send(Err(Refusal::NotUtf8 {
+            line: 1,
+            echo: String::new(),
+        }))
+        .unwrap();
+        let long = format!("step={}", "9".repeat(MAX_LINE_BYTES - 5));
+        assert_eq!(echo_message(&long).chars().count(), MESSAGE_CHARS + 1);
+        drop(tx);
+        let before = src.command;
+        for _ in 0..4 {
+            src.drain(&ctl);
+        }
+        assert_eq!(src.drain(&ctl), SourceEvent::End);
+        assert!((src.command.frequency_hz - (1.0 + (LINE_QUEUE - 1) as f64 * 0.01)).abs() < 1e-12);
+        assert_eq!(src.command.step_size_m, before.step_size_m);
     }
 }

@@ -25,7 +25,9 @@ impl Runtime {
             if stop.load(Ordering::Relaxed) {
                 break;
             }
-            self.cycle(Phase::Walk, period)?;
+            if let Err(e) = self.cycle(Phase::Walk, period) {
+                return Err(self.lost(e));
+            }
             if let Some(f) = self.check_faults() {
                 self.event("fault", &f.to_string());
                 self.settle()?;
