@@ -161,14 +161,14 @@ def test_resume_continues_from_the_latest_checkpoint(tmp_path: Path):
 
 def test_evaluate_writes_the_report_across_runs(tiny_run: Path, tmp_path: Path):
     # A second "training seed": a copy of the run (the report's machinery, not its numbers).
-    twin = tmp_path / "tiny_twin"
-    shutil.copytree(tiny_run, twin, ignore=shutil.ignore_patterns("report*"))
+    twin = tiny_run.parent / "tiny_twin"
+    if not twin.exists():
+        shutil.copytree(tiny_run, twin, ignore=shutil.ignore_patterns("report*"))
     out = tmp_path / "report"
     args = [
         "train.evaluate",
         "--runs",
-        str(tiny_run),
-        str(twin),
+        str(tiny_run.parent / "tiny*"),  # a glob, expanded by train.evaluate
         "--episodes=2",
         f"--out={out}",
         "--workers=2",

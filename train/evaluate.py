@@ -2,9 +2,10 @@
 baselines on test seeds.
 
 ``python -m train.evaluate --runs runs/ppo_quick_s0 runs/ppo_quick_s1 runs/ppo_quick_s2``
-(or ``--run DIR`` for one; ``--out DIR``, default ``RUN/report`` or, for several runs,
-``report/`` next to the first). Without runs, ``--baselines-only --env-kwargs YAML --out DIR``
-reports the baselines alone (e.g. over another command range).
+(or a glob, ``--runs 'runs/ppo_quick_s*'``; or ``--run DIR`` for one; ``--out DIR``,
+default ``RUN/report`` or, for several runs, ``report/`` next to the first). Without runs,
+``--baselines-only --env-kwargs YAML --out DIR`` reports the baselines alone (e.g. over
+another command range).
 
 Controllers: each run's policy (``--policy FILE`` evaluates an exported policy file of a
 single run through the Rust core instead) and, where the run folder keeps it, its
@@ -39,6 +40,7 @@ GIF per controller
 from __future__ import annotations
 
 import argparse
+import glob
 import itertools
 import json
 import math
@@ -491,7 +493,12 @@ def main(argv: list[str] | None = None) -> int:
         "--env-kwargs", type=yaml.safe_load, default={}, help="env options (--baselines-only)"
     )
     a = p.parse_args(argv)
-    runs = [*a.run, *a.runs]
+    runs = []
+    for r in [*a.run, *a.runs]:  # a quoted glob ("runs/ppo_quick_s*") is expanded here
+        found = sorted(glob.glob(str(r))) if not r.exists() and glob.has_magic(str(r)) else []
+        if glob.has_magic(str(r)) and not r.exists() and not found:
+            p.error(f"--runs {r}: matches no folder")
+        runs += [Path(f) for f in found] or [r]
     if a.baselines_only:
         if runs or not a.out:
             p.error("--baselines-only takes no runs and needs --out")
