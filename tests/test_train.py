@@ -364,3 +364,23 @@ def test_recovery_and_grid_jobs_on_a_real_failure():
     )
     cell = grid["cells"][0]
     assert not cell["fell"] and 0 < math.sqrt(cell["v_sq_err"]) < 0.04, cell
+
+
+def test_a_runs_training_distribution_is_not_carried_into_the_scenarios():
+    from train.evaluate import SCENARIOS, evaluation_kwargs
+
+    robust = {
+        "action_mode": "per_leg",
+        "max_episode_s": 20.0,
+        "terrain": "rough",
+        "friction_range": [0.4, 1.0],
+        "payload_fraction": [0.0, 0.6],
+        "push_impulse": 0.3,
+        "random_failure_prob": 0.5,
+        "latency_ticks_range": [0, 2],
+    }
+    assert evaluation_kwargs(robust) == {"action_mode": "per_leg", "max_episode_s": 20.0}
+    # Every option a scenario sets is one the run's own value must not override.
+    for kwargs in SCENARIOS.values():
+        for key in kwargs:
+            assert evaluation_kwargs({key: 1}) == {}, key

@@ -15,7 +15,9 @@ the calibrated speed rule (``hexapod_env/baselines.py``); the uncalibrated ones 
 with the best mean return on the validation block ``seeds.ORACLE`` (from the calibration
 file when it holds that scenario, else measured here, before any test episode).
 
-Scenarios are dicts of env keyword arguments laid over the run's env options: ``flat``,
+Scenarios are dicts of env keyword arguments laid over the run's env options (without those
+that draw its training distribution, ``TRAINING_ONLY``: a run trained on random terrain and
+failures is tested on each scenario as defined): ``flat``,
 ``rough``, ``slope``, ``leg_disabled`` (leg LM limp from the start) and ``leg_failure`` (leg
 LM loses torque at 4 s) by default; payload, pushes, command and observation delays, low
 friction and a locked joint by name (``SCENARIOS``; ``--scenarios all``); and any other with
@@ -84,6 +86,28 @@ SCENARIOS: dict[str, dict[str, Any]] = {
     "low_friction": {"friction_range": [0.4, 0.4]},
     "locked_joint": {"locked_joints": [4]},
 }
+#: Env options that draw the training distribution (terrain, randomisation, scenarios): a
+#: run's values are not carried into the evaluation, where each scenario sets its own.
+TRAINING_ONLY = (
+    "terrain",
+    "rough_height",
+    "slope_deg",
+    "friction_range",
+    "mass_scale_range",
+    "servo_gain_range",
+    "latency_ticks_range",
+    "disabled_legs",
+    "payload_fraction",
+    "push_impulse",
+    "push_time_range",
+    "observation_delay_ticks",
+    "locked_joints",
+    "failed_legs",
+    "failure_time_s",
+    "random_failure_prob",
+    "random_failure_max_legs",
+    "random_failure_time_range",
+)
 #: The scenarios of a report unless ``--scenarios`` names others (``all``: every one).
 DEFAULT_SCENARIOS = ("flat", "rough", "slope", "leg_disabled", "leg_failure")
 #: The calibrated baselines every report runs (the oracle picks among the gaits).
@@ -98,6 +122,12 @@ FAILURE_CASES = [(leg,) for leg in range(6)] + list(itertools.combinations(range
 #: Seeds of a recovery case, and how many must recover for the case to pass.
 RECOVERY_SEEDS = 10
 RECOVERY_PASS = 7
+
+
+def evaluation_kwargs(run_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """A run's env options without those of its training distribution (``TRAINING_ONLY``):
+    the policy's interface (action mode, observation blocks, ranges, timings, rewards)."""
+    return {k: v for k, v in run_kwargs.items() if k not in TRAINING_ONLY}
 
 
 def failure_kwargs(legs: tuple[int, ...], key: str, extra: dict[str, Any]) -> dict[str, Any]:
@@ -527,7 +557,7 @@ def main(argv: list[str] | None = None) -> int:
         for run in runs:
             cfg = read_config(run)
             load_run(run, a.which, ENV_ID)  # fail here, with a clear message, not in a worker
-            kwargs.append(cfg["hyperparams"].get("env_kwargs") or {})
+            kwargs.append(evaluation_kwargs(cfg["hyperparams"].get("env_kwargs") or {}))
         if any(k != kwargs[0] for k in kwargs):
             raise RunError(f"the runs differ in env_kwargs ({kwargs}): compare like with like")
     except RunError as e:
