@@ -12,6 +12,8 @@ from hexapod_env._core import (
     gait_names,
     gait_table,
     measure_transition,
+    pipeline_spec,
+    pipeline_spec_difference,
 )
 
 __all__ = [
@@ -26,4 +28,6 @@ __all__ = [
     "gait_names",
     "gait_table",
     "measure_transition",
+    "pipeline_spec",
+    "pipeline_spec_difference",
 ]

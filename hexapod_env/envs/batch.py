@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import mujoco
@@ -49,6 +50,7 @@ CORE_OBS_LEN = OBSERVATION_STRUCTURE["task_command"][0]
 IMU_LEN = 10
 #: Keywords handed to the core's engine unchanged (defaults: ``BatchEngine.defaults()``).
 ENGINE_KEYS = (
+    "spec",
     "action_mode",
     "step_size_range",
     "step_height_range",
@@ -131,6 +133,8 @@ def split_options(
 ) -> tuple[dict[str, Any], EnvOptions]:
     """The engine's keywords (left out: the core's defaults) and the env's options."""
     engine = {k: kwargs.pop(k) for k in ENGINE_KEYS if k in kwargs}
+    if "spec" in engine:
+        engine["spec"] = read_spec(engine["spec"])
     if "action_mode" in engine and engine["action_mode"] not in ("per_leg", "shared"):
         raise ValueError(f"action_mode = {engine['action_mode']!r}: expected 'per_leg' or 'shared'")
     randomization = Randomization(
@@ -148,6 +152,18 @@ def split_options(
         **kwargs,
     )
     return engine, options
+
+
+def read_spec(spec: Any) -> str | None:
+    """A pipeline spec (``hexapod_core::spec``) given as TOML text or as the path of a TOML
+    file (``.toml``); ``None`` for the core's defaults."""
+    if spec is None:
+        return None
+    if isinstance(spec, Path) or (isinstance(spec, str) and spec.endswith(".toml")):
+        return Path(spec).read_text()
+    if isinstance(spec, str):
+        return spec
+    raise ValueError(f"spec = {spec!r}: expected TOML text or the path of a .toml file")
 
 
 class HexapodBatch:
@@ -214,6 +230,8 @@ class HexapodBatch:
         self.command_index = self.engine.command_index
         #: Every engine keyword with the value in force (the core's defaults filled in).
         self.spec: dict[str, Any] = dict(self.engine.resolved)
+        #: The resolved pipeline spec as TOML (run folders and policy files carry it).
+        self.spec_toml: str = self.engine.spec
         self.obs_len = self.engine.observation_len + (PRIVILEGED_LEN if o.privileged_obs else 0)
         self.action_len = self.engine.action_len
         steps = self.engine.physics_steps

@@ -20,9 +20,11 @@ use crate::error::{Error, Result};
 use crate::gait::{Gait, GaitKind};
 use crate::NUM_LEGS;
 use core::f64::consts::PI;
+use serde::{Deserialize, Serialize};
 
 /// Per-leg or shared step sizes and heights.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum ActionMode {
     /// 19 entries: six step sizes and six step heights.
     PerLeg,
@@ -31,7 +33,8 @@ pub enum ActionMode {
 }
 
 /// The physical ranges of an action (the environment's constructor arguments).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct ActionSpec {
     /// Per-leg or shared.
     pub mode: ActionMode,

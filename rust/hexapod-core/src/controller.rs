@@ -16,6 +16,7 @@ use crate::trajectory::{
 };
 use crate::{JOINTS_PER_LEG, NUM_JOINTS, NUM_LEGS};
 use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
 
 /// What the robot should do. Ranges: [`CommandLimits`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -50,7 +51,8 @@ impl Default for Command {
 }
 
 /// Allowed ranges of a [`Command`].
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct CommandLimits {
     /// Largest step size [m] (Fig. 8 goes to 70 mm).
     pub max_step_size_m: f64,
@@ -68,7 +70,8 @@ impl Default for CommandLimits {
 }
 
 /// Everything tunable of a controller. `Default` is the paper's values.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct ControllerParams {
     /// The CPG network.
     pub cpg: CpgParams,

@@ -46,9 +46,11 @@ use crate::error::{in_range, Error, Result};
 use crate::gait::Gait;
 use crate::NUM_LEGS;
 use core::f64::consts::{PI, TAU};
+use serde::{Deserialize, Serialize};
 
 /// Which network to run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Variant {
     /// The paper's network, eq. (15)–(19).
     Modified,
@@ -88,7 +90,8 @@ impl Variant {
 }
 
 /// The fixed-step integrator.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Integrator {
     /// Forward Euler (first order): what a 1 ms loop on a microcontroller does.
     Euler,
@@ -99,7 +102,8 @@ pub enum Integrator {
 }
 
 /// Parameters of the network. `Default` holds the paper's values.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct CpgParams {
     /// Which network.
     pub variant: Variant,

@@ -26,6 +26,7 @@ use crate::gait::GaitKind;
 use crate::observation::{self, ImuReading, ObservationLayout, ServoReadings};
 use crate::servo::{readings_from_joints, ServoBank};
 use crate::NUM_JOINTS;
+use serde::{Deserialize, Serialize};
 
 mod batch;
 #[cfg(test)]
@@ -53,7 +54,8 @@ pub const GRAVITY_M_S2: f64 = 9.81;
 pub const MAX_STEPS_PER_POLICY_STEP: usize = 1_000_000;
 
 /// Timings of a policy step.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct StepTimings {
     /// Servo command period: one controller tick [s] (the robot runtime's cycle).
     pub control_dt_s: f64,
@@ -157,7 +159,8 @@ impl StepTimings {
 /// | `reward_energy` | `−w_energy · ∫ Σ|τ·q̇| dt` over the step [J] |
 /// | `reward_stability` | `−w_stability · (roll² + pitch² + (height_scale · Δh)²)` |
 /// | `reward_fall` | `−w_fall` on the step that ends in a fall |
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct TaskParams {
     /// Weight of the velocity-tracking term.
     pub w_velocity: f64,
@@ -345,7 +348,8 @@ impl Actuators {
 }
 
 /// Everything a [`PolicyStep`] is built from.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct EngineParams {
     /// The action table's ranges and mode.
     pub action: ActionSpec,

@@ -51,6 +51,7 @@ pub mod observation;
 pub mod policy;
 pub mod script;
 pub mod servo;
+pub mod spec;
 pub mod trajectory;
 
 pub use error::{Error, Result};

@@ -43,9 +43,11 @@ use crate::angle::{asin_sin, wrap_pi};
 use crate::error::{in_range, Error, Result};
 use core::f64::consts::FRAC_PI_2;
 use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
 
 /// Shape of the stance half of eq. (23).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum StanceProfile {
     /// As printed: `(−1 + ₂B³)`. Speed zero at touchdown and lift-off.
     Cubic,
@@ -76,7 +78,8 @@ impl StanceProfile {
 }
 
 /// Parameters of the trajectory generator.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct TrajectoryParams {
     /// `H` of eq. (21): the largest step height [m]. Fig. 8 goes up to 50 mm.
     pub max_step_height_m: f64,

@@ -6,14 +6,13 @@
 use crate::error::{value_error, IntoPy};
 use crate::kinematics::PyRobotGeometry;
 use hexapod_core::action::{ActionMode, ActionSpec};
-use hexapod_core::controller::Controller;
 use hexapod_core::engine::{
     Actuators, BatchEngine, EngineParams, PolicyStep, StateLayout, StepOutcome, StepTimings,
     TaskParams, NUM_REWARD_TERMS, REWARD_TERM_NAMES, TASK_COMMAND_LEN,
 };
 use hexapod_core::kinematics::RobotGeometry;
 use hexapod_core::observation::{ImuReading, ObservationLayout};
-use hexapod_core::servo::ServoMap;
+use hexapod_core::spec::PipelineSpec;
 use hexapod_core::NUM_JOINTS;
 use numpy::{
     PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3,
@@ -114,6 +113,7 @@ fn params_dict<'py>(py: Python<'py>, p: &EngineParams) -> PyResult<Bound<'py, Py
 pub struct PyBatchEngine {
     inner: BatchEngine,
     layout: StateLayout,
+    spec: PipelineSpec,
     params: EngineParams,
     outcomes: Vec<StepOutcome>,
 }
@@ -136,7 +136,7 @@ impl PyBatchEngine {
     /// positions, `nv` velocities and state rows of `state_size` entries, whose bodies
     /// weigh `mass` [kg]. Every other keyword overrides one default of the core.
     #[new]
-    #[pyo3(signature = (n, *, nq, nv, state_size, mass, geometry=None, action_mode=None, step_size_range=None, step_height_range=None, frequency_range=None, gait_hysteresis=None, physics_dt=None, control_dt=None, policy_dt=None, use_imu=None, w_velocity=None, w_yaw=None, w_energy=None, w_stability=None, w_fall=None, velocity_width=None, yaw_width=None, height_scale=None, fall_height=None, fall_tilt=None, slope_tan=None, stall_torque=None))]
+    #[pyo3(signature = (n, *, nq, nv, state_size, mass, geometry=None, spec=None, action_mode=None, step_size_range=None, step_height_range=None, frequency_range=None, gait_hysteresis=None, physics_dt=None, control_dt=None, policy_dt=None, use_imu=None, w_velocity=None, w_yaw=None, w_energy=None, w_stability=None, w_fall=None, velocity_width=None, yaw_width=None, height_scale=None, fall_height=None, fall_tilt=None, slope_tan=None, stall_torque=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         n: usize,
@@ -145,6 +145,7 @@ impl PyBatchEngine {
         state_size: usize,
         mass: f64,
         geometry: Option<PyRobotGeometry>,
+        spec: Option<&str>,
         action_mode: Option<&str>,
         step_size_range: Option<(f64, f64)>,
         step_height_range: Option<(f64, f64)>,
@@ -172,49 +173,53 @@ impl PyBatchEngine {
                 "num_envs = {n} is out of range: allowed 1 ..= 100000"
             )));
         }
-        let d = EngineParams::default();
-        let t = d.timings;
-        let timings = StepTimings::from_periods(
-            physics_dt.unwrap_or(t.physics_dt_s),
-            control_dt.unwrap_or(t.control_dt_s),
-            policy_dt.unwrap_or(t.policy_dt_s()),
-        )
-        .py()?;
-        let a = d.action;
-        let k = d.task;
-        let params = EngineParams {
-            action: ActionSpec {
-                mode: action_mode.map(mode).transpose()?.unwrap_or(a.mode),
-                step_size_range_m: step_size_range.unwrap_or(a.step_size_range_m),
-                step_height_range_m: step_height_range.unwrap_or(a.step_height_range_m),
-                frequency_range_hz: frequency_range.unwrap_or(a.frequency_range_hz),
-                gait_hysteresis: gait_hysteresis.unwrap_or(a.gait_hysteresis),
-            },
-            timings,
-            task: TaskParams {
-                w_velocity: w_velocity.unwrap_or(k.w_velocity),
-                w_yaw: w_yaw.unwrap_or(k.w_yaw),
-                w_energy: w_energy.unwrap_or(k.w_energy),
-                w_stability: w_stability.unwrap_or(k.w_stability),
-                w_fall: w_fall.unwrap_or(k.w_fall),
-                velocity_width: velocity_width.unwrap_or(k.velocity_width),
-                yaw_width: yaw_width.unwrap_or(k.yaw_width),
-                height_scale: height_scale.unwrap_or(k.height_scale),
-                fall_height_m: fall_height.unwrap_or(k.fall_height_m),
-                fall_tilt_rad: fall_tilt.unwrap_or(k.fall_tilt_rad),
-                slope_tan: slope_tan.unwrap_or(k.slope_tan),
-                stall_torque_nm: stall_torque.unwrap_or(k.stall_torque_nm),
-            },
-            use_imu: use_imu.unwrap_or(d.use_imu),
+        let mut base = match spec {
+            Some(text) => PipelineSpec::from_toml(text).py()?,
+            None => PipelineSpec::default(),
         };
+        let t = base.timings;
+        if physics_dt.is_some() || control_dt.is_some() || policy_dt.is_some() {
+            base.timings = StepTimings::from_periods(
+                physics_dt.unwrap_or(t.physics_dt_s),
+                control_dt.unwrap_or(t.control_dt_s),
+                policy_dt.unwrap_or(t.policy_dt_s()),
+            )
+            .py()?;
+        }
+        let a = base.action;
+        base.action = ActionSpec {
+            mode: action_mode.map(mode).transpose()?.unwrap_or(a.mode),
+            step_size_range_m: step_size_range.unwrap_or(a.step_size_range_m),
+            step_height_range_m: step_height_range.unwrap_or(a.step_height_range_m),
+            frequency_range_hz: frequency_range.unwrap_or(a.frequency_range_hz),
+            gait_hysteresis: gait_hysteresis.unwrap_or(a.gait_hysteresis),
+        };
+        let k = base.task;
+        base.task = TaskParams {
+            w_velocity: w_velocity.unwrap_or(k.w_velocity),
+            w_yaw: w_yaw.unwrap_or(k.w_yaw),
+            w_energy: w_energy.unwrap_or(k.w_energy),
+            w_stability: w_stability.unwrap_or(k.w_stability),
+            w_fall: w_fall.unwrap_or(k.w_fall),
+            velocity_width: velocity_width.unwrap_or(k.velocity_width),
+            yaw_width: yaw_width.unwrap_or(k.yaw_width),
+            height_scale: height_scale.unwrap_or(k.height_scale),
+            fall_height_m: fall_height.unwrap_or(k.fall_height_m),
+            fall_tilt_rad: fall_tilt.unwrap_or(k.fall_tilt_rad),
+            slope_tan: slope_tan.unwrap_or(k.slope_tan),
+            stall_torque_nm: stall_torque.unwrap_or(k.stall_torque_nm),
+        };
+        base.use_imu = use_imu.unwrap_or(base.use_imu);
+        base.validate().py()?;
+        let params = base.engine_params();
         let g: RobotGeometry = geometry.map(|g| g.inner).unwrap_or_default();
-        let servos = ServoMap::for_geometry(&g);
-        let controller = Controller::new(g, servos, Default::default()).py()?;
+        let controller = base.controller(&g).py()?;
         let one = PolicyStep::new(controller, params, mass).py()?;
         let layout = StateLayout::full_physics(nq, nv, state_size).py()?;
         Ok(PyBatchEngine {
             inner: BatchEngine::new(one, n).py()?,
             layout,
+            spec: base,
             params,
             outcomes: vec![StepOutcome::default(); n],
         })
@@ -230,6 +235,12 @@ impl PyBatchEngine {
     #[getter]
     fn resolved<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         params_dict(py, &self.params)
+    }
+
+    /// The resolved pipeline spec (`hexapod_core::spec`), as TOML.
+    #[getter]
+    fn spec(&self) -> PyResult<String> {
+        self.spec.to_toml().py()
     }
 
     /// Number of robots.
@@ -488,4 +499,23 @@ impl PyBatchEngine {
             .ok_or_else(|| value_error(format!("env = {env} is out of range")))?;
         Ok(PyArray1::from_slice(py, e.controller().cpg().phase()))
     }
+}
+
+/// A pipeline spec (TOML) checked and written out with every default filled in;
+/// `ValueError` naming the field for a bad one.
+#[pyfunction]
+#[pyo3(signature = (text=""))]
+pub fn pipeline_spec(text: &str) -> PyResult<String> {
+    PipelineSpec::from_toml(text).py()?.to_toml().py()
+}
+
+/// The first field where two pipeline specs (TOML) differ, with both values; `None` if
+/// they agree.
+#[pyfunction]
+pub fn pipeline_spec_difference(a: &str, b: &str) -> PyResult<Option<String>> {
+    let (a, b) = (
+        PipelineSpec::from_toml(a).py()?,
+        PipelineSpec::from_toml(b).py()?,
+    );
+    Ok(a.first_difference(&b))
 }

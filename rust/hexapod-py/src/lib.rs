@@ -46,6 +46,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<controller::PyBatchController>()?;
     m.add_class::<servo::PySimServos>()?;
     m.add_class::<engine::PyBatchEngine>()?;
+    m.add_function(wrap_pyfunction!(engine::pipeline_spec, m)?)?;
+    m.add_function(wrap_pyfunction!(engine::pipeline_spec_difference, m)?)?;
     m.add_class::<policy::PyPolicy>()?;
     m.add_class::<action::PyActionDecoder>()?;
     m.add_class::<robot::PyRobotRuntime>()?;
