@@ -16,7 +16,7 @@
 
 use hexapod_core::kinematics::RobotGeometry;
 use hexapod_core::servo::ServoMap;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// Baud rates the AX-12A supports (Baud Rate register 1, 3, 4, 7, 9, 16, 34, 103, 207).
@@ -25,7 +25,7 @@ pub const AX12_BAUDS: [u32; 9] = [
 ];
 
 /// What the robot does once it has stopped and settled.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum StopMode {
     /// Keep the torque on and hold the stance.
@@ -35,7 +35,7 @@ pub enum StopMode {
 }
 
 /// The robot config. Field docs give units; `validate` gives the allowed ranges.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RobotConfig {
     /// Serial device.
@@ -110,6 +110,41 @@ fn range(field: &str, value: f64, lo: f64, hi: f64) -> Result<(), String> {
     }
 }
 
+/// Checks that every array of `input` (the TOML as written) has the length of the same
+/// array in `parsed` (the typed config written back): a fixed-size field takes its first
+/// values and would silently drop the rest. `path` names the field in the message.
+fn exact_lengths(input: &toml::Value, parsed: &toml::Value, path: &str) -> Result<(), String> {
+    match (input, parsed) {
+        (toml::Value::Table(a), toml::Value::Table(b)) => {
+            for (key, v) in a {
+                if let Some(w) = b.get(key) {
+                    let sub = if path.is_empty() {
+                        key.clone()
+                    } else {
+                        format!("{path}.{key}")
+                    };
+                    exact_lengths(v, w, &sub)?;
+                }
+            }
+            Ok(())
+        }
+        (toml::Value::Array(a), toml::Value::Array(b)) => {
+            if a.len() != b.len() {
+                return Err(format!(
+                    "config: {path} has {} values, expected {}",
+                    a.len(),
+                    b.len()
+                ));
+            }
+            for (i, (v, w)) in a.iter().zip(b).enumerate() {
+                exact_lengths(v, w, &format!("{path}[{i}]"))?;
+            }
+            Ok(())
+        }
+        _ => Ok(()),
+    }
+}
+
 impl RobotConfig {
     /// Reads and validates a config file; `None` gives the default.
     pub fn load(path: Option<&Path>) -> Result<Self, String> {
@@ -118,10 +153,20 @@ impl RobotConfig {
             Some(p) => {
                 let text = std::fs::read_to_string(p)
                     .map_err(|e| format!("config: cannot read {}: {e}", p.display()))?;
-                toml::from_str(&text).map_err(|e| format!("config {}: {e}", p.display()))?
+                Self::parse(&text).map_err(|e| format!("config {}: {e}", p.display()))?
             }
         };
         cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Parses TOML text (not yet validated): unknown fields are refused, and so is an
+    /// array with more values than its field holds.
+    pub fn parse(text: &str) -> Result<Self, String> {
+        let cfg: RobotConfig = toml::from_str(text).map_err(|e| e.to_string())?;
+        let input: toml::Table = toml::from_str(text).map_err(|e| e.to_string())?;
+        let parsed = toml::Value::try_from(&cfg).map_err(|e| e.to_string())?;
+        exact_lengths(&toml::Value::Table(input), &parsed, "")?;
         Ok(cfg)
     }
 
@@ -201,5 +246,32 @@ mod tests {
         assert!(toml::from_str::<RobotConfig>("lop_hz = 5.0").is_err());
         let e = toml::from_str::<RobotConfig>("stop = \"drop\"").unwrap_err();
         assert!(e.to_string().contains("hold"), "{e}");
+    }
+
+    #[test]
+    fn arrays_longer_than_their_field_are_refused_with_the_field() {
+        let e = RobotConfig::parse("voltage_range_v = [9.0, 13.5, 14.0]").unwrap_err();
+        assert_eq!(e, "config: voltage_range_v has 3 values, expected 2");
+        let e = RobotConfig::parse("[geometry]\nmount_angles_rad = [0, 1, 2, 3, 4, 5, 6]")
+            .unwrap_err();
+        assert_eq!(e, "config: geometry.mount_angles_rad has 7 values, expected 6");
+        // 18 joints parse; a 19th or a third limit does not.
+        let cfg = RobotConfig {
+            servos: Some(ServoMap::for_geometry(&RobotGeometry::paper())),
+            ..RobotConfig::default()
+        };
+        let text = toml::to_string(&cfg).unwrap();
+        RobotConfig::parse(&text).unwrap();
+        let last = text.rfind("[[servos.joints]]").unwrap();
+        let len = text[last + 1..].find("\n[").map_or(text.len() - last, |n| n + 2);
+        let block = &text[last..last + len];
+        let nineteen = format!("{}{block}{}", &text[..last + len], &text[last + len..]);
+        let e = RobotConfig::parse(&nineteen).unwrap_err();
+        assert_eq!(e, "config: servos.joints has 19 values, expected 18");
+        let three = text.replacen("\nlimits_rad = [", "\nlimits_rad = [0.0, ", 1);
+        let e = RobotConfig::parse(&three).unwrap_err();
+        assert_eq!(e, "config: servos.joints[0].limits_rad has 3 values, expected 2");
+        // Shorter arrays were refused already, by the parser.
+        assert!(RobotConfig::parse("voltage_range_v = [9.0]").is_err());
     }
 }

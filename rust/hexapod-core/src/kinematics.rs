@@ -98,9 +98,41 @@ impl RobotGeometry {
     }
 
     /// Parses and validates a geometry from TOML text; missing fields take the paper's
-    /// values.
+    /// values. An array must have exactly its field's length (a longer one is refused,
+    /// not cut).
     pub fn from_toml_str(text: &str) -> Result<Self> {
-        let g: RobotGeometry = toml::from_str(text).map_err(|e| Error::Toml(e.to_string()))?;
+        /// Every array of `input` keeps its length in `parsed` (the typed value written
+        /// back); `path` names the field.
+        fn exact_lengths(input: &toml::Value, parsed: &toml::Value, path: &str) -> Result<()> {
+            match (input, parsed) {
+                (toml::Value::Table(a), toml::Value::Table(b)) => {
+                    for (key, v) in a {
+                        if let Some(w) = b.get(key) {
+                            exact_lengths(v, w, &format!("{path}.{key}"))?;
+                        }
+                    }
+                    Ok(())
+                }
+                (toml::Value::Array(a), toml::Value::Array(b)) => {
+                    if a.len() != b.len() {
+                        return Err(Error::InvalidConfig {
+                            field: path.to_string(),
+                            reason: format!("has {} values, expected {}", a.len(), b.len()),
+                        });
+                    }
+                    for (i, (v, w)) in a.iter().zip(b).enumerate() {
+                        exact_lengths(v, w, &format!("{path}[{i}]"))?;
+                    }
+                    Ok(())
+                }
+                _ => Ok(()),
+            }
+        }
+        let toml_error = |e: &dyn std::fmt::Display| Error::Toml(e.to_string());
+        let g: RobotGeometry = toml::from_str(text).map_err(|e| toml_error(&e))?;
+        let input: toml::Table = toml::from_str(text).map_err(|e| toml_error(&e))?;
+        let parsed = toml::Value::try_from(&g).map_err(|e| toml_error(&e))?;
+        exact_lengths(&toml::Value::Table(input), &parsed, "geometry")?;
         g.validate()?;
         Ok(g)
     }

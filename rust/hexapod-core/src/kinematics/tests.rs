@@ -237,3 +237,36 @@ fn geometry_toml_round_trip_and_errors() {
         RobotGeometry::from_toml_file(std::path::Path::new("/nonexistent/robot.toml")).unwrap_err();
     assert!(matches!(e, Error::Io { .. }), "{e}");
 }
+
+#[test]
+fn geometry_toml_arrays_must_have_their_exact_length() {
+    let e = RobotGeometry::from_toml_str("mount_angles_rad = [0, 1, 2, 3, 4, 5, 6]").unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "invalid configuration: geometry.mount_angles_rad: has 7 values, expected 6"
+    );
+    let e = RobotGeometry::from_toml_str(
+        "joint_limits_rad = [[-1.0, 1.0, 2.0], [-1.0, 1.0], [-2.0, 0.3]]",
+    )
+    .unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "invalid configuration: geometry.joint_limits_rad[0]: has 3 values, expected 2"
+    );
+    let e = RobotGeometry::from_toml_str(
+        "joint_limits_rad = [[-1.0, 1.0], [-1.0, 1.0], [-2.0, 0.3], [0.0, 0.1]]",
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("has 4 values, expected 3"), "{e}");
+    let mut feet = String::from("neutral_feet_m = [");
+    for _ in 0..6 {
+        feet.push_str("[0.2, 0.1, -0.09, 0.0], ");
+    }
+    feet.push(']');
+    let e = RobotGeometry::from_toml_str(&feet).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("geometry.neutral_feet_m[0]: has 4 values, expected 3"),
+        "{e}"
+    );
+}
