@@ -6,7 +6,8 @@ use crate::error::value_error;
 use hexapod_cli::config::RobotConfig;
 use hexapod_cli::log::TelemetryLog;
 use hexapod_cli::runtime::{RunError, Runtime};
-use hexapod_core::observation::{build, ObservationLayout};
+use hexapod_core::engine::{assemble_observation, TASK_COMMAND_LEN};
+use hexapod_core::observation::ObservationLayout;
 use numpy::PyArray1;
 use pyo3::exceptions::{PyOSError, PyRuntimeError};
 use pyo3::prelude::*;
@@ -120,17 +121,9 @@ impl PyRobotRuntime {
         task: [f64; 3],
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let rt = self.rt()?;
-        let n = ObservationLayout { imu: false }.len();
-        let mut out = vec![0.0; n + 3];
-        build(
-            rt.controller(),
-            rt.servo_map(),
-            rt.readings(),
-            None,
-            &mut out[..n],
-        )
-        .ok_or_else(|| value_error("observation buffer too short"))?;
-        out[n..].copy_from_slice(&task);
+        let mut out = vec![0.0; ObservationLayout { imu: false }.len() + TASK_COMMAND_LEN];
+        assemble_observation(rt.controller(), rt.readings(), None, &task, &mut out)
+            .ok_or_else(|| value_error("observation buffer too short"))?;
         Ok(PyArray1::from_vec(py, out))
     }
 
