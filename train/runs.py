@@ -3,6 +3,7 @@
 Layout of ``runs/NAME/``::
 
     config.yml            the resolved config (algo, env id, preset, seed, hyperparameters)
+    spec.toml             the env's resolved pipeline spec (hexapod_core::spec)
     model.zip             the final model          vecnormalize.pkl       its statistics
     best_model.zip        the best evaluated model best_vecnormalize.pkl  its statistics
     warm_start_model.zip  the behaviour-cloned policy before RL, warm_start_vecnormalize.pkl

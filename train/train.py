@@ -77,6 +77,15 @@ def _vec(env_id: str, kwargs: dict[str, Any], n: int, seed: int, eval_seeds: int
     return venv
 
 
+def _resolved_spec(cfg: dict[str, Any]) -> str:
+    """The pipeline spec (hexapod_core::spec) the run's env resolves to: the run folder
+    carries it, and the exported policy file with it."""
+    from hexapod_env.envs.cpg_env import HexapodCPGEnv
+
+    env = HexapodCPGEnv(**dict(cfg["hyperparams"].get("env_kwargs") or {}))
+    return env.batch.spec_toml
+
+
 def _latest_checkpoint(run: Path) -> tuple[Path, Path, int]:
     found = []
     for f in (run / "checkpoints").glob("model_*_steps.zip"):
@@ -117,6 +126,7 @@ def train(
         cfg = resolve(algo, ENV_ID, preset, seed, overrides)
         out.mkdir(parents=True, exist_ok=True)
         (out / "config.yml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+        (out / "spec.toml").write_text(_resolved_spec(cfg))
     hp = cfg["hyperparams"]
     env_kwargs = dict(hp.get("env_kwargs") or {})
     n_envs = int(hp["n_envs"])
