@@ -5,10 +5,13 @@ huge stdin lines: tests/test_robot.py and rust/hexapod-cli/tests.) The larger ru
 scripts/soak.py; its figures are in scripts/soak_results.json."""
 
 import json
+import struct
+import subprocess
 from pathlib import Path
 
+import numpy as np
 import pytest
-from test_robot import emulator, read_log, walk_on
+from test_robot import HEXAPOD, config, emulator, policy_file, read_log, walk_on
 
 # A servo missing this many reads in a row is a fault; at 20 % dropped and 20 % corrupt
 # replies a read fails after its retry 13 % of the time, so the default 5 in a row happens
@@ -33,3 +36,75 @@ def test_the_loop_holds_50_hz_under_dropped_and_corrupt_replies(tmp_path: Path, 
     got = {x["id"] for x in reads if "position" in x}
     assert got == set(range(1, 19)) and len(reads) > 2 * len(walk), len(reads)
     print(json.dumps({k: s[k] for k in ("cycles", "rate_hz", "overruns", "missed_replies")}))
+
+
+def replay_refusal(pol: Path, tmp_path: Path) -> str:
+    """`hexapod replay` of `pol` (port /dev/null, never reached): exit 1; its message."""
+    r = subprocess.run(
+        [str(HEXAPOD), "replay", "--policy", str(pol), "--port", "/dev/null"]
+        + ["--config", str(config(tmp_path))],
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
+    assert r.returncode == 1, r.stderr
+    assert "panicked" not in r.stderr
+    return r.stderr
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"action_mode": 5}, 'env_kwargs.action_mode = 5: expected "per_leg" or "shared"'),
+        ({"action_mode": "both"}, "env_kwargs.action_mode"),
+        ({"policy_dt": 0}, "env_kwargs.policy_dt = 0 is out of range: allowed 0.02 ..= 10"),
+        ({"policy_dt": -1}, "env_kwargs.policy_dt = -1 is out of range"),
+        ({"policy_dt": 1e30}, "env_kwargs.policy_dt = 1e+30 is out of range"),
+        ({"policy_dt": 0.05}, "policy_dt = 0.05 is not a multiple of control_dt = 0.02"),
+        ({"policy_dt": "0.1"}, 'env_kwargs.policy_dt = "0.1" is out of range'),
+        ({"control_dt": 0.01}, "trained at control_dt = 0.01"),
+        ({"step_size_range": [0, 10]}, "env_kwargs.step_size_range = [0,10]: expected [low"),
+        ({"step_size_range": [0.05, 0.01]}, "env_kwargs.step_size_range"),
+        ({"step_height_range": [0, 1]}, "env_kwargs.step_height_range"),
+        ({"frequency_range": [0, 2]}, "env_kwargs.frequency_range"),
+        ({"frequency_range": [1]}, "env_kwargs.frequency_range"),
+        ({"gait_hysteresis": -0.1}, "env_kwargs.gait_hysteresis = -0.1 is out of range"),
+        ({"use_imu": "yes"}, 'env_kwargs.use_imu = "yes": expected a bool'),
+        ({"use_imu": True}, "trained with use_imu=True"),
+    ],
+)
+def test_policy_options_outside_the_spec_are_refused_naming_them(
+    tmp_path: Path, kwargs: dict, message: str
+):
+    pol = policy_file(tmp_path / "p.safetensors", env_kwargs={"action_mode": "shared", **kwargs})
+    assert message in replay_refusal(pol, tmp_path)
+
+
+def test_damaged_and_non_finite_policy_files_are_refused(tmp_path: Path):
+    good = policy_file(tmp_path / "good.safetensors").read_bytes()
+    n = 8 + struct.unpack("<Q", good[:8])[0]
+    rng = np.random.default_rng(0)
+    # Every one of 30 flipped data bytes is caught by the checksum.
+    for k in rng.choice(np.arange(n, len(good)), 30, replace=False):
+        bad = bytearray(good)
+        bad[k] ^= 1 << int(rng.integers(8))
+        p = tmp_path / "bad.safetensors"
+        p.write_bytes(bytes(bad))
+        assert "the file is damaged" in replay_refusal(p, tmp_path)
+    # A truncated file, garbage, and an empty file.
+    for data in (good[: len(good) // 2], b"garbage", b""):
+        p = tmp_path / "bad.safetensors"
+        p.write_bytes(data)
+        assert "not a safetensors file" in replay_refusal(p, tmp_path)
+    # NaN in the statistics, written with a valid checksum.
+    from safetensors.numpy import load
+
+    from train.export import policy_bytes
+
+    tensors = load(good)
+    meta = json.loads(good[8:n])["__metadata__"]
+    meta.pop("data_crc32")
+    tensors["obs_mean"][3] = np.nan
+    p = tmp_path / "nan.safetensors"
+    p.write_bytes(policy_bytes(tensors, meta))
+    assert "obs_mean holds NaN" in replay_refusal(p, tmp_path)

@@ -389,9 +389,15 @@ def test_bad_config_and_flags_are_refused_with_the_field(tmp_path: Path):
     assert "flags: command.step_size_m[0] = 0.2 is out of range: allowed 0 ..= 0.08" in r.stderr
 
 
-def policy_file(path: Path, obs_dim: int = 101, act_dim: int = 9, seed: int = 0) -> Path:
+def policy_file(
+    path: Path,
+    obs_dim: int = 101,
+    act_dim: int = 9,
+    seed: int = 0,
+    env_kwargs: dict | None = None,
+) -> Path:
     """A small random policy in the exported format (no torch needed)."""
-    from safetensors.numpy import save_file
+    from train.export import policy_bytes
 
     rng = np.random.default_rng(seed)
     sizes = [obs_dim, 16, act_dim]
@@ -407,9 +413,9 @@ def policy_file(path: Path, obs_dim: int = 101, act_dim: int = 9, seed: int = 0)
         "obs_clip": "10.0",
         "obs_epsilon": "1e-8",
         "env_id": "HexapodCPG-v0",
-        "env_kwargs": json.dumps({"action_mode": "shared"}),
+        "env_kwargs": json.dumps({"action_mode": "shared"} if env_kwargs is None else env_kwargs),
     }
-    save_file(tensors, str(path), metadata=meta)
+    path.write_bytes(policy_bytes(tensors, meta))
     return path
 
 

@@ -4,7 +4,8 @@
 
 The file is format ``hexapod-policy`` version 1 (safetensors; the layout is documented in
 ``rust/hexapod-core/src/policy.rs``): the actor's linear layers, VecNormalize's observation
-mean, variance, clip and epsilon, and the env id and options as metadata. PPO's action is
+mean, variance, clip and epsilon, the env id and options as metadata, and a CRC-32 of the
+data (``data_crc32``) the reader verifies. PPO's action is
 its Gaussian mean clipped to [-1, 1]; SAC's is tanh of its mean, as SB3's deterministic
 ``predict`` computes them.
 """
@@ -13,7 +14,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import struct
 import sys
+import zlib
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +25,25 @@ import numpy.typing as npt
 
 FORMAT = "hexapod-policy"
 VERSION = "1"
+CHECKSUM_KEY = "data_crc32"
+
+
+def policy_bytes(tensors: dict[str, npt.NDArray[Any]], metadata: dict[str, str]) -> bytes:
+    """The safetensors file of ``tensors`` and ``metadata`` plus ``data_crc32``: zlib's CRC-32
+    of the data section (every byte after the JSON header), which the Rust reader checks."""
+    from safetensors.numpy import save
+
+    first = save(tensors, metadata=metadata)
+    crc = f"{zlib.crc32(_data_section(first)):08x}"
+    out = save(tensors, metadata={**metadata, CHECKSUM_KEY: crc})
+    if _data_section(out) != _data_section(first):  # the layout does not depend on metadata
+        raise ValueError("safetensors wrote the data section differently the second time")
+    return out
+
+
+def _data_section(file: bytes) -> bytes:
+    n = struct.unpack("<Q", file[:8])[0]
+    return file[8 + n :]
 
 
 def actor_layers(model: Any) -> tuple[list[Any], str, str]:
@@ -52,8 +74,6 @@ def actor_layers(model: Any) -> tuple[list[Any], str, str]:
 
 
 def export(run_dir: Path, out: Path, which: str = "best") -> Path:
-    from safetensors.numpy import save_file
-
     from train.runs import load_run
 
     run = load_run(run_dir, which)
@@ -85,7 +105,7 @@ def export(run_dir: Path, out: Path, which: str = "best") -> Path:
         "source": f"{run_dir.name}/{which}",
     }
     out.parent.mkdir(parents=True, exist_ok=True)
-    save_file(tensors, str(out), metadata=metadata)
+    out.write_bytes(policy_bytes(tensors, metadata))
     return out
 
 

@@ -15,6 +15,7 @@
 use crate::runtime::{CommandSource, CycleView, SourceEvent};
 use crate::source::FlagSource;
 use hexapod_core::action::{ActionDecoder, ActionMode, ActionSpec};
+use hexapod_core::controller::ControllerParams;
 use hexapod_core::observation::{build, ObservationLayout};
 use hexapod_core::policy::Policy;
 use serde_json::Value;
@@ -63,23 +64,38 @@ pub struct PolicySource {
     streak: u64,
 }
 
-fn pair(v: &Value, key: &str, default: (f64, f64)) -> Result<(f64, f64), String> {
+/// Longest policy period a file may ask for [s].
+const MAX_POLICY_DT_S: f64 = 10.0;
+/// Largest gait hysteresis (action scores lie in [-1, 1], so 2 never switches).
+const MAX_GAIT_HYSTERESIS: f64 = 2.0;
+/// How close `policy_dt` must be to a whole number of control periods (relative).
+const PERIOD_TOLERANCE: f64 = 1e-9;
+
+/// `[low, high]` inside `lo ..= hi` (the controller's limits), low ≤ high.
+fn pair(v: &Value, key: &str, default: (f64, f64), lo: f64, hi: f64) -> Result<(f64, f64), String> {
+    let bad = |shown: &dyn std::fmt::Display| {
+        format!("env_kwargs.{key} = {shown}: expected [low, high] with {lo} <= low <= high <= {hi}")
+    };
     match v.get(key) {
         None => Ok(default),
         Some(Value::Array(a)) if a.len() == 2 => match (a[0].as_f64(), a[1].as_f64()) {
-            (Some(lo), Some(hi)) if lo <= hi => Ok((lo, hi)),
-            _ => Err(format!("env_kwargs.{key} = {a:?}: expected [low, high]")),
+            (Some(l), Some(h)) if lo <= l && l <= h && h <= hi => Ok((l, h)),
+            _ => Err(bad(&Value::Array(a.clone()))),
         },
-        Some(other) => Err(format!("env_kwargs.{key} = {other}: expected [low, high]")),
+        Some(other) => Err(bad(other)),
     }
 }
 
-fn number(v: &Value, key: &str, default: f64) -> Result<f64, String> {
+/// A number in `lo ..= hi`.
+fn number(v: &Value, key: &str, default: f64, lo: f64, hi: f64) -> Result<f64, String> {
     match v.get(key) {
         None => Ok(default),
-        Some(x) => x
-            .as_f64()
-            .ok_or_else(|| format!("env_kwargs.{key} = {x}: expected a number")),
+        Some(x) => match x.as_f64() {
+            Some(n) if lo <= n && n <= hi => Ok(n),
+            _ => Err(format!(
+                "env_kwargs.{key} = {x} is out of range: allowed {lo} ..= {hi}"
+            )),
+        },
     }
 }
 
@@ -95,37 +111,87 @@ impl PolicySource {
             Some(s) => serde_json::from_str(s).map_err(|e| format!("policy env_kwargs: {e}"))?,
             None => Value::Object(Default::default()),
         };
+        let Value::Object(options) = &kwargs else {
+            return Err(format!("env_kwargs = {kwargs}: expected an object"));
+        };
         for flag in ["use_imu", "privileged_obs"] {
-            if kwargs.get(flag).and_then(Value::as_bool) == Some(true) {
-                return Err(format!(
-                    "the policy was trained with {flag}=True: the robot runtime has no IMU \
-                     driver and no privileged state"
-                ));
+            match options.get(flag) {
+                None | Some(Value::Bool(false)) => {}
+                Some(Value::Bool(true)) => {
+                    return Err(format!(
+                        "the policy was trained with {flag}=True: the robot runtime has no IMU \
+                         driver and no privileged state"
+                    ))
+                }
+                Some(other) => return Err(format!("env_kwargs.{flag} = {other}: expected a bool")),
             }
         }
         let defaults = ActionSpec::default();
-        let mode = match kwargs.get("action_mode").and_then(Value::as_str) {
-            None | Some("per_leg") => ActionMode::PerLeg,
-            Some("shared") => ActionMode::Shared,
-            Some(other) => return Err(format!("env_kwargs.action_mode = {other:?}")),
+        let mode = match options.get("action_mode") {
+            None => ActionMode::PerLeg,
+            Some(Value::String(m)) if m == "per_leg" => ActionMode::PerLeg,
+            Some(Value::String(m)) if m == "shared" => ActionMode::Shared,
+            Some(other) => {
+                return Err(format!(
+                    "env_kwargs.action_mode = {other}: expected \"per_leg\" or \"shared\""
+                ))
+            }
         };
+        let params = ControllerParams::default();
+        let max_step = params.limits.max_step_size_m;
+        let max_height = params.trajectory.max_step_height_m;
+        let (f_lo, f_hi) = params.limits.frequency_range_hz;
         let spec = ActionSpec {
             mode,
-            step_size_range_m: pair(&kwargs, "step_size_range", defaults.step_size_range_m)?,
-            step_height_range_m: pair(&kwargs, "step_height_range", defaults.step_height_range_m)?,
-            frequency_range_hz: pair(&kwargs, "frequency_range", defaults.frequency_range_hz)?,
-            gait_hysteresis: number(&kwargs, "gait_hysteresis", defaults.gait_hysteresis)?,
+            step_size_range_m: pair(
+                &kwargs,
+                "step_size_range",
+                defaults.step_size_range_m,
+                0.0,
+                max_step,
+            )?,
+            step_height_range_m: pair(
+                &kwargs,
+                "step_height_range",
+                defaults.step_height_range_m,
+                0.0,
+                max_height,
+            )?,
+            frequency_range_hz: pair(
+                &kwargs,
+                "frequency_range",
+                defaults.frequency_range_hz,
+                f_lo,
+                f_hi,
+            )?,
+            gait_hysteresis: number(
+                &kwargs,
+                "gait_hysteresis",
+                defaults.gait_hysteresis,
+                0.0,
+                MAX_GAIT_HYSTERESIS,
+            )?,
         };
-        let control_dt = number(&kwargs, "control_dt", 0.02)?;
-        let policy_dt = number(&kwargs, "policy_dt", 0.1)?;
-        if (control_dt - period_s).abs() > 1e-9 {
-            return Err(format!(
-                "the policy was trained at control_dt = {control_dt} s; set loop_hz = {} in the config (now {})",
-                1.0 / control_dt,
+        let (dt_lo, dt_hi) = (
+            period_s * (1.0 - PERIOD_TOLERANCE),
+            period_s * (1.0 + PERIOD_TOLERANCE),
+        );
+        let control_dt = number(&kwargs, "control_dt", period_s, dt_lo, dt_hi).map_err(|_| {
+            format!(
+                "the policy was trained at control_dt = {}; set loop_hz = 1 / control_dt in \
+                 the config (now {} Hz)",
+                kwargs.get("control_dt").map_or(Value::Null, Clone::clone),
                 1.0 / period_s
+            )
+        })?;
+        let policy_dt = number(&kwargs, "policy_dt", 0.1, control_dt, MAX_POLICY_DT_S)?;
+        let ticks = policy_dt / control_dt;
+        if (ticks - ticks.round()).abs() > PERIOD_TOLERANCE * ticks {
+            return Err(format!(
+                "env_kwargs.policy_dt = {policy_dt} is not a multiple of control_dt = {control_dt}"
             ));
         }
-        let every = (policy_dt / control_dt).round().max(1.0) as u64;
+        let every = ticks.round() as u64;
         Self::with_actor(Box::new(policy), spec, every, input, duration_s)
     }
 

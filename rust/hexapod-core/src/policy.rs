@@ -21,6 +21,13 @@
 //! | `output` | `clip` or `tanh` | applied to the last layer: clip to [-1, 1] (PPO's mean action) or tanh (SAC's squashed mean) |
 //! | `obs_clip` | a number | the normalised observation is clipped to ±`obs_clip` |
 //! | `obs_epsilon` | a number | `obs_norm = (obs − mean) / sqrt(var + epsilon)` |
+//! | `data_crc32` | 8 hex digits | CRC-32 (IEEE, as zlib's `crc32`) of the data section: every byte after the JSON header ([`data_checksum`]) |
+//!
+//! Checks when a file is read: the checksum, every tensor's dtype and shape, every value
+//! finite (`obs_var` ≥ 0), and no layer able to overflow: with the normalised observation
+//! bounded by `obs_clip`, a bound on every layer's output (the sum of |weight| times the
+//! input bound, plus |bias|) must stay finite, so [`Policy::act`] can never produce NaN
+//! or infinity from a finite observation.
 //!
 //! Other metadata (`env_id`, `env_kwargs` as JSON, `algo`, …) is kept and readable with
 //! [`Policy::metadata`]; the runtime uses it to build the observation the policy was trained
@@ -77,6 +84,33 @@ pub struct Policy {
     activation: Activation,
     output: Output,
     metadata: HashMap<String, String>,
+}
+
+/// The metadata key of the data checksum.
+pub const CHECKSUM_KEY: &str = "data_crc32";
+
+/// CRC-32 (IEEE 802.3, reflected, polynomial 0xEDB88320: zlib's `crc32`) of `data`, as the
+/// 8 lower-case hex digits a policy file's `data_crc32` holds.
+pub fn data_checksum(data: &[u8]) -> String {
+    /// The reflected IEEE polynomial.
+    const POLY: u32 = 0xEDB8_8320;
+    let mut crc = u32::MAX;
+    for byte in data {
+        crc ^= u32::from(*byte);
+        for _ in 0..8 {
+            let mask = (crc & 1).wrapping_neg();
+            crc = (crc >> 1) ^ (POLY & mask);
+        }
+    }
+    format!("{:08x}", !crc)
+}
+
+/// The data section of a safetensors file: the bytes after the 8-byte header length and the
+/// header.
+fn data_section(bytes: &[u8]) -> Option<&[u8]> {
+    let len: [u8; 8] = bytes.get(..8)?.try_into().ok()?;
+    let n = usize::try_from(u64::from_le_bytes(len)).ok()?;
+    bytes.get(8usize.checked_add(n)?..)
 }
 
 fn bad(path: &str, reason: impl Into<String>) -> Error {
@@ -173,6 +207,14 @@ impl Policy {
                 )),
             }
         };
+        let want = meta(CHECKSUM_KEY)?;
+        let got = data_section(bytes).map(data_checksum).unwrap_or_default();
+        if want != got {
+            return Err(bad(
+                origin,
+                format!("{CHECKSUM_KEY} = {want:?} but the data's is {got:?}: the file is damaged"),
+            ));
+        }
         let obs_clip = number("obs_clip")?;
         let epsilon = number("obs_epsilon")?;
         let tensor = |name: &str| -> Result<(Vec<usize>, Vec<f64>)> {
@@ -195,6 +237,15 @@ impl Policy {
                 format!("obs_var holds {v}, expected finite values ≥ 0"),
             ));
         }
+        if let Some(v) = mean.iter().find(|v| !v.is_finite()) {
+            return Err(bad(
+                origin,
+                format!("obs_mean holds {v}, expected finite values"),
+            ));
+        }
+        // A bound on every entry of the layer's input: the clipped observation, then each
+        // layer's output bound (tanh bounds it by 1).
+        let mut bound = obs_clip;
         let obs_dim = mean.len();
         let mut layers = Vec::new();
         let mut width = obs_dim;
@@ -217,6 +268,25 @@ impl Policy {
                 return Err(bad(origin, format!("layer.{i} holds {v}")));
             }
             let rows = w_shape[0];
+            let out_bound = (0..rows)
+                .map(|r| {
+                    let row = &w[r * width..(r + 1) * width];
+                    row.iter().map(|x| x.abs() * bound).sum::<f64>() + b[r].abs()
+                })
+                .fold(0.0, f64::max);
+            if !out_bound.is_finite() {
+                return Err(bad(
+                    origin,
+                    format!(
+                        "layer.{i} can overflow: its outputs are bounded only by {out_bound} \
+                         for inputs within ±{bound}"
+                    ),
+                ));
+            }
+            bound = match activation {
+                Activation::Tanh => out_bound.min(1.0),
+                Activation::Relu => out_bound,
+            };
             layers.push(Layer {
                 weight: DMatrix::from_row_slice(rows, width, &w),
                 bias: DVector::from_vec(b),
@@ -313,6 +383,12 @@ impl Policy {
             }
         }
         let out = &self.layers[last].out;
+        if let Some(i) = out.iter().position(|v| !v.is_finite()) {
+            return Err(Error::NotFinite {
+                field: format!("policy output[{i}]"),
+                value: out[i],
+            });
+        }
         for (a, v) in action.iter_mut().zip(out.iter()) {
             *a = match self.output {
                 Output::Clip => v.clamp(-1.0, 1.0),

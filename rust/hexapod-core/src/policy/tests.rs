@@ -61,12 +61,20 @@ fn bytes(s: &Spec) -> Vec<u8> {
             )
         })
         .collect();
-    let meta: HashMap<String, String> = s
+    let mut meta: HashMap<String, String> = s
         .meta
         .iter()
         .map(|(k, v)| (k.to_string(), v.clone()))
         .collect();
-    serialize(views, Some(meta)).unwrap()
+    // The data section does not depend on the metadata: write once to checksum it.
+    let first = serialize(views.clone(), Some(meta.clone())).unwrap();
+    meta.insert(
+        CHECKSUM_KEY.into(),
+        data_checksum(data_section(&first).unwrap()),
+    );
+    let out = serialize(views, Some(meta)).unwrap();
+    assert_eq!(data_section(&out), data_section(&first));
+    out
 }
 
 fn by_hand(obs: [f64; 3]) -> [f64; 2] {
@@ -171,4 +179,74 @@ fn bad_observations_are_refused_and_change_nothing() {
     assert_eq!(a, [0.5; 2]);
     let mut short = [0.0; 1];
     assert!(p.act(&[0.0; 3], &mut short).is_err());
+}
+
+#[test]
+fn the_checksum_is_zlibs_crc32_and_a_damaged_byte_is_refused() {
+    assert_eq!(data_checksum(b"123456789"), "cbf43926");
+    assert_eq!(data_checksum(b""), "00000000");
+    let good = bytes(&spec());
+    let data_start = good.len() - data_section(&good).unwrap().len();
+    let mut caught = 0;
+    for k in data_start..good.len() {
+        let mut bad = good.clone();
+        bad[k] ^= 0x10;
+        if let Err(e) = Policy::from_bytes(&bad, "p") {
+            assert!(e.to_string().contains("the file is damaged"), "{e}");
+            caught += 1;
+        }
+    }
+    assert_eq!(
+        caught,
+        good.len() - data_start,
+        "every flipped data byte is caught"
+    );
+    // A file without a checksum is refused.
+    let s = spec();
+    let raw: Vec<(String, Vec<usize>, Vec<u8>)> = s
+        .tensors
+        .iter()
+        .map(|(n, shape, v)| {
+            let b = v.iter().flat_map(|x| x.to_le_bytes()).collect();
+            (n.clone(), shape.clone(), b)
+        })
+        .collect();
+    let views: Vec<(String, TensorView<'_>)> = raw
+        .iter()
+        .map(|(n, shape, b)| {
+            let view = TensorView::new(Dtype::F32, shape.clone(), b).unwrap();
+            (n.clone(), view)
+        })
+        .collect();
+    let meta: HashMap<String, String> = s
+        .meta
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.clone()))
+        .collect();
+    let e = Policy::from_bytes(&serialize(views, Some(meta)).unwrap(), "p").unwrap_err();
+    assert!(e.to_string().contains("\"data_crc32\" is missing"), "{e}");
+}
+
+#[test]
+fn non_finite_statistics_and_weights_that_can_overflow_are_refused() {
+    let mut s = spec();
+    s.tensors[0].2[1] = f32::NAN;
+    assert!(
+        error_of(&s).contains("obs_mean holds NaN"),
+        "{}",
+        error_of(&s)
+    );
+    // Finite weights whose products overflow: 1e10 · 1e300 (obs_clip).
+    let mut s = spec();
+    s.meta[4].1 = "1e300".into();
+    s.tensors[2].2 = vec![1.0e10; 6];
+    let e = error_of(&s);
+    assert!(e.contains("layer.0 can overflow"), "{e}");
+    // After tanh the hidden layer is bounded by 1: large but safe output weights load.
+    let mut s = spec();
+    s.tensors[4].2 = vec![1.0e30; 4];
+    let mut p = Policy::from_bytes(&bytes(&s), "p").unwrap();
+    let mut a = [0.0; 2];
+    p.act(&[1.0, 2.0, 3.0], &mut a).unwrap();
+    assert!(a.iter().all(|v| v.is_finite()));
 }
