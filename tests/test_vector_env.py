@@ -181,3 +181,13 @@ def test_physics_advance_replays_set_points_without_the_controller():
     mujoco.mj_forward(env.model, env.data)
     with pytest.raises(ValueError, match="setpoints"):
         env.advance(np.zeros((3, 5)))
+
+
+def test_observation_structure_comes_from_the_core():
+    env = HexapodCPGEnv(use_imu=True, privileged_obs=True)
+    st = env.observation_structure
+    assert st["joint_position"] == (0, 18) and st["imu"] == (54, 64)
+    assert st["task_command"] == (env.command_index, env.command_index + 3)
+    assert st["foot_contact"][1] == env.observation_space.shape[0]
+    plain = HexapodCPGEnv()
+    assert plain.observation_structure["task_command"] == (98, 101)

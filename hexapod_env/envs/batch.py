@@ -233,6 +233,20 @@ class HexapodBatch:
         #: The resolved pipeline spec as TOML (run folders and policy files carry it).
         self.spec_toml: str = self.engine.spec
         self.obs_len = self.engine.observation_len + (PRIVILEGED_LEN if o.privileged_obs else 0)
+        #: The observation's slices, name → (start, stop), as Gymnasium's MuJoCo envs give them.
+        self.observation_structure: dict[str, tuple[int, int]] = dict(
+            OBSERVATION_STRUCTURE_IMU if self.use_imu else OBSERVATION_STRUCTURE
+        )
+        if o.privileged_obs:
+            k = self.engine.observation_len
+            for name, n_k in (
+                ("orientation", 4),
+                ("linear_velocity", 3),
+                ("angular_velocity", 3),
+                ("foot_contact", 6),
+            ):
+                self.observation_structure[name] = (k, k + n_k)
+                k += n_k
         self.action_len = self.engine.action_len
         steps = self.engine.physics_steps
         n = self.n

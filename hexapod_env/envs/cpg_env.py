@@ -205,6 +205,9 @@ class HexapodCPGEnv(gym.Env):
         #: Physics steps per control tick.
         self.substeps = b.engine.physics_steps // b.engine.ticks_per_step
         self.command_index = b.command_index
+        #: The observation's slices: name → (start, stop) (the core's layout, then the
+        #: task command and the optional privileged block).
+        self.observation_structure = b.observation_structure
         spec = b.spec
         self.action_mode: str = spec["action_mode"]
         self.step_size_range: tuple[float, float] = spec["step_size_range"]
