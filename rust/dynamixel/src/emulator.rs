@@ -9,7 +9,6 @@ use crate::error::StatusError;
 use crate::parser::{Frame, Parser};
 use crate::protocol::{self, Instruction, BROADCAST_ID};
 use hexapod_core::servo::{Ax12Motion, RAD_PER_TICK};
-use std::collections::BTreeMap;
 
 /// Faults to inject.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -252,10 +251,13 @@ pub struct Event {
     pub reply: Option<Reply>,
 }
 
-/// The bus of emulated servos.
+/// The bus of emulated servos. Each servo answers to the id in its control table, at once
+/// after a WRITE of its ID register or a RESET; servos that share an id all execute what is
+/// sent to it and answer together, so their replies collide on the wire and arrive garbled
+/// (see [`Emulator::receive`]), as on a real bus.
 #[derive(Debug, Clone)]
 pub struct Emulator {
-    servos: BTreeMap<u8, Servo>,
+    servos: Vec<Servo>,
     parser: Parser,
     faults: Faults,
     rng: u64,
@@ -265,7 +267,7 @@ pub struct Emulator {
 impl Emulator {
     /// Servos with the given ids at factory defaults.
     pub fn new(ids: &[u8], faults: Faults) -> Self {
-        let servos = ids.iter().map(|id| (*id, Servo::new(*id))).collect();
+        let servos = ids.iter().map(|id| Servo::new(*id)).collect();
         let rng = faults.seed ^ 0x9E37_79B9_7F4A_7C15;
         let mut e = Emulator {
             servos,
@@ -280,12 +282,20 @@ impl Emulator {
 
     /// The servo with `id`, if present.
     pub fn servo(&self, id: u8) -> Option<&Servo> {
-        self.servos.get(&id)
+        self.servos.iter().find(|s| s.id() == id)
     }
 
     /// Ids on the bus.
     pub fn ids(&self) -> Vec<u8> {
-        self.servos.keys().copied().collect()
+        let mut ids: Vec<u8> = self.servos.iter().map(Servo::id).collect();
+        ids.sort_unstable();
+        ids.dedup();
+        ids
+    }
+
+    /// How many servos answer to `id` (more than one: their replies collide).
+    pub fn count(&self, id: u8) -> usize {
+        self.servos.iter().filter(|s| s.id() == id).count()
     }
 
     /// Advances every servo by `dt` [s].
@@ -293,16 +303,12 @@ impl Emulator {
         self.clock_s += dt;
         let supply = self.faults.supply_voltage.unwrap_or(12.0);
         let hot = self.faults.hot;
-        for (id, s) in self.servos.iter_mut() {
+        for s in self.servos.iter_mut() {
+            let id = s.id();
             let temperature = hot
-                .filter(|h| h.id == *id && self.clock_s >= h.after_s)
+                .filter(|h| h.id == id && self.clock_s >= h.after_s)
                 .map(|h| h.celsius);
-            s.advance(
-                dt,
-                self.faults.overload_id == Some(*id),
-                supply,
-                temperature,
-            );
+            s.advance(dt, self.faults.overload_id == Some(id), supply, temperature);
         }
     }
 
@@ -352,14 +358,20 @@ impl Emulator {
     /// Executes one instruction packet; the reply, if the servo sends one.
     fn execute(&mut self, f: &Frame) -> Option<Reply> {
         let Some(instr) = Instruction::from_code(f.code) else {
-            return self.reply_to(f.id, StatusError::INSTRUCTION, &[], 2);
+            let replies = self
+                .servos
+                .iter()
+                .filter(|s| s.id() == f.id)
+                .filter_map(|s| Self::reply_from(s, f.id, StatusError::INSTRUCTION, &[], 2))
+                .collect();
+            return collide(replies);
         };
         if instr == Instruction::SyncWrite {
             if f.id == BROADCAST_ID && f.params.len() >= 2 {
                 let (addr, n) = (f.params[0], usize::from(f.params[1]));
                 if n > 0 && (f.params.len() - 2) % (n + 1) == 0 {
                     for chunk in f.params[2..].chunks(n + 1) {
-                        if let Some(s) = self.servos.get_mut(&chunk[0]) {
+                        for s in self.servos.iter_mut().filter(|s| s.id() == chunk[0]) {
                             s.write(addr, &chunk[1..]);
                         }
                     }
@@ -367,19 +379,14 @@ impl Emulator {
             }
             return None;
         }
-        let targets: Vec<u8> = if f.id == BROADCAST_ID {
-            self.ids()
-        } else if self.servos.contains_key(&f.id) {
-            vec![f.id]
-        } else {
-            return None;
-        };
-        let mut reply = None;
-        for id in targets {
+        // Every servo the packet is for, by its id now (a broadcast: all of them).
+        let targets: Vec<usize> = (0..self.servos.len())
+            .filter(|k| f.id == BROADCAST_ID || self.servos[*k].id() == f.id)
+            .collect();
+        let mut replies = Vec::new();
+        for k in targets {
             let (err, data, level) = {
-                let Some(s) = self.servos.get_mut(&id) else {
-                    continue;
-                };
+                let s = &mut self.servos[k];
                 match instr {
                     Instruction::Ping => (0, Vec::new(), 0),
                     Instruction::Read => match f.params.as_slice() {
@@ -416,30 +423,19 @@ impl Emulator {
                 }
             };
             if f.id != BROADCAST_ID {
-                reply = self.reply_to(id, err, &data, level);
-            }
-        }
-        // RESET gives the servo id 1: move it in the map.
-        if instr == Instruction::Reset {
-            let moved: Vec<u8> = self
-                .servos
-                .iter()
-                .filter(|(k, s)| **k != s.id())
-                .map(|(k, _)| *k)
-                .collect();
-            for old in moved {
-                if let Some(s) = self.servos.remove(&old) {
-                    self.servos.insert(s.id(), s);
+                // The status carries the id the request was sent to (a servo that has just
+                // taken a new id still answers this request from its old one).
+                if let Some(r) = Self::reply_from(&self.servos[k], f.id, err, &data, level) {
+                    replies.push(r);
                 }
             }
         }
-        reply
+        collide(replies)
     }
 
-    /// A status packet from `id`, if its status return level allows one for an instruction
-    /// of `level` (0 = PING, 1 = READ, 2 = others).
-    fn reply_to(&self, id: u8, err: u8, data: &[u8], level: u8) -> Option<Reply> {
-        let s = self.servos.get(&id)?;
+    /// A status packet from servo `s` as `id`, if its status return level allows one for
+    /// an instruction of `level` (0 = PING, 1 = READ, 2 = others).
+    fn reply_from(s: &Servo, id: u8, err: u8, data: &[u8], level: u8) -> Option<Reply> {
         if level > 0 && s.get(&ax12::STATUS_RETURN_LEVEL) < u16::from(level) {
             return None;
         }
@@ -449,6 +445,32 @@ impl Emulator {
             delay_us: 2 * u64::from(s.get(&ax12::RETURN_DELAY_TIME)),
         })
     }
+}
+
+/// What the wire carries when several servos answer at once: nothing for none, the reply
+/// for one; for more, the bytes driven together (a low bit wins on the open-drain bus, so
+/// they are AND-ed) and a checksum that fails, so no client takes the mixture for a status.
+fn collide(replies: Vec<Reply>) -> Option<Reply> {
+    let mut it = replies.into_iter();
+    let first = it.next()?;
+    let mut bytes = first.bytes;
+    let mut delay_us = first.delay_us;
+    let mut collided = false;
+    for r in it {
+        collided = true;
+        delay_us = delay_us.min(r.delay_us);
+        if r.bytes.len() > bytes.len() {
+            bytes.resize(r.bytes.len(), u8::MAX);
+        }
+        for (b, o) in bytes.iter_mut().zip(&r.bytes) {
+            *b &= *o;
+        }
+    }
+    if collided && bytes.len() > 3 {
+        let n = bytes.len();
+        bytes[n - 1] = !protocol::checksum(&bytes[2..n - 1]);
+    }
+    Some(Reply { bytes, delay_us })
 }
 
 #[cfg(test)]
@@ -675,5 +697,37 @@ mod tests {
         e.advance(0.5);
         assert_eq!(one(&mut e, protocol::ping(1).unwrap()), None);
         assert!(one(&mut e, protocol::ping(2).unwrap()).is_some());
+    }
+
+    #[test]
+    fn a_write_of_the_id_rekeys_at_once_and_colliding_ids_garble_their_replies() {
+        let mut e = Emulator::new(&[1, 2, 3], Faults::default());
+        // WRITE ID 3 → 5: the status of that write still comes as 3, then 5 answers, 3 not.
+        assert_eq!(
+            status(one(&mut e, protocol::write(3, 3, &[5]).unwrap())),
+            (3, 0, vec![])
+        );
+        assert_eq!(e.ids(), vec![1, 2, 5]);
+        assert_eq!(status(one(&mut e, protocol::ping(5).unwrap())).0, 5);
+        assert_eq!(one(&mut e, protocol::ping(3).unwrap()), None);
+        // RESET gives servo 5 the factory id 1, which servo 1 has: two servos, one id.
+        one(&mut e, protocol::reset(5).unwrap());
+        assert_eq!(e.ids(), vec![1, 2]);
+        assert_eq!(e.count(1), 2);
+        // Both answer a PING at once: the reply is garbled, not one servo's.
+        let r = one(&mut e, protocol::ping(1).unwrap()).unwrap();
+        let mut p = Parser::new();
+        p.push(&r.bytes);
+        assert!(p.next_frame().is_none(), "{:02x?}", r.bytes);
+        // Both execute what is sent to id 1.
+        one(&mut e, protocol::write(1, 25, &[1]).unwrap());
+        assert!(e
+            .servos
+            .iter()
+            .filter(|s| s.id() == 1)
+            .all(|s| s.get(&ax12::LED) == 1));
+        // Giving them different ids is impossible by id (both take it), as on a real bus.
+        one(&mut e, protocol::write(1, 3, &[7]).unwrap());
+        assert_eq!(e.count(7), 2);
     }
 }

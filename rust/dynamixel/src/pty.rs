@@ -94,12 +94,18 @@ pub fn serve(
                 if reply.delay_us > 0 {
                     std::thread::sleep(Duration::from_micros(reply.delay_us));
                 }
-                // A client that went away mid-reply is not the emulator's failure: real
-                // servos answer whether or not anyone listens.
+                // A client that went away mid-reply, or that does not read its replies (the
+                // pseudo-terminal's buffer is full and the write times out), is not the
+                // emulator's failure: real servos answer whether or not anyone listens, and
+                // a reply nobody reads is lost.
                 if let Err(e) = port.write_all(&reply.bytes).and_then(|()| port.flush()) {
                     let gone =
                         e.kind() == std::io::ErrorKind::BrokenPipe || e.raw_os_error() == Some(EIO);
-                    if !gone {
+                    let unread = matches!(
+                        e.kind(),
+                        std::io::ErrorKind::TimedOut | std::io::ErrorKind::WouldBlock
+                    );
+                    if !gone && !unread {
                         return Err(e.into());
                     }
                 }

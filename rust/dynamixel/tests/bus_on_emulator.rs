@@ -7,6 +7,7 @@ use dynamixel::bus::{Bus, BusConfig, PORT_POLL};
 use dynamixel::emulator::{Emulator, Faults};
 use dynamixel::pty::{serve, Pty};
 use dynamixel::Error;
+use std::io::Write;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::thread::JoinHandle;
@@ -236,4 +237,29 @@ fn a_read_with_a_deadline_ends_there_and_skips_the_retries_that_do_not_fit() {
     // The only overshoot is the port's read timeout (and the scheduler's wake-up).
     let over = Instant::now().saturating_duration_since(deadline);
     assert!(over < PORT_POLL * 3, "{over:?} past the deadline");
+}
+
+#[test]
+fn the_emulator_outlives_a_client_that_does_not_read_its_replies() {
+    let emu = start(&[1], Faults::default());
+    let mut raw = serialport::new(&emu.path, 1_000_000)
+        .timeout(Duration::from_millis(50))
+        .open()
+        .unwrap();
+    let ping = dynamixel::protocol::ping(1).unwrap();
+    // 3 s of requests whose replies nobody reads: the pseudo-terminal's buffer fills.
+    let until = Instant::now() + Duration::from_secs(3);
+    while Instant::now() < until {
+        for _ in 0..50 {
+            let _ = raw.write_all(&ping);
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    assert!(
+        !emu.thread.as_ref().unwrap().is_finished(),
+        "the emulator stopped"
+    );
+    drop(raw);
+    let mut b = bus(&emu.path);
+    b.ping(1).unwrap();
 }
