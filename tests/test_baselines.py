@@ -141,3 +141,62 @@ def test_the_speed_rule_takes_the_gait_with_the_most_reward_per_bin_in_order():
     }
     rule = speed_rule(res, ["wave", "tetrapod", "rice", "tripod"])
     assert rule["gaits"] == ["wave", "rice"] and rule["thresholds_mps"] == [0.03]
+
+
+def test_a_held_command_is_measured_along_its_direction():
+    """Measured: tripod at 1 Hz, 4 cm: 0.073 m/s forward (slip ratio 0.91); backward the
+    same speed the other way; turning on the spot 0.25 rad/s and no translation."""
+    from train.envelope import hold
+
+    env = HexapodCPGEnv()
+    fwd = hold(env, "tripod", 0.04, 1.0)
+    back = hold(env, "tripod", 0.04, 1.0, heading_rad=math.pi)
+    turn = hold(env, "tripod", 0.04, 1.0, turn=1.0)
+    assert 0.8 < fwd.slip_ratio < 1.0 and abs(fwd.vy_mps) < 0.005, fwd
+    assert back.vx_mps < -0.06 and 0.8 < back.slip_ratio < 1.0, back
+    assert turn.yaw_rate_radps > 0.15 and math.hypot(turn.vx_mps, turn.vy_mps) < 0.01, turn
+
+
+def test_the_envelope_keeps_the_fastest_measurement_without_a_fall():
+    from train.envelope import envelope
+
+    def row(f: float, vx: float, fell: bool = False) -> dict:
+        return {
+            "gait": "rice",
+            "motion": "forward",
+            "heading_rad": 0.0,
+            "turn": 0.0,
+            "frequency_hz": f,
+            "step_size_m": 0.08,
+            "vx_mps": vx,
+            "vy_mps": 0.0,
+            "yaw_rate_radps": 0.0,
+            "fell": fell,
+        }
+
+    env = envelope([row(1.0, 0.10), row(2.0, 0.18), row(1.5, 0.30, fell=True)])
+    assert env["rice"]["forward"] == {"speed": 0.18, "frequency_hz": 2.0, "step_size_m": 0.08}
+
+
+def test_evaluate_refuses_unusable_arguments():
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+
+    def run(*args: str) -> subprocess.CompletedProcess:
+        return subprocess.run(
+            [sys.executable, "-m", "train.evaluate", *args],
+            cwd=root,
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+
+    r = run("--baselines-only")
+    assert r.returncode == 2 and "needs --out" in r.stderr, r.stderr
+    r = run("--runs", str(root / "no_such_runs_*"))
+    assert r.returncode == 2 and "matches no folder" in r.stderr, r.stderr
+    r = run("--baselines-only", "--out", "x", "--scenarios", "moon")
+    assert r.returncode == 2 and "known are flat" in r.stderr, r.stderr
