@@ -1,5 +1,5 @@
 use super::*;
-use crate::action::ActionMode;
+use crate::action::{ActionMode, ActionSpec};
 use crate::servo::ServoMap;
 
 fn engine(latency: usize) -> PolicyStep {
