@@ -1,7 +1,7 @@
 # PPO hyperparameters, keyed by env id and then by preset (rl-baselines3-zoo style: nothing
 # of this is hard-coded in train/). Every run writes the resolved set to its config.yml.
 #
-#   n_envs           SubprocVecEnv workers (one per core here)
+#   n_envs           envs of the native vector env (train/vec_env.py; all cores in one process)
 #   env_kwargs       keyword arguments of the env (see the class docstring)
 #   normalize        VecNormalize arguments
 #   warm_start       behaviour cloning of a baseline before RL (train/warm_start.py); null: none.
