@@ -252,9 +252,12 @@ mod tests {
     fn arrays_longer_than_their_field_are_refused_with_the_field() {
         let e = RobotConfig::parse("voltage_range_v = [9.0, 13.5, 14.0]").unwrap_err();
         assert_eq!(e, "config: voltage_range_v has 3 values, expected 2");
-        let e = RobotConfig::parse("[geometry]\nmount_angles_rad = [0, 1, 2, 3, 4, 5, 6]")
-            .unwrap_err();
-        assert_eq!(e, "config: geometry.mount_angles_rad has 7 values, expected 6");
+        let e =
+            RobotConfig::parse("[geometry]\nmount_angles_rad = [0, 1, 2, 3, 4, 5, 6]").unwrap_err();
+        assert_eq!(
+            e,
+            "config: geometry.mount_angles_rad has 7 values, expected 6"
+        );
         // 18 joints parse; a 19th or a third limit does not.
         let cfg = RobotConfig {
             servos: Some(ServoMap::for_geometry(&RobotGeometry::paper())),
@@ -263,14 +266,19 @@ mod tests {
         let text = toml::to_string(&cfg).unwrap();
         RobotConfig::parse(&text).unwrap();
         let last = text.rfind("[[servos.joints]]").unwrap();
-        let len = text[last + 1..].find("\n[").map_or(text.len() - last, |n| n + 2);
+        let len = text[last + 1..]
+            .find("\n[")
+            .map_or(text.len() - last, |n| n + 2);
         let block = &text[last..last + len];
         let nineteen = format!("{}{block}{}", &text[..last + len], &text[last + len..]);
         let e = RobotConfig::parse(&nineteen).unwrap_err();
         assert_eq!(e, "config: servos.joints has 19 values, expected 18");
         let three = text.replacen("\nlimits_rad = [", "\nlimits_rad = [0.0, ", 1);
         let e = RobotConfig::parse(&three).unwrap_err();
-        assert_eq!(e, "config: servos.joints[0].limits_rad has 3 values, expected 2");
+        assert_eq!(
+            e,
+            "config: servos.joints[0].limits_rad has 3 values, expected 2"
+        );
         // Shorter arrays were refused already, by the parser.
         assert!(RobotConfig::parse("voltage_range_v = [9.0]").is_err());
     }

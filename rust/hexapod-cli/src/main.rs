@@ -91,7 +91,7 @@ struct EmulateArgs {
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Stop after this many seconds (default: run until stopped).
-    #[arg(long)]
+    #[arg(long, value_parser = robot::parse_duration)]
     duration: Option<f64>,
 }
 
@@ -261,5 +261,26 @@ mod tests {
         assert!(parse_ids("5-2").is_err());
         assert!(parse_ids("").is_err());
         assert!(fraction("drop", 1.5).is_err());
+    }
+
+    #[test]
+    fn durations_are_finite_and_bounded_and_scan_stops_below_the_broadcast_id() {
+        assert_eq!(robot::parse_duration("2.5"), Ok(2.5));
+        for bad in ["inf", "nan", "-1", "1e7", "x", ""] {
+            let e = robot::parse_duration(bad).unwrap_err();
+            assert!(
+                e.contains("out of range: allowed 0 ..= 1000000"),
+                "{bad}: {e}"
+            );
+        }
+        for args in [
+            &["hexapod", "emulate", "--duration", "inf"][..],
+            &["hexapod", "walk", "--duration", "nan"][..],
+            &["hexapod", "replay", "--policy", "p", "--duration", "inf"][..],
+            &["hexapod", "scan", "--max-id", "254"][..],
+        ] {
+            assert!(Cli::try_parse_from(args).is_err(), "{args:?}");
+        }
+        assert!(Cli::try_parse_from(["hexapod", "scan", "--max-id", "253"]).is_ok());
     }
 }

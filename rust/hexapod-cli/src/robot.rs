@@ -22,6 +22,20 @@ pub const EXIT_FAULT: u8 = 3;
 /// start or the loop: nothing more can be sent, the servos hold their last goal.
 pub const EXIT_BUS_LOST: u8 = 4;
 
+/// Longest `--duration` [s] (about 11.6 days); leave the flag out to run until stopped.
+pub const MAX_DURATION_S: f64 = 1.0e6;
+
+/// `--duration`: a number of seconds in `0 ..= MAX_DURATION_S` (not NaN, not infinite).
+pub fn parse_duration(text: &str) -> Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(v) if (0.0..=MAX_DURATION_S).contains(&v) => Ok(v),
+        _ => Err(format!(
+            "{text:?} is out of range: allowed 0 ..= {MAX_DURATION_S} seconds \
+             (leave --duration out to run until stopped)"
+        )),
+    }
+}
+
 /// Attempts per register read of `scan`.
 const SCAN_ATTEMPTS: usize = 3;
 
@@ -45,8 +59,8 @@ pub struct Common {
 pub struct ScanArgs {
     #[command(flatten)]
     common: Common,
-    /// Highest id to ping.
-    #[arg(long, default_value_t = 253)]
+    /// Highest id to ping (0–253; 254 is the broadcast id, which no servo answers).
+    #[arg(long, default_value_t = 253, value_parser = clap::value_parser!(u8).range(0..=253))]
     max_id: u8,
 }
 
@@ -110,7 +124,7 @@ pub struct WalkArgs {
     #[arg(long, conflicts_with = "stdin")]
     script: Option<PathBuf>,
     /// Stop after this many seconds (a script's default: its last time + 2 s).
-    #[arg(long)]
+    #[arg(long, value_parser = parse_duration)]
     duration: Option<f64>,
 }
 
@@ -135,7 +149,7 @@ pub struct ReplayArgs {
     #[arg(long)]
     stdin: bool,
     /// Stop after this many seconds.
-    #[arg(long)]
+    #[arg(long, value_parser = parse_duration)]
     duration: Option<f64>,
 }
 
