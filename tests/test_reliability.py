@@ -1,8 +1,9 @@
 """Reliability of the robot runtime under a failing bus and hostile input: the loop rate with
-dropped and corrupt replies, random commands against a shadow controller, malformed
-configs, stdin lines and policy files. (A port that vanishes, a failing policy, invalid and
-huge stdin lines: tests/test_robot.py and rust/hexapod-cli/tests.) The larger runs are
-scripts/soak.py; its figures are in scripts/soak_results.json."""
+dropped and corrupt replies, malformed configs and policy files. The rest of the suite:
+random commands against a shadow controller (rust/hexapod-cli/tests/random_commands.rs),
+a failing policy (rust/hexapod-cli/tests/replay_watchdog.rs), a port that vanishes,
+invalid and huge stdin lines and a refused start (tests/test_robot.py). The larger runs
+are scripts/soak.py; its figures are in scripts/soak_results.json."""
 
 import json
 import struct
@@ -108,3 +109,52 @@ def test_damaged_and_non_finite_policy_files_are_refused(tmp_path: Path):
     p = tmp_path / "nan.safetensors"
     p.write_bytes(policy_bytes(tensors, meta))
     assert "obs_mean holds NaN" in replay_refusal(p, tmp_path)
+
+
+MALFORMED_CONFIGS = [
+    "loop_hz = nan",
+    "loop_hz = inf",
+    "loop_hz = -50.0",
+    "loop_hz = 0.0",
+    "loop_hz = 'fifty'",
+    "baud = -1",
+    "baud = 1e99",
+    "retries = 4294967296",
+    "watchdog_s = 0",
+    "watchdog_s = nan",
+    "voltage_range_v = [9.0, 13.5, 14.0]",
+    "voltage_range_v = [13.5, 9.0]",
+    "voltage_range_v = 12.0",
+    "stop = 'drop'",
+    "unknown = 1",
+    "[geometry]\nmount_angles_rad = [0, 1, 2, 3, 4, 5, 6]",
+    "[geometry]\nfemur_m = -1.0",
+    "[geometry]\njoint_limits_rad = [[-1.0, 1.0, 2.0], [-1.0, 1.0], [-2.0, 0.3]]",
+    "[servos]\njoints = []",
+    "[servos]\njoints = 5",
+    "[[servos.joints]]\nid = 300",
+    "sit_height_m = 1.0",
+    "max_missed_replies = 0",
+    "health_every = 0",
+    "latency_us = -5",
+    "= 5",
+    "loop_hz = 50.0\nloop_hz = 60.0",
+    "[geometry\n",
+    "\x00\x01\x02",
+    "loop_hz = 50.0 # ok\n" + "x" * 100_000,
+]
+
+
+@pytest.mark.parametrize("text", MALFORMED_CONFIGS)
+def test_malformed_configs_are_refused_without_a_panic(tmp_path: Path, text: str):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text)
+    r = subprocess.run(
+        [str(HEXAPOD), "walk", "--config", str(bad), "--port", "/dev/null"],
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
+    assert r.returncode == 1, r.stderr
+    assert r.stderr.startswith("hexapod: config"), r.stderr
+    assert "panicked" not in r.stderr and len(r.stderr) < 2000, r.stderr

@@ -145,6 +145,22 @@ fn exact_lengths(input: &toml::Value, parsed: &toml::Value, path: &str) -> Resul
     }
 }
 
+/// Most characters of one line of a parse error shown (the parser quotes the offending
+/// line, which a hostile file can make megabytes long).
+const ERROR_LINE_CHARS: usize = 160;
+
+/// `message` with every line cut to [`ERROR_LINE_CHARS`] characters.
+fn bounded(message: &str) -> String {
+    message
+        .lines()
+        .map(|l| match l.char_indices().nth(ERROR_LINE_CHARS) {
+            Some((i, _)) => format!("{}…", &l[..i]),
+            None => l.to_string(),
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
 impl RobotConfig {
     /// Reads and validates a config file; `None` gives the default.
     pub fn load(path: Option<&Path>) -> Result<Self, String> {
@@ -153,7 +169,8 @@ impl RobotConfig {
             Some(p) => {
                 let text = std::fs::read_to_string(p)
                     .map_err(|e| format!("config: cannot read {}: {e}", p.display()))?;
-                Self::parse(&text).map_err(|e| format!("config {}: {e}", p.display()))?
+                Self::parse(&text)
+                    .map_err(|e| format!("config {}: {}", p.display(), bounded(&e)))?
             }
         };
         cfg.validate()?;

@@ -98,6 +98,11 @@ fn a_policy_without_valid_actions_trips_the_watchdog_within_one_policy_period() 
         .map(|k| walk[k]["t"].as_f64().unwrap())
         .unwrap();
     let latency = t_watchdog - last_valid;
+    println!(
+        "{}",
+        serde_json::json!({"watchdog_s": WATCHDOG_S, "policy_dt_s": POLICY_DT_S,
+                           "latency_s": latency})
+    );
     assert!(
         latency > WATCHDOG_S - period && latency <= WATCHDOG_S + POLICY_DT_S,
         "watchdog {latency:.3} s after the last valid action"
