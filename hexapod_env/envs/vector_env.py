@@ -77,6 +77,9 @@ class HexapodCPGVectorEnv(VectorEnv):
         self.mass = b.mass
         self._renderer = Renderer(render_mode, width, height)
         self._rngs: list[np.random.Generator | None] = [None] * b.n
+        self._gait_names = np.array([*GAITS, "custom"], dtype=object)
+        self._every = np.ones(b.n, dtype=bool)
+        self._every.setflags(write=False)
         self._ready = False
 
     # ------------------------------------------------------------------ seeding
@@ -155,23 +158,22 @@ class HexapodCPGVectorEnv(VectorEnv):
         return b.obs.copy(), rewards, terminated, truncated, infos
 
     def _infos(self, stats: Array) -> dict[str, Any]:
-        """The vector ``info`` of a step: each key an array over the envs, with its mask."""
-        n = self.num_envs
-        gait_index = stats[:, 14].astype(np.int64)
-        names = np.array([*GAITS, "custom"], dtype=object)
-        infos: dict[str, Any] = {name: stats[:, k].copy() for k, name in enumerate(REWARD_NAMES)}
+        """The vector ``info`` of a step: each key an array over the envs (views into one
+        copy of the step's stats), with its mask."""
+        st = stats.copy()
+        gait_index = np.minimum(st[:, 14].astype(np.int64), len(GAITS))
+        infos: dict[str, Any] = {name: st[:, k] for k, name in enumerate(REWARD_NAMES)}
         infos.update(
-            gait=names[np.minimum(gait_index, len(GAITS))],
+            gait=self._gait_names[gait_index],
             command=self.batch.commands.copy(),
-            velocity=stats[:, 9:12].copy(),
-            energy=stats[:, 8].copy(),
-            distance=stats[:, 12].copy(),
-            cost_of_transport=stats[:, 13].copy(),
-            sim_diverged=stats[:, 7] != 0.0,
+            velocity=st[:, 9:12],
+            energy=st[:, 8],
+            distance=st[:, 12],
+            cost_of_transport=st[:, 13],
+            sim_diverged=st[:, 7] != 0.0,
         )
-        every = np.ones(n, dtype=bool)
         for key in list(infos):
-            infos[f"_{key}"] = every
+            infos[f"_{key}"] = self._every
         return infos
 
     def render(self) -> npt.NDArray[np.uint8] | None:
