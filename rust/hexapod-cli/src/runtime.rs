@@ -18,7 +18,15 @@
 //! - faults (overload, overheating, voltage, a servo that stops answering): the gait stops
 //!   and settles, the servo and the reason are reported, an overload shutdown is recovered by
 //!   rewriting the torque limit (as the e-manual says), and the run ends as a fault,
-//!   holding the stance.
+//!   holding the stance;
+//! - a start refused after the torque went on (a servo that stops answering half-way)
+//!   switches the torque off again on every servo;
+//! - a port that fails (an unplugged adapter): a `fault` and a `stop` event and the summary
+//!   are logged and the run ends with the bus error (exit code 4 of `hexapod`); nothing can
+//!   reach the servos any more, and they hold their last goal;
+//! - a failing bus (missed or corrupt replies): a read starts only when one whole attempt
+//!   fits in the cycle and ends by the cycle's reserve, retries included, so the loop keeps
+//!   its rate; reads that do not fit move to the next cycle.
 
 use crate::config::{RobotConfig, StopMode};
 use crate::log::TelemetryLog;
@@ -47,9 +55,11 @@ const CYCLE_RESERVE_FRACTION: f64 = 0.1;
 /// Most telemetry reads in one cycle (the result buffer is sized for it once).
 const MAX_READS_PER_CYCLE: usize = 64;
 
-/// Bytes of the goal SYNC_WRITE besides 5 per servo: header (2), id, length, instruction,
-/// address, data length, checksum.
+/// Bytes of the goal SYNC_WRITE besides its servos' entries: header (2), id, length,
+/// instruction, address, data length, checksum.
 const SYNC_WRITE_OVERHEAD_BYTES: usize = 8;
+/// Bytes of one servo's entry in the goal SYNC_WRITE: id, goal position (2), speed (2).
+const SYNC_WRITE_ENTRY_BYTES: usize = 5;
 
 /// The runtime.
 pub struct Runtime {
@@ -600,7 +610,8 @@ impl Runtime {
         let config = *self.bus.config();
         // The SYNC_WRITE may still be on the wire when the first request is queued.
         let write = Duration::from_secs_f64(
-            config.wire_time_us(SYNC_WRITE_OVERHEAD_BYTES + 5 * NUM_JOINTS) * 1e-6,
+            config.wire_time_us(SYNC_WRITE_OVERHEAD_BYTES + SYNC_WRITE_ENTRY_BYTES * NUM_JOINTS)
+                * 1e-6,
         );
         let end = start + period.mul_f64(1.0 - CYCLE_RESERVE_FRACTION);
         self.results.clear();
