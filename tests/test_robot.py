@@ -395,8 +395,10 @@ def policy_file(
     act_dim: int = 9,
     seed: int = 0,
     env_kwargs: dict | None = None,
+    spec: str | None = None,
 ) -> Path:
-    """A small random policy in the exported format (no torch needed)."""
+    """A small random policy in the exported format (no torch needed); `spec`: the pipeline
+    spec it says it was trained with."""
     from train.export import policy_bytes
 
     rng = np.random.default_rng(seed)
@@ -415,6 +417,8 @@ def policy_file(
         "env_id": "HexapodCPG-v0",
         "env_kwargs": json.dumps({"action_mode": "shared"} if env_kwargs is None else env_kwargs),
     }
+    if spec is not None:
+        meta["pipeline_spec"] = spec
     path.write_bytes(policy_bytes(tensors, meta))
     return path
 
@@ -458,6 +462,30 @@ def test_replay_refuses_a_policy_the_robot_cannot_feed(tmp_path: Path):
     assert r.returncode == 1
     # Refused before the port is opened (here /dev/null, which would not open).
     assert "the policy takes 117 observations; the robot provides 101" in r.stderr, r.stderr
+
+
+def test_replay_refuses_a_policy_of_another_pipeline_naming_the_field(tmp_path: Path):
+    from hexapod_env.core import pipeline_spec
+
+    shared = '[action]\nmode = "shared"\n'
+    trained = pipeline_spec(shared + "[cpg]\nalpha = 10.0\n")
+    pol = policy_file(tmp_path / "p.safetensors", spec=trained)
+
+    def replay(extra: str) -> subprocess.CompletedProcess:
+        cfg = config(tmp_path, extra)
+        return hexapod("replay", "--policy", str(pol), "--port", "/dev/null", "--config", str(cfg))
+
+    r = replay("")
+    assert r.returncode == 1
+    assert "another pipeline than the config's: cpg.alpha: 10.0 against 15.0" in r.stderr, r.stderr
+    # With the controller the policy was trained with, the spec check passes (and the run
+    # fails later, at the port /dev/null).
+    r = replay("\n[controller.cpg]\nalpha = 10.0\n")
+    assert "another pipeline" not in r.stderr, r.stderr
+    r = replay('\n[controller.cpg]\nalpha = 10.0\n[action]\nmode = "per_leg"\n')
+    assert 'action.mode: "shared" against "per_leg"' in r.stderr, r.stderr
+    r = replay("\n[controller.cpg]\nalpha = -1.0\n")
+    assert r.returncode != 0 and "alpha" in r.stderr, r.stderr
 
 
 def test_real_env_has_the_simulated_env_interface(emu: Emu, tmp_path: Path):

@@ -242,6 +242,9 @@ def test_export_cli_and_parity_of_the_trained_policy(tiny_run: Path):
     assert (p.obs_dim, p.action_dim) == (101, 9)  # the quick preset's shared actions
     assert p.metadata["env_id"] == "HexapodCPG-v0" and p.metadata["output"] == "clip"
     assert json.loads(p.metadata["env_kwargs"]) == {"action_mode": "shared", "max_episode_s": 2.0}
+    # The run's resolved pipeline spec travels with the policy (hexapod replay checks it).
+    assert p.metadata["pipeline_spec"] == (tiny_run / "spec.toml").read_text()
+    assert 'mode = "shared"' in p.metadata["pipeline_spec"]
     assert _parity(tiny_run) <= 1e-5
 
 

@@ -104,9 +104,22 @@ def export(run_dir: Path, out: Path, which: str = "best") -> Path:
         "action_dim": str(int(np.prod(run.model.action_space.shape))),
         "source": f"{run_dir.name}/{which}",
     }
+    # The pipeline spec the run's env resolved to (hexapod_core::spec): `hexapod replay`
+    # refuses the policy on a robot whose config differs from it, naming the field.
+    spec = run_dir / "spec.toml"
+    metadata["pipeline_spec"] = (
+        spec.read_text() if spec.exists() else _resolved_spec(run.env_kwargs)
+    )
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_bytes(policy_bytes(tensors, metadata))
     return out
+
+
+def _resolved_spec(env_kwargs: dict[str, Any]) -> str:
+    """The spec of a run folder without ``spec.toml``: the env's, from its options."""
+    from hexapod_env.envs.cpg_env import HexapodCPGEnv
+
+    return HexapodCPGEnv(**env_kwargs).batch.spec_toml
 
 
 class RustPolicy:

@@ -12,10 +12,22 @@
 //! [geometry]                # hexapod_core::kinematics::RobotGeometry; default: the paper's
 //! [servos]                  # hexapod_core::servo::ServoMap: joints = 18 × {id, sign,
 //!                           # offset_rad, limits_rad, max_speed_rad_s}; default ids 1–18
+//! [controller.cpg]          # the pipeline spec's controller (hexapod_core::spec): CPG,
+//! [controller.trajectory]   # trajectory and command limits; default: the core's
+//! [controller.limits]
+//! [action]                  # the action table a replayed policy must use (mode,
+//!                           # step_size_range_m, ...); default: the policy's own
 //! ```
+//!
+//! `hexapod replay` compares the pipeline spec in the policy file with this config's
+//! controller, servo encoding and action table, and refuses a policy trained with another,
+//! naming the first field where they differ.
 
+use hexapod_core::action::ActionSpec;
+use hexapod_core::controller::{Controller, ControllerParams};
 use hexapod_core::kinematics::RobotGeometry;
 use hexapod_core::servo::ServoMap;
+use hexapod_core::spec::PipelineSpec;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -74,6 +86,13 @@ pub struct RobotConfig {
     pub geometry: RobotGeometry,
     /// Servos (`None`: ids 1–18 leg-major, sign +1, offset 0, the geometry's limits).
     pub servos: Option<ServoMap>,
+    /// The controller: `[controller.cpg]`, `[controller.trajectory]`, `[controller.limits]`,
+    /// the controller part of the pipeline spec (`hexapod_core::spec`); every field defaults
+    /// to the core's. A replayed policy whose spec differs is refused, naming the field.
+    pub controller: ControllerParams,
+    /// The action table (`[action]`, `hexapod_core::action::ActionSpec`) a replayed policy
+    /// must have been trained with; `None`: the policy's own.
+    pub action: Option<ActionSpec>,
 }
 
 impl Default for RobotConfig {
@@ -96,6 +115,8 @@ impl Default for RobotConfig {
             sit_height_m: 0.03,
             geometry: RobotGeometry::paper(),
             servos: None,
+            controller: ControllerParams::default(),
+            action: None,
         }
     }
 }
@@ -229,7 +250,29 @@ impl RobotConfig {
         self.servo_map()
             .validate()
             .map_err(|e| format!("config: {e}"))?;
+        let spec = self.pipeline_spec(&PipelineSpec::default());
+        Controller::new(
+            self.geometry.clone(),
+            self.servo_map(),
+            spec.controller_params(),
+        )
+        .map_err(|e| format!("config: controller: {e}"))?;
+        spec.validate().map_err(|e| format!("config: {e}"))?;
         Ok(())
+    }
+
+    /// The robot's pipeline spec for a policy trained with `trained`: the policy's, with
+    /// this config's controller, servo encoding and (if it has one) action table laid over
+    /// it. A policy runs here only if the two agree ([`PipelineSpec::first_difference`]).
+    pub fn pipeline_spec(&self, trained: &PipelineSpec) -> PipelineSpec {
+        PipelineSpec {
+            cpg: self.controller.cpg,
+            trajectory: self.controller.trajectory,
+            limits: self.controller.limits,
+            servo: self.servo_map().params,
+            action: self.action.unwrap_or(trained.action),
+            ..*trained
+        }
     }
 
     /// The servo map.

@@ -12,12 +12,14 @@
 //! `watchdog_s` stops the gait like a stalled stdin does, within `watchdog_s` plus one
 //! policy period of its last valid action; its next valid action resumes the walk.
 
+use crate::config::RobotConfig;
 use crate::runtime::{CommandSource, CycleView, SourceEvent};
 use crate::source::FlagSource;
 use hexapod_core::action::{ActionDecoder, ActionMode, ActionSpec};
 use hexapod_core::controller::ControllerParams;
 use hexapod_core::observation::{build, ObservationLayout};
 use hexapod_core::policy::Policy;
+use hexapod_core::spec::PipelineSpec;
 use serde_json::Value;
 use std::time::Instant;
 
@@ -96,6 +98,26 @@ fn number(v: &Value, key: &str, default: f64, lo: f64, hi: f64) -> Result<f64, S
                 "env_kwargs.{key} = {x} is out of range: allowed {lo} ..= {hi}"
             )),
         },
+    }
+}
+
+/// The metadata key of a policy file's pipeline spec (TOML, `hexapod_core::spec`).
+pub const SPEC_KEY: &str = "pipeline_spec";
+
+/// Checks the pipeline spec a policy was trained with (if its file carries one) against the
+/// robot config: they must agree on the controller, the servo encoding and the action table,
+/// or the error names the first field where they differ.
+pub fn check_spec(policy: &Policy, cfg: &RobotConfig) -> Result<(), String> {
+    let Some(text) = policy.metadata(SPEC_KEY) else {
+        return Ok(());
+    };
+    let trained = PipelineSpec::from_toml(text).map_err(|e| format!("policy {SPEC_KEY}: {e}"))?;
+    match trained.first_difference(&cfg.pipeline_spec(&trained)) {
+        None => Ok(()),
+        Some(d) => Err(format!(
+            "the policy was trained with another pipeline than the config's: {d} (policy \
+             against config; set it in the config's [controller] or [action])"
+        )),
     }
 }
 

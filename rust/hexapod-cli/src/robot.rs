@@ -362,6 +362,8 @@ pub fn replay(a: ReplayArgs) -> ExitCode {
         // The policy is checked against the config before the port is opened.
         let policy = Policy::load(&a.policy)?;
         let cfg = config(&a.common)?;
+        hexapod_cli::replay::check_spec(&policy, &cfg)
+            .map_err(|e| RunError::Config(format!("--policy {}: {e}", a.policy.display())))?;
         let mut input = FlagSource::new(Command::default(), a.stdin.then(stdin_lines), None);
         input.task = [a.vx, a.vy, a.yaw];
         let mut src = PolicySource::new(policy, cfg.period_s(), input, a.duration)

@@ -34,7 +34,7 @@ use dynamixel::ax12;
 use dynamixel::bus::{Bus, BusConfig};
 use dynamixel::telemetry::{Block, Read, Scheduler};
 use dynamixel::{Error as BusError, StatusError};
-use hexapod_core::controller::{Command, Controller, ControllerParams, TickOutput};
+use hexapod_core::controller::{Command, Controller, TickOutput};
 use hexapod_core::observation::ServoReadings;
 use hexapod_core::servo::ServoMap;
 use hexapod_core::{JOINT_NAMES, LEG_NAMES, NUM_JOINTS};
@@ -122,11 +122,7 @@ impl Runtime {
         log: Option<TelemetryLog>,
     ) -> Result<Self, RunError> {
         let map = cfg.servo_map();
-        let ctl = Controller::new(
-            cfg.geometry.clone(),
-            map.clone(),
-            ControllerParams::default(),
-        )?;
+        let ctl = Controller::new(cfg.geometry.clone(), map.clone(), cfg.controller)?;
         let ids: [u8; NUM_JOINTS] = core::array::from_fn(|k| map.joints[k].id);
         let sched = Scheduler::new(&ids, cfg.health_every);
         let stance = pose_angles(&cfg, cfg.geometry.body_height_m);
