@@ -191,3 +191,35 @@ def test_observation_structure_comes_from_the_core():
     assert st["foot_contact"][1] == env.observation_space.shape[0]
     plain = HexapodCPGEnv()
     assert plain.observation_structure["task_command"] == (98, 101)
+
+
+def test_hostile_actions_are_clipped_or_refused_and_never_diverge():
+    """A bounded version of scripts/soak_env.py: huge, tiny and malformed actions with every
+    scenario on; refused batches leave the env equal to a twin that never saw them."""
+    kw = {
+        "terrain": "rough",
+        "friction_range": (0.4, 1.0),
+        "payload_fraction": (0.0, 0.6),
+        "push_impulse": 0.3,
+        "push_time_range": (0.2, 1.0),
+        "random_failure_prob": 1.0,
+        "random_failure_time_range": (0.2, 1.0),
+        "max_episode_s": 1.5,
+    }
+    venv, twin = HexapodCPGVectorEnv(4, **kw), HexapodCPGVectorEnv(4, **kw)
+    venv.reset(seed=9)
+    twin.reset(seed=9)
+    rng = np.random.default_rng(0)
+    extremes = np.array([1e300, -1e300, 1e3, -1.0, 0.0, 1e-300])
+    for k in range(40):
+        bad = rng.uniform(-1, 1, (4, 19))
+        bad[k % 4, k % 19] = [np.nan, np.inf, -np.inf][k % 3]
+        for wrong in (bad, bad[:, :5], bad.astype(complex)):
+            with pytest.raises(ValueError):
+                venv.step(wrong)
+        act = rng.choice(extremes, (4, 19))
+        obs, r, *_, info = venv.step(act)
+        o2, r2, *_ = twin.step(act)
+        assert obs.tobytes() == o2.tobytes() and r.tobytes() == r2.tobytes()
+        assert np.isfinite(obs).all() and np.isfinite(r).all()
+        assert not info["sim_diverged"].any()
