@@ -24,6 +24,7 @@ __all__ = [
     "measure_transition",
     "pipeline_spec",
     "pipeline_spec_difference",
+    "robot_spec_difference",
 ]
 
 _FloatArray = npt.NDArray[np.float64]
@@ -394,3 +395,4 @@ class BatchEngine:
 
 def pipeline_spec(text: str = "") -> str: ...
 def pipeline_spec_difference(a: str, b: str) -> str | None: ...
+def robot_spec_difference(config: str | PathLike[str] | None, spec: str) -> str | None: ...

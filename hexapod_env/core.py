@@ -14,6 +14,7 @@ from hexapod_env._core import (
     measure_transition,
     pipeline_spec,
     pipeline_spec_difference,
+    robot_spec_difference,
 )
 
 __all__ = [
@@ -30,4 +31,5 @@ __all__ = [
     "measure_transition",
     "pipeline_spec",
     "pipeline_spec_difference",
+    "robot_spec_difference",
 ]

@@ -741,3 +741,15 @@ def test_a_huge_stdin_line_is_refused_unbuffered_with_a_bounded_echo(emu: Emu, t
     walk = [c for c in lines if c["type"] == "cycle" and c["phase"] == "walk"]
     assert walk[-1]["command"]["step_size"][0] == 0.03
     assert lines[-1]["jitter_max_us"] < 40_000
+
+
+def test_real_env_refuses_a_spec_the_config_does_not_run(tmp_path: Path):
+    from hexapod_env import RealHexapodEnv
+    from hexapod_env.core import pipeline_spec, robot_spec_difference
+
+    trained = pipeline_spec('[action]\nmode = "shared"\n[cpg]\nalpha = 12.0\n')
+    assert robot_spec_difference(None, trained) == "cpg.alpha: 12.0 against 15.0"
+    with pytest.raises(ValueError, match=r"spec: the robot config differs: cpg.alpha"):
+        RealHexapodEnv(config=config(tmp_path), port="/dev/null", spec=trained)
+    fitting = config(tmp_path, "\n[controller.cpg]\nalpha = 12.0\n")
+    assert robot_spec_difference(str(fitting), trained) is None

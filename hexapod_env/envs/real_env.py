@@ -18,19 +18,24 @@ sequences, fault handling.
   so. A servo fault ends the episode (``terminated``; ``info["fault"]`` names the servo and
   why; the robot has settled).
 - ``close()``: settles and applies the config's stop mode (hold or torque off).
+- ``spec=``: the pipeline spec a policy was trained with (its run folder's ``spec.toml``,
+  or TOML text): refused with ``ValueError`` naming the field where the robot config's
+  ``[controller]`` or ``[action]`` differ; its action table and policy period are used.
 """
 
 from __future__ import annotations
 
 import os
+import tomllib
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import numpy.typing as npt
 
-from hexapod_env._core import RobotRuntime
+from hexapod_env._core import RobotRuntime, pipeline_spec, robot_spec_difference
 from hexapod_env.envs.action import CpgActionInterface
+from hexapod_env.envs.batch import read_spec
 from hexapod_env.envs.cpg_env import CORE_OBS_LEN, OBS_BOUND
 
 Array = npt.NDArray[np.float64]
@@ -55,7 +60,25 @@ class RealHexapodEnv(CpgActionInterface, gym.Env):  # type: ignore[type-arg]
         gait_hysteresis: float = 0.1,
         task_command: tuple[float, float, float] = (0.05, 0.0, 0.0),
         max_episode_s: float = 20.0,
+        spec: str | os.PathLike[str] | None = None,
     ) -> None:
+        if spec is not None:
+            # The pipeline spec a policy was trained with (its run's spec.toml, or TOML
+            # text): refused if the robot config's controller or action table differ; its
+            # action table and policy period replace the keywords above.
+            text = pipeline_spec(read_spec(os.fspath(spec)) or "")
+            cfg = None if config is None else os.fspath(config)
+            diff = robot_spec_difference(cfg, text)
+            if diff is not None:
+                raise ValueError(f"spec: the robot config differs: {diff} (spec against config)")
+            table = tomllib.loads(text)
+            act, t = table["action"], table["timings"]
+            action_mode = act["mode"]
+            step_size_range = tuple(act["step_size_range_m"])  # type: ignore[assignment]
+            step_height_range = tuple(act["step_height_range_m"])  # type: ignore[assignment]
+            frequency_range = tuple(act["frequency_range_hz"])  # type: ignore[assignment]
+            gait_hysteresis = act["gait_hysteresis"]
+            policy_dt = t["control_dt_s"] * t["ticks_per_step"]
         self._init_actions(
             action_mode, step_size_range, step_height_range, frequency_range, gait_hysteresis
         )

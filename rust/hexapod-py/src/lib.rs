@@ -48,6 +48,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<engine::PyBatchEngine>()?;
     m.add_function(wrap_pyfunction!(engine::pipeline_spec, m)?)?;
     m.add_function(wrap_pyfunction!(engine::pipeline_spec_difference, m)?)?;
+    m.add_function(wrap_pyfunction!(robot::robot_spec_difference, m)?)?;
     m.add_class::<policy::PyPolicy>()?;
     m.add_class::<action::PyActionDecoder>()?;
     m.add_class::<robot::PyRobotRuntime>()?;

@@ -2,12 +2,13 @@
 //! binary, so `hexapod_env.RealHexapodEnv` drives the robot through the same code.
 
 use crate::controller::apply_fields;
-use crate::error::value_error;
+use crate::error::{value_error, IntoPy};
 use hexapod_cli::config::RobotConfig;
 use hexapod_cli::log::TelemetryLog;
 use hexapod_cli::runtime::{RunError, Runtime};
 use hexapod_core::engine::{assemble_observation, TASK_COMMAND_LEN};
 use hexapod_core::observation::ObservationLayout;
+use hexapod_core::spec::PipelineSpec;
 use numpy::PyArray1;
 use pyo3::exceptions::{PyOSError, PyRuntimeError};
 use pyo3::prelude::*;
@@ -140,4 +141,18 @@ impl PyRobotRuntime {
         }
         Ok(())
     }
+}
+
+/// The first field where the pipeline spec `spec` (TOML) differs from the robot `config`'s
+/// (a TOML file; None: the paper's robot): its controller, servo encoding and action table;
+/// `None` if a policy of that spec can run on it.
+#[pyfunction]
+#[pyo3(signature = (config, spec))]
+pub fn robot_spec_difference(
+    config: Option<std::path::PathBuf>,
+    spec: &str,
+) -> PyResult<Option<String>> {
+    let cfg = RobotConfig::load(config.as_deref()).map_err(value_error)?;
+    let trained = PipelineSpec::from_toml(spec).py()?;
+    Ok(trained.first_difference(&cfg.pipeline_spec(&trained)))
 }
