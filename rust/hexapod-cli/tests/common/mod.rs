@@ -28,7 +28,11 @@ impl Bus {
         let stop = Arc::new(AtomicBool::new(false));
         let s = stop.clone();
         let thread = std::thread::spawn(move || {
-            if let Err(e) = serve(&mut emu, &mut pty.master, &s, None) {
+            // Move the whole pair in: the slave side must stay open while the emulator runs,
+            // or the master reads a hang-up (EIO) before the runtime opens the slave.
+            let Pty { master, slave, .. } = &mut pty;
+            let _keep_open = slave;
+            if let Err(e) = serve(&mut emu, master, &s, None) {
                 eprintln!("emulator: {e}");
             }
         });
