@@ -62,10 +62,10 @@ def measure_transition(
     duration: float = 8.0,
     dt: float = 0.001,
     *,
-    variant: str = "modified",
-    alpha: float = 15.0,
-    coupling: float = 15.0,
-    lock_gain: float = 80.0,
+    variant: str | None = None,
+    alpha: float | None = None,
+    coupling: float | None = None,
+    lock_gain: float | None = None,
     perturb: float = 0.0,
 ) -> _Transition: ...
 
@@ -73,18 +73,18 @@ def measure_transition(
 class CpgNetwork:
     def __new__(
         cls,
-        gait: str = "tripod",
-        frequency: float = 1.0,
-        alpha: float = 15.0,
-        variant: str = "modified",
-        coupling: float = 15.0,
+        gait: str | None = None,
+        frequency: float | None = None,
+        alpha: float | None = None,
+        variant: str | None = None,
+        coupling: float | None = None,
         phases: _SixFloats | None = None,
         *,
-        lock_gain: float = 80.0,
-        mu_a: float = 3.0,
-        mu_c: float = 3.0,
-        integrator: str = "rk4",
-        max_substep: float = 0.005,
+        lock_gain: float | None = None,
+        mu_a: float | None = None,
+        mu_c: float | None = None,
+        integrator: str | None = None,
+        max_substep: float | None = None,
     ) -> CpgNetwork: ...
     def set_gait(self, name: str) -> None: ...
     def set_frequency(self, hz: _SixFloats) -> None: ...
@@ -157,17 +157,17 @@ class Controller:
         cls,
         geometry: RobotGeometry | None = None,
         *,
-        variant: str = "modified",
-        alpha: float = 15.0,
-        coupling: float = 15.0,
-        lock_gain: float = 80.0,
-        mu_a: float = 3.0,
-        mu_c: float = 3.0,
-        integrator: str = "rk4",
-        max_substep: float = 0.005,
-        stance_profile: str = "linear",
-        max_step_height: float = 0.06,
-        mu_yaw: float = 3.0,
+        variant: str | None = None,
+        alpha: float | None = None,
+        coupling: float | None = None,
+        lock_gain: float | None = None,
+        mu_a: float | None = None,
+        mu_c: float | None = None,
+        integrator: str | None = None,
+        max_substep: float | None = None,
+        stance_profile: str | None = None,
+        max_step_height: float | None = None,
+        mu_yaw: float | None = None,
     ) -> Controller: ...
     def set_command(
         self,
@@ -214,7 +214,7 @@ class SimServos:
         angles: _FloatArray,
         velocities: _FloatArray,
         torques: _FloatArray,
-        stall_torque: float = 1.5,
+        stall_torque: float | None = None,
     ) -> _Readings: ...
 
 class _Decoded(TypedDict):
@@ -229,11 +229,11 @@ class _Decoded(TypedDict):
 class ActionDecoder:
     def __new__(
         cls,
-        action_mode: str = "per_leg",
-        step_size_range: tuple[float, float] = ...,  # (0.0, 0.08)
-        step_height_range: tuple[float, float] = ...,  # (0.0, 0.05)
-        frequency_range: tuple[float, float] = ...,  # (0.5, 2.0)
-        gait_hysteresis: float = 0.1,
+        action_mode: str | None = None,
+        step_size_range: tuple[float, float] | None = None,
+        step_height_range: tuple[float, float] | None = None,
+        frequency_range: tuple[float, float] | None = None,
+        gait_hysteresis: float | None = None,
     ) -> ActionDecoder: ...
     def decode(self, action: Sequence[float] | _FloatArray) -> _Decoded: ...
 
@@ -278,17 +278,17 @@ class BatchController:
         n: int,
         geometry: RobotGeometry | None = None,
         *,
-        variant: str = "modified",
-        alpha: float = 15.0,
-        coupling: float = 15.0,
-        lock_gain: float = 80.0,
-        mu_a: float = 3.0,
-        mu_c: float = 3.0,
-        integrator: str = "rk4",
-        max_substep: float = 0.005,
-        stance_profile: str = "linear",
-        max_step_height: float = 0.06,
-        mu_yaw: float = 3.0,
+        variant: str | None = None,
+        alpha: float | None = None,
+        coupling: float | None = None,
+        lock_gain: float | None = None,
+        mu_a: float | None = None,
+        mu_c: float | None = None,
+        integrator: str | None = None,
+        max_substep: float | None = None,
+        stance_profile: str | None = None,
+        max_step_height: float | None = None,
+        mu_yaw: float | None = None,
     ) -> BatchController: ...
     def __len__(self) -> int: ...
     def set_command(

@@ -33,7 +33,12 @@ import gymnasium as gym
 import numpy as np
 import numpy.typing as npt
 
-from hexapod_env._core import RobotRuntime, pipeline_spec, robot_spec_difference
+from hexapod_env._core import (
+    BatchEngine,
+    RobotRuntime,
+    pipeline_spec,
+    robot_spec_difference,
+)
 from hexapod_env.envs.action import CpgActionInterface
 from hexapod_env.envs.batch import read_spec
 from hexapod_env.envs.cpg_env import CORE_OBS_LEN, OBS_BOUND
@@ -52,12 +57,12 @@ class RealHexapodEnv(CpgActionInterface, gym.Env):  # type: ignore[type-arg]
         port: str | None = None,
         *,
         log: str | os.PathLike[str] | None = None,
-        action_mode: str = "per_leg",
-        policy_dt: float = 0.1,
-        step_size_range: tuple[float, float] = (0.0, 0.08),
-        step_height_range: tuple[float, float] = (0.0, 0.05),
-        frequency_range: tuple[float, float] = (0.5, 2.0),
-        gait_hysteresis: float = 0.1,
+        action_mode: str | None = None,
+        policy_dt: float | None = None,
+        step_size_range: tuple[float, float] | None = None,
+        step_height_range: tuple[float, float] | None = None,
+        frequency_range: tuple[float, float] | None = None,
+        gait_hysteresis: float | None = None,
         task_command: tuple[float, float, float] = (0.05, 0.0, 0.0),
         max_episode_s: float = 20.0,
         spec: str | os.PathLike[str] | None = None,
@@ -79,8 +84,16 @@ class RealHexapodEnv(CpgActionInterface, gym.Env):  # type: ignore[type-arg]
             frequency_range = tuple(act["frequency_range_hz"])  # type: ignore[assignment]
             gait_hysteresis = act["gait_hysteresis"]
             policy_dt = t["control_dt_s"] * t["ticks_per_step"]
+        # Keywords left out take the core's defaults (BatchEngine.defaults()), as in simulation.
+        d = BatchEngine.defaults()
+        action_mode = d["action_mode"] if action_mode is None else action_mode
+        policy_dt = d["policy_dt"] if policy_dt is None else policy_dt
         self._init_actions(
-            action_mode, step_size_range, step_height_range, frequency_range, gait_hysteresis
+            action_mode,
+            d["step_size_range"] if step_size_range is None else step_size_range,
+            d["step_height_range"] if step_height_range is None else step_height_range,
+            d["frequency_range"] if frequency_range is None else frequency_range,
+            d["gait_hysteresis"] if gait_hysteresis is None else gait_hysteresis,
         )
         self.runtime = RobotRuntime(
             None if config is None else os.fspath(config),

@@ -15,23 +15,29 @@ pub struct PyActionDecoder {
 #[pymethods]
 impl PyActionDecoder {
     #[new]
-    #[pyo3(signature = (action_mode="per_leg", step_size_range=(0.0, 0.08), step_height_range=(0.0, 0.05), frequency_range=(0.5, 2.0), gait_hysteresis=0.1))]
+    #[pyo3(signature = (action_mode=None, step_size_range=None, step_height_range=None, frequency_range=None, gait_hysteresis=None))]
     fn new(
-        action_mode: &str,
-        step_size_range: (f64, f64),
-        step_height_range: (f64, f64),
-        frequency_range: (f64, f64),
-        gait_hysteresis: f64,
+        action_mode: Option<&str>,
+        step_size_range: Option<(f64, f64)>,
+        step_height_range: Option<(f64, f64)>,
+        frequency_range: Option<(f64, f64)>,
+        gait_hysteresis: Option<f64>,
     ) -> PyResult<Self> {
+        let d = ActionSpec::default();
         let mode = match action_mode {
-            "per_leg" => ActionMode::PerLeg,
-            "shared" => ActionMode::Shared,
-            other => {
+            None => d.mode,
+            Some("per_leg") => ActionMode::PerLeg,
+            Some("shared") => ActionMode::Shared,
+            Some(other) => {
                 return Err(value_error(format!(
                     "action_mode = {other:?}: expected 'per_leg' or 'shared'"
                 )))
             }
         };
+        let step_size_range = step_size_range.unwrap_or(d.step_size_range_m);
+        let step_height_range = step_height_range.unwrap_or(d.step_height_range_m);
+        let frequency_range = frequency_range.unwrap_or(d.frequency_range_hz);
+        let gait_hysteresis = gait_hysteresis.unwrap_or(d.gait_hysteresis);
         Ok(PyActionDecoder {
             inner: ActionDecoder::new(ActionSpec {
                 mode,

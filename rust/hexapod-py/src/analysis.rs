@@ -14,7 +14,7 @@ use pyo3::types::PyDict;
 /// Returns settle_s (NaN if never settled), bound_s, min_rate, max_rate [rad/s] and
 /// invalid_turning_points, as defined in `hexapod_core::analysis`.
 #[pyfunction]
-#[pyo3(signature = (start, to, frequency, duration=8.0, dt=0.001, *, variant="modified", alpha=15.0, coupling=15.0, lock_gain=80.0, perturb=0.0))]
+#[pyo3(signature = (start, to, frequency, duration=8.0, dt=0.001, *, variant=None, alpha=None, coupling=None, lock_gain=None, perturb=0.0))]
 #[allow(clippy::too_many_arguments)]
 pub fn measure_transition<'py>(
     py: Python<'py>,
@@ -23,13 +23,13 @@ pub fn measure_transition<'py>(
     frequency: f64,
     duration: f64,
     dt: f64,
-    variant: &str,
-    alpha: f64,
-    coupling: f64,
-    lock_gain: f64,
+    variant: Option<&str>,
+    alpha: Option<f64>,
+    coupling: Option<f64>,
+    lock_gain: Option<f64>,
     perturb: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let p = cpg_params(variant, alpha, coupling, lock_gain, 3.0, 3.0, "rk4", 0.005)?;
+    let p = cpg_params(variant, alpha, coupling, lock_gain, None, None, None, None)?;
     let g0 = Gait::by_name(start).py()?;
     let g1 = Gait::by_name(to).py()?;
     let mut net = CpgNetwork::new(p, g0, frequency).py()?;

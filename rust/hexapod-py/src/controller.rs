@@ -19,18 +19,19 @@ use pyo3::types::PyDict;
 #[allow(clippy::too_many_arguments)]
 fn build(
     geometry: Option<PyRobotGeometry>,
-    variant: &str,
-    alpha: f64,
-    coupling: f64,
-    lock_gain: f64,
-    mu_a: f64,
-    mu_c: f64,
-    integrator: &str,
-    max_substep: f64,
-    stance_profile: &str,
-    max_step_height: f64,
-    mu_yaw: f64,
+    variant: Option<&str>,
+    alpha: Option<f64>,
+    coupling: Option<f64>,
+    lock_gain: Option<f64>,
+    mu_a: Option<f64>,
+    mu_c: Option<f64>,
+    integrator: Option<&str>,
+    max_substep: Option<f64>,
+    stance_profile: Option<&str>,
+    max_step_height: Option<f64>,
+    mu_yaw: Option<f64>,
 ) -> PyResult<Controller> {
+    let t = TrajectoryParams::default();
     let g: RobotGeometry = geometry.map(|g| g.inner).unwrap_or_default();
     let servos = ServoMap::for_geometry(&g);
     let params = ControllerParams {
@@ -45,10 +46,14 @@ fn build(
             max_substep,
         )?,
         trajectory: TrajectoryParams {
-            stance_profile: StanceProfile::by_name(stance_profile).py()?,
-            max_step_height_m: max_step_height,
-            mu_yaw,
-            ..TrajectoryParams::default()
+            stance_profile: stance_profile
+                .map(StanceProfile::by_name)
+                .transpose()
+                .py()?
+                .unwrap_or(t.stance_profile),
+            max_step_height_m: max_step_height.unwrap_or(t.max_step_height_m),
+            mu_yaw: mu_yaw.unwrap_or(t.mu_yaw),
+            ..t
         },
         ..ControllerParams::default()
     };
@@ -178,21 +183,21 @@ pub struct PyController {
 #[pymethods]
 impl PyController {
     #[new]
-    #[pyo3(signature = (geometry=None, *, variant="modified", alpha=15.0, coupling=15.0, lock_gain=80.0, mu_a=3.0, mu_c=3.0, integrator="rk4", max_substep=0.005, stance_profile="linear", max_step_height=0.06, mu_yaw=3.0))]
+    #[pyo3(signature = (geometry=None, *, variant=None, alpha=None, coupling=None, lock_gain=None, mu_a=None, mu_c=None, integrator=None, max_substep=None, stance_profile=None, max_step_height=None, mu_yaw=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         geometry: Option<PyRobotGeometry>,
-        variant: &str,
-        alpha: f64,
-        coupling: f64,
-        lock_gain: f64,
-        mu_a: f64,
-        mu_c: f64,
-        integrator: &str,
-        max_substep: f64,
-        stance_profile: &str,
-        max_step_height: f64,
-        mu_yaw: f64,
+        variant: Option<&str>,
+        alpha: Option<f64>,
+        coupling: Option<f64>,
+        lock_gain: Option<f64>,
+        mu_a: Option<f64>,
+        mu_c: Option<f64>,
+        integrator: Option<&str>,
+        max_substep: Option<f64>,
+        stance_profile: Option<&str>,
+        max_step_height: Option<f64>,
+        mu_yaw: Option<f64>,
     ) -> PyResult<Self> {
         let inner = build(
             geometry,
@@ -368,22 +373,22 @@ fn per_robot(py: Python<'_>, v: &Bound<'_, PyAny>, n: usize, name: &str) -> PyRe
 #[pymethods]
 impl PyBatchController {
     #[new]
-    #[pyo3(signature = (n, geometry=None, *, variant="modified", alpha=15.0, coupling=15.0, lock_gain=80.0, mu_a=3.0, mu_c=3.0, integrator="rk4", max_substep=0.005, stance_profile="linear", max_step_height=0.06, mu_yaw=3.0))]
+    #[pyo3(signature = (n, geometry=None, *, variant=None, alpha=None, coupling=None, lock_gain=None, mu_a=None, mu_c=None, integrator=None, max_substep=None, stance_profile=None, max_step_height=None, mu_yaw=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         n: usize,
         geometry: Option<PyRobotGeometry>,
-        variant: &str,
-        alpha: f64,
-        coupling: f64,
-        lock_gain: f64,
-        mu_a: f64,
-        mu_c: f64,
-        integrator: &str,
-        max_substep: f64,
-        stance_profile: &str,
-        max_step_height: f64,
-        mu_yaw: f64,
+        variant: Option<&str>,
+        alpha: Option<f64>,
+        coupling: Option<f64>,
+        lock_gain: Option<f64>,
+        mu_a: Option<f64>,
+        mu_c: Option<f64>,
+        integrator: Option<&str>,
+        max_substep: Option<f64>,
+        stance_profile: Option<&str>,
+        max_step_height: Option<f64>,
+        mu_yaw: Option<f64>,
     ) -> PyResult<Self> {
         if n == 0 || n > 1_000_000 {
             return Err(value_error(format!(

@@ -21,28 +21,37 @@ pub fn integrator(name: &str) -> PyResult<Integrator> {
     }
 }
 
-/// Builds CPG parameters from the Python keyword arguments.
+/// Builds CPG parameters from the Python keyword arguments; one left out (None) keeps the
+/// core's default (`CpgParams::default`), so the defaults live there only.
 #[allow(clippy::too_many_arguments)]
 pub fn params(
-    variant: &str,
-    alpha: f64,
-    coupling: f64,
-    lock_gain: f64,
-    mu_a: f64,
-    mu_c: f64,
-    integrator_name: &str,
-    max_substep: f64,
+    variant: Option<&str>,
+    alpha: Option<f64>,
+    coupling: Option<f64>,
+    lock_gain: Option<f64>,
+    mu_a: Option<f64>,
+    mu_c: Option<f64>,
+    integrator_name: Option<&str>,
+    max_substep: Option<f64>,
 ) -> PyResult<CpgParams> {
+    let d = CpgParams::default();
     let p = CpgParams {
-        variant: Variant::by_name(variant).py()?,
-        alpha,
-        coupling,
-        lock_gain,
-        mu_a,
-        mu_c,
-        integrator: integrator(integrator_name)?,
-        max_substep_s: max_substep,
-        ..CpgParams::default()
+        variant: variant
+            .map(Variant::by_name)
+            .transpose()
+            .py()?
+            .unwrap_or(d.variant),
+        alpha: alpha.unwrap_or(d.alpha),
+        coupling: coupling.unwrap_or(d.coupling),
+        lock_gain: lock_gain.unwrap_or(d.lock_gain),
+        mu_a: mu_a.unwrap_or(d.mu_a),
+        mu_c: mu_c.unwrap_or(d.mu_c),
+        integrator: integrator_name
+            .map(integrator)
+            .transpose()?
+            .unwrap_or(d.integrator),
+        max_substep_s: max_substep.unwrap_or(d.max_substep_s),
+        ..d
     };
     p.validate().py()?;
     Ok(p)
@@ -108,21 +117,27 @@ impl PyCpgNetwork {
 #[pymethods]
 impl PyCpgNetwork {
     #[new]
-    #[pyo3(signature = (gait="tripod", frequency=1.0, alpha=15.0, variant="modified", coupling=15.0, phases=None, *, lock_gain=80.0, mu_a=3.0, mu_c=3.0, integrator="rk4", max_substep=0.005))]
+    #[pyo3(signature = (gait=None, frequency=None, alpha=None, variant=None, coupling=None, phases=None, *, lock_gain=None, mu_a=None, mu_c=None, integrator=None, max_substep=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
-        gait: &str,
-        frequency: f64,
-        alpha: f64,
-        variant: &str,
-        coupling: f64,
+        gait: Option<&str>,
+        frequency: Option<f64>,
+        alpha: Option<f64>,
+        variant: Option<&str>,
+        coupling: Option<f64>,
         phases: Option<Bound<'_, PyAny>>,
-        lock_gain: f64,
-        mu_a: f64,
-        mu_c: f64,
-        integrator: &str,
-        max_substep: f64,
+        lock_gain: Option<f64>,
+        mu_a: Option<f64>,
+        mu_c: Option<f64>,
+        integrator: Option<&str>,
+        max_substep: Option<f64>,
     ) -> PyResult<Self> {
+        let standing = hexapod_core::controller::Command::default();
+        let gait = match gait {
+            Some(name) => Gait::by_name(name).py()?,
+            None => standing.gait,
+        };
+        let frequency = frequency.unwrap_or(standing.frequency_hz);
         let p = params(
             variant,
             alpha,
@@ -133,7 +148,7 @@ impl PyCpgNetwork {
             integrator,
             max_substep,
         )?;
-        let mut inner = CpgNetwork::new(p, Gait::by_name(gait).py()?, frequency).py()?;
+        let mut inner = CpgNetwork::new(p, gait, frequency).py()?;
         if let Some(ph) = phases {
             inner.set_phases(six(&ph, "phases")?).py()?;
         }

@@ -116,15 +116,16 @@ impl PySimServos {
 
     /// What the servos report for joint angles [rad], velocities [rad/s] and torques [N·m]:
     /// a dict of (18,) uint16 arrays position, speed, load.
-    #[pyo3(signature = (angles, velocities, torques, stall_torque=1.5))]
+    #[pyo3(signature = (angles, velocities, torques, stall_torque=None))]
     fn readings<'py>(
         &self,
         py: Python<'py>,
         angles: PyReadonlyArray1<'_, f64>,
         velocities: PyReadonlyArray1<'_, f64>,
         torques: PyReadonlyArray1<'_, f64>,
-        stall_torque: f64,
+        stall_torque: Option<f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
+        let stall_torque = stall_torque.unwrap_or(hexapod_core::servo::STALL_TORQUE_NM);
         let r = readings_from_joints(
             &self.map,
             &fixed(angles, "angles")?,
