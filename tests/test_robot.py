@@ -594,7 +594,13 @@ def test_a_servo_that_overheats_mid_walk_stops_the_gait(tmp_path: Path):
         whats = [x["what"] for x in lines if x["type"] == "event"]
         assert whats.index("start") < whats.index("fault") < whats.index("stop")
         assert [x for x in lines if x["type"] == "cycle"][-1]["phase"] == "settle"
-        assert len(torque_on_writes(e)) == 18  # not "recovered": cooling is the only cure
+        # Not "recovered" (cooling is the only cure): every torque-on write belongs to the
+        # start (a write retried on a loaded machine counts twice), none to the walk.
+        packets = [p["raw"] for p in e.packets()]
+        first_sync = next(i for i, p in enumerate(packets) if p[4] == SYNC_WRITE)
+        on = [i for i, p in enumerate(packets) if p[4] == WRITE and p[5:7] == b"\x18\x01"]
+        assert {packets[i][2] for i in on} == set(range(1, 19))
+        assert all(i < first_sync for i in on), (on, first_sync)
 
 
 def test_a_servo_that_stops_answering_stops_the_gait_and_the_rest_settle(tmp_path: Path):
