@@ -61,3 +61,16 @@ def test_the_difference_names_the_field_and_both_values():
     d = pipeline_spec_difference(SHARED, "")
     assert d is not None and d.startswith("action.")
     assert pipeline_spec_difference("", pipeline_spec()) is None
+
+
+def test_the_spec_sets_the_physics_and_policy_periods():
+    spec = (
+        "[timings]\nphysics_dt_s = 0.004\ncontrol_dt_s = 0.02\nsubsteps = 5\nticks_per_step = 5\n"
+    )
+    env = HexapodCPGEnv(spec=spec)
+    assert env.model.opt.timestep == 0.004 and env.policy_dt == pytest.approx(0.1)
+    env.reset(seed=0)
+    assert env.step([0.0] * 19)[0].shape == (101,)
+    assert env.batch.states.shape[1] == 25  # five ticks of five 4 ms steps
+    with pytest.raises(ValueError, match="timings.substeps"):
+        HexapodCPGEnv(spec="[timings]\nphysics_dt_s = 0.004\n")

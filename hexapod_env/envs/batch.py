@@ -192,19 +192,8 @@ class HexapodBatch:
         engine_kwargs, self.options = split_options(dict(kwargs))
         o = self.options
         self.n = int(num_envs)
-        defaults = BatchEngine.defaults()
-        physics_dt = engine_kwargs.get("physics_dt", defaults["physics_dt"])
-        models = []
-        for _ in range(self.n):
-            if not (isinstance(physics_dt, int | float) and 1e-5 <= physics_dt <= 0.1):
-                raise ValueError(
-                    f"physics_dt = {physics_dt!r} is out of range: allowed 1e-05 ..= 0.1"
-                )
-            m = build_model(o.terrain, o.slope_deg, o.rough_height)
-            m.opt.timestep = physics_dt
-            models.append(m)
-        self.models = models
-        m0 = models[0]
+        self.models = [build_model(o.terrain, o.slope_deg, o.rough_height) for _ in range(self.n)]
+        m0 = self.models[0]
         self.mass = float(m0.body_subtreemass[m0.body("base").id])
         self.state_size = mujoco.mj_stateSize(m0, STATE_SPEC)
         self.engine = BatchEngine(
@@ -216,22 +205,23 @@ class HexapodBatch:
             slope_tan=slope_tan(o.terrain, o.slope_deg),
             **engine_kwargs,
         )
-        self.options.check(self.engine.ticks_per_step)
-        self.variations = [ModelVariation(m, o.disabled_legs) for m in models]
-        self.datas = [mujoco.MjData(m) for m in models]
-        self._stale = np.zeros(self.n, dtype=bool)
-        self.home = m0.key("home").id
-        self.foot_geoms = [m0.geom(f"{leg}_foot").id for leg in LEGS]
-        self.physics_dt = float(m0.opt.timestep)
-        self.use_imu = bool(engine_kwargs.get("use_imu", defaults["use_imu"]))
-        self.policy_dt = self.engine.ticks_per_step * float(
-            engine_kwargs.get("control_dt", defaults["control_dt"])
-        )
-        self.command_index = self.engine.command_index
-        #: Every engine keyword with the value in force (the core's defaults filled in).
+        #: Every engine keyword with the value in force (the spec's or the core's defaults,
+        #: keywords laid over them).
         self.spec: dict[str, Any] = dict(self.engine.resolved)
         #: The resolved pipeline spec as TOML (run folders and policy files carry it).
         self.spec_toml: str = self.engine.spec
+        for m in self.models:
+            m.opt.timestep = self.spec["physics_dt"]
+        self.options.check(self.engine.ticks_per_step)
+        self.variations = [ModelVariation(m, o.disabled_legs) for m in self.models]
+        self.datas = [mujoco.MjData(m) for m in self.models]
+        self._stale = np.zeros(self.n, dtype=bool)
+        self.home = m0.key("home").id
+        self.foot_geoms = [m0.geom(f"{leg}_foot").id for leg in LEGS]
+        self.physics_dt = float(self.spec["physics_dt"])
+        self.use_imu = bool(self.spec["use_imu"])
+        self.policy_dt = self.engine.ticks_per_step * float(self.spec["control_dt"])
+        self.command_index = self.engine.command_index
         self.obs_len = self.engine.observation_len + (PRIVILEGED_LEN if o.privileged_obs else 0)
         #: The observation's slices, name → (start, stop), as Gymnasium's MuJoCo envs give them.
         self.observation_structure: dict[str, tuple[int, int]] = dict(

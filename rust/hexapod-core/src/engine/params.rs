@@ -93,6 +93,16 @@ impl StepTimings {
             1.0,
             max / self.ticks_per_step as f64,
         )?;
+        let control = self.substeps as f64 * self.physics_dt_s;
+        if (control - self.control_dt_s).abs() > 1e-9 * self.control_dt_s {
+            return Err(Error::InvalidConfig {
+                field: "timings.substeps".into(),
+                reason: format!(
+                    "substeps ({}) × physics_dt_s ({}) = {control} must equal control_dt_s ({})",
+                    self.substeps, self.physics_dt_s, self.control_dt_s
+                ),
+            });
+        }
         Ok(())
     }
 
