@@ -48,6 +48,15 @@ def rss_kib() -> int:
     return -1
 
 
+def head_commit() -> str:
+    try:
+        return subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
 def hostile(rng: np.random.Generator) -> np.ndarray:
     a = rng.uniform(-1.5, 1.5, (N, 19))
     mask = rng.random((N, 19))
@@ -76,6 +85,7 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=100_000)
     p.add_argument("--out", type=Path, default=Path("results/soak_env.json"))
     a = p.parse_args()
+    commit = head_commit()  # at the start: the code that runs
     venv = HexapodCPGVectorEnv(N, **KWARGS)
     twin = HexapodCPGVectorEnv(N, **KWARGS)
     venv.reset(seed=0)
@@ -124,12 +134,6 @@ def main() -> None:
     after = [kib for steps, kib in rss if steps >= WARM_UP]
     growth = (max(after) - after[0]) / after[0] if len(after) > 1 else 0.0
     warnings = sum(int(d.warning.number.sum()) for d in venv.batch._scratch + twin.batch._scratch)
-    try:
-        commit = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True
-        ).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        commit = "unknown"
     result = {
         "commit": commit,
         "command": f".venv/bin/python scripts/soak_env.py --steps {a.steps}",
