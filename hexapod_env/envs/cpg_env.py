@@ -75,6 +75,11 @@ Arguments (besides the weights, ranges and timings above)
 | ``stepper`` | ``"rollout"`` | ``"loop"``: one ``mj_step`` per set-point (the reference) |
 | ``physics_dt`` / ``control_dt`` / ``policy_dt`` | 0.002 / 0.02 / 0.1 s | the timings |
 | ``fall_height`` / ``fall_tilt`` | 0.04 m / 60° | the fall test (core defaults) |
+| ``spec`` | None | a pipeline spec (TOML text or ``.toml`` file) under the keywords |
+| scenario keywords | off | payload, pushes, delays, locked joints, leg failures |
+
+The pipeline spec is ``hexapod_core::spec``; the scenario keywords are listed in
+``hexapod_env.envs.scenarios``.
 
 Every argument is checked when the env is made: a bad one raises ``ValueError`` naming it,
 its value and what is allowed.
