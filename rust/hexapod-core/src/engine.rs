@@ -32,7 +32,7 @@ mod params;
 #[cfg(test)]
 mod tests;
 
-pub use batch::BatchEngine;
+pub use batch::{imu_reading, BatchEngine};
 pub use params::{
     Actuators, EngineParams, RewardTerms, StateLayout, StepOutcome, StepTimings, TaskParams,
 };
@@ -390,29 +390,13 @@ impl PolicyStep {
         // The observation: what the servos report of the state reached.
         let seen = steps - 1 - self.observation_delay_steps;
         let row = &states[seen * layout.state_size..(seen + 1) * layout.state_size];
-        let q = &row[layout.qpos + FREE_QPOS..layout.qpos + FREE_QPOS + NUM_JOINTS];
-        let qd = &row[layout.qvel + FREE_QVEL..layout.qvel + FREE_QVEL + NUM_JOINTS];
-        let ctrl = &setpoints[seen * NUM_JOINTS..(seen + 1) * NUM_JOINTS];
-        let mut angles = [0.0; NUM_JOINTS];
-        let mut speeds = [0.0; NUM_JOINTS];
-        let mut torques = [0.0; NUM_JOINTS];
-        for k in 0..NUM_JOINTS {
-            angles[k] = q[k];
-            speeds[k] = qd[k];
-            torques[k] = self.actuators.torque(k, q[k], qd[k], ctrl[k]);
-        }
-        let readings = readings_from_joints(
-            self.controller.servos(),
-            &angles,
-            &speeds,
-            &torques,
-            task.stall_torque_nm,
-        );
-        assemble_observation(&self.controller, &readings, imu, task_command, obs).ok_or(
-            Error::InvalidConfig {
-                field: "observation buffer".into(),
-                reason: "too short".into(),
-            },
+        self.observe(
+            &row[layout.qpos + FREE_QPOS..layout.qpos + FREE_QPOS + NUM_JOINTS],
+            &row[layout.qvel + FREE_QVEL..layout.qvel + FREE_QVEL + NUM_JOINTS],
+            &setpoints[seen * NUM_JOINTS..(seen + 1) * NUM_JOINTS],
+            task_command,
+            imu,
+            obs,
         )?;
 
         // The task.
@@ -486,14 +470,32 @@ impl PolicyStep {
                 ),
             });
         }
-        let mut angles = [0.0; NUM_JOINTS];
-        let mut speeds = [0.0; NUM_JOINTS];
-        let mut torques = [0.0; NUM_JOINTS];
-        for k in 0..NUM_JOINTS {
-            angles[k] = qpos[FREE_QPOS + k];
-            speeds[k] = qvel[FREE_QVEL + k];
-            torques[k] = self.actuators.torque(k, angles[k], speeds[k], ctrl[k]);
-        }
+        self.observe(
+            &qpos[FREE_QPOS..],
+            &qvel[FREE_QVEL..],
+            ctrl,
+            task_command,
+            imu,
+            obs,
+        )
+    }
+
+    /// The observation of joint angles `q`, speeds `qd` (18 each) under the controls
+    /// `ctrl`: the readings the simulated servos report (loads from the actuators'
+    /// torques), the core's observation and the task command, into `obs`.
+    fn observe(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        ctrl: &[f64],
+        task_command: &[f64; TASK_COMMAND_LEN],
+        imu: Option<&ImuReading>,
+        obs: &mut [f64],
+    ) -> Result<()> {
+        let angles: [f64; NUM_JOINTS] = core::array::from_fn(|k| q[k]);
+        let speeds: [f64; NUM_JOINTS] = core::array::from_fn(|k| qd[k]);
+        let torques: [f64; NUM_JOINTS] =
+            core::array::from_fn(|k| self.actuators.torque(k, q[k], qd[k], ctrl[k]));
         let readings = readings_from_joints(
             self.controller.servos(),
             &angles,

@@ -7,11 +7,11 @@ use crate::error::{value_error, IntoPy};
 use crate::kinematics::PyRobotGeometry;
 use hexapod_core::action::{ActionMode, ActionSpec};
 use hexapod_core::engine::{
-    Actuators, BatchEngine, EngineParams, PolicyStep, StateLayout, StepOutcome, StepTimings,
-    TaskParams, NUM_REWARD_TERMS, REWARD_TERM_NAMES, TASK_COMMAND_LEN,
+    imu_reading, Actuators, BatchEngine, EngineParams, PolicyStep, StateLayout, StepOutcome,
+    StepTimings, TaskParams, NUM_REWARD_TERMS, REWARD_TERM_NAMES, TASK_COMMAND_LEN,
 };
 use hexapod_core::kinematics::RobotGeometry;
-use hexapod_core::observation::{ImuReading, ObservationLayout};
+use hexapod_core::observation::ObservationLayout;
 use hexapod_core::spec::PipelineSpec;
 use hexapod_core::NUM_JOINTS;
 use numpy::{
@@ -377,11 +377,7 @@ impl PyBatchEngine {
                         v.len()
                     )));
                 }
-                let mut r = ImuReading::default();
-                r.gyro.copy_from_slice(&v[0..3]);
-                r.accel.copy_from_slice(&v[3..6]);
-                r.quat.copy_from_slice(&v[6..10]);
-                Some(r)
+                Some(imu_reading(v))
             }
             None => None,
         };
