@@ -7,6 +7,12 @@ baseline itself would not visit), then fits the policy's mean action to the base
 action on those states (mean squared error) and, for PPO, the value function to the
 discounted returns of the (normalised) rewards. RL then starts from the baseline and has
 to improve on it. The same pass warms up VecNormalize's statistics.
+
+With ``after_failure`` the expert is a teacher that knows which legs have lost torque
+(``HexapodBatch.legs_out``, which the policy never sees): ``baseline`` while every leg
+works, the calibrated baseline ``after_failure`` from the moment one does not. The policy
+cloned from it has only the sensed observation, so it must tell a failed leg from its
+servos' loads and positions to switch gait when the teacher does.
 """
 
 from __future__ import annotations
@@ -31,6 +37,17 @@ def _returns(rewards: npt.NDArray[np.float64], dones: npt.NDArray[np.bool_], gam
     return out
 
 
+def _legs_out(venv: Any) -> Any:
+    """The ``legs_out`` of the native vector env under ``venv``'s wrappers."""
+    v = venv
+    while not hasattr(v, "legs_out"):
+        if hasattr(v, "envs"):  # SB3's DummyVecEnv of single envs
+            envs = v.envs
+            return lambda: [e.unwrapped.batch.legs_out(0) for e in envs]
+        v = v.venv
+    return v.legs_out
+
+
 def warm_start(
     model: Any,
     venv: Any,
@@ -42,19 +59,29 @@ def warm_start(
     learning_rate: float,
     batch_size: int = 256,
     seed: int = 0,
+    after_failure: str | None = None,
 ) -> dict[str, float]:
-    """Clones ``baseline`` into ``model`` (PPO or SAC); returns the final losses."""
+    """Clones ``baseline`` into ``model`` (PPO or SAC), or with ``after_failure`` the
+    failure-aware teacher (module doc); returns the final losses."""
     import torch
 
     ref_env = HexapodCPGEnv(**env_kwargs)
     expert = make_baseline(baseline, ref_env)
+    fallback = make_baseline(after_failure, ref_env) if after_failure else None
+    legs_out = _legs_out(venv) if fallback is not None else None
     rng = np.random.default_rng(seed)
     n = venv.num_envs
     venv.reset()
     raw, targets, rewards, dones = [], [], [], []
     for _ in range(max(1, steps // n)):
         obs = venv.get_original_obs()
-        target = np.stack([expert.predict(o)[0] for o in obs])
+        out = legs_out() if legs_out is not None else [()] * n
+        target = np.stack(
+            [
+                (fallback if fallback is not None and lost else expert).predict(o)[0]
+                for o, lost in zip(obs, out, strict=True)
+            ]
+        )
         act = np.clip(target + noise * rng.standard_normal(target.shape), -1.0, 1.0)
         raw.append(obs)
         targets.append(target)

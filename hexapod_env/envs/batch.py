@@ -469,6 +469,14 @@ class HexapodBatch:
                     contacts[leg] = 1.0
         self.obs[i, k:] = np.concatenate([d.qpos[3:7], d.qvel[:3], d.qvel[3:6], contacts])
 
+    def legs_out(self, i: int) -> tuple[int, ...]:
+        """Env ``i``'s legs without torque now: the disabled legs and those of a failure
+        that has happened. Privileged (the robot does not know it): for a teacher and for
+        reports, never in the observation."""
+        ev = self.events[i]
+        failed = ev.fail_legs if ev.failed else ()
+        return tuple(sorted({*self.options.disabled_legs, *failed}))
+
     def info(self, i: int) -> dict[str, Any]:
         """Env ``i``'s ``info`` of the last step: every reward term, and the diagnostics."""
         s = self.stats[i]

@@ -176,6 +176,10 @@ class HexapodCPGVectorEnv(VectorEnv):
             infos[f"_{key}"] = self._every
         return infos
 
+    def legs_out(self) -> list[tuple[int, ...]]:
+        """Per env, the legs without torque now (``HexapodBatch.legs_out``; privileged)."""
+        return [self.batch.legs_out(i) for i in range(self.num_envs)]
+
     def render(self) -> npt.NDArray[np.uint8] | None:
         return self._renderer.render(self.batch.models[0], self.batch.data(0))
 

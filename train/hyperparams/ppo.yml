@@ -83,7 +83,9 @@ HexapodCPG-v0:
       random_failure_max_legs: 2
       random_failure_time_range: [1.0, 10.0]
     normalize: {norm_obs: true, norm_reward: true, clip_obs: 10.0, gamma: 0.95}
-    warm_start: {baseline: speed_rule_uncalibrated, steps: 32000, epochs: 100, noise: 0.25, learning_rate: 0.001}
+    # The failure-aware teacher (train/warm_start.py): the oracle's gaits on validation seeds,
+    # calibrated tripod while every leg works and calibrated rice once one has failed.
+    warm_start: {baseline: tripod, after_failure: rice, steps: 48000, epochs: 60, noise: 0.25, learning_rate: 0.001}
     policy: MlpPolicy
     policy_kwargs: {net_arch: {pi: [64, 64], vf: [64, 64]}, activation_fn: tanh, log_std_init: -1.6}
     learning_rate: 0.0001
