@@ -137,3 +137,21 @@ def test_scenarios_in_the_vector_env_equal_the_single_env():
                 o, _ = env.reset()
             out.append(o)
         assert np.array(out).tobytes() == trace[:, i].tobytes(), f"env {i}"
+
+
+def test_legs_out_reports_disabled_legs_and_failed_legs_after_their_time():
+    env = HexapodCPGEnv(disabled_legs=(4,), failed_legs=(1,), failure_time_s=0.3)
+    env.reset(seed=2)
+    assert env.batch.legs_out(0) == (4,)
+    for _ in range(3):
+        env.step(WALK)
+    assert env.batch.legs_out(0) == (4,)  # the failure comes at the start of the 4th step
+    env.step(WALK)
+    assert env.batch.legs_out(0) == (1, 4)
+    env.reset(seed=2)
+    assert env.batch.legs_out(0) == (4,)
+    venv = HexapodCPGVectorEnv(2, failed_legs=(2,), failure_time_s=0.0)
+    venv.reset(seed=[1, 2])
+    assert venv.legs_out() == [(), ()]
+    venv.step(np.zeros((2, 19)))
+    assert venv.legs_out() == [(2,), (2,)]

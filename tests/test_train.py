@@ -387,3 +387,26 @@ def test_a_runs_training_distribution_is_not_carried_into_the_scenarios():
     for kwargs in SCENARIOS.values():
         for key in kwargs:
             assert evaluation_kwargs({key: 1}) == {}, key
+
+
+def test_the_failure_aware_teacher_switches_gait_once_a_leg_has_failed():
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from hexapod_env.baselines import GAITS, make_baseline
+    from hexapod_env.envs.cpg_env import HexapodCPGEnv
+    from train.vec_env import NativeVecEnv
+    from train.warm_start import collect
+
+    kwargs = {"failed_legs": (1,), "failure_time_s": 0.5, "max_episode_s": 2.0}
+    venv = VecNormalize(NativeVecEnv("HexapodCPG-v0", 2, kwargs))
+    ref = HexapodCPGEnv(**kwargs)
+    expert, fallback = make_baseline("tripod", ref), make_baseline("rice", ref)
+    raw, targets, _, _ = collect(venv, expert, fallback, 16, 0.0, np.random.default_rng(0))
+    gaits = [[GAITS[int(np.argmax(a[:4]))] for a in step] for step in targets]
+    # The legs fail at the start of the step from t = 0.5 s (the 6th): the observations
+    # before it are labelled by the expert, those after it by the fallback.
+    assert gaits[:6] == [["tripod", "tripod"]] * 6
+    assert gaits[6:] == [["rice", "rice"]] * 2
+    # The labels are the baselines' actions on the observations seen.
+    assert np.array_equal(targets[6][0], fallback.predict(raw[6][0])[0])
+    assert np.array_equal(targets[2][1], expert.predict(raw[2][1])[0])

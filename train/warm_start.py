@@ -48,6 +48,34 @@ def _legs_out(venv: Any) -> Any:
     return v.legs_out
 
 
+def collect(
+    venv: Any, expert: Any, fallback: Any, steps: int, noise: float, rng: np.random.Generator
+) -> tuple[list[Any], list[Any], list[Any], list[Any]]:
+    """Runs the expert (``fallback`` in envs with a leg out, if given) with Gaussian
+    ``noise`` on the executed action for ``steps`` env steps over ``venv``'s envs; returns
+    per step the raw observations, the expert's actions on them, the rewards and dones."""
+    legs_out = _legs_out(venv) if fallback is not None else None
+    n = venv.num_envs
+    venv.reset()
+    raw, targets, rewards, dones = [], [], [], []
+    for _ in range(max(1, steps // n)):
+        obs = venv.get_original_obs()
+        out = legs_out() if legs_out is not None else [()] * n
+        target = np.stack(
+            [
+                (fallback if fallback is not None and lost else expert).predict(o)[0]
+                for o, lost in zip(obs, out, strict=True)
+            ]
+        )
+        act = np.clip(target + noise * rng.standard_normal(target.shape), -1.0, 1.0)
+        raw.append(obs)
+        targets.append(target)
+        _, reward, done, _ = venv.step(act.astype(np.float32))
+        rewards.append(reward)
+        dones.append(done)
+    return raw, targets, rewards, dones
+
+
 def warm_start(
     model: Any,
     venv: Any,
@@ -68,26 +96,8 @@ def warm_start(
     ref_env = HexapodCPGEnv(**env_kwargs)
     expert = make_baseline(baseline, ref_env)
     fallback = make_baseline(after_failure, ref_env) if after_failure else None
-    legs_out = _legs_out(venv) if fallback is not None else None
     rng = np.random.default_rng(seed)
-    n = venv.num_envs
-    venv.reset()
-    raw, targets, rewards, dones = [], [], [], []
-    for _ in range(max(1, steps // n)):
-        obs = venv.get_original_obs()
-        out = legs_out() if legs_out is not None else [()] * n
-        target = np.stack(
-            [
-                (fallback if fallback is not None and lost else expert).predict(o)[0]
-                for o, lost in zip(obs, out, strict=True)
-            ]
-        )
-        act = np.clip(target + noise * rng.standard_normal(target.shape), -1.0, 1.0)
-        raw.append(obs)
-        targets.append(target)
-        _, reward, done, _ = venv.step(act.astype(np.float32))
-        rewards.append(reward)
-        dones.append(done)
+    raw, targets, rewards, dones = collect(venv, expert, fallback, steps, noise, rng)
     obs_n = venv.normalize_obs(np.concatenate(raw))
     x = torch.as_tensor(obs_n, dtype=torch.float32)
     y = torch.as_tensor(np.concatenate(targets), dtype=torch.float32)
