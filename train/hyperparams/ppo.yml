@@ -66,11 +66,15 @@ HexapodCPG-v0:
     # Leg failures, pushes, payload, low friction, rough ground and servo spread, all drawn
     # per episode; per-leg actions, so the policy can change the step of the legs that
     # still work; only what the robot senses (no privileged block). 16 envs in the native
-    # vector env (train/vec_env.py), 4096 env steps per update.
-    total_timesteps: 400000
+    # vector env (train/vec_env.py), 4096 env steps per update. height_scale 20 /m (core
+    # default 100): a body resting on two failed legs sinks by up to 8 cm, and at 100 /m its
+    # stability penalty (up to 0.2 · 64 per step) would outweigh every tracking reward, so
+    # that falling over would pay more than walking on; at 20 /m it stays below 0.6 per step.
+    total_timesteps: 320000
     n_envs: 16
     env_kwargs:
       action_mode: per_leg
+      height_scale: 20.0
       terrain: rough
       friction_range: [0.4, 1.0]
       mass_scale_range: [0.9, 1.1]
