@@ -18,7 +18,10 @@
 //!   so it is divided by [`CpgParams::coupling_amplitude_ref`] (default 1, which is [31]).
 //!
 //! On a gait change `Δφ` switches at once and each leg's `ψ` ramps linearly from its current
-//! value to the new gait's over one period `1/ν_i` (Section 3, after Table 2).
+//! value to the new gait's over one period `1/ν_i` (Section 3, after Table 2). The ramp's
+//! progress advances by `ν_i dt` per step, so it lasts one period of the frequency in force:
+//! a frequency set together with (or after) the gait, or during the ramp, shortens or
+//! lengthens it (docs/paper.md, "The ψ ramp").
 //!
 //! # Integration and its accuracy
 //! A fixed-step explicit Runge–Kutta method ([`Integrator`], classic RK4 by default) with the
@@ -225,8 +228,10 @@ pub struct CpgNetwork {
     offset_target: [f64; NUM_LEGS],
     psi: [f64; NUM_LEGS],
     psi_target: [f64; NUM_LEGS],
-    /// |dψ/dt| while a ramp is running [rad/s].
-    psi_rate: [f64; NUM_LEGS],
+    /// `ψ` when the running ramp started [rad].
+    psi_start: [f64; NUM_LEGS],
+    /// Share of the running ramp done, in periods: 0 at the gait change, 1 at its end.
+    psi_progress: [f64; NUM_LEGS],
     state: State,
     /// Derivative of `state` at the current time (kept current by every mutation).
     rate: State,
@@ -262,7 +267,8 @@ impl CpgNetwork {
             offset_target: [0.0; NUM_LEGS],
             psi: [gait.psi(); NUM_LEGS],
             psi_target: [gait.psi(); NUM_LEGS],
-            psi_rate: [0.0; NUM_LEGS],
+            psi_start: [gait.psi(); NUM_LEGS],
+            psi_progress: [1.0; NUM_LEGS],
             state: State {
                 a: [1.0; NUM_LEGS],
                 ..State::default()
@@ -299,7 +305,8 @@ impl CpgNetwork {
         }
     }
 
-    /// Switches to `gait`: `Δφ` at once, `ψ` ramps over one period of each leg.
+    /// Switches to `gait`: `Δφ` at once, `ψ` ramps from its current value over one period
+    /// of each leg (of the frequency in force while the ramp runs).
     /// Switching to the gait already running does nothing.
     pub fn set_gait(&mut self, gait: Gait) {
         if gait == self.gait {
@@ -309,7 +316,8 @@ impl CpgNetwork {
         self.cache_phase_differences();
         for i in 0..NUM_LEGS {
             self.psi_target[i] = gait.psi();
-            self.psi_rate[i] = (gait.psi() - self.psi[i]).abs() * self.frequency_hz[i];
+            self.psi_start[i] = self.psi[i];
+            self.psi_progress[i] = if self.psi[i] == gait.psi() { 1.0 } else { 0.0 };
         }
         self.refresh_rate();
     }
@@ -397,16 +405,16 @@ impl CpgNetwork {
         }
         let mut psi_moved = false;
         for i in 0..NUM_LEGS {
-            // ψ ramp (piecewise linear, exact for any step).
-            let d = self.psi_target[i] - self.psi[i];
-            if d == 0.0 {
+            // ψ ramp: linear in the phase the leg's own frequency covers, exact for any step.
+            if self.psi_progress[i] >= 1.0 {
                 continue;
             }
-            let max_move = self.psi_rate[i] * dt;
-            self.psi[i] = if d.abs() <= max_move {
+            let p = (self.psi_progress[i] + self.frequency_hz[i] * dt).min(1.0);
+            self.psi_progress[i] = p;
+            self.psi[i] = if p >= 1.0 {
                 self.psi_target[i]
             } else {
-                self.psi[i] + max_move.copysign(d)
+                self.psi_start[i] + (self.psi_target[i] - self.psi_start[i]) * p
             };
             psi_moved = true;
         }
@@ -610,9 +618,8 @@ impl CpgNetwork {
     pub fn psi_rate(&self) -> [f64; NUM_LEGS] {
         let mut out = [0.0; NUM_LEGS];
         for (i, o) in out.iter_mut().enumerate() {
-            let d = self.psi_target[i] - self.psi[i];
-            if d != 0.0 {
-                *o = self.psi_rate[i].copysign(d);
+            if self.psi_progress[i] < 1.0 {
+                *o = (self.psi_target[i] - self.psi_start[i]) * self.frequency_hz[i];
             }
         }
         out

@@ -487,3 +487,27 @@ fn a_stop_lowers_the_lift_smoothly_to_the_stance() {
         "still lifting {lift_late} m 4 s after the stop"
     );
 }
+
+/// One command that changes the gait and the frequency together ramps ψ over one period of
+/// the new frequency.
+#[test]
+fn a_gait_and_frequency_change_ramps_psi_over_the_new_period() {
+    let mut c = Controller::paper().unwrap();
+    let mut cmd = walking(0.04, 0.02);
+    cmd.gait = Gait::wave();
+    c.set_command(&cmd).unwrap();
+    let mut out = TickOutput::default();
+    run(&mut c, 3.0, 0.005, &mut out, |_| {});
+    cmd.gait = Gait::tripod();
+    cmd.frequency_hz = 2.5;
+    c.set_command(&cmd).unwrap();
+    // One period of 2.5 Hz is 0.4 s: ψ is half-way at 0.2 s and at the tripod's 0 at 0.4 s.
+    run(&mut c, 0.2, 0.005, &mut out, |_| {});
+    assert!(
+        (c.cpg().psi()[0] - PI / 6.0).abs() < 1e-9,
+        "{}",
+        c.cpg().psi()[0]
+    );
+    run(&mut c, 0.2, 0.005, &mut out, |_| {});
+    assert!(c.cpg().psi()[0].abs() < 1e-9, "{}", c.cpg().psi()[0]);
+}

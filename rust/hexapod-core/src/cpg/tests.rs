@@ -277,6 +277,53 @@ fn psi_ramps_linearly_over_one_period() {
     assert_eq!(n.psi_rate(), [0.0; 6]);
 }
 
+/// ψ ramps over one period of the frequency in force, whatever the order of the gait and
+/// frequency changes and however the frequency changes during the ramp.
+#[test]
+fn psi_ramp_follows_the_frequency_in_force() {
+    let dt = 1e-3;
+    let start = PI / 3.0;
+    // Gait first, then the frequency (the order `Controller::set_command` uses): 1 → 2 Hz,
+    // so the ramp must end after 0.5 s, not after the old period of 1 s.
+    let mut n = net(Variant::Modified, Gait::wave(), 1.0);
+    n.set_gait(Gait::tripod());
+    n.set_frequency(2.0).unwrap();
+    for k in 1..=600 {
+        n.step(dt).unwrap();
+        let t = k as f64 * dt;
+        let want = (start * (1.0 - t * 2.0)).max(0.0);
+        for psi in n.psi() {
+            assert!((psi - want).abs() < 1e-9, "t {t}: {psi} vs {want}");
+        }
+        if k < 500 {
+            for r in n.psi_rate() {
+                assert!((r + start * 2.0).abs() < 1e-9, "t {t}: rate {r}");
+            }
+        }
+    }
+    assert_eq!(n.psi_rate(), [0.0; 6]);
+    // A frequency change half-way through: 0.25 s at 1 Hz covers a quarter of the ramp,
+    // the remaining three quarters take 0.75 periods of 3 Hz = 0.25 s.
+    let mut n = net(Variant::Modified, Gait::wave(), 1.0);
+    n.set_gait(Gait::tripod());
+    for _ in 0..250 {
+        n.step(dt).unwrap();
+    }
+    assert!((n.psi()[0] - 0.75 * start).abs() < 1e-9, "{}", n.psi()[0]);
+    n.set_frequency(3.0).unwrap();
+    for _ in 0..249 {
+        n.step(dt).unwrap();
+    }
+    assert!(
+        n.psi()[0] > 0.0 && n.psi()[0] < 0.01 * start,
+        "{}",
+        n.psi()[0]
+    );
+    n.step(dt).unwrap();
+    n.step(dt).unwrap();
+    assert_eq!(n.psi(), &[0.0; 6]);
+}
+
 #[test]
 fn amplitude_overshoots_by_the_damping_ratio() {
     // ζ/2 = 0.75 → overshoot exp(−π 0.75/√(1 − 0.75²)) = 2.84 %.
