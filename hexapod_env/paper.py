@@ -2,8 +2,8 @@
 
 ``python -m hexapod_env.paper --out DIR`` writes ``fig06.png``, ``fig08.png``, ``fig09.png``,
 ``fig10.png``, ``fig11.png``, ``fig12.png``, ``foot_slip.png`` and ``claims.md`` to DIR, from
-the Rust core with the paper's parameters (α = 15, μa = μc = 3, ν in Hz as NOTES.md reads
-the paper's "rad·s⁻¹" labels).
+the Rust core with the paper's parameters (α = 15, μa = μc = 3, ν in Hz: docs/paper.md,
+"Units and frames", reads the paper's "rad·s⁻¹" labels so).
 """
 
 from __future__ import annotations
@@ -125,7 +125,7 @@ def fig08(out: Path) -> None:
 
 
 def fig09(out: Path) -> None:
-    """Fig. 9: transitions through all gaits while ν changes 2.5 → 7.5 (NOTES: Hz)."""
+    """Fig. 9: transitions through all gaits while ν changes 2.5 → 7.5 Hz."""
     net = CpgNetwork("wave", 2.5)
     events = [
         (1.0, {"gait": "tetrapod"}),
@@ -334,9 +334,10 @@ Produced by `python -m hexapod_env.paper --out DIR` from the Rust core (`hexapod
 - **Transition time**: from the gait switch until every pairwise phase error
   |wrap(θ_j − θ_i − Δφ_ij)| is below {SETTLE_RAD} rad and stays there until the end of the
   8 s run; also given in periods (× ν).
-- **Time-optimal bound** (NOTES.md): with θ̇ limited to 2πν ± πν a follower gains at most π
-  per period on the leader, so no transition ends before max_i |needed shift_i| / (πν), the
-  needed shift of each leg measured against leg 1 the short way. "/ bound" is the ratio.
+- **Time-optimal bound** (docs/paper.md, "The time-optimal bound"): with θ̇ limited to
+  2πν ± πν a follower gains at most π per period on the leader, so no transition ends before
+  max_i |needed shift_i| / (πν), the needed shift of each leg measured against leg 1 the
+  short way. "/ bound" is the ratio.
 - **Phase rates** in units of πν: the paper claims they stay inside (1, 3).
 - **Invalid turning point**: a local extremum of some r_i (sampled every 1 ms) farther than
   1e-3·a from c ± a (the paper's third smoothness condition).

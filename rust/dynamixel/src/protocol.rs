@@ -224,7 +224,8 @@ mod tests {
 
     #[test]
     fn exact_bytes_of_every_instruction() {
-        // From the e-manual and the dynamixel-sdk (ECOSYSTEM.md).
+        // From the AX-12A e-manual and ROBOTIS's dynamixel-sdk (tests/sdk_packets.txt holds
+        // the bytes the SDK sends).
         assert_eq!(
             write(1, 30, &word(512)).unwrap(),
             [0xff, 0xff, 0x01, 0x05, 0x03, 0x1e, 0x00, 0x02, 0xd6]
@@ -240,7 +241,7 @@ mod tests {
             ],
         )
         .unwrap();
-        // e-manual example: ids 0..3 at 30 with 4 bytes; here the ECOSYSTEM.md SDK example:
+        // e-manual example: ids 0..3 at 30 with 4 bytes; here the dynamixel-sdk's example:
         let sdk = sync_write(
             30,
             4,

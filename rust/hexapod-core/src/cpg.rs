@@ -7,13 +7,14 @@
 //!   The damping ratio is ζ/2 = 0.75, so `a` overshoots `A` by about 3 %: the paper's
 //!   "monotonically" is not exact. Implemented as printed.
 //! - eq. (19) `c̈_i = μc² (C_i − c_i) − ζ μc ċ_i`. Printed as `ċ = … − 1.5 μc ċ`, a typo for the
-//!   second-order form of (15) (NOTES.md); this code follows NOTES.md.
+//!   second-order form of (15) (docs/paper.md, "Eq. (19): second order").
 //! - eq. (17) `D_i = α Σ_{j=1..i} (1/ν_i) sin(wrap(θ_j − θ_i − Δφ_ij)/2)`, wrap to `[−π, π]`:
 //!   only the preceding oscillators couple; oscillator 1 leads with `D_1 = 0`.
 //! - eq. (18) `θ̇_i = 2ν_i (π + arctan D_i)`, so `θ̇_i ∈ (πν_i, 3πν_i)`: the output never
-//!   reverses. `ν_i` is a frequency in Hz (NOTES.md: the paper's "rad·s⁻¹" is a unit slip).
+//!   reverses. `ν_i` is a frequency in Hz (the paper's "rad·s⁻¹" is a unit slip: docs/paper.md,
+//!   "Units and frames").
 //! - eq. (16) `r_i = a_i sin θ_i + c_i`.
-//! - Traditional ([31], NOTES.md): `θ̇_i = 2πν_i + Σ_{j≠i} λ (a_j/a_ref) sin(θ_j − θ_i − Δφ_ij)`,
+//! - Traditional ([31], docs/paper.md, "The traditional network"): `θ̇_i = 2πν_i + Σ_{j≠i} λ (a_j/a_ref) sin(θ_j − θ_i − Δφ_ij)`,
 //!   all-to-all. [31]'s amplitude is dimensionless; here `a_j` may be a step size in metres,
 //!   so it is divided by [`CpgParams::coupling_amplitude_ref`] (default 1, which is [31]).
 //!
@@ -63,7 +64,7 @@ pub enum Variant {
     /// couples only to the leader (oscillator 1) with a frequency-independent gain κ,
     /// `D_i = κ sin(wrap(θ_1 − θ_i − Δφ_i1)/2)`. Every follower then runs at nearly the
     /// largest rate change eq. (18) allows (±πν) until it is close to its target, which is the
-    /// time-optimal strategy of NOTES.md's bound, and θ̇ stays inside (πν, 3πν) because eq.
+    /// time-optimal strategy of the bound in docs/paper.md ("The time-optimal bound"), and θ̇ stays inside (πν, 3πν) because eq.
     /// (18) still bounds it. Opt-in; the paper's network stays the default.
     LeaderLocked,
 }

@@ -6,7 +6,7 @@
 //! swing and stance divide. Legs are numbered as in `crate::LEG_NAMES`.
 //!
 //! Table 2's matrices are exactly `Δφ_ij = φ_j − φ_i` for these phase vectors
-//! (paper/NOTES.md; checked entry by entry in the tests below):
+//! (docs/paper.md, "Legs and gaits (Table 2)"; checked entry by entry in the tests below):
 //!
 //! | gait     | φ (units of the factor)  | factor | M | ψ    | swing fraction | duty factor |
 //! |----------|--------------------------|--------|---|------|----------------|-------------|

@@ -9,7 +9,7 @@
 //! y = L0 S0 + S01 (L1 + L2 C2 + L3 C23)
 //! z = L2 S2 + L3 S23
 //! ```
-//! IK, eq. (6)–(11), with one departure (paper/NOTES.md): (9)–(10) divide
+//! IK, eq. (6)–(11), with one departure (docs/paper.md, "Eq. (8)–(11)"): (9)–(10) divide
 //! `(x − L0 C0)` by `C01` to recover the horizontal reach, which fails for a leg pointing
 //! sideways (`C01 = 0`); this code uses the reach `d − L1` of eq. (7) directly, which is the
 //! same quantity. (8) takes the `θ3 ≤ 0` branch (knee above the hip–foot line).
@@ -38,7 +38,7 @@ pub struct RobotGeometry {
     pub hip_radius_m: f64,
     /// L1: coxa length, coxa axis to femur axis [m] (53 mm).
     pub coxa_m: f64,
-    /// L2: femur length [m] (68 mm; printed "L3" in Section 4, NOTES.md).
+    /// L2: femur length [m] (68 mm; printed "L3" in Section 4, docs/paper.md, "Link lengths").
     pub femur_m: f64,
     /// L3: tibia length [m] (107 mm; printed "L4").
     pub tibia_m: f64,
@@ -70,7 +70,7 @@ impl Default for RobotGeometry {
 pub const AX12_HALF_TRAVEL_RAD: f64 = 150.0 * PI / 180.0;
 
 impl RobotGeometry {
-    /// The paper's robot (Section 4, Table 1; NOTES.md for the renamed lengths).
+    /// The paper's robot (Section 4, Table 1; docs/paper.md, "Link lengths").
     pub fn paper() -> Self {
         let deg = PI / 180.0;
         RobotGeometry {

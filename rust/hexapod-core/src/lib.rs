@@ -20,7 +20,7 @@
 //! - Legs, numbered 1..6 in the paper and indexed 0..5 here, go around the body:
 //!   1 left-front, 2 left-middle, 3 left-rear, 4 right-rear, 5 right-middle, 6 right-front
 //!   ([`LEG_NAMES`]), so {1,3,5} and {2,4,6} are the tripods and the Rice gait pairs
-//!   (1,4), (2,5), (3,6) (paper/NOTES.md).
+//!   (1,4), (2,5), (3,6) (docs/paper.md, "Legs and gaits (Table 2)").
 //! - Joints per leg: coxa (θ1, about the vertical), femur (θ2) and tibia (θ3), as Table 1;
 //!   `θ2 > 0` raises the femur and `θ3 ≤ 0` puts the knee above the hip–foot line.
 //!
@@ -36,7 +36,8 @@
 //! eq. (23) is taken from the phase (`sign cos θ`) so amplitude and offset changes cannot
 //! flip it, eq. (23)'s stance profile is printed cubic or linear by option, and below 5 mm of
 //! amplitude eq. (21)'s step-height ratio blends towards the commanded one, so a stop lowers
-//! the feet instead of dropping them.
+//! the feet instead of dropping them; the ψ ramp lasts one period of the frequency in force;
+//! Table 1's twist π/2 belongs to joint 2, not 3. `docs/paper.md` lists them all.
 
 pub mod action;
 pub mod analysis;

@@ -6,8 +6,9 @@ fn geo() -> RobotGeometry {
 }
 
 #[test]
-fn notes_example_reach_120_mm_foot_80_mm_below() {
-    // NOTES.md: reach (d − L1) 120 mm, foot 80 mm below the hip: θ2 ≈ 10.9°, θ3 ≈ −71.0°.
+fn reach_120_mm_foot_80_mm_below() {
+    // docs/paper.md, "Eq. (8)–(11)": reach (d − L1) 120 mm, foot 80 mm below the hip:
+    // θ2 = 10.87°, θ3 = −71.05°.
     let g = geo();
     for leg in 0..6 {
         let th0 = g.mount_angles_rad[leg];
@@ -269,4 +270,69 @@ fn geometry_toml_arrays_must_have_their_exact_length() {
             .contains("geometry.neutral_feet_m[0]: has 4 values, expected 3"),
         "{e}"
     );
+}
+
+/// Eq. (2)'s link transform with Table 1's columns: twist `α_j`, link length `d_j`, joint
+/// angle `θ_j`, offset `r_j` (the modified Denavit–Hartenberg convention).
+fn dh(alpha: f64, d: f64, theta: f64, r: f64) -> nalgebra::Matrix4<f64> {
+    let (st, ct) = theta.sin_cos();
+    let (sa, ca) = alpha.sin_cos();
+    nalgebra::Matrix4::new(
+        ct,
+        -st,
+        0.0,
+        d,
+        ca * st,
+        ca * ct,
+        -sa,
+        -r * sa,
+        sa * st,
+        sa * ct,
+        ca,
+        r * ca,
+        0.0,
+        0.0,
+        0.0,
+        1.0,
+    )
+}
+
+/// The foot by eq. (3): `BT0` (the hip at `L0` along `θ0`, turned by `θ0`) times the four
+/// transforms of Table 1, with the twist π/2 on joint 2 or on joint 3.
+fn dh_foot(g: &RobotGeometry, leg: usize, q: &[f64; 3], twist_on_joint: usize) -> Vector3<f64> {
+    let th0 = g.mount_angles_rad[leg];
+    let mut b = dh(0.0, 0.0, th0, 0.0);
+    b[(0, 3)] = g.hip_radius_m * th0.cos();
+    b[(1, 3)] = g.hip_radius_m * th0.sin();
+    let twist = |j: usize| if j == twist_on_joint { FRAC_PI_2 } else { 0.0 };
+    let t = b
+        * dh(twist(1), 0.0, q[0], 0.0)
+        * dh(twist(2), g.coxa_m, q[1], 0.0)
+        * dh(twist(3), g.femur_m, q[2], 0.0)
+        * dh(0.0, g.tibia_m, 0.0, 0.0);
+    Vector3::new(t[(0, 3)], t[(1, 3)], t[(2, 3)])
+}
+
+/// Table 1 as printed puts α = π/2 on joint 3: chained by eq. (2)–(3) it does not give
+/// eq. (5). With the twist on joint 2 (the femur's axis is horizontal, the coxa's vertical)
+/// it gives eq. (5), and [`RobotGeometry::forward`], exactly (docs/paper.md, "Table 1").
+#[test]
+fn table_1_gives_eq_5_with_the_twist_on_joint_2_not_3() {
+    let g = geo();
+    let mut worst_printed: f64 = 0.0;
+    for leg in 0..6 {
+        for q in [
+            [0.0, 0.2, -1.2],
+            [0.3, -0.4, -0.5],
+            [-0.6, 0.9, -2.0],
+            [0.1, 0.0, 0.0],
+        ] {
+            let fk = g.forward(leg, &q);
+            let corrected = dh_foot(&g, leg, &q, 2);
+            assert!((corrected - fk).norm() < 1e-12, "{leg} {q:?}");
+            worst_printed = worst_printed.max((dh_foot(&g, leg, &q, 3) - fk).norm());
+        }
+    }
+    // As printed the femur swings in the horizontal plane: the foot misses by centimetres.
+    assert!(worst_printed > 0.05, "{worst_printed}");
 }
