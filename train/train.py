@@ -22,6 +22,7 @@ import gymnasium as gym
 import yaml
 
 from train import seeds
+from train.cluster import ClusterError  # imports no Ray (only its functions do)
 from train.config import ConfigError, algo_kwargs, resolve
 from train.runs import RunError, load_vecnormalize, read_config
 
@@ -77,6 +78,43 @@ def _vec(env_id: str, kwargs: dict[str, Any], n: int, seed: int, eval_seeds: int
     return venv
 
 
+# ---- env actors on a Ray cluster (train/ray_vec_env.py; needs the cluster extra) ----
+def _ray_vec(env_id: str, kwargs: dict[str, Any], workers: dict[str, int], seed: int) -> Any:
+    """The training envs in ``workers["workers"]`` Ray actors of ``workers["envs_per_worker"]``
+    envs each (the cluster of ``RAY_ADDRESS``, else one started here)."""
+    from train.cluster import ENV_PACKAGES, check_nodes, connect
+    from train.ray_vec_env import RayVecEnv
+
+    connect(None)
+    check_nodes(ENV_PACKAGES)
+    venv = RayVecEnv(env_id, workers["workers"], workers["envs_per_worker"], kwargs)
+    print(
+        f"env workers: {venv.num_workers} x {venv.envs_per_worker} envs on nodes "
+        f"{', '.join(n[:8] for n in venv.node_ids)}",
+        flush=True,
+    )
+    venv.seed(seed)
+    return venv
+
+
+def _check_env_workers(env_workers: int | None, envs_per_worker: int | None) -> dict[str, int]:
+    """``--env-workers K --envs-per-worker M``: both or neither, each in range."""
+    from train.ray_vec_env import MAX_ENVS_PER_WORKER, MAX_WORKERS
+
+    if (env_workers is None) != (envs_per_worker is None):
+        raise ConfigError("--env-workers and --envs-per-worker go together: give both")
+    for name, v, top in (
+        ("--env-workers", env_workers, MAX_WORKERS),
+        ("--envs-per-worker", envs_per_worker, MAX_ENVS_PER_WORKER),
+    ):
+        if not 1 <= int(v or 0) <= top:
+            raise ConfigError(f"{name} = {v} is out of range: allowed 1 ..= {top}")
+    return {"workers": int(env_workers or 0), "envs_per_worker": int(envs_per_worker or 0)}
+
+
+# ---- end of the env actors ----
+
+
 def _resolved_spec(cfg: dict[str, Any]) -> str:
     """The pipeline spec (hexapod_core::spec) the run's env resolves to: the run folder
     carries it, and the exported policy file with it."""
@@ -106,6 +144,8 @@ def train(
     resume: bool = False,
     overrides: dict[str, Any] | None = None,
     progress: bool = True,
+    env_workers: int | None = None,
+    envs_per_worker: int | None = None,
 ) -> Path:
     import torch
     from stable_baselines3 import PPO, SAC
@@ -120,10 +160,17 @@ def train(
     from train.warm_start import warm_start
 
     torch.set_num_threads(1)
+    workers = None
+    if env_workers is not None or envs_per_worker is not None:
+        workers = _check_env_workers(env_workers, envs_per_worker)
+        overrides = {**(overrides or {}), "n_envs": workers["workers"] * workers["envs_per_worker"]}
     if resume:
         cfg = read_config(out)
+        workers = workers or cfg.get("env_workers")
     else:
         cfg = resolve(algo, ENV_ID, preset, seed, overrides)
+        if workers:
+            cfg["env_workers"] = workers  # the training envs live in Ray actors
         out.mkdir(parents=True, exist_ok=True)
         (out / "config.yml").write_text(yaml.safe_dump(cfg, sort_keys=False))
         (out / "spec.toml").write_text(_resolved_spec(cfg))
@@ -133,7 +180,10 @@ def train(
     seed = int(cfg["seed"])
     seeds.check_training_seed(seed, n_envs)
     cls = {"ppo": PPO, "sac": SAC}[cfg["algo"]]
-    venv = _vec(cfg["env_id"], env_kwargs, n_envs, seed)
+    if workers:
+        venv = _ray_vec(cfg["env_id"], env_kwargs, workers, seed)
+    else:
+        venv = _vec(cfg["env_id"], env_kwargs, n_envs, seed)
     norm = dict(hp.get("normalize") or {})
     eval_episodes = int(hp.get("eval_episodes", 5))
     eval_env = VecNormalize(
@@ -285,6 +335,14 @@ def main(argv: list[str] | None = None) -> int:
         help="override a hyperparameter, e.g. --set n_envs=1",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--env-workers",
+        type=int,
+        metavar="K",
+        help="collect in K Ray actors (train/ray_vec_env.py; the cluster of RAY_ADDRESS, "
+        "else a Ray started here); n_envs becomes K x M",
+    )
+    p.add_argument("--envs-per-worker", type=int, metavar="M", help="envs in each env actor")
     a = p.parse_args(argv)
     out = a.out or Path("runs") / f"{a.algo}_{a.preset}_s{a.seed}"
     overrides: dict[str, Any] = {}
@@ -296,8 +354,21 @@ def main(argv: list[str] | None = None) -> int:
     if a.timesteps is not None:
         overrides["total_timesteps"] = a.timesteps
     try:
-        run = train(a.algo, a.preset, a.seed, out, a.resume, overrides, not a.no_progress)
+        run = train(
+            a.algo,
+            a.preset,
+            a.seed,
+            out,
+            a.resume,
+            overrides,
+            not a.no_progress,
+            a.env_workers,
+            a.envs_per_worker,
+        )
     except (ConfigError, RunError, seeds.SeedError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    except ClusterError as e:  # Ray missing, nodes that differ, an env actor lost for good
         print(f"error: {e}", file=sys.stderr)
         return 2
     print(f"run written to {run}")
