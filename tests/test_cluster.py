@@ -8,6 +8,7 @@ the cluster is stopped at the end of the module; every wait is bounded.
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -371,12 +372,19 @@ class Sweep:
                 "the sweep did not finish:\n" + "\n".join(self.lines[-60:])
             ) from None
         self._reader.join(timeout=30)
+        self._close()
         return rc
+
+    def _close(self) -> None:
+        if self.proc.stdout is not None and not self._reader.is_alive():
+            self.proc.stdout.close()
 
     def kill(self) -> None:
         if self.proc.poll() is None:
             self.proc.kill()
             self.proc.wait(timeout=60)
+        self._reader.join(timeout=30)
+        self._close()
 
     def output(self) -> str:
         return "\n".join(self.lines[-80:])
@@ -389,7 +397,7 @@ def test_a_sweep_spreads_over_both_nodes_resumes_and_builds_the_report(nodes, tm
     out = tmp_path / "sweep"
     first = Sweep(nodes.address, out, "--seeds=0-3", f"--report-args={REPORT_ARGS}")
     line = first.wait_for(" finished on node ")
-    done_first = line.split("trial ", 1)[1].split(" ", 1)[0]
+    done_first = re.search(r"trial (\S+) finished on node", line).group(1)
     first.proc.send_signal(signal.SIGINT)
     rc = first.finish()
     assert rc != 0, first.output()  # interrupted: not every trial finished, no report
@@ -425,7 +433,7 @@ def test_losing_the_second_node_mid_sweep_retries_its_trial_on_the_head(nodes, t
     sweep = Sweep(nodes.address, out, "--seeds=0-1", "--no-report", "--max-failures=2")
     try:
         line = sweep.wait_for(f"started on node {nodes.second.node_id}")
-        lost = line.split("trial ", 1)[1].split(" ", 1)[0]
+        lost = re.search(r"trial (\S+) started on node", line).group(1)
         nodes.cluster.remove_node(nodes.second)
         rc = sweep.finish()
     finally:

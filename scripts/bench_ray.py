@@ -1,0 +1,266 @@
+"""Experience collection in Ray actors (``train/ray_vec_env.py``) against the local native
+vector env (``train/vec_env.py``) at equal cores, the overhead per step, and the learner's
+cost, on this machine; with them, a paper estimate for clusters of 16-core nodes.
+
+    .venv/bin/python scripts/bench_ray.py [--rounds 7] [--steps 40] [--out results/bench_ray]
+
+Needs the cluster extra. It starts a Ray instance here (``--address local``: loopback only,
+one CPU per core) and measures, through stable-baselines3's ``VecEnv`` interface
+(``step_async`` + ``step_wait``, the robust preset's envs, every one walking with all actions 0), in
+``--rounds`` rounds of ``--steps`` vector steps per configuration in turn (a slow spell of
+the machine hits all of them; the median over the rounds is reported):
+
+- ``local N=16``: the native vector env of 16 envs over every core (the training default);
+- ``ray 2x8``: two env actors of 8 envs, one CPU (one rollout thread) each: the same cores;
+- ``ray 1x16``: one actor of 16 envs with every core, against ``local N=16``: the same work
+  behind one Ray call per step, so the difference is the overhead per step;
+- ``local N=8, 1 thread``: the rate of one core (the estimate's unit).
+
+The learner: PPO with the robust preset's hyperparameters (16 envs, 4096 env steps per
+update, 10 epochs of batches of 1024, ``target_kl``) learns three rollouts from the local
+vector env; per env step, the time of collecting (policy and normalisation included) and the
+time of the update, medians over the rollouts after the first.
+
+The estimate for N nodes of 16 cores (the robust preset's 400 000 env steps; SB3 steps,
+then updates, on one process): per env step, the envs' physics on ``16 N`` cores at the
+measured per-core rate of the actors, plus the head's serial work (policy, normalisation,
+Ray's overhead per env step) and the update. Writes ``OUT.json`` and ``OUT.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from train import cluster  # noqa: E402
+
+ENV_ID = "HexapodCPG-v0"
+NODE_CORES = 16
+ROBUST_STEPS = 400_000
+
+
+def _stepper(venv: Any) -> Callable[[int], None]:
+    a = np.zeros((venv.num_envs, *venv.action_space.shape), dtype=np.float32)
+    venv.seed(0)
+    venv.reset()
+
+    def run(k: int) -> None:
+        for _ in range(k):
+            venv.step_async(a)
+            venv.step_wait()
+
+    return run
+
+
+def _rates(configs: dict[str, tuple[Callable[[int], None], int]], rounds: int, steps: int) -> Any:
+    """Median env steps per second and seconds per vector step of each configuration."""
+    times: dict[str, list[float]] = {k: [] for k in configs}
+    for run, _ in configs.values():
+        run(3)  # warm-up
+    for _ in range(rounds):
+        for name, (run, _) in configs.items():
+            t0 = time.perf_counter()
+            run(steps)
+            times[name].append((time.perf_counter() - t0) / steps)
+    return {
+        name: {
+            "envs": n,
+            "env_steps_per_s": round(n / statistics.median(times[name]), 1),
+            "s_per_vector_step": statistics.median(times[name]),
+            "rounds_s_per_vector_step": times[name],
+        }
+        for name, (_, n) in configs.items()
+    }
+
+
+def _learner(kwargs: dict[str, Any]) -> dict[str, float]:
+    """PPO with the robust preset's hyperparameters on the local vector env: collection and
+    update time per env step (medians over the rollouts after the first)."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from train.config import algo_kwargs, load_hyperparams
+    from train.vec_env import NativeVecEnv
+
+    torch.set_num_threads(1)
+    hp = load_hyperparams("ppo", ENV_ID, "robust")
+    n = int(hp["n_envs"])
+    venv = VecNormalize(NativeVecEnv(ENV_ID, n, {**hp["env_kwargs"], **kwargs}), **hp["normalize"])
+    model = PPO(env=venv, seed=0, device="cpu", verbose=0, **algo_kwargs(hp))
+    marks: list[tuple[str, float]] = []
+
+    class Clock(BaseCallback):
+        def _on_rollout_start(self) -> None:
+            marks.append(("start", time.perf_counter()))
+
+        def _on_rollout_end(self) -> None:
+            marks.append(("end", time.perf_counter()))
+
+        def _on_step(self) -> bool:
+            return True
+
+    per_update = n * int(hp["n_steps"])
+    model.learn(2 * per_update + 1, callback=Clock())  # three rollouts
+    marks.append(("start", time.perf_counter()))  # the last update ends where learn returns
+    collect, update = [], []
+    for i in range(0, len(marks) - 2, 2):
+        (_, s), (_, e), (_, s2) = marks[i], marks[i + 1], marks[i + 2]
+        collect.append((e - s) / per_update)
+        update.append((s2 - e) / per_update)
+    venv.close()
+    return {
+        "env_steps_per_update": per_update,
+        "collect_s_per_env_step": statistics.median(collect[1:]),
+        "update_s_per_env_step": statistics.median(update[1:]),
+        "rollouts_collect_s_per_env_step": collect,
+        "rollouts_update_s_per_env_step": update,
+    }
+
+
+def _estimate(per_core: float, head_s: float, update_s: float) -> list[dict[str, Any]]:
+    rows = []
+    for nodes in (1, 10, 100):
+        physics_s = 1.0 / (nodes * NODE_CORES * per_core)
+        step_s = physics_s + head_s + update_s
+        rows.append(
+            {
+                "nodes": nodes,
+                "cores": nodes * NODE_CORES,
+                "collection_env_steps_per_s": round(1.0 / (physics_s + head_s), 1),
+                "training_env_steps_per_s": round(1.0 / step_s, 1),
+                "robust_preset_wall_s": round(ROBUST_STEPS * step_s, 1),
+                "share_learner": round((head_s + update_s) / step_s, 3),
+            }
+        )
+    return rows
+
+
+def _commit() -> str:
+    r = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True)
+    return r.stdout.decode().strip()
+
+
+def _busy() -> str:
+    load = os.getloadavg()
+    return f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} at the start"
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("--rounds", type=int, default=7)
+    p.add_argument("--steps", type=int, default=40)
+    p.add_argument("--out", type=Path, default=ROOT / "results" / "bench_ray")
+    p.add_argument("--note", default="", help="a remark recorded with the figures")
+    a = p.parse_args(argv)
+    cores = os.cpu_count() or 1
+    busy = _busy()
+    ray = cluster.connect("local")
+    from train.config import load_hyperparams
+    from train.ray_vec_env import RayVecEnv
+    from train.vec_env import NativeVecEnv
+
+    # The robust preset's envs (rough ground, failures, pushes...), as in the estimate.
+    kwargs: dict[str, Any] = dict(load_hyperparams("ppo", ENV_ID, "robust")["env_kwargs"])
+    per = max(1, 16 // cores)
+    venvs = {
+        "local N=16": NativeVecEnv(ENV_ID, 16, kwargs),
+        f"ray {cores}x{per}": RayVecEnv(ENV_ID, cores, per, kwargs, cpus_per_worker=1),
+        "ray 1x16": RayVecEnv(ENV_ID, 1, 16, kwargs, cpus_per_worker=cores),
+        "local N=8, 1 thread": NativeVecEnv(ENV_ID, 8, kwargs, num_threads=1),
+    }
+    rates = _rates({k: (_stepper(v), v.num_envs) for k, v in venvs.items()}, a.rounds, a.steps)
+    for v in venvs.values():
+        v.close()
+    ray.shutdown()
+    learner = _learner({})
+
+    local = rates["local N=16"]
+    spread = rates[f"ray {cores}x{per}"]
+    one = rates["ray 1x16"]
+    overhead_s = one["s_per_vector_step"] - local["s_per_vector_step"]
+    per_core = spread["env_steps_per_s"] / cores
+    env_only_s = 1.0 / local["env_steps_per_s"]
+    head_s = max(0.0, learner["collect_s_per_env_step"] - env_only_s) + overhead_s / 16
+    result = {
+        "commit": _commit(),
+        "cores": cores,
+        "machine": busy + (f"; {a.note}" if a.note else ""),
+        "rounds": a.rounds,
+        "steps_per_round": a.steps,
+        "rates": rates,
+        "ray_over_local_at_equal_cores": round(
+            spread["env_steps_per_s"] / local["env_steps_per_s"], 3
+        ),
+        "overhead_us_per_vector_step": round(overhead_s * 1e6, 1),
+        "overhead_us_per_env_step": round(overhead_s * 1e6 / 16, 2),
+        "actor_env_steps_per_s_per_core": round(per_core, 1),
+        "learner": learner,
+        "head_us_per_env_step": round(head_s * 1e6, 1),
+        "estimate_16_core_nodes": _estimate(per_core, head_s, learner["update_s_per_env_step"]),
+    }
+    a.out.parent.mkdir(parents=True, exist_ok=True)
+    a.out.with_suffix(".json").write_text(json.dumps(result, indent=2) + "\n")
+    a.out.with_suffix(".md").write_text(_markdown(result, spread_name=f"ray {cores}x{per}"))
+    print(a.out.with_suffix(".md").read_text())
+    return 0
+
+
+def _markdown(r: dict[str, Any], spread_name: str) -> str:
+    lines = [
+        f"# Ray-actor collection (`scripts/bench_ray.py`, commit {r['commit']})",
+        "",
+        f"{r['cores']} cores; {r['machine']}; medians of {r['rounds']} rounds of "
+        f"{r['steps_per_round']} vector steps.",
+        "",
+        "| configuration | envs | env steps/s |",
+        "|---|---|---|",
+    ]
+    for name, v in r["rates"].items():
+        lines.append(f"| {name} | {v['envs']} | {v['env_steps_per_s']:.0f} |")
+    ln = r["learner"]
+    lines += [
+        "",
+        f"- {spread_name} / local N=16 (equal cores): **{r['ray_over_local_at_equal_cores']:.3f}**",
+        f"- overhead of one Ray call per vector step (ray 1x16 - local N=16): "
+        f"{r['overhead_us_per_vector_step']:.0f} µs per step of 16 envs, "
+        f"{r['overhead_us_per_env_step']:.1f} µs per env step",
+        f"- actors' rate per core: {r['actor_env_steps_per_s_per_core']:.0f} env steps/s",
+        f"- PPO, robust preset ({ln['env_steps_per_update']} env steps per update): collecting "
+        f"{ln['collect_s_per_env_step'] * 1e6:.0f} µs per env step (env, policy, "
+        f"normalisation), update {ln['update_s_per_env_step'] * 1e6:.0f} µs per env step; "
+        f"the head's serial share per env step (policy, normalisation, Ray): "
+        f"{r['head_us_per_env_step']:.0f} µs",
+        "",
+        "Estimate for nodes of 16 cores (robust preset, 400 000 env steps; collection, then "
+        "the update, on one head process):",
+        "",
+        "| nodes | cores | collection env steps/s | training env steps/s | robust preset wall "
+        "time | head's share |",
+        "|---|---|---|---|---|---|",
+    ]
+    for e in r["estimate_16_core_nodes"]:
+        lines.append(
+            f"| {e['nodes']} | {e['cores']} | {e['collection_env_steps_per_s']:.0f} | "
+            f"{e['training_env_steps_per_s']:.0f} | {e['robust_preset_wall_s'] / 60:.1f} min | "
+            f"{e['share_learner']:.0%} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    sys.exit(main())
