@@ -12,8 +12,9 @@ the machine hits all of them; the median over the rounds is reported):
 
 - ``local N=16``: the native vector env of 16 envs over every core (the training default);
 - ``ray 2x8``: two env actors of 8 envs, one CPU (one rollout thread) each: the same cores;
-- ``ray 1x16``: one actor of 16 envs with every core, against ``local N=16``: the same work
-  behind one Ray call per step, so the difference is the overhead per step;
+- ``ray 1x16``: one actor of 16 envs with every core, against ``local N=16`` measured beside
+  it (a second phase: the actor needs every core), the same work behind one Ray call per
+  step, so the difference is the overhead per step;
 - ``local N=8, 1 thread``: the rate of one core (the estimate's unit).
 
 The learner: PPO with the robust preset's hyperparameters (16 envs, 4096 env steps per
@@ -177,22 +178,34 @@ def main(argv: list[str] | None = None) -> int:
     # The robust preset's envs (rough ground, failures, pushes...), as in the estimate.
     kwargs: dict[str, Any] = dict(load_hyperparams("ppo", ENV_ID, "robust")["env_kwargs"])
     per = max(1, 16 // cores)
-    venvs = {
+    spread_name = f"ray {cores}x{per}"
+    # Phase 1 at equal cores; phase 2 (the overhead) needs every core for one actor.
+    phase1 = {
         "local N=16": NativeVecEnv(ENV_ID, 16, kwargs),
-        f"ray {cores}x{per}": RayVecEnv(ENV_ID, cores, per, kwargs, cpus_per_worker=1),
-        "ray 1x16": RayVecEnv(ENV_ID, 1, 16, kwargs, cpus_per_worker=cores),
+        spread_name: RayVecEnv(ENV_ID, cores, per, kwargs, cpus_per_worker=1),
         "local N=8, 1 thread": NativeVecEnv(ENV_ID, 8, kwargs, num_threads=1),
     }
-    rates = _rates({k: (_stepper(v), v.num_envs) for k, v in venvs.items()}, a.rounds, a.steps)
-    for v in venvs.values():
+    rates = _rates({k: (_stepper(v), v.num_envs) for k, v in phase1.items()}, a.rounds, a.steps)
+    for v in phase1.values():
+        v.close()
+    phase2 = {
+        "local N=16 (with ray 1x16)": NativeVecEnv(ENV_ID, 16, kwargs),
+        "ray 1x16": RayVecEnv(ENV_ID, 1, 16, kwargs, cpus_per_worker=cores),
+    }
+    rates.update(
+        _rates({k: (_stepper(v), v.num_envs) for k, v in phase2.items()}, a.rounds, a.steps)
+    )
+    for v in phase2.values():
         v.close()
     ray.shutdown()
     learner = _learner({})
 
     local = rates["local N=16"]
-    spread = rates[f"ray {cores}x{per}"]
-    one = rates["ray 1x16"]
-    overhead_s = one["s_per_vector_step"] - local["s_per_vector_step"]
+    spread = rates[spread_name]
+    overhead_s = (
+        rates["ray 1x16"]["s_per_vector_step"]
+        - rates["local N=16 (with ray 1x16)"]["s_per_vector_step"]
+    )
     per_core = spread["env_steps_per_s"] / cores
     env_only_s = 1.0 / local["env_steps_per_s"]
     head_s = max(0.0, learner["collect_s_per_env_step"] - env_only_s) + overhead_s / 16
@@ -215,7 +228,7 @@ def main(argv: list[str] | None = None) -> int:
     }
     a.out.parent.mkdir(parents=True, exist_ok=True)
     a.out.with_suffix(".json").write_text(json.dumps(result, indent=2) + "\n")
-    a.out.with_suffix(".md").write_text(_markdown(result, spread_name=f"ray {cores}x{per}"))
+    a.out.with_suffix(".md").write_text(_markdown(result, spread_name=spread_name))
     print(a.out.with_suffix(".md").read_text())
     return 0
 

@@ -96,7 +96,7 @@ class RayVecEnv(VecEnv):
         self.node_ids: list[str] = [""] * self.num_workers
         for k, actor in enumerate(actors):
             self._actors[k] = actor
-            self.node_ids[k] = self._await_start(k, actor, "starting")
+            self.node_ids[k] = self._await_start(k, actor, "started")
         obs_space, act_space = self._ray.get(self._actors[0].spaces.remote())
         n = self.num_workers * self.envs_per_worker
         super().__init__(n, obs_space, act_space)
