@@ -1,14 +1,21 @@
 //! An emulated bus of AX-12A servos: full control tables with their defaults, the
-//! Protocol 1.0 instructions as the manual describes them, the servo motion of
-//! `hexapod_core::servo::Ax12Motion` (the same model the MuJoCo environment uses), and
-//! fault injection. Transport-free: [`Emulator::receive`] takes bytes and returns the replies
-//! to send; [`crate::pty`] puts it on a pseudo-terminal.
+//! Protocol 1.0 instructions as the manual describes them, servo motion, and fault
+//! injection. Transport-free: [`Emulator::receive`] takes bytes and returns the replies to
+//! send; [`crate::pty`] puts it on a pseudo-terminal.
+//!
+//! Two motion models: by default the servos move with `hexapod_core::servo::Ax12Motion`
+//! (the model the MuJoCo environment uses for its set-points); with a ground truth
+//! ([`Emulator::with_truth`], `hexapod emulate --truth FILE`) they are the physical model of
+//! [`crate::truth`], which shares no code with the simulation's servos.
 
 use crate::ax12::{self, Register, TABLE, TABLE_SIZE};
 use crate::error::StatusError;
 use crate::parser::{Frame, Parser};
 use crate::protocol::{self, Instruction, BROADCAST_ID};
+use crate::truth::{Drive, Hand, TruthBus, TruthParams};
+use hexapod_core::kinematics::RobotGeometry;
 use hexapod_core::servo::{Ax12Motion, RAD_PER_TICK};
+use hexapod_core::NUM_JOINTS;
 
 /// Faults to inject.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -174,9 +181,55 @@ impl Servo {
         Some(self.table[usize::from(addr)..end].to_vec())
     }
 
+    fn torque_on(&self) -> bool {
+        self.get(&ax12::TORQUE_ENABLE) == 1 && self.get(&ax12::TORQUE_LIMIT) > 0
+    }
+
+    /// An overloaded servo with its torque on raises the alarm and, as its Shutdown
+    /// register says (the default does), shuts down: torque off, torque limit 0 (e-manual).
+    fn overload_shutdown(&mut self, overloaded: bool) {
+        if overloaded {
+            self.alarm |= StatusError::OVERLOAD;
+            if self.get(&ax12::SHUTDOWN) & u16::from(StatusError::OVERLOAD) != 0 {
+                self.put(&ax12::TORQUE_ENABLE, 0);
+                self.put(&ax12::TORQUE_LIMIT, 0);
+            }
+        }
+    }
+
+    /// The registers the ground-truth model's drive reads.
+    fn drive(&self) -> Drive {
+        Drive {
+            torque_on: self.torque_on(),
+            goal: self.get(&ax12::GOAL_POSITION),
+            moving_speed: self.get(&ax12::MOVING_SPEED),
+            torque_limit: self.get(&ax12::TORQUE_LIMIT),
+            margin: [
+                self.get(&ax12::CW_COMPLIANCE_MARGIN),
+                self.get(&ax12::CCW_COMPLIANCE_MARGIN),
+            ],
+            slope: [
+                self.get(&ax12::CW_COMPLIANCE_SLOPE),
+                self.get(&ax12::CCW_COMPLIANCE_SLOPE),
+            ],
+            punch: self.get(&ax12::PUNCH),
+            limits: [
+                self.get(&ax12::CW_ANGLE_LIMIT),
+                self.get(&ax12::CCW_ANGLE_LIMIT),
+            ],
+        }
+    }
+
     /// Advances the servo by `dt` [s] with `overloaded`, `supply` [V] and, when given,
-    /// `temperature` [°C] conditions.
-    fn advance(&mut self, dt: f64, overloaded: bool, supply: f64, temperature: Option<f64>) {
+    /// `temperature` [°C] conditions; with a ground truth, its motion is `truth`'s reading.
+    fn advance(
+        &mut self,
+        dt: f64,
+        overloaded: bool,
+        supply: f64,
+        temperature: Option<f64>,
+        truth: Option<crate::truth::Reading>,
+    ) {
         if let Some(t) = temperature {
             let c = t.round().clamp(0.0, 255.0) as u16;
             self.put(&ax12::PRESENT_TEMPERATURE, c);
@@ -189,9 +242,26 @@ impl Servo {
                 self.alarm &= !StatusError::OVERHEATING;
             }
         }
-        let torque = self.get(&ax12::TORQUE_ENABLE) == 1 && self.get(&ax12::TORQUE_LIMIT) > 0;
+        self.put(
+            &ax12::PRESENT_VOLTAGE,
+            (supply * 10.0).round().clamp(0.0, 255.0) as u16,
+        );
+        let torque = self.torque_on();
         let goal = self.get(&ax12::GOAL_POSITION);
         let (lo, hi) = self.limits();
+        if let Some(r) = truth {
+            let load = if overloaded && torque {
+                1023 | (r.load & 0x400)
+            } else {
+                r.load
+            };
+            self.overload_shutdown(overloaded && torque);
+            self.put(&ax12::PRESENT_POSITION, r.position);
+            self.put(&ax12::PRESENT_SPEED, r.speed);
+            self.put(&ax12::PRESENT_LOAD, load);
+            self.put(&ax12::MOVING, u16::from(torque && r.moving));
+            return;
+        }
         let speed_ticks = if torque {
             self.motion
                 .step(dt, goal, self.get(&ax12::MOVING_SPEED), lo, hi)
@@ -210,22 +280,11 @@ impl Servo {
         } else {
             0
         };
-        if overloaded && torque {
-            self.alarm |= StatusError::OVERLOAD;
-            if self.get(&ax12::SHUTDOWN) & u16::from(StatusError::OVERLOAD) != 0 {
-                // Alarm shutdown: torque off, torque limit 0 (e-manual, Shutdown).
-                self.put(&ax12::TORQUE_ENABLE, 0);
-                self.put(&ax12::TORQUE_LIMIT, 0);
-            }
-        }
+        self.overload_shutdown(overloaded && torque);
         let pos = self.motion.present_ticks();
         self.put(&ax12::PRESENT_POSITION, pos);
         self.put(&ax12::PRESENT_SPEED, speed);
         self.put(&ax12::PRESENT_LOAD, load);
-        self.put(
-            &ax12::PRESENT_VOLTAGE,
-            (supply * 10.0).round().clamp(0.0, 255.0) as u16,
-        );
         let moving = torque
             && (f64::from(goal.clamp(lo.min(hi), hi.max(lo))) - self.motion.position_ticks).abs()
                 > 0.5;
@@ -262,6 +321,7 @@ pub struct Emulator {
     faults: Faults,
     rng: u64,
     clock_s: f64,
+    truth: Option<TruthBus>,
 }
 
 impl Emulator {
@@ -275,9 +335,44 @@ impl Emulator {
             faults,
             rng,
             clock_s: 0.0,
+            truth: None,
         };
         e.advance(0.0); // present values (voltage, load) from the start
         e
+    }
+
+    /// Servos with the given ids whose motion is the ground-truth model of
+    /// [`crate::truth`] with `params` on a robot of `geometry` (the servos of
+    /// `params.ids`; others on the bus do not move). The supply voltage is the truth's
+    /// (unless `faults` sets one).
+    pub fn with_truth(
+        ids: &[u8],
+        mut faults: Faults,
+        params: TruthParams,
+        geometry: RobotGeometry,
+    ) -> Self {
+        faults.supply_voltage = faults.supply_voltage.or(Some(params.supply_voltage_v));
+        let mut e = Emulator::new(ids, faults);
+        e.truth = Some(TruthBus::new(params, geometry));
+        e.advance(0.0);
+        e
+    }
+
+    /// The ground truth, if the servos have one.
+    pub fn truth(&self) -> Option<&TruthBus> {
+        self.truth.as_ref()
+    }
+
+    /// What a person's hand does to the legs (only with a ground truth).
+    pub fn set_hand(&mut self, hand: Hand) {
+        if let Some(t) = self.truth.as_mut() {
+            t.set_hand(hand);
+        }
+    }
+
+    /// Emulated time [s].
+    pub fn clock_s(&self) -> f64 {
+        self.clock_s
     }
 
     /// The servo with `id`, if present.
@@ -303,12 +398,30 @@ impl Emulator {
         self.clock_s += dt;
         let supply = self.faults.supply_voltage.unwrap_or(12.0);
         let hot = self.faults.hot;
+        if let Some(truth) = self.truth.as_mut() {
+            let mut drives = [None; NUM_JOINTS];
+            for (k, d) in drives.iter_mut().enumerate() {
+                let id = truth.params().ids[k];
+                *d = self.servos.iter().find(|s| s.id() == id).map(Servo::drive);
+            }
+            truth.advance(dt, &drives);
+        }
         for s in self.servos.iter_mut() {
             let id = s.id();
             let temperature = hot
                 .filter(|h| h.id == id && self.clock_s >= h.after_s)
                 .map(|h| h.celsius);
-            s.advance(dt, self.faults.overload_id == Some(id), supply, temperature);
+            let reading = self.truth.as_ref().and_then(|t| {
+                t.joint_of(id)
+                    .map(|k| t.reading(k, s.get(&ax12::GOAL_POSITION)))
+            });
+            s.advance(
+                dt,
+                self.faults.overload_id == Some(id),
+                supply,
+                temperature,
+                reading,
+            );
         }
     }
 

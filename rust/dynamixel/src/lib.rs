@@ -5,7 +5,8 @@
 //! AX-12A control table as data with unit conversions ([`ax12`]), a bus over any serial port
 //! with reply timeouts, bounded retries and the status-return-level setting ([`bus`]), a
 //! round-robin telemetry scheduler ([`telemetry`]), and an emulated bus of AX-12A servos
-//! ([`emulator`], on a pseudo-terminal with [`pty`]).
+//! ([`emulator`], on a pseudo-terminal with [`pty`]) whose servos move either with the
+//! simulation's motion model or with an independent ground truth ([`truth`]).
 //!
 //! AX-12A firmware has no Sync Read and no Bulk Read: reads are per servo.
 
@@ -17,5 +18,6 @@ pub mod parser;
 pub mod protocol;
 pub mod pty;
 pub mod telemetry;
+pub mod truth;
 
 pub use error::{Error, Result, StatusError};

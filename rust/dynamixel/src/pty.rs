@@ -2,9 +2,11 @@
 
 use crate::emulator::Emulator;
 use crate::error::{Error, Result};
+use crate::truth::Hand;
 use serialport::{SerialPort, TTYPort};
 use std::io::Write;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 /// `EIO`: what a pseudo-terminal's master reports when the client side closed mid-write.
@@ -49,17 +51,55 @@ pub fn record_line(t: f64, dir: &str, bytes: &[u8], id: u8, what: &str) -> Strin
     serde_json::json!({ "t": (t * 1e6).round() / 1e6, "dir": dir, "id": id, "what": what, "bytes": hex(bytes) }).to_string()
 }
 
+/// Options of [`serve_with`].
+#[derive(Debug, Default, Clone, Copy)]
+pub struct ServeOptions<'a> {
+    /// Time the wire at this baud rate [bit/s]: every byte takes 10 bits (start, 8 data,
+    /// stop), a packet takes effect when its last byte has arrived, a reply leaves after the
+    /// servo's return delay and arrives when its last byte has, and the half-duplex bus
+    /// carries one packet at a time. `None`: bytes take no time (the pseudo-terminal's own
+    /// speed).
+    pub baud: Option<u32>,
+    /// What a person's hand does to the legs, read before every packet (the ground truth's
+    /// [`Hand`]).
+    pub hand: Option<&'a Mutex<Hand>>,
+}
+
+/// Time on the wire of `bytes` at `baud` (10 bits a byte).
+pub fn wire_time(bytes: usize, baud: u32) -> Duration {
+    Duration::from_secs_f64(10.0 * bytes as f64 / f64::from(baud.max(1)))
+}
+
+fn sleep_until(t: Instant) {
+    let now = Instant::now();
+    if t > now {
+        std::thread::sleep(t - now);
+    }
+}
+
 /// Serves `emu` on `port` until `stop` is set: reads packets, answers after each servo's
 /// return delay, moves the servos in real time, and writes every packet received and every
-/// reply sent to `record` as JSON lines.
+/// reply sent to `record` as JSON lines. The wire is not timed ([`serve_with`] times it).
 pub fn serve(
     emu: &mut Emulator,
     port: &mut dyn SerialPort,
     stop: &AtomicBool,
+    record: Option<&mut dyn Write>,
+) -> Result<()> {
+    serve_with(emu, port, stop, record, &ServeOptions::default())
+}
+
+/// [`serve`] with options: a timed wire, a person's hand.
+pub fn serve_with(
+    emu: &mut Emulator,
+    port: &mut dyn SerialPort,
+    stop: &AtomicBool,
     mut record: Option<&mut dyn Write>,
+    options: &ServeOptions<'_>,
 ) -> Result<()> {
     let start = Instant::now();
     let mut last = start;
+    let mut wire_free = start;
     let mut buf = [0u8; 512];
     while !stop.load(Ordering::Relaxed) {
         let n = match port.read(&mut buf) {
@@ -68,6 +108,19 @@ pub fn serve(
             Err(e) if e.kind() == std::io::ErrorKind::Interrupted => 0,
             Err(e) => return Err(e.into()),
         };
+        if let Some(hand) = options.hand {
+            if let Ok(h) = hand.lock() {
+                emu.set_hand(*h);
+            }
+        }
+        if n > 0 {
+            if let Some(baud) = options.baud {
+                // The request's bytes arrive one after another once the bus is free.
+                let rx_end = Instant::now().max(wire_free) + wire_time(n, baud);
+                sleep_until(rx_end);
+                wire_free = rx_end;
+            }
+        }
         let now = Instant::now();
         emu.advance((now - last).as_secs_f64());
         last = now;
@@ -91,8 +144,19 @@ pub fn serve(
                 )?;
             }
             if let Some(reply) = ev.reply {
-                if reply.delay_us > 0 {
-                    std::thread::sleep(Duration::from_micros(reply.delay_us));
+                match options.baud {
+                    Some(baud) => {
+                        // Return delay, then the reply's bytes; the client has it at the end.
+                        let tx_end = wire_free
+                            + Duration::from_micros(reply.delay_us)
+                            + wire_time(reply.bytes.len(), baud);
+                        sleep_until(tx_end);
+                        wire_free = tx_end;
+                    }
+                    None if reply.delay_us > 0 => {
+                        std::thread::sleep(Duration::from_micros(reply.delay_us));
+                    }
+                    None => {}
                 }
                 // A client that went away mid-reply, or that does not read its replies (the
                 // pseudo-terminal's buffer is full and the write times out), is not the

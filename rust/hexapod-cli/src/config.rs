@@ -8,6 +8,7 @@
 //! loop_hz = 50.0            # SYNC_WRITE rate
 //! stop = "hold"             # after stopping: "hold" the stance or "torque_off"
 //! watchdog_s = 1.0          # no command (or policy action) for this long: stop and settle
+//! sim_servo_params = "servo_params.toml"  # the simulation's servo fitted to this robot
 //!
 //! [geometry]                # hexapod_core::kinematics::RobotGeometry; default: the paper's
 //! [servos]                  # hexapod_core::servo::ServoMap: joints = 18 × {id, sign,
@@ -93,6 +94,11 @@ pub struct RobotConfig {
     /// The action table (`[action]`, `hexapod_core::action::ActionSpec`) a replayed policy
     /// must have been trained with; `None`: the policy's own.
     pub action: Option<ActionSpec>,
+    /// The simulation's servo parameters fitted to this robot's servos (a TOML file written
+    /// by `python -m hexapod_env.sysid`, relative to this config's folder or absolute);
+    /// `hexapod_env.replay` and `RealHexapodEnv` users load it into the simulated env with
+    /// `servo_params=`. The robot itself does not read it.
+    pub sim_servo_params: Option<String>,
 }
 
 impl Default for RobotConfig {
@@ -117,6 +123,7 @@ impl Default for RobotConfig {
             servos: None,
             controller: ControllerParams::default(),
             action: None,
+            sim_servo_params: None,
         }
     }
 }

@@ -4,6 +4,8 @@
 //! |---|---|
 //! | `start` | `t`, `loop_hz`, `baud`, `ids` (18, joint order `3·leg + joint`) |
 //! | `cycle` | `t` [s], `i` (cycle), `phase` (`pose`, `walk`, `settle`), `command` {`gait`, `step_size` (6) [m], `step_height` (6) [m], `direction` [rad], `turn`, `frequency` [Hz]}, `goals` (18 × [position ticks, moving speed units], joint order), `clamped` (joints clamped this cycle), `reads` (list of {`id`, `position`, `speed`, `load`, `error`} or {`id`, `voltage`, `temperature`, `error`} or {`id`, `missed`: true}) |
+//! | `sysid` | `signs`, `offsets_rad` (18 each, the config's servo map), `legs`, `base_deg` (3), `amplitude_deg`, `max_speed_rad_s`, `chirp_s`, `chirp_hz` (2), `steps`, `step_hold_s` (`hexapod sysid`) |
+//! | `cycle` of `phase` `sysid` | as `cycle` (no `command`), `t` the time the goals were sent, and each read with its time `t` |
 //! | `event` | `t`, `what` (`start`, `stop`, `watchdog`, `fault`, `recovered`, `clamp`, `torque`, `rejected`), `detail` |
 //! | `summary` | `cycles`, `rate_hz`, `jitter_mean_us`, `jitter_max_us`, `overruns`, `work_max_us`, `missed_replies` |
 //!
@@ -13,8 +15,10 @@
 //! simulation and the robot can be compared on the same command stream.
 
 use crate::config::RobotConfig;
+use crate::runtime::sysid::SysidParams;
 use crate::runtime::{CycleStats, Phase, ReadResult};
 use hexapod_core::controller::Command;
+use hexapod_core::servo::ServoMap;
 use serde_json::{json, Value};
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -75,6 +79,50 @@ impl TelemetryLog {
                 "step_height": cmd.step_height_m, "direction": cmd.direction_rad,
                 "turn": cmd.turn, "frequency": cmd.frequency_hz,
             },
+            "goals": goals, "clamped": clamped, "reads": reads,
+        }));
+    }
+
+    /// The `sysid` line: the servo map and the excitation.
+    pub fn sysid(&mut self, map: &ServoMap, p: &SysidParams) {
+        let signs: Vec<f64> = map.joints.iter().map(|j| j.sign).collect();
+        let offsets: Vec<f64> = map.joints.iter().map(|j| j.offset_rad).collect();
+        self.line(&json!({
+            "type": "sysid", "signs": signs, "offsets_rad": offsets, "legs": p.legs,
+            "base_deg": p.base_deg, "amplitude_deg": p.amplitude_deg,
+            "max_speed_rad_s": p.max_speed_rad_s, "chirp_s": p.chirp_s, "chirp_hz": p.chirp_hz,
+            "steps": p.steps, "step_hold_s": p.step_hold_s,
+        }));
+    }
+
+    /// A `cycle` line of the excitation: the reads with their times `times` [s].
+    #[allow(clippy::too_many_arguments)]
+    pub fn sysid_cycle(
+        &mut self,
+        t: f64,
+        i: u64,
+        phase: Phase,
+        goals: &[(u8, u16, u16)],
+        clamped: &[usize],
+        reads: &[ReadResult],
+        times: &[f64],
+    ) {
+        let reads: Vec<Value> = reads
+            .iter()
+            .zip(times)
+            .map(|(r, t)| match *r {
+                ReadResult::Motion { id, position, speed, load, error } => {
+                    json!({"id": id, "t": t, "position": position, "speed": speed, "load": load, "error": error})
+                }
+                ReadResult::Health { id, voltage_v, temperature_c, error } => {
+                    json!({"id": id, "t": t, "voltage": voltage_v, "temperature": temperature_c, "error": error})
+                }
+                ReadResult::Missed { id } => json!({"id": id, "t": t, "missed": true}),
+            })
+            .collect();
+        let goals: Vec<[u16; 2]> = goals.iter().map(|g| [g.1, g.2]).collect();
+        self.line(&json!({
+            "type": "cycle", "t": t, "i": i, "phase": phase.name(),
             "goals": goals, "clamped": clamped, "reads": reads,
         }));
     }

@@ -4,6 +4,8 @@
 //! - `hexapod pose stand|sit|relax`: move slowly to a pose from wherever the legs are.
 //! - `hexapod walk`: the fixed CPG controller (flags, stdin lines, or a command script).
 //! - `hexapod replay --policy FILE`: a policy exported by `train/` drives the core.
+//! - `hexapod calibrate --out FILE`: mounting offsets and a sign check from two held poses.
+//! - `hexapod sysid --log FILE`: chirps and steps, one leg at a time, for the servo fit.
 //! - `hexapod emulate` opens a pseudo-terminal, prints its device path on the first line of
 //!   stdout, and behaves as a bus of AX-12A servos until stopped (Ctrl-C, SIGTERM, or
 //!   `--duration`).
@@ -18,12 +20,14 @@ mod robot;
 
 use clap::{Args, Parser, Subcommand};
 use dynamixel::emulator::{Emulator, Faults, HotServo};
-use dynamixel::pty::{serve, Pty};
+use dynamixel::pty::{serve_with, Pty, ServeOptions};
+use dynamixel::truth::{Hand, TruthParams};
+use hexapod_core::kinematics::RobotGeometry;
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 #[derive(Parser)]
 #[command(
@@ -46,6 +50,10 @@ enum Command {
     Walk(robot::WalkArgs),
     /// Run an exported policy on the robot.
     Replay(robot::ReplayArgs),
+    /// Find each joint's mounting offset and check its sign; write the robot config.
+    Calibrate(robot::CalibrateArgs),
+    /// Excite the servos (chirps and steps, one leg at a time) for system identification.
+    Sysid(robot::SysidArgs),
     /// Emulate a bus of AX-12A servos on a pseudo-terminal.
     Emulate(EmulateArgs),
 }
@@ -73,9 +81,9 @@ struct EmulateArgs {
     /// Overload this servo: full load, alarm shutdown while its torque is on.
     #[arg(long)]
     overload: Option<u8>,
-    /// Supply voltage [V].
-    #[arg(long, default_value_t = 12.0)]
-    voltage: f64,
+    /// Supply voltage [V] (default 12, or the truth file's).
+    #[arg(long)]
+    voltage: Option<f64>,
     /// Answer nothing at all.
     #[arg(long)]
     silent: bool,
@@ -93,6 +101,44 @@ struct EmulateArgs {
     /// Stop after this many seconds (default: run until stopped).
     #[arg(long, value_parser = robot::parse_duration)]
     duration: Option<f64>,
+    /// Ground-truth servos (`dynamixel::truth`): a TOML file of their parameters (an empty
+    /// file: the sourced defaults). Without it the servos move with the simulation's model.
+    #[arg(long)]
+    truth: Option<PathBuf>,
+    /// Time the wire at this baud rate (10 bits a byte; replies after the return delay
+    /// plus their bytes). Default: an untimed wire.
+    #[arg(long)]
+    baud: Option<u32>,
+    /// Read a person's hand from stdin (with `--truth`), one line at a time:
+    /// `hold COXA FEMUR TIBIA` (joint angles in degrees, every leg: the joints whose torque
+    /// is off are held there) or `release`.
+    #[arg(long, requires = "truth")]
+    hand_stdin: bool,
+}
+
+/// One line of `--hand-stdin`.
+fn parse_hand(line: &str) -> Result<Hand, String> {
+    let words: Vec<&str> = line.split_whitespace().collect();
+    match words.as_slice() {
+        ["release"] => Ok(Hand::Off),
+        ["hold", a, b, c] => {
+            let mut q = [0.0; 3];
+            for (k, w) in [a, b, c].iter().enumerate() {
+                let v: f64 = w
+                    .parse()
+                    .ok()
+                    .filter(|v: &f64| (-180.0..=180.0).contains(v))
+                    .ok_or_else(|| {
+                        format!("hand: {w:?} is not an angle in -180 ..= 180 degrees")
+                    })?;
+                q[k] = v.to_radians();
+            }
+            Ok(Hand::Hold(q))
+        }
+        _ => Err(format!(
+            "hand: {line:?}: expected `hold COXA FEMUR TIBIA` (degrees) or `release`"
+        )),
+    }
 }
 
 /// Parses `1-18` or `1,2,7-9` into ids, each 0–253.
@@ -177,24 +223,42 @@ fn fraction(name: &str, v: f64) -> Result<f64, String> {
 
 fn emulate(a: EmulateArgs) -> Result<(), String> {
     let ids = parse_ids(&a.ids)?;
-    if !(0.0..=30.0).contains(&a.voltage) {
+    if let Some(v) = a.voltage.filter(|v| !(0.0..=30.0).contains(v)) {
+        return Err(format!("--voltage = {v} is out of range: allowed 0 ..= 30"));
+    }
+    if let Some(b) = a.baud.filter(|b| !(9_600..=4_500_000).contains(b)) {
         return Err(format!(
-            "--voltage = {} is out of range: allowed 0 ..= 30",
-            a.voltage
+            "--baud = {b} is out of range: allowed 9600 ..= 4500000"
         ));
     }
+    let truth = match &a.truth {
+        Some(p) => {
+            let text =
+                std::fs::read_to_string(p).map_err(|e| format!("--truth {}: {e}", p.display()))?;
+            Some(
+                TruthParams::from_toml_str(&text)
+                    .map_err(|e| format!("--truth {}: {e}", p.display()))?,
+            )
+        }
+        None => None,
+    };
     let faults = Faults {
         drop_fraction: fraction("drop", a.drop)?,
         corrupt_fraction: fraction("corrupt", a.corrupt)?,
         delay_us: a.delay_us,
         overload_id: a.overload,
-        supply_voltage: Some(a.voltage),
+        supply_voltage: a
+            .voltage
+            .or(if truth.is_some() { None } else { Some(12.0) }),
         silent: a.silent,
         hot: a.hot,
         mute: a.mute,
         seed: a.seed,
     };
-    let mut emu = Emulator::new(&ids, faults);
+    let mut emu = match truth {
+        Some(t) => Emulator::with_truth(&ids, faults, t, RobotGeometry::paper()),
+        None => Emulator::new(&ids, faults),
+    };
     let mut pty = Pty::open().map_err(|e| e.to_string())?;
     if let Some(link) = &a.link {
         let _ = std::fs::remove_file(link);
@@ -222,8 +286,34 @@ fn emulate(a: EmulateArgs) -> Result<(), String> {
             s.store(true, Ordering::Relaxed);
         });
     }
+    let hand = Arc::new(Mutex::new(Hand::Off));
+    if a.hand_stdin {
+        let h = hand.clone();
+        std::thread::spawn(move || {
+            for line in std::io::stdin().lines() {
+                let Ok(line) = line else { break };
+                if line.trim().is_empty() {
+                    continue;
+                }
+                match parse_hand(&line) {
+                    Ok(v) => {
+                        if let Ok(mut g) = h.lock() {
+                            *g = v;
+                        }
+                        eprintln!("hand: {}", line.trim());
+                    }
+                    Err(e) => eprintln!("{e}"),
+                }
+            }
+        });
+    }
     let rec: Option<&mut dyn Write> = record.as_mut().map(|w| w as &mut dyn Write);
-    let result = serve(&mut emu, &mut pty.master, &stop, rec).map_err(|e| e.to_string());
+    let options = ServeOptions {
+        baud: a.baud,
+        hand: a.hand_stdin.then_some(&*hand),
+    };
+    let result =
+        serve_with(&mut emu, &mut pty.master, &stop, rec, &options).map_err(|e| e.to_string());
     if let Some(link) = &a.link {
         let _ = std::fs::remove_file(link);
     }
@@ -238,6 +328,8 @@ fn main() -> ExitCode {
         Command::Pose(a) => return robot::pose(a),
         Command::Walk(a) => return robot::walk(a),
         Command::Replay(a) => return robot::replay(a),
+        Command::Calibrate(a) => return robot::calibrate(a),
+        Command::Sysid(a) => return robot::sysid(a),
         Command::Emulate(a) => emulate(a),
     };
     match result {

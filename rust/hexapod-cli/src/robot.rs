@@ -128,6 +128,109 @@ pub struct WalkArgs {
     duration: Option<f64>,
 }
 
+/// `hexapod calibrate`.
+#[derive(Args)]
+pub struct CalibrateArgs {
+    #[command(flatten)]
+    common: Common,
+    /// Write the calibrated robot config here (the input config with the offsets found).
+    #[arg(long)]
+    out: PathBuf,
+    /// Position reads per servo and pose.
+    #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u16).range(1..=100))]
+    samples: u16,
+}
+
+/// `hexapod calibrate`: offsets and sign check from two held poses (see
+/// `hexapod_cli::calibrate`); writes `--out` only when every servo passed.
+pub fn calibrate(a: CalibrateArgs) -> ExitCode {
+    let run = || -> Result<Outcome, RunError> {
+        let cfg = config(&a.common)?;
+        let mut rt = open_with(cfg.clone(), &a.common)?;
+        rt.read_positions()?;
+        let params = hexapod_cli::calibrate::CalibrationParams {
+            samples: usize::from(a.samples),
+            ..Default::default()
+        };
+        let stdin = std::io::stdin();
+        let mut input = stdin.lock();
+        let mut out = std::io::stdout();
+        let map = hexapod_cli::calibrate::calibrate(&mut rt, &params, &mut input, &mut out)
+            .map_err(|e| RunError::Config(format!("calibration: {e}")))?;
+        let text = hexapod_cli::calibrate::config_with(&cfg, map).map_err(RunError::Config)?;
+        let tmp = a.out.with_extension("toml.partial");
+        std::fs::write(&tmp, text)
+            .and_then(|()| std::fs::rename(&tmp, &a.out))
+            .map_err(|e| RunError::Config(format!("--out {}: {e}", a.out.display())))?;
+        println!("calibrated config written to {}", a.out.display());
+        Ok(Outcome::Stopped)
+    };
+    exit(run())
+}
+
+/// `hexapod sysid`.
+#[derive(Args)]
+pub struct SysidArgs {
+    #[command(flatten)]
+    common: Common,
+    /// Legs to excite, one at a time: names (LF, LM, LR, RR, RM, RF), comma-separated.
+    #[arg(long, default_value = "LF,LM,LR,RR,RM,RF")]
+    legs: String,
+    /// Amplitude of the chirps and steps [degrees] (1–25).
+    #[arg(long, default_value_t = 12.0)]
+    amplitude_deg: f64,
+    /// Largest moving speed sent [rad/s] (0.1–6).
+    #[arg(long, default_value_t = 4.0)]
+    max_speed: f64,
+    /// Chirp length per joint [s].
+    #[arg(long, default_value_t = 8.0)]
+    chirp_s: f64,
+    /// Steps per joint.
+    #[arg(long, default_value_t = 6)]
+    steps: usize,
+}
+
+/// `hexapod sysid`: chirps and steps, one leg at a time, with the body on a stand; the
+/// telemetry log (`--log`) is what `python -m hexapod_env.sysid` fits.
+pub fn sysid(a: SysidArgs) -> ExitCode {
+    let run = || -> Result<Outcome, RunError> {
+        let mut legs = Vec::new();
+        for name in a.legs.split(',').map(str::trim).filter(|n| !n.is_empty()) {
+            let leg = LEG_NAMES
+                .iter()
+                .position(|l| l.eq_ignore_ascii_case(name))
+                .ok_or_else(|| {
+                    RunError::Config(format!(
+                        "--legs: {name:?} is not a leg: allowed {LEG_NAMES:?}"
+                    ))
+                })?;
+            legs.push(leg);
+        }
+        let params = hexapod_cli::runtime::sysid::SysidParams {
+            legs,
+            amplitude_deg: a.amplitude_deg,
+            max_speed_rad_s: a.max_speed,
+            chirp_s: a.chirp_s,
+            steps: a.steps,
+            ..Default::default()
+        };
+        // Checked before the port is opened: a bad flag moves nothing.
+        params.validate()?;
+        if a.common.log.is_none() {
+            return Err(RunError::Config(
+                "sysid: --log FILE is required (the fit reads it)".into(),
+            ));
+        }
+        let stop = stop_flag()?;
+        let mut rt = open(&a.common)?;
+        match rt.sysid(&params, &stop)? {
+            Some(f) => Ok(Outcome::Fault(f)),
+            None => Ok(Outcome::Stopped),
+        }
+    };
+    exit(run())
+}
+
 /// `hexapod replay`.
 #[derive(Args)]
 pub struct ReplayArgs {

@@ -42,6 +42,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 mod stepped;
+pub mod sysid;
 mod types;
 pub use types::*;
 

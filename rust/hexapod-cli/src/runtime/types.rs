@@ -160,6 +160,8 @@ pub enum Phase {
     Walk,
     /// Settling into the stance after a stop, a stall or a fault.
     Settle,
+    /// System-identification excitation (`hexapod sysid`).
+    Sysid,
 }
 
 impl Phase {
@@ -169,6 +171,7 @@ impl Phase {
             Phase::Pose => "pose",
             Phase::Walk => "walk",
             Phase::Settle => "settle",
+            Phase::Sysid => "sysid",
         }
     }
 }

@@ -1,0 +1,317 @@
+//! `hexapod calibrate`: each joint's mounting offset and a check of its sign, from two poses
+//! a person holds the legs in, written into the robot config.
+//!
+//! 1. Every servo's torque goes off. The person puts the robot on a stand and holds every
+//!    leg in the reference pose ([`CalibrationParams::reference_deg`]: coxa square to the
+//!    body, femur level, tibia straight down), then presses Enter: each servo's present
+//!    position is read `samples` times and averaged.
+//! 2. The person holds every leg in the check pose ([`CalibrationParams::check_deg`]) and
+//!    presses Enter: the positions are read again.
+//!
+//! Between the poses every servo must turn by the joint's change in angle, the way the
+//! config's sign says. A servo that turns less than `min_travel_fraction` of it does not
+//! move (a stripped gear, a slipped horn, the wrong servo in that place); one that turns the
+//! other way is mounted the other way round from the config's sign; one that turns by more
+//! than `1 / min_travel_fraction` of it is not in the pose. Each stops the calibration with
+//! the servo's id and joint, and nothing is written. Otherwise the offset of each joint is
+//! the mean over both poses of `servo angle − sign · joint angle`, and the config (the input
+//! config, or the default) is written with the new offsets; a joint limit the servo cannot
+//! reach with its offset is narrowed to the servo's travel (and said so); nothing else
+//! changes.
+
+use crate::config::RobotConfig;
+use crate::runtime::{RunError, Runtime};
+use dynamixel::ax12;
+use hexapod_core::kinematics::AX12_HALF_TRAVEL_RAD;
+use hexapod_core::servo::{ServoMap, CENTER_TICK, RAD_PER_TICK};
+use hexapod_core::{JOINTS_PER_LEG, JOINT_NAMES, LEG_NAMES, NUM_JOINTS};
+use std::io::{BufRead, Write};
+
+/// Attempts of one position read (each with the bus's own retries) before it fails.
+const READ_ATTEMPTS: usize = 20;
+
+/// The procedure's parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CalibrationParams {
+    /// The reference pose: coxa, femur, tibia joint angles [degrees], every leg.
+    pub reference_deg: [f64; JOINTS_PER_LEG],
+    /// The check pose [degrees], every joint some way from the reference.
+    pub check_deg: [f64; JOINTS_PER_LEG],
+    /// Reads of each servo's position per pose (averaged: the potentiometer is noisy).
+    pub samples: usize,
+    /// A servo must turn by at least this share of the joint's change (and at most its
+    /// inverse).
+    pub min_travel_fraction: f64,
+}
+
+impl Default for CalibrationParams {
+    fn default() -> Self {
+        CalibrationParams {
+            reference_deg: [0.0, 0.0, -90.0],
+            check_deg: [20.0, 30.0, -60.0],
+            samples: 8,
+            min_travel_fraction: 0.5,
+        }
+    }
+}
+
+/// Why a calibration stopped.
+#[derive(Debug)]
+pub enum CalibrationError {
+    /// A servo that did not turn between the poses.
+    DoesNotMove {
+        /// Joint index.
+        joint: usize,
+        /// Servo id.
+        id: u8,
+        /// Its turn [degrees] and the joint's [degrees].
+        turned_deg: f64,
+        /// The joint's change [degrees].
+        expected_deg: f64,
+    },
+    /// A servo that turned against the config's sign.
+    WrongWay {
+        /// Joint index.
+        joint: usize,
+        /// Servo id.
+        id: u8,
+        /// The config's sign.
+        sign: f64,
+        /// Its turn [degrees].
+        turned_deg: f64,
+        /// The joint's change [degrees].
+        expected_deg: f64,
+    },
+    /// A servo that turned far more than the joint should have.
+    TooFar {
+        /// Joint index.
+        joint: usize,
+        /// Servo id.
+        id: u8,
+        /// Its turn [degrees].
+        turned_deg: f64,
+        /// The joint's change [degrees].
+        expected_deg: f64,
+    },
+    /// The person ended the input before the procedure was done.
+    Aborted,
+    /// The bus or the config.
+    Run(RunError),
+}
+
+fn joint_name(k: usize) -> String {
+    format!(
+        "{} {}",
+        LEG_NAMES[k / JOINTS_PER_LEG],
+        JOINT_NAMES[k % JOINTS_PER_LEG]
+    )
+}
+
+impl std::fmt::Display for CalibrationError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            CalibrationError::DoesNotMove { joint, id, turned_deg, expected_deg } => write!(
+                f,
+                "servo {id} ({}) does not move: it turned {turned_deg:.1}° for a {expected_deg:.1}° \
+                 change of the joint (a stripped gear, a slipped horn, or another servo there); \
+                 nothing written",
+                joint_name(*joint)
+            ),
+            CalibrationError::WrongWay { joint, id, sign, turned_deg, expected_deg } => write!(
+                f,
+                "servo {id} ({}) moves the wrong way: it turned {turned_deg:.1}° for a \
+                 {expected_deg:.1}° change of the joint, against the config's sign {sign:+}; \
+                 fix its sign in the config or its mounting; nothing written",
+                joint_name(*joint)
+            ),
+            CalibrationError::TooFar { joint, id, turned_deg, expected_deg } => write!(
+                f,
+                "servo {id} ({}) turned {turned_deg:.1}° for a {expected_deg:.1}° change of \
+                 the joint: the leg was not held in the poses; nothing written",
+                joint_name(*joint)
+            ),
+            CalibrationError::Aborted => write!(f, "input ended: calibration aborted, nothing written"),
+            CalibrationError::Run(e) => write!(f, "{e}; nothing written"),
+        }
+    }
+}
+
+impl From<RunError> for CalibrationError {
+    fn from(e: RunError) -> Self {
+        CalibrationError::Run(e)
+    }
+}
+
+fn ask(input: &mut dyn BufRead, out: &mut dyn Write, prompt: &str) -> Result<(), CalibrationError> {
+    // The terminal is best effort; the answer is what matters.
+    let _ = writeln!(out, "{prompt}");
+    let _ = writeln!(out, "press Enter when ready");
+    let _ = out.flush();
+    let mut line = String::new();
+    match input.read_line(&mut line) {
+        Ok(0) | Err(_) => Err(CalibrationError::Aborted),
+        Ok(_) => Ok(()),
+    }
+}
+
+/// Mean servo angle [rad from the centre] of every joint over `samples` reads.
+fn read_servo_angles(
+    rt: &mut Runtime,
+    ids: &[u8; NUM_JOINTS],
+    samples: usize,
+) -> Result<[f64; NUM_JOINTS], CalibrationError> {
+    let mut sum = [0.0; NUM_JOINTS];
+    for _ in 0..samples.max(1) {
+        for k in 0..NUM_JOINTS {
+            let id = ids[k];
+            let mut last = None;
+            // Nothing moves while the person holds the pose: a read may take its time.
+            for _ in 0..READ_ATTEMPTS {
+                match rt.bus().read_register(id, &ax12::PRESENT_POSITION) {
+                    Ok(v) => {
+                        last = Some(Ok(v));
+                        break;
+                    }
+                    Err(e) => last = Some(Err(e)),
+                }
+                std::thread::sleep(std::time::Duration::from_millis(2));
+            }
+            let ticks = match last {
+                Some(Ok(v)) => v,
+                Some(Err(e)) => {
+                    return Err(RunError::Config(format!(
+                        "cannot read the position of servo {id} ({}): {e}",
+                        joint_name(k)
+                    ))
+                    .into())
+                }
+                None => 0,
+            };
+            sum[k] += (f64::from(ticks) - f64::from(CENTER_TICK)) * RAD_PER_TICK;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    Ok(sum.map(|s| s / samples.max(1) as f64))
+}
+
+/// Runs the procedure on `rt`'s robot, asking on `out` and waiting for lines on `input`;
+/// returns the servo map with the offsets found (the config's map otherwise unchanged).
+pub fn calibrate(
+    rt: &mut Runtime,
+    params: &CalibrationParams,
+    input: &mut dyn BufRead,
+    out: &mut dyn Write,
+) -> Result<ServoMap, CalibrationError> {
+    let mut map = rt.config().servo_map();
+    let ids: [u8; NUM_JOINTS] = core::array::from_fn(|k| map.joints[k].id);
+    rt.torque(false)?;
+    let [c, f, t] = params.reference_deg;
+    ask(
+        input,
+        out,
+        &format!(
+            "calibrate 1/2: the torque is off. Put the robot on its stand and hold every leg in \
+             the reference pose: coxa {c}° (square to the body), femur {f}° (level), tibia {t}° \
+             (straight down)."
+        ),
+    )?;
+    let a = read_servo_angles(rt, &ids, params.samples)?;
+    let [c2, f2, t2] = params.check_deg;
+    ask(
+        input,
+        out,
+        &format!(
+            "calibrate 2/2: hold every leg in the check pose: coxa {c2}° (forward on the left, \
+             backward on the right), femur {f2}° (up), tibia {t2}°."
+        ),
+    )?;
+    let b = read_servo_angles(rt, &ids, params.samples)?;
+    let mut offsets = [0.0; NUM_JOINTS];
+    for k in 0..NUM_JOINTS {
+        let j = k % JOINTS_PER_LEG;
+        let (qa, qb) = (
+            params.reference_deg[j].to_radians(),
+            params.check_deg[j].to_radians(),
+        );
+        let sign = map.joints[k].sign;
+        let expected = sign * (qb - qa);
+        let turned = b[k] - a[k];
+        let (turned_deg, expected_deg) = (turned.to_degrees(), (qb - qa).to_degrees());
+        let id = ids[k];
+        if turned.abs() < params.min_travel_fraction * expected.abs() {
+            return Err(CalibrationError::DoesNotMove {
+                joint: k,
+                id,
+                turned_deg,
+                expected_deg,
+            });
+        }
+        if turned.signum() != expected.signum() {
+            return Err(CalibrationError::WrongWay {
+                joint: k,
+                id,
+                sign,
+                turned_deg,
+                expected_deg,
+            });
+        }
+        if turned.abs() * params.min_travel_fraction > expected.abs() {
+            return Err(CalibrationError::TooFar {
+                joint: k,
+                id,
+                turned_deg,
+                expected_deg,
+            });
+        }
+        offsets[k] = 0.5 * ((a[k] - sign * qa) + (b[k] - sign * qb));
+    }
+    for k in 0..NUM_JOINTS {
+        let j = &mut map.joints[k];
+        j.offset_rad = offsets[k];
+        // A limit the servo cannot reach with this offset is narrowed to its travel.
+        let travel = AX12_HALF_TRAVEL_RAD - RAD_PER_TICK;
+        let reach = [
+            (-travel - j.offset_rad) / j.sign,
+            (travel - j.offset_rad) / j.sign,
+        ];
+        let (lo, hi) = (reach[0].min(reach[1]), reach[0].max(reach[1]));
+        let before = j.limits_rad;
+        j.limits_rad = [before[0].max(lo), before[1].min(hi)];
+        if j.limits_rad != before {
+            let _ = writeln!(
+                out,
+                "{}: limits narrowed from [{:.1}°, {:.1}°] to [{:.1}°, {:.1}°], the servo's travel \
+                 with this offset",
+                joint_name(k),
+                before[0].to_degrees(),
+                before[1].to_degrees(),
+                j.limits_rad[0].to_degrees(),
+                j.limits_rad[1].to_degrees()
+            );
+        }
+    }
+    map.validate()
+        .map_err(|e| RunError::Config(format!("the offsets found: {e}")))?;
+    let _ = writeln!(out, "joint        id  offset [ticks]  offset [rad]");
+    for k in 0..NUM_JOINTS {
+        let _ = writeln!(
+            out,
+            "{:<11} {:>3}  {:>14.1}  {:>12.4}",
+            joint_name(k),
+            ids[k],
+            offsets[k] / RAD_PER_TICK,
+            offsets[k]
+        );
+    }
+    Ok(map)
+}
+
+/// `cfg` with `map` as its servos, as TOML.
+pub fn config_with(cfg: &RobotConfig, map: ServoMap) -> Result<String, String> {
+    let new = RobotConfig {
+        servos: Some(map),
+        ..cfg.clone()
+    };
+    new.validate()?;
+    toml::to_string(&new).map_err(|e| format!("config: {e}"))
+}

@@ -1,0 +1,252 @@
+//! `hexapod sysid`: safe excitation of the servos for system identification, one leg at a
+//! time, with the body on a stand.
+//!
+//! Every leg is first moved slowly to the base pose ([`SysidParams::base_deg`]). Then, for
+//! each leg in turn and each of its joints in turn: a chirp (a sine whose frequency rises
+//! linearly from `chirp_hz[0]` to `chirp_hz[1]` over `chirp_s`), then `steps` steps of
+//! alternating sign held `step_hold_s` each, both of `amplitude_deg` about the base pose.
+//! Every goal stays inside the joint's limits (the core's servo encoding clamps it) and
+//! every moving speed at most `max_speed_rad_s` (and the joint's own limit). Each cycle
+//! sends the 18 goals in one SYNC_WRITE and reads the present position, speed and load of
+//! the leg's three servos; the cycle line of the log has the time of each read. Any fault
+//! (an error bit, a temperature or voltage outside the config's range, a servo that misses
+//! `max_missed_replies` reads in a row) or a stop request ends the excitation at once: the
+//! goals go back to the base pose and the fault is returned.
+
+use super::{Fault, Phase, RunError, Runtime};
+use dynamixel::telemetry::{Block, Read};
+use hexapod_core::{JOINTS_PER_LEG, NUM_JOINTS};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// Moving speed of the joints that hold the base pose [rad/s] (they are there already).
+const HOLD_SPEED_RAD_S: f64 = 0.5;
+
+/// Largest excitation amplitude [degrees].
+pub const MAX_AMPLITUDE_DEG: f64 = 25.0;
+
+/// The excitation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SysidParams {
+    /// Legs to excite, in order (0–5).
+    pub legs: Vec<usize>,
+    /// Base pose of every leg: coxa, femur, tibia [degrees].
+    pub base_deg: [f64; JOINTS_PER_LEG],
+    /// Amplitude of the chirps and steps [degrees] (at most [`MAX_AMPLITUDE_DEG`]).
+    pub amplitude_deg: f64,
+    /// Largest moving speed sent [rad/s] (and at most each joint's `max_speed_rad_s`).
+    pub max_speed_rad_s: f64,
+    /// Chirp length [s].
+    pub chirp_s: f64,
+    /// Chirp start and end frequency [Hz].
+    pub chirp_hz: [f64; 2],
+    /// Steps per joint.
+    pub steps: usize,
+    /// Time each step is held [s].
+    pub step_hold_s: f64,
+}
+
+impl Default for SysidParams {
+    fn default() -> Self {
+        SysidParams {
+            legs: (0..6).collect(),
+            base_deg: [0.0, 15.0, -75.0],
+            amplitude_deg: 12.0,
+            max_speed_rad_s: 4.0,
+            chirp_s: 8.0,
+            chirp_hz: [0.3, 2.5],
+            steps: 6,
+            step_hold_s: 0.6,
+        }
+    }
+}
+
+fn range(field: &str, v: f64, lo: f64, hi: f64) -> Result<(), RunError> {
+    if (lo..=hi).contains(&v) {
+        Ok(())
+    } else {
+        Err(RunError::Config(format!(
+            "sysid: {field} = {v} is out of range: allowed {lo} ..= {hi}"
+        )))
+    }
+}
+
+impl SysidParams {
+    /// Checks every field, naming it.
+    pub fn validate(&self) -> Result<(), RunError> {
+        if self.legs.is_empty() {
+            return Err(RunError::Config("sysid: legs is empty".into()));
+        }
+        for (i, l) in self.legs.iter().enumerate() {
+            range(&format!("legs[{i}]"), *l as f64, 0.0, 5.0)?;
+        }
+        for (i, b) in self.base_deg.iter().enumerate() {
+            range(&format!("base_deg[{i}]"), *b, -150.0, 150.0)?;
+        }
+        range("amplitude_deg", self.amplitude_deg, 1.0, MAX_AMPLITUDE_DEG)?;
+        range("max_speed_rad_s", self.max_speed_rad_s, 0.1, 6.0)?;
+        range("chirp_s", self.chirp_s, 0.0, 120.0)?;
+        range("chirp_hz[0]", self.chirp_hz[0], 0.05, 5.0)?;
+        range("chirp_hz[1]", self.chirp_hz[1], self.chirp_hz[0], 5.0)?;
+        range("steps", self.steps as f64, 0.0, 100.0)?;
+        range("step_hold_s", self.step_hold_s, 0.1, 5.0)?;
+        Ok(())
+    }
+
+    /// Length of one joint's excitation [s].
+    pub fn joint_s(&self) -> f64 {
+        self.chirp_s + self.steps as f64 * self.step_hold_s
+    }
+
+    /// Offset from the base [rad] and its rate [rad/s] at `t` [s] into a joint's
+    /// excitation.
+    pub fn signal(&self, t: f64) -> (f64, f64) {
+        let a = self.amplitude_deg.to_radians();
+        if t < self.chirp_s {
+            let [f0, f1] = self.chirp_hz;
+            let k = (f1 - f0) / self.chirp_s.max(1e-9);
+            let phase = 2.0 * std::f64::consts::PI * (f0 * t + 0.5 * k * t * t);
+            let f = f0 + k * t;
+            (
+                a * phase.sin(),
+                a * 2.0 * std::f64::consts::PI * f * phase.cos(),
+            )
+        } else {
+            let n = ((t - self.chirp_s) / self.step_hold_s).floor() as usize;
+            let s = if n % 2 == 0 { 1.0 } else { -1.0 };
+            // Decreasing steps too: a full, a half, a full amplitude …
+            let scale = if n % 4 < 2 { 1.0 } else { 0.5 };
+            (s * scale * a, f64::INFINITY)
+        }
+    }
+}
+
+impl Runtime {
+    /// The excitation (see the module docs). Returns a fault if one stopped it.
+    pub fn sysid(
+        &mut self,
+        params: &SysidParams,
+        stop: &AtomicBool,
+    ) -> Result<Option<Fault>, RunError> {
+        params.validate()?;
+        self.read_positions()?;
+        self.check_health()?;
+        if let Some(log) = self.log.as_mut() {
+            log.start(&self.cfg, &self.ids);
+            log.sysid(&self.map, params);
+        }
+        let base: [f64; NUM_JOINTS] =
+            core::array::from_fn(|k| params.base_deg[k % JOINTS_PER_LEG].to_radians());
+        self.torque_on_and_move_to(&base, stop)?;
+        self.event("start", "sysid: in the base pose");
+        let period = Duration::from_secs_f64(self.cfg.period_s());
+        self.next_deadline = Instant::now();
+        let t0 = Instant::now();
+        let mut fault = None;
+        'legs: for &leg in &params.legs {
+            for j in 0..JOINTS_PER_LEG {
+                let k = JOINTS_PER_LEG * leg + j;
+                let start = Instant::now();
+                loop {
+                    let t = start.elapsed().as_secs_f64();
+                    if t > params.joint_s() {
+                        break;
+                    }
+                    if stop.load(Ordering::Relaxed) {
+                        self.event("stop", "sysid: stop requested");
+                        break 'legs;
+                    }
+                    let (dq, rate) = params.signal(t);
+                    let speed = rate.abs().min(params.max_speed_rad_s) * 1.2;
+                    let speed = speed.min(params.max_speed_rad_s);
+                    if let Err(e) = self.sysid_cycle(leg, k, base[k] + dq, speed, &base, t0) {
+                        return Err(self.lost(e));
+                    }
+                    if let Some(f) = self.check_faults() {
+                        self.event("fault", &f.to_string());
+                        fault = Some(f);
+                        break 'legs;
+                    }
+                    self.wait(period);
+                }
+            }
+        }
+        // Back to the base pose, slowly.
+        let back = self.move_to(&base, stop);
+        if let Some(f) = &fault {
+            self.recover(f);
+        }
+        back?;
+        self.event("stop", "sysid: done, holding the base pose");
+        self.finish();
+        Ok(fault)
+    }
+
+    /// One excitation cycle: joint `k` to `angle` [rad] at `speed` [rad/s], the others at
+    /// `base`; reads of `leg`'s servos, each with its time since `t0`.
+    fn sysid_cycle(
+        &mut self,
+        leg: usize,
+        k: usize,
+        angle: f64,
+        speed: f64,
+        base: &[f64; NUM_JOINTS],
+        t0: Instant,
+    ) -> Result<(), RunError> {
+        let start = Instant::now();
+        if let Some(prev) = self.last_start {
+            let p = (start - prev).as_secs_f64() * 1e6;
+            let jitter = (p - self.cfg.period_s() * 1e6).abs();
+            self.stats.period_sum_us += p;
+            self.stats.jitter_sum_us += jitter;
+            self.stats.jitter_max_us = self.stats.jitter_max_us.max(jitter);
+        }
+        self.last_start = Some(start);
+        self.stats.cycles += 1;
+        self.goals.clear();
+        let mut clamped = Vec::new();
+        for i in 0..NUM_JOINTS {
+            let (q, v) = if i == k {
+                (angle, speed)
+            } else {
+                (base[i], HOLD_SPEED_RAD_S)
+            };
+            let (g, c) = self.map.encode(i, q, v);
+            if c.position {
+                clamped.push(i);
+            }
+            self.goals.push((self.ids[i], g.position, g.speed));
+        }
+        let t_send = t0.elapsed().as_secs_f64();
+        self.bus.sync_write_goals(&self.goals)?;
+        self.results.clear();
+        let mut times = [0.0; JOINTS_PER_LEG];
+        for j in 0..JOINTS_PER_LEG {
+            let id = self.ids[JOINTS_PER_LEG * leg + j];
+            let deadline = start + Duration::from_secs_f64(0.9 * self.cfg.period_s());
+            let r = self.read(
+                Read {
+                    id,
+                    block: Block::Motion,
+                },
+                Some(deadline),
+            )?;
+            times[j] = t0.elapsed().as_secs_f64();
+            self.results.push(r);
+        }
+        let work = start.elapsed().as_secs_f64() * 1e6;
+        self.stats.work_max_us = self.stats.work_max_us.max(work);
+        if let Some(log) = self.log.as_mut() {
+            log.sysid_cycle(
+                t_send,
+                self.stats.cycles,
+                Phase::Sysid,
+                &self.goals,
+                &clamped,
+                &self.results,
+                &times,
+            );
+        }
+        Ok(())
+    }
+}
