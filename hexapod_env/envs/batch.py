@@ -27,6 +27,7 @@ from mujoco import rollout
 from hexapod_env.core import BatchEngine, gait_names
 from hexapod_env.envs.randomization import JOINTS_PER_LEG, ModelVariation, Randomization
 from hexapod_env.envs.scenarios import EpisodeEvents, Scenario, draw, push_velocity
+from hexapod_env.envs.servo_model import ServoParams, SetpointFilter
 from hexapod_env.envs.tasks import sample_command
 from hexapod_env.envs.terrain import TERRAINS, build_model, slope_tan
 
@@ -175,6 +176,9 @@ class HexapodBatch:
             raise ValueError(f"num_envs = {num_envs!r}: expected an integer >= 1")
         if num_envs < 1:
             raise ValueError(f"num_envs = {num_envs} is out of range: allowed 1 ..= 100000")
+        # Opt-in servo parameters (hexapod_env.envs.servo_model); None: the model's own.
+        servo_spec = kwargs.pop("servo_params", None)
+        self.servo_params = ServoParams.load(servo_spec) if servo_spec is not None else None
         unknown = (
             set(kwargs)
             - set(ENGINE_KEYS)
@@ -193,6 +197,9 @@ class HexapodBatch:
         o = self.options
         self.n = int(num_envs)
         self.models = [build_model(o.terrain, o.slope_deg, o.rough_height) for _ in range(self.n)]
+        if self.servo_params is not None:
+            for m in self.models:
+                self.servo_params.apply(m)
         m0 = self.models[0]
         self.mass = float(m0.body_subtreemass[m0.body("base").id])
         self.state_size = mujoco.mj_stateSize(m0, STATE_SPEC)
@@ -238,6 +245,12 @@ class HexapodBatch:
                 self.observation_structure[name] = (k, k + n_k)
                 k += n_k
         self.action_len = self.engine.action_len
+        sp = self.servo_params
+        self.servo_filter = (
+            SetpointFilter(sp, self.n, m0.nu, self.physics_dt)
+            if sp is not None and sp.filters_setpoints
+            else None
+        )
         steps = self.engine.physics_steps
         n = self.n
         self.setpoints = np.zeros((n, steps, m0.nu))
@@ -288,6 +301,8 @@ class HexapodBatch:
         self._stale[i] = False
         self.lock_angles[i] = d.qpos[7:]
         self.engine.reset(i, d.qpos, var.actuators(), latency)
+        if self.servo_filter is not None:
+            self.servo_filter.reset(i, d.qpos[7:])
         self.time[i] = 0.0
         self._sample_command(i)
         mujoco.mj_getState(m, d, self.state0[i], STATE_SPEC)
@@ -327,6 +342,8 @@ class HexapodBatch:
         (``BatchEngine.stats_names()``), both views into buffers the next step overwrites."""
         a = self.check_actions(actions)
         self.engine.act(a, self.setpoints)
+        if self.servo_filter is not None:
+            self.servo_filter.apply(self.setpoints)
         if self.options.scenario.active:
             self._scenario_events()
         # The rollout's datas are its threads' workspaces: each env's state goes in through
@@ -417,6 +434,9 @@ class HexapodBatch:
         m = self.models[i]
         if sp.ndim != 2 or sp.shape[1] != m.nu or not np.isfinite(sp).all():
             raise ValueError(f"setpoints must be a finite (k, {m.nu}) array, got {sp.shape}")
+        if self.servo_filter is not None:
+            sp = sp.copy()
+            self.servo_filter.apply(sp[None], slice(i, i + 1))
         states = np.empty((1, sp.shape[0], self.state_size))
         rollout.Rollout(nthread=0).rollout(
             [m], [self._scratch[0]], self.state0[i : i + 1], sp[None], state=states

@@ -76,6 +76,7 @@ Arguments (besides the weights, ranges and timings above)
 | ``physics_dt`` / ``control_dt`` / ``policy_dt`` | 0.002 / 0.02 / 0.1 s | the timings |
 | ``fall_height`` / ``fall_tilt`` | 0.04 m / 60° | the fall test (core defaults) |
 | ``spec`` | None | a pipeline spec (TOML text or ``.toml`` file) under the keywords |
+| ``servo_params`` | None | servo parameters (``envs.servo_model``; a ``hexapod_env.sysid`` file) |
 | scenario keywords | off | payload, pushes, delays, locked joints, leg failures |
 
 The pipeline spec is ``hexapod_core::spec``; the scenario keywords are listed in

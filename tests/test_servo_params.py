@@ -1,0 +1,100 @@
+"""The opt-in servo parameters (``servo_params=``) and the servo fit (``hexapod_env.sysid``)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import hexapod_env  # noqa: F401
+from hexapod_env.envs.servo_model import NO_LOAD_SPEED_RAD_S, ServoParams, SetpointFilter
+from hexapod_env.sysid import read_sysid_log
+
+
+def test_defaults_are_the_model_and_leave_the_env_unchanged():
+    a = gym.make("HexapodCPG-v0")
+    b = gym.make("HexapodCPG-v0", servo_params=ServoParams())
+    oa, _ = a.reset(seed=3)
+    ob, _ = b.reset(seed=3)
+    assert np.array_equal(oa, ob)
+    act = a.action_space.sample()
+    for _ in range(3):
+        ra = a.step(act)
+        rb = b.step(act)
+        assert np.array_equal(ra[0], rb[0]) and ra[1] == rb[1]
+    assert b.unwrapped.batch.servo_filter is None
+
+
+def test_a_params_file_reaches_the_model_and_bad_files_name_the_field(tmp_path: Path):
+    f = tmp_path / "servo.toml"
+    f.write_text("kp_nm_rad = 12.5\narmature_kg_m2 = 0.009\nbacklash_rad = 0.01\n")
+    env = gym.make("HexapodCPG-v0", servo_params=str(f))
+    m = env.unwrapped.batch.models[0]
+    assert np.allclose(m.actuator_gainprm[:, 0], 12.5)
+    assert np.allclose(m.actuator_biasprm[:, 1], -12.5)
+    dofs = m.jnt_dofadr[m.actuator_trnid[:, 0]]
+    assert np.allclose(m.dof_armature[dofs], 0.009)
+    assert env.unwrapped.batch.servo_filter is not None
+    env.reset(seed=0)
+    obs, *_ = env.step(env.action_space.sample())
+    assert np.isfinite(obs).all()
+    with pytest.raises(ValueError, match=r"kp_nm_rad = 500.0 is out of range: allowed 0.1 ..= 200"):
+        ServoParams.load("kp_nm_rad = 500.0")
+    with pytest.raises(ValueError, match="unknown key 'kp'"):
+        ServoParams.load({"kp": 3.0})
+    with pytest.raises(ValueError, match="delay_s"):
+        gym.make("HexapodCPG-v0", servo_params="delay_s = -1.0")
+
+
+def test_the_filter_limits_speed_plays_the_backlash_and_delays():
+    dt = 0.002
+    p = ServoParams(max_speed_rad_s=1.0, backlash_rad=0.02, delay_s=0.005)
+    f = SetpointFilter(p, 1, 1, dt)
+    f.reset(0, [0.0])
+    sp = np.full((1, 100, 1), 0.5)
+    f.apply(sp)
+    # 1 rad/s for 0.2 s is 0.2 rad, less the half gap 0.01, 2.5 steps late.
+    want = 1.0 * dt * (100 - 2.5) - 0.01
+    assert sp[0, -1, 0] == pytest.approx(want, abs=1e-9)
+    assert np.all(np.diff(sp[0, :, 0]) <= 1.0 * dt + 1e-12)
+    # Inside the gap a reversal does not move the set-point.
+    back = np.full((1, 5, 1), sp[0, -1, 0] + 0.01 - 0.015)
+    before = f.played.copy()
+    f.apply(back)
+    assert np.array_equal(f.played, before)
+    assert ServoParams().max_speed_rad_s == NO_LOAD_SPEED_RAD_S
+
+
+def sysid_log(tmp_path: Path, seconds: float, span: int) -> Path:
+    lines = [
+        {"type": "start", "t": 0.0, "loop_hz": 100.0, "baud": 1000000, "ids": list(range(1, 19))},
+        {"type": "sysid", "signs": [1.0] * 18, "offsets_rad": [0.0] * 18, "legs": [0]},
+    ]
+    n = int(seconds * 100)
+    for i in range(n):
+        goals = [[512, 100] for _ in range(18)]
+        goals[1][0] = 512 + int(span * np.sin(i / 20))
+        reads = [{"id": k + 1, "t": i / 100 + 0.001, "position": goals[k][0]} for k in range(3)]
+        lines.append(
+            {"type": "cycle", "phase": "sysid", "t": i / 100, "goals": goals, "reads": reads}
+        )
+    f = tmp_path / "sysid.jsonl"
+    f.write_text("\n".join(json.dumps(x) for x in lines))
+    return f
+
+
+def test_short_unexcited_and_foreign_logs_are_refused_with_the_reason(tmp_path: Path):
+    with pytest.raises(ValueError, match=r"too short: 2.99 s of excitation, at least 5.0 s"):
+        read_sysid_log(sysid_log(tmp_path, 3.0, 40))
+    with pytest.raises(ValueError, match="joint LF coxa has no excitation: its goals span 0 ticks"):
+        read_sysid_log(sysid_log(tmp_path, 6.0, 40))
+    bad = tmp_path / "walk.jsonl"
+    bad.write_text('{"type": "start", "ids": []}\n')
+    with pytest.raises(ValueError, match="not a log of hexapod sysid"):
+        read_sysid_log(bad)
+    bad.write_text("nonsense\n")
+    with pytest.raises(ValueError, match="not a JSON line"):
+        read_sysid_log(bad)
