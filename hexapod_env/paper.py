@@ -1,18 +1,22 @@
 """Reproduce the paper's figures and check its claims.
 
 ``python -m hexapod_env.paper --out DIR`` writes ``fig06.png``, ``fig08.png``, ``fig09.png``,
-``fig10.png``, ``fig11.png``, ``fig12.png``, ``foot_slip.png`` and ``claims.md`` to DIR, from
-the Rust core with the paper's parameters (α = 15, μa = μc = 3, ν in Hz: docs/paper.md,
-"Units and frames", reads the paper's "rad·s⁻¹" labels so).
+``fig10.png``, ``fig11.png``, ``fig12.png``, ``foot_slip.png``, ``paper.json`` (every number,
+with the commit it ran at) and ``claims.md`` to DIR, from the Rust core with the paper's
+parameters (α = 15, μa = μc = 3, ν in Hz: docs/paper.md, "Units and frames"). With ``--sim``
+it first runs the MuJoCo measurements of ``hexapod_env.measure_sim`` into DIR; claims.md
+includes them whenever DIR holds their ``sim.json``.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -310,8 +314,269 @@ def _summary(title: str, rows: list[Row]) -> str:
     )
 
 
-def claims(out: Path, slip: dict[tuple[str, str], float]) -> str:
-    """Writes claims.md and returns its text."""
+@dataclass(frozen=True)
+class FrequencyChange:
+    """One transition with the frequency changed half a period after the switch."""
+
+    start: str
+    to: str
+    after_hz: float
+    settle_s: float
+    settle_cycles: float
+    min_rate: float
+    max_rate: float
+
+
+def frequency_change(after_hz: float, start: str, to: str, dt: float = 1e-3) -> FrequencyChange:
+    """Fig. 9's situation for one pair: the paper's network at 1 Hz switches gait at t = 0 and
+    the frequency becomes ``after_hz`` at 0.5 s. The settle time (the last instant the largest
+    pair error is ≥ SETTLE_RAD) is also counted in the leader's cycles, ∫ν dt; the phase rates
+    in units of π times the frequency in force."""
+    net = CpgNetwork(start, 1.0)
+    net.set_gait(to)
+    t = cycles = settle = settle_cycles = 0.0
+    lo, hi = math.inf, -math.inf
+    changed = False
+    while t < 8.0 - 1e-12:
+        if not changed and t >= 0.5 - 1e-12:
+            net.set_frequency([after_hz] * 6)
+            changed = True
+        nu = float(net.frequency[0])
+        net.step(dt)
+        t += dt
+        cycles += nu * dt
+        r = net.phase_rate / (math.pi * net.frequency)
+        lo, hi = min(lo, float(r.min())), max(hi, float(r.max()))
+        if net.max_phase_error() >= SETTLE_RAD:
+            settle, settle_cycles = t, cycles
+    return FrequencyChange(start, to, after_hz, settle, settle_cycles, lo, hi)
+
+
+def frequency_changes() -> list[FrequencyChange]:
+    """Every ordered pair with the frequency kept at 1 Hz, raised to 2 Hz and lowered to
+    0.5 Hz half a period after the switch."""
+    return [
+        frequency_change(f, a, b) for a in GAITS for b in GAITS if a != b for f in (1.0, 2.0, 0.5)
+    ]
+
+
+def largest_rate_jump(nu: float = 1.0, dt: float = 1e-3) -> tuple[float, float]:
+    """The largest change of any θ̇ between consecutive samples [rad/s] over all 12
+    transitions of the paper's network, and in steady walking."""
+    worst = steady = 0.0
+    for a in GAITS:
+        for b in GAITS:
+            if a == b:
+                continue
+            s = CpgNetwork(a, nu).simulate(4.0, dt, events=[(1.0, {"gait": b})])
+            jump = np.abs(np.diff(s["phase_rate"], axis=0))
+            before = s["t"][1:] < 1.0
+            worst = max(worst, float(jump[~before].max()))
+            steady = max(steady, float(jump[before].max()))
+    return worst, steady
+
+
+def commit_id() -> str:
+    """The checkout's commit id (``+dirty`` with uncommitted changes to tracked files)."""
+    from hexapod_env.measure_sim import commit_id as cid
+
+    return cid()
+
+
+def _head(cols: list[str]) -> str:
+    """A markdown table's header and rule."""
+    return "| " + " | ".join(cols) + " |\n|" + "---|" * len(cols)
+
+
+def _sim_claims(sim: dict[str, Any]) -> str:
+    """The MuJoCo section of claims.md from ``sim.json``."""
+    slip = sim["slip"]
+    slip_rows = "\n".join(
+        f"| {g} | {slip[f'cubic/{g}']['slip_speed_mm_s']:.1f} | "
+        f"{slip[f'linear/{g}']['slip_speed_mm_s']:.1f} | "
+        f"{slip[f'cubic/{g}']['slip_per_cycle_mm']:.1f} | "
+        f"{slip[f'linear/{g}']['slip_per_cycle_mm']:.1f} | "
+        f"{slip[f'cubic/{g}']['speed_m_s']:.3f} | {slip[f'linear/{g}']['speed_m_s']:.3f} |"
+        for g in GAITS
+    )
+    worse = [
+        g
+        for g in GAITS
+        if slip[f"cubic/{g}"]["slip_per_cycle_mm"] > slip[f"linear/{g}"]["slip_per_cycle_mm"]
+    ]
+    omni = sim["omni"]
+    degs = sorted({int(k.split("/")[1]) for k in omni})
+    omni_rows = []
+    for g in GAITS:
+        sp = [omni[f"{g}/{d}"]["speed_m_s"] for d in degs]
+        er = [abs(omni[f"{g}/{d}"]["direction_error_deg"]) for d in degs]
+        fell = sum(bool(omni[f"{g}/{d}"]["fell"]) for d in degs)
+        omni_rows.append(
+            f"| {g} | {min(sp):.3f}–{max(sp):.3f} | {max(er):.1f} | {np.mean(er):.1f} | {fell} |"
+        )
+    f7_rows = []
+    for name, r in sim["fig7"].items():
+        for phase in ("before", "during", "after"):
+            x = r[phase]
+            f7_rows.append(
+                f"| {name.replace('->', ' → ')} | {phase} | {x['speed_m_s']:.3f} | "
+                f"{1e3 * x['height_min_m']:.1f}–{1e3 * x['height_max_m']:.1f} | "
+                f"{x['roll_max_deg']:.2f} | {x['pitch_max_deg']:.2f} | "
+                f"{round(1e3 * x['margin_p5_m'])} | {100 * x['unstable_share']:.1f} |"
+            )
+    f9_rows = []
+    for name, r in sim["fig9"].items():
+        for phase in ("during", "after"):
+            x = r[phase]
+            f9_rows.append(
+                f"| {name.replace('->', '→')} | {phase} | {x['speed_m_s']:.3f} | "
+                f"{x['roll_max_deg']:.2f} | {x['pitch_max_deg']:.2f} | "
+                f"{round(1e3 * x['margin_p5_m'])} | "
+                f"{100 * x['unstable_share']:.1f} | {r['fell']} |"
+            )
+    legs = sim["per_leg"]["legs"]
+    leg_rows = "\n".join(
+        f"| {r['leg']} | {1e3 * r['step_size_m']:.0f} | {1e3 * r['stride_m']:.1f} | "
+        f"{1e3 * r['step_height_m']:.0f} | {1e3 * r['target_lift_m']:.1f} | "
+        f"{1e3 * r['lift_m']:.1f} |"
+        for r in legs
+    )
+    stride_err = max(abs(r["stride_m"] - r["step_size_m"]) / r["step_size_m"] for r in legs)
+    lift_ratio = [r["lift_m"] / r["step_height_m"] for r in legs]
+    falls_f7 = sum(bool(r["fell"]) for r in sim["fig7"].values())
+    nan_free = all(math.isfinite(omni[k]["speed_m_s"]) for k in omni)
+    if not worse:
+        slip_verdict = "the linear profile slips less in no gait"
+    elif len(worse) == len(GAITS):
+        slip_verdict = "the linear profile slips less in every gait"
+    else:
+        better = [g for g in GAITS if g not in worse]
+        slip_verdict = (
+            f"the linear profile slips less in {', '.join(worse)}; not in {', '.join(better)}"
+        )
+    omni_err = max(abs(omni[k]["direction_error_deg"]) for k in omni)
+    omni_falls = sum(bool(omni[k]["fell"]) for k in omni)
+    omni_spread = max(
+        1
+        - min(omni[f"{g}/{d}"]["speed_m_s"] for d in degs)
+        / max(omni[f"{g}/{d}"]["speed_m_s"] for d in degs)
+        for g in GAITS
+    )
+    omni_ok = nan_free and omni_falls == 0 and omni_err < 5.0 and omni_spread < 0.1
+    tilt_f7 = max(
+        max(r["during"]["roll_max_deg"], r["during"]["pitch_max_deg"]) for r in sim["fig7"].values()
+    )
+    f7_ok = falls_f7 == 0 and tilt_f7 < 2.0
+    f9 = sim["fig9"]
+    f9_falls = sum(bool(r["fell"]) for r in f9.values())
+    tilt_f9 = max(
+        max(r["during"]["roll_max_deg"], r["during"]["pitch_max_deg"]) for r in f9.values()
+    )
+    f9_ok = f9_falls == 0 and tilt_f9 < 2.0
+    stride_word = "holds" if stride_err < 0.1 else "does not hold"
+    lift_word = "holds" if min(lift_ratio) > 0.9 else "partly holds"
+    h_slip = _head(
+        [
+            "gait",
+            "slip speed cubic [mm/s]",
+            "linear",
+            "slip per cycle cubic [mm]",
+            "linear",
+            "speed cubic [m/s]",
+            "linear",
+        ]
+    )
+    h_f7 = _head(
+        [
+            "transition",
+            "window",
+            "speed [m/s]",
+            "height [mm]",
+            "max roll [°]",
+            "max pitch [°]",
+            "margin p5 [mm]",
+            "unstable [%]",
+        ]
+    )
+    h_leg = _head(
+        [
+            "leg",
+            "step size [mm]",
+            "stride [mm]",
+            "step height [mm]",
+            "controller's lift [mm]",
+            "lift in MuJoCo [mm]",
+        ]
+    )
+    return f"""## Measured in MuJoCo
+
+From `python -m hexapod_env.measure_sim` (commit `{sim["commit"]}`, numbers in `sim.json`).
+The env `HexapodCPG-v0` on flat ground, driven open-loop with fixed CPG commands through its
+action table: 50 mm steps, 30 mm high, 1 Hz unless stated; measured after 3 s of walking on
+every 2 ms physics state. Contact: touch sensor above 1 N. Slip: the horizontal speed of the
+foot's material point at the ground, integrated in contact (sliding, not rolling). Stability
+margin: distance of the centre of mass's ground projection inside the support polygon of
+the feet in contact (negative outside, or with fewer than three feet down); p5 is its 5th
+percentile over the window, "unstable" the share of the window with a negative margin.
+
+- *"In stance the horizontal velocity of all feet is linear in time to avoid sliding"*
+  (eq. 23's stance profile, in physics): **{slip_verdict}.** Measure: slip per foot per
+  cycle over 6 s, printed cubic against linear (`trajectory.stance_profile` of the pipeline
+  spec). Figure: `sim_slip.png`.
+
+{h_slip}
+{slip_rows}
+
+- *Omnidirectional walking* (δ ≠ 0, eq. 25): **{"holds" if omni_ok else "does not hold"}**
+  (criterion: no fall, every direction error below 5°, each gait's speed within 10 % over
+  all δ). Measure: δ = 0, 30, …, 330° for each gait, 4 s each; speed reached and direction
+  error of the mean velocity in the body's heading frame: largest error {omni_err:.1f}°,
+  {omni_falls} falls, speeds within {100 * omni_spread:.0f} % per gait. Figure:
+  `sim_omni.png`.
+
+| gait | speed over all δ [m/s] | largest direction error [°] | mean [°] | falls |
+|---|---|---|---|---|
+{chr(10).join(omni_rows)}
+
+- *Fig. 7: tetrapod → tripod and tripod → rice while walking, stable during the transition*:
+  **{"holds" if f7_ok else "does not hold"} in simulation** (criterion: no fall and body
+  tilt below 2° through the transition; measured {falls_f7} falls, largest tilt
+  {tilt_f7:.2f}°). Measure: body speed, height, roll, pitch and stability margin 3 s before
+  the switch, 2 s from it, and 3 s after. Figure: `sim_fig7.png`.
+
+{h_f7}
+{chr(10).join(f7_rows)}
+
+- *Fig. 9: "changing the gait while changing the velocity has no effect"* (in physics):
+  **{"holds" if f9_ok else "does not hold"} in simulation** (the same criterion as Fig. 7;
+  {f9_falls} falls, largest tilt {tilt_f9:.2f}°). Measure: rice → tripod at 1 Hz with the
+  frequency raised to 1.5 Hz half a period after the switch, against the same transition
+  at a constant 1 Hz. Figure: `sim_fig9.png`.
+
+| run | window | speed [m/s] | max roll [°] | max pitch [°] | margin p5 [mm] | unstable [%] | fell |
+|---|---|---|---|---|---|---|---|
+{chr(10).join(f9_rows)}
+
+- *Independent step size and step height per leg*: **{stride_word} for the stride,
+  {lift_word} for the lift** (criterion:
+  within 10 %). Measure: tripod at 1 Hz with six different step sizes
+  and heights; stride = the foot's travel along x in the body frame (1st to 99th
+  percentile), lift = its highest point above its median stance height, over 6 s. The
+  controller's foot targets lift exactly by the command; in MuJoCo the feet reach
+  {100 * min(lift_ratio):.0f}–{100 * max(lift_ratio):.0f} % of it (the simulated AX-12A
+  servos lag in the fast swing); strides are within {100 * stride_err:.0f} % of the step
+  size. Figure: `sim_per_leg.png`.
+
+{h_leg}
+{leg_rows}
+
+"""
+
+
+def claims(
+    out: Path, slip: dict[tuple[str, str], float], sim: dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """Writes claims.md and paper.json; returns the numbers."""
     measured = {v.title: measure(v) for v in VARIANTS}
     mod = measured[VARIANTS[0].title]
     lead = measured[VARIANTS[1].title]
@@ -319,15 +584,36 @@ def claims(out: Path, slip: dict[tuple[str, str], float]) -> str:
     t5 = measured[VARIANTS[3].title]
     about_one = sum(1 for r in mod if 0.5 <= r.periods <= 1.5)
     slowest = max(mod, key=lambda r: r.periods)
+    fastest = min(mod, key=lambda r: r.periods)
     slip_lines = "\n".join(
         f"| {g} | {slip[('cubic', g)] * 1000:.1f} | {slip[('linear', g)] * 1000:.1f} |"
         for g in GAITS
     )
     rice_tripod_15 = [r for r in t15 if (r.start, r.to) == ("rice", "tripod")]
     rice_tripod_5 = [r for r in t5 if (r.start, r.to) == ("rice", "tripod")]
+    changes = frequency_changes()
+    same = {(c.start, c.to): c for c in changes if c.after_hz == 1.0}
+    shift = max(abs(c.settle_cycles - same[(c.start, c.to)].settle_cycles) for c in changes)
+    fc_lo = min(c.min_rate for c in changes)
+    fc_hi = max(c.max_rate for c in changes)
+    fc_rows = "\n".join(
+        f"| {c.start} → {c.to} | "
+        + " | ".join(
+            f"{x.settle_s:.2f} s, {x.settle_cycles:.2f} cycles"
+            for x in changes
+            if (x.start, x.to) == (c.start, c.to)
+        )
+        + " |"
+        for c in changes
+        if c.after_hz == 1.0
+    )
+    jump, steady_jump = largest_rate_jump()
+    commit = commit_id()
     text = f"""# The paper's claims, measured
 
-Produced by `python -m hexapod_env.paper --out DIR` from the Rust core (`hexapod_env._core`).
+Written by `python -m hexapod_env.paper --out DIR` (commit `{commit}`; every number is also
+in `paper.json`) from the Rust core (`hexapod_env._core`). The errata and departures are in
+docs/paper.md.
 
 ## Definitions
 
@@ -345,74 +631,108 @@ Produced by `python -m hexapod_env.paper --out DIR` from the Rust core (`hexapod
   leg index off the exact rice/… phases: exactly on them every coupling sum is zero by
   symmetry (an unstable equilibrium), and only rounding would start the transition.
 
-## Verdicts
+## Verdicts of the CPG's claims
 
 - *"Transition between any two gaits in about one period 1/ν"*: **partly holds.**
-  {about_one} of 48 transitions take 0.5–1.5 periods; the slowest,
-  {slowest.start} → {slowest.to} at {slowest.nu:g} Hz, takes {slowest.periods:.2f} periods.
-  Tripod → tetrapod takes over two periods at every frequency because one follower starts
-  exactly opposite its target and eq. (17)'s wrap sends it the long way relative to the
-  others (the tie is broken towards +π; broken the other way, the reverse pair is the slow one).
+  Measure: transition time of the paper's network for all 12 ordered pairs at 0.5, 1, 2 and
+  3 Hz. {about_one} of 48 take 0.5–1.5 periods; the fastest, {fastest.start} → {fastest.to}
+  at {fastest.nu:g} Hz, {fastest.periods:.2f} periods; the slowest, {slowest.start} →
+  {slowest.to} at {slowest.nu:g} Hz, {slowest.periods:.2f} periods. Tripod → tetrapod takes
+  over two periods at every frequency: one follower starts exactly opposite its target and
+  eq. (17)'s tie at ±π sends it the long way relative to the others.
 - *"θ̇ stays inside [πν, 3πν], the output never reverses, no invalid turning points"*:
-  **holds** for the paper's network: min {min(r.min_rate for r in mod):.3f} πν,
-  max {max(r.max_rate for r in mod):.3f} πν, {sum(r.invalid for r in mod)} invalid turning points.
-- *"The output is derivable w.r.t. time"*: **does not hold exactly.** eq. (17) is
-  discontinuous where a pair error crosses ±π (sin(x/2) jumps from +1 to −1), so θ̇, and with
-  it ṙ, jumps there: visible as a kink of oscillator 6 just after the switch in fig10.png.
-  r itself stays continuous and no turning point is invalid.
-- *"The traditional CPG distorts or lags"*: **holds.** With λ = 15 rice → tripod settles in
+  **holds** for the paper's network. Measure: the extremes of θ̇ and the invalid turning
+  points of all 48 transitions: min {min(r.min_rate for r in mod):.3f} πν,
+  max {max(r.max_rate for r in mod):.3f} πν, {sum(r.invalid for r in mod)} invalid turning
+  points.
+- *"The output is derivable w.r.t. time"*: **does not hold exactly.** Measure: the largest
+  change of any θ̇ between consecutive 1 ms samples over the 12 transitions at 1 Hz:
+  {jump:.2f} rad/s, against {steady_jump:.2e} rad/s in steady walking. Eq. (17) jumps where a
+  pair error crosses ±π (sin(x/2) goes from +1 to −1), so θ̇, and with it ṙ, jumps there
+  (the kink of oscillator 6 just after the switch in fig10.png); r itself stays continuous.
+- *Fig. 9: "changing the gait while changing the velocity has no effect"*: **holds for the
+  network.** Measure: every ordered pair at 1 Hz, with the frequency kept, raised to 2 Hz
+  or lowered to 0.5 Hz half a period after the switch; transition time in seconds and in
+  the leader's cycles (∫ν dt). In cycles the three differ by at most {shift:.2f} per pair;
+  θ̇ stays within {fc_lo:.3f}–{fc_hi:.3f} π times the frequency in force.
+
+| transition | 1 Hz kept | → 2 Hz at 0.5 s | → 0.5 Hz at 0.5 s |
+|---|---|---|---|
+{fc_rows}
+
+- *"The traditional CPG distorts or lags"*: **holds.** Measure: the same 48 transitions
+  with ref. [31]'s network. With λ = 15 rice → tripod settles in
   {rice_tripod_15[1].settle_s:.2f} s at 1 Hz by running oscillators backwards (phase rates
   down to {min(r.min_rate for r in rice_tripod_15):.1f} πν) with
   {sum(r.invalid for r in rice_tripod_15)} invalid turning points over the four frequencies;
   with λ = 5 it takes {rice_tripod_5[1].settle_s:.2f} s and still has
-  {sum(r.invalid for r in rice_tripod_5)}. Its transition time does not scale with 1/ν: fast
-  at 0.5 Hz, slow relative to the period at 3 Hz.
-- *"Step size and step height are independent"*: **holds** (Rust test
-  `controller::tests::step_size_and_step_height_are_independent`: within 2 % through every
-  cycle of a change of the other), because μa = μc keeps c/a constant during a change.
+  {sum(r.invalid for r in rice_tripod_5)}.
+- *"Step size and step height are independent"*: **holds** for the controller's foot
+  targets. Measure: the Rust test
+  `controller::tests::step_size_and_step_height_are_independent` (each within 2 % through
+  every cycle of a change of the other); μa = μc keeps c/a constant during a change. Per leg
+  in physics: below.
 - *"In stance the horizontal velocity of all feet is linear in time to avoid sliding"*:
-  **does not hold for eq. (23) as printed.** Its cubic stance profile makes stance feet move
-  at different speeds at the same instant in every gait but tripod (table below,
-  foot_slip.png); the linear profile, this project's default, removes the spread.
+  **does not hold for eq. (23) as printed.** Measure: the largest spread of the stance
+  feet's speeds at one instant (foot targets in the body frame, 50 mm steps at 1 Hz, 4 s):
+  the cubic profile makes stance feet move at different speeds in every gait but tripod
+  (table, foot_slip.png); the linear profile, this project's default, removes the spread.
+  Slip on the ground: the MuJoCo section below.
 
-## Foot slip (kinematic): largest spread of stance-foot speeds at one instant [mm/s]
-
-| gait | printed cubic | linear |
+| gait | printed cubic [mm/s] | linear [mm/s] |
 |---|---|---|
 {slip_lines}
-
-Measured from the foot targets in the body frame, 50 mm steps at 1 Hz. The slip on the
-ground in simulation is measured with the MuJoCo environment.
 
 ## Summary per network
 
 {chr(10).join(_summary(title, rows) for title, rows in measured.items())}
 
-The leader-locked variant is this project's, not the paper's: eq. (18) unchanged, each
-follower coupled only to oscillator 1 with D_i = κ sin(wrap(θ_1 − θ_i − Δφ_i1)/2), κ = 80,
-so that each follower runs near the largest rate change eq. (18) allows until it is close to
-its target. Worst ratio to the bound: {max(r.ratio for r in lead):.2f}× (target ≤ 1.2×).
+The leader-locked variant is this project's, not the paper's (docs/paper.md, "The
+leader-locked variant"). Worst ratio to the bound: {max(r.ratio for r in lead):.2f}×.
 
 """
+    if sim is not None:
+        text += _sim_claims(sim)
     for title, rows in measured.items():
         text += f"## {title}\n\n{_table(rows)}\n\n"
     (out / "claims.md").write_text(text)
-    return text
+    numbers: dict[str, Any] = {
+        "commit": commit,
+        "transitions": {
+            title: [r.__dict__ | {"periods": r.periods, "ratio": r.ratio} for r in rows]
+            for title, rows in measured.items()
+        },
+        "frequency_change": [c.__dict__ for c in changes],
+        "largest_rate_jump_rad_s": jump,
+        "steady_rate_jump_rad_s": steady_jump,
+        "stance_speed_spread_m_s": {f"{p}/{g}": v for (p, g), v in slip.items()},
+    }
+    (out / "paper.json").write_text(json.dumps(numbers, indent=1, sort_keys=True) + "\n")
+    return numbers
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m hexapod_env.paper", description=__doc__)
     parser.add_argument("--out", type=Path, required=True, help="output folder")
+    parser.add_argument(
+        "--sim", action="store_true", help="also run the MuJoCo measurements (a few minutes)"
+    )
     args = parser.parse_args(argv)
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
+    if args.sim:
+        from hexapod_env.measure_sim import measure_all
+
+        measure_all(out)
     fig06(out)
     fig08(out)
     fig09(out)
     figs10_12(out)
     slip = foot_slip(out)
-    claims(out, slip)
-    print(f"wrote {out}/fig06.png … fig12.png, foot_slip.png, claims.md")
+    sim_path = out / "sim.json"
+    sim = json.loads(sim_path.read_text()) if sim_path.exists() else None
+    claims(out, slip, sim)
+    print(f"wrote {out}/fig06.png … fig12.png, foot_slip.png, paper.json, claims.md")
     return 0
 
 

@@ -1,9 +1,10 @@
 """`python -m hexapod_env.paper` writes every figure and claims.md with the measured claims."""
 
+import json
 import subprocess
 import sys
 
-from hexapod_env.paper import stance_speed_spread
+from hexapod_env.paper import frequency_change, largest_rate_jump, stance_speed_spread
 
 
 def test_paper_command_writes_figures_and_claims(tmp_path):
@@ -20,8 +21,14 @@ def test_paper_command_writes_figures_and_claims(tmp_path):
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
         assert png.stat().st_size > 20_000, name
     claims = (out / "claims.md").read_text()
-    for section in ("## Definitions", "## Verdicts", "## Foot slip", "traditional, λ = 5"):
+    for section in ("## Definitions", "## Verdicts", "*Fig. 9:", "traditional, λ = 5"):
         assert section in claims
+    numbers = json.loads((out / "paper.json").read_text())
+    assert numbers["commit"] in claims
+    assert len(numbers["frequency_change"]) == 12 * 3
+    assert len(numbers["transitions"]) == 4
+    # Without sim.json in the folder there is no MuJoCo section.
+    assert "## Measured in MuJoCo" not in claims
     # 4 variants × 48 transitions in the tables.
     assert claims.count(" → ") >= 4 * 48
     assert "0 invalid turning points in all 48 transitions" in claims
@@ -32,3 +39,20 @@ def test_cubic_stance_slips_and_linear_does_not():
     _, linear = stance_speed_spread("linear", "wave", seconds=1.0)
     assert cubic.max() > 0.1  # m/s
     assert linear.max() < 1e-3  # only the last of the amplitude transient
+
+
+def test_a_frequency_change_mid_transition_keeps_the_transition_in_cycles():
+    kept = frequency_change(1.0, "rice", "tripod")
+    faster = frequency_change(2.0, "rice", "tripod")
+    slower = frequency_change(0.5, "rice", "tripod")
+    # Faster in seconds at 2 Hz, slower at 0.5 Hz, about the same in the leader's cycles.
+    assert faster.settle_s < kept.settle_s < slower.settle_s
+    for x in (faster, slower):
+        assert abs(x.settle_cycles - kept.settle_cycles) < 0.1, (x, kept)
+        assert 1.0 < x.min_rate and x.max_rate < 3.0
+
+
+def test_phase_rates_jump_during_transitions_and_not_in_steady_walking():
+    jump, steady = largest_rate_jump()
+    assert jump > 1.0  # rad/s between two 1 ms samples: eq. (17)'s jump at ±π
+    assert steady < 1e-9

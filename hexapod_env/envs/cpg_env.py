@@ -80,7 +80,10 @@ Arguments (besides the weights, ranges and timings above)
 | scenario keywords | off | payload, pushes, delays, locked joints, leg failures |
 
 The pipeline spec is ``hexapod_core::spec``; the scenario keywords are listed in
-``hexapod_env.envs.scenarios``.
+``hexapod_env.envs.scenarios``. The stance profile of eq. (23) is the spec's
+``trajectory.stance_profile``: ``spec='trajectory.stance_profile = "cubic"'`` walks with the
+printed cubic stance, ``"linear"`` (the default) with constant stance speed (docs/paper.md,
+"Eq. (23): the stance profile").
 
 Every argument is checked when the env is made: a bad one raises ``ValueError`` naming it,
 its value and what is allowed.

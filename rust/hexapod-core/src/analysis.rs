@@ -1,5 +1,5 @@
 //! Measuring gait transitions: settle time, its ratio to the time-optimal bound, phase-rate
-//! extremes and invalid turning points, as the paper's claims are stated (docs/claims.md).
+//! extremes and invalid turning points, as the paper's claims are stated (docs/measured/claims.md).
 //!
 //! Definitions:
 //! - **transition time**: the first time after the switch from which the largest pairwise
