@@ -376,6 +376,23 @@ def largest_rate_jump(nu: float = 1.0, dt: float = 1e-3) -> tuple[float, float]:
     return worst, steady
 
 
+#: The AX-12A's no-load speed at 12 V [rad/s] (59 rpm).
+AX12_NO_LOAD_RAD_S = 59.0 * 2.0 * math.pi / 60.0
+
+
+def peak_joint_speed(gait: str, hz: float) -> float:
+    """The largest joint speed [rad/s] the controller commands over 2 s of steady walking
+    (50 mm steps, 30 mm high) at ``hz``."""
+    ctl = Controller()
+    ctl.set_command(gait=gait, step_size=0.05, step_height=0.03, frequency=hz)
+    peak = 0.0
+    for k in range(3000):
+        o = ctl.step(0.002)
+        if k >= 2000:
+            peak = max(peak, float(np.abs(o["joint_velocities"]).max()))
+    return peak
+
+
 def commit_id() -> str:
     """The checkout's commit id (``+dirty`` with uncommitted changes to tracked files)."""
     from hexapod_env.measure_sim import commit_id as cid
@@ -608,6 +625,11 @@ def claims(
         if c.after_hz == 1.0
     )
     jump, steady_jump = largest_rate_jump()
+    speeds = {f"{g}/{hz:g}": peak_joint_speed(g, hz) for g in GAITS for hz in (1.0, 2.0, 3.0)}
+    speed_rows = "\n".join(
+        f"| {g} | " + " | ".join(f"{speeds[f'{g}/{hz:g}']:.1f}" for hz in (1.0, 2.0, 3.0)) + " |"
+        for g in GAITS
+    )
     commit = commit_id()
     text = f"""# The paper's claims, measured
 
@@ -683,6 +705,15 @@ docs/paper.md.
 |---|---|---|
 {slip_lines}
 
+## The controller's frequency cap (docs/paper.md, "The frequency cap")
+
+Not a claim of the paper. The largest joint speed the controller commands in steady walking
+(50 mm steps, 30 mm high) against the AX-12A's no-load speed of {AX12_NO_LOAD_RAD_S:.2f} rad/s:
+
+| gait | 1 Hz [rad/s] | 2 Hz | 3 Hz |
+|---|---|---|---|
+{speed_rows}
+
 ## Summary per network
 
 {chr(10).join(_summary(title, rows) for title, rows in measured.items())}
@@ -704,6 +735,7 @@ leader-locked variant"). Worst ratio to the bound: {max(r.ratio for r in lead):.
         },
         "frequency_change": [c.__dict__ for c in changes],
         "largest_rate_jump_rad_s": jump,
+        "peak_joint_speed_rad_s": speeds,
         "steady_rate_jump_rad_s": steady_jump,
         "stance_speed_spread_m_s": {f"{p}/{g}": v for (p, g), v in slip.items()},
     }

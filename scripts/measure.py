@@ -14,7 +14,8 @@ figures, ``paper.json``, ``sim.json`` and ``claims.md`` into OUT. Parts:
   crate's ``emulator_rate`` example);
 - ``robot_loop``: ``hexapod walk`` against ``hexapod emulate`` for 10 s at 50 and 100 Hz,
   the log's summary line;
-- ``replay``: that 100 Hz log replayed in MuJoCo (``hexapod_env.replay``).
+- ``replay``: that 100 Hz log replayed in MuJoCo (``hexapod_env.replay``);
+- ``replay_watchdog``: how long after a policy's last valid action the gait stops.
 """
 
 from __future__ import annotations
@@ -138,6 +139,18 @@ def replay(log: Path) -> dict[str, float]:
     }
 
 
+def replay_watchdog() -> dict[str, float]:
+    """The failing-policy watchdog's latency (the hexapod-cli test ``replay_watchdog``)."""
+    text = sh(
+        "cargo", "test", "-q", "--release", "-p", "hexapod-cli", "--test", "replay_watchdog",
+        "--", "--nocapture",
+    )  # fmt: skip
+    for line in text.splitlines():
+        if line.startswith("{") and "latency_s" in line:
+            return {k: float(v) for k, v in json.loads(line).items()}
+    raise RuntimeError(f"replay_watchdog printed no latency: {text[-500:]}")
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--out", type=Path, default=ROOT / "docs" / "measured")
@@ -171,6 +184,7 @@ def main() -> int:
 
         part("robot_loop", loops)
         part("replay", lambda: replay(logs[100]))
+    part("replay_watchdog", replay_watchdog)
     # Criterion keeps every bench it ever ran under target/: keep each part's own ids.
     for name, prefixes in (
         ("tick", ("controller_tick/", "parts/")),

@@ -4,7 +4,7 @@
 use std::collections::HashMap;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use hexapod_core::policy::{Policy, FORMAT, VERSION};
+use hexapod_core::policy::{data_checksum, Policy, CHECKSUM_KEY, FORMAT, VERSION};
 use safetensors::tensor::{serialize, Dtype, TensorView};
 
 fn network(sizes: &[usize]) -> Vec<u8> {
@@ -42,7 +42,7 @@ fn network(sizes: &[usize]) -> Vec<u8> {
             )
         })
         .collect();
-    let meta: HashMap<String, String> = [
+    let mut meta: HashMap<String, String> = [
         ("format", FORMAT),
         ("version", VERSION),
         ("activation", "tanh"),
@@ -53,6 +53,11 @@ fn network(sizes: &[usize]) -> Vec<u8> {
     .iter()
     .map(|(k, v)| (k.to_string(), v.to_string()))
     .collect();
+    // The file carries the CRC-32 of its data section (the bytes after the 8-byte header
+    // length and the header), which does not depend on the metadata.
+    let first = serialize(views.clone(), Some(meta.clone())).unwrap();
+    let header = u64::from_le_bytes(first[..8].try_into().unwrap()) as usize;
+    meta.insert(CHECKSUM_KEY.into(), data_checksum(&first[8 + header..]));
     serialize(views, Some(meta)).unwrap()
 }
 
