@@ -25,7 +25,13 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import numpy.typing as npt  # noqa: E402
 
-from hexapod_env.core import Controller, CpgNetwork, gait_names, measure_transition  # noqa: E402
+from hexapod_env.core import (  # noqa: E402
+    Controller,
+    CpgNetwork,
+    gait_names,
+    gait_table,
+    measure_transition,
+)
 
 GAITS = gait_names()
 FREQUENCIES = (0.5, 1.0, 2.0, 3.0)
@@ -257,6 +263,46 @@ class Row:
     def ratio(self) -> float:
         return self.settle_s / self.bound_s
 
+    @property
+    def bounds(self) -> tuple[float, float, float]:
+        """The leader-fixed, threshold-matched and free-leader bounds [s] (``bounds``)."""
+        return bounds(self.start, self.to, self.nu)
+
+    @property
+    def ratios(self) -> tuple[float, float, float]:
+        """Transition time over each of the three bounds."""
+        lead, thresh, free = self.bounds
+        return self.settle_s / lead, self.settle_s / thresh, self.settle_s / free
+
+
+def needed_shifts(start: str, to: str) -> Array:
+    """Each leg's phase shift against leg 1 from ``start``'s phases to ``to``'s, the short
+    way, in (−π, π] (a tie at ±π counts as +π, as eq. 17's wrap does here) [rad]."""
+    a = np.array(gait_table(start)[0])
+    b = np.array(gait_table(to)[0])
+    e = np.mod(b - a + math.pi, 2 * math.pi) - math.pi
+    e[np.abs(e + math.pi) < 1e-9] = math.pi
+    return e
+
+
+def bounds(start: str, to: str, nu: float) -> tuple[float, float, float]:
+    """Lower bounds on the transition time [s] for phase rates within 2πν ± πν (a leg gains
+    at most π rad per period on another at 2πν):
+
+    - leader-fixed: leg 1 held at 2πν, every follower shifts its whole ``e_i``:
+      max_i |e_i| / (πν);
+    - threshold-matched: the same, but the settle test stops at SETTLE_RAD:
+      max_i (|e_i| − SETTLE_RAD)⁺ / (πν);
+    - free-leader: the leader may also move within (πν, 3πν), so all legs shift by a common
+      s plus their e_i: min_s max_i |wrap(e_i − s)| / (πν) (leg 1's e is 0)."""
+    e = needed_shifts(start, to)
+    lead = float(np.abs(e).max()) / (math.pi * nu)
+    thresh = max(0.0, float(np.abs(e).max()) - SETTLE_RAD) / (math.pi * nu)
+    s = np.linspace(-math.pi, math.pi, 7201)
+    d = np.abs(np.mod(e[None, :] - s[:, None] + math.pi, 2 * math.pi) - math.pi)
+    free = float(d.max(axis=1).min()) / (math.pi * nu)
+    return lead, thresh, free
+
 
 def measure(v: Variant) -> list[Row]:
     """All 12 ordered pairs at every frequency for one variant."""
@@ -284,14 +330,16 @@ def measure(v: Variant) -> list[Row]:
 
 def _table(rows: list[Row]) -> str:
     lines = [
-        "| ν [Hz] | from → to | time [s] | periods | / bound | min rate [πν] | "
-        "max rate [πν] | invalid turning points |",
-        "|---|---|---|---|---|---|---|---|",
+        "| ν [Hz] | from → to | time [s] | periods | / leader-fixed | / threshold | "
+        "/ free-leader | min rate [πν] | max rate [πν] | invalid turning points |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
+        q = r.ratios
         lines.append(
             f"| {r.nu:g} | {r.start} → {r.to} | {r.settle_s:.3f} | {r.periods:.2f} | "
-            f"{r.ratio:.2f} | {r.min_rate:.2f} | {r.max_rate:.2f} | {r.invalid} |"
+            f"{q[0]:.2f} | {q[1]:.2f} | {q[2]:.2f} | {r.min_rate:.2f} | {r.max_rate:.2f} | "
+            f"{r.invalid} |"
         )
     return "\n".join(lines)
 
@@ -305,12 +353,15 @@ def _summary(title: str, rows: list[Row]) -> str:
     ratios = ", ".join(f"{nu:g} Hz: {x:.2f}×" for nu, x in worst_ratio.items())
     lo = min(r.min_rate for r in rows)
     hi = max(r.max_rate for r in rows)
+    three = [max(r.ratios[k] for r in settled) for k in range(3)]
     return (
         f"- **{title}**: phase rates {'stay' if inside else 'do not stay'} inside (πν, 3πν) "
         f"(observed {lo:.2f}–{hi:.2f} πν); {invalid} invalid turning points in all "
         f"{len(rows)} transitions; {len(settled)}/{len(rows)} settle within 8 s; "
         f"the slowest takes {worst.periods:.2f} periods ({worst.start} → {worst.to} at "
-        f"{worst.nu:g} Hz); worst ratio to the time-optimal bound per frequency: {ratios}."
+        f"{worst.nu:g} Hz); worst ratio to the leader-fixed bound per frequency: {ratios}; "
+        f"worst ratio over all to the leader-fixed, threshold-matched and free-leader bounds: "
+        f"{three[0]:.2f}×, {three[1]:.2f}×, {three[2]:.2f}×."
     )
 
 
@@ -580,9 +631,9 @@ percentile over the window, "unstable" the share of the window with a negative m
   and heights; stride = the foot's travel along x in the body frame (1st to 99th
   percentile), lift = its highest point above its median stance height, over 6 s. The
   controller's foot targets lift exactly by the command; in MuJoCo the feet reach
-  {100 * min(lift_ratio):.0f}–{100 * max(lift_ratio):.0f} % of it (the simulated AX-12A
-  servos lag in the fast swing); strides are within {100 * stride_err:.0f} % of the step
-  size. Figure: `sim_per_leg.png`.
+  {100 * min(lift_ratio):.0f}–{100 * max(lift_ratio):.0f} % of it (the gap is the
+  simulated servos' and actuators' tracking of the targets); strides are within
+  {100 * stride_err:.0f} % of the step size. Figure: `sim_per_leg.png`.
 
 {h_leg}
 {leg_rows}
@@ -645,7 +696,10 @@ docs/paper.md.
 - **Time-optimal bound** (docs/paper.md, "The time-optimal bound"): with θ̇ limited to
   2πν ± πν a follower gains at most π per period on the leader, so no transition ends before
   max_i |needed shift_i| / (πν), the needed shift of each leg measured against leg 1 the
-  short way. "/ bound" is the ratio.
+  short way: the **leader-fixed** bound. The **threshold-matched** bound subtracts the
+  settle test's {SETTLE_RAD} rad from the largest shift; the **free-leader** bound lets leg 1
+  move within (πν, 3πν) too: min over a common shift s of max_i |wrap(e_i − s)| / (πν).
+  "/ …" columns are the transition time over each bound.
 - **Phase rates** in units of πν: the paper claims they stay inside (1, 3).
 - **Invalid turning point**: a local extremum of some r_i (sampled every 1 ms) farther than
   1e-3·a from c ± a (the paper's third smoothness condition).

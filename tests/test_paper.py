@@ -4,7 +4,14 @@ import json
 import subprocess
 import sys
 
-from hexapod_env.paper import frequency_change, largest_rate_jump, stance_speed_spread
+from hexapod_env.core import measure_transition
+from hexapod_env.paper import (
+    GAITS,
+    bounds,
+    frequency_change,
+    largest_rate_jump,
+    stance_speed_spread,
+)
 
 
 def test_paper_command_writes_figures_and_claims(tmp_path):
@@ -56,3 +63,17 @@ def test_phase_rates_jump_during_transitions_and_not_in_steady_walking():
     jump, steady = largest_rate_jump()
     assert jump > 1.0  # rad/s between two 1 ms samples: eq. (17)'s jump at ±π
     assert steady < 1e-9
+
+
+def test_three_bounds_leader_fixed_is_the_cores_and_a_free_leader_halves_tetrapod_tripod():
+    for a in GAITS:
+        for b in GAITS:
+            if a != b:
+                lead, thresh, free = bounds(a, b, 2.0)
+                assert abs(lead - measure_transition(a, b, 2.0)["bound_s"]) < 1e-9
+                assert free <= thresh < lead
+    # One follower must shift by π with the leader fixed (one period); with the leader free
+    # to move too, every leg shifts by at most π/2: half a period.
+    lead, thresh, free = bounds("tetrapod", "tripod", 1.0)
+    assert abs(lead - 1.0) < 1e-9 and abs(free - 0.5) < 1e-3
+    assert abs(thresh - (1.0 - 0.05 / 3.141592653589793)) < 1e-9
