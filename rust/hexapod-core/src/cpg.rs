@@ -64,8 +64,9 @@ pub enum Variant {
     /// couples only to the leader (oscillator 1) with a frequency-independent gain κ,
     /// `D_i = κ sin(wrap(θ_1 − θ_i − Δφ_i1)/2)`. Every follower then runs at nearly the
     /// largest rate change eq. (18) allows (±πν) until it is close to its target, which is the
-    /// time-optimal strategy of the bound in docs/paper.md ("The time-optimal bound"), and θ̇ stays inside (πν, 3πν) because eq.
-    /// (18) still bounds it. Opt-in; the paper's network stays the default.
+    /// time-optimal strategy with the leader held at 2πν (docs/paper.md, "The time-optimal
+    /// bound"), and θ̇ stays inside (πν, 3πν) because eq. (18) still bounds it. Opt-in; the
+    /// paper's network stays the default.
     LeaderLocked,
 }
 

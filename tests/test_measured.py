@@ -1,0 +1,51 @@
+"""The README quotes docs/measured/measure.json and claims.md as scripts/measure.sh wrote them."""
+
+import json
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+MEASURED = ROOT / "docs" / "measured"
+
+
+def test_readme_figures_are_those_of_measure_json():
+    m = json.loads((MEASURED / "measure.json").read_text())
+    readme = (ROOT / "README.md").read_text()
+    tick, loop = m["tick"], m["robot_loop"]
+    quoted = [
+        m["commit"][:7],
+        f"| {tick['controller_tick/1ms'] / 1e3:.2f} µs |",
+        f"| {tick['controller_tick/5ms'] / 1e3:.2f} µs |",
+        f"| {tick['controller_tick/10ms'] / 1e3:.2f} µs |",
+        f"| {tick['controller_tick/20ms'] / 1e3:.2f} µs |",
+        f"| {tick['controller_tick/1ms_euler'] / 1e3:.2f} µs |",
+        f"| {tick['parts/cpg_rk4_5ms']:.0f} ns / {tick['parts/cpg_euler_5ms']:.0f} ns |",
+        f"| {tick['parts/trajectory_ik_jacobian_servo_6_legs'] / 1e3:.2f} µs |",
+        f"| {tick['parts/ik_one_leg']:.0f} ns |",
+        f"{m['batch_controller']['dt=0.001 rk4']:.2f} M leg-ticks/s at 1 ms",
+        f"{m['batch_controller']['dt=0.02 rk4']:.2f} M at 20 ms",
+        f"{m['packets']['sync_write_18_goals_encode']:.0f} ns (target",
+        f"{m['emulator_rate']['2 reads: cycles/s']:.0f} cycles/s, "
+        f"{m['emulator_rate']['2 reads: reads/s']:.0f} reads/s",
+        f"| {m['emulator_rate']['4 reads: cycles/s']:.0f} cycles/s |",
+        f"{m['policy']['policy_act_101_64_64_19'] / 1e3:.1f} µs per action",
+        f"| {loop['50 Hz']['rate_hz']:.2f} Hz | {loop['50 Hz']['jitter_mean_us']:.0f} µs",
+        f"| {loop['100 Hz']['rate_hz']:.2f} Hz | {loop['100 Hz']['jitter_mean_us']:.0f} µs",
+        f"moved {m['replay']['forward_m']:.3f} m forward",
+        f"median of {m['replay']['median_tick_difference']:.1f} ticks",
+        f"measured {m['replay_watchdog']['latency_s']:.2f} s",
+    ]
+    missing = [q for q in quoted if q not in readme]
+    assert not missing, missing
+    assert sum(m["seconds"].values()) < 20 * 60
+
+
+def test_claims_md_is_the_committed_paper_json_and_sim_json():
+    claims = (MEASURED / "claims.md").read_text()
+    paper = json.loads((MEASURED / "paper.json").read_text())
+    sim = json.loads((MEASURED / "sim.json").read_text())
+    assert f"commit `{paper['commit']}`" in claims
+    assert f"commit `{sim['commit']}`" in claims
+    assert "## Measured in MuJoCo" in claims
+    for name in ("sim_slip", "sim_omni", "sim_fig7", "sim_fig9", "sim_per_leg", "fig10"):
+        assert (MEASURED / f"{name}.png").stat().st_size > 20_000, name
+        assert name in claims or name.startswith("fig")
