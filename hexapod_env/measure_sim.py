@@ -53,15 +53,22 @@ STEP_M, HEIGHT_M, FREQ_HZ = 0.05, 0.03, 1.0
 SETTLE_S = 3.0
 
 
-def commit_id(repo: Path | None = None) -> str:
-    """The checkout's commit id, with ``+dirty`` when tracked files differ from it."""
-    where = repo or Path(__file__).resolve().parents[1]
+def commit_id(exclude: Path | None = None) -> str:
+    """The checkout's commit id, with ``+dirty`` when tracked files differ from it; files
+    under ``exclude`` (the output folder, which a run rewrites) do not count."""
+    where = Path(__file__).resolve().parents[1]
+    spec = ["--", "."]
+    if exclude is not None:
+        try:
+            spec.append(f":(exclude){exclude.resolve().relative_to(where)}")
+        except ValueError:
+            pass  # outside the checkout: nothing of it is tracked
     try:
         head = subprocess.run(
             ["git", "rev-parse", "HEAD"], cwd=where, capture_output=True, text=True, check=True
         ).stdout.strip()
         dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"],
+            ["git", "status", "--porcelain", "--untracked-files=no", *spec],
             cwd=where,
             capture_output=True,
             text=True,
@@ -547,7 +554,7 @@ def _fig_per_leg(res: dict[str, Any], out: Path) -> None:
 def measure_all(out: Path) -> dict[str, Any]:
     """Every study, its figure, and ``sim.json``."""
     out.mkdir(parents=True, exist_ok=True)
-    res: dict[str, Any] = {"commit": commit_id()}
+    res: dict[str, Any] = {"commit": commit_id(exclude=out)}
     res["slip"] = slip_study()
     _fig_slip(res["slip"], out)
     res["omni"] = omni_study()

@@ -444,11 +444,12 @@ def peak_joint_speed(gait: str, hz: float) -> float:
     return peak
 
 
-def commit_id() -> str:
-    """The checkout's commit id (``+dirty`` with uncommitted changes to tracked files)."""
+def commit_id(out: Path) -> str:
+    """The checkout's commit id (``+dirty`` with uncommitted changes to tracked files outside
+    the output folder ``out``)."""
     from hexapod_env.measure_sim import commit_id as cid
 
-    return cid()
+    return cid(exclude=out)
 
 
 def _head(cols: list[str]) -> str:
@@ -681,7 +682,7 @@ def claims(
         f"| {g} | " + " | ".join(f"{speeds[f'{g}/{hz:g}']:.1f}" for hz in (1.0, 2.0, 3.0)) + " |"
         for g in GAITS
     )
-    commit = commit_id()
+    commit = commit_id(out)
     text = f"""# The paper's claims, measured
 
 Written by `python -m hexapod_env.paper --out DIR` (commit `{commit}`; every number is also

@@ -47,9 +47,13 @@ def sh(*cmd: str, cwd: Path = ROOT, timeout: float = 1800) -> str:
     return r.stdout
 
 
-def commit_id() -> str:
+def commit_id(out: Path) -> str:
+    """HEAD, ``+dirty`` when tracked files outside ``out`` (which a run rewrites) differ."""
     head = sh("git", "rev-parse", "HEAD").strip()
-    dirty = sh("git", "status", "--porcelain", "--untracked-files=no").strip()
+    spec = ["--", "."]
+    if out.resolve().is_relative_to(ROOT):
+        spec.append(f":(exclude){out.resolve().relative_to(ROOT)}")
+    dirty = sh("git", "status", "--porcelain", "--untracked-files=no", *spec).strip()
     return head + ("+dirty" if dirty else "")
 
 
@@ -158,7 +162,7 @@ def main() -> int:
     a = p.parse_args()
     out: Path = a.out
     out.mkdir(parents=True, exist_ok=True)
-    res: dict[str, Any] = {"commit": commit_id(), "cpu_count": os.cpu_count(), "seconds": {}}
+    res: dict[str, Any] = {"commit": commit_id(out), "cpu_count": os.cpu_count(), "seconds": {}}
 
     def part(name: str, f: Any) -> None:
         t0 = time.monotonic()
