@@ -15,17 +15,19 @@ the machine hits all of them; the median over the rounds is reported):
 - ``ray 1x16``: one actor of 16 envs with every core, against ``local N=16`` measured beside
   it (a second phase: the actor needs every core), the same work behind one Ray call per
   step, so the difference is the overhead per step;
-- ``local N=8, 1 thread``: the rate of one core (the estimate's unit).
+- ``local N=8, 1 thread``: the rate of one core;
+- a bare Ray round trip: an actor that answers a step of 16 envs' arrays at once (no env).
 
 The learner: PPO with the robust preset's hyperparameters (16 envs, 4096 env steps per
 update, 10 epochs of batches of 1024, ``target_kl``) learns three rollouts from the local
 vector env; per env step, the time of collecting (policy and normalisation included) and the
 time of the update, medians over the rollouts after the first.
 
-The estimate for N nodes of 16 cores (the robust preset's 400 000 env steps; SB3 steps,
-then updates, on one process): per env step, the envs' physics on ``16 N`` cores at the
-measured per-core rate of the actors, plus the head's serial work (policy, normalisation,
-Ray's overhead per env step) and the update. Writes ``OUT.json`` and ``OUT.md``.
+The estimate for N nodes of 16 cores, one actor of 16 envs per core (the robust preset's
+400 000 env steps; SB3 steps, then updates, on one process): per env step, the envs' physics
+on ``16 N`` cores at the measured per-core rate of the actors, plus the head's serial work
+(SB3's own work per step, measured on envs that cost nothing, and a bare Ray round trip per
+actor of 16 envs) and the update. Writes ``OUT.json`` and ``OUT.md``.
 """
 
 from __future__ import annotations
@@ -87,6 +89,76 @@ def _rates(configs: dict[str, tuple[Callable[[int], None], int]], rounds: int, s
     }
 
 
+def _null_vec_env(like: Any) -> Any:
+    """A VecEnv with ``like``'s spaces and size whose steps cost nothing."""
+    from stable_baselines3.common.vec_env.base_vec_env import VecEnv
+
+    class Null(VecEnv):
+        def __init__(self) -> None:
+            super().__init__(like.num_envs, like.observation_space, like.action_space)
+            self.obs = np.zeros((like.num_envs, *like.observation_space.shape))
+
+        def reset(self) -> Any:
+            return self.obs.copy()
+
+        def step_async(self, actions: Any) -> None:
+            pass
+
+        def step_wait(self) -> Any:
+            n = self.num_envs
+            return self.obs.copy(), np.zeros(n, np.float32), np.zeros(n, bool), [{}] * n
+
+        def close(self) -> None:
+            pass
+
+        def get_attr(self, name: str, indices: Any = None) -> list[Any]:
+            return [None] * self.num_envs
+
+        def set_attr(self, name: str, value: Any, indices: Any = None) -> None:
+            pass
+
+        def env_method(self, name: str, *args: Any, indices: Any = None, **kw: Any) -> list:
+            return []
+
+        def env_is_wrapped(self, wrapper: Any, indices: Any = None) -> list[bool]:
+            return [False] * self.num_envs
+
+    return Null()
+
+
+class _Echo:
+    """An actor that answers a step at once with a step's worth of arrays (no env)."""
+
+    def __init__(self, obs_len: int, n: int) -> None:
+        from train.vec_env import INFO_KEYS
+
+        self.result = (
+            np.zeros((n, obs_len)),
+            np.zeros(n),
+            np.zeros(n, dtype=bool),
+            np.zeros(n, dtype=bool),
+            {k: np.zeros(n) for k in INFO_KEYS},
+            [None] * n,
+        )
+
+    def step(self, actions: Any) -> Any:
+        return self.result
+
+
+def _echo(ray: Any, obs_len: int, n: int, calls: int = 300) -> float:
+    """Median seconds of one Ray round trip of a step's actions and answer (no env)."""
+    actor = ray.remote(num_cpus=1)(_Echo).remote(obs_len, n)
+    a = np.zeros((n, 19), dtype=np.float32)
+    ray.get(actor.step.remote(a))
+    times = []
+    for _ in range(calls):
+        t0 = time.perf_counter()
+        ray.get(actor.step.remote(a))
+        times.append(time.perf_counter() - t0)
+    ray.kill(actor)
+    return statistics.median(times)
+
+
 def _learner(kwargs: dict[str, Any]) -> dict[str, float]:
     """PPO with the robust preset's hyperparameters on the local vector env: collection and
     update time per env step (medians over the rollouts after the first)."""
@@ -123,11 +195,18 @@ def _learner(kwargs: dict[str, Any]) -> dict[str, float]:
         (_, s), (_, e), (_, s2) = marks[i], marks[i + 1], marks[i + 2]
         collect.append((e - s) / per_update)
         update.append((s2 - e) / per_update)
+    # SB3's own work per step (policy, normalisation, rollout buffer, callbacks): the same
+    # model collecting from envs that cost nothing.
+    model.set_env(VecNormalize(_null_vec_env(venv), **hp["normalize"]))
+    marks.clear()
+    model.learn(per_update, callback=Clock(), reset_num_timesteps=False)
+    null_collect = (marks[1][1] - marks[0][1]) / per_update
     venv.close()
     return {
         "env_steps_per_update": per_update,
         "collect_s_per_env_step": statistics.median(collect[1:]),
         "update_s_per_env_step": statistics.median(update[1:]),
+        "sb3_s_per_env_step": null_collect,
         "rollouts_collect_s_per_env_step": collect,
         "rollouts_update_s_per_env_step": update,
     }
@@ -197,6 +276,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     for v in phase2.values():
         v.close()
+    echo_s = _echo(ray, phase2["ray 1x16"].observation_space.shape[0], 16)
     ray.shutdown()
     learner = _learner({})
 
@@ -207,8 +287,9 @@ def main(argv: list[str] | None = None) -> int:
         - rates["local N=16 (with ray 1x16)"]["s_per_vector_step"]
     )
     per_core = spread["env_steps_per_s"] / cores
-    env_only_s = 1.0 / local["env_steps_per_s"]
-    head_s = max(0.0, learner["collect_s_per_env_step"] - env_only_s) + overhead_s / 16
+    # The head's serial work per env step: SB3's own (measured on envs that cost nothing)
+    # and one bare Ray round trip per actor of 16 envs.
+    head_s = learner["sb3_s_per_env_step"] + echo_s / 16
     result = {
         "commit": _commit(),
         "cores": cores,
@@ -221,6 +302,7 @@ def main(argv: list[str] | None = None) -> int:
         ),
         "overhead_us_per_vector_step": round(overhead_s * 1e6, 1),
         "overhead_us_per_env_step": round(overhead_s * 1e6 / 16, 2),
+        "ray_round_trip_us_no_env": round(echo_s * 1e6, 1),
         "actor_env_steps_per_s_per_core": round(per_core, 1),
         "learner": learner,
         "head_us_per_env_step": round(head_s * 1e6, 1),
@@ -251,12 +333,15 @@ def _markdown(r: dict[str, Any], spread_name: str) -> str:
         f"- {spread_name} / local N=16 (equal cores): **{r['ray_over_local_at_equal_cores']:.3f}**",
         f"- overhead of one Ray call per vector step (ray 1x16 - local N=16): "
         f"{r['overhead_us_per_vector_step']:.0f} µs per step of 16 envs, "
-        f"{r['overhead_us_per_env_step']:.1f} µs per env step",
+        f"{r['overhead_us_per_env_step']:.1f} µs per env step; a bare Ray round trip of "
+        f"a step's arrays (no env): {r['ray_round_trip_us_no_env']:.0f} µs",
         f"- actors' rate per core: {r['actor_env_steps_per_s_per_core']:.0f} env steps/s",
         f"- PPO, robust preset ({ln['env_steps_per_update']} env steps per update): collecting "
         f"{ln['collect_s_per_env_step'] * 1e6:.0f} µs per env step (env, policy, "
         f"normalisation), update {ln['update_s_per_env_step'] * 1e6:.0f} µs per env step; "
-        f"the head's serial share per env step (policy, normalisation, Ray): "
+        f"SB3's own work (policy, normalisation, buffer; envs that cost nothing) "
+        f"{ln['sb3_s_per_env_step'] * 1e6:.0f} µs per env step; the head's serial work per "
+        f"env step (that plus a bare Ray round trip per 16 envs): "
         f"{r['head_us_per_env_step']:.0f} µs",
         "",
         "Estimate for nodes of 16 cores (robust preset, 400 000 env steps; collection, then "
