@@ -55,6 +55,10 @@ VARIANTS = (
         "leader-locked (this project's variant, κ = 80; not the paper's)",
         {"variant": "leader_locked"},
     ),
+    Variant(
+        "consensus (this project's variant, κ = 80; not the paper's)",
+        {"variant": "consensus"},
+    ),
     Variant("traditional, λ = 15 (ref. [31])", {"variant": "traditional", "coupling": 15.0}, 1e-3),
     Variant("traditional, λ = 5 (ref. [31])", {"variant": "traditional", "coupling": 5.0}, 1e-3),
 )
@@ -411,6 +415,64 @@ def frequency_changes() -> list[FrequencyChange]:
     ]
 
 
+def euler_35ms(nu: float = 1.0, dt: float = 0.035) -> dict[str, dict[str, float]]:
+    """Every ordered pair with forward Euler at ``dt`` (one substep a step): how many settle
+    (largest pair error below SETTLE_RAD from some step to the end of 8 s), the slowest in
+    periods and over the free-leader bound, and the phase-rate extremes [πν]."""
+    nets: dict[str, dict[str, Any]] = {
+        "modified (paper)": {"variant": "modified"},
+        "leader-locked, κ = 80": {"variant": "leader_locked"},
+        "consensus, κ = 80": {"variant": "consensus"},
+        "consensus, κ = 40": {"variant": "consensus", "lock_gain": 40.0},
+    }
+    out: dict[str, dict[str, float]] = {}
+    for name, kw in nets.items():
+        settled, worst, worst_ratio = 0, 0.0, 0.0
+        lo, hi = math.inf, -math.inf
+        for a in GAITS:
+            for b in GAITS:
+                if a == b:
+                    continue
+                net = CpgNetwork(a, nu, integrator="euler", max_substep=dt, **kw)
+                net.set_gait(b)
+                last_bad, t = 0.0, 0.0
+                for _ in range(round(8.0 / dt)):
+                    r = net.phase_rate / (math.pi * nu)
+                    lo, hi = min(lo, float(r.min())), max(hi, float(r.max()))
+                    net.step(dt)
+                    t += dt
+                    if net.max_phase_error() >= SETTLE_RAD:
+                        last_bad = t
+                if last_bad < 8.0 - 1.5 * dt:
+                    settled += 1
+                    worst = max(worst, last_bad * nu)
+                    worst_ratio = max(worst_ratio, last_bad / bounds(a, b, nu)[2])
+        out[name] = {
+            "settled": settled,
+            "worst_periods": worst,
+            "worst_free_ratio": worst_ratio,
+            "min_rate": lo,
+            "max_rate": hi,
+        }
+    return out
+
+
+def peak_phase_acceleration(variant: str, nu: float = 1.0, dt: float = 1e-3) -> float:
+    """The largest |θ̈| [rad/s²] of any leg over the 12 transitions at ``nu``: the largest
+    change of θ̇ between consecutive samples ``dt`` apart, over ``dt``, from the step after
+    the switch on (a jump of θ̇, as eq. 17's at ±π, counts as its change over one step)."""
+    worst = 0.0
+    for a in GAITS:
+        for b in GAITS:
+            if a == b:
+                continue
+            s = CpgNetwork(a, nu, variant=variant).simulate(4.0, dt, events=[(1.0, {"gait": b})])
+            step = np.abs(np.diff(s["phase_rate"], axis=0))
+            after = s["t"][1:] > 1.0 + 2.5 * dt
+            worst = max(worst, float(step[after].max()) / dt)
+    return worst
+
+
 def largest_rate_jump(nu: float = 1.0, dt: float = 1e-3) -> tuple[float, float]:
     """The largest change of any θ̇ between consecutive samples [rad/s] over all 12
     transitions of the paper's network, and in steady walking."""
@@ -649,8 +711,20 @@ def claims(
     measured = {v.title: measure(v) for v in VARIANTS}
     mod = measured[VARIANTS[0].title]
     lead = measured[VARIANTS[1].title]
-    t15 = measured[VARIANTS[2].title]
-    t5 = measured[VARIANTS[3].title]
+    cons = measured[VARIANTS[2].title]
+    t15 = measured[VARIANTS[3].title]
+    t5 = measured[VARIANTS[4].title]
+    euler = euler_35ms()
+    euler_rows = "\n".join(
+        f"| {name} | {r['settled']}/12 | "
+        + (
+            f"{r['worst_periods']:.2f} | {r['worst_free_ratio']:.2f}× | "
+            if r["settled"]
+            else "– | – | "
+        )
+        + f"{r['min_rate']:.2f}–{r['max_rate']:.2f} |"
+        for name, r in euler.items()
+    )
     about_one = sum(1 for r in mod if 0.5 <= r.periods <= 1.5)
     slowest = max(mod, key=lambda r: r.periods)
     fastest = min(mod, key=lambda r: r.periods)
@@ -774,7 +848,25 @@ Not a claim of the paper. The largest joint speed the controller commands in ste
 {chr(10).join(_summary(title, rows) for title, rows in measured.items())}
 
 The leader-locked variant is this project's, not the paper's (docs/paper.md, "The
-leader-locked variant"). Worst ratio to the bound: {max(r.ratio for r in lead):.2f}×.
+leader-locked variant"). Worst ratio to the leader-fixed bound: {max(r.ratio for r in lead):.2f}×.
+
+The consensus variant is this project's too (docs/paper.md, "The consensus variant"): every
+leg, the leader included, couples to the centre of the shortest arc holding all θ_j − φ_j.
+Worst ratio to the free-leader bound over the 48 transitions:
+{max(r.ratios[2] for r in cons):.2f}× (target ≤ 1.1×), phase rates
+{min(r.min_rate for r in cons):.3f}–{max(r.max_rate for r in cons):.3f} πν,
+{sum(r.invalid for r in cons)} invalid turning points; no less smooth than the paper's network:
+its largest phase acceleration over the transitions at 1 Hz is
+{peak_phase_acceleration("consensus"):.0f} rad/s² against
+{peak_phase_acceleration("modified"):.0f} rad/s² for the paper's (whose largest comes from
+eq. 17's jumps at ±π), from the step after the switch on.
+
+Forward Euler at the paper's 35 ms control period (one substep per step, 1 Hz, every ordered
+pair, 8 s; settled = the largest pair error below {SETTLE_RAD} rad to the end):
+
+| network | settled | slowest [periods] | / free-leader bound | phase rates [πν] |
+|---|---|---|---|---|
+{euler_rows}
 
 """
     if sim is not None:
@@ -790,6 +882,7 @@ leader-locked variant"). Worst ratio to the bound: {max(r.ratio for r in lead):.
         },
         "frequency_change": [c.__dict__ for c in changes],
         "largest_rate_jump_rad_s": jump,
+        "euler_35ms": euler,
         "peak_joint_speed_rad_s": speeds,
         "steady_rate_jump_rad_s": steady_jump,
         "stance_speed_spread_m_s": {f"{p}/{g}": v for (p, g), v in slip.items()},

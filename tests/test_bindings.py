@@ -204,6 +204,10 @@ def test_traditional_and_leader_locked_variants():
     lead = measure_transition("tripod", "tetrapod", 3.0, variant="leader_locked")
     paper = measure_transition("tripod", "tetrapod", 3.0)
     assert lead["settle_s"] <= 1.2 * lead["bound_s"] < paper["settle_s"]
+    # The consensus variant moves the leader too: half a period where leader-fixed needs one.
+    cons = measure_transition("tripod", "tetrapod", 1.0, variant="consensus")
+    assert cons["settle_s"] < 0.55 < 0.95 < cons["bound_s"]
+    assert CpgNetwork("rice", 1.0, variant="consensus").variant == "consensus"
     with pytest.raises(ValueError, match="unknown cpg variant"):
         CpgNetwork(variant="hopf")
 

@@ -33,7 +33,7 @@ def test_paper_command_writes_figures_and_claims(tmp_path):
     numbers = json.loads((out / "paper.json").read_text())
     assert numbers["commit"] in claims
     assert len(numbers["frequency_change"]) == 12 * 3
-    assert len(numbers["transitions"]) == 4
+    assert len(numbers["transitions"]) == 5
     # Without sim.json in the folder there is no MuJoCo section.
     assert "## Measured in MuJoCo" not in claims
     # 4 variants × 48 transitions in the tables.

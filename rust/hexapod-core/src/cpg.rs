@@ -45,7 +45,7 @@
 //! half-angle identities. Pair errors within [`WRAP_TIE`] of ±π count as +π, so a follower
 //! facing an exactly opposite target always speeds up (see [`half_angle_sin`]).
 
-use crate::angle::wrap_2pi;
+use crate::angle::{wrap_2pi, wrap_pi};
 use crate::error::{in_range, Error, Result};
 use crate::gait::Gait;
 use crate::NUM_LEGS;
@@ -68,19 +68,29 @@ pub enum Variant {
     /// bound"), and θ̇ stays inside (πν, 3πν) because eq. (18) still bounds it. Opt-in; the
     /// paper's network stays the default.
     LeaderLocked,
+    /// **This project's** variant, not the paper's: eq. (18) unchanged, and every
+    /// oscillator, the leader too, couples to the consensus of all six,
+    /// `D_i = κ sin(wrap(m − (θ_i − φ_i))/2)`, where `φ_i` are the gait's phases and `m` is
+    /// the centre of the shortest arc holding all `θ_j − φ_j`. The legs at the ends of that
+    /// arc run near the largest rate change eq. (18) allows towards its centre, which is the
+    /// strategy of the free-leader bound (docs/paper.md, "The time-optimal bound"). `m` can
+    /// jump when two gaps between the `θ_j − φ_j` are equally large; a transition makes the
+    /// chosen gap grow, so it does not jump during one. Opt-in.
+    Consensus,
 }
 
 impl Variant {
-    /// Parses `modified` or `traditional`.
+    /// Parses `modified`, `traditional`, `leader_locked` or `consensus`.
     pub fn by_name(name: &str) -> Result<Self> {
         match name {
             "modified" => Ok(Variant::Modified),
             "traditional" => Ok(Variant::Traditional),
             "leader_locked" => Ok(Variant::LeaderLocked),
+            "consensus" => Ok(Variant::Consensus),
             _ => Err(Error::UnknownName {
                 what: "cpg variant",
                 name: name.to_owned(),
-                allowed: "modified, traditional, leader_locked",
+                allowed: "modified, traditional, leader_locked, consensus",
             }),
         }
     }
@@ -90,6 +100,7 @@ impl Variant {
             Variant::Modified => "modified",
             Variant::Traditional => "traditional",
             Variant::LeaderLocked => "leader_locked",
+            Variant::Consensus => "consensus",
         }
     }
 }
@@ -118,7 +129,8 @@ pub struct CpgParams {
     pub coupling: f64,
     /// Amplitude that counts as 1 in the traditional network's `λ a_j` [same unit as `a`].
     pub coupling_amplitude_ref: f64,
-    /// Gain κ of the leader-locked variant (dimensionless; the linearised lock rate is νκ).
+    /// Gain κ of the leader-locked and consensus variants (dimensionless; the linearised lock
+    /// rate is νκ).
     pub lock_gain: f64,
     /// Convergence rate μa of eq. (15) [1/s]: 3 in Fig. 8.
     pub mu_a: f64,
@@ -496,6 +508,14 @@ impl CpgNetwork {
         }
         let mut k = State::default();
         let mut coupling = [0.0; NUM_LEGS];
+        let mut lag = [0.0; NUM_LEGS];
+        let mut centre = 0.0;
+        if p.variant == Variant::Consensus {
+            for (i, l) in lag.iter_mut().enumerate() {
+                *l = wrap_2pi(y.theta[i] - self.gait.phases()[i]);
+            }
+            centre = arc_centre(&lag);
+        }
         for i in 0..NUM_LEGS {
             let nu = self.frequency_hz[i];
             match p.variant {
@@ -516,6 +536,11 @@ impl CpgNetwork {
                         let (sx, cx) = self.pair(&sin_t, &cos_t, i, 0);
                         p.lock_gain * half_angle_sin(sx, cx)
                     };
+                    coupling[i] = d;
+                    k.theta[i] = 2.0 * nu * (PI + libm::atan(d));
+                }
+                Variant::Consensus => {
+                    let d = p.lock_gain * libm::sin(0.5 * wrap_pi(centre - lag[i]));
                     coupling[i] = d;
                     k.theta[i] = 2.0 * nu * (PI + libm::atan(d));
                 }
@@ -647,6 +672,23 @@ impl CpgNetwork {
         }
         worst
     }
+}
+
+/// The centre of the shortest arc of the circle that holds every angle of `x` (each in
+/// `[0, 2π)`) [rad]: the arc that leaves out the largest gap between neighbours (the first
+/// of equal gaps).
+fn arc_centre(x: &[f64; NUM_LEGS]) -> f64 {
+    let mut s = *x;
+    s.sort_by(f64::total_cmp);
+    let mut widest = (s[0] + TAU - s[NUM_LEGS - 1], 0);
+    for k in 1..NUM_LEGS {
+        let gap = s[k] - s[k - 1];
+        if gap > widest.0 {
+            widest = (gap, k);
+        }
+    }
+    let (gap, start) = widest;
+    s[start] + 0.5 * (TAU - gap)
 }
 
 /// `ceil(dt / max)` substeps, at least one.

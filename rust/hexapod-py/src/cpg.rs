@@ -102,7 +102,8 @@ fn parse_change(d: &Bound<'_, PyDict>) -> PyResult<Change> {
 }
 
 /// The paper's CPG network (eq. 15–19), or the traditional network of its ref. [31]
-/// (`variant="traditional"`, coupling λ), or this project's `"leader_locked"` variant.
+/// (`variant="traditional"`, coupling λ), or this project's `"leader_locked"` or
+/// `"consensus"` variant.
 #[pyclass(name = "CpgNetwork", module = "hexapod_env._core")]
 pub struct PyCpgNetwork {
     inner: CpgNetwork,

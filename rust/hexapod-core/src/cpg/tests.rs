@@ -415,3 +415,63 @@ fn leader_locked_variant_is_near_time_optimal_and_smooth() {
     n.step(0.5).unwrap();
     assert!((n.psi()[3] - PI / 6.0).abs() < 1e-12);
 }
+
+/// The free-leader bound (docs/paper.md, "The time-optimal bound"): every leg, the leader
+/// too, shifts by a common `s` plus its needed shift `e_i` against leg 1, at most π per
+/// period: `min_s max_i |wrap(e_i − s)| / (πν)`, searched on a 0.05 mrad grid [s].
+fn free_leader_bound(from: Gait, to: Gait, nu: f64) -> f64 {
+    let e: Vec<f64> = (0..6)
+        .map(|i| wrap_pi(to.phases()[i] - from.phases()[i]))
+        .collect();
+    let n = 125_664;
+    (0..=n)
+        .map(|k| {
+            let s = -PI + TAU * k as f64 / n as f64;
+            e.iter().map(|x| wrap_pi(x - s).abs()).fold(0.0, f64::max)
+        })
+        .fold(f64::INFINITY, f64::min)
+        / (PI * nu)
+}
+
+/// The project's consensus variant (not the paper's): every transition within 1.1× the
+/// free-leader bound (measured worst: 1.03×), phase rates inside (πν, 3πν), no invalid
+/// turning point.
+#[test]
+fn consensus_variant_is_within_1_1_of_the_free_leader_bound_and_smooth() {
+    let params = CpgParams {
+        variant: Variant::Consensus,
+        ..CpgParams::default()
+    };
+    for nu in [0.5, 1.0, 3.0] {
+        let mut worst: f64 = 0.0;
+        for a in 0..4 {
+            for b in 0..4 {
+                if a == b {
+                    continue;
+                }
+                let s = crate::analysis::measure_transition(
+                    params,
+                    gait(a),
+                    gait(b),
+                    nu,
+                    4.0 / nu,
+                    1e-3,
+                )
+                .unwrap();
+                assert!(s.min_rate > PI * nu && s.max_rate < 3.0 * PI * nu, "{s:?}");
+                assert_eq!(s.invalid_turning_points, 0);
+                worst = worst.max(s.settle_s / free_leader_bound(gait(a), gait(b), nu));
+            }
+        }
+        assert!(worst <= 1.1, "{nu}: {worst}");
+        assert!(worst > 1.0, "{nu}: {worst} beats the bound");
+    }
+    // Tetrapod → tripod: half a period, where the leader-fixed bound is one period.
+    let b = free_leader_bound(Gait::tetrapod(), Gait::tripod(), 1.0);
+    assert!((b - 0.5).abs() < 1e-4, "{b}");
+    assert_eq!(Variant::by_name("consensus").unwrap(), Variant::Consensus);
+    assert!(Variant::by_name("consenus")
+        .unwrap_err()
+        .to_string()
+        .contains("consensus"));
+}
