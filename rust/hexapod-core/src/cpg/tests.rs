@@ -434,7 +434,7 @@ fn free_leader_bound(from: Gait, to: Gait, nu: f64) -> f64 {
 }
 
 /// The project's consensus variant (not the paper's): every transition within 1.1× the
-/// free-leader bound (measured worst: 1.03×), phase rates inside (πν, 3πν), no invalid
+/// free-leader bound (measured worst: 1.04×), phase rates inside (πν, 3πν), no invalid
 /// turning point.
 #[test]
 fn consensus_variant_is_within_1_1_of_the_free_leader_bound_and_smooth() {
