@@ -30,11 +30,14 @@ def test_defaults_are_the_model_and_leave_the_env_unchanged():
 
 def test_a_params_file_reaches_the_model_and_bad_files_name_the_field(tmp_path: Path):
     f = tmp_path / "servo.toml"
-    f.write_text("kp_nm_rad = 12.5\narmature_kg_m2 = 0.009\nbacklash_rad = 0.01\n")
+    f.write_text(
+        "kp_nm_rad = 12.5\narmature_kg_m2 = 0.009\nbacklash_rad = 0.01\nkv_nm_s_rad = 0.1\n"
+    )
     env = gym.make("HexapodCPG-v0", servo_params=str(f))
     m = env.unwrapped.batch.models[0]
     assert np.allclose(m.actuator_gainprm[:, 0], 12.5)
     assert np.allclose(m.actuator_biasprm[:, 1], -12.5)
+    assert np.allclose(m.actuator_biasprm[:, 2], -0.1)
     dofs = m.jnt_dofadr[m.actuator_trnid[:, 0]]
     assert np.allclose(m.dof_armature[dofs], 0.009)
     assert env.unwrapped.batch.servo_filter is not None

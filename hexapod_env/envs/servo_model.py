@@ -17,6 +17,12 @@ one keeps the default), an unknown key or a value outside its range is refused n
     delay_s = 0.0              # set-point delay [s]
     backlash_rad = 0.0         # set-point play [rad]
     force_limit_nm = 1.5       # actuator force range [N·m]
+    kv_nm_s_rad = 0.0          # actuator velocity gain [N·m·s/rad]
+
+``kv_nm_s_rad`` moves (some of) the motor's back-EMF line from the joint's passive damping
+into the actuator: the dynamics stay the same when ``damping + kv`` does, but the
+actuator's torque, which the env's energy measure ``Σ|τ q̇|`` uses, is then the motor's net
+output rather than its gross drive (``simreal/servo_params_back_emf.toml``).
 """
 
 from __future__ import annotations
@@ -46,6 +52,7 @@ RANGES: dict[str, tuple[float, float]] = {
     "delay_s": (0.0, 0.2),
     "backlash_rad": (0.0, 0.1),
     "force_limit_nm": (0.01, 10.0),
+    "kv_nm_s_rad": (0.0, 5.0),
 }
 
 
@@ -61,6 +68,7 @@ class ServoParams:
     delay_s: float = 0.0
     backlash_rad: float = 0.0
     force_limit_nm: float = 1.5
+    kv_nm_s_rad: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -113,6 +121,7 @@ class ServoParams:
         kp = self.kp_nm_rad
         model.actuator_gainprm[:, 0] = kp
         model.actuator_biasprm[:, 1] = -kp
+        model.actuator_biasprm[:, 2] = -self.kv_nm_s_rad
         model.actuator_forcerange[:, 0] = -self.force_limit_nm
         model.actuator_forcerange[:, 1] = self.force_limit_nm
         dofs = model.jnt_dofadr[model.actuator_trnid[:, 0]]
