@@ -1,12 +1,13 @@
 algo: ppo
 env_id: HexapodCPG-v0
 preset: robust
-seed: 0
+seed: 2
 hyperparams:
-  total_timesteps: 400000
+  total_timesteps: 320000
   n_envs: 16
   env_kwargs:
     action_mode: per_leg
+    height_scale: 20.0
     terrain: rough
     friction_range:
     - 0.4
@@ -38,9 +39,10 @@ hyperparams:
     clip_obs: 10.0
     gamma: 0.95
   warm_start:
-    baseline: speed_rule_uncalibrated
-    steps: 32000
-    epochs: 100
+    baseline: tripod
+    after_failure: rice
+    steps: 48000
+    epochs: 60
     noise: 0.25
     learning_rate: 0.001
   policy: MlpPolicy
