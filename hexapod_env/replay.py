@@ -7,6 +7,8 @@ core's goals, and returns what the simulation did next to what the robot reporte
 two can be compared on one command stream::
 
     python -m hexapod_env.replay walk.jsonl      # prints the comparison
+    python -m hexapod_env.replay walk.jsonl --servo-params servo_params.toml   # a fitted servo
+    python -m hexapod_env.replay walk.jsonl --config robot.toml   # its sim_servo_params
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import numpy as np
 
 from hexapod_env.core import SimServos
 from hexapod_env.envs.cpg_env import HexapodCPGEnv
+from hexapod_env.envs.servo_model import servo_params_of_config
 
 
 def read_log(path: str | Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
@@ -83,9 +86,15 @@ def replay_log(path: str | Path, **env_kwargs: Any) -> dict[str, Any]:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m hexapod_env.replay", description=__doc__)
     p.add_argument("log", type=Path)
+    p.add_argument("--servo-params", type=Path, help="the simulated servo (hexapod_env.sysid)")
+    p.add_argument("--config", type=Path, help="a robot config: its sim_servo_params file")
     a = p.parse_args(argv)
     try:
-        r = replay_log(a.log)
+        params = a.servo_params
+        if params is None and a.config is not None:
+            params = servo_params_of_config(a.config)
+        kw = {} if params is None else {"servo_params": str(params)}
+        r = replay_log(a.log, **kw)
     except (OSError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -10,7 +10,12 @@ import numpy as np
 import pytest
 
 import hexapod_env  # noqa: F401
-from hexapod_env.envs.servo_model import NO_LOAD_SPEED_RAD_S, ServoParams, SetpointFilter
+from hexapod_env.envs.servo_model import (
+    NO_LOAD_SPEED_RAD_S,
+    ServoParams,
+    SetpointFilter,
+    servo_params_of_config,
+)
 from hexapod_env.sysid import read_sysid_log
 
 
@@ -101,3 +106,18 @@ def test_short_unexcited_and_foreign_logs_are_refused_with_the_reason(tmp_path: 
     bad.write_text("nonsense\n")
     with pytest.raises(ValueError, match="not a JSON line"):
         read_sysid_log(bad)
+
+
+def test_a_robot_config_points_to_its_servo_params(tmp_path: Path):
+    (tmp_path / "robot").mkdir()
+    cfg = tmp_path / "robot" / "robot.toml"
+    cfg.write_text('loop_hz = 100.0\nsim_servo_params = "servo.toml"\n')
+    (tmp_path / "robot" / "servo.toml").write_text("kp_nm_rad = 8.0\n")
+    path = servo_params_of_config(cfg)
+    assert path == (tmp_path / "robot" / "servo.toml").resolve()
+    assert ServoParams.load(path).kp_nm_rad == 8.0
+    cfg.write_text("loop_hz = 100.0\n")
+    assert servo_params_of_config(cfg) is None
+    cfg.write_text("sim_servo_params = 3\n")
+    with pytest.raises(ValueError, match="sim_servo_params = 3"):
+        servo_params_of_config(cfg)

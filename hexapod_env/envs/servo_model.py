@@ -139,6 +139,22 @@ class ServoParams:
         )
 
 
+def servo_params_of_config(config: str | Path) -> Path | None:
+    """The ``sim_servo_params`` file a robot config (TOML) points to, relative to the
+    config's folder; ``None`` when it names none."""
+    path = Path(config)
+    try:
+        d = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as e:
+        raise ValueError(f"{path}: not TOML ({e})") from None
+    name = d.get("sim_servo_params")
+    if name is None:
+        return None
+    if not isinstance(name, str):
+        raise ValueError(f"{path}: sim_servo_params = {name!r}: expected a file name")
+    return (path.parent / name).resolve()
+
+
 class SetpointFilter:
     """The set-point path of ``ServoParams`` for ``n`` envs of ``nu`` servos: a speed limit,
     then the play of the backlash, then a delay (linear between physics steps, so that a

@@ -194,3 +194,49 @@ pub fn serve_with(
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::emulator::Faults;
+    use crate::protocol;
+    use std::io::Read;
+    use std::sync::Arc;
+
+    #[test]
+    fn a_timed_wire_delivers_a_reply_no_sooner_than_its_bytes_and_the_return_delay() {
+        // 57 600 baud: a PING (6 bytes) and its status (6 bytes) take 12 × 10 / 57 600 s =
+        // 2.08 ms on the wire, plus the 500 µs return delay. Only the lower bound is tested:
+        // a loaded machine may be later, never earlier.
+        let mut pty = Pty::open().unwrap();
+        let path = pty.path.clone();
+        let stop = Arc::new(AtomicBool::new(false));
+        let s = stop.clone();
+        let server = std::thread::spawn(move || {
+            let mut emu = Emulator::new(&[1], Faults::default());
+            let Pty { master, slave, .. } = &mut pty;
+            let _keep = slave;
+            let options = ServeOptions {
+                baud: Some(57_600),
+                hand: None,
+            };
+            serve_with(&mut emu, master, &s, None, &options).unwrap();
+        });
+        let mut client = serialport::new(&path, 57_600)
+            .timeout(Duration::from_millis(500))
+            .open_native()
+            .unwrap();
+        let ping = protocol::ping(1).unwrap();
+        let sent = Instant::now();
+        client.write_all(&ping).unwrap();
+        let mut reply = [0u8; 6];
+        client.read_exact(&mut reply).unwrap();
+        let elapsed = sent.elapsed();
+        stop.store(true, Ordering::Relaxed);
+        server.join().unwrap();
+        assert_eq!(reply[2], 1);
+        let least = wire_time(12, 57_600) + Duration::from_micros(500);
+        assert!(elapsed >= least, "{elapsed:?} < {least:?}");
+        assert_eq!(wire_time(98, 1_000_000), Duration::from_micros(980));
+    }
+}

@@ -119,10 +119,13 @@ fn injected_offsets_are_recovered_within_a_tick_and_the_rest_of_the_config_is_ke
     assert_eq!(cfg.loop_hz, 100.0);
     let map = cfg.servo_map();
     let want = offsets();
+    let mut worst: f64 = 0.0;
     for k in 0..18 {
         let err = (map.joints[k].offset_rad - want[k]).abs() / RAD_PER_TICK;
         assert!(err <= 1.0, "joint {k}: {err:.2} ticks off\n{stdout}");
+        worst = worst.max(err);
     }
+    eprintln!("largest offset error: {worst:.2} ticks");
     // The tibia's lower limit (−150°) is narrowed where a negative offset leaves the travel.
     assert!(stdout.contains("limits narrowed"), "{stdout}");
 }
