@@ -170,7 +170,9 @@ def main() -> int:
         res["seconds"][name] = round(time.monotonic() - t0, 1)
         print(f"measure: {name} done in {res['seconds'][name]} s", flush=True)
 
-    paper_args = ["-m", "hexapod_env.paper", "--out", str(out)]
+    # Relative to the repository (the commands run there): no machine path in the output.
+    rel = out.resolve().relative_to(ROOT) if out.resolve().is_relative_to(ROOT) else out
+    paper_args = ["-m", "hexapod_env.paper", "--out", str(rel)]
     part("paper", lambda: sh(PY, *paper_args, *([] if a.skip_sim else ["--sim"])).strip())
     part("tick", lambda: criterion("hexapod-core", "tick"))
     part("policy", lambda: criterion("hexapod-core", "policy"))
