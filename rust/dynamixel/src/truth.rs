@@ -341,6 +341,11 @@ pub struct TruthBus {
 
 /// Integration step of the truth model [s].
 pub const TRUTH_DT_S: f64 = 1e-4;
+/// Longest time one [`TruthBus::advance`] integrates [s] (a stalled caller does not make
+/// the emulator spin through minutes of physics at once).
+pub const MAX_ADVANCE_S: f64 = 1.0;
+/// How far past the end ticks the servo's output can turn before its hard stop [rad].
+pub const TRAVEL_SLACK_RAD: f64 = 0.02;
 
 impl TruthBus {
     /// Servos at their centres (servo angle 0), at rest.
@@ -439,7 +444,7 @@ impl TruthBus {
         if dt.is_nan() || dt <= 0.0 || !dt.is_finite() {
             return;
         }
-        self.carry_s += dt.min(1.0);
+        self.carry_s += dt.min(MAX_ADVANCE_S);
         while self.carry_s >= TRUTH_DT_S {
             self.carry_s -= TRUTH_DT_S;
             self.substep(drives);
@@ -553,7 +558,7 @@ impl TruthBus {
             s.leg_w += h * tau_leg / j_leg;
             s.leg += h * s.leg_w;
             // The servo's mechanical travel: 0 … 1023 ticks and a bit (a hard stop).
-            let end = 512.0 * TICK_RAD + 0.02;
+            let end = 512.0 * TICK_RAD + TRAVEL_SLACK_RAD;
             if s.leg.abs() > end {
                 s.leg = end.copysign(s.leg);
                 s.leg_w = 0.0;

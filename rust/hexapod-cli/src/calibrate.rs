@@ -27,6 +27,9 @@ use hexapod_core::servo::{ServoMap, CENTER_TICK, RAD_PER_TICK};
 use hexapod_core::{JOINTS_PER_LEG, JOINT_NAMES, LEG_NAMES, NUM_JOINTS};
 use std::io::{BufRead, Write};
 
+/// Pause between two rounds of position reads (the samples see different noise).
+const SAMPLE_PAUSE: std::time::Duration = std::time::Duration::from_millis(5);
+
 /// Attempts of one position read (each with the bus's own retries) before it fails.
 const READ_ATTEMPTS: usize = 20;
 
@@ -189,7 +192,7 @@ fn read_servo_angles(
             };
             sum[k] += (f64::from(ticks) - f64::from(CENTER_TICK)) * RAD_PER_TICK;
         }
-        std::thread::sleep(std::time::Duration::from_millis(5));
+        std::thread::sleep(SAMPLE_PAUSE);
     }
     Ok(sum.map(|s| s / samples.max(1) as f64))
 }

@@ -22,6 +22,9 @@ use std::time::{Duration, Instant};
 /// Moving speed of the joints that hold the base pose [rad/s] (they are there already).
 const HOLD_SPEED_RAD_S: f64 = 0.5;
 
+/// Moving speed sent over the signal's own rate.
+const SPEED_MARGIN: f64 = 1.2;
+
 /// Largest excitation amplitude [degrees].
 pub const MAX_AMPLITUDE_DEG: f64 = 25.0;
 
@@ -157,8 +160,8 @@ impl Runtime {
                         break 'legs;
                     }
                     let (dq, rate) = params.signal(t);
-                    let speed = rate.abs().min(params.max_speed_rad_s) * 1.2;
-                    let speed = speed.min(params.max_speed_rad_s);
+                    // A little faster than the signal, so the servo's profile keeps up.
+                    let speed = (rate.abs() * SPEED_MARGIN).min(params.max_speed_rad_s);
                     if let Err(e) = self.sysid_cycle(leg, k, base[k] + dq, speed, &base, t0) {
                         return Err(self.lost(e));
                     }
