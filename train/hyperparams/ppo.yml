@@ -12,7 +12,7 @@
 #   everything else  the algorithm's keyword arguments
 HexapodCPG-v0:
   quick:
-    # Measured with the committed code (README): on 2 cores, under 15 minutes end to end.
+    # Training: 934-1171 s for 180 224 env steps on 2 cores with other jobs beside it (README).
     total_timesteps: 180000
     n_envs: 2
     env_kwargs: {action_mode: shared}
