@@ -410,3 +410,13 @@ def test_the_failure_aware_teacher_switches_gait_once_a_leg_has_failed():
     # The labels are the baselines' actions on the observations seen.
     assert np.array_equal(targets[6][0], fallback.predict(raw[6][0])[0])
     assert np.array_equal(targets[2][1], expert.predict(raw[2][1])[0])
+
+
+def test_the_failure_aware_teacher_refuses_envs_that_hide_the_failed_legs():
+    from train.warm_start import _legs_out
+
+    class Opaque:
+        num_envs = 2
+
+    with pytest.raises(ValueError, match="after_failure.*Opaque"):
+        _legs_out(Opaque())

@@ -44,6 +44,11 @@ def _legs_out(venv: Any) -> Any:
         if hasattr(v, "envs"):  # SB3's DummyVecEnv of single envs
             envs = v.envs
             return lambda: [e.unwrapped.batch.legs_out(0) for e in envs]
+        if not hasattr(v, "venv"):
+            raise ValueError(
+                f"warm_start.after_failure: the training envs ({type(v).__name__}) do not "
+                "tell which legs have failed; use the local native vector env"
+            )
         v = v.venv
     return v.legs_out
 
