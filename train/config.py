@@ -83,3 +83,17 @@ def algo_kwargs(hp: dict[str, Any]) -> dict[str, Any]:
         pk["activation_fn"] = names[pk["activation_fn"]]
     kwargs["policy_kwargs"] = pk
     return kwargs
+
+
+def cli_overrides(items: list[str], timesteps: int | None) -> dict[str, Any]:
+    """The hyperparameter overrides of a command line: ``--set KEY=YAML`` items (dotted keys
+    reach nested tables) and ``--timesteps``; ``ValueError`` names an item without ``=``."""
+    overrides: dict[str, Any] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise ValueError(f"--set {item!r}: expected KEY=VALUE")
+        overrides[key] = yaml.safe_load(value)
+    if timesteps is not None:
+        overrides["total_timesteps"] = timesteps
+    return overrides

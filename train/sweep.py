@@ -50,7 +50,7 @@ import yaml
 
 from train import seeds
 from train.cluster import ADDRESS_HELP, TRAIN_PACKAGES, ClusterError, check_nodes, connect
-from train.config import ConfigError, resolve
+from train.config import ConfigError, cli_overrides, resolve
 
 ENV_ID = "HexapodCPG-v0"
 METRICS = ("best_mean_return", "last_mean_return")
@@ -374,14 +374,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--report-args", default="", help="options for train.evaluate, one string")
     p.add_argument("--no-report", action="store_true", help="no multi-seed report")
     a = p.parse_args(argv)
-    overrides: dict[str, Any] = {}
-    for item in a.set:
-        key, sep, value = item.partition("=")
-        if not sep:
-            p.error(f"--set {item!r}: expected KEY=VALUE")
-        overrides[key] = yaml.safe_load(value)
-    if a.timesteps is not None:
-        overrides["total_timesteps"] = a.timesteps
+    try:
+        overrides = cli_overrides(a.set, a.timesteps)
+    except ValueError as e:
+        p.error(str(e))
     try:
         seed_list = parse_seeds(a.seeds)
         data = sweep(

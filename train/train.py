@@ -23,7 +23,7 @@ import yaml
 
 from train import seeds
 from train.cluster import ClusterError  # imports no Ray (only its functions do)
-from train.config import ConfigError, algo_kwargs, resolve
+from train.config import ConfigError, algo_kwargs, cli_overrides, resolve
 from train.runs import RunError, load_vecnormalize, read_config
 
 ENV_ID = "HexapodCPG-v0"
@@ -345,14 +345,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--envs-per-worker", type=int, metavar="M", help="envs in each env actor")
     a = p.parse_args(argv)
     out = a.out or Path("runs") / f"{a.algo}_{a.preset}_s{a.seed}"
-    overrides: dict[str, Any] = {}
-    for item in a.set:
-        key, sep, value = item.partition("=")
-        if not sep:
-            p.error(f"--set {item!r}: expected KEY=VALUE")
-        overrides[key] = yaml.safe_load(value)
-    if a.timesteps is not None:
-        overrides["total_timesteps"] = a.timesteps
+    try:
+        overrides = cli_overrides(a.set, a.timesteps)
+    except ValueError as e:
+        p.error(str(e))
     try:
         run = train(
             a.algo,
