@@ -420,3 +420,63 @@ def test_the_failure_aware_teacher_refuses_envs_that_hide_the_failed_legs():
 
     with pytest.raises(ValueError, match="after_failure.*Opaque"):
         _legs_out(Opaque())
+
+
+def test_a_dagger_round_walks_the_student_and_labels_it_with_the_teacher():
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from hexapod_env.baselines import make_baseline
+    from hexapod_env.envs.cpg_env import HexapodCPGEnv
+    from train.vec_env import NativeVecEnv
+    from train.warm_start import collect
+
+    kwargs = {"failed_legs": (1,), "failure_time_s": 0.5, "max_episode_s": 2.0}
+    venv = VecNormalize(NativeVecEnv("HexapodCPG-v0", 2, kwargs))
+    ref = HexapodCPGEnv(**kwargs)
+    expert, fallback = make_baseline("tripod", ref), make_baseline("rice", ref)
+    taught, _, _, _ = collect(venv, expert, fallback, 16, 0.0, np.random.default_rng(0))
+    # A student with one constant action: the wave gait, every other entry mid-range.
+    still = np.zeros(venv.action_space.shape)
+    still[:4] = [1.0, -1.0, -1.0, -1.0]
+    seen = []
+
+    def student(obs):
+        seen.append(obs.copy())
+        return np.stack([still] * len(obs))
+
+    raw, targets, _, _ = collect(
+        venv, expert, fallback, 16, 0.0, np.random.default_rng(0), actor=student
+    )
+    # The student acted on the raw observations that were recorded ...
+    assert len(seen) == len(raw) == 8
+    assert all(np.array_equal(s, r) for s, r in zip(seen, raw, strict=True))
+    # ... so the states are the student's, not the teacher's ...
+    assert not np.allclose(raw[-1], taught[-1])
+    # ... and the labels are still the teacher's actions on them (rice once the leg is out).
+    assert np.array_equal(targets[2][0], expert.predict(raw[2][0])[0])
+    assert np.array_equal(targets[7][1], fallback.predict(raw[7][1])[0])
+
+
+def test_dagger_rounds_add_data_and_bad_rounds_are_refused():
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from train.vec_env import NativeVecEnv
+    from train.warm_start import warm_start
+
+    kwargs = {"max_episode_s": 2.0}
+    venv = VecNormalize(NativeVecEnv("HexapodCPG-v0", 2, kwargs))
+    model = PPO("MlpPolicy", venv, n_steps=64, batch_size=64, device="cpu", seed=0)
+    common = {"baseline": "tripod", "steps": 32, "noise": 0.1, "learning_rate": 1e-3}
+    before = [p.detach().clone() for p in model.policy.parameters()]
+    with pytest.raises(ValueError, match=r"warm_start\.dagger_rounds: -1 \(allowed: 0 or more\)"):
+        warm_start(model, venv, kwargs, epochs=1, dagger_rounds=-1, **common)
+    # The refused call changed nothing.
+    assert all(torch.equal(a, b) for a, b in zip(before, model.policy.parameters(), strict=True))
+    out = warm_start(model, venv, kwargs, epochs=1, dagger_rounds=2, dagger_epochs=1, **common)
+    assert out["samples"] == 3 * 32  # three collections of 16 steps in 2 envs
+    assert np.isfinite(out["action_mse"]) and np.isfinite(out["value_mse"])
+    assert any(
+        not torch.equal(a, b) for a, b in zip(before, model.policy.parameters(), strict=True)
+    )

@@ -13,6 +13,12 @@ With ``after_failure`` the expert is a teacher that knows which legs have lost t
 works, the calibrated baseline ``after_failure`` from the moment one does not. The policy
 cloned from it has only the sensed observation, so it must tell a failed leg from its
 servos' loads and positions to switch gait when the teacher does.
+
+Cloning alone trains the policy on the states the teacher visits; a student that reacts
+late to a failure then meets states the teacher never showed it. ``dagger_rounds`` adds
+DAgger rounds (Ross et al., 2011): the cloned policy walks the training envs itself (with
+the same action noise), the teacher labels every observation it met, and the policy is
+refitted on everything gathered so far.
 """
 
 from __future__ import annotations
@@ -54,11 +60,18 @@ def _legs_out(venv: Any) -> Any:
 
 
 def collect(
-    venv: Any, expert: Any, fallback: Any, steps: int, noise: float, rng: np.random.Generator
+    venv: Any,
+    expert: Any,
+    fallback: Any,
+    steps: int,
+    noise: float,
+    rng: np.random.Generator,
+    actor: Any = None,
 ) -> tuple[list[Any], list[Any], list[Any], list[Any]]:
-    """Runs the expert (``fallback`` in envs with a leg out, if given) with Gaussian
-    ``noise`` on the executed action for ``steps`` env steps over ``venv``'s envs; returns
-    per step the raw observations, the expert's actions on them, the rewards and dones."""
+    """Labels ``steps`` env steps over ``venv``'s envs with the expert (``fallback`` in envs
+    with a leg out, if given). The executed action is the label, or with ``actor`` (a
+    function of the batch of raw observations) the actor's action, plus Gaussian ``noise``.
+    Returns per step the raw observations, the labels, the rewards and the dones."""
     legs_out = _legs_out(venv) if fallback is not None else None
     n = venv.num_envs
     venv.reset()
@@ -72,7 +85,8 @@ def collect(
                 for o, lost in zip(obs, out, strict=True)
             ]
         )
-        act = np.clip(target + noise * rng.standard_normal(target.shape), -1.0, 1.0)
+        base = target if actor is None else np.asarray(actor(obs), dtype=np.float64)
+        act = np.clip(base + noise * rng.standard_normal(target.shape), -1.0, 1.0)
         raw.append(obs)
         targets.append(target)
         _, reward, done, _ = venv.step(act.astype(np.float32))
@@ -81,38 +95,22 @@ def collect(
     return raw, targets, rewards, dones
 
 
-def warm_start(
+def _fit(
     model: Any,
-    venv: Any,
-    env_kwargs: dict[str, Any],
-    baseline: str,
-    steps: int,
+    x: Any,
+    y: Any,
+    g: Any,
     epochs: int,
-    noise: float,
     learning_rate: float,
-    batch_size: int = 256,
-    seed: int = 0,
-    after_failure: str | None = None,
+    batch_size: int,
+    gen: Any,
 ) -> dict[str, float]:
-    """Clones ``baseline`` into ``model`` (PPO or SAC), or with ``after_failure`` the
-    failure-aware teacher (module doc); returns the final losses."""
+    """Fits the policy's mean action to ``y`` and, for PPO, its value to ``g``."""
     import torch
 
-    ref_env = HexapodCPGEnv(**env_kwargs)
-    expert = make_baseline(baseline, ref_env)
-    fallback = make_baseline(after_failure, ref_env) if after_failure else None
-    rng = np.random.default_rng(seed)
-    raw, targets, rewards, dones = collect(venv, expert, fallback, steps, noise, rng)
-    obs_n = venv.normalize_obs(np.concatenate(raw))
-    x = torch.as_tensor(obs_n, dtype=torch.float32)
-    y = torch.as_tensor(np.concatenate(targets), dtype=torch.float32)
     is_ppo = hasattr(model.policy, "predict_values")
-    gamma = float(getattr(model, "gamma", 0.99))
-    ret = _returns(np.array(rewards, dtype=np.float64), np.array(dones), gamma)
-    g = torch.as_tensor(ret.reshape(-1), dtype=torch.float32)
     params = list(model.policy.parameters()) if is_ppo else list(model.actor.parameters())
     opt = torch.optim.Adam(params, lr=learning_rate)
-    gen = torch.Generator().manual_seed(seed)
     losses = {"action_mse": float("nan"), "value_mse": float("nan")}
     model.policy.set_training_mode(True)
     for _ in range(epochs):
@@ -134,5 +132,60 @@ def warm_start(
             opt.step()
             losses["action_mse"] = a_loss.item()
     model.policy.set_training_mode(False)
-    venv.reset()
     return losses
+
+
+def warm_start(
+    model: Any,
+    venv: Any,
+    env_kwargs: dict[str, Any],
+    baseline: str,
+    steps: int,
+    epochs: int,
+    noise: float,
+    learning_rate: float,
+    batch_size: int = 256,
+    seed: int = 0,
+    after_failure: str | None = None,
+    dagger_rounds: int = 0,
+    dagger_epochs: int | None = None,
+) -> dict[str, float]:
+    """Clones ``baseline`` into ``model`` (PPO or SAC), or with ``after_failure`` the
+    failure-aware teacher, then runs ``dagger_rounds`` DAgger rounds of ``steps`` env steps
+    each, refitting for ``dagger_epochs`` (default ``epochs``) on all the data (module
+    doc); returns the final losses and the size of the data set."""
+    import torch
+
+    if dagger_rounds < 0:
+        raise ValueError(f"warm_start.dagger_rounds: {dagger_rounds} (allowed: 0 or more)")
+    ref_env = HexapodCPGEnv(**env_kwargs)
+    expert = make_baseline(baseline, ref_env)
+    fallback = make_baseline(after_failure, ref_env) if after_failure else None
+    rng = np.random.default_rng(seed)
+    gamma = float(getattr(model, "gamma", 0.99))
+    gen = torch.Generator().manual_seed(seed)
+    raw_all: list[Any] = []
+    y_all: list[Any] = []
+    g_all: list[Any] = []
+
+    def student(obs: Any) -> Any:
+        return model.predict(venv.normalize_obs(obs), deterministic=True)[0]
+
+    losses: dict[str, float] = {}
+    for round_ in range(dagger_rounds + 1):
+        actor = None if round_ == 0 else student
+        raw, targets, rewards, dones = collect(
+            venv, expert, fallback, steps, noise, rng, actor=actor
+        )
+        ret = _returns(np.array(rewards, dtype=np.float64), np.array(dones), gamma)
+        raw_all.append(np.concatenate(raw))
+        y_all.append(np.concatenate(targets))
+        g_all.append(ret.reshape(-1))
+        # Normalised with the statistics as they are now, which the collection updated.
+        x = torch.as_tensor(venv.normalize_obs(np.concatenate(raw_all)), dtype=torch.float32)
+        y = torch.as_tensor(np.concatenate(y_all), dtype=torch.float32)
+        g = torch.as_tensor(np.concatenate(g_all), dtype=torch.float32)
+        n_epochs = epochs if round_ == 0 or dagger_epochs is None else dagger_epochs
+        losses = _fit(model, x, y, g, n_epochs, learning_rate, batch_size, gen)
+    venv.reset()
+    return {**losses, "samples": float(sum(len(r) for r in raw_all))}

@@ -6,7 +6,9 @@
 #   normalize        VecNormalize arguments
 #   warm_start       behaviour cloning of a baseline before RL (train/warm_start.py); null: none.
 #                    The paper's uncalibrated speed rule, as in the runs the README reports;
-#                    "speed_rule" is the calibrated one (hexapod_env/baselines.py)
+#                    "speed_rule" is the calibrated one (hexapod_env/baselines.py).
+#                    after_failure: the teacher's baseline once a leg has failed;
+#                    dagger_rounds, dagger_epochs: DAgger rounds after the cloning
 #   policy_kwargs    net_arch, activation_fn (tanh | relu), log_std_init
 #   eval_*           EvalCallback; checkpoint_freq: CheckpointCallback (env steps)
 #   everything else  the algorithm's keyword arguments
@@ -87,9 +89,11 @@ HexapodCPG-v0:
       random_failure_max_legs: 2
       random_failure_time_range: [1.0, 10.0]
     normalize: {norm_obs: true, norm_reward: true, clip_obs: 10.0, gamma: 0.95}
-    # The failure-aware teacher (train/warm_start.py): the oracle's gaits on validation seeds,
-    # calibrated tripod while every leg works and calibrated rice once one has failed.
-    warm_start: {baseline: tripod, after_failure: rice, steps: 48000, epochs: 60, noise: 0.25, learning_rate: 0.001}
+    # The failure-aware teacher (train/warm_start.py): the oracle's gaits on validation seeds
+    # under this preset's reward, the calibrated tripod while every leg works (flat) and the
+    # calibrated tetrapod once one has failed (leg_failure, leg_disabled); then two DAgger
+    # rounds, so that the policy also learns from the states its own late switches lead to.
+    warm_start: {baseline: tripod, after_failure: tetrapod, steps: 48000, epochs: 60, dagger_rounds: 2, dagger_epochs: 20, noise: 0.25, learning_rate: 0.001}
     policy: MlpPolicy
     policy_kwargs: {net_arch: {pi: [64, 64], vf: [64, 64]}, activation_fn: tanh, log_std_init: -1.6}
     learning_rate: 0.0001
