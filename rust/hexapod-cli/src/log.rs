@@ -2,8 +2,8 @@
 //!
 //! | `type` | fields |
 //! |---|---|
-//! | `start` | `t`, `loop_hz`, `baud`, `ids` (18, joint order `3·leg + joint`) |
-//! | `cycle` | `t` [s], `i` (cycle), `phase` (`pose`, `walk`, `settle`), `command` {`gait`, `step_size` (6) [m], `step_height` (6) [m], `direction` [rad], `turn`, `frequency` [Hz]}, `goals` (18 × [position ticks, moving speed units], joint order), `clamped` (joints clamped this cycle), `reads` (list of {`id`, `position`, `speed`, `load`, `error`} or {`id`, `voltage`, `temperature`, `error`} or {`id`, `missed`: true}) |
+//! | `start` | `t`, `loop_hz`, `baud`, `ids` (18, joint order `3·leg + joint`), `signs`, `offsets_rad` (18 each, the config's servo map), `geometry` (the config's geometry, TOML text) |
+//! | `cycle` | `t` [s], `i` (cycle), `phase` (`pose`, `walk`, `settle`), `command` {`gait`, `step_size` (6) [m], `step_height` (6) [m], `direction` [rad], `turn`, `frequency` [Hz]}, `cpg_phase` (6, the CPG phase θ of each leg [rad]), `task` (v_x, v_y [m/s], yaw rate [rad/s]: the task command of a policy, `hexapod replay` only), `goals` (18 × [position ticks, moving speed units], joint order), `clamped` (joints clamped this cycle), `reads` (list of {`id`, `position`, `speed`, `load`, `error`} or {`id`, `voltage`, `temperature`, `error`} or {`id`, `missed`: true}) |
 //! | `sysid` | `signs`, `offsets_rad` (18 each, the config's servo map), `legs`, `base_deg` (3), `amplitude_deg`, `max_speed_rad_s`, `chirp_s`, `chirp_hz` (2), `steps`, `step_hold_s` (`hexapod sysid`) |
 //! | `cycle` of `phase` `sysid` | as `cycle` (no `command`), `t` the time the goals were sent, and each read with its time `t` |
 //! | `event` | `t`, `what` (`start`, `stop`, `watchdog`, `fault`, `recovered`, `clamp`, `torque`, `rejected`), `detail` |
@@ -12,12 +12,14 @@
 //! Every `t` is seconds since the port was opened: one time axis for events and cycles.
 //!
 //! `hexapod_env.replay` feeds the `goals` of the `cycle` lines to the simulated servos, so the
-//! simulation and the robot can be compared on the same command stream.
+//! simulation and the robot can be compared on the same command stream; `hexapod_env.view`
+//! turns a log into a Rerun recording (the servo map and the geometry of the `start` line give
+//! the pose through the forward kinematics).
 
 use crate::config::RobotConfig;
 use crate::runtime::sysid::SysidParams;
 use crate::runtime::{CycleStats, Phase, ReadResult};
-use hexapod_core::controller::Command;
+use hexapod_core::controller::Controller;
 use hexapod_core::servo::ServoMap;
 use serde_json::{json, Value};
 use std::fs::File;
@@ -44,17 +46,27 @@ impl TelemetryLog {
 
     /// The `start` line.
     pub fn start(&mut self, cfg: &RobotConfig, ids: &[u8]) {
-        self.line(&json!({"type": "start", "t": 0.0, "loop_hz": cfg.loop_hz, "baud": cfg.baud, "ids": ids}));
+        let map = cfg.servo_map();
+        let signs: Vec<f64> = map.joints.iter().map(|j| j.sign).collect();
+        let offsets: Vec<f64> = map.joints.iter().map(|j| j.offset_rad).collect();
+        // The geometry always serialises (finite numbers); a failure only leaves it out.
+        let geometry = cfg.geometry.to_toml_string().ok();
+        self.line(&json!({
+            "type": "start", "t": 0.0, "loop_hz": cfg.loop_hz, "baud": cfg.baud, "ids": ids,
+            "signs": signs, "offsets_rad": offsets, "geometry": geometry,
+        }));
     }
 
-    /// A `cycle` line.
+    /// A `cycle` line: the command and the CPG phases of `ctl`, the task command `task` of a
+    /// policy.
     #[allow(clippy::too_many_arguments)]
     pub fn cycle(
         &mut self,
         t: f64,
         i: u64,
         phase: Phase,
-        cmd: &Command,
+        ctl: &Controller,
+        task: Option<[f64; 3]>,
         goals: &[(u8, u16, u16)],
         clamped: &[usize],
         reads: &[ReadResult],
@@ -72,15 +84,21 @@ impl TelemetryLog {
             })
             .collect();
         let goals: Vec<[u16; 2]> = goals.iter().map(|g| [g.1, g.2]).collect();
-        self.line(&json!({
+        let cmd = ctl.command();
+        let mut line = json!({
             "type": "cycle", "t": t, "i": i, "phase": phase.name(),
             "command": {
                 "gait": cmd.gait.kind().name(), "step_size": cmd.step_size_m,
                 "step_height": cmd.step_height_m, "direction": cmd.direction_rad,
                 "turn": cmd.turn, "frequency": cmd.frequency_hz,
             },
+            "cpg_phase": ctl.cpg().phase(),
             "goals": goals, "clamped": clamped, "reads": reads,
-        }));
+        });
+        if let Some(task) = task {
+            line["task"] = json!(task);
+        }
+        self.line(&line);
     }
 
     /// The `sysid` line: the servo map and the excitation.

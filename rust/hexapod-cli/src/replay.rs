@@ -313,4 +313,7 @@ impl CommandSource for PolicySource {
             }
         }
     }
+    fn task(&self) -> Option<[f64; 3]> {
+        Some(self.input.task)
+    }
 }

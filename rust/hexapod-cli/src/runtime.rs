@@ -82,6 +82,8 @@ pub struct Runtime {
     pub stats: CycleStats,
     goals: Vec<(u8, u16, u16)>,
     stance_goals: [u16; NUM_JOINTS],
+    /// The task command of the source (a policy's), for the log.
+    task: Option<[f64; 3]>,
 }
 
 /// A joint's stance angles for body height `h` (the neutral foot at that height).
@@ -146,6 +148,7 @@ impl Runtime {
             stats: CycleStats::default(),
             goals: Vec::with_capacity(NUM_JOINTS),
             stance_goals,
+            task: None,
             cfg,
         })
     }
@@ -427,7 +430,9 @@ impl Runtime {
                         map: &self.map,
                         readings: &self.readings,
                     };
-                    match source.poll(&view) {
+                    let event = source.poll(&view);
+                    self.task = source.task();
+                    match event {
                         SourceEvent::Command(c) => {
                             // Only a command the controller takes is a sign of life: a
                             // source whose every command is refused trips the watchdog.
@@ -769,7 +774,8 @@ impl Runtime {
                 t,
                 self.stats.cycles,
                 phase,
-                self.ctl.command(),
+                &self.ctl,
+                self.task,
                 &self.goals,
                 clamped.unwrap_or(&[]),
                 reads,

@@ -113,6 +113,11 @@ pub trait CommandSource {
     fn watched(&self) -> bool {
         true
     }
+    /// The task command (v_x, v_y [m/s], yaw rate [rad/s]) a policy tracks, for the log;
+    /// a source without one (a gait command) has none.
+    fn task(&self) -> Option<[f64; 3]> {
+        None
+    }
 }
 
 /// Cycle timing statistics.
