@@ -312,8 +312,8 @@ def plots(out: Path, rep: dict[str, Any]) -> None:
             ax.plot(g["speeds"], [x["v"] for x in row["by_speed"]], marker="o", label=c)
         ax.set_xlabel("commanded speed [m/s]")
         ax.set_title("Velocity RMSE over the command grid")
+        ax.legend(fontsize=7)  # without the grid (--no-grid) there is nothing to name
     ax.set_ylabel("velocity RMSE [m/s]")
-    ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(out / "tracking.png", dpi=120)
