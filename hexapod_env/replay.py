@@ -9,49 +9,135 @@ two can be compared on one command stream::
     python -m hexapod_env.replay walk.jsonl      # prints the comparison
     python -m hexapod_env.replay walk.jsonl --servo-params servo_params.toml   # a fitted servo
     python -m hexapod_env.replay walk.jsonl --config robot.toml   # its sim_servo_params
+    python -m hexapod_env.replay walk.jsonl --rerun walk.rrd   # and a Rerun recording
+
+``--rerun FILE.rrd`` (the viz extra) writes the robot's log and the replay into one recording,
+the robot under ``robot/`` and the simulation under ``sim/`` (``hexapod_env.view``).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import mujoco
 import numpy as np
+import numpy.typing as npt
 
 from hexapod_env.core import SimServos
 from hexapod_env.envs.cpg_env import HexapodCPGEnv
 from hexapod_env.envs.servo_model import servo_params_of_config
 
+#: The line types of a telemetry log (``rust/hexapod-cli/src/log.rs``).
+LINE_TYPES = ("start", "cycle", "sysid", "event", "summary")
 
-def read_log(path: str | Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
-    """The ``start`` line and the ``cycle`` lines of a telemetry log."""
+
+@dataclass
+class TelemetryLog:
+    """The lines of a telemetry log by type, each with its line number ``n`` added."""
+
     start: dict[str, Any] | None = None
-    cycles = []
-    for n, line in enumerate(Path(path).read_text().splitlines(), 1):
+    cycles: list[dict[str, Any]] = field(default_factory=list)
+    events: list[dict[str, Any]] = field(default_factory=list)
+    summary: dict[str, Any] | None = None
+    #: The lines left out: ``"FILE:N: why"``.
+    problems: list[str] = field(default_factory=list)
+
+
+def _finite(x: Any) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _line_problem(x: Any) -> str | None:
+    """Why a decoded line is unusable (None: usable)."""
+    if not isinstance(x, dict):
+        return f"expected a JSON object, got {type(x).__name__}"
+    kind = x.get("type")
+    if kind not in LINE_TYPES:
+        return f"type = {kind!r}: expected one of {', '.join(LINE_TYPES)}"
+    if kind in ("cycle", "event", "start") and not _finite(x.get("t")):
+        return f"{kind} line with t = {x.get('t')!r}: expected a finite number of seconds"
+    if kind == "start" and not (_finite(x.get("loop_hz")) and x["loop_hz"] > 0):
+        return f"start line with loop_hz = {x.get('loop_hz')!r}: expected a positive number"
+    if kind == "cycle":
+        g = x.get("goals")
+        if not (
+            isinstance(g, list)
+            and len(g) == 18
+            and all(isinstance(p, list) and len(p) == 2 and all(map(_finite, p)) for p in g)
+        ):
+            return "cycle line whose goals are not 18 [position, speed] pairs"
+        if not isinstance(x.get("reads", []), list):
+            return f"cycle line with reads = {x['reads']!r}: expected a list"
+    if kind == "event" and not isinstance(x.get("what"), str):
+        return f"event line with what = {x.get('what')!r}: expected a string"
+    return None
+
+
+def parse_log(path: str | Path, strict: bool = True) -> TelemetryLog:
+    """Every line of a telemetry log, by type. A line that is not JSON (a truncated last
+    line), not an object or lacks a field its type needs raises ``ValueError`` naming its
+    line number; with ``strict=False`` it is left out and named in ``problems`` instead."""
+    log = TelemetryLog()
+    for n, line in enumerate(Path(path).read_text(errors="replace").splitlines(), 1):
+        if not line.strip():
+            continue
         try:
             x = json.loads(line)
         except json.JSONDecodeError as e:
-            raise ValueError(f"{path}:{n}: not a JSON line ({e})") from None
-        if x.get("type") == "start":
-            start = x
-        elif x.get("type") == "cycle" and x.get("phase") != "pose":
-            cycles.append(x)
-    if start is None:
+            why: str | None = f"not a JSON line ({e})"
+        else:
+            why = _line_problem(x)
+        if why is not None:
+            if strict:
+                raise ValueError(f"{path}:{n}: {why}")
+            log.problems.append(f"{path}:{n}: {why}")
+            continue
+        x["n"] = n
+        kind = x["type"]
+        if kind == "start" and log.start is None:
+            log.start = x
+        elif kind == "cycle":
+            log.cycles.append(x)
+        elif kind == "event":
+            log.events.append(x)
+        elif kind == "summary":
+            log.summary = x
+    if log.start is None:
         raise ValueError(f"{path}: no 'start' line: not a telemetry log of hexapod walk/replay")
-    return start, cycles
+    return log
+
+
+def read_log(path: str | Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """The ``start`` line and the walk and settle ``cycle`` lines of a telemetry log (a bad
+    line raises ``ValueError`` naming it: a comparison is made on whole logs only)."""
+    log = parse_log(path)
+    assert log.start is not None
+    return log.start, [c for c in log.cycles if c.get("phase") != "pose"]
 
 
 def replay_log(path: str | Path, **env_kwargs: Any) -> dict[str, Any]:
-    """Simulates the log's goal stream; returns per cycle the simulated joint angles
-    ``sim_q`` (n, 18) [rad], the robot's reported present positions ``robot_ticks`` (n, 18,
-    NaN where a servo was not read that cycle), the simulated present positions
-    ``sim_ticks`` (n, 18), the body position ``base_xyz`` (n, 3) and the times ``t``."""
+    """Simulates the log's goal stream (``replay_cycles`` of its walk and settle cycles)."""
     start, cycles = read_log(path)
     if not cycles:
         raise ValueError(f"{path}: no walk or settle cycles to replay")
+    return replay_cycles(start, cycles, **env_kwargs)
+
+
+def replay_cycles(
+    start: dict[str, Any], cycles: list[dict[str, Any]], **env_kwargs: Any
+) -> dict[str, Any]:
+    """Simulates the goals of ``cycles`` at the ``start`` line's loop rate; returns per cycle
+    the simulated joint angles ``sim_q`` (n, 18) [rad], the robot's reported present
+    positions ``robot_ticks`` (n, 18, NaN where a servo was not read that cycle), the
+    simulated present positions ``sim_ticks`` (n, 18), the body position ``base_xyz`` (n, 3),
+    its orientation ``base_quat`` (n, 4, w x y z), the foot contacts ``contacts`` (n, 6) and
+    the times ``t``."""
     dt = 1.0 / float(start["loop_hz"])
     env = HexapodCPGEnv(control_dt=dt, policy_dt=dt, **env_kwargs)
     env.reset(seed=0)
@@ -61,7 +147,8 @@ def replay_log(path: str | Path, **env_kwargs: Any) -> dict[str, Any]:
     sim_q = np.empty((n, 18))
     sim_ticks = np.empty((n, 18))
     robot = np.full((n, 18), np.nan)
-    base = np.empty((n, 3))
+    base = np.empty((n, 7))
+    contacts = np.zeros((n, 6), dtype=bool)
     rad_per_tick = 300.0 / 1024.0 * np.pi / 180.0
     for k, c in enumerate(cycles):
         goals = np.asarray(c["goals"], dtype=np.uint16)
@@ -69,7 +156,8 @@ def replay_log(path: str | Path, **env_kwargs: Any) -> dict[str, Any]:
         env.advance(setpoints)
         sim_q[k] = env.data.qpos[7:]
         sim_ticks[k] = 512.0 + sim_q[k] / rad_per_tick
-        base[k] = env.data.qpos[:3]
+        base[k] = env.data.qpos[:7]
+        contacts[k] = foot_contacts(env)
         for r in c["reads"]:
             if "position" in r and r["id"] in ids:
                 robot[k, ids.index(r["id"])] = r["position"]
@@ -79,8 +167,23 @@ def replay_log(path: str | Path, **env_kwargs: Any) -> dict[str, Any]:
         "sim_q": sim_q,
         "sim_ticks": sim_ticks,
         "robot_ticks": robot,
-        "base_xyz": base,
+        "base_xyz": base[:, :3],
+        "base_quat": base[:, 3:],
+        "contacts": contacts,
     }
+
+
+def foot_contacts(env: HexapodCPGEnv) -> npt.NDArray[np.bool_]:
+    """Which feet (LEGS order) touch anything in the env's state now."""
+    d = env.batch.data(0)
+    mujoco.mj_forward(env.model, d)
+    feet = env.batch.foot_geoms
+    out = np.zeros(6, dtype=bool)
+    for c in d.contact[: d.ncon]:
+        for leg, g in enumerate(feet):
+            if g in (c.geom1, c.geom2):
+                out[leg] = True
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -88,6 +191,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("log", type=Path)
     p.add_argument("--servo-params", type=Path, help="the simulated servo (hexapod_env.sysid)")
     p.add_argument("--config", type=Path, help="a robot config: its sim_servo_params file")
+    p.add_argument(
+        "--rerun", type=Path, metavar="FILE.rrd", help="also write robot and replay to Rerun"
+    )
     a = p.parse_args(argv)
     try:
         params = a.servo_params
@@ -95,7 +201,11 @@ def main(argv: list[str] | None = None) -> int:
             params = servo_params_of_config(a.config)
         kw = {} if params is None else {"servo_params": str(params)}
         r = replay_log(a.log, **kw)
-    except (OSError, ValueError) as e:
+        if a.rerun is not None:
+            from hexapod_env.view import record_log
+
+            record_log(a.log, a.rerun, sim=True, replayed=r)
+    except (OSError, ValueError, ImportError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     d = np.abs(r["sim_ticks"] - r["robot_ticks"])
