@@ -37,12 +37,17 @@ failure is given as env kwargs, ``--failure-key`` and ``--failure-extra``, so
 ``--failure-key disabled_legs --failure-extra {}`` makes the legs limp from the start); one
 GIF per controller
 (``DIR/videos/``, the first episode of ``--video-scenario``; headless with ``MUJOCO_GL=egl``).
+With ``--rerun`` (the viz extra), a Rerun recording of the first test episode of every
+controller in every scenario (``DIR/rerun/LABEL_SCENARIO.rrd``, ``hexapod_env.view``): body
+trajectory, foot contacts, commanded against measured velocity, gait, reward terms; view
+one with ``rerun FILE.rrd``.
 """
 
 from __future__ import annotations
 
 import argparse
 import glob
+import importlib.util
 import itertools
 import json
 import math
@@ -65,6 +70,7 @@ from train.episodes import (
     RECOVERY_SHARE,
     RECOVERY_WINDOW_S,
     controller,
+    make_env,
     run_job,
 )
 
@@ -193,6 +199,18 @@ def video(job: dict[str, Any]) -> str:
     return str(path)
 
 
+def recording(job: dict[str, Any]) -> str:
+    """A Rerun recording of the first test episode of one controller in one scenario."""
+    from hexapod_env.view import record_episode
+
+    env = make_env({**job["env_kwargs"], **job["scenario_kwargs"]})
+    ctl = controller(job["source"], env)
+    path = Path(job["out"]) / f"{job['label'].replace('@', '_')}_{job['scenario']}.rrd"
+    record_episode(env, ctl, job["seed"], path, f"{job['label']} in {job['scenario']}")
+    env.close()
+    return str(path)
+
+
 def _sources(
     runs: list[Path], names: list[str], which: str, policy_file: str | None
 ) -> dict[str, dict[str, Any]]:
@@ -236,6 +254,7 @@ def evaluate(
     failure_key: str = "failed_legs",
     failure_extra: dict[str, Any] | None = None,
     oracle_episodes: int = 8,
+    rerun: bool = False,
 ) -> dict[str, Any]:
     out.mkdir(parents=True, exist_ok=True)
     names = controllers or ["policy", "warm_start", *CALIBRATED]
@@ -317,6 +336,23 @@ def evaluate(
                 for label, source in src.items()
             ]
             made = pool.map(video, vjobs, chunksize=1)
+        recordings: list[str] = []
+        if rerun:
+            (out / "rerun").mkdir(exist_ok=True)
+            rjobs = [
+                {
+                    "label": label,
+                    "source": source,
+                    "scenario": s,
+                    "scenario_kwargs": kw,
+                    "env_kwargs": env_kwargs,
+                    "seed": test_seeds[0],
+                    "out": str(out / "rerun"),
+                }
+                for label, source in src.items()
+                for s, kw in scen.items()
+            ]
+            recordings = pool.map(recording, rjobs, chunksize=1)
     rep = collect(results, src, scen, oracle, test_seeds)
     if grid:
         rep["grid"] = grid_table(results, grid_speeds, grid_yaws)
@@ -334,6 +370,8 @@ def evaluate(
         "which": which,
         "policy_file": policy_file,
     }
+    if rerun:
+        rep["meta"]["recordings"] = recordings
     report.plots(out, rep)
     (out / "report.md").write_text(report.markdown(rep))
     (out / "metrics.json").write_text(json.dumps(rep, indent=1, default=_json))
@@ -518,6 +556,11 @@ def main(argv: list[str] | None = None) -> int:
         help="YAML mapping of further env kwargs of a failure case",
     )
     p.add_argument("--oracle-episodes", type=int, default=8)
+    p.add_argument(
+        "--rerun",
+        action="store_true",
+        help="a Rerun recording per controller and scenario in OUT/rerun/ (the viz extra)",
+    )
     p.add_argument("--baselines-only", action="store_true", help="no runs: the baselines alone")
     p.add_argument(
         "--env-kwargs", type=yaml.safe_load, default={}, help="env options (--baselines-only)"
@@ -542,6 +585,8 @@ def main(argv: list[str] | None = None) -> int:
         p.error(f"--episodes = {a.episodes}: at least 2 (the interval needs a spread)")
     if a.policy and len(runs) > 1:
         p.error("--policy evaluates one exported policy: give one run")
+    if a.rerun and importlib.util.find_spec("rerun") is None:
+        p.error("--rerun needs the viz extra (rerun-sdk): pip install '.[viz]'")
     known = {**SCENARIOS, **dict(a.scenario)}
     names = a.scenarios or [*DEFAULT_SCENARIOS, *(n for n, _ in a.scenario)]
     if names == ["all"]:
@@ -584,6 +629,7 @@ def main(argv: list[str] | None = None) -> int:
         failure_key=a.failure_key,
         failure_extra=a.failure_extra,
         oracle_episodes=a.oracle_episodes,
+        rerun=a.rerun,
     )
     print((out / "report.md").read_text())
     return 0
