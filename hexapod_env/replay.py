@@ -80,9 +80,10 @@ def _line_problem(x: Any) -> str | None:
 
 
 def parse_log(path: str | Path, strict: bool = True) -> TelemetryLog:
-    """Every line of a telemetry log, by type. A line that is not JSON (a truncated last
-    line), not an object or lacks a field its type needs raises ``ValueError`` naming its
-    line number; with ``strict=False`` it is left out and named in ``problems`` instead."""
+    """Every line of a telemetry log, by type. A file without a ``start`` line raises
+    ``ValueError``; so does, after that, the first line that is not JSON (a truncated last
+    line), not an object or lacks a field its type needs, naming its line number. With
+    ``strict=False`` such lines are left out and named in ``problems`` instead."""
     log = TelemetryLog()
     for n, line in enumerate(Path(path).read_text(errors="replace").splitlines(), 1):
         if not line.strip():
@@ -94,8 +95,6 @@ def parse_log(path: str | Path, strict: bool = True) -> TelemetryLog:
         else:
             why = _line_problem(x)
         if why is not None:
-            if strict:
-                raise ValueError(f"{path}:{n}: {why}")
             log.problems.append(f"{path}:{n}: {why}")
             continue
         x["n"] = n
@@ -110,6 +109,8 @@ def parse_log(path: str | Path, strict: bool = True) -> TelemetryLog:
             log.summary = x
     if log.start is None:
         raise ValueError(f"{path}: no 'start' line: not a telemetry log of hexapod walk/replay")
+    if strict and log.problems:
+        raise ValueError(log.problems[0])
     return log
 
 
