@@ -82,7 +82,12 @@ EVENT_LEVELS = {
     "clamp": "WARN",
 }
 REWARD_TERMS = ("velocity", "yaw", "energy", "stability", "fall")
-LEG_COLOR, GOAL_COLOR = (40, 120, 220, 255), (255, 160, 40, 90)
+#: The legs of the robot and of the simulation, and the goal pose's ghost.
+LEG_COLORS = {"robot": (40, 120, 220, 255), "sim": (170, 90, 220, 255)}
+LEG_COLOR, GOAL_COLOR = LEG_COLORS["robot"], (255, 160, 40, 110)
+#: Where the robot of a log stands when its replay is beside it (y [m]): next to the
+#: simulated robot rather than inside it (a log holds no body position).
+BESIDE_SIM_Y = 0.4
 CONTACT_COLOR, AIR_COLOR = (40, 200, 80, 255), (150, 150, 150, 255)
 
 
@@ -338,22 +343,78 @@ class EpisodeRecorder:
 
 # ---------------------------------------------------------------------- writing
 def open_recording(
-    name: str, save: Path | None = None, spawn: bool = False, web: bool = False
+    name: str,
+    save: Path | None = None,
+    spawn: bool = False,
+    web: bool = False,
+    blueprint: Any = None,
 ) -> Any:
     """A recording stream named ``name`` with one sink: a file, the native viewer or the web
-    viewer (a gRPC server the served web viewer connects to)."""
+    viewer (a gRPC server the served web viewer connects to); ``blueprint`` its layout."""
     rr = _rerun()
     rec = rr.RecordingStream(APPLICATION_ID)
     rec.send_recording_name(name)
     if save is not None:
-        rec.save(save)
+        rec.save(save, default_blueprint=blueprint)
     elif spawn:
-        rec.spawn()
+        rec.spawn(default_blueprint=blueprint)
     elif web:
-        uri = rec.serve_grpc()
+        uri = rec.serve_grpc(default_blueprint=blueprint)
         rr.serve_web_viewer(connect_to=uri)
     rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     return rec
+
+
+def default_blueprint(roots: list[str], episode: bool = False) -> Any:
+    """The layout a recording opens with: the 3D pose and the events on the left, plots of
+    one servo, the CPG, the gait and (a robot log) the loads or (an episode) the velocity,
+    the rewards and the contacts on the right."""
+    rrb = _rerun().blueprint
+
+    def plot(name: str, *paths: str) -> Any:
+        return rrb.TimeSeriesView(
+            name=name, origin="/", contents=[f"+ /{r}/{p}" for r in roots for p in paths]
+        )
+
+    first = roots[0]
+    if episode:  # the camera follows the walking robot
+        eye = rrb.EyeControls3D(
+            position=(0.5, -0.9, 0.6),
+            look_target=(0.0, 0.0, 0.05),
+            tracking_entity=f"/{first}/body",
+        )
+    else:
+        eye = rrb.EyeControls3D(position=(0.75, -0.6, 0.5), look_target=(0.15, 0.2, 0.0))
+    plots = [
+        plot("LF femur: goal and present [ticks]", "joint/LF_femur/**"),
+        rrb.TimeSeriesView(
+            name="CPG phase [rad]", origin="/", contents=[f"+ /{first}/cpg/phase/**"]
+        ),
+        plot("gait (0 wave, 1 tetrapod, 2 rice, 3 tripod)", "gait"),
+    ]
+    if episode:
+        plots += [
+            plot("v_x: command and measured [m/s]", "velocity/vx/**"),
+            plot("reward terms", "reward/**"),
+            plot("foot contacts", "contact/**"),
+        ]
+    else:
+        plots += [plot("load [fraction of stall]", "load/**")]
+    texts = [f"+ /{r}/{p}" for r in roots for p in ("events", "gait/switch", "clamped")]
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(
+                rrb.Spatial3DView(name="pose", origin="/", eye_controls=eye),
+                rrb.TextLogView(name="events", origin="/", contents=texts),
+                row_shares=[3, 1],
+            ),
+            rrb.Vertical(*plots),
+            column_shares=[3, 2],
+        ),
+        # Opens at the end of the recording (scrub the time line back from there).
+        rrb.TimePanel(timeline=TIMELINE, play_state="following", state="collapsed"),
+        collapse_panels=True,
+    )
 
 
 def _time(rr: Any, t: Array) -> list[Any]:
@@ -381,17 +442,20 @@ def _text(rec: Any, path: str, rows: list[tuple[float, str, str]]) -> None:
         )
 
 
-def _strips(rec: Any, path: str, t: Array, points: Array, color: tuple[int, ...]) -> None:
+def _strips(
+    rec: Any, path: str, t: Array, points: Array, color: tuple[int, ...], radius: float
+) -> None:
     """Per row the six legs (n, 6, 4, 3) as line strips."""
     rr = _rerun()
     n = len(t)
-    rec.log(path, rr.LineStrips3D.from_fields(colors=[color], radii=[0.004]), static=True)
+    rec.log(path, rr.LineStrips3D.from_fields(colors=[color], radii=[radius]), static=True)
     cols = rr.LineStrips3D.columns(strips=list(points.reshape(n * 6, 4, 3)))
     rec.send_columns(path, indexes=_time(rr, t), columns=cols.partition([6] * n))
 
 
-def write_run(rec: Any, root: str, run: Run, geometry: RobotGeometry) -> None:
-    """Every path of ``run`` under ``root`` (the module's table)."""
+def write_run(rec: Any, root: str, run: Run, geometry: RobotGeometry, stand_y: float = 0.0) -> None:
+    """Every path of ``run`` under ``root`` (the module's table); a run without a body pose
+    stands at (0, ``stand_y``) [m]."""
     rr = _rerun()
     t = run.t
     n = len(t)
@@ -399,10 +463,11 @@ def write_run(rec: Any, root: str, run: Run, geometry: RobotGeometry) -> None:
         _text(rec, f"{root}/events", _event_rows(run))
         return
     # 3D: the body, the legs from the present positions, the goal pose, the feet.
+    color = LEG_COLORS.get(root, LEG_COLOR)
     if run.body is None:
         rec.log(
             f"{root}/body",
-            rr.Transform3D(translation=[0.0, 0.0, geometry.body_height]),
+            rr.Transform3D(translation=[0.0, stand_y, geometry.body_height]),
             static=True,
         )
     else:
@@ -414,17 +479,17 @@ def write_run(rec: Any, root: str, run: Run, geometry: RobotGeometry) -> None:
         )
         rec.log(
             f"{root}/trajectory",
-            rr.LineStrips3D([run.body[:, :3]], colors=[LEG_COLOR], radii=[0.002]),
+            rr.LineStrips3D([run.body[:, :3]], colors=[color], radii=[0.002]),
             static=True,
         )
     q = _forward_fill(ticks_to_angles(run.present, run.signs, run.offsets))
     known = np.isfinite(q).all(axis=1)
     if known.any():
         legs = leg_points(geometry, q[known])
-        _strips(rec, f"{root}/body/legs", t[known], legs, LEG_COLOR)
+        _strips(rec, f"{root}/body/legs", t[known], legs, color, 0.004)
         feet = legs[:, :, 3].reshape(-1, 3)
         if run.contacts is None:
-            colors = np.tile(LEG_COLOR, (len(feet), 1))
+            colors = np.tile(color, (len(feet), 1))
         else:
             c = run.contacts[known].reshape(-1)
             colors = np.where(c[:, None], CONTACT_COLOR, AIR_COLOR)
@@ -436,7 +501,7 @@ def write_run(rec: Any, root: str, run: Run, geometry: RobotGeometry) -> None:
         )
     if run.goal is not None:
         goal_q = ticks_to_angles(run.goal, run.signs, run.offsets)
-        _strips(rec, f"{root}/body/goal", t, leg_points(geometry, goal_q), GOAL_COLOR)
+        _strips(rec, f"{root}/body/goal", t, leg_points(geometry, goal_q), GOAL_COLOR, 0.002)
     # Per servo: goal against present position, load, voltage, temperature.
     for k, name in enumerate(JOINT_NAMES):
         _scalars(rec, f"{root}/joint/{name}/present", t, run.present[:, k])
@@ -525,8 +590,9 @@ def record_log(
     for p in log.problems:
         print(f"warning: {p}: line left out", file=sys.stderr)
     robot = robot_run(log)
-    rec = open_recording(Path(path).stem, save, spawn, web)
-    write_run(rec, "robot", robot, _geometry(log))
+    roots = ["robot", "sim"] if sim else ["robot"]
+    rec = open_recording(Path(path).stem, save, spawn, web, default_blueprint(roots))
+    write_run(rec, "robot", robot, _geometry(log), BESIDE_SIM_Y if sim else 0.0)
     if sim:
         sim_run = replay_run(log, robot, replayed, **env_kwargs)
         write_run(rec, "sim", sim_run, RobotGeometry.paper())
@@ -553,7 +619,7 @@ def record_episode(
         ret += float(reward)
         steps += 1
         done = term or trunc
-    rec = open_recording(name, save)
+    rec = open_recording(name, save, blueprint=default_blueprint([root], episode=True))
     write_run(rec, root, recorder.run(), RobotGeometry.paper())
     rec.flush()
     rec.disconnect()
