@@ -775,7 +775,8 @@ impl Runtime {
                 self.stats.cycles,
                 phase,
                 &self.ctl,
-                self.task,
+                // The task is tracked while walking only: the settle stands still.
+                self.task.filter(|_| phase == Phase::Walk),
                 &self.goals,
                 clamped.unwrap_or(&[]),
                 reads,
