@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from test_robot import emulator, read_log, walk_on
+from test_robot import config, emulator, hexapod, policy_file, read_log, walk_on
 
 rr = pytest.importorskip("rerun")
 
@@ -169,6 +169,37 @@ def test_a_fault_shows_in_the_text_log_at_its_time(tmp_path: Path):
     # The missed replies that led to it are in the recording before it.
     missed = column(rec, "/robot/missed", "Scalars:scalars")
     assert sum(v[0] for s, v in missed if s <= t) >= 3
+
+
+def test_a_policy_s_task_command_is_logged_and_recorded_against_its_cpg_command(tmp_path: Path):
+    """`hexapod replay` logs the task command the policy tracks while it walks; the
+    recording plots it with the decoded CPG command and the CPG phases."""
+    pol = policy_file(tmp_path / "policy.safetensors")
+    log = tmp_path / "tele.jsonl"
+    with emulator(tmp_path) as e:
+        args = ["--port", e.path, "--config", str(config(tmp_path)), "--duration", "2"]
+        r = hexapod(
+            "replay", "--policy", str(pol), *args, "--vx", "0.06", "--yaw", "0.2", "--log", str(log)
+        )
+    assert r.returncode == 0, r.stderr
+    cycles = [x for x in read_log(log) if x["type"] == "cycle"]
+    walk = [c for c in cycles if c["phase"] == "walk"]
+    assert walk and all(c["task"] == [0.06, 0.0, 0.2] for c in walk)
+    assert all("task" not in c for c in cycles if c["phase"] != "walk")
+    out = tmp_path / "replay.rrd"
+    assert record_log(log, out) == []
+    rec = read_recording(out)
+    for axis, want in (("vx", 0.06), ("vy", 0.0), ("yaw", 0.2)):
+        got = column(rec, f"/robot/velocity/{axis}/command", "Scalars:scalars")
+        assert [v[0] for _, v in got] == [want] * len(walk)
+        np.testing.assert_allclose([t for t, _ in got], [c["t"] for c in walk], atol=1e-9)
+    freq = column(rec, "/robot/command/frequency", "Scalars:scalars")
+    assert [v[0] for _, v in freq] == [c["command"]["frequency"] for c in cycles]
+    assert len({v[0] for _, v in freq}) > 1  # the policy's decoded command moves
+    phase = [v[0] for _, v in column(rec, "/robot/cpg/phase/LF", "Scalars:scalars")]
+    want = [c["cpg_phase"][0] % (2 * np.pi) for c in cycles]
+    np.testing.assert_allclose(phase, want)
+    assert len(set(phase)) > len(walk) // 2  # the oscillator runs while walking
 
 
 def test_damaged_lines_are_reported_by_number_and_the_rest_is_converted(
