@@ -20,7 +20,7 @@ where its source does not know it (a robot log has no body pose, contacts or rew
 
 | path | what |
 |---|---|
-| ``ROOT/body`` | the body's pose in the world (the robot: standing at its body height) |
+| ``ROOT/body`` | the body's pose in the world (the robot: standing, beside a replay) |
 | ``ROOT/body/legs`` | the legs from the present positions, through the core's forward kinematics |
 | ``ROOT/body/goal`` | the goal pose, a ghost |
 | ``ROOT/body/feet`` | the feet (simulation: green where they touch the ground) |
