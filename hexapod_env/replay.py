@@ -29,6 +29,7 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
+from hexapod_env.ax12 import CENTER_TICK, RAD_PER_TICK
 from hexapod_env.core import SimServos
 from hexapod_env.envs.cpg_env import HexapodCPGEnv
 from hexapod_env.envs.servo_model import servo_params_of_config
@@ -150,13 +151,12 @@ def replay_cycles(
     robot = np.full((n, 18), np.nan)
     base = np.empty((n, 7))
     contacts = np.zeros((n, 6), dtype=bool)
-    rad_per_tick = 300.0 / 1024.0 * np.pi / 180.0
     for k, c in enumerate(cycles):
         goals = np.asarray(c["goals"], dtype=np.uint16)
         setpoints = servos.follow(goals, env.model.opt.timestep, env.substeps)
         env.advance(setpoints)
         sim_q[k] = env.data.qpos[7:]
-        sim_ticks[k] = 512.0 + sim_q[k] / rad_per_tick
+        sim_ticks[k] = CENTER_TICK + sim_q[k] / RAD_PER_TICK
         base[k] = env.data.qpos[:7]
         contacts[k] = foot_contacts(env)
         for r in c["reads"]:

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
@@ -31,14 +30,13 @@ import numpy.typing as npt
 from mujoco import rollout
 from scipy.optimize import least_squares
 
+from hexapod_env.ax12 import CENTER_TICK, MAX_TICK, RAD_PER_TICK
 from hexapod_env.core import SimServos
 from hexapod_env.envs.servo_model import ServoParams, SetpointFilter
 from hexapod_env.envs.terrain import model_path
 
 Array = npt.NDArray[np.float64]
 
-#: One position tick [rad].
-RAD_PER_TICK = 300.0 / 1024.0 * math.pi / 180.0
 #: Least excitation a fit takes [s].
 MIN_EXCITATION_S = 5.0
 #: Least span of a joint's goals for it to count as excited [ticks].
@@ -81,8 +79,8 @@ class SysidLog:
 
 def _joint_ticks(ticks: Array, sign: Array, offset: Array) -> Array:
     """Servo ticks → the ticks of the joint angle as a servo with sign +1 and offset 0."""
-    q = ((ticks - 512.0) * RAD_PER_TICK - offset) / sign
-    return 512.0 + q / RAD_PER_TICK
+    q = ((ticks - CENTER_TICK) * RAD_PER_TICK - offset) / sign
+    return CENTER_TICK + q / RAD_PER_TICK
 
 
 def read_sysid_log(path: str | Path) -> SysidLog:
@@ -124,7 +122,7 @@ def read_sysid_log(path: str | Path) -> SysidLog:
     raw = np.array([c["goals"] for c in cycles], dtype=float)
     if raw.shape != (len(cycles), 18, 2):
         raise ValueError(f"{path}: every cycle must have 18 goals of [position, speed]")
-    goals = np.rint(_joint_ticks(raw[:, :, 0], sign, offset)).clip(0, 1023).astype(np.uint16)
+    goals = np.rint(_joint_ticks(raw[:, :, 0], sign, offset)).clip(0, MAX_TICK).astype(np.uint16)
     speeds = raw[:, :, 1].astype(np.uint16)
     rc, rj, rt, rp = [], [], [], []
     for i, c in enumerate(cycles):
@@ -196,7 +194,7 @@ class StandSim:
         m, d = self.model, self.data
         params.apply(m)
         mujoco.mj_resetData(m, d)
-        q0 = (log.goals[0].astype(float) - 512.0) * RAD_PER_TICK
+        q0 = (log.goals[0].astype(float) - CENTER_TICK) * RAD_PER_TICK
         d.qpos[:] = q0
         d.ctrl[:] = q0
         mujoco.mj_forward(m, d)
@@ -236,7 +234,7 @@ class StandSim:
         for k in np.unique(log.read_joint):
             sel = log.read_joint == k
             out[sel] = np.interp(log.read_t[sel], times, qs[:, k])
-        return 512.0 + out / RAD_PER_TICK
+        return CENTER_TICK + out / RAD_PER_TICK
 
 
 def errors_ticks(log: SysidLog, params: ServoParams, sim: StandSim | None = None) -> Array:

@@ -58,6 +58,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from hexapod_env.ax12 import angles_to_ticks, signed_load, ticks_to_angles
 from hexapod_env.core import RobotGeometry, gait_names
 from hexapod_env.envs.batch import LEGS
 from hexapod_env.replay import TelemetryLog, parse_log, replay_cycles
@@ -70,9 +71,6 @@ APPLICATION_ID = "hexapod"
 JOINTS = ("coxa", "femur", "tibia")
 #: The 18 joints in the core's order (``3·leg + joint``).
 JOINT_NAMES = [f"{leg}_{j}" for leg in LEGS for j in JOINTS]
-RAD_PER_TICK = 300.0 / 1024.0 * math.pi / 180.0
-#: Load register: magnitude bits and the direction bit (AX-12A e-manual).
-LOAD_MAGNITUDE, LOAD_DIRECTION = 0x3FF, 0x400
 #: Text-log levels of the events (others are INFO).
 EVENT_LEVELS = {
     "fault": "ERROR",
@@ -136,25 +134,6 @@ def _rerun() -> Any:
             "hexapod_env.view needs the viz extra: pip install '.[viz]' (rerun-sdk)"
         ) from None
     return rerun
-
-
-def signed_load(raw: Array) -> Array:
-    """AX-12A load registers → signed fractions of the stall torque (NaN stays NaN)."""
-    out = np.full(raw.shape, np.nan)
-    ok = np.isfinite(raw)
-    r = raw[ok].astype(np.int64)
-    out[ok] = np.where(r & LOAD_DIRECTION, -1.0, 1.0) * (r & LOAD_MAGNITUDE) / LOAD_MAGNITUDE
-    return out
-
-
-def ticks_to_angles(ticks: Array, signs: Array, offsets: Array) -> Array:
-    """Servo ticks → joint angles [rad] through the servo map (``hexapod_core::servo``)."""
-    return ((ticks - 512.0) * RAD_PER_TICK - offsets) / signs
-
-
-def angles_to_ticks(q: Array, signs: Array, offsets: Array) -> Array:
-    """Joint angles [rad] → servo ticks (unrounded) through the servo map."""
-    return 512.0 + (signs * q + offsets) / RAD_PER_TICK
 
 
 def leg_points(geometry: RobotGeometry, q: Array) -> Array:
