@@ -40,9 +40,11 @@ hyperparams:
     gamma: 0.95
   warm_start:
     baseline: tripod
-    after_failure: rice
+    after_failure: tetrapod
     steps: 48000
     epochs: 60
+    dagger_rounds: 2
+    dagger_epochs: 20
     noise: 0.25
     learning_rate: 0.001
   policy: MlpPolicy
