@@ -389,18 +389,25 @@ def test_a_runs_training_distribution_is_not_carried_into_the_scenarios():
             assert evaluation_kwargs({key: 1}) == {}, key
 
 
-def test_the_failure_aware_teacher_switches_gait_once_a_leg_has_failed():
+def _teacher_envs():
+    """Two envs whose leg LM fails at 0.5 s, and the teacher: tripod, rice after it."""
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from hexapod_env.baselines import GAITS, make_baseline
+    from hexapod_env.baselines import make_baseline
     from hexapod_env.envs.cpg_env import HexapodCPGEnv
     from train.vec_env import NativeVecEnv
-    from train.warm_start import collect
 
     kwargs = {"failed_legs": (1,), "failure_time_s": 0.5, "max_episode_s": 2.0}
     venv = VecNormalize(NativeVecEnv("HexapodCPG-v0", 2, kwargs))
     ref = HexapodCPGEnv(**kwargs)
-    expert, fallback = make_baseline("tripod", ref), make_baseline("rice", ref)
+    return venv, make_baseline("tripod", ref), make_baseline("rice", ref)
+
+
+def test_the_failure_aware_teacher_switches_gait_once_a_leg_has_failed():
+    from hexapod_env.baselines import GAITS
+    from train.warm_start import collect
+
+    venv, expert, fallback = _teacher_envs()
     raw, targets, _, _ = collect(venv, expert, fallback, 16, 0.0, np.random.default_rng(0))
     gaits = [[GAITS[int(np.argmax(a[:4]))] for a in step] for step in targets]
     # The legs fail at the start of the step from t = 0.5 s (the 6th): the observations
@@ -423,17 +430,9 @@ def test_the_failure_aware_teacher_refuses_envs_that_hide_the_failed_legs():
 
 
 def test_a_dagger_round_walks_the_student_and_labels_it_with_the_teacher():
-    from stable_baselines3.common.vec_env import VecNormalize
-
-    from hexapod_env.baselines import make_baseline
-    from hexapod_env.envs.cpg_env import HexapodCPGEnv
-    from train.vec_env import NativeVecEnv
     from train.warm_start import collect
 
-    kwargs = {"failed_legs": (1,), "failure_time_s": 0.5, "max_episode_s": 2.0}
-    venv = VecNormalize(NativeVecEnv("HexapodCPG-v0", 2, kwargs))
-    ref = HexapodCPGEnv(**kwargs)
-    expert, fallback = make_baseline("tripod", ref), make_baseline("rice", ref)
+    venv, expert, fallback = _teacher_envs()
     taught, _, _, _ = collect(venv, expert, fallback, 16, 0.0, np.random.default_rng(0))
     # A student with one constant action: the wave gait, every other entry mid-range.
     still = np.zeros(venv.action_space.shape)
