@@ -158,6 +158,8 @@ def warm_start(
 
     if dagger_rounds < 0:
         raise ValueError(f"warm_start.dagger_rounds: {dagger_rounds} (allowed: 0 or more)")
+    if dagger_epochs is not None and dagger_epochs < 1:
+        raise ValueError(f"warm_start.dagger_epochs: {dagger_epochs} (allowed: 1 or more)")
     ref_env = HexapodCPGEnv(**env_kwargs)
     expert = make_baseline(baseline, ref_env)
     fallback = make_baseline(after_failure, ref_env) if after_failure else None
