@@ -14,7 +14,7 @@
 #   everything else  the algorithm's keyword arguments
 HexapodCPG-v0:
   quick:
-    # Training: 934-1171 s for 180 224 env steps on 2 cores with other jobs beside it (README).
+    # Training: 430 s for 180 224 env steps alone on 2 cores, 934-1171 s with other jobs beside it (README).
     total_timesteps: 180000
     n_envs: 2
     env_kwargs: {action_mode: shared}
