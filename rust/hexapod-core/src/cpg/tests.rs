@@ -377,6 +377,31 @@ fn rejected_input_changes_nothing() {
     assert!(Variant::by_name("hopf").is_err());
 }
 
+/// Every one of the 12 ordered gait transitions at `nu` [Hz] for `params`: asserts the phase
+/// rates stay inside (πν, 3πν) with no invalid turning point, and returns the worst ratio
+/// of the settling time to `bound(from, to, stats)` [s].
+fn worst_settle_ratio(
+    params: CpgParams,
+    nu: f64,
+    bound: impl Fn(Gait, Gait, &crate::analysis::TransitionStats) -> f64,
+) -> f64 {
+    let mut worst: f64 = 0.0;
+    for a in 0..4 {
+        for b in 0..4 {
+            if a == b {
+                continue;
+            }
+            let s =
+                crate::analysis::measure_transition(params, gait(a), gait(b), nu, 4.0 / nu, 1e-3)
+                    .unwrap();
+            assert!(s.min_rate > PI * nu && s.max_rate < 3.0 * PI * nu, "{s:?}");
+            assert_eq!(s.invalid_turning_points, 0);
+            worst = worst.max(s.settle_s / bound(gait(a), gait(b), &s));
+        }
+    }
+    worst
+}
+
 /// The project's leader-locked variant (not the paper's): the same smoothness properties
 /// and, over all 12 ordered pairs at every frequency tested, within 1.2× the time-optimal
 /// bound (measured worst: 1.01×).
@@ -387,26 +412,7 @@ fn leader_locked_variant_is_near_time_optimal_and_smooth() {
         ..CpgParams::default()
     };
     for nu in [0.5, 1.0, 2.0, 3.0] {
-        let mut worst: f64 = 0.0;
-        for a in 0..4 {
-            for b in 0..4 {
-                if a == b {
-                    continue;
-                }
-                let s = crate::analysis::measure_transition(
-                    params,
-                    gait(a),
-                    gait(b),
-                    nu,
-                    4.0 / nu,
-                    1e-3,
-                )
-                .unwrap();
-                assert!(s.min_rate > PI * nu && s.max_rate < 3.0 * PI * nu, "{s:?}");
-                assert_eq!(s.invalid_turning_points, 0);
-                worst = worst.max(s.settle_s / s.bound_s);
-            }
-        }
+        let worst = worst_settle_ratio(params, nu, |_, _, s| s.bound_s);
         assert!(worst <= 1.2, "{nu}: {worst}");
     }
     // The ψ ramp is the network's, whatever the variant.
@@ -443,26 +449,7 @@ fn consensus_variant_is_within_1_1_of_the_free_leader_bound_and_smooth() {
         ..CpgParams::default()
     };
     for nu in [0.5, 1.0, 3.0] {
-        let mut worst: f64 = 0.0;
-        for a in 0..4 {
-            for b in 0..4 {
-                if a == b {
-                    continue;
-                }
-                let s = crate::analysis::measure_transition(
-                    params,
-                    gait(a),
-                    gait(b),
-                    nu,
-                    4.0 / nu,
-                    1e-3,
-                )
-                .unwrap();
-                assert!(s.min_rate > PI * nu && s.max_rate < 3.0 * PI * nu, "{s:?}");
-                assert_eq!(s.invalid_turning_points, 0);
-                worst = worst.max(s.settle_s / free_leader_bound(gait(a), gait(b), nu));
-            }
-        }
+        let worst = worst_settle_ratio(params, nu, |a, b, _| free_leader_bound(a, b, nu));
         assert!(worst <= 1.1, "{nu}: {worst}");
         assert!(worst > 1.0, "{nu}: {worst} beats the bound");
     }
