@@ -136,6 +136,19 @@ def _rerun() -> Any:
     return rerun
 
 
+def command_arrays(commands: list[dict[str, Any]], direction_key: str) -> dict[str, Array]:
+    """The CPG commands of a run as arrays over time; the direction of travel is
+    ``direction_key`` in them (``direction`` in a log, ``heading`` in the controller's dict)."""
+    keys = {
+        "step_size": "step_size",
+        "step_height": "step_height",
+        "direction": direction_key,
+        "turn": "turn",
+        "frequency": "frequency",
+    }
+    return {k: np.array([c[src] for c in commands], dtype=float) for k, src in keys.items()}
+
+
 def leg_points(geometry: RobotGeometry, q: Array) -> Array:
     """The stick figure of joint angles ``q`` (n, 18) [rad]: per row and leg the hip, the
     coxa's end, the knee and the foot (n, 6, 4, 3) in the body frame [m]; the foot from the
@@ -197,13 +210,7 @@ def robot_run(log: TelemetryLog) -> Run:
     commands = [c.get("command") for c in cycles]
     command = None
     if n and all(isinstance(x, dict) for x in commands):
-        command = {
-            "step_size": np.array([x["step_size"] for x in commands], dtype=float),
-            "step_height": np.array([x["step_height"] for x in commands], dtype=float),
-            "direction": np.array([x["direction"] for x in commands], dtype=float),
-            "turn": np.array([x["turn"] for x in commands], dtype=float),
-            "frequency": np.array([x["frequency"] for x in commands], dtype=float),
-        }
+        command = command_arrays(commands, "direction")
     phases = [c.get("cpg_phase") for c in cycles]
     tasks = [c.get("task") for c in cycles]
     signs = np.asarray(start.get("signs", np.ones(18)), dtype=float)
@@ -305,13 +312,7 @@ class EpisodeRecorder:
             present=angles_to_ticks(np.array([r["q"] for r in rows]).reshape(n, 18), 1.0, zero),
             cpg_phase=np.array([r["phase"] for r in rows]).reshape(n, 6),
             gait=[r["gait"] for r in rows],
-            command={
-                "step_size": np.array([c["step_size"] for c in cmds], dtype=float),
-                "step_height": np.array([c["step_height"] for c in cmds], dtype=float),
-                "direction": np.array([c["heading"] for c in cmds], dtype=float),
-                "turn": np.array([c["turn"] for c in cmds], dtype=float),
-                "frequency": np.array([c["frequency"] for c in cmds], dtype=float),
-            },
+            command=command_arrays(cmds, "heading"),
             task=np.array([nan3 if i is None else i["command"] for i in infos], dtype=float),
             velocity=np.array([nan3 if i is None else i["velocity"] for i in infos], dtype=float),
             body=np.array([r["qpos"] for r in rows]).reshape(n, 7),
