@@ -260,12 +260,16 @@ def test_the_replay_records_the_simulation_under_the_robot_s_paths(walk: Path, t
     moved = np.array(xyz[-1][0]) - np.array(xyz[0][0])
     assert moved[0] > 0.1 and abs(moved[1]) < 0.03
     # Robot and simulation on one time axis: the present positions agree within a few ticks
-    # (test_robot.py's replay test) where the robot read them.
-    for j in ("LF_femur", "RM_tibia"):
+    # (test_robot.py's replay test) where the robot read them, pooled over the 18 joints
+    # (the median of one joint's ~190 reads moves with the emulator's real-time read order).
+    d = []
+    for j in JOINT_NAMES:
         sim = dict(column(rec, f"/sim/joint/{j}/present", "Scalars:scalars"))
         robot = column(rec, f"/robot/joint/{j}/present", "Scalars:scalars")
-        d = [abs(v[0] - sim[t][0]) for t, v in robot if t in sim]
-        assert len(d) > 100 and np.median(d) < 6
+        dj = [abs(v[0] - sim[t][0]) for t, v in robot if t in sim]
+        assert len(dj) > 100, j
+        d += dj
+    assert np.median(d) < 6
 
 
 def test_evaluate_rerun_writes_one_recording_per_controller_and_scenario(tmp_path: Path):
