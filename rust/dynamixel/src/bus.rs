@@ -8,7 +8,7 @@
 //! [`BusConfig::retries`] times. With status return level 1 only READ and PING are answered,
 //! with 0 only PING, and the bus does not wait for replies that will not come.
 
-use crate::ax12::Register;
+use crate::control_table::Register;
 use crate::error::{Error, Result};
 use crate::parser::Parser;
 use crate::protocol::{self, Instruction, Status, BROADCAST_ID};
@@ -343,7 +343,7 @@ impl Bus {
 /// Encodes the SYNC_WRITE of goal position (30) and moving speed (32) for
 /// `(id, position, speed)` into `out` (cleared first), range-checked first.
 pub fn encode_goals(out: &mut Vec<u8>, goals: &[(u8, u16, u16)]) -> Result<()> {
-    use crate::ax12::{GOAL_POSITION, MOVING_SPEED};
+    use crate::control_table::{GOAL_POSITION, MOVING_SPEED};
     for (id, pos, speed) in goals {
         GOAL_POSITION.check(*id, *pos)?;
         MOVING_SPEED.check(*id, *speed)?;

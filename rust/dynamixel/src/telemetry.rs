@@ -2,8 +2,8 @@
 //! after its SYNC_WRITE, reads as many servos as fit in the remaining budget, one read per
 //! servo, and the next cycle continues where this one stopped.
 
-use crate::ax12;
 use crate::bus::BusConfig;
+use crate::control_table;
 
 /// Bytes of a READ request: header (2), id, length, instruction, address, count, checksum.
 const READ_REQUEST_BYTES: usize = 8;
@@ -23,8 +23,8 @@ impl Block {
     /// Start address and length.
     pub fn span(self) -> (u8, u8) {
         match self {
-            Block::Motion => (ax12::PRESENT_POSITION.addr, 6),
-            Block::Health => (ax12::PRESENT_VOLTAGE.addr, 2),
+            Block::Motion => (control_table::PRESENT_POSITION.addr, 6),
+            Block::Health => (control_table::PRESENT_VOLTAGE.addr, 2),
         }
     }
 

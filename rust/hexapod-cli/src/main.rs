@@ -19,10 +19,10 @@
 mod robot;
 
 use clap::{Args, Parser, Subcommand};
-use dynamixel::emulator::{Emulator, Faults, HotServo};
-use dynamixel::pty::{serve_with, Pty, ServeOptions};
-use dynamixel::truth::{Hand, TruthParams};
 use hexapod_core::kinematics::RobotGeometry;
+use hexapod_emulator::emulator::{Emulator, Faults, HotServo};
+use hexapod_emulator::pty::{serve_with, Pty, ServeOptions};
+use hexapod_emulator::truth::{Hand, TruthParams};
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -101,7 +101,7 @@ struct EmulateArgs {
     /// Stop after this many seconds (default: run until stopped).
     #[arg(long, value_parser = robot::parse_duration)]
     duration: Option<f64>,
-    /// Ground-truth servos (`dynamixel::truth`): a TOML file of their parameters (an empty
+    /// Ground-truth servos (`hexapod_emulator::truth`): a TOML file of their parameters (an empty
     /// file: the sourced defaults). Without it the servos move with the simulation's model.
     #[arg(long)]
     truth: Option<PathBuf>,

@@ -1,16 +1,16 @@
 //! The robot subcommands: `scan`, `pose`, `walk`, `replay`.
 
 use clap::{Args, ValueEnum};
-use dynamixel::ax12;
-use hexapod_cli::config::RobotConfig;
-use hexapod_cli::log::TelemetryLog;
-use hexapod_cli::replay::PolicySource;
-use hexapod_cli::runtime::{pose_angles, CommandSource, Outcome, RunError, Runtime};
-use hexapod_cli::source::{stdin_lines, FlagSource, ScriptSource};
+use dynamixel::control_table;
 use hexapod_core::controller::Command;
 use hexapod_core::gait::Gait;
 use hexapod_core::policy::Policy;
 use hexapod_core::{JOINT_NAMES, LEG_NAMES};
+use hexapod_robot::config::RobotConfig;
+use hexapod_robot::log::TelemetryLog;
+use hexapod_robot::replay::PolicySource;
+use hexapod_robot::runtime::{pose_angles, CommandSource, Outcome, RunError, Runtime};
+use hexapod_robot::source::{stdin_lines, FlagSource, ScriptSource};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -142,22 +142,22 @@ pub struct CalibrateArgs {
 }
 
 /// `hexapod calibrate`: offsets and sign check from two held poses (see
-/// `hexapod_cli::calibrate`); writes `--out` only when every servo passed.
+/// `hexapod_robot::calibrate`); writes `--out` only when every servo passed.
 pub fn calibrate(a: CalibrateArgs) -> ExitCode {
     let run = || -> Result<Outcome, RunError> {
         let cfg = config(&a.common)?;
         let mut rt = open_with(cfg.clone(), &a.common)?;
         rt.read_positions()?;
-        let params = hexapod_cli::calibrate::CalibrationParams {
+        let params = hexapod_robot::calibrate::CalibrationParams {
             samples: usize::from(a.samples),
             ..Default::default()
         };
         let stdin = std::io::stdin();
         let mut input = stdin.lock();
         let mut out = std::io::stdout();
-        let map = hexapod_cli::calibrate::calibrate(&mut rt, &params, &mut input, &mut out)
+        let map = hexapod_robot::calibrate::calibrate(&mut rt, &params, &mut input, &mut out)
             .map_err(|e| RunError::Config(format!("calibration: {e}")))?;
-        let text = hexapod_cli::calibrate::config_with(&cfg, map).map_err(RunError::Config)?;
+        let text = hexapod_robot::calibrate::config_with(&cfg, map).map_err(RunError::Config)?;
         let tmp = a.out.with_extension("toml.partial");
         std::fs::write(&tmp, text)
             .and_then(|()| std::fs::rename(&tmp, &a.out))
@@ -206,7 +206,7 @@ pub fn sysid(a: SysidArgs) -> ExitCode {
                 })?;
             legs.push(leg);
         }
-        let params = hexapod_cli::runtime::sysid::SysidParams {
+        let params = hexapod_robot::runtime::sysid::SysidParams {
             legs,
             amplitude_deg: a.amplitude_deg,
             max_speed_rad_s: a.max_speed,
@@ -323,15 +323,16 @@ pub fn scan(a: ScanArgs) -> ExitCode {
             }
             // Scanning is not timed: each register gets a few attempts.
             let bus = rt.bus();
-            let mut read =
-                |r: &ax12::Register| (0..SCAN_ATTEMPTS).find_map(|_| bus.read_register(id, r).ok());
-            let model = read(&ax12::MODEL_NUMBER);
-            let fw = read(&ax12::FIRMWARE_VERSION);
-            let volts = read(&ax12::PRESENT_VOLTAGE);
-            let temp = read(&ax12::PRESENT_TEMPERATURE);
-            let delay = read(&ax12::RETURN_DELAY_TIME);
-            let cw = read(&ax12::CW_ANGLE_LIMIT);
-            let ccw = read(&ax12::CCW_ANGLE_LIMIT);
+            let mut read = |r: &control_table::Register| {
+                (0..SCAN_ATTEMPTS).find_map(|_| bus.read_register(id, r).ok())
+            };
+            let model = read(&control_table::MODEL_NUMBER);
+            let fw = read(&control_table::FIRMWARE_VERSION);
+            let volts = read(&control_table::PRESENT_VOLTAGE);
+            let temp = read(&control_table::PRESENT_TEMPERATURE);
+            let delay = read(&control_table::RETURN_DELAY_TIME);
+            let cw = read(&control_table::CW_ANGLE_LIMIT);
+            let ccw = read(&control_table::CCW_ANGLE_LIMIT);
             let joint = expected
                 .iter()
                 .position(|e| *e == id)
@@ -465,7 +466,7 @@ pub fn replay(a: ReplayArgs) -> ExitCode {
         // The policy is checked against the config before the port is opened.
         let policy = Policy::load(&a.policy)?;
         let cfg = config(&a.common)?;
-        hexapod_cli::replay::check_spec(&policy, &cfg)
+        hexapod_robot::replay::check_spec(&policy, &cfg)
             .map_err(|e| RunError::Config(format!("--policy {}: {e}", a.policy.display())))?;
         let mut input = FlagSource::new(Command::default(), a.stdin.then(stdin_lines), None);
         input.task = [a.vx, a.vy, a.yaw];

@@ -3,8 +3,8 @@
 
 #![allow(missing_docs, clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code
 
-use hexapod_cli::config::RobotConfig;
-use hexapod_core::servo::RAD_PER_TICK;
+use ax12::RAD_PER_TICK;
+use hexapod_robot::config::RobotConfig;
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};

@@ -23,8 +23,8 @@ use crate::action::ActionDecoder;
 use crate::controller::{Command, Controller, TickOutput};
 use crate::error::{in_range, Error, Result};
 use crate::gait::GaitKind;
-use crate::observation::{self, ImuReading, ObservationLayout, ServoReadings};
-use crate::servo::{readings_from_joints, ServoBank};
+use crate::observation::{self, ImuReading, ObservationLayout};
+use crate::servo::{readings_from_joints, ServoBank, ServoReadings};
 use crate::NUM_JOINTS;
 
 mod batch;

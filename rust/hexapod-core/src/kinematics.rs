@@ -23,6 +23,7 @@
 use crate::angle::wrap_pi;
 use crate::error::{in_range, Error, Result};
 use crate::{JOINTS_PER_LEG, NUM_LEGS};
+use ax12::HALF_TRAVEL_RAD;
 use core::f64::consts::{FRAC_PI_2, FRAC_PI_6, PI};
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -65,9 +66,6 @@ impl Default for RobotGeometry {
         Self::paper()
     }
 }
-
-/// Largest joint travel of an AX-12A either side of centre [rad] (150°).
-pub const AX12_HALF_TRAVEL_RAD: f64 = 150.0 * PI / 180.0;
 
 impl RobotGeometry {
     /// The paper's robot (Section 4, Table 1; docs/paper.md, "Link lengths").
@@ -188,14 +186,14 @@ impl RobotGeometry {
             in_range(
                 || format!("geometry.joint_limits_rad[{j}] ({name}) min"),
                 *lo,
-                -AX12_HALF_TRAVEL_RAD,
-                AX12_HALF_TRAVEL_RAD,
+                -HALF_TRAVEL_RAD,
+                HALF_TRAVEL_RAD,
             )?;
             in_range(
                 || format!("geometry.joint_limits_rad[{j}] ({name}) max"),
                 *hi,
                 *lo,
-                AX12_HALF_TRAVEL_RAD,
+                HALF_TRAVEL_RAD,
             )?;
         }
         if let Some(feet) = &self.neutral_feet_m {

@@ -20,19 +20,9 @@
 
 use crate::controller::Controller;
 use crate::gait::GaitKind;
-use crate::servo::ServoMap;
+use crate::servo::{ServoMap, ServoReadings};
 use crate::{NUM_JOINTS, NUM_LEGS};
-
-/// What the servos report, one entry per servo `3·leg + joint`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct ServoReadings {
-    /// Present position [ticks].
-    pub position: [u16; NUM_JOINTS],
-    /// Present speed register (bit 10 = clockwise).
-    pub speed: [u16; NUM_JOINTS],
-    /// Present load register (bit 10 = clockwise).
-    pub load: [u16; NUM_JOINTS],
-}
+use ax12::load_fraction;
 
 /// An IMU sample.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -71,16 +61,6 @@ impl ObservationLayout {
     }
 }
 
-/// Signed register value (bit 10 = clockwise = negative).
-fn signed(raw: u16) -> f64 {
-    let m = f64::from(raw & 0x3FF);
-    if raw & 0x400 != 0 {
-        -m
-    } else {
-        m
-    }
-}
-
 /// Writes the observation into `out` (length [`ObservationLayout::len`]); returns the number
 /// of entries written, or `None` if `out` is too short (nothing is written then).
 pub fn build(
@@ -106,7 +86,7 @@ pub fn build(
         push(servos.speed_from_present(k, readings.speed[k]));
     }
     for k in 0..NUM_JOINTS {
-        push(signed(readings.load[k]) / 1023.0 * servos.joints[k].sign);
+        push(load_fraction(readings.load[k]) * servos.joints[k].sign);
     }
     if let Some(m) = imu {
         for x in m.gyro.iter().chain(&m.accel).chain(&m.quat) {
@@ -144,7 +124,7 @@ mod tests {
     use super::*;
     use crate::controller::{Command, TickOutput};
     use crate::gait::Gait;
-    use crate::servo::RAD_S_PER_SPEED_UNIT;
+    use ax12::RAD_S_PER_SPEED_UNIT;
 
     #[test]
     fn layout_and_values() {

@@ -1,14 +1,14 @@
-//! `RobotRuntime`: wraps `hexapod_cli::runtime::Runtime`, the robot runtime of the `hexapod`
+//! `RobotRuntime`: wraps `hexapod_robot::runtime::Runtime`, the robot runtime of the `hexapod`
 //! binary, so `hexapod_env.RealHexapodEnv` drives the robot through the same code.
 
 use crate::controller::apply_fields;
 use crate::error::{value_error, IntoPy};
-use hexapod_cli::config::RobotConfig;
-use hexapod_cli::log::TelemetryLog;
-use hexapod_cli::runtime::{RunError, Runtime};
 use hexapod_core::engine::{assemble_observation, TASK_COMMAND_LEN};
 use hexapod_core::observation::ObservationLayout;
 use hexapod_core::spec::PipelineSpec;
+use hexapod_robot::config::RobotConfig;
+use hexapod_robot::log::TelemetryLog;
+use hexapod_robot::runtime::{RunError, Runtime};
 use numpy::PyArray1;
 use pyo3::exceptions::{PyOSError, PyRuntimeError};
 use pyo3::prelude::*;

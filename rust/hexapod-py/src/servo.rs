@@ -125,7 +125,7 @@ impl PySimServos {
         torques: PyReadonlyArray1<'_, f64>,
         stall_torque: Option<f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let stall_torque = stall_torque.unwrap_or(hexapod_core::servo::STALL_TORQUE_NM);
+        let stall_torque = stall_torque.unwrap_or(ax12::STALL_TORQUE_NM);
         let r = readings_from_joints(
             &self.map,
             &fixed(angles, "angles")?,

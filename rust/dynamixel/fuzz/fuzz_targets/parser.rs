@@ -2,7 +2,7 @@
 //! a valid checksum, and the emulator never panics on what it delivers.
 #![no_main]
 
-use dynamixel::emulator::{Emulator, Faults};
+use hexapod_emulator::emulator::{Emulator, Faults};
 use dynamixel::parser::Parser;
 use libfuzzer_sys::fuzz_target;
 

@@ -1,5 +1,5 @@
 use super::*;
-use crate::servo::MAX_TICK;
+use ax12::MAX_TICK;
 use core::f64::consts::PI;
 use proptest::prelude::*;
 

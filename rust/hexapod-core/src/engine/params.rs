@@ -170,7 +170,7 @@ impl Default for TaskParams {
             fall_height_m: 0.04,
             fall_tilt_rad: 60f64.to_radians(),
             slope_tan: 0.0,
-            stall_torque_nm: crate::servo::STALL_TORQUE_NM,
+            stall_torque_nm: ax12::STALL_TORQUE_NM,
         }
     }
 }

@@ -3,8 +3,7 @@
 
 use dynamixel::Error as BusError;
 use hexapod_core::controller::{Command, Controller};
-use hexapod_core::observation::ServoReadings;
-use hexapod_core::servo::ServoMap;
+use hexapod_core::servo::{ServoMap, ServoReadings};
 use hexapod_core::{JOINT_NAMES, LEG_NAMES};
 
 /// What went wrong in the runtime.

@@ -5,9 +5,9 @@
 //! `cargo run --release -p dynamixel --example emulator_rate -- [reads] [seconds]`
 
 use dynamixel::bus::{Bus, BusConfig};
-use dynamixel::emulator::{Emulator, Faults};
-use dynamixel::pty::{serve, Pty};
 use dynamixel::telemetry::Scheduler;
+use hexapod_emulator::emulator::{Emulator, Faults};
+use hexapod_emulator::pty::{serve, Pty};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Instant;

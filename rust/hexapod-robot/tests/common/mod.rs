@@ -3,8 +3,8 @@
 
 #![allow(dead_code, missing_docs, clippy::unwrap_used, clippy::expect_used)] // test code
 
-use dynamixel::emulator::{Emulator, Faults};
-use dynamixel::pty::{serve, Pty};
+use hexapod_emulator::emulator::{Emulator, Faults};
+use hexapod_emulator::pty::{serve, Pty};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};

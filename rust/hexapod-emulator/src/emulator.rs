@@ -3,18 +3,18 @@
 //! injection. Transport-free: [`Emulator::receive`] takes bytes and returns the replies to
 //! send; [`crate::pty`] puts it on a pseudo-terminal.
 //!
-//! Two motion models: by default the servos move with `hexapod_core::servo::Ax12Motion`
+//! Two motion models: by default the servos move with `ax12::Ax12Motion`
 //! (the model the MuJoCo environment uses for its set-points); with a ground truth
 //! ([`Emulator::with_truth`], `hexapod emulate --truth FILE`) they are the physical model of
 //! [`crate::truth`], which shares no code with the simulation's servos.
 
-use crate::ax12::{self, Register, TABLE, TABLE_SIZE};
-use crate::error::StatusError;
-use crate::parser::{Frame, Parser};
-use crate::protocol::{self, Instruction, BROADCAST_ID};
 use crate::truth::{Drive, Hand, TruthBus, TruthParams};
+use ax12::{Ax12Motion, RAD_PER_TICK};
+use dynamixel::control_table::{self, Register, TABLE, TABLE_SIZE};
+use dynamixel::parser::{Frame, Parser};
+use dynamixel::protocol::{self, Instruction, BROADCAST_ID};
+use dynamixel::StatusError;
 use hexapod_core::kinematics::RobotGeometry;
-use hexapod_core::servo::{Ax12Motion, RAD_PER_TICK};
 use hexapod_core::NUM_JOINTS;
 
 /// Faults to inject.
@@ -73,7 +73,7 @@ impl Servo {
             alarm: 0,
         };
         s.factory_reset();
-        s.table[usize::from(ax12::ID.addr)] = id;
+        s.table[usize::from(control_table::ID.addr)] = id;
         s
     }
 
@@ -82,8 +82,8 @@ impl Servo {
             self.put(r, r.default);
         }
         let pos = self.motion.present_ticks();
-        self.put(&ax12::PRESENT_POSITION, pos);
-        self.put(&ax12::GOAL_POSITION, pos);
+        self.put(&control_table::PRESENT_POSITION, pos);
+        self.put(&control_table::GOAL_POSITION, pos);
         self.registered = None;
         self.alarm = 0;
     }
@@ -108,14 +108,16 @@ impl Servo {
 
     /// The servo's id.
     pub fn id(&self) -> u8 {
-        self.table[usize::from(ax12::ID.addr)]
+        self.table[usize::from(control_table::ID.addr)]
     }
 
     /// The error bits it reports now.
     pub fn error_bits(&self) -> u8 {
         let mut e = self.alarm;
-        let v = self.get(&ax12::PRESENT_VOLTAGE);
-        if v < self.get(&ax12::MIN_VOLTAGE_LIMIT) || v > self.get(&ax12::MAX_VOLTAGE_LIMIT) {
+        let v = self.get(&control_table::PRESENT_VOLTAGE);
+        if v < self.get(&control_table::MIN_VOLTAGE_LIMIT)
+            || v > self.get(&control_table::MAX_VOLTAGE_LIMIT)
+        {
             e |= StatusError::INPUT_VOLTAGE;
         }
         e
@@ -132,10 +134,10 @@ impl Servo {
         let mut updates = Vec::new();
         while k < data.len() {
             let a = addr + k as u8;
-            let Some(r) = ax12::register_at(a) else {
+            let Some(r) = control_table::register_at(a) else {
                 return StatusError::RANGE;
             };
-            if r.access == ax12::Access::R || k + usize::from(r.size) > data.len() {
+            if r.access == control_table::Access::R || k + usize::from(r.size) > data.len() {
                 return StatusError::RANGE;
             }
             let v = if r.size == 2 {
@@ -151,13 +153,13 @@ impl Servo {
         }
         let mut err = 0;
         for (r, v) in updates {
-            if r.addr == ax12::GOAL_POSITION.addr {
+            if r.addr == control_table::GOAL_POSITION.addr {
                 let (lo, hi) = self.limits();
                 if v < lo || v > hi {
                     err |= StatusError::ANGLE_LIMIT;
                 }
             }
-            if r.addr == ax12::TORQUE_LIMIT.addr && v > 0 {
+            if r.addr == control_table::TORQUE_LIMIT.addr && v > 0 {
                 // Writing the torque limit revives a servo after an alarm shutdown.
                 self.alarm &= !StatusError::OVERLOAD;
             }
@@ -168,8 +170,8 @@ impl Servo {
 
     fn limits(&self) -> (u16, u16) {
         (
-            self.get(&ax12::CW_ANGLE_LIMIT),
-            self.get(&ax12::CCW_ANGLE_LIMIT),
+            self.get(&control_table::CW_ANGLE_LIMIT),
+            self.get(&control_table::CCW_ANGLE_LIMIT),
         )
     }
 
@@ -182,7 +184,7 @@ impl Servo {
     }
 
     fn torque_on(&self) -> bool {
-        self.get(&ax12::TORQUE_ENABLE) == 1 && self.get(&ax12::TORQUE_LIMIT) > 0
+        self.get(&control_table::TORQUE_ENABLE) == 1 && self.get(&control_table::TORQUE_LIMIT) > 0
     }
 
     /// An overloaded servo with its torque on raises the alarm and, as its Shutdown
@@ -190,9 +192,9 @@ impl Servo {
     fn overload_shutdown(&mut self, overloaded: bool) {
         if overloaded {
             self.alarm |= StatusError::OVERLOAD;
-            if self.get(&ax12::SHUTDOWN) & u16::from(StatusError::OVERLOAD) != 0 {
-                self.put(&ax12::TORQUE_ENABLE, 0);
-                self.put(&ax12::TORQUE_LIMIT, 0);
+            if self.get(&control_table::SHUTDOWN) & u16::from(StatusError::OVERLOAD) != 0 {
+                self.put(&control_table::TORQUE_ENABLE, 0);
+                self.put(&control_table::TORQUE_LIMIT, 0);
             }
         }
     }
@@ -201,21 +203,21 @@ impl Servo {
     fn drive(&self) -> Drive {
         Drive {
             torque_on: self.torque_on(),
-            goal: self.get(&ax12::GOAL_POSITION),
-            moving_speed: self.get(&ax12::MOVING_SPEED),
-            torque_limit: self.get(&ax12::TORQUE_LIMIT),
+            goal: self.get(&control_table::GOAL_POSITION),
+            moving_speed: self.get(&control_table::MOVING_SPEED),
+            torque_limit: self.get(&control_table::TORQUE_LIMIT),
             margin: [
-                self.get(&ax12::CW_COMPLIANCE_MARGIN),
-                self.get(&ax12::CCW_COMPLIANCE_MARGIN),
+                self.get(&control_table::CW_COMPLIANCE_MARGIN),
+                self.get(&control_table::CCW_COMPLIANCE_MARGIN),
             ],
             slope: [
-                self.get(&ax12::CW_COMPLIANCE_SLOPE),
-                self.get(&ax12::CCW_COMPLIANCE_SLOPE),
+                self.get(&control_table::CW_COMPLIANCE_SLOPE),
+                self.get(&control_table::CCW_COMPLIANCE_SLOPE),
             ],
-            punch: self.get(&ax12::PUNCH),
+            punch: self.get(&control_table::PUNCH),
             limits: [
-                self.get(&ax12::CW_ANGLE_LIMIT),
-                self.get(&ax12::CCW_ANGLE_LIMIT),
+                self.get(&control_table::CW_ANGLE_LIMIT),
+                self.get(&control_table::CCW_ANGLE_LIMIT),
             ],
         }
     }
@@ -232,22 +234,22 @@ impl Servo {
     ) {
         if let Some(t) = temperature {
             let c = t.round().clamp(0.0, 255.0) as u16;
-            self.put(&ax12::PRESENT_TEMPERATURE, c);
-            if c >= self.get(&ax12::TEMPERATURE_LIMIT) {
+            self.put(&control_table::PRESENT_TEMPERATURE, c);
+            if c >= self.get(&control_table::TEMPERATURE_LIMIT) {
                 self.alarm |= StatusError::OVERHEATING;
-                if self.get(&ax12::SHUTDOWN) & u16::from(StatusError::OVERHEATING) != 0 {
-                    self.put(&ax12::TORQUE_ENABLE, 0);
+                if self.get(&control_table::SHUTDOWN) & u16::from(StatusError::OVERHEATING) != 0 {
+                    self.put(&control_table::TORQUE_ENABLE, 0);
                 }
             } else {
                 self.alarm &= !StatusError::OVERHEATING;
             }
         }
         self.put(
-            &ax12::PRESENT_VOLTAGE,
+            &control_table::PRESENT_VOLTAGE,
             (supply * 10.0).round().clamp(0.0, 255.0) as u16,
         );
         let torque = self.torque_on();
-        let goal = self.get(&ax12::GOAL_POSITION);
+        let goal = self.get(&control_table::GOAL_POSITION);
         let (lo, hi) = self.limits();
         if let Some(r) = truth {
             let load = if overloaded && torque {
@@ -256,15 +258,15 @@ impl Servo {
                 r.load
             };
             self.overload_shutdown(overloaded && torque);
-            self.put(&ax12::PRESENT_POSITION, r.position);
-            self.put(&ax12::PRESENT_SPEED, r.speed);
-            self.put(&ax12::PRESENT_LOAD, load);
-            self.put(&ax12::MOVING, u16::from(torque && r.moving));
+            self.put(&control_table::PRESENT_POSITION, r.position);
+            self.put(&control_table::PRESENT_SPEED, r.speed);
+            self.put(&control_table::PRESENT_LOAD, load);
+            self.put(&control_table::MOVING, u16::from(torque && r.moving));
             return;
         }
         let speed_ticks = if torque {
             self.motion
-                .step(dt, goal, self.get(&ax12::MOVING_SPEED), lo, hi)
+                .step(dt, goal, self.get(&control_table::MOVING_SPEED), lo, hi)
         } else {
             0.0
         };
@@ -282,13 +284,13 @@ impl Servo {
         };
         self.overload_shutdown(overloaded && torque);
         let pos = self.motion.present_ticks();
-        self.put(&ax12::PRESENT_POSITION, pos);
-        self.put(&ax12::PRESENT_SPEED, speed);
-        self.put(&ax12::PRESENT_LOAD, load);
+        self.put(&control_table::PRESENT_POSITION, pos);
+        self.put(&control_table::PRESENT_SPEED, speed);
+        self.put(&control_table::PRESENT_LOAD, load);
         let moving = torque
             && (f64::from(goal.clamp(lo.min(hi), hi.max(lo))) - self.motion.position_ticks).abs()
                 > 0.5;
-        self.put(&ax12::MOVING, u16::from(moving));
+        self.put(&control_table::MOVING, u16::from(moving));
     }
 }
 
@@ -413,7 +415,7 @@ impl Emulator {
                 .map(|h| h.celsius);
             let reading = self.truth.as_ref().and_then(|t| {
                 t.joint_of(id)
-                    .map(|k| t.reading(k, s.get(&ax12::GOAL_POSITION)))
+                    .map(|k| t.reading(k, s.get(&control_table::GOAL_POSITION)))
             });
             s.advance(
                 dt,
@@ -516,14 +518,14 @@ impl Emulator {
                     Instruction::RegWrite => match f.params.split_first() {
                         Some((addr, data)) => {
                             s.registered = Some((*addr, data.to_vec()));
-                            s.put(&ax12::REGISTERED, 1);
+                            s.put(&control_table::REGISTERED, 1);
                             (0, Vec::new(), 2)
                         }
                         None => (StatusError::INSTRUCTION, Vec::new(), 2),
                     },
                     Instruction::Action => match s.registered.take() {
                         Some((addr, data)) => {
-                            s.put(&ax12::REGISTERED, 0);
+                            s.put(&control_table::REGISTERED, 0);
                             (s.write(addr, &data), Vec::new(), 2)
                         }
                         None => (StatusError::INSTRUCTION, Vec::new(), 2),
@@ -549,13 +551,13 @@ impl Emulator {
     /// A status packet from servo `s` as `id`, if its status return level allows one for
     /// an instruction of `level` (0 = PING, 1 = READ, 2 = others).
     fn reply_from(s: &Servo, id: u8, err: u8, data: &[u8], level: u8) -> Option<Reply> {
-        if level > 0 && s.get(&ax12::STATUS_RETURN_LEVEL) < u16::from(level) {
+        if level > 0 && s.get(&control_table::STATUS_RETURN_LEVEL) < u16::from(level) {
             return None;
         }
         let bytes = protocol::status(id, err | s.error_bits(), data).ok()?;
         Some(Reply {
             bytes,
-            delay_us: 2 * u64::from(s.get(&ax12::RETURN_DELAY_TIME)),
+            delay_us: 2 * u64::from(s.get(&control_table::RETURN_DELAY_TIME)),
         })
     }
 }
@@ -632,9 +634,9 @@ mod tests {
             e.advance(0.01);
         }
         // 100 units = 227 ticks/s: 1 s from 512 reaches 739.
-        let pos = e.servo(1).unwrap().get(&ax12::PRESENT_POSITION);
+        let pos = e.servo(1).unwrap().get(&control_table::PRESENT_POSITION);
         assert!((pos as i32 - 739).abs() <= 1, "{pos}");
-        assert_eq!(e.servo(1).unwrap().get(&ax12::MOVING), 1);
+        assert_eq!(e.servo(1).unwrap().get(&control_table::MOVING), 1);
         // Out of range and read-only writes: range error, nothing written.
         assert_eq!(
             status(one(&mut e, protocol::write(1, 30, &[0x00, 0x04]).unwrap())).1,
@@ -644,7 +646,7 @@ mod tests {
             status(one(&mut e, protocol::write(1, 36, &[0, 0]).unwrap())).1,
             StatusError::RANGE
         );
-        assert_eq!(e.servo(1).unwrap().get(&ax12::GOAL_POSITION), 768);
+        assert_eq!(e.servo(1).unwrap().get(&control_table::GOAL_POSITION), 768);
         // Unknown instruction.
         let mut bad = Vec::new();
         protocol::encode_into(&mut bad, 1, 0x42, &[]).unwrap();
@@ -656,9 +658,15 @@ mod tests {
         let mut e = Emulator::new(&[1, 2, 3], Faults::default());
         let s = protocol::sync_write(30, 2, &[(1, &[0x10, 0x01]), (3, &[0x20, 0x02])]).unwrap();
         assert_eq!(one(&mut e, s), None);
-        assert_eq!(e.servo(1).unwrap().get(&ax12::GOAL_POSITION), 0x110);
-        assert_eq!(e.servo(2).unwrap().get(&ax12::GOAL_POSITION), 512);
-        assert_eq!(e.servo(3).unwrap().get(&ax12::GOAL_POSITION), 0x220);
+        assert_eq!(
+            e.servo(1).unwrap().get(&control_table::GOAL_POSITION),
+            0x110
+        );
+        assert_eq!(e.servo(2).unwrap().get(&control_table::GOAL_POSITION), 512);
+        assert_eq!(
+            e.servo(3).unwrap().get(&control_table::GOAL_POSITION),
+            0x220
+        );
         assert_eq!(
             one(&mut e, protocol::write(BROADCAST_ID, 25, &[1]).unwrap()),
             None
@@ -666,15 +674,15 @@ mod tests {
         assert!(e
             .ids()
             .iter()
-            .all(|id| e.servo(*id).unwrap().get(&ax12::LED) == 1));
+            .all(|id| e.servo(*id).unwrap().get(&control_table::LED) == 1));
         assert_eq!(
             status(one(&mut e, protocol::reg_write(2, 30, &[0, 1]).unwrap())).1,
             0
         );
-        assert_eq!(e.servo(2).unwrap().get(&ax12::REGISTERED), 1);
-        assert_eq!(e.servo(2).unwrap().get(&ax12::GOAL_POSITION), 512);
+        assert_eq!(e.servo(2).unwrap().get(&control_table::REGISTERED), 1);
+        assert_eq!(e.servo(2).unwrap().get(&control_table::GOAL_POSITION), 512);
         assert_eq!(one(&mut e, protocol::action(BROADCAST_ID).unwrap()), None);
-        assert_eq!(e.servo(2).unwrap().get(&ax12::GOAL_POSITION), 256);
+        assert_eq!(e.servo(2).unwrap().get(&control_table::GOAL_POSITION), 256);
         // ACTION without REG_WRITE: instruction error.
         assert_eq!(
             status(one(&mut e, protocol::action(2).unwrap())).1,
@@ -688,7 +696,10 @@ mod tests {
         let r = one(&mut e, protocol::reset(3).unwrap());
         assert_eq!(status(r).0, 3);
         assert_eq!(e.ids(), vec![1, 2]);
-        assert_eq!(e.servo(1).unwrap().get(&ax12::RETURN_DELAY_TIME), 250);
+        assert_eq!(
+            e.servo(1).unwrap().get(&control_table::RETURN_DELAY_TIME),
+            250
+        );
     }
 
     #[test]
@@ -729,15 +740,15 @@ mod tests {
         e.advance(0.01);
         let s2 = e.servo(2).unwrap();
         assert_eq!(
-            s2.get(&ax12::TORQUE_ENABLE),
+            s2.get(&control_table::TORQUE_ENABLE),
             0,
             "alarm shutdown turns torque off"
         );
-        assert_eq!(s2.get(&ax12::TORQUE_LIMIT), 0);
-        assert_eq!(s2.get(&ax12::PRESENT_VOLTAGE), 55);
+        assert_eq!(s2.get(&control_table::TORQUE_LIMIT), 0);
+        assert_eq!(s2.get(&control_table::PRESENT_VOLTAGE), 55);
         let (_, err, _) = status(one(&mut e, protocol::ping(2).unwrap()));
         assert_eq!(err, StatusError::OVERLOAD | StatusError::INPUT_VOLTAGE);
-        assert_eq!(e.servo(1).unwrap().get(&ax12::TORQUE_ENABLE), 1);
+        assert_eq!(e.servo(1).unwrap().get(&control_table::TORQUE_ENABLE), 1);
         // Writing the torque limit revives it.
         one(&mut e, protocol::write(2, 34, &[0xFF, 0x03]).unwrap());
         assert_eq!(e.servo(2).unwrap().error_bits() & StatusError::OVERLOAD, 0);
@@ -796,9 +807,16 @@ mod tests {
         one(&mut e, protocol::write(2, 24, &[1]).unwrap());
         e.advance(0.01);
         let s2 = e.servo(2).unwrap();
-        assert_eq!(s2.get(&ax12::PRESENT_TEMPERATURE), 75);
-        assert_eq!(s2.get(&ax12::TORQUE_ENABLE), 0, "overheating shutdown");
-        assert_eq!(e.servo(1).unwrap().get(&ax12::PRESENT_TEMPERATURE), 32);
+        assert_eq!(s2.get(&control_table::PRESENT_TEMPERATURE), 75);
+        assert_eq!(
+            s2.get(&control_table::TORQUE_ENABLE),
+            0,
+            "overheating shutdown"
+        );
+        assert_eq!(
+            e.servo(1).unwrap().get(&control_table::PRESENT_TEMPERATURE),
+            32
+        );
         let (_, err, _) = status(one(&mut e, protocol::ping(2).unwrap()));
         assert_eq!(err, StatusError::OVERHEATING);
         // Below the limit (raised to 80 °C) the alarm clears.
@@ -838,7 +856,7 @@ mod tests {
             .servos
             .iter()
             .filter(|s| s.id() == 1)
-            .all(|s| s.get(&ax12::LED) == 1));
+            .all(|s| s.get(&control_table::LED) == 1));
         // Giving them different ids is impossible by id (both take it), as on a real bus.
         one(&mut e, protocol::write(1, 3, &[7]).unwrap());
         assert_eq!(e.count(7), 2);

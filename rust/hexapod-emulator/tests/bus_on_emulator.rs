@@ -2,11 +2,11 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // test code
 
-use dynamixel::ax12;
 use dynamixel::bus::{Bus, BusConfig, PORT_POLL};
-use dynamixel::emulator::{Emulator, Faults};
-use dynamixel::pty::{serve, Pty};
+use dynamixel::control_table;
 use dynamixel::Error;
+use hexapod_emulator::emulator::{Emulator, Faults};
+use hexapod_emulator::pty::{serve, Pty};
 use std::io::Write;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -67,7 +67,10 @@ fn ping_read_write_move_and_sync_write() {
     let mut b = bus(&emu.path);
     for id in 1..=18 {
         b.ping(id).unwrap();
-        assert_eq!(b.read_register(id, &ax12::MODEL_NUMBER).unwrap(), 12);
+        assert_eq!(
+            b.read_register(id, &control_table::MODEL_NUMBER).unwrap(),
+            12
+        );
     }
     assert!(matches!(
         b.ping(19),
@@ -77,27 +80,35 @@ fn ping_read_write_move_and_sync_write() {
             ..
         })
     ));
-    b.write_register(4, &ax12::TORQUE_ENABLE, 1).unwrap();
-    b.write_register(4, &ax12::MOVING_SPEED, 200).unwrap();
-    b.write_register(4, &ax12::GOAL_POSITION, 700).unwrap();
+    b.write_register(4, &control_table::TORQUE_ENABLE, 1)
+        .unwrap();
+    b.write_register(4, &control_table::MOVING_SPEED, 200)
+        .unwrap();
+    b.write_register(4, &control_table::GOAL_POSITION, 700)
+        .unwrap();
     std::thread::sleep(std::time::Duration::from_millis(600));
-    let pos = b.read_register(4, &ax12::PRESENT_POSITION).unwrap();
+    let pos = b
+        .read_register(4, &control_table::PRESENT_POSITION)
+        .unwrap();
     // 200 units = 454.6 ticks/s: 188 ticks take ~0.41 s.
     assert_eq!(pos, 700);
     // One SYNC_WRITE for all 18 (no reply), then read back.
-    b.write_register(0xFE, &ax12::TORQUE_ENABLE, 1).unwrap();
+    b.write_register(0xFE, &control_table::TORQUE_ENABLE, 1)
+        .unwrap();
     let goals: Vec<(u8, u16, u16)> = (1..=18)
         .map(|id| (id, 300 + u16::from(id) * 10, 0))
         .collect();
     b.sync_write_goals(&goals).unwrap();
     for id in [1u8, 9, 18] {
         assert_eq!(
-            b.read_register(id, &ax12::GOAL_POSITION).unwrap(),
+            b.read_register(id, &control_table::GOAL_POSITION).unwrap(),
             300 + u16::from(id) * 10
         );
     }
     // Out of range: rejected before any byte is sent.
-    let e = b.write_register(2, &ax12::GOAL_POSITION, 2000).unwrap_err();
+    let e = b
+        .write_register(2, &control_table::GOAL_POSITION, 2000)
+        .unwrap_err();
     assert_eq!(
         e.to_string(),
         "servo 2: Goal Position = 2000 is out of range: allowed 0 ..= 1023"
@@ -134,7 +145,7 @@ fn status_return_level_and_retries() {
     b.config();
     let mut ok = 0;
     for _ in 0..40 {
-        if b.read_register(1, &ax12::PRESENT_VOLTAGE).is_ok() {
+        if b.read_register(1, &control_table::PRESENT_VOLTAGE).is_ok() {
             ok += 1;
         }
     }
@@ -143,11 +154,11 @@ fn status_return_level_and_retries() {
     assert!(b.missed_replies > 0);
     let emu2 = start(&[1], Faults::default());
     let mut b = bus(&emu2.path);
-    b.write_register(1, &ax12::STATUS_RETURN_LEVEL, 1)
+    b.write_register(1, &control_table::STATUS_RETURN_LEVEL, 1)
         .unwrap_or(()); // its own reply is not sent
     b.set_status_return_level(1);
-    b.write_register(1, &ax12::LED, 1).unwrap(); // no reply expected, none waited for
-    assert_eq!(b.read_register(1, &ax12::LED).unwrap(), 1);
+    b.write_register(1, &control_table::LED, 1).unwrap(); // no reply expected, none waited for
+    assert_eq!(b.read_register(1, &control_table::LED).unwrap(), 1);
     drop(emu);
 }
 
@@ -196,7 +207,8 @@ fn overload_is_reported_with_the_servo_and_reason() {
         },
     );
     let mut b = bus(&emu.path);
-    b.write_register(5, &ax12::TORQUE_ENABLE, 1).unwrap();
+    b.write_register(5, &control_table::TORQUE_ENABLE, 1)
+        .unwrap();
     std::thread::sleep(std::time::Duration::from_millis(50));
     let e = b.ping(5).unwrap_err();
     assert_eq!(e.to_string(), "servo 5 reported: overload");

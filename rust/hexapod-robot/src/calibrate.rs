@@ -21,9 +21,9 @@
 
 use crate::config::RobotConfig;
 use crate::runtime::{RunError, Runtime};
-use dynamixel::ax12;
-use hexapod_core::kinematics::AX12_HALF_TRAVEL_RAD;
-use hexapod_core::servo::{ServoMap, CENTER_TICK, RAD_PER_TICK};
+use ax12::{CENTER_TICK, HALF_TRAVEL_RAD, RAD_PER_TICK};
+use dynamixel::control_table;
+use hexapod_core::servo::ServoMap;
 use hexapod_core::{JOINTS_PER_LEG, JOINT_NAMES, LEG_NAMES, NUM_JOINTS};
 use std::io::{BufRead, Write};
 
@@ -170,7 +170,7 @@ fn read_servo_angles(
             let mut last = None;
             // Nothing moves while the person holds the pose: a read may take its time.
             for _ in 0..READ_ATTEMPTS {
-                match rt.bus().read_register(id, &ax12::PRESENT_POSITION) {
+                match rt.bus().read_register(id, &control_table::PRESENT_POSITION) {
                     Ok(v) => {
                         last = Some(Ok(v));
                         break;
@@ -272,7 +272,7 @@ pub fn calibrate(
         let j = &mut map.joints[k];
         j.offset_rad = offsets[k];
         // A limit the servo cannot reach with this offset is narrowed to its travel.
-        let travel = AX12_HALF_TRAVEL_RAD - RAD_PER_TICK;
+        let travel = HALF_TRAVEL_RAD - RAD_PER_TICK;
         let reach = [
             (-travel - j.offset_rad) / j.sign,
             (travel - j.offset_rad) / j.sign,

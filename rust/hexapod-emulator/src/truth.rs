@@ -1,6 +1,6 @@
 //! The emulator's ground-truth servo: a physical model of an AX-12A driving one leg joint,
 //! independent of the simulation's servo model (it shares no code with
-//! `hexapod_core::servo::Ax12Motion`, the simulated servos or the MuJoCo actuators), so that
+//! `ax12::Ax12Motion`, the simulated servos or the MuJoCo actuators), so that
 //! comparing the simulation with the emulated robot is not comparing a model with itself.
 //!
 //! Each servo is two bodies: the motor side (the rotor's inertia reflected through the
@@ -19,15 +19,12 @@
 //! the defaults and their sources are listed on each field. Unknown keys are refused, and
 //! every value is checked against its range, naming the field.
 
+use ax12::{encode_signed, RAD_PER_TICK as TICK_RAD, RAD_S_PER_SPEED_UNIT as SPEED_UNIT_RAD_S};
 use hexapod_core::kinematics::RobotGeometry;
 use hexapod_core::{JOINTS_PER_LEG, NUM_JOINTS};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
-/// One position tick [rad]: 300°/1024 (the AX-12A's resolution, e-manual).
-const TICK_RAD: f64 = 300.0 / 1024.0 * PI / 180.0;
-/// One moving-speed or present-speed unit [rad/s]: 0.111 rpm (e-manual).
-const SPEED_UNIT_RAD_S: f64 = 0.111 * 2.0 * PI / 60.0;
 /// Standard gravity [m/s²].
 const GRAVITY_M_S2: f64 = 9.81;
 /// Below this speed [rad/s] a side of the gear train may stick (Karnopp's friction model).
@@ -574,19 +571,11 @@ impl TruthBus {
     pub fn reading(&self, k: usize, goal: u16) -> Reading {
         let s = &self.state[k];
         let position = s.reading_ticks.round().clamp(0.0, 1023.0) as u16;
-        let signed = |x: f64| -> u16 {
-            let m = x.abs().round().min(1023.0) as u16;
-            if x < 0.0 {
-                m | 0x400
-            } else {
-                m
-            }
-        };
         let goal_rad = (f64::from(goal) - 512.0) * TICK_RAD;
         Reading {
             position,
-            speed: signed(s.leg_w / SPEED_UNIT_RAD_S),
-            load: signed(s.drive * 1023.0),
+            speed: encode_signed(s.leg_w / SPEED_UNIT_RAD_S),
+            load: encode_signed(s.drive * 1023.0),
             moving: (s.profile - goal_rad).abs() > 0.5 * TICK_RAD,
         }
     }

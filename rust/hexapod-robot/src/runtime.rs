@@ -30,13 +30,12 @@
 
 use crate::config::{RobotConfig, StopMode};
 use crate::log::TelemetryLog;
-use dynamixel::ax12;
 use dynamixel::bus::{Bus, BusConfig};
+use dynamixel::control_table;
 use dynamixel::telemetry::{Block, Read, Scheduler};
 use dynamixel::{Error as BusError, StatusError};
 use hexapod_core::controller::{Command, Controller, TickOutput};
-use hexapod_core::observation::ServoReadings;
-use hexapod_core::servo::ServoMap;
+use hexapod_core::servo::{ServoMap, ServoReadings};
 use hexapod_core::{JOINT_NAMES, LEG_NAMES, NUM_JOINTS};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -177,7 +176,7 @@ impl Runtime {
 
     /// One servo's present position [ticks], error bits ignored (the loop checks them).
     fn present_position(&mut self, id: u8) -> Result<u16, BusError> {
-        let (addr, len) = (ax12::PRESENT_POSITION.addr, 2);
+        let (addr, len) = (control_table::PRESENT_POSITION.addr, 2);
         let s = self.bus.read_status(id, addr, len)?;
         match s.params.as_slice() {
             [lo, hi] => Ok(u16::from_le_bytes([*lo, *hi])),
@@ -240,7 +239,12 @@ impl Runtime {
     }
 
     /// A register write, retried a few times (start, stop and recovery are not timed).
-    fn write_patiently(&mut self, id: u8, r: &ax12::Register, value: u16) -> Result<(), BusError> {
+    fn write_patiently(
+        &mut self,
+        id: u8,
+        r: &control_table::Register,
+        value: u16,
+    ) -> Result<(), BusError> {
         self.patiently(|rt| rt.bus.write_register(id, r, value))
     }
 
@@ -263,7 +267,7 @@ impl Runtime {
     /// Torque on or off on every servo.
     pub fn torque(&mut self, on: bool) -> Result<(), RunError> {
         for id in self.ids {
-            self.write_patiently(id, &ax12::TORQUE_ENABLE, u16::from(on))?;
+            self.write_patiently(id, &control_table::TORQUE_ENABLE, u16::from(on))?;
         }
         let what = if on { "torque on" } else { "torque off" };
         self.event("torque", what);
@@ -359,7 +363,10 @@ impl Runtime {
     fn torque_off_after_refusal(&mut self, cause: &RunError) {
         let mut failed = 0;
         for id in self.ids {
-            if self.write_patiently(id, &ax12::TORQUE_ENABLE, 0).is_err() {
+            if self
+                .write_patiently(id, &control_table::TORQUE_ENABLE, 0)
+                .is_err()
+            {
                 failed += 1;
             }
         }
@@ -745,11 +752,11 @@ impl Runtime {
         let id = f.id;
         let max = self
             .bus
-            .read_register(id, &ax12::MAX_TORQUE)
-            .unwrap_or(ax12::MAX_TORQUE.default);
+            .read_register(id, &control_table::MAX_TORQUE)
+            .unwrap_or(control_table::MAX_TORQUE.default);
         let ok = self
-            .write_patiently(id, &ax12::TORQUE_LIMIT, max)
-            .and_then(|_| self.write_patiently(id, &ax12::TORQUE_ENABLE, 1));
+            .write_patiently(id, &control_table::TORQUE_LIMIT, max)
+            .and_then(|_| self.write_patiently(id, &control_table::TORQUE_ENABLE, 1));
         match ok {
             Ok(()) => self.event(
                 "recovered",

@@ -7,10 +7,10 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // test code
 
-use hexapod_cli::source::{apply_line, Line};
 use hexapod_core::controller::{Command, Controller, ControllerParams, TickOutput};
 use hexapod_core::gait::Gait;
 use hexapod_core::NUM_JOINTS;
+use hexapod_robot::source::{apply_line, Line};
 
 /// xorshift64*: deterministic for a seed.
 struct Rng(u64);

@@ -6,15 +6,15 @@
 mod common;
 
 use common::{events, read_log, temp_path, Bus};
-use dynamixel::emulator::Faults;
-use hexapod_cli::config::RobotConfig;
-use hexapod_cli::log::TelemetryLog;
-use hexapod_cli::replay::{Actor, PolicySource};
-use hexapod_cli::runtime::{Outcome, Runtime};
-use hexapod_cli::source::FlagSource;
 use hexapod_core::action::{ActionMode, ActionSpec};
 use hexapod_core::controller::Command;
 use hexapod_core::observation::ObservationLayout;
+use hexapod_emulator::emulator::Faults;
+use hexapod_robot::config::RobotConfig;
+use hexapod_robot::log::TelemetryLog;
+use hexapod_robot::replay::{Actor, PolicySource};
+use hexapod_robot::runtime::{Outcome, Runtime};
+use hexapod_robot::source::FlagSource;
 use std::sync::atomic::AtomicBool;
 
 /// Valid, changing actions for its first `valid` decisions, then NaN forever.

@@ -1,8 +1,8 @@
 //! The emulator on a pseudo-terminal: clients open the slave side like a serial adapter.
 
 use crate::emulator::Emulator;
-use crate::error::{Error, Result};
 use crate::truth::Hand;
+use dynamixel::{Error, Result};
 use serialport::{SerialPort, TTYPort};
 use std::io::Write;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -128,7 +128,7 @@ pub fn serve_with(
             continue;
         }
         for ev in emu.receive(&buf[..n]) {
-            let what = crate::protocol::Instruction::from_code(ev.received.code)
+            let what = dynamixel::protocol::Instruction::from_code(ev.received.code)
                 .map_or("UNKNOWN", |i| i.name());
             if let Some(r) = record.as_deref_mut() {
                 writeln!(
@@ -199,7 +199,7 @@ pub fn serve_with(
 mod tests {
     use super::*;
     use crate::emulator::Faults;
-    use crate::protocol;
+    use dynamixel::protocol;
     use std::io::Read;
     use std::sync::Arc;
 

@@ -1,11 +1,10 @@
-//! The AX-12A control table as data, and unit conversions.
+//! The AX-12A control table as data (the units of its values are the `ax12` crate's).
 //!
 //! Source: ROBOTIS e-manual, AX-12/AX-12A, "Control Table"
 //! (https://emanual.robotis.com/docs/en/dxl/ax/ax-12a/#control-table). Addresses 0–23 are
 //! EEPROM, 24–49 RAM. Ranges are the writable ranges the manual gives.
 
 use crate::error::{Error, Result};
-use hexapod_core::servo::{RAD_PER_TICK, RAD_S_PER_SPEED_UNIT};
 
 /// Who may touch a register.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -193,62 +192,6 @@ impl Register {
     }
 }
 
-/// Position ticks → servo angle from the centre [rad].
-pub fn ticks_to_rad(ticks: u16) -> f64 {
-    (f64::from(ticks) - 512.0) * RAD_PER_TICK
-}
-
-/// Servo angle from the centre [rad] → ticks, rounded and clamped to 0–1023.
-pub fn rad_to_ticks(rad: f64) -> u16 {
-    let t = (512.0 + rad / RAD_PER_TICK).round();
-    if t.is_nan() {
-        512
-    } else {
-        t.clamp(0.0, 1023.0) as u16
-    }
-}
-
-/// Signed speed or load register value (bit 10 = clockwise = negative) → magnitude with sign.
-pub fn signed_value(raw: u16) -> i32 {
-    let m = i32::from(raw & 0x3FF);
-    if raw & 0x400 != 0 {
-        -m
-    } else {
-        m
-    }
-}
-
-/// Present speed register → rad/s (counter-clockwise positive).
-pub fn speed_to_rad_s(raw: u16) -> f64 {
-    f64::from(signed_value(raw)) * RAD_S_PER_SPEED_UNIT
-}
-
-/// rad/s → present-speed encoding (magnitude 0–1023, bit 10 for clockwise).
-pub fn rad_s_to_speed(rad_s: f64) -> u16 {
-    let m = (rad_s.abs() / RAD_S_PER_SPEED_UNIT).round().min(1023.0);
-    let m = if m.is_nan() { 0 } else { m as u16 };
-    if rad_s < 0.0 {
-        m | 0x400
-    } else {
-        m
-    }
-}
-
-/// Present load register → fraction of the maximum torque, −1 ..= 1 (inferred, not measured).
-pub fn load_fraction(raw: u16) -> f64 {
-    f64::from(signed_value(raw)) / 1023.0
-}
-
-/// Present temperature register → degrees Celsius.
-pub fn celsius(raw: u8) -> f64 {
-    f64::from(raw)
-}
-
-/// Present voltage register → volts.
-pub fn volts(raw: u8) -> f64 {
-    f64::from(raw) / 10.0
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -279,18 +222,5 @@ mod tests {
         let e = PRESENT_POSITION.check(1, 0).unwrap_err();
         assert!(e.to_string().contains("read-only"));
         assert!(MOVING_SPEED.check(1, 1023).is_ok());
-    }
-
-    #[test]
-    fn conversions() {
-        assert_eq!(rad_to_ticks(0.0), 512);
-        assert_eq!(rad_to_ticks(ticks_to_rad(700)), 700);
-        assert_eq!(rad_to_ticks(10.0), 1023);
-        assert_eq!(rad_to_ticks(f64::NAN), 512);
-        assert_eq!(signed_value(0x400 | 100), -100);
-        assert_eq!(rad_s_to_speed(speed_to_rad_s(0x400 | 300)), 0x400 | 300);
-        assert!((load_fraction(1023) - 1.0).abs() < 1e-12);
-        assert_eq!(volts(121), 12.1);
-        assert_eq!(celsius(40), 40.0);
     }
 }
