@@ -1,6 +1,7 @@
 use super::*;
 use crate::angle::wrap_pi;
-use crate::gait::GaitKind;
+use crate::gait::{Gait, GaitKind};
+use core::f64::consts::{PI, TAU};
 use proptest::prelude::*;
 
 /// Measured worst case: 2.31 periods, tetrapod → tripod at 3 Hz (one follower starts
