@@ -51,12 +51,13 @@ mod dynamics;
 mod integrate;
 mod network;
 mod params;
+mod state;
 #[cfg(test)]
 mod tests;
 
 pub use dynamics::WRAP_TIE;
-pub(crate) use integrate::substeps;
 pub use network::CpgNetwork;
+pub(crate) use params::substeps;
 pub use params::{
     CpgParams, Integrator, Variant, DT_RANGE_S, FREQUENCY_RANGE_HZ, MAX_SUBSTEPS, TARGET_LIMIT,
 };

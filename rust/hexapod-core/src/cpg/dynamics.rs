@@ -2,9 +2,9 @@
 //! traditional network and this project's variants, with the pair terms of eq. (17) by
 //! angle addition and the half-angle identities.
 
-use super::integrate::State;
 use super::network::CpgNetwork;
 use super::params::Variant;
+use super::state::State;
 use crate::angle::{wrap_2pi, wrap_pi};
 use crate::NUM_LEGS;
 use core::f64::consts::{PI, TAU};

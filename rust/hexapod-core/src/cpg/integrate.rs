@@ -1,36 +1,10 @@
-//! The fixed-step integrator: the integrated [`State`], one explicit Runge–Kutta substep
-//! ([`Integrator`]) and the number of substeps a step takes.
+//! The fixed-step integrator: one explicit Runge–Kutta substep ([`Integrator`]) of the
+//! network's state.
 
 use super::network::CpgNetwork;
-use super::params::{Integrator, MAX_SUBSTEPS};
+use super::params::Integrator;
 use crate::angle::wrap_2pi;
 use crate::NUM_LEGS;
-
-/// The integrated state, one entry per leg.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub(super) struct State {
-    pub(super) theta: [f64; NUM_LEGS],
-    pub(super) a: [f64; NUM_LEGS],
-    pub(super) da: [f64; NUM_LEGS],
-    pub(super) c: [f64; NUM_LEGS],
-    pub(super) dc: [f64; NUM_LEGS],
-}
-
-impl State {
-    /// `self + h * k`.
-    #[inline]
-    pub(super) fn add_scaled(&self, h: f64, k: &State) -> State {
-        let mut out = *self;
-        for i in 0..NUM_LEGS {
-            out.theta[i] += h * k.theta[i];
-            out.a[i] += h * k.a[i];
-            out.da[i] += h * k.da[i];
-            out.c[i] += h * k.c[i];
-            out.dc[i] += h * k.dc[i];
-        }
-        out
-    }
-}
 
 impl CpgNetwork {
     pub(super) fn substep(&mut self, h: f64) {
@@ -70,17 +44,5 @@ impl CpgNetwork {
             *t = wrap_2pi(*t);
         }
         self.refresh_rate();
-    }
-}
-
-/// `ceil(dt / max)` substeps, at least one.
-pub(crate) fn substeps(dt: f64, max: f64) -> u32 {
-    let n = (dt / max - 1e-9).ceil();
-    if n <= 1.0 {
-        1
-    } else if n >= f64::from(MAX_SUBSTEPS) {
-        MAX_SUBSTEPS
-    } else {
-        n as u32
     }
 }

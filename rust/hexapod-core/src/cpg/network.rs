@@ -1,8 +1,8 @@
 //! [`CpgNetwork`]: construction, the targets (gait with its ψ ramp, frequencies, amplitudes,
 //! offsets), `step`, and what can be read of the network's state.
 
-use super::integrate::{substeps, State};
-use super::params::{CpgParams, DT_RANGE_S, FREQUENCY_RANGE_HZ, TARGET_LIMIT};
+use super::params::{substeps, CpgParams, DT_RANGE_S, FREQUENCY_RANGE_HZ, TARGET_LIMIT};
+use super::state::State;
 use crate::angle::wrap_2pi;
 use crate::error::{in_range, Result};
 use crate::gait::Gait;

@@ -146,3 +146,15 @@ impl CpgParams {
         Ok(())
     }
 }
+
+/// `ceil(dt / max)` substeps, at least one.
+pub(crate) fn substeps(dt: f64, max: f64) -> u32 {
+    let n = (dt / max - 1e-9).ceil();
+    if n <= 1.0 {
+        1
+    } else if n >= f64::from(MAX_SUBSTEPS) {
+        MAX_SUBSTEPS
+    } else {
+        n as u32
+    }
+}
