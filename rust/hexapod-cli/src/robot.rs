@@ -9,8 +9,9 @@ use hexapod_core::{JOINT_NAMES, LEG_NAMES};
 use hexapod_robot::config::RobotConfig;
 use hexapod_robot::log::TelemetryLog;
 use hexapod_robot::replay::PolicySource;
-use hexapod_robot::runtime::{pose_angles, CommandSource, Outcome, RunError, Runtime};
+use hexapod_robot::runtime::{pose_angles, CommandSource, Outcome, Runtime};
 use hexapod_robot::source::{stdin_lines, FlagSource, ScriptSource};
+use hexapod_robot::Error;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -144,7 +145,7 @@ pub struct CalibrateArgs {
 /// `hexapod calibrate`: offsets and sign check from two held poses (see
 /// `hexapod_robot::calibrate`); writes `--out` only when every servo passed.
 pub fn calibrate(a: CalibrateArgs) -> ExitCode {
-    let run = || -> Result<Outcome, RunError> {
+    let run = || -> Result<Outcome, Error> {
         let cfg = config(&a.common)?;
         let mut rt = open_with(cfg.clone(), &a.common)?;
         rt.read_positions()?;
@@ -156,12 +157,12 @@ pub fn calibrate(a: CalibrateArgs) -> ExitCode {
         let mut input = stdin.lock();
         let mut out = std::io::stdout();
         let map = hexapod_robot::calibrate::calibrate(&mut rt, &params, &mut input, &mut out)
-            .map_err(|e| RunError::Config(format!("calibration: {e}")))?;
-        let text = hexapod_robot::calibrate::config_with(&cfg, map).map_err(RunError::Config)?;
+            .map_err(|e| Error::input("calibration", e))?;
+        let text = hexapod_robot::calibrate::config_with(&cfg, map)?;
         let tmp = a.out.with_extension("toml.partial");
         std::fs::write(&tmp, text)
             .and_then(|()| std::fs::rename(&tmp, &a.out))
-            .map_err(|e| RunError::Config(format!("--out {}: {e}", a.out.display())))?;
+            .map_err(|e| Error::input(format!("--out {}", a.out.display()), e))?;
         println!("calibrated config written to {}", a.out.display());
         Ok(Outcome::Stopped)
     };
@@ -193,20 +194,21 @@ pub struct SysidArgs {
 /// `hexapod sysid`: chirps and steps, one leg at a time, with the body on a stand; the
 /// telemetry log (`--log`) is what `python -m hexapod_env.sysid` fits.
 pub fn sysid(a: SysidArgs) -> ExitCode {
-    let run = || -> Result<Outcome, RunError> {
+    let run = || -> Result<Outcome, Error> {
         let mut legs = Vec::new();
         for name in a.legs.split(',').map(str::trim).filter(|n| !n.is_empty()) {
             let leg = LEG_NAMES
                 .iter()
                 .position(|l| l.eq_ignore_ascii_case(name))
                 .ok_or_else(|| {
-                    RunError::Config(format!(
-                        "--legs: {name:?} is not a leg: allowed {LEG_NAMES:?}"
-                    ))
+                    Error::input(
+                        "--legs",
+                        format!("{name:?} is not a leg: allowed {LEG_NAMES:?}"),
+                    )
                 })?;
             legs.push(leg);
         }
-        let params = hexapod_robot::runtime::sysid::SysidParams {
+        let params = hexapod_robot::excitation::SysidParams {
             legs,
             amplitude_deg: a.amplitude_deg,
             max_speed_rad_s: a.max_speed,
@@ -217,8 +219,9 @@ pub fn sysid(a: SysidArgs) -> ExitCode {
         // Checked before the port is opened: a bad flag moves nothing.
         params.validate()?;
         if a.common.log.is_none() {
-            return Err(RunError::Config(
-                "sysid: --log FILE is required (the fit reads it)".into(),
+            return Err(Error::input(
+                "sysid",
+                "--log FILE is required (the fit reads it)",
             ));
         }
         let stop = stop_flag()?;
@@ -256,44 +259,44 @@ pub struct ReplayArgs {
     duration: Option<f64>,
 }
 
-fn stop_flag() -> Result<Arc<AtomicBool>, RunError> {
+fn stop_flag() -> Result<Arc<AtomicBool>, Error> {
     let stop = Arc::new(AtomicBool::new(false));
     let s = stop.clone();
     // Ctrl-C and SIGTERM (the `termination` feature) both ask for a clean stop.
     ctrlc::set_handler(move || s.store(true, Ordering::Relaxed))
-        .map_err(|e| RunError::Config(format!("signal handler: {e}")))?;
+        .map_err(|e| Error::input("signal handler", e))?;
     Ok(stop)
 }
 
-fn config(common: &Common) -> Result<RobotConfig, RunError> {
-    RobotConfig::load(common.config.as_deref()).map_err(RunError::Config)
+fn config(common: &Common) -> Result<RobotConfig, Error> {
+    RobotConfig::load(common.config.as_deref())
 }
 
-fn open(common: &Common) -> Result<Runtime, RunError> {
+fn open(common: &Common) -> Result<Runtime, Error> {
     open_with(config(common)?, common)
 }
 
 /// Opens the port with a config already loaded (and checked against the arguments).
-fn open_with(cfg: RobotConfig, common: &Common) -> Result<Runtime, RunError> {
+fn open_with(cfg: RobotConfig, common: &Common) -> Result<Runtime, Error> {
     let log = match &common.log {
-        Some(p) => Some(TelemetryLog::create(p).map_err(RunError::Log)?),
+        Some(p) => Some(TelemetryLog::create(p).map_err(Error::Log)?),
         None => None,
     };
     Runtime::open(cfg, common.port.as_deref(), log)
 }
 
-fn exit(outcome: Result<Outcome, RunError>) -> ExitCode {
+fn exit(outcome: Result<Outcome, Error>) -> ExitCode {
     match outcome {
         Ok(Outcome::Stopped) => ExitCode::SUCCESS,
         Ok(Outcome::Fault(f)) => {
             eprintln!("hexapod: stopped by a fault: {f}");
             ExitCode::from(EXIT_FAULT)
         }
-        Err(e @ RunError::StartFault(_)) => {
+        Err(e @ Error::StartFault(_)) => {
             eprintln!("hexapod: {e}");
             ExitCode::from(EXIT_FAULT)
         }
-        Err(RunError::Bus(e)) if e.is_port_failure() => {
+        Err(Error::Bus(e)) if e.is_port_failure() => {
             eprintln!("hexapod: bus lost: {e}; the servos hold their last goal");
             ExitCode::from(EXIT_BUS_LOST)
         }
@@ -306,7 +309,7 @@ fn exit(outcome: Result<Outcome, RunError>) -> ExitCode {
 
 /// `hexapod scan`: every id that answers, with model, firmware, voltage and temperature.
 pub fn scan(a: ScanArgs) -> ExitCode {
-    let run = || -> Result<Outcome, RunError> {
+    let run = || -> Result<Outcome, Error> {
         let mut rt = open(&a.common)?;
         let expected: Vec<u8> = rt
             .config()
@@ -373,10 +376,9 @@ pub fn scan(a: ScanArgs) -> ExitCode {
                     );
                 }
             }
-            return Err(RunError::Config(format!(
-                "{} servo(s) missing",
-                missing.len()
-            )));
+            return Err(Error::MissingServos {
+                count: missing.len(),
+            });
         }
         Ok(Outcome::Stopped)
     };
@@ -385,7 +387,7 @@ pub fn scan(a: ScanArgs) -> ExitCode {
 
 /// `hexapod pose`: move slowly to a pose from wherever the legs are.
 pub fn pose(a: PoseArgs) -> ExitCode {
-    let run = || -> Result<Outcome, RunError> {
+    let run = || -> Result<Outcome, Error> {
         let stop = stop_flag()?;
         let mut rt = open(&a.common)?;
         match a.pose {
@@ -405,9 +407,9 @@ pub fn pose(a: PoseArgs) -> ExitCode {
     exit(run())
 }
 
-fn command_from(c: &CommandArgs) -> Result<Command, RunError> {
+fn command_from(c: &CommandArgs) -> Result<Command, Error> {
     Ok(Command {
-        gait: Gait::by_name(&c.gait).map_err(|e| RunError::Config(format!("--gait: {e}")))?,
+        gait: Gait::by_name(&c.gait).map_err(|e| Error::input("--gait", e))?,
         step_size_m: [c.step; 6],
         step_height_m: [c.height; 6],
         direction_rad: c.dir,
@@ -416,7 +418,7 @@ fn command_from(c: &CommandArgs) -> Result<Command, RunError> {
     })
 }
 
-fn drive(mut rt: Runtime, source: &mut dyn CommandSource) -> Result<Outcome, RunError> {
+fn drive(mut rt: Runtime, source: &mut dyn CommandSource) -> Result<Outcome, Error> {
     let stop = stop_flag()?;
     rt.start(&stop)?;
     rt.run(source, &stop)
@@ -424,7 +426,7 @@ fn drive(mut rt: Runtime, source: &mut dyn CommandSource) -> Result<Outcome, Run
 
 /// `hexapod walk`: the fixed CPG controller on the robot.
 pub fn walk(a: WalkArgs) -> ExitCode {
-    let run = || -> Result<Outcome, RunError> {
+    let run = || -> Result<Outcome, Error> {
         // Flags are checked before the port is opened: a bad command moves nothing.
         let cfg = config(&a.common)?;
         let check = hexapod_core::controller::Controller::new(
@@ -435,17 +437,17 @@ pub fn walk(a: WalkArgs) -> ExitCode {
         if a.script.is_none() {
             check
                 .check_command(&command_from(&a.command)?)
-                .map_err(|e| RunError::Config(format!("flags: {e}")))?;
+                .map_err(|e| Error::input("flags", e))?;
         }
         let rt = open_with(cfg, &a.common)?;
         if let Some(path) = &a.script {
             let text = std::fs::read_to_string(path)
-                .map_err(|e| RunError::Config(format!("--script {}: {e}", path.display())))?;
+                .map_err(|e| Error::input(format!("--script {}", path.display()), e))?;
             let entries = hexapod_core::script::parse(&text)?;
             for (k, e) in entries.iter().enumerate() {
                 rt.controller()
                     .check_command(&e.command)
-                    .map_err(|err| RunError::Config(format!("--script entry {k}: {err}")))?;
+                    .map_err(|err| Error::input(format!("--script entry {k}"), err))?;
             }
             let last = entries.last().map_or(0.0, |e| e.t_s);
             let duration = a.duration.unwrap_or(last + 2.0);
@@ -462,16 +464,16 @@ pub fn walk(a: WalkArgs) -> ExitCode {
 
 /// `hexapod replay`: a trained policy on the robot.
 pub fn replay(a: ReplayArgs) -> ExitCode {
-    let run = || -> Result<Outcome, RunError> {
+    let run = || -> Result<Outcome, Error> {
         // The policy is checked against the config before the port is opened.
         let policy = Policy::load(&a.policy)?;
         let cfg = config(&a.common)?;
         hexapod_robot::replay::check_spec(&policy, &cfg)
-            .map_err(|e| RunError::Config(format!("--policy {}: {e}", a.policy.display())))?;
+            .map_err(|e| Error::input(format!("--policy {}", a.policy.display()), e))?;
         let mut input = FlagSource::new(Command::default(), a.stdin.then(stdin_lines), None);
         input.task = [a.vx, a.vy, a.yaw];
         let mut src = PolicySource::new(policy, cfg.period_s(), input, a.duration)
-            .map_err(|e| RunError::Config(format!("--policy {}: {e}", a.policy.display())))?;
+            .map_err(|e| Error::input(format!("--policy {}", a.policy.display()), e))?;
         let rt = open_with(cfg, &a.common)?;
         let out = drive(rt, &mut src);
         eprintln!(

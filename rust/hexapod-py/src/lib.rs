@@ -52,5 +52,11 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<policy::PyPolicy>()?;
     m.add_class::<action::PyActionDecoder>()?;
     m.add_class::<robot::PyRobotRuntime>()?;
+    m.add_class::<robot::PyServoFault>()?;
+    m.add(
+        "ServoFaultError",
+        m.py().get_type::<robot::ServoFaultError>(),
+    )?;
+    m.add("STALL_TORQUE_NM", ax12::STALL_TORQUE_NM)?;
     Ok(())
 }

@@ -8,19 +8,108 @@ use hexapod_core::observation::ObservationLayout;
 use hexapod_core::spec::PipelineSpec;
 use hexapod_robot::config::RobotConfig;
 use hexapod_robot::log::TelemetryLog;
-use hexapod_robot::runtime::{RunError, Runtime};
+use hexapod_robot::runtime::Runtime;
+use hexapod_robot::{Error, Fault, FaultKind};
 use numpy::PyArray1;
 use pyo3::exceptions::{PyOSError, PyRuntimeError};
 use pyo3::prelude::*;
 use std::sync::atomic::AtomicBool;
 
-fn to_py(e: RunError) -> PyErr {
+pyo3::create_exception!(
+    _core,
+    ServoFaultError,
+    PyRuntimeError,
+    "A servo fault that refused the start (before any torque was on); `.fault` is the \
+     `ServoFault`."
+);
+
+/// A servo fault, as the runtime found it: which servo, what it read, what was allowed.
+#[pyclass(name = "ServoFault", module = "hexapod_env._core", frozen, get_all)]
+#[derive(Clone)]
+pub struct PyServoFault {
+    /// `temperature`, `voltage`, `status` (alarm bits) or `no_reply`.
+    kind: &'static str,
+    /// Dynamixel id of the servo.
+    servo_id: u8,
+    /// Joint index `3 · leg + joint`.
+    joint: usize,
+    /// The reading: °C, V, the alarm bits, or the reads missed in a row.
+    reading: f64,
+    /// The allowed range of the reading `(min, max)`: no lower limit (−inf) for the
+    /// temperature, `(0, 0)` for alarm bits, `(0, max_missed_replies − 1)` for missed reads.
+    limit: (f64, f64),
+    /// The alarm bit names (`overload`, `overheating`, `input voltage`), for `status`.
+    alarms: Vec<&'static str>,
+    /// The runtime's message: `servo 8 (LR femur): temperature 75 °C above 70 °C`.
+    message: String,
+}
+
+impl From<&Fault> for PyServoFault {
+    fn from(f: &Fault) -> Self {
+        let (reading, limit, alarms) = match f.kind {
+            FaultKind::Temperature {
+                celsius,
+                max_celsius,
+            } => (celsius, (f64::NEG_INFINITY, max_celsius), Vec::new()),
+            FaultKind::Voltage {
+                volts,
+                min_volts,
+                max_volts,
+            } => (volts, (min_volts, max_volts), Vec::new()),
+            FaultKind::Status(bits) => (f64::from(bits.0), (0.0, 0.0), bits.names()),
+            FaultKind::NoReply { reads, max_reads } => (
+                f64::from(reads),
+                (0.0, f64::from(max_reads.saturating_sub(1))),
+                Vec::new(),
+            ),
+            _ => (f64::NAN, (f64::NAN, f64::NAN), Vec::new()),
+        };
+        PyServoFault {
+            kind: f.kind.name(),
+            servo_id: f.id,
+            joint: f.joint,
+            reading,
+            limit,
+            alarms,
+            message: f.to_string(),
+        }
+    }
+}
+
+#[pymethods]
+impl PyServoFault {
+    fn __str__(&self) -> String {
+        self.message.clone()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "ServoFault(kind={:?}, servo_id={}, joint={}, reading={}, limit={:?})",
+            self.kind, self.servo_id, self.joint, self.reading, self.limit
+        )
+    }
+}
+
+/// The runtime's errors as Python exceptions: `ServoFaultError` (a `RuntimeError`) for a
+/// start refused by a servo fault, with the fault as `.fault`; `OSError` for the port, the
+/// bus, the log and files; `ValueError` for everything else (a config or an input).
+fn to_py(e: Error) -> PyErr {
     match e {
-        RunError::Config(s) => value_error(s),
-        RunError::Core(e) => crate::error::to_py(e),
-        RunError::Bus(e) => PyOSError::new_err(format!("bus: {e}")),
-        RunError::Log(e) => PyOSError::new_err(format!("telemetry log: {e}")),
-        e @ RunError::StartFault(_) => PyRuntimeError::new_err(e.to_string()),
+        Error::Core(e) => crate::error::to_py(e),
+        Error::StartFault(ref f) => {
+            let fault = PyServoFault::from(f);
+            let err = ServoFaultError::new_err(e.to_string());
+            Python::attach(|py| {
+                // Setting an attribute on a fresh exception instance cannot fail in practice;
+                // if it did, the message still names the servo and the reading.
+                let _ = err.value(py).setattr("fault", fault);
+            });
+            err
+        }
+        e @ (Error::Port { .. } | Error::Bus(_) | Error::Log(_) | Error::ConfigRead { .. }) => {
+            PyOSError::new_err(e.to_string())
+        }
+        other => value_error(other.to_string()),
     }
 }
 
@@ -56,9 +145,9 @@ impl PyRobotRuntime {
         port: Option<String>,
         log: Option<std::path::PathBuf>,
     ) -> PyResult<Self> {
-        let cfg = RobotConfig::load(config.as_deref()).map_err(value_error)?;
+        let cfg = RobotConfig::load(config.as_deref()).map_err(to_py)?;
         let log = match log {
-            Some(p) => Some(TelemetryLog::create(&p).map_err(|e| to_py(RunError::Log(e)))?),
+            Some(p) => Some(TelemetryLog::create(&p).map_err(|e| to_py(Error::Log(e)))?),
             None => None,
         };
         let rt = Runtime::open(cfg, port.as_deref(), log).map_err(to_py)?;
@@ -97,7 +186,7 @@ impl PyRobotRuntime {
         heading: Option<Bound<'_, PyAny>>,
         turn: Option<Bound<'_, PyAny>>,
         frequency: Option<Bound<'_, PyAny>>,
-    ) -> PyResult<Option<String>> {
+    ) -> PyResult<Option<PyServoFault>> {
         let (rt, stop) = self.parts()?;
         let cmd = apply_fields(
             *rt.controller().command(),
@@ -111,7 +200,7 @@ impl PyRobotRuntime {
         let fault = py
             .detach(|| rt.step_cycles(&cmd, cycles, stop))
             .map_err(to_py)?;
-        Ok(fault.map(|f| f.to_string()))
+        Ok(fault.as_ref().map(PyServoFault::from))
     }
 
     /// The core's observation of the latest telemetry (98 entries) followed by `task`
@@ -152,7 +241,7 @@ pub fn robot_spec_difference(
     config: Option<std::path::PathBuf>,
     spec: &str,
 ) -> PyResult<Option<String>> {
-    let cfg = RobotConfig::load(config.as_deref()).map_err(value_error)?;
+    let cfg = RobotConfig::load(config.as_deref()).map_err(to_py)?;
     let trained = PipelineSpec::from_toml(spec).py()?;
     Ok(trained.first_difference(&cfg.pipeline_spec(&trained)))
 }

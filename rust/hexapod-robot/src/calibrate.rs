@@ -20,11 +20,13 @@
 //! changes.
 
 use crate::config::RobotConfig;
-use crate::runtime::{RunError, Runtime};
+use crate::error::Error;
+use crate::fault::joint_label;
+use crate::runtime::Runtime;
 use ax12::{CENTER_TICK, HALF_TRAVEL_RAD, RAD_PER_TICK};
 use dynamixel::control_table;
 use hexapod_core::servo::ServoMap;
-use hexapod_core::{JOINTS_PER_LEG, JOINT_NAMES, LEG_NAMES, NUM_JOINTS};
+use hexapod_core::{JOINTS_PER_LEG, NUM_JOINTS};
 use std::io::{BufRead, Write};
 
 /// Pause between two rounds of position reads (the samples see different noise).
@@ -58,101 +60,14 @@ impl Default for CalibrationParams {
     }
 }
 
-/// Why a calibration stopped.
-#[derive(Debug)]
-pub enum CalibrationError {
-    /// A servo that did not turn between the poses.
-    DoesNotMove {
-        /// Joint index.
-        joint: usize,
-        /// Servo id.
-        id: u8,
-        /// Its turn [degrees] and the joint's [degrees].
-        turned_deg: f64,
-        /// The joint's change [degrees].
-        expected_deg: f64,
-    },
-    /// A servo that turned against the config's sign.
-    WrongWay {
-        /// Joint index.
-        joint: usize,
-        /// Servo id.
-        id: u8,
-        /// The config's sign.
-        sign: f64,
-        /// Its turn [degrees].
-        turned_deg: f64,
-        /// The joint's change [degrees].
-        expected_deg: f64,
-    },
-    /// A servo that turned far more than the joint should have.
-    TooFar {
-        /// Joint index.
-        joint: usize,
-        /// Servo id.
-        id: u8,
-        /// Its turn [degrees].
-        turned_deg: f64,
-        /// The joint's change [degrees].
-        expected_deg: f64,
-    },
-    /// The person ended the input before the procedure was done.
-    Aborted,
-    /// The bus or the config.
-    Run(RunError),
-}
-
-fn joint_name(k: usize) -> String {
-    format!(
-        "{} {}",
-        LEG_NAMES[k / JOINTS_PER_LEG],
-        JOINT_NAMES[k % JOINTS_PER_LEG]
-    )
-}
-
-impl std::fmt::Display for CalibrationError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            CalibrationError::DoesNotMove { joint, id, turned_deg, expected_deg } => write!(
-                f,
-                "servo {id} ({}) does not move: it turned {turned_deg:.1}° for a {expected_deg:.1}° \
-                 change of the joint (a stripped gear, a slipped horn, or another servo there); \
-                 nothing written",
-                joint_name(*joint)
-            ),
-            CalibrationError::WrongWay { joint, id, sign, turned_deg, expected_deg } => write!(
-                f,
-                "servo {id} ({}) moves the wrong way: it turned {turned_deg:.1}° for a \
-                 {expected_deg:.1}° change of the joint, against the config's sign {sign:+}; \
-                 fix its sign in the config or its mounting; nothing written",
-                joint_name(*joint)
-            ),
-            CalibrationError::TooFar { joint, id, turned_deg, expected_deg } => write!(
-                f,
-                "servo {id} ({}) turned {turned_deg:.1}° for a {expected_deg:.1}° change of \
-                 the joint: the leg was not held in the poses; nothing written",
-                joint_name(*joint)
-            ),
-            CalibrationError::Aborted => write!(f, "input ended: calibration aborted, nothing written"),
-            CalibrationError::Run(e) => write!(f, "{e}; nothing written"),
-        }
-    }
-}
-
-impl From<RunError> for CalibrationError {
-    fn from(e: RunError) -> Self {
-        CalibrationError::Run(e)
-    }
-}
-
-fn ask(input: &mut dyn BufRead, out: &mut dyn Write, prompt: &str) -> Result<(), CalibrationError> {
+fn ask(input: &mut dyn BufRead, out: &mut dyn Write, prompt: &str) -> Result<(), Error> {
     // The terminal is best effort; the answer is what matters.
     let _ = writeln!(out, "{prompt}");
     let _ = writeln!(out, "press Enter when ready");
     let _ = out.flush();
     let mut line = String::new();
     match input.read_line(&mut line) {
-        Ok(0) | Err(_) => Err(CalibrationError::Aborted),
+        Ok(0) | Err(_) => Err(Error::CalibrationAborted),
         Ok(_) => Ok(()),
     }
 }
@@ -162,7 +77,7 @@ fn read_servo_angles(
     rt: &mut Runtime,
     ids: &[u8; NUM_JOINTS],
     samples: usize,
-) -> Result<[f64; NUM_JOINTS], CalibrationError> {
+) -> Result<[f64; NUM_JOINTS], Error> {
     let mut sum = [0.0; NUM_JOINTS];
     for _ in 0..samples.max(1) {
         for k in 0..NUM_JOINTS {
@@ -181,12 +96,13 @@ fn read_servo_angles(
             }
             let ticks = match last {
                 Some(Ok(v)) => v,
-                Some(Err(e)) => {
-                    return Err(RunError::Config(format!(
-                        "cannot read the position of servo {id} ({}): {e}",
-                        joint_name(k)
-                    ))
-                    .into())
+                Some(Err(source)) => {
+                    return Err(Error::Unreadable {
+                        id,
+                        joint: k,
+                        start: false,
+                        source,
+                    })
                 }
                 None => 0,
             };
@@ -199,12 +115,30 @@ fn read_servo_angles(
 
 /// Runs the procedure on `rt`'s robot, asking on `out` and waiting for lines on `input`;
 /// returns the servo map with the offsets found (the config's map otherwise unchanged).
+/// A servo that does not move, moves the wrong way or too far, and input that ends, are
+/// errors of their own; any other error (the bus, the offsets found) comes as
+/// [`Error::CalibrationStopped`]. Nothing is written in any case.
 pub fn calibrate(
     rt: &mut Runtime,
     params: &CalibrationParams,
     input: &mut dyn BufRead,
     out: &mut dyn Write,
-) -> Result<ServoMap, CalibrationError> {
+) -> Result<ServoMap, Error> {
+    procedure(rt, params, input, out).map_err(|e| match e {
+        e @ (Error::DoesNotMove { .. }
+        | Error::WrongWay { .. }
+        | Error::TooFar { .. }
+        | Error::CalibrationAborted) => e,
+        other => Error::CalibrationStopped(Box::new(other)),
+    })
+}
+
+fn procedure(
+    rt: &mut Runtime,
+    params: &CalibrationParams,
+    input: &mut dyn BufRead,
+    out: &mut dyn Write,
+) -> Result<ServoMap, Error> {
     let mut map = rt.config().servo_map();
     let ids: [u8; NUM_JOINTS] = core::array::from_fn(|k| map.joints[k].id);
     rt.torque(false)?;
@@ -242,7 +176,7 @@ pub fn calibrate(
         let (turned_deg, expected_deg) = (turned.to_degrees(), (qb - qa).to_degrees());
         let id = ids[k];
         if turned.abs() < params.min_travel_fraction * expected.abs() {
-            return Err(CalibrationError::DoesNotMove {
+            return Err(Error::DoesNotMove {
                 joint: k,
                 id,
                 turned_deg,
@@ -250,7 +184,7 @@ pub fn calibrate(
             });
         }
         if turned.signum() != expected.signum() {
-            return Err(CalibrationError::WrongWay {
+            return Err(Error::WrongWay {
                 joint: k,
                 id,
                 sign,
@@ -259,7 +193,7 @@ pub fn calibrate(
             });
         }
         if turned.abs() * params.min_travel_fraction > expected.abs() {
-            return Err(CalibrationError::TooFar {
+            return Err(Error::TooFar {
                 joint: k,
                 id,
                 turned_deg,
@@ -285,7 +219,7 @@ pub fn calibrate(
                 out,
                 "{}: limits narrowed from [{:.1}°, {:.1}°] to [{:.1}°, {:.1}°], the servo's travel \
                  with this offset",
-                joint_name(k),
+                joint_label(k),
                 before[0].to_degrees(),
                 before[1].to_degrees(),
                 j.limits_rad[0].to_degrees(),
@@ -293,14 +227,13 @@ pub fn calibrate(
             );
         }
     }
-    map.validate()
-        .map_err(|e| RunError::Config(format!("the offsets found: {e}")))?;
+    map.validate().map_err(Error::Offsets)?;
     let _ = writeln!(out, "joint        id  offset [ticks]  offset [rad]");
     for k in 0..NUM_JOINTS {
         let _ = writeln!(
             out,
             "{:<11} {:>3}  {:>14.1}  {:>12.4}",
-            joint_name(k),
+            joint_label(k),
             ids[k],
             offsets[k] / RAD_PER_TICK,
             offsets[k]
@@ -310,11 +243,11 @@ pub fn calibrate(
 }
 
 /// `cfg` with `map` as its servos, as TOML.
-pub fn config_with(cfg: &RobotConfig, map: ServoMap) -> Result<String, String> {
+pub fn config_with(cfg: &RobotConfig, map: ServoMap) -> Result<String, Error> {
     let new = RobotConfig {
         servos: Some(map),
         ..cfg.clone()
     };
     new.validate()?;
-    toml::to_string(&new).map_err(|e| format!("config: {e}"))
+    Ok(toml::to_string(&new)?)
 }

@@ -24,6 +24,7 @@
 //! controller, servo encoding and action table, and refuses a policy trained with another,
 //! naming the first field where they differ.
 
+use crate::error::{Error, Result};
 use hexapod_core::action::ActionSpec;
 use hexapod_core::controller::{Controller, ControllerParams};
 use hexapod_core::kinematics::RobotGeometry;
@@ -128,20 +129,24 @@ impl Default for RobotConfig {
     }
 }
 
-fn range(field: &str, value: f64, lo: f64, hi: f64) -> Result<(), String> {
+fn range(field: &str, value: f64, lo: f64, hi: f64) -> Result<()> {
     if value >= lo && value <= hi {
         Ok(())
     } else {
-        Err(format!(
-            "config: {field} = {value} is out of range: allowed {lo} ..= {hi}"
-        ))
+        Err(Error::OutOfRange {
+            context: "config",
+            field: field.into(),
+            value,
+            min: lo,
+            max: hi,
+        })
     }
 }
 
 /// Checks that every array of `input` (the TOML as written) has the length of the same
 /// array in `parsed` (the typed config written back): a fixed-size field takes its first
 /// values and would silently drop the rest. `path` names the field in the message.
-fn exact_lengths(input: &toml::Value, parsed: &toml::Value, path: &str) -> Result<(), String> {
+fn exact_lengths(input: &toml::Value, parsed: &toml::Value, path: &str) -> Result<()> {
     match (input, parsed) {
         (toml::Value::Table(a), toml::Value::Table(b)) => {
             for (key, v) in a {
@@ -158,11 +163,11 @@ fn exact_lengths(input: &toml::Value, parsed: &toml::Value, path: &str) -> Resul
         }
         (toml::Value::Array(a), toml::Value::Array(b)) => {
             if a.len() != b.len() {
-                return Err(format!(
-                    "config: {path} has {} values, expected {}",
-                    a.len(),
-                    b.len()
-                ));
+                return Err(Error::ConfigLength {
+                    field: path.into(),
+                    given: a.len(),
+                    expected: b.len(),
+                });
             }
             for (i, (v, w)) in a.iter().zip(b).enumerate() {
                 exact_lengths(v, w, &format!("{path}[{i}]"))?;
@@ -173,32 +178,20 @@ fn exact_lengths(input: &toml::Value, parsed: &toml::Value, path: &str) -> Resul
     }
 }
 
-/// Most characters of one line of a parse error shown (the parser quotes the offending
-/// line, which a hostile file can make megabytes long).
-const ERROR_LINE_CHARS: usize = 160;
-
-/// `message` with every line cut to [`ERROR_LINE_CHARS`] characters.
-fn bounded(message: &str) -> String {
-    message
-        .lines()
-        .map(|l| match l.char_indices().nth(ERROR_LINE_CHARS) {
-            Some((i, _)) => format!("{}…", &l[..i]),
-            None => l.to_string(),
-        })
-        .collect::<Vec<_>>()
-        .join("\n")
-}
-
 impl RobotConfig {
     /// Reads and validates a config file; `None` gives the default.
-    pub fn load(path: Option<&Path>) -> Result<Self, String> {
+    pub fn load(path: Option<&Path>) -> Result<Self> {
         let cfg: RobotConfig = match path {
             None => RobotConfig::default(),
             Some(p) => {
-                let text = std::fs::read_to_string(p)
-                    .map_err(|e| format!("config: cannot read {}: {e}", p.display()))?;
-                Self::parse(&text)
-                    .map_err(|e| format!("config {}: {}", p.display(), bounded(&e)))?
+                let text = std::fs::read_to_string(p).map_err(|source| Error::ConfigRead {
+                    path: p.to_path_buf(),
+                    source,
+                })?;
+                Self::parse(&text).map_err(|e| Error::ConfigFile {
+                    path: p.to_path_buf(),
+                    source: Box::new(e),
+                })?
             }
         };
         cfg.validate()?;
@@ -207,21 +200,22 @@ impl RobotConfig {
 
     /// Parses TOML text (not yet validated): unknown fields are refused, and so is an
     /// array with more values than its field holds.
-    pub fn parse(text: &str) -> Result<Self, String> {
-        let cfg: RobotConfig = toml::from_str(text).map_err(|e| e.to_string())?;
-        let input: toml::Table = toml::from_str(text).map_err(|e| e.to_string())?;
-        let parsed = toml::Value::try_from(&cfg).map_err(|e| e.to_string())?;
+    pub fn parse(text: &str) -> Result<Self> {
+        let syntax = |e: &dyn std::fmt::Display| Error::ConfigSyntax(e.to_string());
+        let cfg: RobotConfig = toml::from_str(text).map_err(|e| syntax(&e))?;
+        let input: toml::Table = toml::from_str(text).map_err(|e| syntax(&e))?;
+        let parsed = toml::Value::try_from(&cfg).map_err(|e| syntax(&e))?;
         exact_lengths(&toml::Value::Table(input), &parsed, "")?;
         Ok(cfg)
     }
 
     /// Checks every field; the message names the field, its value and the allowed range.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<()> {
         if !AX12_BAUDS.contains(&self.baud) {
-            return Err(format!(
-                "config: baud = {} is not an AX-12A baud rate: allowed {AX12_BAUDS:?}",
-                self.baud
-            ));
+            return Err(Error::ConfigBaud {
+                baud: self.baud,
+                allowed: &AX12_BAUDS,
+            });
         }
         range("loop_hz", self.loop_hz, 1.0, 200.0)?;
         range("latency_us", self.latency_us as f64, 0.0, 100_000.0)?;
@@ -251,20 +245,20 @@ impl RobotConfig {
             0.0,
             self.geometry.body_height_m,
         )?;
-        self.geometry
-            .validate()
-            .map_err(|e| format!("config: {e}"))?;
-        self.servo_map()
-            .validate()
-            .map_err(|e| format!("config: {e}"))?;
+        let core = |source| Error::ConfigCore { part: "", source };
+        self.geometry.validate().map_err(core)?;
+        self.servo_map().validate().map_err(core)?;
         let spec = self.pipeline_spec(&PipelineSpec::default());
         Controller::new(
             self.geometry.clone(),
             self.servo_map(),
             spec.controller_params(),
         )
-        .map_err(|e| format!("config: controller: {e}"))?;
-        spec.validate().map_err(|e| format!("config: {e}"))?;
+        .map_err(|source| Error::ConfigCore {
+            part: "controller: ",
+            source,
+        })?;
+        spec.validate().map_err(core)?;
         Ok(())
     }
 
@@ -305,11 +299,15 @@ mod tests {
         let bad: RobotConfig = toml::from_str("loop_hz = 500.0").unwrap();
         let e = bad.validate().unwrap_err();
         assert_eq!(
-            e,
+            e.to_string(),
             "config: loop_hz = 500 is out of range: allowed 1 ..= 200"
         );
         let bad: RobotConfig = toml::from_str("baud = 115200").unwrap();
-        assert!(bad.validate().unwrap_err().contains("baud = 115200"));
+        assert!(bad
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("baud = 115200"));
         assert!(toml::from_str::<RobotConfig>("lop_hz = 5.0").is_err());
         let e = toml::from_str::<RobotConfig>("stop = \"drop\"").unwrap_err();
         assert!(e.to_string().contains("hold"), "{e}");
@@ -318,11 +316,14 @@ mod tests {
     #[test]
     fn arrays_longer_than_their_field_are_refused_with_the_field() {
         let e = RobotConfig::parse("voltage_range_v = [9.0, 13.5, 14.0]").unwrap_err();
-        assert_eq!(e, "config: voltage_range_v has 3 values, expected 2");
+        assert_eq!(
+            e.to_string(),
+            "config: voltage_range_v has 3 values, expected 2"
+        );
         let e =
             RobotConfig::parse("[geometry]\nmount_angles_rad = [0, 1, 2, 3, 4, 5, 6]").unwrap_err();
         assert_eq!(
-            e,
+            e.to_string(),
             "config: geometry.mount_angles_rad has 7 values, expected 6"
         );
         // 18 joints parse; a 19th or a third limit does not.
@@ -339,11 +340,14 @@ mod tests {
         let block = &text[last..last + len];
         let nineteen = format!("{}{block}{}", &text[..last + len], &text[last + len..]);
         let e = RobotConfig::parse(&nineteen).unwrap_err();
-        assert_eq!(e, "config: servos.joints has 19 values, expected 18");
+        assert_eq!(
+            e.to_string(),
+            "config: servos.joints has 19 values, expected 18"
+        );
         let three = text.replacen("\nlimits_rad = [", "\nlimits_rad = [0.0, ", 1);
         let e = RobotConfig::parse(&three).unwrap_err();
         assert_eq!(
-            e,
+            e.to_string(),
             "config: servos.joints[0].limits_rad has 3 values, expected 2"
         );
         // Shorter arrays were refused already, by the parser.

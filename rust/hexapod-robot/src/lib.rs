@@ -3,13 +3,23 @@
 //!
 //! - [`config`]: the robot config (TOML);
 //! - [`calibrate`]: mounting offsets and sign check (`hexapod calibrate`);
+//! - [`cycle`]: what one cycle sees and produces (command sources, phases, reads, statistics);
 //! - [`runtime`]: the fixed-rate loop, start/stop sequences, watchdog, faults;
 //! - [`source`]: command sources (flags, stdin lines, scripts);
 //! - [`replay`]: a policy as a command source;
-//! - [`log`]: the telemetry log.
+//! - [`log`]: the telemetry log;
+//! - [`fault`]: servo faults ([`fault::FaultKind`]: the reading and the limit);
+//! - [`error`]: the crate's one error type.
+
+pub use error::{Error, Result};
+pub use fault::{Fault, FaultKind};
 
 pub mod calibrate;
 pub mod config;
+pub mod cycle;
+pub mod error;
+pub mod excitation;
+pub mod fault;
 pub mod log;
 pub mod replay;
 pub mod runtime;

@@ -17,8 +17,8 @@
 //! the pose through the forward kinematics).
 
 use crate::config::RobotConfig;
-use crate::runtime::sysid::SysidParams;
-use crate::runtime::{CycleStats, Phase, ReadResult};
+use crate::cycle::{CycleStats, Phase, ReadResult};
+use crate::excitation::SysidParams;
 use hexapod_core::controller::Controller;
 use hexapod_core::servo::ServoMap;
 use serde_json::{json, Value};

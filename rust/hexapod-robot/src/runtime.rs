@@ -29,6 +29,8 @@
 //!   its rate; reads that do not fit move to the next cycle.
 
 use crate::config::{RobotConfig, StopMode};
+use crate::error::Error;
+use crate::fault::{Fault, FaultKind};
 use crate::log::TelemetryLog;
 use dynamixel::bus::{Bus, BusConfig};
 use dynamixel::control_table;
@@ -36,14 +38,13 @@ use dynamixel::telemetry::{Block, Read, Scheduler};
 use dynamixel::{Error as BusError, StatusError};
 use hexapod_core::controller::{Command, Controller, TickOutput};
 use hexapod_core::servo::{ServoMap, ServoReadings};
-use hexapod_core::{JOINT_NAMES, LEG_NAMES, NUM_JOINTS};
+use hexapod_core::NUM_JOINTS;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 mod stepped;
 pub mod sysid;
-mod types;
-pub use types::*;
+pub use crate::cycle::*;
 
 /// Extra rounds of reads of a servo's position before the start is refused.
 const START_READ_ATTEMPTS: usize = 4;
@@ -103,7 +104,7 @@ impl Runtime {
         cfg: RobotConfig,
         port: Option<&str>,
         log: Option<TelemetryLog>,
-    ) -> Result<Self, RunError> {
+    ) -> Result<Self, Error> {
         let bus_cfg = BusConfig {
             baud: cfg.baud,
             retries: cfg.retries,
@@ -112,17 +113,15 @@ impl Runtime {
             status_return_level: 2,
         };
         let path = port.unwrap_or(&cfg.port).to_string();
-        let bus = Bus::open(&path, bus_cfg)
-            .map_err(|e| RunError::Config(format!("cannot open {path}: {e}")))?;
+        let bus = Bus::open(&path, bus_cfg).map_err(|source| Error::Port {
+            port: path.clone(),
+            source,
+        })?;
         Self::with_bus(cfg, bus, log)
     }
 
     /// A runtime on an open bus.
-    pub fn with_bus(
-        cfg: RobotConfig,
-        bus: Bus,
-        log: Option<TelemetryLog>,
-    ) -> Result<Self, RunError> {
+    pub fn with_bus(cfg: RobotConfig, bus: Bus, log: Option<TelemetryLog>) -> Result<Self, Error> {
         let map = cfg.servo_map();
         let ctl = Controller::new(cfg.geometry.clone(), map.clone(), cfg.controller)?;
         let ids: [u8; NUM_JOINTS] = core::array::from_fn(|k| map.joints[k].id);
@@ -189,17 +188,18 @@ impl Runtime {
 
     /// Reads every servo's present position (a few more attempts than in the loop: nothing
     /// is moving yet); a servo that does not answer refuses the start.
-    pub fn read_positions(&mut self) -> Result<[f64; NUM_JOINTS], RunError> {
+    pub fn read_positions(&mut self) -> Result<[f64; NUM_JOINTS], Error> {
         let mut q = [0.0; NUM_JOINTS];
         for k in 0..NUM_JOINTS {
             let id = self.ids[k];
-            let ticks = self.patiently(|rt| rt.present_position(id)).map_err(|e| {
-                RunError::Config(format!(
-                    "start refused: cannot read the position of servo {id} ({} {}): {e}",
-                    LEG_NAMES[k / 3],
-                    JOINT_NAMES[k % 3]
-                ))
-            })?;
+            let ticks = self
+                .patiently(|rt| rt.present_position(id))
+                .map_err(|source| Error::Unreadable {
+                    id,
+                    joint: k,
+                    start: true,
+                    source,
+                })?;
             self.readings.position[k] = ticks;
             q[k] = self.map.angle_from_ticks(k, ticks);
         }
@@ -208,7 +208,7 @@ impl Runtime {
 
     /// Reads every servo's health block (voltage, temperature, alarm bits) and refuses the
     /// start, before any torque is on, when one reports a fault.
-    fn check_health(&mut self) -> Result<(), RunError> {
+    fn check_health(&mut self) -> Result<(), Error> {
         let mut results = Vec::with_capacity(NUM_JOINTS);
         for k in 0..NUM_JOINTS {
             let id = self.ids[k];
@@ -233,7 +233,7 @@ impl Runtime {
         let fault = self.check_faults();
         self.results = saved;
         match fault {
-            Some(f) => Err(RunError::StartFault(f)),
+            Some(f) => Err(Error::StartFault(f)),
             None => Ok(()),
         }
     }
@@ -265,7 +265,7 @@ impl Runtime {
     }
 
     /// Torque on or off on every servo.
-    pub fn torque(&mut self, on: bool) -> Result<(), RunError> {
+    pub fn torque(&mut self, on: bool) -> Result<(), Error> {
         for id in self.ids {
             self.write_patiently(id, &control_table::TORQUE_ENABLE, u16::from(on))?;
         }
@@ -278,11 +278,7 @@ impl Runtime {
     /// speed is scaled so all arrive together at `pose_speed_rad_s` for the longest move.
     /// Waits (running telemetry cycles) until every servo is within 4 ticks of its goal or
     /// `settle_timeout_s` has passed.
-    pub fn move_to(
-        &mut self,
-        target: &[f64; NUM_JOINTS],
-        stop: &AtomicBool,
-    ) -> Result<(), RunError> {
+    pub fn move_to(&mut self, target: &[f64; NUM_JOINTS], stop: &AtomicBool) -> Result<(), Error> {
         let present = self.read_positions()?;
         let longest = (0..NUM_JOINTS)
             .map(|k| (target[k] - present[k]).abs())
@@ -331,7 +327,7 @@ impl Runtime {
     }
 
     /// Start sequence: read the positions, torque on, move slowly to the stance.
-    pub fn start(&mut self, stop: &AtomicBool) -> Result<(), RunError> {
+    pub fn start(&mut self, stop: &AtomicBool) -> Result<(), Error> {
         self.read_positions()?;
         self.check_health()?;
         if let Some(log) = self.log.as_mut() {
@@ -350,7 +346,7 @@ impl Runtime {
         &mut self,
         target: &[f64; NUM_JOINTS],
         stop: &AtomicBool,
-    ) -> Result<(), RunError> {
+    ) -> Result<(), Error> {
         let result = self.torque(true).and_then(|()| self.move_to(target, stop));
         if let Err(e) = result {
             self.torque_off_after_refusal(&e);
@@ -360,7 +356,7 @@ impl Runtime {
     }
 
     /// Best effort: torque off on every servo, each write tried patiently, failures counted.
-    fn torque_off_after_refusal(&mut self, cause: &RunError) {
+    fn torque_off_after_refusal(&mut self, cause: &Error) {
         let mut failed = 0;
         for id in self.ids {
             if self
@@ -411,7 +407,7 @@ impl Runtime {
         &mut self,
         source: &mut dyn CommandSource,
         stop: &AtomicBool,
-    ) -> Result<Outcome, RunError> {
+    ) -> Result<Outcome, Error> {
         let period = Duration::from_secs_f64(self.cfg.period_s());
         self.next_deadline = Instant::now();
         // One time axis for the whole log: events and cycles count from the port's opening.
@@ -528,7 +524,7 @@ impl Runtime {
 
     /// The loop cannot go on (the port failed mid-walk): a `fault` and a `stop` event and
     /// the summary go to the log. The servos keep their last goal: they hold it.
-    pub(crate) fn lost(&mut self, e: RunError) -> RunError {
+    pub(crate) fn lost(&mut self, e: Error) -> Error {
         self.event("fault", &format!("{e}: the loop cannot go on"));
         self.event("stop", "bus lost: the servos hold their last goal");
         self.finish();
@@ -536,7 +532,7 @@ impl Runtime {
     }
 
     /// After settling: the configured stop mode, the `stop` event and the log's summary.
-    fn end_in_stop_mode(&mut self) -> Result<(), RunError> {
+    fn end_in_stop_mode(&mut self) -> Result<(), Error> {
         if self.cfg.stop == StopMode::TorqueOff {
             self.torque(false)?;
         }
@@ -575,7 +571,7 @@ impl Runtime {
     }
 
     /// One cycle: tick, SYNC_WRITE, telemetry reads in the remaining budget.
-    fn cycle(&mut self, phase: Phase, period: Duration) -> Result<(), RunError> {
+    fn cycle(&mut self, phase: Phase, period: Duration) -> Result<(), Error> {
         let start = Instant::now();
         if let Some(prev) = self.last_start {
             let p = (start - prev).as_secs_f64() * 1e6;
@@ -615,7 +611,7 @@ impl Runtime {
     /// corrupt reply count against the cycle's budget, a retry that does not fit is not
     /// made, and the reads that do not fit move to the next cycle, so a failing bus cannot
     /// make the cycle overrun.
-    fn telemetry(&mut self, start: Instant, period: Duration) -> Result<(), RunError> {
+    fn telemetry(&mut self, start: Instant, period: Duration) -> Result<(), Error> {
         let config = *self.bus.config();
         // The SYNC_WRITE may still be on the wire when the first request is queued.
         let write = Duration::from_secs_f64(
@@ -643,7 +639,7 @@ impl Runtime {
 
     /// One telemetry read. A missing or corrupt reply is a [`ReadResult::Missed`]; a port
     /// that failed is an error (the loop cannot go on).
-    fn read(&mut self, r: Read, deadline: Option<Instant>) -> Result<ReadResult, RunError> {
+    fn read(&mut self, r: Read, deadline: Option<Instant>) -> Result<ReadResult, Error> {
         let (addr, len) = r.block.span();
         let Some(k) = self.joint_of(r.id) else {
             return Ok(ReadResult::Missed { id: r.id });
@@ -678,7 +674,7 @@ impl Runtime {
                     },
                 }
             }
-            Err(e) if e.is_port_failure() => return Err(RunError::Bus(e)),
+            Err(e) if e.is_port_failure() => return Err(Error::Bus(e)),
             _ => {
                 self.missed[k] += 1;
                 ReadResult::Missed { id: r.id }
@@ -703,17 +699,21 @@ impl Runtime {
                         return Some(Fault {
                             joint,
                             id,
-                            reason: format!(
-                                "temperature {temperature_c} °C above {} °C",
-                                self.cfg.max_temperature_c
-                            ),
+                            kind: FaultKind::Temperature {
+                                celsius: temperature_c,
+                                max_celsius: self.cfg.max_temperature_c,
+                            },
                         });
                     }
                     if voltage_v < lo || voltage_v > hi {
                         return Some(Fault {
                             joint,
                             id,
-                            reason: format!("voltage {voltage_v} V outside {lo} ..= {hi} V"),
+                            kind: FaultKind::Voltage {
+                                volts: voltage_v,
+                                min_volts: lo,
+                                max_volts: hi,
+                            },
                         });
                     }
                     (id, error)
@@ -726,7 +726,7 @@ impl Runtime {
                 return Some(Fault {
                     joint: self.joint_of(id)?,
                     id,
-                    reason: StatusError(bad).to_string(),
+                    kind: FaultKind::Status(StatusError(bad)),
                 });
             }
         }
@@ -735,7 +735,10 @@ impl Runtime {
                 return Some(Fault {
                     joint: k,
                     id: self.ids[k],
-                    reason: format!("no reply to {} reads in a row", self.missed[k]),
+                    kind: FaultKind::NoReply {
+                        reads: self.missed[k],
+                        max_reads: self.cfg.max_missed_replies,
+                    },
                 });
             }
         }
@@ -746,7 +749,7 @@ impl Runtime {
     /// torque limit to 0; writing it back (from Max Torque) and enabling the torque revives
     /// the servo. Other faults are reported and left to the user.
     fn recover(&mut self, f: &Fault) {
-        if !f.reason.contains("overload") {
+        if !f.kind.is_overload() {
             return;
         }
         let id = f.id;

@@ -1,7 +1,9 @@
 //! Step-driven use of the runtime (`hexapod_env.RealHexapodEnv` through the bindings): the
 //! caller sets a command and asks for a number of cycles, instead of a command source.
 
-use super::{Fault, Phase, RunError, Runtime};
+use super::{Phase, Runtime};
+use crate::error::Error;
+use crate::fault::Fault;
 use hexapod_core::controller::Command;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -15,7 +17,7 @@ impl Runtime {
         command: &Command,
         cycles: u64,
         stop: &AtomicBool,
-    ) -> Result<Option<Fault>, RunError> {
+    ) -> Result<Option<Fault>, Error> {
         let period = Duration::from_secs_f64(self.cfg.period_s());
         if self.last_start.is_none() {
             self.next_deadline = Instant::now();
@@ -41,7 +43,7 @@ impl Runtime {
 
     /// Stops the gait and runs cycles until the robot has settled in the stance (or
     /// `settle_timeout_s` has passed).
-    pub fn settle(&mut self) -> Result<(), RunError> {
+    pub fn settle(&mut self) -> Result<(), Error> {
         let period = Duration::from_secs_f64(self.cfg.period_s());
         let cmd = self.stand_command();
         self.ctl.set_command(&cmd)?;
@@ -56,7 +58,7 @@ impl Runtime {
     }
 
     /// Settles and applies the configured stop mode; writes the log's summary.
-    pub fn shutdown(&mut self) -> Result<(), RunError> {
+    pub fn shutdown(&mut self) -> Result<(), Error> {
         if self.last_start.is_some() {
             self.settle()?;
         }

@@ -1,72 +1,8 @@
-//! The runtime's types: errors, faults, outcomes, command sources, statistics, phases and
-//! read results.
+//! The runtime's types: outcomes, command sources, statistics, phases and read results.
 
-use dynamixel::Error as BusError;
+use crate::fault::Fault;
 use hexapod_core::controller::{Command, Controller};
 use hexapod_core::servo::{ServoMap, ServoReadings};
-use hexapod_core::{JOINT_NAMES, LEG_NAMES};
-
-/// What went wrong in the runtime.
-#[derive(Debug)]
-pub enum RunError {
-    /// The config or an argument.
-    Config(String),
-    /// The bus, before the loop could start or while it could not continue.
-    Bus(BusError),
-    /// The core refused something.
-    Core(hexapod_core::Error),
-    /// The log file.
-    Log(std::io::Error),
-    /// A servo reported a fault before the start: nothing moved.
-    StartFault(Fault),
-}
-
-impl std::fmt::Display for RunError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            RunError::Config(s) => write!(f, "{s}"),
-            RunError::Bus(e) => write!(f, "bus: {e}"),
-            RunError::Core(e) => write!(f, "{e}"),
-            RunError::Log(e) => write!(f, "telemetry log: {e}"),
-            RunError::StartFault(fault) => write!(f, "start refused: {fault}"),
-        }
-    }
-}
-
-impl From<BusError> for RunError {
-    fn from(e: BusError) -> Self {
-        RunError::Bus(e)
-    }
-}
-impl From<hexapod_core::Error> for RunError {
-    fn from(e: hexapod_core::Error) -> Self {
-        RunError::Core(e)
-    }
-}
-
-/// A servo fault: which joint, which id, why.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Fault {
-    /// Joint index `3 · leg + joint`.
-    pub joint: usize,
-    /// Servo id.
-    pub id: u8,
-    /// What happened.
-    pub reason: String,
-}
-
-impl std::fmt::Display for Fault {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "servo {} ({} {}): {}",
-            self.id,
-            LEG_NAMES[self.joint / 3],
-            JOINT_NAMES[self.joint % 3],
-            self.reason
-        )
-    }
-}
 
 /// How a run ended.
 #[derive(Debug, Clone, PartialEq)]
