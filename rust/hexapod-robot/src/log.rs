@@ -21,6 +21,7 @@ use crate::cycle::{CycleStats, Phase, ReadResult};
 use crate::excitation::SysidParams;
 use hexapod_core::controller::Controller;
 use hexapod_core::servo::ServoMap;
+use serde::Serialize;
 use serde_json::{json, Value};
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -58,7 +59,8 @@ impl TelemetryLog {
     }
 
     /// A `cycle` line: the command and the CPG phases of `ctl`, the task command `task` of a
-    /// policy.
+    /// policy. Written straight to the file, in the key order of the other lines (sorted),
+    /// without building a JSON value: nothing is allocated per cycle.
     #[allow(clippy::too_many_arguments)]
     pub fn cycle(
         &mut self,
@@ -71,34 +73,8 @@ impl TelemetryLog {
         clamped: &[usize],
         reads: &[ReadResult],
     ) {
-        let reads: Vec<Value> = reads
-            .iter()
-            .map(|r| match *r {
-                ReadResult::Motion { id, position, speed, load, error } => {
-                    json!({"id": id, "position": position, "speed": speed, "load": load, "error": error})
-                }
-                ReadResult::Health { id, voltage_v, temperature_c, error } => {
-                    json!({"id": id, "voltage": voltage_v, "temperature": temperature_c, "error": error})
-                }
-                ReadResult::Missed { id } => json!({"id": id, "missed": true}),
-            })
-            .collect();
-        let goals: Vec<[u16; 2]> = goals.iter().map(|g| [g.1, g.2]).collect();
-        let cmd = ctl.command();
-        let mut line = json!({
-            "type": "cycle", "t": t, "i": i, "phase": phase.name(),
-            "command": {
-                "gait": cmd.gait.kind().name(), "step_size": cmd.step_size_m,
-                "step_height": cmd.step_height_m, "direction": cmd.direction_rad,
-                "turn": cmd.turn, "frequency": cmd.frequency_hz,
-            },
-            "cpg_phase": ctl.cpg().phase(),
-            "goals": goals, "clamped": clamped, "reads": reads,
-        });
-        if let Some(task) = task {
-            line["task"] = json!(task);
-        }
-        self.line(&line);
+        // A full disk must not stop the robot mid-step: the log is best effort.
+        let _ = write_cycle(&mut self.out, t, i, phase, ctl, task, goals, clamped, reads);
     }
 
     /// The `sysid` line: the servo map and the excitation.
@@ -159,5 +135,167 @@ impl TelemetryLog {
             "overruns": s.overruns, "work_max_us": s.work_max_us, "missed_replies": missed,
         }));
         let _ = self.out.flush();
+    }
+}
+
+/// One JSON value, written with serde_json's number and string formatting.
+fn put<T: Serialize + ?Sized>(out: &mut impl Write, v: &T) -> std::io::Result<()> {
+    serde_json::to_writer(out, v).map_err(std::io::Error::from)
+}
+
+/// The `cycle` line of [`TelemetryLog::cycle`].
+#[allow(clippy::too_many_arguments)]
+fn write_cycle(
+    o: &mut impl Write,
+    t: f64,
+    i: u64,
+    phase: Phase,
+    ctl: &Controller,
+    task: Option<[f64; 3]>,
+    goals: &[(u8, u16, u16)],
+    clamped: &[usize],
+    reads: &[ReadResult],
+) -> std::io::Result<()> {
+    let cmd = ctl.command();
+    o.write_all(b"{\"clamped\":")?;
+    put(o, clamped)?;
+    o.write_all(b",\"command\":{\"direction\":")?;
+    put(o, &cmd.direction_rad)?;
+    o.write_all(b",\"frequency\":")?;
+    put(o, &cmd.frequency_hz)?;
+    o.write_all(b",\"gait\":")?;
+    put(o, cmd.gait.kind().name())?;
+    o.write_all(b",\"step_height\":")?;
+    put(o, &cmd.step_height_m)?;
+    o.write_all(b",\"step_size\":")?;
+    put(o, &cmd.step_size_m)?;
+    o.write_all(b",\"turn\":")?;
+    put(o, &cmd.turn)?;
+    o.write_all(b"},\"cpg_phase\":")?;
+    put(o, ctl.cpg().phase())?;
+    o.write_all(b",\"goals\":[")?;
+    for (k, g) in goals.iter().enumerate() {
+        if k > 0 {
+            o.write_all(b",")?;
+        }
+        write!(o, "[{},{}]", g.1, g.2)?;
+    }
+    o.write_all(b"],\"i\":")?;
+    put(o, &i)?;
+    o.write_all(b",\"phase\":")?;
+    put(o, phase.name())?;
+    o.write_all(b",\"reads\":[")?;
+    for (k, r) in reads.iter().enumerate() {
+        if k > 0 {
+            o.write_all(b",")?;
+        }
+        match *r {
+            ReadResult::Motion { id, position, speed, load, error } => write!(
+                o,
+                "{{\"error\":{error},\"id\":{id},\"load\":{load},\"position\":{position},\"speed\":{speed}}}"
+            )?,
+            ReadResult::Health { id, voltage_v, temperature_c, error } => {
+                write!(o, "{{\"error\":{error},\"id\":{id},\"temperature\":")?;
+                put(o, &temperature_c)?;
+                o.write_all(b",\"voltage\":")?;
+                put(o, &voltage_v)?;
+                o.write_all(b"}")?;
+            }
+            ReadResult::Missed { id } => write!(o, "{{\"id\":{id},\"missed\":true}}")?,
+        }
+    }
+    o.write_all(b"],\"t\":")?;
+    put(o, &t)?;
+    if let Some(task) = task {
+        o.write_all(b",\"task\":")?;
+        put(o, &task)?;
+    }
+    o.write_all(b",\"type\":\"cycle\"}\n")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hexapod_core::controller::{Command, TickOutput};
+    use hexapod_core::gait::Gait;
+
+    /// The streamed line is the JSON value the log's other lines are built as: the same
+    /// keys in the same order, the same numbers.
+    #[test]
+    fn a_streamed_cycle_line_equals_its_json_value() {
+        let mut ctl = Controller::paper().unwrap();
+        ctl.set_command(&Command {
+            gait: Gait::tripod(),
+            step_size_m: [0.03; 6],
+            step_height_m: [0.02; 6],
+            direction_rad: 0.25,
+            turn: -0.1,
+            frequency_hz: 1.5,
+        })
+        .unwrap();
+        let mut out = TickOutput::default();
+        ctl.tick(0.02, &mut out).unwrap();
+        let goals: Vec<(u8, u16, u16)> = (0..18)
+            .map(|k| {
+                (
+                    k as u8 + 1,
+                    out.servo_goals[k].position,
+                    out.servo_goals[k].speed,
+                )
+            })
+            .collect();
+        let reads = [
+            ReadResult::Motion {
+                id: 1,
+                position: 500,
+                speed: 1030,
+                load: 12,
+                error: 0,
+            },
+            ReadResult::Health {
+                id: 2,
+                voltage_v: 11.1,
+                temperature_c: 41.0,
+                error: 32,
+            },
+            ReadResult::Missed { id: 3 },
+        ];
+        for task in [None, Some([0.1, -0.05, 0.3])] {
+            let mut buf = Vec::new();
+            write_cycle(
+                &mut buf,
+                1.234,
+                7,
+                Phase::Walk,
+                &ctl,
+                task,
+                &goals,
+                &[4, 9],
+                &reads,
+            )
+            .unwrap();
+            let text = String::from_utf8(buf).unwrap();
+            let cmd = ctl.command();
+            let mut want = json!({
+                "type": "cycle", "t": 1.234, "i": 7, "phase": "walk",
+                "command": {
+                    "gait": "tripod", "step_size": cmd.step_size_m,
+                    "step_height": cmd.step_height_m, "direction": 0.25,
+                    "turn": -0.1, "frequency": 1.5,
+                },
+                "cpg_phase": ctl.cpg().phase(),
+                "goals": goals.iter().map(|g| [g.1, g.2]).collect::<Vec<_>>(),
+                "clamped": [4, 9],
+                "reads": [
+                    {"id": 1, "position": 500, "speed": 1030, "load": 12, "error": 0},
+                    {"id": 2, "voltage": 11.1, "temperature": 41.0, "error": 32},
+                    {"id": 3, "missed": true},
+                ],
+            });
+            if let Some(task) = task {
+                want["task"] = json!(task);
+            }
+            assert_eq!(text, format!("{want}\n"));
+        }
     }
 }

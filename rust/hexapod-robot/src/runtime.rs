@@ -42,8 +42,8 @@ use hexapod_core::NUM_JOINTS;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-mod stepped;
 pub mod sysid;
+mod walk;
 pub use crate::cycle::*;
 
 /// Extra rounds of reads of a servo's position before the start is refused.
@@ -81,6 +81,8 @@ pub struct Runtime {
     /// Timing.
     pub stats: CycleStats,
     goals: Vec<(u8, u16, u16)>,
+    /// The joints clamped this cycle (a buffer of `NUM_JOINTS`).
+    clamped: Vec<usize>,
     stance_goals: [u16; NUM_JOINTS],
     /// The task command of the source (a policy's), for the log.
     task: Option<[f64; 3]>,
@@ -145,6 +147,7 @@ impl Runtime {
             last_start: None,
             stats: CycleStats::default(),
             goals: Vec::with_capacity(NUM_JOINTS),
+            clamped: Vec::with_capacity(NUM_JOINTS),
             stance_goals,
             task: None,
             cfg,
@@ -165,7 +168,7 @@ impl Runtime {
         self.ids.iter().position(|i| *i == id)
     }
 
-    fn event(&mut self, what: &str, detail: &str) {
+    pub(crate) fn event(&mut self, what: &str, detail: &str) {
         eprintln!("{what}: {detail}");
         let t = self.t0.elapsed().as_secs_f64();
         if let Some(log) = self.log.as_mut() {
@@ -374,7 +377,7 @@ impl Runtime {
         self.event("torque", &detail);
     }
 
-    fn stand_command(&self) -> Command {
+    pub(crate) fn stand_command(&self) -> Command {
         Command {
             step_size_m: [0.0; 6],
             step_height_m: [0.0; 6],
@@ -385,7 +388,7 @@ impl Runtime {
 
     /// Settled: every goal within one tick of the stance and the CPG's amplitudes and
     /// offsets below a millimetre.
-    fn settled(&self) -> bool {
+    pub(crate) fn settled(&self) -> bool {
         let cpg = self.ctl.cpg();
         let small = cpg
             .amplitude()
@@ -401,138 +404,8 @@ impl Runtime {
             })
     }
 
-    /// The fixed-rate loop until the source ends, `stop` is set or a fault; then settles and
-    /// applies the stop mode (a fault always ends holding, after the recovery).
-    pub fn run(
-        &mut self,
-        source: &mut dyn CommandSource,
-        stop: &AtomicBool,
-    ) -> Result<Outcome, Error> {
-        let period = Duration::from_secs_f64(self.cfg.period_s());
-        self.next_deadline = Instant::now();
-        // One time axis for the whole log: events and cycles count from the port's opening.
-        let loop_start = self.t0.elapsed().as_secs_f64();
-        let mut last_alive = loop_start;
-        let mut stalled = false;
-        let mut phase = Phase::Walk;
-        let mut settle_since = 0.0;
-        let mut settle_cycles = 0u64;
-        let mut fault: Option<Fault> = None;
-        loop {
-            let t = self.t0.elapsed().as_secs_f64();
-            if phase == Phase::Walk {
-                if stop.load(Ordering::Relaxed) {
-                    self.event("stop", "stop requested: settling in stance");
-                    phase = Phase::Settle;
-                    settle_since = t;
-                } else {
-                    let view = CycleView {
-                        t_s: t - loop_start,
-                        cycle: self.stats.cycles,
-                        controller: &self.ctl,
-                        map: &self.map,
-                        readings: &self.readings,
-                    };
-                    let event = source.poll(&view);
-                    self.task = source.task();
-                    match event {
-                        SourceEvent::Command(c) => {
-                            // Only a command the controller takes is a sign of life: a
-                            // source whose every command is refused trips the watchdog.
-                            match self.ctl.set_command(&c) {
-                                Err(e) => self.event("rejected", &e.to_string()),
-                                Ok(()) => {
-                                    last_alive = t;
-                                    if stalled {
-                                        stalled = false;
-                                        self.event("watchdog", "source alive again: walking");
-                                    }
-                                }
-                            }
-                        }
-                        SourceEvent::Alive => last_alive = t,
-                        SourceEvent::Idle => {}
-                        SourceEvent::End => {
-                            self.event("stop", "source ended: settling in stance");
-                            phase = Phase::Settle;
-                            settle_since = t;
-                        }
-                    }
-                    if phase == Phase::Walk
-                        && source.watched()
-                        && !stalled
-                        && t - last_alive > self.cfg.watchdog_s
-                    {
-                        stalled = true;
-                        let cmd = self.stand_command();
-                        self.ctl.set_command(&cmd)?;
-                        self.event(
-                            "watchdog",
-                            &format!(
-                                "no valid command or policy action for {:.2} s (limit {} s): gait stopped, settling",
-                                t - last_alive,
-                                self.cfg.watchdog_s
-                            ),
-                        );
-                    }
-                }
-            }
-            if phase == Phase::Settle {
-                let cmd = self.stand_command();
-                if *self.ctl.command() != cmd {
-                    self.ctl.set_command(&cmd)?;
-                }
-            }
-            if let Err(e) = self.cycle(phase, period) {
-                return Err(self.lost(e));
-            }
-            if fault.is_none() {
-                if let Some(f) = self.check_faults() {
-                    self.event("fault", &f.to_string());
-                    fault = Some(f);
-                    if phase != Phase::Settle {
-                        phase = Phase::Settle;
-                        settle_since = t;
-                    }
-                }
-            }
-            if phase == Phase::Settle {
-                // At least one cycle sends the settling command.
-                settle_cycles += 1;
-                if settle_cycles > 1
-                    && (self.settled() || t - settle_since > self.cfg.settle_timeout_s)
-                {
-                    break;
-                }
-            }
-            self.wait(period);
-        }
-        if let Some(f) = fault {
-            self.recover(&f);
-            let how = if self.settled() {
-                "holding in stance after the fault"
-            } else {
-                "holding after the fault (settle timed out)"
-            };
-            self.event("stop", how);
-            self.finish();
-            return Ok(Outcome::Fault(f));
-        }
-        self.end_in_stop_mode()?;
-        Ok(Outcome::Stopped)
-    }
-
-    /// The loop cannot go on (the port failed mid-walk): a `fault` and a `stop` event and
-    /// the summary go to the log. The servos keep their last goal: they hold it.
-    pub(crate) fn lost(&mut self, e: Error) -> Error {
-        self.event("fault", &format!("{e}: the loop cannot go on"));
-        self.event("stop", "bus lost: the servos hold their last goal");
-        self.finish();
-        e
-    }
-
     /// After settling: the configured stop mode, the `stop` event and the log's summary.
-    fn end_in_stop_mode(&mut self) -> Result<(), Error> {
+    pub(crate) fn end_in_stop_mode(&mut self) -> Result<(), Error> {
         if self.cfg.stop == StopMode::TorqueOff {
             self.torque(false)?;
         }
@@ -541,7 +414,7 @@ impl Runtime {
         Ok(())
     }
 
-    fn finish(&mut self) {
+    pub(crate) fn finish(&mut self) {
         let s = self.stats;
         let missed = self.bus.missed_replies;
         eprintln!(
@@ -558,7 +431,7 @@ impl Runtime {
         }
     }
 
-    fn wait(&mut self, period: Duration) {
+    pub(crate) fn wait(&mut self, period: Duration) {
         self.next_deadline += period;
         let now = Instant::now();
         if self.next_deadline > now {
@@ -571,7 +444,7 @@ impl Runtime {
     }
 
     /// One cycle: tick, SYNC_WRITE, telemetry reads in the remaining budget.
-    fn cycle(&mut self, phase: Phase, period: Duration) -> Result<(), Error> {
+    pub(crate) fn cycle(&mut self, phase: Phase, period: Duration) -> Result<(), Error> {
         let start = Instant::now();
         if let Some(prev) = self.last_start {
             let p = (start - prev).as_secs_f64() * 1e6;
@@ -592,15 +465,17 @@ impl Runtime {
         self.telemetry(start, period)?;
         let work = start.elapsed().as_secs_f64() * 1e6;
         self.stats.work_max_us = self.stats.work_max_us.max(work);
-        let clamped: Vec<usize> = (0..NUM_JOINTS)
-            .filter(|k| {
-                let c = self.out.servo_clamped[*k];
-                c.position || c.speed
-            })
-            .collect();
+        // The buffers are sized once (`with_bus`): nothing is allocated per cycle.
+        let mut clamped = std::mem::take(&mut self.clamped);
+        clamped.clear();
+        clamped.extend((0..NUM_JOINTS).filter(|k| {
+            let c = self.out.servo_clamped[*k];
+            c.position || c.speed
+        }));
         let results = std::mem::take(&mut self.results);
         self.log_cycle(phase, Some(&clamped), &results);
         self.results = results;
+        self.clamped = clamped;
         Ok(())
     }
 
@@ -683,7 +558,7 @@ impl Runtime {
     }
 
     /// The first fault in this cycle's reads, if any.
-    fn check_faults(&self) -> Option<Fault> {
+    pub(crate) fn check_faults(&self) -> Option<Fault> {
         for r in &self.results {
             let (id, error) = match *r {
                 ReadResult::Motion { id, error, .. } => (id, error),
@@ -748,7 +623,7 @@ impl Runtime {
     /// Recovery where the e-manual allows: after an overload shutdown the firmware sets the
     /// torque limit to 0; writing it back (from Max Torque) and enabling the torque revives
     /// the servo. Other faults are reported and left to the user.
-    fn recover(&mut self, f: &Fault) {
+    pub(crate) fn recover(&mut self, f: &Fault) {
         if !f.kind.is_overload() {
             return;
         }
