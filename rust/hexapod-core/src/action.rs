@@ -61,13 +61,26 @@ impl Default for ActionSpec {
     }
 }
 
-impl ActionSpec {
-    /// Number of entries of an action.
-    pub fn len(&self) -> usize {
-        match self.mode {
-            ActionMode::PerLeg => 19,
-            ActionMode::Shared => 9,
+/// Entries at the start of an action: one score per built-in gait.
+pub const GAIT_SCORES: usize = GaitKind::BUILT_IN.len();
+/// Entries at the end of an action: direction, turn, frequency.
+pub const MOTION_ENTRIES: usize = 3;
+
+impl ActionMode {
+    /// Step sizes (and step heights) in an action: one per leg, or one shared.
+    pub fn step_entries(self) -> usize {
+        match self {
+            ActionMode::PerLeg => NUM_LEGS,
+            ActionMode::Shared => 1,
         }
+    }
+}
+
+impl ActionSpec {
+    /// Number of entries of an action: the gait scores, the step sizes, the step heights,
+    /// direction, turn and frequency (19 per leg, 9 shared).
+    pub fn len(&self) -> usize {
+        GAIT_SCORES + 2 * self.mode.step_entries() + MOTION_ENTRIES
     }
 
     /// Never empty.
@@ -122,12 +135,13 @@ impl ActionDecoder {
             });
         }
         let a = |i: usize| action[i].clamp(-1.0, 1.0);
+        // The decoder holds built-in gaits only, so the position is always found.
         let current = GaitKind::BUILT_IN
             .iter()
             .position(|g| *g == self.gait)
-            .unwrap_or(3);
+            .unwrap_or(0);
         let mut best = 0;
-        for i in 1..4 {
+        for i in 1..GAIT_SCORES {
             if a(i) > a(best) {
                 best = i;
             }
@@ -135,18 +149,14 @@ impl ActionDecoder {
         if best != current && a(best) > a(current) + self.spec.gait_hysteresis {
             self.gait = GaitKind::BUILT_IN[best];
         }
-        let (size, height, rest): ([f64; NUM_LEGS], [f64; NUM_LEGS], usize) = match self.spec.mode {
-            ActionMode::PerLeg => (
-                core::array::from_fn(|i| lin(a(4 + i), self.spec.step_size_range_m)),
-                core::array::from_fn(|i| lin(a(10 + i), self.spec.step_height_range_m)),
-                16,
-            ),
-            ActionMode::Shared => (
-                [lin(a(4), self.spec.step_size_range_m); NUM_LEGS],
-                [lin(a(5), self.spec.step_height_range_m); NUM_LEGS],
-                6,
-            ),
-        };
+        // Leg `i` reads entry `i` of a per-leg block and entry 0 of a shared one.
+        let legs = self.spec.mode.step_entries();
+        let heights = GAIT_SCORES + legs;
+        let rest = heights + legs;
+        let size: [f64; NUM_LEGS] =
+            core::array::from_fn(|i| lin(a(GAIT_SCORES + i % legs), self.spec.step_size_range_m));
+        let height: [f64; NUM_LEGS] =
+            core::array::from_fn(|i| lin(a(heights + i % legs), self.spec.step_height_range_m));
         Ok(Command {
             gait: Gait::by_name(self.gait.name())?,
             step_size_m: size,

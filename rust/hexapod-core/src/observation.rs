@@ -43,12 +43,38 @@ pub struct ObservationLayout {
 }
 
 impl ObservationLayout {
-    /// Entries before the optional IMU block.
+    /// Entries before the optional IMU block: position, speed and load of every servo.
     pub const SERVO: usize = 3 * NUM_JOINTS;
-    /// The IMU block.
-    pub const IMU: usize = 10;
+    /// The IMU block: gyro (3), accelerometer (3), orientation quaternion (4).
+    pub const IMU: usize = 3 + 3 + 4;
+    /// The CPG phases: sin θ_i and cos θ_i of every leg.
+    pub const PHASE: usize = 2 * NUM_LEGS;
+    /// The gait one-hot: one entry per built-in gait.
+    pub const GAIT: usize = GaitKind::BUILT_IN.len();
+    /// The command: step sizes and heights of every leg, cos δ, sin δ, turn, frequency.
+    pub const COMMAND: usize = 2 * NUM_LEGS + 4;
     /// Entries after the IMU block.
-    pub const CPG_AND_COMMAND: usize = 2 * NUM_LEGS + NUM_LEGS + NUM_LEGS + 4 + 16;
+    pub const CPG_AND_COMMAND: usize =
+        Self::PHASE + NUM_LEGS + NUM_LEGS + Self::GAIT + Self::COMMAND;
+
+    /// The named slices in order with their sizes (the module's table); `imu` only when
+    /// the layout has it.
+    pub fn slices(&self) -> impl Iterator<Item = (&'static str, usize)> {
+        let imu = if self.imu { Self::IMU } else { 0 };
+        [
+            ("joint_position", NUM_JOINTS),
+            ("joint_speed", NUM_JOINTS),
+            ("joint_load", NUM_JOINTS),
+            ("imu", imu),
+            ("phase", Self::PHASE),
+            ("amplitude", NUM_LEGS),
+            ("offset", NUM_LEGS),
+            ("gait", Self::GAIT),
+            ("command", Self::COMMAND),
+        ]
+        .into_iter()
+        .filter(|(_, n)| *n > 0)
+    }
 
     /// Total length.
     pub fn len(&self) -> usize {
@@ -149,6 +175,10 @@ mod tests {
         }
         let mut out = [0.0; 200];
         assert_eq!(ObservationLayout { imu: false }.len(), 54 + 44);
+        for imu in [false, true] {
+            let layout = ObservationLayout { imu };
+            assert_eq!(layout.slices().map(|(_, n)| n).sum::<usize>(), layout.len());
+        }
         let n = build(&c, &servos, &r, None, &mut out).unwrap();
         assert_eq!(n, 98);
         assert!((out[0] - servos.angle_from_ticks(0, o.servo_goals[0].position)).abs() < 1e-15);

@@ -294,30 +294,13 @@ impl PyBatchEngine {
     #[staticmethod]
     #[pyo3(signature = (use_imu=false))]
     fn observation_structure<'py>(py: Python<'py>, use_imu: bool) -> PyResult<Bound<'py, PyDict>> {
-        let mut sizes: Vec<(&str, usize)> = vec![
-            ("joint_position", NUM_JOINTS),
-            ("joint_speed", NUM_JOINTS),
-            ("joint_load", NUM_JOINTS),
-        ];
-        if use_imu {
-            sizes.push(("imu", ObservationLayout::IMU));
-        }
-        sizes.extend([
-            ("phase", 12),
-            ("amplitude", 6),
-            ("offset", 6),
-            ("gait", 4),
-            ("command", 16),
-            ("task_command", TASK_COMMAND_LEN),
-        ]);
+        let layout = ObservationLayout { imu: use_imu };
+        let sizes = layout.slices().chain([("task_command", TASK_COMMAND_LEN)]);
         let out = PyDict::new(py);
         let mut start = 0;
         for (name, len) in sizes {
             out.set_item(name, (start, start + len))?;
             start += len;
-        }
-        if start != (ObservationLayout { imu: use_imu }).len() + TASK_COMMAND_LEN {
-            return Err(value_error("observation layout out of step with the core"));
         }
         Ok(out)
     }

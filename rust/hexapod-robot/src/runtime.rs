@@ -30,37 +30,49 @@
 
 use crate::config::{RobotConfig, StopMode};
 use crate::error::Error;
-use crate::fault::{Fault, FaultKind};
 use crate::log::TelemetryLog;
 use dynamixel::bus::{Bus, BusConfig};
 use dynamixel::control_table;
 use dynamixel::telemetry::{Block, Read, Scheduler};
-use dynamixel::{Error as BusError, StatusError};
+use dynamixel::Error as BusError;
 use hexapod_core::controller::{Command, Controller, TickOutput};
 use hexapod_core::servo::{ServoMap, ServoReadings};
-use hexapod_core::NUM_JOINTS;
+use hexapod_core::{NUM_JOINTS, NUM_LEGS};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 pub mod sysid;
+mod telemetry;
 mod walk;
 pub use crate::cycle::*;
+
+/// Status return level written to every servo: a status packet for every instruction
+/// (e-manual: 0 none, 1 reads only, 2 all).
+const STATUS_RETURN_ALL: u8 = 2;
+
+/// Settled: every CPG amplitude and offset below this [m] ...
+const SETTLED_CPG_M: f64 = 1e-3;
+/// ... and every goal within this many ticks of the stance.
+const SETTLED_TICKS: u16 = 1;
+
+/// A clamp is printed on the terminal once every this many cycles (every one is logged).
+const CLAMP_REPORT_EVERY: u64 = 50;
 
 /// Extra rounds of reads of a servo's position before the start is refused.
 const START_READ_ATTEMPTS: usize = 4;
 
 /// Share of the period kept free after the telemetry reads, for the log line and the
 /// operating system's wake-up.
-const CYCLE_RESERVE_FRACTION: f64 = 0.1;
+pub(crate) const CYCLE_RESERVE_FRACTION: f64 = 0.1;
 
 /// Most telemetry reads in one cycle (the result buffer is sized for it once).
-const MAX_READS_PER_CYCLE: usize = 64;
+pub(crate) const MAX_READS_PER_CYCLE: usize = 64;
 
 /// Bytes of the goal SYNC_WRITE besides its servos' entries: header (2), id, length,
 /// instruction, address, data length, checksum.
-const SYNC_WRITE_OVERHEAD_BYTES: usize = 8;
+pub(crate) const SYNC_WRITE_OVERHEAD_BYTES: usize = 8;
 /// Bytes of one servo's entry in the goal SYNC_WRITE: id, goal position (2), speed (2).
-const SYNC_WRITE_ENTRY_BYTES: usize = 5;
+pub(crate) const SYNC_WRITE_ENTRY_BYTES: usize = 5;
 
 /// The runtime.
 pub struct Runtime {
@@ -93,7 +105,7 @@ pub fn pose_angles(cfg: &RobotConfig, height_m: f64) -> [f64; NUM_JOINTS] {
     let mut g = cfg.geometry.clone();
     g.body_height_m = height_m;
     let mut q = [0.0; NUM_JOINTS];
-    for leg in 0..6 {
+    for leg in 0..NUM_LEGS {
         let (angles, _) = g.inverse(leg, &g.neutral_foot(leg));
         q[3 * leg..3 * leg + 3].copy_from_slice(&angles);
     }
@@ -112,7 +124,7 @@ impl Runtime {
             retries: cfg.retries,
             latency_us: cfg.latency_us,
             return_delay_us: cfg.return_delay_us,
-            status_return_level: 2,
+            status_return_level: STATUS_RETURN_ALL,
         };
         let path = port.unwrap_or(&cfg.port).to_string();
         let bus = Bus::open(&path, bus_cfg).map_err(|source| Error::Port {
@@ -386,21 +398,21 @@ impl Runtime {
         }
     }
 
-    /// Settled: every goal within one tick of the stance and the CPG's amplitudes and
-    /// offsets below a millimetre.
+    /// Settled: every goal within [`SETTLED_TICKS`] of the stance and the CPG's amplitudes
+    /// and offsets below [`SETTLED_CPG_M`].
     pub(crate) fn settled(&self) -> bool {
         let cpg = self.ctl.cpg();
         let small = cpg
             .amplitude()
             .iter()
             .chain(cpg.offset())
-            .all(|x| x.abs() < 1e-3);
+            .all(|x| x.abs() < SETTLED_CPG_M);
         small
             && (0..NUM_JOINTS).all(|k| {
                 self.out.servo_goals[k]
                     .position
                     .abs_diff(self.stance_goals[k])
-                    <= 1
+                    <= SETTLED_TICKS
             })
     }
 
@@ -479,175 +491,10 @@ impl Runtime {
         Ok(())
     }
 
-    /// Round-robin telemetry reads for the rest of the cycle that began at `start`. A read
-    /// starts when one whole attempt of it fits before the cycle's reserve (its reply
-    /// timeout and, for a missed reply, the wait for a late one), and the bus ends it there
-    /// ([`Bus::read_status_until`]): the timeout, that wait and the retries of a missed or
-    /// corrupt reply count against the cycle's budget, a retry that does not fit is not
-    /// made, and the reads that do not fit move to the next cycle, so a failing bus cannot
-    /// make the cycle overrun.
-    fn telemetry(&mut self, start: Instant, period: Duration) -> Result<(), Error> {
-        let config = *self.bus.config();
-        // The SYNC_WRITE may still be on the wire when the first request is queued.
-        let write = Duration::from_secs_f64(
-            config.wire_time_us(SYNC_WRITE_OVERHEAD_BYTES + SYNC_WRITE_ENTRY_BYTES * NUM_JOINTS)
-                * 1e-6,
-        );
-        let end = start + period.mul_f64(1.0 - CYCLE_RESERVE_FRACTION);
-        self.results.clear();
-        let most = MAX_READS_PER_CYCLE.min(self.sched.len());
-        while self.results.len() < most {
-            let Some(r) = self.sched.peek() else { break };
-            // A whole first attempt must fit: its reply timeout and, if the reply is missed,
-            // the wait for a late one; only retries can be cut short by the cycle's end.
-            let (tx, rx) = r.block.request_reply_bytes();
-            let attempt = Duration::from_micros(2 * config.reply_timeout_us(tx, rx));
-            if Instant::now() + write + attempt > end {
-                break;
-            }
-            self.sched.advance();
-            let res = self.read(r, Some(end))?;
-            self.results.push(res);
-        }
-        Ok(())
-    }
-
-    /// One telemetry read. A missing or corrupt reply is a [`ReadResult::Missed`]; a port
-    /// that failed is an error (the loop cannot go on).
-    fn read(&mut self, r: Read, deadline: Option<Instant>) -> Result<ReadResult, Error> {
-        let (addr, len) = r.block.span();
-        let Some(k) = self.joint_of(r.id) else {
-            return Ok(ReadResult::Missed { id: r.id });
-        };
-        let status = match deadline {
-            Some(d) => self.bus.read_status_until(r.id, addr, len, d),
-            None => self.bus.read_status(r.id, addr, len),
-        };
-        Ok(match status {
-            Ok(s) if s.params.len() == usize::from(len) => {
-                self.missed[k] = 0;
-                let p = &s.params;
-                match r.block {
-                    Block::Motion => {
-                        let w = |i: usize| u16::from_le_bytes([p[i], p[i + 1]]);
-                        self.readings.position[k] = w(0);
-                        self.readings.speed[k] = w(2);
-                        self.readings.load[k] = w(4);
-                        ReadResult::Motion {
-                            id: r.id,
-                            position: w(0),
-                            speed: w(2),
-                            load: w(4),
-                            error: s.error.0,
-                        }
-                    }
-                    Block::Health => ReadResult::Health {
-                        id: r.id,
-                        voltage_v: ax12::volts(p[0]),
-                        temperature_c: ax12::celsius(p[1]),
-                        error: s.error.0,
-                    },
-                }
-            }
-            Err(e) if e.is_port_failure() => return Err(Error::Bus(e)),
-            _ => {
-                self.missed[k] += 1;
-                ReadResult::Missed { id: r.id }
-            }
-        })
-    }
-
-    /// The first fault in this cycle's reads, if any.
-    pub(crate) fn check_faults(&self) -> Option<Fault> {
-        for r in &self.results {
-            let (id, error) = match *r {
-                ReadResult::Motion { id, error, .. } => (id, error),
-                ReadResult::Health {
-                    id,
-                    voltage_v,
-                    temperature_c,
-                    error,
-                } => {
-                    let joint = self.joint_of(id)?;
-                    let [lo, hi] = self.cfg.voltage_range_v;
-                    if temperature_c > self.cfg.max_temperature_c {
-                        return Some(Fault {
-                            joint,
-                            id,
-                            kind: FaultKind::Temperature {
-                                celsius: temperature_c,
-                                max_celsius: self.cfg.max_temperature_c,
-                            },
-                        });
-                    }
-                    if voltage_v < lo || voltage_v > hi {
-                        return Some(Fault {
-                            joint,
-                            id,
-                            kind: FaultKind::Voltage {
-                                volts: voltage_v,
-                                min_volts: lo,
-                                max_volts: hi,
-                            },
-                        });
-                    }
-                    (id, error)
-                }
-                ReadResult::Missed { .. } => continue,
-            };
-            let bad = error
-                & (StatusError::OVERLOAD | StatusError::OVERHEATING | StatusError::INPUT_VOLTAGE);
-            if bad != 0 {
-                return Some(Fault {
-                    joint: self.joint_of(id)?,
-                    id,
-                    kind: FaultKind::Status(StatusError(bad)),
-                });
-            }
-        }
-        for k in 0..NUM_JOINTS {
-            if self.missed[k] >= self.cfg.max_missed_replies {
-                return Some(Fault {
-                    joint: k,
-                    id: self.ids[k],
-                    kind: FaultKind::NoReply {
-                        reads: self.missed[k],
-                        max_reads: self.cfg.max_missed_replies,
-                    },
-                });
-            }
-        }
-        None
-    }
-
-    /// Recovery where the e-manual allows: after an overload shutdown the firmware sets the
-    /// torque limit to 0; writing it back (from Max Torque) and enabling the torque revives
-    /// the servo. Other faults are reported and left to the user.
-    pub(crate) fn recover(&mut self, f: &Fault) {
-        if !f.kind.is_overload() {
-            return;
-        }
-        let id = f.id;
-        let max = self
-            .bus
-            .read_register(id, &control_table::MAX_TORQUE)
-            .unwrap_or(control_table::MAX_TORQUE.default);
-        let ok = self
-            .write_patiently(id, &control_table::TORQUE_LIMIT, max)
-            .and_then(|_| self.write_patiently(id, &control_table::TORQUE_ENABLE, 1));
-        match ok {
-            Ok(()) => self.event(
-                "recovered",
-                &format!("servo {id}: torque limit reset to {max}, torque on"),
-            ),
-            Err(e) => self.event("recovery failed", &format!("servo {id}: {e}")),
-        }
-    }
-
     fn log_cycle(&mut self, phase: Phase, clamped: Option<&[usize]>, reads: &[ReadResult]) {
         let t = self.t0.elapsed().as_secs_f64();
         if let Some(c) = clamped {
-            if !c.is_empty() && self.stats.cycles % 50 == 1 {
+            if !c.is_empty() && self.stats.cycles % CLAMP_REPORT_EVERY == 1 {
                 eprintln!(
                     "clamp: joints {c:?} clamped to their limits (cycle {})",
                     self.stats.cycles
