@@ -93,19 +93,19 @@ pub struct CommandArgs {
     gait: String,
     /// Step size [m] (all legs).
     #[arg(long, default_value_t = 0.04)]
-    step: f64,
+    step_size: f64,
     /// Step height [m].
     #[arg(long, default_value_t = 0.03)]
-    height: f64,
+    step_height: f64,
     /// Direction of travel [rad] (0 forward, π/2 left).
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
-    dir: f64,
+    direction: f64,
     /// Turn, −1 (right on the spot) … 1 (left on the spot).
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     turn: f64,
     /// Stepping frequency [Hz].
     #[arg(long, default_value_t = 1.0)]
-    freq: f64,
+    frequency: f64,
 }
 
 /// `hexapod walk`.
@@ -410,11 +410,11 @@ pub fn pose(a: PoseArgs) -> ExitCode {
 fn command_from(c: &CommandArgs) -> Result<Command, Error> {
     Ok(Command {
         gait: Gait::by_name(&c.gait).map_err(|e| Error::input("--gait", e))?,
-        step_size_m: [c.step; 6],
-        step_height_m: [c.height; 6],
-        direction_rad: c.dir,
+        step_size_m: [c.step_size; 6],
+        step_height_m: [c.step_height; 6],
+        direction_rad: c.direction,
         turn: c.turn,
-        frequency_hz: c.freq,
+        frequency_hz: c.frequency,
     })
 }
 

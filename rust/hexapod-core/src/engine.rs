@@ -39,7 +39,7 @@ pub use params::{
 use params::{FREE_QPOS, FREE_QVEL};
 
 /// Length of the task command appended to the core observation: v_x, v_y [m/s] in the
-/// body's heading frame and the yaw rate [rad/s].
+/// body's yaw frame (x forward, z up, rotated by the body's yaw only) and the yaw rate [rad/s].
 pub const TASK_COMMAND_LEN: usize = 3;
 /// Number of reward terms ([`RewardTerms`]).
 pub const NUM_REWARD_TERMS: usize = 5;

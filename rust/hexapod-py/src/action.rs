@@ -56,7 +56,7 @@ impl PyActionDecoder {
         d.set_item("gait", c.gait.kind().name())?;
         d.set_item("step_size", c.step_size_m.to_vec())?;
         d.set_item("step_height", c.step_height_m.to_vec())?;
-        d.set_item("heading", c.direction_rad)?;
+        d.set_item("direction", c.direction_rad)?;
         d.set_item("turn", c.turn)?;
         d.set_item("frequency", c.frequency_hz)?;
         Ok(d)

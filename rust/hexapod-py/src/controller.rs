@@ -66,7 +66,7 @@ pub(crate) fn apply_fields(
     gait: Option<&str>,
     step_size: Option<Bound<'_, PyAny>>,
     step_height: Option<Bound<'_, PyAny>>,
-    heading: Option<Bound<'_, PyAny>>,
+    direction: Option<Bound<'_, PyAny>>,
     turn: Option<Bound<'_, PyAny>>,
     frequency: Option<Bound<'_, PyAny>>,
 ) -> PyResult<Command> {
@@ -80,8 +80,8 @@ pub(crate) fn apply_fields(
     if let Some(v) = step_height {
         c.step_height_m = six(&v, "step_height")?;
     }
-    if let Some(v) = heading {
-        c.direction_rad = float(&v, "heading")?;
+    if let Some(v) = direction {
+        c.direction_rad = float(&v, "direction")?;
     }
     if let Some(v) = turn {
         c.turn = float(&v, "turn")?;
@@ -167,7 +167,7 @@ pub(crate) fn command_dict<'py>(py: Python<'py>, c: &Command) -> PyResult<Bound<
     d.set_item("gait", c.gait.name())?;
     d.set_item("step_size", PyArray1::from_slice(py, &c.step_size_m))?;
     d.set_item("step_height", PyArray1::from_slice(py, &c.step_height_m))?;
-    d.set_item("heading", c.direction_rad)?;
+    d.set_item("direction", c.direction_rad)?;
     d.set_item("turn", c.turn)?;
     d.set_item("frequency", c.frequency_hz)?;
     Ok(d)
@@ -217,16 +217,16 @@ impl PyController {
     }
 
     /// Changes the command; fields not given keep their value. `step_size` and
-    /// `step_height` [m] are a float or six values, `heading` [rad] the direction of travel
+    /// `step_height` [m] are a float or six values, `direction` [rad] the direction of travel
     /// (0 = forward, π/2 = left), `turn` in [−1, 1], `frequency` [Hz]. A rejected command
     /// raises `ValueError` naming the field, the value and the range, and changes nothing.
-    #[pyo3(signature = (gait=None, step_size=None, step_height=None, heading=None, turn=None, frequency=None))]
+    #[pyo3(signature = (gait=None, step_size=None, step_height=None, direction=None, turn=None, frequency=None))]
     fn set_command(
         &mut self,
         gait: Option<&str>,
         step_size: Option<Bound<'_, PyAny>>,
         step_height: Option<Bound<'_, PyAny>>,
-        heading: Option<Bound<'_, PyAny>>,
+        direction: Option<Bound<'_, PyAny>>,
         turn: Option<Bound<'_, PyAny>>,
         frequency: Option<Bound<'_, PyAny>>,
     ) -> PyResult<()> {
@@ -235,7 +235,7 @@ impl PyController {
             gait,
             step_size,
             step_height,
-            heading,
+            direction,
             turn,
             frequency,
         )?;
@@ -421,9 +421,9 @@ impl PyBatchController {
 
     /// Changes the commands of all `n` controllers; fields not given keep their values.
     /// `gait`: a name or `n` names; `step_size`, `step_height`: float, (n,) or (n, 6);
-    /// `heading`, `turn`, `frequency`: float or (n,). All `n` commands are checked before any
+    /// `direction`, `turn`, `frequency`: float or (n,). All `n` commands are checked before any
     /// is applied; a `ValueError` names the controller, the field, the value and the range.
-    #[pyo3(signature = (gait=None, step_size=None, step_height=None, heading=None, turn=None, frequency=None))]
+    #[pyo3(signature = (gait=None, step_size=None, step_height=None, direction=None, turn=None, frequency=None))]
     #[allow(clippy::too_many_arguments)]
     fn set_command(
         &mut self,
@@ -431,7 +431,7 @@ impl PyBatchController {
         gait: Option<Bound<'_, PyAny>>,
         step_size: Option<Bound<'_, PyAny>>,
         step_height: Option<Bound<'_, PyAny>>,
-        heading: Option<Bound<'_, PyAny>>,
+        direction: Option<Bound<'_, PyAny>>,
         turn: Option<Bound<'_, PyAny>>,
         frequency: Option<Bound<'_, PyAny>>,
     ) -> PyResult<()> {
@@ -463,8 +463,8 @@ impl PyBatchController {
                 c.step_height_m = row;
             }
         }
-        if let Some(v) = heading {
-            for (c, x) in cmds.iter_mut().zip(per_robot(py, &v, n, "heading")?) {
+        if let Some(v) = direction {
+            for (c, x) in cmds.iter_mut().zip(per_robot(py, &v, n, "direction")?) {
                 c.direction_rad = x;
             }
         }

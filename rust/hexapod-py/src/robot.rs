@@ -174,7 +174,7 @@ impl PyRobotRuntime {
     /// Applies a command (the keywords of `Controller.set_command`; fields not given keep
     /// their value) and runs `cycles` cycles; returns None, or the fault that stopped the
     /// gait (the robot has then settled).
-    #[pyo3(signature = (cycles, gait=None, step_size=None, step_height=None, heading=None, turn=None, frequency=None))]
+    #[pyo3(signature = (cycles, gait=None, step_size=None, step_height=None, direction=None, turn=None, frequency=None))]
     #[allow(clippy::too_many_arguments)]
     fn step(
         &mut self,
@@ -183,7 +183,7 @@ impl PyRobotRuntime {
         gait: Option<&str>,
         step_size: Option<Bound<'_, PyAny>>,
         step_height: Option<Bound<'_, PyAny>>,
-        heading: Option<Bound<'_, PyAny>>,
+        direction: Option<Bound<'_, PyAny>>,
         turn: Option<Bound<'_, PyAny>>,
         frequency: Option<Bound<'_, PyAny>>,
     ) -> PyResult<Option<PyServoFault>> {
@@ -193,7 +193,7 @@ impl PyRobotRuntime {
             gait,
             step_size,
             step_height,
-            heading,
+            direction,
             turn,
             frequency,
         )?;

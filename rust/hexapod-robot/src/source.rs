@@ -5,10 +5,16 @@
 //! value, so a joystick bridge can send only what changed:
 //!
 //! ```text
-//! gait=tripod step=0.04 height=0.03 dir=0 turn=0 freq=1.0
-//! step=0.02,0.02,0.02,0.04,0.04,0.04      # six values: per leg (LF LM LR RR RM RF)
-//! dir_deg=90                               # direction of travel in degrees (0 forward, 90 left)
-//! vx=0.05 vy=0 yaw=0.2                     # the task command a replayed policy tracks
+//! gait=tripod step_size=0.04 step_height=0.03 direction=0 turn=0 frequency=1.0
+//! step_size=0.02,0.02,0.02,0.04,0.04,0.04 # six values: per leg (LF LM LR RR RM RF)
+//! direction_deg=90                        # direction of travel in degrees (0 forward, 90 left)
+//! vx=0.05 vy=0 yaw=0.2                    # the task command a replayed policy tracks
+//! ```
+//!
+//! The keys are the command's names everywhere (the Python keywords, the log's `command`):
+//! `step_size` [m], `step_height` [m], `direction` [rad], `turn`, `frequency` [Hz].
+//!
+//! ```text
 //! stop                                     # stop walking, settle, end
 //! ```
 //!
@@ -215,18 +221,18 @@ pub fn apply_line(
             .ok_or_else(|| format!("{tok:?}: expected key=value (or `stop`)"))?;
         match key {
             "gait" => c.gait = Gait::by_name(v).map_err(|e| e.to_string())?,
-            "step" => c.step_size_m = six(key, v)?,
-            "height" => c.step_height_m = six(key, v)?,
-            "dir" => c.direction_rad = number(key, v)?,
-            "dir_deg" => c.direction_rad = number(key, v)?.to_radians(),
+            "step_size" => c.step_size_m = six(key, v)?,
+            "step_height" => c.step_height_m = six(key, v)?,
+            "direction" => c.direction_rad = number(key, v)?,
+            "direction_deg" => c.direction_rad = number(key, v)?.to_radians(),
             "turn" => c.turn = number(key, v)?,
-            "freq" => c.frequency_hz = number(key, v)?,
+            "frequency" => c.frequency_hz = number(key, v)?,
             "vx" => t[0] = number(key, v)?,
             "vy" => t[1] = number(key, v)?,
             "yaw" => t[2] = number(key, v)?,
             _ => {
                 return Err(format!(
-                    "unknown key {key:?}: expected gait, step, height, dir, dir_deg, turn, freq, vx, vy, yaw"
+                    "unknown key {key:?}: expected gait, step_size, step_height, direction, direction_deg, turn, frequency, vx, vy, yaw"
                 ))
             }
         }
@@ -396,7 +402,7 @@ mod tests {
         let mut cmd = Command::default();
         let mut task = [0.0; 3];
         let r = apply_line(
-            "gait=wave step=0.04 freq=1.5 vx=0.1",
+            "gait=wave step_size=0.04 frequency=1.5 vx=0.1",
             &ctl,
             &mut cmd,
             &mut task,
@@ -407,13 +413,14 @@ mod tests {
         assert_eq!(cmd.frequency_hz, 1.5);
         assert_eq!(task, [0.1, 0.0, 0.0]);
         let before = cmd;
-        let e = apply_line("step=0.5 height=0.01", &ctl, &mut cmd, &mut task).unwrap_err();
+        let e =
+            apply_line("step_size=0.5 step_height=0.01", &ctl, &mut cmd, &mut task).unwrap_err();
         assert!(
             e.contains("command.step_size_m[0] = 0.5 is out of range"),
             "{e}"
         );
         assert_eq!(cmd, before);
-        assert!(apply_line("step=0.01,0.02", &ctl, &mut cmd, &mut task).is_err());
+        assert!(apply_line("step_size=0.01,0.02", &ctl, &mut cmd, &mut task).is_err());
         assert!(apply_line("speed=3", &ctl, &mut cmd, &mut task)
             .unwrap_err()
             .contains("unknown key"));
@@ -427,7 +434,7 @@ mod tests {
             Ok(Line::Stop)
         );
         apply_line(
-            "dir_deg=90 step=0,0,0,0.01,0.01,0.01",
+            "direction_deg=90 step_size=0,0,0,0.01,0.01,0.01",
             &ctl,
             &mut cmd,
             &mut task,
@@ -463,19 +470,19 @@ mod tests {
 
     #[test]
     fn invalid_utf8_and_overlong_lines_are_refused_and_the_next_ones_read() {
-        let mut input = b"step=0.04\r\n\xff\xfe step=0.02\n".to_vec();
+        let mut input = b"step_size=0.04\r\n\xff\xfe step_size=0.02\n".to_vec();
         input.extend(std::iter::repeat_n(b'x', MAX_LINE_BYTES + 1));
         input.extend(b"\n".iter());
         input.extend(std::iter::repeat_n(b'y', MAX_LINE_BYTES));
         input.extend(b"\nstop");
         let got = lines(&input);
         assert_eq!(got.len(), 5);
-        assert_eq!(got[0], Ok("step=0.04".to_string()));
+        assert_eq!(got[0], Ok("step_size=0.04".to_string()));
         assert_eq!(
             got[1],
             Err(Refusal::NotUtf8 {
                 line: 2,
-                echo: "\u{fffd}\u{fffd} step=0.02".into()
+                echo: "\u{fffd}\u{fffd} step_size=0.02".into()
             })
         );
         match &got[2] {
@@ -512,7 +519,7 @@ mod tests {
         let ctl = Controller::paper().unwrap();
         let (tx, rx) = std::sync::mpsc::sync_channel(LINE_QUEUE);
         for k in 0..LINE_QUEUE {
-            tx.send(Ok(format!("freq={}", 1.0 + k as f64 * 0.01)))
+            tx.send(Ok(format!("frequency={}", 1.0 + k as f64 * 0.01)))
                 .unwrap();
         }
         let mut src = FlagSource::new(Command::default(), Some(rx), None);
@@ -525,7 +532,7 @@ mod tests {
             echo: String::new(),
         }))
         .unwrap();
-        let long = format!("step={}", "9".repeat(MAX_LINE_BYTES - 5));
+        let long = format!("step_size={}", "9".repeat(MAX_LINE_BYTES - 5));
         assert_eq!(echo_message(&long).chars().count(), MESSAGE_CHARS + 1);
         drop(tx);
         let before = src.command;

@@ -31,7 +31,18 @@ impl Rng {
 }
 
 const KEYS: [&str; 12] = [
-    "gait", "step", "height", "dir", "dir_deg", "turn", "freq", "vx", "vy", "yaw", "speed", "",
+    "gait",
+    "step_size",
+    "step_height",
+    "direction",
+    "direction_deg",
+    "turn",
+    "frequency",
+    "vx",
+    "vy",
+    "yaw",
+    "speed",
+    "",
 ];
 const GAITS: [&str; 6] = ["wave", "tetrapod", "rice", "tripod", "gallop", "TRIPOD"];
 
@@ -118,12 +129,12 @@ fn shadow(
         let (k, v) = tok.split_once('=')?;
         match k {
             "gait" => c.gait = Gait::by_name(v).ok()?,
-            "step" => c.step_size_m = six(v)?,
-            "height" => c.step_height_m = six(v)?,
-            "dir" => c.direction_rad = num(v)?,
-            "dir_deg" => c.direction_rad = num(v)?.to_radians(),
+            "step_size" => c.step_size_m = six(v)?,
+            "step_height" => c.step_height_m = six(v)?,
+            "direction" => c.direction_rad = num(v)?,
+            "direction_deg" => c.direction_rad = num(v)?.to_radians(),
             "turn" => c.turn = num(v)?,
-            "freq" => c.frequency_hz = num(v)?,
+            "frequency" => c.frequency_hz = num(v)?,
             "vx" => t[0] = num(v)?,
             "vy" => t[1] = num(v)?,
             "yaw" => t[2] = num(v)?,

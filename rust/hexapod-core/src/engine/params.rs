@@ -420,7 +420,8 @@ pub struct StepOutcome {
     pub diverged: bool,
     /// Mechanical energy of the step [J].
     pub energy_j: f64,
-    /// The measured v_x, v_y [m/s] in the body's heading frame and yaw rate [rad/s].
+    /// The measured v_x, v_y [m/s] in the body's yaw frame (x forward, z up, rotated by
+    /// the body's yaw only) and yaw rate [rad/s].
     pub velocity: [f64; 3],
     /// Horizontal distance from the episode's start [m].
     pub distance_m: f64,
