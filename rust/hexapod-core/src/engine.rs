@@ -35,6 +35,7 @@ mod tests;
 pub use batch::{imu_reading, BatchEngine};
 pub use params::{
     Actuators, EngineParams, RewardTerms, StateLayout, StepOutcome, StepTimings, TaskParams,
+    MAX_POLICY_DT_S,
 };
 use params::{FREE_QPOS, FREE_QVEL};
 

@@ -196,9 +196,121 @@ pub enum Error {
     /// Calibration: stopped by another error.
     #[error("{0}; nothing written")]
     CalibrationStopped(Box<Error>),
-    /// A policy file that cannot run on this robot (its spec, its env keywords).
-    #[error("{0}")]
-    Policy(String),
+    /// A policy file's env keyword of the wrong kind (`key` empty: the keywords as a whole).
+    #[error("env_kwargs{}{key} = {value}: expected {expected}", if key.is_empty() { "" } else { "." })]
+    PolicyKwarg {
+        /// The keyword.
+        key: String,
+        /// Its value, as JSON.
+        value: String,
+        /// What it must be.
+        expected: String,
+    },
+    /// A policy file's env keyword outside its range.
+    #[error("env_kwargs.{key} = {value} is out of range: allowed {min} ..= {max}")]
+    PolicyKwargRange {
+        /// The keyword.
+        key: String,
+        /// Its value, as JSON.
+        value: String,
+        /// Smallest allowed value.
+        min: f64,
+        /// Largest allowed value.
+        max: f64,
+    },
+    /// A policy file whose env keywords are not JSON.
+    #[error("policy env_kwargs: {0}")]
+    PolicyKwargs(serde_json::Error),
+    /// A policy file whose pipeline spec the core refuses.
+    #[error("policy pipeline_spec: {0}")]
+    PolicySpec(hexapod_core::Error),
+    /// A policy trained with a pipeline other than the config's.
+    #[error(
+        "the policy was trained with another pipeline than the config's: {difference} (policy \
+         against config; set it in the config's [controller] or [action])"
+    )]
+    PipelineDiffers {
+        /// The first field that differs, with both values.
+        difference: String,
+    },
+    /// A policy that needs what the robot lacks.
+    #[error(
+        "the policy was trained with {flag}=True: the robot runtime has no IMU driver and no \
+         privileged state"
+    )]
+    PolicyNeeds {
+        /// The env keyword (`use_imu`, `privileged_obs`).
+        flag: &'static str,
+    },
+    /// A policy trained at another control period than the config's loop rate.
+    #[error(
+        "the policy was trained at control_dt = {trained}; set loop_hz = 1 / control_dt in the \
+         config (now {loop_hz} Hz)"
+    )]
+    ControlDt {
+        /// The policy's `control_dt`, as JSON.
+        trained: String,
+        /// The config's loop rate [Hz].
+        loop_hz: f64,
+    },
+    /// A policy period that is not a whole number of control periods.
+    #[error("env_kwargs.policy_dt = {policy_dt} is not a multiple of control_dt = {control_dt}")]
+    PolicyDt {
+        /// The policy period [s].
+        policy_dt: f64,
+        /// The control period [s].
+        control_dt: f64,
+    },
+    /// A policy whose input is not the robot's observation.
+    #[error(
+        "the policy takes {policy} observations; the robot provides {robot} (servos, CPG, \
+         command, task)"
+    )]
+    ObservationSize {
+        /// The policy's input size.
+        policy: usize,
+        /// The robot's observation size.
+        robot: usize,
+    },
+    /// A policy whose output is not its action table's.
+    #[error("the policy returns {policy} actions; its action_mode needs {spec}")]
+    ActionSize {
+        /// The policy's output size.
+        policy: usize,
+        /// The action table's size.
+        spec: usize,
+    },
+    /// A stdin line: a token that is not `key=value`.
+    #[error("{token:?}: expected key=value (or `stop`)")]
+    LineToken {
+        /// The token.
+        token: String,
+    },
+    /// A stdin line: a key that is not a command's.
+    #[error(
+        "unknown key {key:?}: expected gait, step_size, step_height, direction, direction_deg, \
+         turn, frequency, vx, vy, yaw"
+    )]
+    LineKey {
+        /// The key.
+        key: String,
+    },
+    /// A stdin line: a value that is not a finite number.
+    #[error("{key} = {value:?} is not a finite number")]
+    LineNumber {
+        /// The key.
+        key: String,
+        /// The value as written.
+        value: String,
+    },
+    /// A stdin line: a per-leg key with neither one nor six values.
+    #[error("{key} has {given} values: give one or six")]
+    LineValues {
+        /// The key.
+        key: String,
+        /// Values given.
+        given: usize,
+    },
     /// A command-line value or another input, named by `name`.
     #[error("{name}: {reason}")]
     Input {

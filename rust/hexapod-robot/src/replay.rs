@@ -13,10 +13,12 @@
 //! policy period of its last valid action; its next valid action resumes the walk.
 
 use crate::config::RobotConfig;
+use crate::error::Error;
 use crate::runtime::{CommandSource, CycleView, SourceEvent};
 use crate::source::FlagSource;
 use hexapod_core::action::{ActionDecoder, ActionMode, ActionSpec};
 use hexapod_core::controller::ControllerParams;
+use hexapod_core::engine::{StepTimings, MAX_POLICY_DT_S, TASK_COMMAND_LEN};
 use hexapod_core::observation::{build, ObservationLayout};
 use hexapod_core::policy::Policy;
 use hexapod_core::spec::PipelineSpec;
@@ -66,17 +68,17 @@ pub struct PolicySource {
     streak: u64,
 }
 
-/// Longest policy period a file may ask for [s].
-const MAX_POLICY_DT_S: f64 = 10.0;
 /// Largest gait hysteresis (action scores lie in [-1, 1], so 2 never switches).
 const MAX_GAIT_HYSTERESIS: f64 = 2.0;
 /// How close `policy_dt` must be to a whole number of control periods (relative).
 const PERIOD_TOLERANCE: f64 = 1e-9;
 
 /// `[low, high]` inside `lo ..= hi` (the controller's limits), low ≤ high.
-fn pair(v: &Value, key: &str, default: (f64, f64), lo: f64, hi: f64) -> Result<(f64, f64), String> {
-    let bad = |shown: &dyn std::fmt::Display| {
-        format!("env_kwargs.{key} = {shown}: expected [low, high] with {lo} <= low <= high <= {hi}")
+fn pair(v: &Value, key: &str, default: (f64, f64), lo: f64, hi: f64) -> Result<(f64, f64), Error> {
+    let bad = |shown: &Value| Error::PolicyKwarg {
+        key: key.into(),
+        value: shown.to_string(),
+        expected: format!("[low, high] with {lo} <= low <= high <= {hi}"),
     };
     match v.get(key) {
         None => Ok(default),
@@ -89,14 +91,17 @@ fn pair(v: &Value, key: &str, default: (f64, f64), lo: f64, hi: f64) -> Result<(
 }
 
 /// A number in `lo ..= hi`.
-fn number(v: &Value, key: &str, default: f64, lo: f64, hi: f64) -> Result<f64, String> {
+fn number(v: &Value, key: &str, default: f64, lo: f64, hi: f64) -> Result<f64, Error> {
     match v.get(key) {
         None => Ok(default),
         Some(x) => match x.as_f64() {
             Some(n) if lo <= n && n <= hi => Ok(n),
-            _ => Err(format!(
-                "env_kwargs.{key} = {x} is out of range: allowed {lo} ..= {hi}"
-            )),
+            _ => Err(Error::PolicyKwargRange {
+                key: key.into(),
+                value: x.to_string(),
+                min: lo,
+                max: hi,
+            }),
         },
     }
 }
@@ -107,17 +112,14 @@ pub const SPEC_KEY: &str = "pipeline_spec";
 /// Checks the pipeline spec a policy was trained with (if its file carries one) against the
 /// robot config: they must agree on the controller, the servo encoding and the action table,
 /// or the error names the first field where they differ.
-pub fn check_spec(policy: &Policy, cfg: &RobotConfig) -> Result<(), String> {
+pub fn check_spec(policy: &Policy, cfg: &RobotConfig) -> Result<(), Error> {
     let Some(text) = policy.metadata(SPEC_KEY) else {
         return Ok(());
     };
-    let trained = PipelineSpec::from_toml(text).map_err(|e| format!("policy {SPEC_KEY}: {e}"))?;
+    let trained = PipelineSpec::from_toml(text).map_err(Error::PolicySpec)?;
     match trained.first_difference(&cfg.pipeline_spec(&trained)) {
         None => Ok(()),
-        Some(d) => Err(format!(
-            "the policy was trained with another pipeline than the config's: {d} (policy \
-             against config; set it in the config's [controller] or [action])"
-        )),
+        Some(difference) => Err(Error::PipelineDiffers { difference }),
     }
 }
 
@@ -128,24 +130,29 @@ impl PolicySource {
         period_s: f64,
         input: FlagSource,
         duration_s: Option<f64>,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, Error> {
         let kwargs: Value = match policy.metadata("env_kwargs") {
-            Some(s) => serde_json::from_str(s).map_err(|e| format!("policy env_kwargs: {e}"))?,
+            Some(s) => serde_json::from_str(s).map_err(Error::PolicyKwargs)?,
             None => Value::Object(Default::default()),
         };
         let Value::Object(options) = &kwargs else {
-            return Err(format!("env_kwargs = {kwargs}: expected an object"));
+            return Err(Error::PolicyKwarg {
+                key: String::new(),
+                value: kwargs.to_string(),
+                expected: "an object".into(),
+            });
         };
         for flag in ["use_imu", "privileged_obs"] {
             match options.get(flag) {
                 None | Some(Value::Bool(false)) => {}
-                Some(Value::Bool(true)) => {
-                    return Err(format!(
-                        "the policy was trained with {flag}=True: the robot runtime has no IMU \
-                         driver and no privileged state"
-                    ))
+                Some(Value::Bool(true)) => return Err(Error::PolicyNeeds { flag }),
+                Some(other) => {
+                    return Err(Error::PolicyKwarg {
+                        key: flag.into(),
+                        value: other.to_string(),
+                        expected: "a bool".into(),
+                    })
                 }
-                Some(other) => return Err(format!("env_kwargs.{flag} = {other}: expected a bool")),
             }
         }
         let defaults = ActionSpec::default();
@@ -154,9 +161,11 @@ impl PolicySource {
             Some(Value::String(m)) if m == "per_leg" => ActionMode::PerLeg,
             Some(Value::String(m)) if m == "shared" => ActionMode::Shared,
             Some(other) => {
-                return Err(format!(
-                    "env_kwargs.action_mode = {other}: expected \"per_leg\" or \"shared\""
-                ))
+                return Err(Error::PolicyKwarg {
+                    key: "action_mode".into(),
+                    value: other.to_string(),
+                    expected: "\"per_leg\" or \"shared\"".into(),
+                })
             }
         };
         let params = ControllerParams::default();
@@ -199,19 +208,28 @@ impl PolicySource {
             period_s * (1.0 + PERIOD_TOLERANCE),
         );
         let control_dt = number(&kwargs, "control_dt", period_s, dt_lo, dt_hi).map_err(|_| {
-            format!(
-                "the policy was trained at control_dt = {}; set loop_hz = 1 / control_dt in \
-                 the config (now {} Hz)",
-                kwargs.get("control_dt").map_or(Value::Null, Clone::clone),
-                1.0 / period_s
-            )
+            Error::ControlDt {
+                trained: kwargs
+                    .get("control_dt")
+                    .map_or(Value::Null, Clone::clone)
+                    .to_string(),
+                loop_hz: 1.0 / period_s,
+            }
         })?;
-        let policy_dt = number(&kwargs, "policy_dt", 0.1, control_dt, MAX_POLICY_DT_S)?;
+        let default_policy_dt = StepTimings::default().policy_dt_s();
+        let policy_dt = number(
+            &kwargs,
+            "policy_dt",
+            default_policy_dt,
+            control_dt,
+            MAX_POLICY_DT_S,
+        )?;
         let ticks = policy_dt / control_dt;
         if (ticks - ticks.round()).abs() > PERIOD_TOLERANCE * ticks {
-            return Err(format!(
-                "env_kwargs.policy_dt = {policy_dt} is not a multiple of control_dt = {control_dt}"
-            ));
+            return Err(Error::PolicyDt {
+                policy_dt,
+                control_dt,
+            });
         }
         let every = ticks.round() as u64;
         Self::with_actor(Box::new(policy), spec, every, input, duration_s)
@@ -224,21 +242,20 @@ impl PolicySource {
         every: u64,
         input: FlagSource,
         duration_s: Option<f64>,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, Error> {
         let policy = actor;
-        let obs_len = ObservationLayout { imu: false }.len() + 3;
+        let obs_len = ObservationLayout { imu: false }.len() + TASK_COMMAND_LEN;
         if policy.obs_dim() != obs_len {
-            return Err(format!(
-                "the policy takes {} observations; the robot provides {obs_len} (servos, CPG, command, task)",
-                policy.obs_dim()
-            ));
+            return Err(Error::ObservationSize {
+                policy: policy.obs_dim(),
+                robot: obs_len,
+            });
         }
         if policy.action_dim() != spec.len() {
-            return Err(format!(
-                "the policy returns {} actions; its action_mode needs {}",
-                policy.action_dim(),
-                spec.len()
-            ));
+            return Err(Error::ActionSize {
+                policy: policy.action_dim(),
+                spec: spec.len(),
+            });
         }
         Ok(PolicySource {
             action: vec![0.0; policy.action_dim()],

@@ -28,6 +28,7 @@
 //! Lines are read on their own thread and queue up to [`LINE_QUEUE`] deep (then the reader
 //! waits); the control thread takes at most [`MAX_LINES_PER_CYCLE`] per cycle.
 
+use crate::error::Error;
 use crate::runtime::{CommandSource, CycleView, SourceEvent};
 use hexapod_core::controller::{Command, Controller};
 use hexapod_core::gait::Gait;
@@ -165,14 +166,17 @@ pub enum Line {
     Stop,
 }
 
-fn number(key: &str, v: &str) -> Result<f64, String> {
+fn number(key: &str, v: &str) -> Result<f64, Error> {
     match v.parse::<f64>() {
         Ok(x) if x.is_finite() => Ok(x),
-        _ => Err(format!("{key} = {v:?} is not a finite number")),
+        _ => Err(Error::LineNumber {
+            key: key.into(),
+            value: v.into(),
+        }),
     }
 }
 
-fn six(key: &str, v: &str) -> Result<[f64; 6], String> {
+fn six(key: &str, v: &str) -> Result<[f64; 6], Error> {
     let parts: Vec<&str> = v.split(',').collect();
     match parts.len() {
         1 => Ok([number(key, v)?; 6]),
@@ -183,7 +187,10 @@ fn six(key: &str, v: &str) -> Result<[f64; 6], String> {
             }
             Ok(out)
         }
-        n => Err(format!("{key} has {n} values: give one or six")),
+        n => Err(Error::LineValues {
+            key: key.into(),
+            given: n,
+        }),
     }
 }
 
@@ -205,7 +212,7 @@ pub fn apply_line(
     controller: &Controller,
     cmd: &mut Command,
     task: &mut [f64; 3],
-) -> Result<Line, String> {
+) -> Result<Line, Error> {
     let text = line.split('#').next().unwrap_or("").trim();
     if text.is_empty() {
         return Ok(Line::Alive);
@@ -218,9 +225,9 @@ pub fn apply_line(
     for tok in text.split_whitespace() {
         let (key, v) = tok
             .split_once('=')
-            .ok_or_else(|| format!("{tok:?}: expected key=value (or `stop`)"))?;
+            .ok_or_else(|| Error::LineToken { token: tok.into() })?;
         match key {
-            "gait" => c.gait = Gait::by_name(v).map_err(|e| e.to_string())?,
+            "gait" => c.gait = Gait::by_name(v)?,
             "step_size" => c.step_size_m = six(key, v)?,
             "step_height" => c.step_height_m = six(key, v)?,
             "direction" => c.direction_rad = number(key, v)?,
@@ -230,14 +237,10 @@ pub fn apply_line(
             "vx" => t[0] = number(key, v)?,
             "vy" => t[1] = number(key, v)?,
             "yaw" => t[2] = number(key, v)?,
-            _ => {
-                return Err(format!(
-                    "unknown key {key:?}: expected gait, step_size, step_height, direction, direction_deg, turn, frequency, vx, vy, yaw"
-                ))
-            }
+            _ => return Err(Error::LineKey { key: key.into() }),
         }
     }
-    controller.check_command(&c).map_err(|e| e.to_string())?;
+    controller.check_command(&c)?;
     *cmd = c;
     *task = t;
     Ok(Line::Update)
@@ -316,8 +319,10 @@ impl FlagSource {
                 Err(TryRecvError::Empty) => return event,
                 Err(TryRecvError::Disconnected) => return SourceEvent::End,
             };
+            // The reason of a refused line is only printed.
             let result = match &line {
-                Ok(text) => apply_line(text, controller, &mut self.command, &mut self.task),
+                Ok(text) => apply_line(text, controller, &mut self.command, &mut self.task)
+                    .map_err(|e| e.to_string()),
                 Err(refusal) => Err(refusal.to_string()),
             };
             match result {
@@ -407,7 +412,7 @@ mod tests {
             &mut cmd,
             &mut task,
         );
-        assert_eq!(r, Ok(Line::Update));
+        assert!(matches!(r, Ok(Line::Update)));
         assert_eq!(cmd.gait, Gait::wave());
         assert_eq!(cmd.step_size_m, [0.04; 6]);
         assert_eq!(cmd.frequency_hz, 1.5);
@@ -416,23 +421,25 @@ mod tests {
         let e =
             apply_line("step_size=0.5 step_height=0.01", &ctl, &mut cmd, &mut task).unwrap_err();
         assert!(
-            e.contains("command.step_size_m[0] = 0.5 is out of range"),
+            e.to_string()
+                .contains("command.step_size_m[0] = 0.5 is out of range"),
             "{e}"
         );
         assert_eq!(cmd, before);
         assert!(apply_line("step_size=0.01,0.02", &ctl, &mut cmd, &mut task).is_err());
         assert!(apply_line("speed=3", &ctl, &mut cmd, &mut task)
             .unwrap_err()
+            .to_string()
             .contains("unknown key"));
         assert!(apply_line("gait=gallop", &ctl, &mut cmd, &mut task).is_err());
-        assert_eq!(
+        assert!(matches!(
             apply_line("  # comment", &ctl, &mut cmd, &mut task),
             Ok(Line::Alive)
-        );
-        assert_eq!(
+        ));
+        assert!(matches!(
             apply_line("stop", &ctl, &mut cmd, &mut task),
             Ok(Line::Stop)
-        );
+        ));
         apply_line(
             "direction_deg=90 step_size=0,0,0,0.01,0.01,0.01",
             &ctl,

@@ -193,7 +193,7 @@ fn random_lines_agree_with_the_shadow_and_never_drive_a_joint_past_its_limits() 
             }
             _ => panic!("line {i}: {l:?}: shadow {want:?}, runtime {got:?}"),
         }
-        if got == Ok(Line::Update) {
+        if matches!(got, Ok(Line::Update)) {
             ctl.set_command(&cmd).unwrap();
         }
         // A few cycles between lines, as a joystick at 10 Hz against the 50 Hz loop.

@@ -10,6 +10,9 @@ use serde::{Deserialize, Serialize};
 
 use super::{MAX_STEPS_PER_POLICY_STEP, NUM_REWARD_TERMS, TASK_COMMAND_LEN};
 
+/// Longest policy step [s].
+pub const MAX_POLICY_DT_S: f64 = 10.0;
+
 /// Timings of a policy step.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -42,7 +45,12 @@ impl StepTimings {
     pub fn from_periods(physics_dt_s: f64, control_dt_s: f64, policy_dt_s: f64) -> Result<Self> {
         in_range(|| "physics_dt".into(), physics_dt_s, 1e-5, 0.1)?;
         in_range(|| "control_dt".into(), control_dt_s, physics_dt_s, 1.0)?;
-        in_range(|| "policy_dt".into(), policy_dt_s, control_dt_s, 10.0)?;
+        in_range(
+            || "policy_dt".into(),
+            policy_dt_s,
+            control_dt_s,
+            MAX_POLICY_DT_S,
+        )?;
         let whole = |long: (&str, f64), short: (&str, f64)| -> Result<usize> {
             let ratio = long.1 / short.1;
             if (ratio - ratio.round()).abs() > 1e-9 * ratio.max(1.0) {
