@@ -57,6 +57,15 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "ServoFaultError",
         m.py().get_type::<robot::ServoFaultError>(),
     )?;
+    // The AX-12A's units, from the one place that defines them (the ax12 crate).
+    m.add("CENTER_TICK", ax12::CENTER_TICK)?;
+    m.add("MAX_TICK", ax12::MAX_TICK)?;
+    m.add("RAD_PER_TICK", ax12::RAD_PER_TICK)?;
+    m.add("RAD_S_PER_SPEED_UNIT", ax12::RAD_S_PER_SPEED_UNIT)?;
+    m.add("NO_LOAD_SPEED_RAD_S", ax12::NO_LOAD_SPEED_RAD_S)?;
     m.add("STALL_TORQUE_NM", ax12::STALL_TORQUE_NM)?;
+    m.add("CLOCKWISE_BIT", ax12::CLOCKWISE_BIT)?;
+    m.add("MAGNITUDE_MASK", ax12::MAGNITUDE_MASK)?;
+    m.add("MAX_MAGNITUDE", ax12::MAX_MAGNITUDE)?;
     Ok(())
 }
