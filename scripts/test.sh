@@ -12,9 +12,9 @@ cargo test --workspace --release
 echo "== build the hexapod binary (the SDK conformance tests run it)"
 cargo build --release --quiet -p hexapod-cli
 echo "== ruff"
-.venv/bin/ruff check hexapod_env train tests mjcf scripts
-.venv/bin/ruff format --check hexapod_env train tests mjcf scripts
-echo "== stubtest (hexapod_env/_core.pyi against the built module)"
+.venv/bin/ruff check python train tests mjcf scripts
+.venv/bin/ruff format --check python train tests mjcf scripts
+echo "== stubtest (python/hexapod_env/_core.pyi against the built module)"
 .venv/bin/python -m mypy.stubtest hexapod_env._core
 echo "== pytest"
 if ldconfig -p 2>/dev/null | grep -q 'libEGL_mesa.so.0'; then

@@ -1,5 +1,5 @@
 """Scenario options of the env: payload, pushes, observation delay, locked joints, legs that
-fail mid-episode (hexapod_env/envs/scenarios.py)."""
+fail mid-episode (python/hexapod_env/envs/scenarios.py)."""
 
 import math
 

@@ -1,6 +1,6 @@
 """Calibrate the fixed CPG baselines open-loop on validation seeds.
 
-``python -m train.calibrate --out hexapod_env/data/baseline_calibration.json``
+``python -m train.calibrate --out python/hexapod_env/data/baseline_calibration.json``
 
 Per gait (``docs/baselines.md`` describes the fit and its figures):
 

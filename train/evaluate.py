@@ -10,7 +10,7 @@ another command range).
 Controllers: each run's policy (``--policy FILE`` evaluates an exported policy file of a
 single run through the Rust core instead) and, where the run folder keeps it, its
 warm-started policy before RL; the calibrated fixed gaits (wave, tetrapod, rice, tripod) and
-the calibrated speed rule (``hexapod_env/baselines.py``); the uncalibrated ones by name
+the calibrated speed rule (``python/hexapod_env/baselines.py``); the uncalibrated ones by name
 (``--controllers tripod_uncalibrated …``); and the oracle, per scenario the calibrated gait
 with the best mean return on the validation block ``seeds.ORACLE`` (from the calibration
 file when it holds that scenario, else measured here, before any test episode).
@@ -74,7 +74,7 @@ from train.episodes import (
     run_job,
 )
 
-#: Every named scenario (env kwargs over the run's; ``hexapod_env/envs/scenarios.py`` and the
+#: Every named scenario (env kwargs over the run's; ``python/hexapod_env/envs/scenarios.py`` and the
 #: env's docstring define the options). Delays in 20 ms control ticks.
 SCENARIOS: dict[str, dict[str, Any]] = {
     "flat": {},

@@ -151,7 +151,7 @@ def markdown(rep: dict[str, Any]) -> str:
         f"{meta['seeds'][0]} … {meta['seeds'][-1]} (the test range of `train/seeds.py`; the "
         "same episodes for every controller).",
         "",
-        "Baselines: the calibrated fixed gaits and speed rule (`hexapod_env/baselines.py`, "
+        "Baselines: the calibrated fixed gaits and speed rule (`python/hexapod_env/baselines.py`, "
         "tables fitted on validation seeds by `train.calibrate`); `*_uncalibrated`: the "
         "paper's open-loop rule. Oracle: per scenario, the calibrated gait with the best "
         "mean return on the validation block `seeds.ORACLE` (chosen before the test episodes "

@@ -6,7 +6,7 @@
 #   normalize        VecNormalize arguments
 #   warm_start       behaviour cloning of a baseline before RL (train/warm_start.py); null: none.
 #                    The paper's uncalibrated speed rule, as in the runs the README reports;
-#                    "speed_rule" is the calibrated one (hexapod_env/baselines.py).
+#                    "speed_rule" is the calibrated one (python/hexapod_env/baselines.py).
 #                    after_failure: the teacher's baseline once a leg has failed;
 #                    dagger_rounds, dagger_epochs: DAgger rounds after the cloning
 #   policy_kwargs    net_arch, activation_fn (tanh | relu), log_std_init

@@ -16,7 +16,7 @@ rice, tripod) and then acts as that gait's fixed baseline.
 Calibrated baselines (``CalibratedGaitBaseline``, ``CalibratedSpeedRule``; the defaults of
 ``train.evaluate``) keep the same open-loop structure, one gait and no feedback beyond the
 command, but replace the no-slip relations by tables measured in simulation
-(``hexapod_env/data/baseline_calibration.json``, written by ``python -m train.calibrate``;
+(``python/hexapod_env/data/baseline_calibration.json``, written by ``python -m train.calibrate``;
 the fit is documented in ``docs/baselines.md``): per gait, a frequency schedule ν(S) over the
 no-slip foot speed S = a ν / β, the speed reached along each of four directions of travel
 (forward, left, backward, right) and the yaw rate reached turning on the spot, at each S of

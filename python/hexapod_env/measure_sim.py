@@ -56,7 +56,7 @@ SETTLE_S = 3.0
 def commit_id(exclude: Path | None = None) -> str:
     """The checkout's commit id, with ``+dirty`` when tracked files differ from it; files
     under ``exclude`` (the output folder, which a run rewrites) do not count."""
-    where = Path(__file__).resolve().parents[1]
+    where = Path(__file__).resolve().parents[2]  # the checkout: python/hexapod_env/..
     spec = ["--", "."]
     if exclude is not None:
         try:

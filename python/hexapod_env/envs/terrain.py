@@ -24,12 +24,15 @@ ROUGH_FRICTION = (0.8, 0.02, 0.001)
 
 
 def model_path() -> Path:
-    """The scene file: next to the package when installed, else the repository's mjcf/."""
-    here = Path(__file__).resolve().parent.parent
-    for candidate in (here / "mjcf" / "scene.xml", here.parent / "mjcf" / "scene.xml"):
+    """The scene file: ``mjcf/`` next to the package when installed from a wheel
+    (``site-packages/mjcf/``), else the repository's ``mjcf/`` (the package's source is
+    ``python/hexapod_env/``, as an editable install runs it)."""
+    package = Path(__file__).resolve().parent.parent
+    installed, source = package.parent / "mjcf", package.parent.parent / "mjcf"
+    for candidate in (installed / "scene.xml", source / "scene.xml"):
         if candidate.exists():
             return candidate
-    raise FileNotFoundError("mjcf/scene.xml not found next to hexapod_env or in its parent")
+    raise FileNotFoundError(f"mjcf/scene.xml not found in {installed} or {source}")
 
 
 def rough_field(rng: np.random.Generator, n: int = ROUGH_CELLS) -> Array:
