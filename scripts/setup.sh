@@ -17,4 +17,13 @@ if [ ! -x .venv/bin/python ]; then
 fi
 .venv/bin/python -m pip install -q --disable-pip-version-check --upgrade pip
 .venv/bin/python -m pip install -q --disable-pip-version-check -r requirements-dev.txt
+# The package's source is python/hexapod_env (pyproject.toml, python-source): the editable
+# install points .venv at python/ and the extension lands in python/hexapod_env/. A root-level
+# hexapod_env/ holding only an extension built for the root layout is removed, so that nothing
+# named hexapod_env remains at the root.
+if [ -d hexapod_env ] && [ ! -e hexapod_env/__init__.py ]; then
+  rm -f hexapod_env/_core*.so
+  rm -rf hexapod_env/__pycache__ hexapod_env/*/__pycache__
+  rmdir hexapod_env/* hexapod_env 2>/dev/null || true
+fi
 VIRTUAL_ENV="$PWD/.venv" .venv/bin/maturin develop --release --quiet
