@@ -14,7 +14,7 @@ figures, ``paper.json``, ``sim.json`` and ``claims.md`` into OUT. Parts:
   crate's ``emulator_rate`` example);
 - ``robot_loop``: ``hexapod walk`` against ``hexapod emulate`` for 10 s at 50 and 100 Hz,
   the log's summary line;
-- ``replay``: that 100 Hz log replayed in MuJoCo (``hexapod_env.replay``);
+- ``log_replay``: that 100 Hz log replayed in MuJoCo (``hexapod_env.log_replay``);
 - ``replay_watchdog``: how long after a policy's last valid action the gait stops.
 """
 
@@ -127,9 +127,9 @@ def walk_on_emulator(tmp: Path, loop_hz: int) -> tuple[dict[str, Any], Path]:
     return summary, log
 
 
-def replay(log: Path) -> dict[str, float]:
+def log_replay(log: Path) -> dict[str, float]:
     """The log's goal stream in MuJoCo: distance walked and |sim − robot| present positions."""
-    from hexapod_env.replay import replay_log
+    from hexapod_env.log_replay import replay_log
 
     out = replay_log(log)
     d = np.abs(out["sim_ticks"] - out["robot_ticks"])
@@ -189,7 +189,7 @@ def main() -> int:
             return r
 
         part("robot_loop", loops)
-        part("replay", lambda: replay(logs[100]))
+        part("log_replay", lambda: log_replay(logs[100]))
     part("replay_watchdog", replay_watchdog)
     # Criterion keeps every bench it ever ran under target/: keep each part's own ids.
     for name, prefixes in (

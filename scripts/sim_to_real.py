@@ -8,7 +8,7 @@ simulation's defaults, on a wire timed at 1 Mbps. This script, with the robot co
 1. runs the 100 Hz loop for 60 s (``hexapod walk``) and reads its summary;
 2. logs two excitations (``hexapod sysid``): leg LF for the fit, leg RM with another
    amplitude, speed and chirp as the held-out trajectory;
-3. logs a 10 s walk for ``hexapod_env.replay``;
+3. logs a 10 s walk for ``hexapod_env.log_replay``;
 4. fits the simulation's servo (``hexapod_env.sysid``) on the LF log and reports the error
    on the held-out RM log with the defaults and with the fit, the fitted parameters next to
    the truth's nearest equivalents, and the replay comparison before and after.
@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 
 from hexapod_env.envs.servo_model import ServoParams
-from hexapod_env.replay import replay_log
+from hexapod_env.log_replay import replay_log
 from hexapod_env.sysid import FITTED, errors_ticks, fit, read_sysid_log, summary
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -30,8 +30,8 @@ def test_readme_figures_are_those_of_measure_json():
         f"{m['policy']['policy_act_101_64_64_19'] / 1e3:.1f} µs per action",
         f"| {loop['50 Hz']['rate_hz']:.2f} Hz | {loop['50 Hz']['jitter_mean_us']:.0f} µs",
         f"| {loop['100 Hz']['rate_hz']:.2f} Hz | {loop['100 Hz']['jitter_mean_us']:.0f} µs",
-        f"moved {m['replay']['forward_m']:.3f} m forward",
-        f"median of {m['replay']['median_tick_difference']:.1f} ticks",
+        f"moved {m['log_replay']['forward_m']:.3f} m forward",
+        f"median of {m['log_replay']['median_tick_difference']:.1f} ticks",
         f"measured {m['replay_watchdog']['latency_s']:.2f} s",
     ]
     missing = [q for q in quoted if q not in readme]

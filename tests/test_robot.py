@@ -533,7 +533,7 @@ def test_real_env_reset_refuses_a_start_with_a_servo_fault(tmp_path: Path):
 
 
 def test_a_robot_log_replays_in_mujoco(emu: Emu, tmp_path: Path):
-    from hexapod_env.replay import main, replay_log
+    from hexapod_env.log_replay import main, replay_log
 
     r, log = walk_on(emu, tmp_path, "3", "--step", "0.04")
     assert r.returncode == 0, r.stderr

@@ -205,7 +205,7 @@ def test_a_policy_s_task_command_is_logged_and_recorded_against_its_cpg_command(
 def test_damaged_lines_are_reported_by_number_and_the_rest_is_converted(
     walk: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ):
-    from hexapod_env.replay import read_log as strict_read_log
+    from hexapod_env.log_replay import read_log as strict_read_log
 
     lines = walk.read_text().splitlines()
     cycle_rows = [k for k, x in enumerate(lines) if json.loads(x)["type"] == "cycle"]
@@ -242,7 +242,7 @@ def test_damaged_lines_are_reported_by_number_and_the_rest_is_converted(
 
 
 def test_the_replay_records_the_simulation_under_the_robot_s_paths(walk: Path, tmp_path: Path):
-    from hexapod_env.replay import main as replay_main
+    from hexapod_env.log_replay import main as replay_main
 
     out = tmp_path / "replay.rrd"
     assert replay_main([str(walk), "--rerun", str(out)]) == 0

@@ -9,7 +9,7 @@ replays and simulated episodes (the ``viz`` extra, ``pip install ".[viz]"``).
     python -m hexapod_env.view walk.jsonl --web             # the web viewer, until Ctrl-C
     python -m hexapod_env.view walk.jsonl --sim --save walk.rrd   # and its MuJoCo replay
 
-``python -m hexapod_env.replay LOG --rerun FILE.rrd`` writes the same robot-and-replay
+``python -m hexapod_env.log_replay LOG --rerun FILE.rrd`` writes the same robot-and-replay
 recording, and ``python -m train.evaluate --rerun`` one recording per controller and
 scenario (``record_episode``). The time axis ``t`` is the log's (seconds since the port was
 opened) or the episode's time.
@@ -61,7 +61,7 @@ import numpy.typing as npt
 from hexapod_env.ax12 import angles_to_ticks, signed_load, ticks_to_angles
 from hexapod_env.core import RobotGeometry, gait_names
 from hexapod_env.envs.batch import LEGS
-from hexapod_env.replay import TelemetryLog, parse_log, replay_cycles
+from hexapod_env.log_replay import TelemetryLog, parse_log, replay_cycles
 
 Array = npt.NDArray[np.float64]
 #: The time axis of every recording [s].
@@ -241,7 +241,7 @@ def robot_run(log: TelemetryLog) -> Run:
 def replay_run(
     log: TelemetryLog, robot: Run, replayed: dict[str, Any] | None = None, **env_kwargs: Any
 ) -> Run:
-    """The MuJoCo replay of the log's walk and settle cycles (``hexapod_env.replay``; or
+    """The MuJoCo replay of the log's walk and settle cycles (``hexapod_env.log_replay``; or
     ``replayed``, what ``replay_cycles`` returned for them), in the robot's ticks (its servo
     map)."""
     assert log.start is not None
@@ -277,7 +277,7 @@ class EpisodeRecorder:
     def add(self, info: dict[str, Any] | None = None) -> None:
         """One row: the state the env is in now, and the step's ``info`` (None after a
         reset)."""
-        from hexapod_env.replay import foot_contacts
+        from hexapod_env.log_replay import foot_contacts
 
         env = self.env
         b = env.batch

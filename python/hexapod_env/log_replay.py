@@ -6,10 +6,10 @@ log's loop rate, to the simulated AX-12A servos and MuJoCo exactly as the env do
 core's goals, and returns what the simulation did next to what the robot reported, so the
 two can be compared on one command stream::
 
-    python -m hexapod_env.replay walk.jsonl      # prints the comparison
-    python -m hexapod_env.replay walk.jsonl --servo-params servo_params.toml   # a fitted servo
-    python -m hexapod_env.replay walk.jsonl --config robot.toml   # its sim_servo_params
-    python -m hexapod_env.replay walk.jsonl --rerun walk.rrd   # and a Rerun recording
+    python -m hexapod_env.log_replay walk.jsonl      # prints the comparison
+    python -m hexapod_env.log_replay walk.jsonl --servo-params servo_params.toml   # a fitted servo
+    python -m hexapod_env.log_replay walk.jsonl --config robot.toml   # its sim_servo_params
+    python -m hexapod_env.log_replay walk.jsonl --rerun walk.rrd   # and a Rerun recording
 
 ``--rerun FILE.rrd`` (the viz extra) writes the robot's log and the replay into one recording,
 the robot under ``robot/`` and the simulation under ``sim/`` (``hexapod_env.view``).
@@ -188,7 +188,7 @@ def foot_contacts(env: HexapodCPGEnv) -> npt.NDArray[np.bool_]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m hexapod_env.replay", description=__doc__)
+    p = argparse.ArgumentParser(prog="python -m hexapod_env.log_replay", description=__doc__)
     p.add_argument("log", type=Path)
     p.add_argument("--servo-params", type=Path, help="the simulated servo (hexapod_env.sysid)")
     p.add_argument("--config", type=Path, help="a robot config: its sim_servo_params file")
