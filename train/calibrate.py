@@ -330,7 +330,7 @@ def calibrate(
     """Every stage of the module doc; ``measurements``: stage 1's rows are read from this
     JSON file when it exists (a previous run's), else measured and written there."""
     from hexapod_env.envs.cpg_env import HexapodCPGEnv
-    from train.evaluate import SCENARIOS
+    from train.protocol import SCENARIOS
 
     ref = HexapodCPGEnv()
     weights, policy_dt = getattr(ref, "weights", REWARD_WEIGHTS), ref.policy_dt

@@ -10,9 +10,12 @@ new scenario without code here.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from train import seeds
 
 ENV_ID = "HexapodCPG-v0"
 #: The leg-failure protocol: a 14 s episode, one command held throughout (so "the commanded
@@ -183,3 +186,42 @@ def run_job(job: dict[str, Any]) -> dict[str, Any]:
         raise ValueError(f"job kind = {job['kind']!r}")
     env.close()
     return out
+
+
+def video(job: dict[str, Any]) -> str:
+    """A GIF of the first episode of one controller in the video scenario."""
+    import imageio.v2 as imageio
+
+    from hexapod_env.envs.cpg_env import HexapodCPGEnv
+
+    env = HexapodCPGEnv(
+        render_mode="rgb_array",
+        width=320,
+        height=240,
+        **{**job["env_kwargs"], "max_episode_s": job["seconds"]},
+    )
+    ctl = controller(job["source"], env)
+    obs, _ = env.reset(seed=seeds.TEST.start)
+    frames = [env.render()]
+    done = False
+    while not done:
+        action, _ = ctl.predict(obs, deterministic=True)
+        obs, _, term, trunc, _ = env.step(action)
+        frames.append(env.render())
+        done = term or trunc
+    env.close()
+    path = Path(job["out"]) / f"{job['label'].replace('@', '_')}.gif"
+    imageio.mimsave(path, frames, duration=1000 * env.policy_dt, loop=0)
+    return str(path)
+
+
+def recording(job: dict[str, Any]) -> str:
+    """A Rerun recording of the first test episode of one controller in one scenario."""
+    from hexapod_env.view import record_episode
+
+    env = make_env({**job["env_kwargs"], **job["scenario_kwargs"]})
+    ctl = controller(job["source"], env)
+    path = Path(job["out"]) / f"{job['label'].replace('@', '_')}_{job['scenario']}.rrd"
+    record_episode(env, ctl, job["seed"], path, f"{job['label']} in {job['scenario']}")
+    env.close()
+    return str(path)

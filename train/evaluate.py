@@ -43,6 +43,10 @@ trajectory, foot contacts, commanded against measured velocity, gait, reward ter
 one with ``rerun FILE.rrd``.
 """
 
+# The command and its jobs are here; what it runs (scenarios, baselines, grid, failure cases)
+# is train/protocol.py, one controller's episodes and media train/episodes.py, the numbers
+# of the report train/scoring.py, its statistics, tables and plots train/report.py.
+
 from __future__ import annotations
 
 import argparse
@@ -62,83 +66,30 @@ import yaml
 
 from hexapod_env.baselines import BASELINES, GAITS
 from train import report, seeds
-from train.episodes import (
-    ENV_ID,
-    GRID_EPISODE_S,
-    GRID_SETTLE_S,
-    RECOVERY_PROTOCOL,
-    RECOVERY_SHARE,
-    RECOVERY_WINDOW_S,
-    controller,
-    make_env,
-    run_job,
+from train.episodes import ENV_ID, recording, run_job, video
+from train.protocol import (
+    CALIBRATED,
+    DEFAULT_SCENARIOS,
+    FAILURE_CASES,
+    GRID_DIRECTIONS,
+    GRID_SPEED_SHARES,
+    GRID_YAW_SHARES,
+    RECOVERY_SEEDS,
+    SCENARIOS,
+    evaluation_kwargs,
+    failure_kwargs,
 )
+from train.scoring import collect, grid_table, json_default, recovery_table
 
-#: Every named scenario (env kwargs over the run's; ``python/hexapod_env/envs/scenarios.py`` and the
-#: env's docstring define the options). Delays in 20 ms control ticks.
-SCENARIOS: dict[str, dict[str, Any]] = {
-    "flat": {},
-    "rough": {"terrain": "rough"},
-    "slope": {"terrain": "slope"},
-    "leg_disabled": {"disabled_legs": [1]},
-    "leg_failure": {"failed_legs": [1], "failure_time_s": 4.0},
-    "payload_30": {"payload_fraction": 0.3},
-    "payload_60": {"payload_fraction": 0.6},
-    "push": {"push_impulse": 0.3},
-    "command_delay_40ms": {"latency_ticks_range": [2, 2]},
-    "command_delay_80ms": {"latency_ticks_range": [4, 4]},
-    "observation_delay_40ms": {"observation_delay_ticks": 2},
-    "observation_delay_80ms": {"observation_delay_ticks": 4},
-    "low_friction": {"friction_range": [0.4, 0.4]},
-    "locked_joint": {"locked_joints": [4]},
-}
-#: Env options that draw the training distribution (terrain, randomisation, scenarios): a
-#: run's values are not carried into the evaluation, where each scenario sets its own.
-TRAINING_ONLY = (
-    "terrain",
-    "rough_height",
-    "slope_deg",
-    "friction_range",
-    "mass_scale_range",
-    "servo_gain_range",
-    "latency_ticks_range",
-    "disabled_legs",
-    "payload_fraction",
-    "push_impulse",
-    "push_time_range",
-    "observation_delay_ticks",
-    "locked_joints",
-    "failed_legs",
-    "failure_time_s",
-    "random_failure_prob",
-    "random_failure_max_legs",
-    "random_failure_time_range",
-)
-#: The scenarios of a report unless ``--scenarios`` names others (``all``: every one).
-DEFAULT_SCENARIOS = ("flat", "rough", "slope", "leg_disabled", "leg_failure")
-#: The calibrated baselines every report runs (the oracle picks among the gaits).
-CALIBRATED = [*GAITS, "speed_rule"]
-#: The command grid: fractions of the env's largest commanded speed and yaw rate, and the
-#: directions of travel [rad].
-GRID_SPEED_SHARES = (0.2, 0.4, 0.6, 0.8, 1.0)
-GRID_YAW_SHARES = (-0.75, 0.0, 0.75)
-GRID_DIRECTIONS = (0.0, math.pi / 2, math.pi, -math.pi / 2)
-#: Leg-failure cases: every single leg and every pair of legs (0–5 = LF LM LR RR RM RF).
-FAILURE_CASES = [(leg,) for leg in range(6)] + list(itertools.combinations(range(6), 2))
-#: Seeds of a recovery case, and how many must recover for the case to pass.
-RECOVERY_SEEDS = 10
-RECOVERY_PASS = 7
-
-
-def evaluation_kwargs(run_kwargs: dict[str, Any]) -> dict[str, Any]:
-    """A run's env options without those of its training distribution (``TRAINING_ONLY``):
-    the policy's interface (action mode, observation blocks, ranges, timings, rewards)."""
-    return {k: v for k, v in run_kwargs.items() if k not in TRAINING_ONLY}
-
-
-def failure_kwargs(legs: tuple[int, ...], key: str, extra: dict[str, Any]) -> dict[str, Any]:
-    """The env kwargs of a leg-failure case: ``{key: legs, **extra}``."""
-    return {key: list(legs), **extra}
+__all__ = [
+    "CALIBRATED",
+    "SCENARIOS",
+    "evaluate",
+    "evaluation_kwargs",
+    "failure_kwargs",
+    "main",
+    "oracle_choice",
+]
 
 
 def _baseline_env_key(env_kwargs: dict[str, Any]) -> dict[str, Any]:
@@ -170,45 +121,6 @@ def oracle_choice(
     ]
     res = {r["name"]: round(r["return_mean"], 2) for r in pool.map(episode_job, jobs)}
     return {"gait": max(res, key=lambda g: res[g]), "validation": res, "source": "measured"}
-
-
-def video(job: dict[str, Any]) -> str:
-    """A GIF of the first episode of one controller in the video scenario."""
-    import imageio.v2 as imageio
-
-    from hexapod_env.envs.cpg_env import HexapodCPGEnv
-
-    env = HexapodCPGEnv(
-        render_mode="rgb_array",
-        width=320,
-        height=240,
-        **{**job["env_kwargs"], "max_episode_s": job["seconds"]},
-    )
-    ctl = controller(job["source"], env)
-    obs, _ = env.reset(seed=seeds.TEST.start)
-    frames = [env.render()]
-    done = False
-    while not done:
-        action, _ = ctl.predict(obs, deterministic=True)
-        obs, _, term, trunc, _ = env.step(action)
-        frames.append(env.render())
-        done = term or trunc
-    env.close()
-    path = Path(job["out"]) / f"{job['label'].replace('@', '_')}.gif"
-    imageio.mimsave(path, frames, duration=1000 * env.policy_dt, loop=0)
-    return str(path)
-
-
-def recording(job: dict[str, Any]) -> str:
-    """A Rerun recording of the first test episode of one controller in one scenario."""
-    from hexapod_env.view import record_episode
-
-    env = make_env({**job["env_kwargs"], **job["scenario_kwargs"]})
-    ctl = controller(job["source"], env)
-    path = Path(job["out"]) / f"{job['label'].replace('@', '_')}_{job['scenario']}.rrd"
-    record_episode(env, ctl, job["seed"], path, f"{job['label']} in {job['scenario']}")
-    env.close()
-    return str(path)
 
 
 def _sources(
@@ -374,134 +286,8 @@ def evaluate(
         rep["meta"]["recordings"] = recordings
     report.plots(out, rep)
     (out / "report.md").write_text(report.markdown(rep))
-    (out / "metrics.json").write_text(json.dumps(rep, indent=1, default=_json))
+    (out / "metrics.json").write_text(json.dumps(rep, indent=1, default=json_default))
     return rep
-
-
-def _json(x: Any) -> Any:
-    if isinstance(x, np.generic):
-        return x.item()
-    if isinstance(x, tuple):
-        return list(x)
-    raise TypeError(type(x).__name__)
-
-
-def collect(
-    results: list[dict[str, Any]],
-    src: dict[str, dict[str, Any]],
-    scen: dict[str, dict[str, Any]],
-    oracle: dict[str, dict[str, Any]],
-    test_seeds: list[int],
-) -> dict[str, Any]:
-    """Summaries, the policy over runs, the best baseline, paired differences, gait use."""
-    summary: dict[str, dict[str, Any]] = {label: {} for label in src}
-    by_scenario: dict[tuple[str, str], dict[str, Any]] = {}
-    for res in results:
-        if res["kind"] == "scenario":
-            summary[res["label"]][res["scenario"]] = report.summarise(res)
-            by_scenario[(res["label"], res["scenario"])] = res
-    policies = [lab for lab in src if src[lab]["kind"] == "policy"]
-    warm = [lab for lab in src if src[lab]["kind"] == "warm_start"]
-    rep: dict[str, Any] = {
-        "scenarios": list(scen),
-        "scenario_kwargs": scen,
-        "summary": summary,
-        "oracle": oracle,
-        "policy": {},
-        "warm_start": {},
-        "best": {},
-        "paired": {},
-        "gait_use": {},
-    }
-    for s in scen:
-        best = max(CALIBRATED, key=lambda c: summary[c][s]["return_mean"])
-        rep["best"][s] = best
-        if policies:
-            rep["policy"][s] = report.across_runs([summary[p][s] for p in policies])
-            runs = [summary[p][s]["returns"] for p in policies]
-            rep["paired"][s] = {
-                "best": report.paired(runs, summary[best][s]["returns"]),
-                "oracle": report.paired(runs, summary[oracle[s]["gait"]][s]["returns"]),
-            }
-            pooled = {
-                "mass": by_scenario[(policies[0], s)]["mass"],
-                "policy_dt": by_scenario[(policies[0], s)]["policy_dt"],
-                "episodes": [e for p in policies for e in by_scenario[(p, s)]["episodes"]],
-            }
-            rep["gait_use"][s] = report.summarise(pooled)["gait_use"]
-        else:
-            rep["paired"][s] = None
-        if warm:
-            rep["warm_start"][s] = report.across_runs([summary[w][s] for w in warm])
-    return rep
-
-
-def grid_table(
-    results: list[dict[str, Any]], speeds: list[float], yaws: list[float]
-) -> dict[str, Any]:
-    """Velocity / yaw-rate RMSE per commanded speed and over the grid, per controller."""
-    table = {}
-    for res in results:
-        if res["kind"] != "grid":
-            continue
-        cells = res["cells"]
-        by_speed = []
-        for v in speeds:
-            mine = [c for c in cells if abs(math.hypot(*c["command"][:2]) - v) < 1e-9]
-            by_speed.append(
-                {
-                    "v": float(np.sqrt(np.nanmean([c["v_sq_err"] for c in mine]))),
-                    "yaw": float(np.sqrt(np.nanmean([c["yaw_sq_err"] for c in mine]))),
-                }
-            )
-        table[res["label"]] = {
-            "by_speed": by_speed,
-            "all": {
-                "v": float(np.sqrt(np.nanmean([c["v_sq_err"] for c in cells]))),
-                "yaw": float(np.sqrt(np.nanmean([c["yaw_sq_err"] for c in cells]))),
-            },
-            "falls": int(sum(c["fell"] for c in cells)),
-            "cells": cells,
-        }
-    return {
-        "speeds": speeds,
-        "yaws": yaws,
-        "directions": list(GRID_DIRECTIONS),
-        "episode_s": GRID_EPISODE_S,
-        "settle_s": GRID_SETTLE_S,
-        "table": table,
-    }
-
-
-def recovery_table(
-    results: list[dict[str, Any]],
-    cases: list[tuple[int, ...]],
-    case_names: dict[tuple[int, ...], str],
-    n_seeds: int,
-    key: str,
-    extra: dict[str, Any],
-) -> dict[str, Any]:
-    """Seeds recovered per case and controller (``train.episodes.recovered``)."""
-    table: dict[str, dict[str, int]] = {}
-    rows: dict[str, list[dict[str, Any]]] = {}
-    for res in results:
-        if res["kind"] != "recovery":
-            continue
-        t = table.setdefault(res["label"], {case_names[c]: 0 for c in cases})
-        for r in res["rows"]:
-            t[r["case"]] += int(r["recovered"])
-        rows.setdefault(res["label"], []).extend(res["rows"])
-    return {
-        "cases": [case_names[c] for c in cases],
-        "table": table,
-        "rows": rows,
-        "seeds": n_seeds,
-        "need": min(RECOVERY_PASS, n_seeds),
-        "share": RECOVERY_SHARE,
-        "window_s": RECOVERY_WINDOW_S,
-        "template": f"{{{key!r}: legs{', ' if extra else ''}{str(extra)[1:-1]}}}",
-        "protocol": RECOVERY_PROTOCOL,
-    }
 
 
 def _scenario_arg(text: str) -> tuple[str, dict[str, Any]]:
