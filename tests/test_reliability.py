@@ -2,7 +2,8 @@
 dropped and corrupt replies, malformed configs and policy files. The rest of the suite:
 random commands against a shadow controller (rust/hexapod-cli/tests/random_commands.rs),
 a failing policy (rust/hexapod-cli/tests/replay_watchdog.rs), a port that vanishes,
-invalid and huge stdin lines and a refused start (tests/test_robot.py). The larger runs
+invalid and huge stdin lines and a refused start (tests/test_robot_walk.py,
+tests/test_robot_faults.py). The larger runs
 are scripts/soak.py; its figures are in scripts/soak_results.json."""
 
 import json
@@ -12,7 +13,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_robot import HEXAPOD, config, emulator, policy_file, read_log, walk_on
+
+from robot_harness import HEXAPOD, config, emulator, policy_file, read_log, walk_on
 
 # A servo missing this many reads in a row is a fault; at 20 % dropped and 20 % corrupt
 # replies a read fails after its retry 13 % of the time, so the default 5 in a row happens

@@ -7,10 +7,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_robot import HEXAPOD, config, emulator, hexapod, read_log
 
 from hexapod_env.envs.servo_model import ServoParams
 from hexapod_env.sysid import fit, main, read_sysid_log, summary
+from robot_harness import HEXAPOD, config, emulator, hexapod, read_log
 
 TRUTH = "supply_voltage_v = 11.1\ncoulomb_nm = 0.05\nstatic_nm = 0.07\nbacklash_rad = 0.01\n"
 

@@ -11,7 +11,8 @@ from typing import Any
 
 import numpy as np
 import pytest
-from test_robot import config, emulator, hexapod, policy_file, read_log, walk_on
+
+from robot_harness import config, emulator, hexapod, policy_file, read_log, walk_on
 
 rr = pytest.importorskip("rerun")
 
@@ -149,7 +150,7 @@ def test_a_robot_log_becomes_a_recording_with_its_entities_rows_and_times(
 
 
 def test_a_fault_shows_in_the_text_log_at_its_time(tmp_path: Path):
-    """Servo 8 falls silent mid-walk (test_robot.py has the runtime's side)."""
+    """Servo 8 falls silent mid-walk (test_robot_faults.py has the runtime's side)."""
     with emulator(tmp_path, "--mute", "8@5") as e:
         r, log = walk_on(e, tmp_path, "8")
     assert r.returncode == 3, r.stderr
@@ -260,7 +261,7 @@ def test_the_replay_records_the_simulation_under_the_robot_s_paths(walk: Path, t
     moved = np.array(xyz[-1][0]) - np.array(xyz[0][0])
     assert moved[0] > 0.1 and abs(moved[1]) < 0.03
     # Robot and simulation on one time axis: the present positions agree within a few ticks
-    # (test_robot.py's replay test) where the robot read them, pooled over the 18 joints
+    # (test_robot_walk.py's log-replay test) where the robot read them, pooled over the 18 joints
     # (the median of one joint's ~190 reads moves with the emulator's real-time read order).
     d = []
     for j in JOINT_NAMES:

@@ -1,0 +1,186 @@
+"""The harness of the robot runtime's tests: the `hexapod` binary, the emulated AX-12A bus
+over a pseudo-terminal (`hexapod emulate --record`), its recorded packets, robot configs,
+telemetry logs and exported policy files. The `emu` fixture is in conftest.py."""
+
+import json
+import os
+import re
+import signal
+import subprocess
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hexapod_env.core import RobotGeometry
+
+ROOT = Path(__file__).resolve().parents[1]
+# HEXAPOD_BIN: another build of the binary (e.g. an older commit's, to see a test fail).
+HEXAPOD = Path(os.environ.get("HEXAPOD_BIN", ROOT / "target" / "release" / "hexapod"))
+SYNC_WRITE, WRITE, READ = 0x83, 0x03, 0x02
+FAST = "latency_us = 2000\n"  # the default; a loaded machine can delay a pty reply by 1 ms
+
+
+@dataclass
+class Emu:
+    proc: subprocess.Popen
+    path: str
+    record: Path
+
+    def packets(self) -> list[dict]:
+        out = []
+        for line in self.record.read_text().splitlines():
+            p = json.loads(line)
+            if p["dir"] == "rx":
+                p["raw"] = bytes.fromhex(p["bytes"].replace(" ", ""))
+                out.append(p)
+        return out
+
+
+def start_emulator(tmp_path: Path, *faults: str) -> Emu:
+    if not HEXAPOD.exists():
+        pytest.fail(f"{HEXAPOD} missing: run `cargo build --release -p hexapod-cli`")
+    record = tmp_path / "bus.jsonl"
+    proc = subprocess.Popen(
+        [str(HEXAPOD), "emulate", "--record", str(record), *faults],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    assert proc.stdout is not None
+    path = proc.stdout.readline().strip()
+    assert path.startswith("/dev/"), path
+    return Emu(proc, path, record)
+
+
+@contextmanager
+def emulator(tmp_path: Path, *faults: str) -> Iterator[Emu]:
+    """An emulated bus for the block, stopped with SIGINT afterwards."""
+    e = start_emulator(tmp_path, *faults)
+    try:
+        yield e
+    finally:
+        e.proc.send_signal(signal.SIGINT)
+        e.proc.communicate(timeout=10)
+
+
+def config(tmp_path: Path, extra: str = "") -> Path:
+    p = tmp_path / "robot.toml"
+    p.write_text(FAST + extra)
+    return p
+
+
+def hexapod(
+    *args: str, stdin: str | None = None, timeout: float = 60
+) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [str(HEXAPOD), *args], input=stdin, capture_output=True, text=True, timeout=timeout
+    )
+
+
+def walk_on(
+    e: Emu, tmp_path: Path, seconds: str, *extra: str, cfg: str = ""
+) -> tuple[subprocess.CompletedProcess, Path]:
+    """`hexapod walk` on the emulated bus for `seconds` with the test config (plus the TOML
+    lines `cfg`), logging to tmp_path/tele.jsonl; returns the finished process and the
+    log's path."""
+    log = tmp_path / "tele.jsonl"
+    args = ["--port", e.path, "--config", str(config(tmp_path, cfg)), "--duration", seconds]
+    return hexapod("walk", *args, "--log", str(log), *extra), log
+
+
+def read_log(path: Path) -> list[dict]:
+    return [json.loads(x) for x in path.read_text().splitlines()]
+
+
+def sync_goals(p: dict) -> dict[int, tuple[int, int]]:
+    """Goal position and moving speed per id of a SYNC_WRITE at address 30."""
+    raw = p["raw"]
+    assert raw[5] == 30 and raw[6] == 4
+    out = {}
+    body = raw[7:-1]
+    for i in range(0, len(body), 5):
+        sid, pl, ph, sl, sh = body[i : i + 5]
+        out[sid] = (pl | ph << 8, sl | sh << 8)
+    return out
+
+
+def goal_limits() -> list[tuple[int, int]]:
+    """Tick range of every joint: the geometry's limits through the default servo map."""
+    g = RobotGeometry.paper()
+    limits = g.joint_limits
+    rad_per_tick = 300 / 1024 * np.pi / 180
+    out = []
+    for _leg in range(6):
+        for lo, hi in limits:
+            out.append((round(512 + lo / rad_per_tick), round(512 + hi / rad_per_tick)))
+    return out
+
+
+def policy_file(
+    path: Path,
+    obs_dim: int = 101,
+    act_dim: int = 9,
+    seed: int = 0,
+    env_kwargs: dict | None = None,
+    spec: str | None = None,
+) -> Path:
+    """A small random policy in the exported format (no torch needed); `spec`: the pipeline
+    spec it says it was trained with."""
+    from train.export import policy_bytes
+
+    rng = np.random.default_rng(seed)
+    sizes = [obs_dim, 16, act_dim]
+    tensors = {"obs_mean": np.zeros(obs_dim), "obs_var": np.ones(obs_dim)}
+    for i, (n_in, n_out) in enumerate(zip(sizes[:-1], sizes[1:], strict=True)):
+        tensors[f"layer.{i}.weight"] = rng.normal(0, 0.3, (n_out, n_in)).astype(np.float32)
+        tensors[f"layer.{i}.bias"] = rng.normal(0, 0.1, n_out).astype(np.float32)
+    meta = {
+        "format": "hexapod-policy",
+        "version": "1",
+        "activation": "tanh",
+        "output": "clip",
+        "obs_clip": "10.0",
+        "obs_epsilon": "1e-8",
+        "env_id": "HexapodCPG-v0",
+        "env_kwargs": json.dumps({"action_mode": "shared"} if env_kwargs is None else env_kwargs),
+    }
+    if spec is not None:
+        meta["pipeline_spec"] = spec
+    path.write_bytes(policy_bytes(tensors, meta))
+    return path
+
+
+def torque_on_writes(e: Emu) -> list[bytes]:
+    """WRITEs of 1 to Torque Enable (address 24)."""
+    return [p["raw"] for p in e.packets() if p["raw"][4] == WRITE and p["raw"][5:7] == b"\x18\x01"]
+
+
+def wait_for_event(log: Path, detail: str, timeout: float = 20.0) -> None:
+    """Waits until the log has an event whose detail contains `detail`."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if log.exists() and detail in log.read_text():
+            return
+        time.sleep(0.05)
+    pytest.fail(f"no event {detail!r} in {log} after {timeout} s")
+
+
+def walk_stdin(e: Emu, tmp_path: Path) -> tuple[subprocess.Popen, Path]:
+    """`hexapod walk --stdin` on the emulated bus (binary pipes), logging to tele.jsonl."""
+    log = tmp_path / "tele.jsonl"
+    args = ["--port", e.path, "--config", str(config(tmp_path)), "--stdin", "--log", str(log)]
+    p = subprocess.Popen(
+        [str(HEXAPOD), "walk", *args], stdin=subprocess.PIPE, stderr=subprocess.PIPE
+    )
+    return p, log
+
+
+def peak_rss_kib(pid: int) -> int:
+    """The process's peak resident set (VmHWM) [KiB]."""
+    status = Path(f"/proc/{pid}/status").read_text()
+    return int(re.search(r"VmHWM:\s+(\d+) kB", status).group(1))  # type: ignore[union-attr]

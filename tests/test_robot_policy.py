@@ -1,0 +1,141 @@
+"""Trained policies on the robot: `hexapod replay` of an exported policy on the emulated bus
+and the policies it refuses, and `RealHexapodEnv`, the simulated env's interface on the
+robot runtime."""
+
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hexapod_env.core import RobotGeometry
+from robot_harness import (
+    Emu,
+    config,
+    emulator,
+    hexapod,
+    policy_file,
+    read_log,
+    torque_on_writes,
+)
+
+
+def test_replay_runs_an_exported_policy_on_the_robot(emu: Emu, tmp_path: Path):
+    pol = policy_file(tmp_path / "policy.safetensors")
+    log = tmp_path / "tele.jsonl"
+    r = hexapod(
+        "replay",
+        "--policy",
+        str(pol),
+        "--port",
+        emu.path,
+        "--config",
+        str(config(tmp_path)),
+        "--duration",
+        "2",
+        "--vx",
+        "0.08",
+        "--log",
+        str(log),
+    )
+    assert r.returncode == 0, r.stderr
+    assert "policy: 20 actions" in r.stderr or "policy: 21 actions" in r.stderr, r.stderr
+    walk = [c for c in read_log(log) if c["type"] == "cycle" and c["phase"] == "walk"]
+    # A new command every 5 cycles (policy_dt 0.1 s at 50 Hz), decoded from the action.
+    changes = [k for k in range(1, len(walk)) if walk[k]["command"] != walk[k - 1]["command"]]
+    assert changes and all(k % 5 == 0 for k in changes), changes
+    # Decoded with the env's ranges: step sizes in [0, 0.08] m, frequency in [0.5, 2] Hz.
+    for c in walk:
+        assert all(0.0 <= s <= 0.08 for s in c["command"]["step_size"])
+        assert 0.5 <= c["command"]["frequency"] <= 2.0
+    assert len({c["command"]["frequency"] for c in walk}) > 1  # the policy's output moves
+
+
+def test_replay_refuses_a_policy_the_robot_cannot_feed(tmp_path: Path):
+    pol = policy_file(tmp_path / "p.safetensors", obs_dim=117)
+    r = hexapod(
+        "replay", "--policy", str(pol), "--port", "/dev/null", "--config", str(config(tmp_path))
+    )
+    assert r.returncode == 1
+    # Refused before the port is opened (here /dev/null, which would not open).
+    assert "the policy takes 117 observations; the robot provides 101" in r.stderr, r.stderr
+
+
+def test_replay_refuses_a_policy_of_another_pipeline_naming_the_field(tmp_path: Path):
+    from hexapod_env.core import pipeline_spec
+
+    shared = '[action]\nmode = "shared"\n'
+    trained = pipeline_spec(shared + "[cpg]\nalpha = 10.0\n")
+    pol = policy_file(tmp_path / "p.safetensors", spec=trained)
+
+    def replay(extra: str) -> subprocess.CompletedProcess:
+        cfg = config(tmp_path, extra)
+        return hexapod("replay", "--policy", str(pol), "--port", "/dev/null", "--config", str(cfg))
+
+    r = replay("")
+    assert r.returncode == 1
+    assert "another pipeline than the config's: cpg.alpha: 10.0 against 15.0" in r.stderr, r.stderr
+    # With the controller the policy was trained with, the spec check passes (and the run
+    # fails later, at the port /dev/null).
+    r = replay("\n[controller.cpg]\nalpha = 10.0\n")
+    assert "another pipeline" not in r.stderr, r.stderr
+    r = replay('\n[controller.cpg]\nalpha = 10.0\n[action]\nmode = "per_leg"\n')
+    assert 'action.mode: "shared" against "per_leg"' in r.stderr, r.stderr
+    r = replay("\n[controller.cpg]\nalpha = -1.0\n")
+    assert r.returncode != 0 and "alpha" in r.stderr, r.stderr
+
+
+def test_real_env_has_the_simulated_env_interface(emu: Emu, tmp_path: Path):
+    from hexapod_env import RealHexapodEnv
+    from hexapod_env.baselines import FixedGaitBaseline
+    from hexapod_env.envs.cpg_env import HexapodCPGEnv
+
+    log = tmp_path / "tele.jsonl"
+    env = RealHexapodEnv(config=config(tmp_path), port=emu.path, log=log, action_mode="shared")
+    sim = HexapodCPGEnv(action_mode="shared")
+    assert env.action_space == sim.action_space
+    assert env.observation_space.shape == sim.observation_space.shape == (101,)
+    obs, info = env.reset()
+    assert obs.shape == (101,) and np.isfinite(obs).all()
+    env.set_task_command(0.06, 0.0, 0.0)
+    base = FixedGaitBaseline(env, "tripod")  # type: ignore[arg-type]
+    for _ in range(15):
+        obs, reward, term, trunc, info = env.step(base.predict(obs)[0])
+        assert not term and not trunc and reward == 0.0 and info["fault"] is None
+    assert obs[98:101].tolist() == [0.06, 0.0, 0.0]
+    amplitudes = obs[54 + 12 : 54 + 18]
+    assert amplitudes.min() > 0.005  # the CPG is walking
+    # Joint positions come from the servo telemetry, inside the joint limits.
+    lim = np.tile(RobotGeometry.paper().joint_limits, (6, 1))
+    assert ((obs[:18] >= lim[:, 0] - 0.02) & (obs[:18] <= lim[:, 1] + 0.02)).all()
+    env.close()
+    lines = read_log(log)
+    walk = [c for c in lines if c["type"] == "cycle" and c["phase"] == "walk"]
+    assert len(walk) == 15 * 5
+    assert lines[-1]["type"] == "summary"
+    assert [x["detail"] for x in lines if x["type"] == "event"][-1] == "settled in stance"
+
+
+def test_real_env_reset_refuses_a_start_with_a_servo_fault(tmp_path: Path):
+    from hexapod_env import RealHexapodEnv
+
+    with emulator(tmp_path, "--hot", "8:67") as e:
+        env = RealHexapodEnv(config=config(tmp_path), port=e.path, action_mode="shared")
+        with pytest.raises(RuntimeError, match=r"start refused: servo 8 \(LR femur\): temp"):
+            env.reset()
+        with pytest.raises(RuntimeError, match="call reset"):
+            env.step(np.zeros(env.action_space.shape))
+        env.close()
+        assert torque_on_writes(e) == []
+
+
+def test_real_env_refuses_a_spec_the_config_does_not_run(tmp_path: Path):
+    from hexapod_env import RealHexapodEnv
+    from hexapod_env.core import pipeline_spec, robot_spec_difference
+
+    trained = pipeline_spec('[action]\nmode = "shared"\n[cpg]\nalpha = 12.0\n')
+    assert robot_spec_difference(None, trained) == "cpg.alpha: 12.0 against 15.0"
+    with pytest.raises(ValueError, match=r"spec: the robot config differs: cpg.alpha"):
+        RealHexapodEnv(config=config(tmp_path), port="/dev/null", spec=trained)
+    fitting = config(tmp_path, "\n[controller.cpg]\nalpha = 12.0\n")
+    assert robot_spec_difference(str(fitting), trained) is None
