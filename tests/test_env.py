@@ -1,7 +1,10 @@
 """HexapodCPG-v0: the Gymnasium contract, rewards, determinism, rendering, walking."""
 
+import dataclasses
+import inspect
 import math
 import os
+import re
 
 import gymnasium as gym
 import mujoco
@@ -11,7 +14,14 @@ from gymnasium.utils.env_checker import check_env
 
 import hexapod_env  # noqa: F401  (registers the env)
 from hexapod_env.baselines import FixedGaitBaseline, SpeedRuleBaseline
+from hexapod_env.core import BatchEngine
 from hexapod_env.envs.cpg_env import HexapodCPGEnv
+from hexapod_env.envs.options import ENGINE_KEYS, RANDOMIZATION_KEYS, SCENARIO_KEYS, EnvOptions
+from hexapod_env.envs.randomization import Randomization
+from hexapod_env.envs.scenarios import Scenario
+
+#: The task command's slice of the default observation (the core's layout).
+TASK = slice(*BatchEngine.observation_structure(False)["task_command"])
 
 
 @pytest.mark.parametrize(
@@ -124,7 +134,7 @@ class Forward:
 
     def predict(self, obs):
         obs = np.array(obs)
-        obs[98:101] = [self.vx, 0.0, self.yaw]
+        obs[TASK] = [self.vx, 0.0, self.yaw]
         return self.base.predict(obs)
 
 
@@ -158,10 +168,10 @@ def test_turn_command_turns_the_body_the_commanded_way(sign):
 def test_speed_rule_picks_slower_gaits_for_slower_commands():
     env = HexapodCPGEnv()
     rule = SpeedRuleBaseline(env)
-    obs = np.zeros(101)
+    obs = np.zeros(env.observation_space.shape)
     picks = []
     for v in (0.01, 0.04, 0.07, 0.12):
-        obs[98:101] = [v, 0, 0]
+        obs[TASK] = [v, 0, 0]
         picks.append(rule.command(obs)["gait"])
     assert picks == ["wave", "tetrapod", "rice", "tripod"]
 
@@ -309,3 +319,33 @@ def test_loads_come_from_the_torques_mujoco_computes():
         want = np.sign(tau) * np.minimum(np.round(np.abs(tau) / 1.5 * 1023), 1023) / 1023
         np.testing.assert_array_equal(obs[load], want)
     assert np.all(obs[load][6:9] == 0.0) and np.any(obs[load] != 0.0)
+
+
+def test_the_class_docstring_is_the_spec_of_the_observation_and_of_every_default():
+    """HexapodCPGEnv's docstring: its observation table covers the core's layout index by
+    index, and its argument tables give every keyword the env takes with its default."""
+    doc = HexapodCPGEnv.__doc__
+    assert doc is not None
+    covered: dict[str, set[int]] = {}
+    for first, last, name in re.findall(r"^ *\| (\d+)(?:–(\d+))? \| ``(\w+)`` \|", doc, re.M):
+        covered.setdefault(name, set()).update(range(int(first), int(last or first) + 1))
+    layout = BatchEngine.observation_structure(False)
+    assert covered == {name: set(range(*span)) for name, span in layout.items()}
+    documented = {
+        k: eval(v, {"math": math})
+        for k, v in re.findall(r"^ *\| ``(\w+)`` \| ``(.+?)`` \|", doc, re.M)
+    }
+    signature = inspect.signature(HexapodCPGEnv.__init__).parameters
+    want = {k: signature[k].default for k in ("render_mode", "width", "height", "stepper")}
+    core = BatchEngine.defaults()
+    want |= {k: core.get(k) for k in ENGINE_KEYS}  # spec: None, not a core default
+    options = EnvOptions()
+    want |= {
+        f.name: getattr(options, f.name)
+        for f in dataclasses.fields(EnvOptions)
+        if f.name not in ("randomization", "scenario")
+    }
+    want |= {k: getattr(Randomization(), f) for k, f in RANDOMIZATION_KEYS.items()}
+    want |= {k: getattr(Scenario(), k) for k in SCENARIO_KEYS}
+    want["servo_params"] = None
+    assert documented == want

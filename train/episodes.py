@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from hexapod_env.envs.tasks import TASK_COMMAND_LEN
 from train import seeds
 
 ENV_ID = "HexapodCPG-v0"
@@ -69,7 +70,7 @@ def pin_command(env: Any, command: tuple[float, float, float], obs: Any) -> Any:
     env._command = np.asarray(command, dtype=np.float64)
     env._next_resample = math.inf
     obs = np.array(obs)
-    obs[env.command_index : env.command_index + 3] = command
+    obs[env.command_index : env.command_index + TASK_COMMAND_LEN] = command
     return obs
 
 

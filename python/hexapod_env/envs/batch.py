@@ -13,10 +13,7 @@ privileged blocks.
 
 from __future__ import annotations
 
-import math
 import os
-from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import mujoco
@@ -25,11 +22,12 @@ import numpy.typing as npt
 from mujoco import rollout
 
 from hexapod_env.core import BatchEngine, gait_names
-from hexapod_env.envs.randomization import JOINTS_PER_LEG, ModelVariation, Randomization
-from hexapod_env.envs.scenarios import EpisodeEvents, Scenario, draw, push_velocity
+from hexapod_env.envs.options import check_keywords, split_options
+from hexapod_env.envs.randomization import JOINTS_PER_LEG, ModelVariation
+from hexapod_env.envs.scenarios import EpisodeEvents, draw, push_velocity
 from hexapod_env.envs.servo_model import ServoParams, SetpointFilter
-from hexapod_env.envs.tasks import sample_command
-from hexapod_env.envs.terrain import TERRAINS, build_model, slope_tan
+from hexapod_env.envs.tasks import REWARD_NAMES, TASK_COMMAND_LEN, sample_command
+from hexapod_env.envs.terrain import build_model, slope_tan
 
 Array = npt.NDArray[np.float64]
 GAITS = gait_names()
@@ -39,132 +37,28 @@ STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
 #: Bounds of the observation box: finite (Gymnasium warns on infinite ones) and far beyond
 #: anything the robot reports (joint speeds < 15 rad/s, accelerations < 200 m/s²).
 OBS_BOUND = 1.0e3
-#: Entries of the privileged block: orientation (4), linear (3) and angular (3) velocity,
-#: foot contacts (6).
-PRIVILEGED_LEN = 16
+#: The privileged block, appended with ``privileged_obs``: its slices and their lengths
+#: (body orientation quaternion, linear and angular velocity in the world frame, foot
+#: contacts).
+PRIVILEGED_BLOCKS = (
+    ("orientation", 4),
+    ("linear_velocity", 3),
+    ("angular_velocity", 3),
+    ("foot_contact", 6),
+)
+PRIVILEGED_LEN = sum(n for _, n in PRIVILEGED_BLOCKS)
 #: The observation's slices without and with the IMU block: name → (start, stop).
 OBSERVATION_STRUCTURE = BatchEngine.observation_structure(False)
 OBSERVATION_STRUCTURE_IMU = BatchEngine.observation_structure(True)
 #: Entries of the core's observation without the IMU block (before the task command).
 CORE_OBS_LEN = OBSERVATION_STRUCTURE["task_command"][0]
 #: Entries of the IMU block: gyro (3), accelerometer (3), quaternion (4).
-IMU_LEN = 10
-#: Keywords handed to the core's engine unchanged (defaults: ``BatchEngine.defaults()``).
-ENGINE_KEYS = (
-    "spec",
-    "action_mode",
-    "step_size_range",
-    "step_height_range",
-    "frequency_range",
-    "gait_hysteresis",
-    "physics_dt",
-    "control_dt",
-    "policy_dt",
-    "use_imu",
-    "w_velocity",
-    "w_yaw",
-    "w_energy",
-    "w_stability",
-    "w_fall",
-    "velocity_width",
-    "yaw_width",
-    "height_scale",
-    "fall_height",
-    "fall_tilt",
-)
-
-
-#: The scenario keywords (``hexapod_env.envs.scenarios``).
-SCENARIO_KEYS = tuple(k for k in Scenario.__dataclass_fields__ if k != "payload")
-
-
-@dataclass(frozen=True)
-class EnvOptions:
-    """Every option of the simulated env but the engine's (``ENGINE_KEYS``)."""
-
-    privileged_obs: bool = False
-    command_speed_range: tuple[float, float] = (0.0, 0.15)
-    command_yaw_range: tuple[float, float] = (-0.4, 0.4)
-    command_resample_s: float = 5.0
-    max_episode_s: float = 20.0
-    terrain: str = "flat"
-    slope_deg: float = 8.0
-    rough_height: float = 0.015
-    disabled_legs: tuple[int, ...] = ()
-    randomization: Randomization = field(default_factory=Randomization)
-    scenario: Scenario = field(default_factory=Scenario)
-
-    def check(self, ticks_per_step: int) -> None:
-        """``ValueError`` naming the argument, its value and what is allowed."""
-
-        def finite_range(name: str, r: Any, lo: float, hi: float) -> None:
-            ok = (
-                isinstance(r, tuple | list)
-                and len(r) == 2
-                and all(isinstance(x, int | float) and math.isfinite(x) for x in r)
-                and lo <= r[0] <= r[1] <= hi
-            )
-            if not ok:
-                raise ValueError(
-                    f"{name} = {r!r}: expected (low, high) with {lo} <= low <= high <= {hi}"
-                )
-
-        finite_range("command_speed_range", self.command_speed_range, 0.0, 1.0)
-        finite_range("command_yaw_range", self.command_yaw_range, -5.0, 5.0)
-        for name, v, lo, hi in (
-            ("command_resample_s", self.command_resample_s, 1e-3, math.inf),
-            ("max_episode_s", self.max_episode_s, 1e-3, math.inf),
-            ("slope_deg", self.slope_deg, -45.0, 45.0),
-            ("rough_height", self.rough_height, 1e-4, 0.2),
-        ):
-            if not (isinstance(v, int | float) and lo <= v <= hi):
-                raise ValueError(f"{name} = {v!r} is out of range: allowed {lo} ..= {hi}")
-        if self.terrain not in TERRAINS:
-            raise ValueError(f"terrain = {self.terrain!r}: expected 'flat', 'rough' or 'slope'")
-        if not isinstance(self.privileged_obs, bool):
-            raise ValueError(f"privileged_obs = {self.privileged_obs!r}: expected a bool")
-        bad = [leg for leg in self.disabled_legs if leg not in range(6)]
-        if bad:
-            raise ValueError(f"disabled_legs = {list(self.disabled_legs)}: legs are 0 ..= 5")
-        self.randomization.check(ticks_per_step)
-
-
-def split_options(
-    kwargs: dict[str, Any],
-) -> tuple[dict[str, Any], EnvOptions]:
-    """The engine's keywords (left out: the core's defaults) and the env's options."""
-    engine = {k: kwargs.pop(k) for k in ENGINE_KEYS if k in kwargs}
-    if "spec" in engine:
-        engine["spec"] = read_spec(engine["spec"])
-    if "action_mode" in engine and engine["action_mode"] not in ("per_leg", "shared"):
-        raise ValueError(f"action_mode = {engine['action_mode']!r}: expected 'per_leg' or 'shared'")
-    randomization = Randomization(
-        friction=kwargs.pop("friction_range", None),
-        mass_scale=kwargs.pop("mass_scale_range", None),
-        servo_gain=kwargs.pop("servo_gain_range", None),
-        latency_ticks=kwargs.pop("latency_ticks_range", None),
-    )
-    legs = kwargs.pop("disabled_legs", ())
-    scenario = Scenario(**{k: kwargs.pop(k) for k in SCENARIO_KEYS if k in kwargs})
-    options = EnvOptions(
-        disabled_legs=tuple(sorted(set(legs))),
-        randomization=randomization,
-        scenario=scenario,
-        **kwargs,
-    )
-    return engine, options
-
-
-def read_spec(spec: Any) -> str | None:
-    """A pipeline spec (``hexapod_core::spec``) given as TOML text or as the path of a TOML
-    file (``.toml``); ``None`` for the core's defaults."""
-    if spec is None:
-        return None
-    if isinstance(spec, Path) or (isinstance(spec, str) and spec.endswith(".toml")):
-        return Path(spec).read_text()
-    if isinstance(spec, str):
-        return spec
-    raise ValueError(f"spec = {spec!r}: expected TOML text or the path of a .toml file")
+IMU_LEN = OBSERVATION_STRUCTURE_IMU["imu"][1] - OBSERVATION_STRUCTURE_IMU["imu"][0]
+#: The core's step statistics (``BatchEngine.stats_names()``): name → column.
+STATS = {name: k for k, name in enumerate(BatchEngine.stats_names())}
+#: The columns of the reward terms and of the measured velocity (v_x, v_y, yaw rate).
+REWARD_COLUMNS = [STATS[name] for name in REWARD_NAMES]
+VELOCITY_COLUMNS = [STATS["velocity_x"], STATS["velocity_y"], STATS["yaw_rate"]]
 
 
 class HexapodBatch:
@@ -179,20 +73,7 @@ class HexapodBatch:
         # Opt-in servo parameters (hexapod_env.envs.servo_model); None: the model's own.
         servo_spec = kwargs.pop("servo_params", None)
         self.servo_params = ServoParams.load(servo_spec) if servo_spec is not None else None
-        unknown = (
-            set(kwargs)
-            - set(ENGINE_KEYS)
-            - set(SCENARIO_KEYS)
-            - (set(EnvOptions.__dataclass_fields__) - {"randomization", "scenario"})
-            - {
-                "friction_range",
-                "mass_scale_range",
-                "servo_gain_range",
-                "latency_ticks_range",
-            }
-        )
-        if unknown:
-            raise TypeError(f"unknown env arguments: {sorted(unknown)}")
+        check_keywords(kwargs)
         engine_kwargs, self.options = split_options(dict(kwargs))
         o = self.options
         self.n = int(num_envs)
@@ -236,12 +117,7 @@ class HexapodBatch:
         )
         if o.privileged_obs:
             k = self.engine.observation_len
-            for name, n_k in (
-                ("orientation", 4),
-                ("linear_velocity", 3),
-                ("angular_velocity", 3),
-                ("foot_contact", 6),
-            ):
+            for name, n_k in PRIVILEGED_BLOCKS:
                 self.observation_structure[name] = (k, k + n_k)
                 k += n_k
         self.action_len = self.engine.action_len
@@ -261,7 +137,7 @@ class HexapodBatch:
             self.obs if not o.privileged_obs else np.zeros((n, self.engine.observation_len))
         )
         self.stats = np.zeros((n, len(BatchEngine.stats_names())))
-        self.commands = np.zeros((n, 3))
+        self.commands = np.zeros((n, TASK_COMMAND_LEN))
         self.time = np.zeros(n)
         self.next_resample = np.zeros(n)
         self.imu = np.zeros((n, IMU_LEN)) if self.use_imu else None
@@ -418,7 +294,7 @@ class HexapodBatch:
         )
         if self.options.privileged_obs:
             for i in range(self.n):
-                if self.stats[i, 7] == 0.0:
+                if self.stats[i, STATS["sim_diverged"]] == 0.0:
                     if not self.use_imu:
                         self._forward(i)
                     self._privileged(i)
@@ -500,17 +376,15 @@ class HexapodBatch:
     def info(self, i: int) -> dict[str, Any]:
         """Env ``i``'s ``info`` of the last step: every reward term, and the diagnostics."""
         s = self.stats[i]
-        info: dict[str, Any] = dict(zip(REWARD_NAMES, s[:5].tolist(), strict=True))
+        info: dict[str, Any] = dict(zip(REWARD_NAMES, s[REWARD_COLUMNS].tolist(), strict=True))
+        gait = int(s[STATS["gait"]])
         info.update(
-            gait=GAITS[int(s[14])] if int(s[14]) < len(GAITS) else "custom",
+            gait=GAITS[gait] if gait < len(GAITS) else "custom",
             command=self.commands[i].copy(),
-            velocity=s[9:12].copy(),
-            energy=float(s[8]),
-            distance=float(s[12]),
-            cost_of_transport=float(s[13]),
-            sim_diverged=bool(s[7]),
+            velocity=s[VELOCITY_COLUMNS].copy(),
+            energy=float(s[STATS["energy"]]),
+            distance=float(s[STATS["distance"]]),
+            cost_of_transport=float(s[STATS["cost_of_transport"]]),
+            sim_diverged=bool(s[STATS["sim_diverged"]]),
         )
         return info
-
-
-REWARD_NAMES = BatchEngine.reward_names()

@@ -1,104 +1,10 @@
 """``HexapodCPG-v0``: the paper's hexapod in MuJoCo, driven through the Rust core.
 
-Description
------------
-``HexapodCPGEnv`` is one env of ``hexapod_env.envs.batch.HexapodBatch``, the code path it
-shares with the native vector env (``gymnasium.make_vec("HexapodCPG-v0", num_envs=N)``,
-``hexapod_env.envs.vector_env``): env ``i`` of a vector env seeded ``s`` gives the same
-observations, rewards and terminations, bit for bit, as this env seeded ``s``.
-
-A policy chooses the CPG command of the paper's controller (gait, per-leg step size and step
-height, direction of travel, turning, frequency) every ``policy_dt``; the Rust core turns it
-into AX-12A servo goals at the servo command rate ``control_dt`` (50 Hz, like the robot
-runtime); the simulated servos (``hexapod_core::servo::ServoBank``, the same model as the
-emulated bus) move their set-points towards the goals at the commanded moving speed, and
-MuJoCo's position actuators follow the set-points every ``physics_dt``.
-
-Action space (``Box(-1, 1)``; values outside are clipped; NaN, inf, another shape or a
-non-numeric dtype raise ``ValueError``)
------------------------------------------------------------------------------------------
-| index (per_leg) | index (shared) | meaning | mapping from [-1, 1] |
-|---|---|---|---|
-| 0–3 | 0–3 | gait scores: wave, tetrapod, rice, tripod | argmax with hysteresis (below) |
-| 4–9 | 4 | step size per leg (shared: one for all) | linear onto ``step_size_range`` [m] |
-| 10–15 | 5 | step height per leg (shared: one) | linear onto ``step_height_range`` [m] |
-| 16 | 6 | direction of travel | × π [rad], 0 = forward, π/2 = left |
-| 17 | 7 | turn | × 1 (−1 right on the spot … +1 left) |
-| 18 | 8 | frequency | linear onto ``frequency_range`` [Hz] |
-
-The gait changes only when the new best score beats the current gait's score by
-``gait_hysteresis``, so noise cannot chatter; the CPG's smooth transition does the switch.
-
-Observation space (``Box(-1e3, 1e3)``, float64)
------------------------------------------------
-The core's observation (``hexapod_core::observation``; what the robot can sense): joint
-positions (18) [rad], joint speeds from the present-speed register (18) [rad/s], loads (18)
-[fraction of stall torque], IMU gyro/accelerometer/quaternion (10, with ``use_imu``), CPG
-sin θ and cos θ (12), amplitudes (6) [m], offsets (6) [m], gait one-hot (4), CPG command
-(16); then the task command: velocity (x, y) in the body frame [m/s] and yaw rate [rad/s]
-(3). With ``privileged_obs``: body orientation quaternion (4), linear velocity (3) [m/s] and
-angular velocity (3) [rad/s] in the world frame, foot contacts (6).
-
-Rewards (each in ``info``; the reward is their sum)
----------------------------------------------------
-Computed by the core (``hexapod_core::engine::TaskParams``); each weight and kernel width is
-a keyword whose default (in brackets) lives in the core, ``BatchEngine.defaults()``.
-
-| term | value | weight keyword |
-|---|---|---|
-| ``reward_velocity`` | w · exp(−‖v_xy − v_cmd‖² / ``velocity_width``) | ``w_velocity`` (1.0) |
-| ``reward_yaw`` | w · exp(−(ω_z − ω_cmd)² / ``yaw_width``) | ``w_yaw`` (0.5) |
-| ``reward_energy`` | −w · ∫ Σ|τ·q̇| dt over the step (energy, J) | ``w_energy`` (0.05) |
-| ``reward_stability`` | −w · (roll² + pitch² + (``height_scale`` · Δh)²) | ``w_stability`` (0.2) |
-| ``reward_fall`` | −w on the step that ends in a fall | ``w_fall`` (10.0) |
-
-Kernel widths and scale: ``velocity_width`` 0.01 (m/s)², ``yaw_width`` 0.25 (rad/s)²,
-``height_scale`` 100 /m.
-
-``info`` also carries ``cost_of_transport`` (energy / (m g distance) over the episode so far),
-``gait``, ``command`` (v_x, v_y, yaw rate), ``velocity`` (the measured v_x, v_y in the body's
-heading frame and yaw rate, comparable with ``command``), ``energy`` (the step's mechanical
-energy [J]), ``distance`` (from the start [m]) and ``sim_diverged``.
-
-Arguments (besides the weights, ranges and timings above)
----------------------------------------------------------
-| keyword | default | meaning |
-|---|---|---|
-| ``action_mode`` | ``"per_leg"`` | ``"shared"``: one step size and one step height for all legs |
-| ``privileged_obs`` / ``use_imu`` | False | append the privileged block / the IMU block |
-| ``terrain`` | ``"flat"`` | ``"rough"`` or ``"slope"`` (below) |
-| ``disabled_legs`` | () | legs (0–5) whose servos give no torque: a broken, limp leg |
-| ``friction_range`` | None | ground friction sampled per episode |
-| ``mass_scale_range`` | None | each body's mass and inertia scaled per episode |
-| ``servo_gain_range`` | None | each servo's position gain scaled per episode |
-| ``latency_ticks_range`` | None | command latency in 20 ms ticks (0–4), sampled per episode |
-| ``stepper`` | ``"rollout"`` | ``"loop"``: one ``mj_step`` per set-point (the reference) |
-| ``physics_dt`` / ``control_dt`` / ``policy_dt`` | 0.002 / 0.02 / 0.1 s | the timings |
-| ``fall_height`` / ``fall_tilt`` | 0.04 m / 60° | the fall test (core defaults) |
-| ``spec`` | None | a pipeline spec (TOML text or ``.toml`` file) under the keywords |
-| ``servo_params`` | None | servo parameters (``envs.servo_model``; a ``hexapod_env.sysid`` file) |
-| scenario keywords | off | payload, pushes, delays, locked joints, leg failures |
-
-The pipeline spec is ``hexapod_core::spec``; the scenario keywords are listed in
-``hexapod_env.envs.scenarios``. The stance profile of eq. (23) is the spec's
-``trajectory.stance_profile``: ``spec='trajectory.stance_profile = "cubic"'`` walks with the
-printed cubic stance, ``"linear"`` (the default) with constant stance speed (docs/paper.md,
-"Eq. (23): the stance profile").
-
-Every argument is checked when the env is made: a bad one raises ``ValueError`` naming it,
-its value and what is allowed.
-
-``"rough"`` is a heightfield of smooth bumps up to ``rough_height`` [m], new and seeded every
-episode; ``"slope"`` tilts the floor by ``slope_deg`` about y. The latency delays the policy's
-command by whole control ticks before it reaches the core.
-
-Starting state: the ``home`` keyframe, standing in tripod. Each episode samples a command
-(speed from ``command_speed_range``, direction uniform, yaw rate from ``command_yaw_range``)
-and resamples it every ``command_resample_s``.
-
-Episode end: terminated on a fall (body below ``fall_height`` above the ground, or tilted beyond
-``fall_tilt``) or a diverging simulation (``info["sim_diverged"] = True``); truncated after
-``max_episode_s``.
+The spec (action and observation spaces, rewards, starting state, episode end, every
+argument and its default) is the docstring of ``HexapodCPGEnv``; the modules it is built
+from: ``batch`` (the step it shares with the vector env), ``options`` (the keywords),
+``tasks`` (task commands and rewards), ``terrain``, ``randomization``, ``scenarios``,
+``servo_model``, ``action``.
 """
 
 from __future__ import annotations
@@ -117,14 +23,18 @@ from hexapod_env.envs.batch import (
     LEGS,
     OBS_BOUND,
     STATE_SPEC,
+    STATS,
     HexapodBatch,
 )
+from hexapod_env.envs.tasks import TASK_COMMAND_LEN
 from hexapod_env.envs.terrain import model_path
 
 __all__ = ["CORE_OBS_LEN", "GAITS", "LEGS", "OBS_BOUND", "HexapodCPGEnv", "model_path"]
 Array = npt.NDArray[np.float64]
 #: Steppers: MuJoCo's rollout, or the reference loop of one mj_step per set-point.
 STEPPERS = ("rollout", "loop")
+#: The rendered image's size [px] (``width``, ``height``) unless the env is told another.
+RENDER_WIDTH, RENDER_HEIGHT = 480, 360
 
 
 def _import_triton_before_egl() -> None:
@@ -187,7 +97,195 @@ def check_render_mode(render_mode: str | None, modes: list[str]) -> None:
 
 
 class HexapodCPGEnv(gym.Env):
-    """The spec is the module docstring (action, observation, rewards, episode end)."""
+    """``HexapodCPG-v0``: the paper's hexapod in MuJoCo, driven through the Rust core.
+
+    Description
+    -----------
+    ``HexapodCPGEnv`` is one env of ``hexapod_env.envs.batch.HexapodBatch``, the code path it
+    shares with the native vector env (``gymnasium.make_vec("HexapodCPG-v0", num_envs=N)``,
+    ``hexapod_env.envs.vector_env``): env ``i`` of a vector env seeded ``s`` gives the same
+    observations, rewards and terminations, bit for bit, as this env seeded ``s``.
+
+    A policy chooses the CPG command of the paper's controller (gait, per-leg step size and
+    step height, direction of travel, turning, frequency) every ``policy_dt``; the Rust core
+    turns it into AX-12A servo goals at the servo command rate ``control_dt`` (50 Hz, like the
+    robot runtime); the simulated servos (``hexapod_core::servo::ServoBank``, the same model as
+    the emulated bus) move their set-points towards the goals at the commanded moving speed,
+    and MuJoCo's position actuators follow the set-points every ``physics_dt``.
+
+    Action space (``Box(-1, 1)``; values outside are clipped; NaN, inf, another shape or a
+    non-numeric dtype raise ``ValueError``)
+    -------------------------------------------------------------------------------------
+    | index (per_leg) | index (shared) | meaning | mapping from [-1, 1] |
+    |---|---|---|---|
+    | 0–3 | 0–3 | gait scores: wave, tetrapod, rice, tripod | argmax with hysteresis (below) |
+    | 4–9 | 4 | step size per leg (shared: one for all) | linear onto ``step_size_range`` [m] |
+    | 10–15 | 5 | step height per leg (shared: one) | linear onto ``step_height_range`` [m] |
+    | 16 | 6 | direction of travel | × π [rad], 0 = forward, π/2 = left |
+    | 17 | 7 | turn | × 1 (−1 right on the spot … +1 left) |
+    | 18 | 8 | frequency | linear onto ``frequency_range`` [Hz] |
+
+    The gait changes only when the new best score beats the current gait's score by
+    ``gait_hysteresis``, so noise cannot chatter; the CPG's smooth transition does the switch.
+
+    Observation space (``Box(-1e3, 1e3)``, float64)
+    -----------------------------------------------
+    The core's observation (``hexapod_core::observation``: what the robot can sense), then the
+    task command; ``observation_structure`` gives each slice as name → (start, stop), from the
+    core's ``BatchEngine.observation_structure``. Legs are LF, LM, LR, RR, RM, RF (the paper's
+    1–6); joint ``k = 3·leg + j`` with j = coxa, femur, tibia.
+
+    | index | slice | observation | unit |
+    |---|---|---|---|
+    | 0–17 | ``joint_position`` | joint angle k, from the present position | rad |
+    | 18–35 | ``joint_speed`` | joint speed k, from the present-speed register | rad/s |
+    | 36–53 | ``joint_load`` | load of joint k, signed fraction of the stall torque | 1 |
+    | 54–59 | ``phase`` | sin θ_i of the CPG, leg i = 0 … 5 | 1 |
+    | 60–65 | ``phase`` | cos θ_i | 1 |
+    | 66–71 | ``amplitude`` | a_i, the CPG's step-size state | m |
+    | 72–77 | ``offset`` | c_i, the CPG's offset state (encodes the step height) | m |
+    | 78–81 | ``gait`` | one-hot of wave, tetrapod, rice, tripod (all 0: a custom gait) | 1 |
+    | 82–87 | ``command`` | the CPG command's step size per leg | m |
+    | 88–93 | ``command`` | its step height per leg | m |
+    | 94–95 | ``command`` | cos δ, sin δ of its direction of travel δ | 1 |
+    | 96 | ``command`` | its turn | 1 |
+    | 97 | ``command`` | its frequency | Hz |
+    | 98–99 | ``task_command`` | commanded velocity v_x, v_y in the body's heading frame | m/s |
+    | 100 | ``task_command`` | commanded yaw rate | rad/s |
+
+    With ``use_imu`` the ``imu`` slice follows ``joint_load`` (54–63: gyro (3) [rad/s],
+    accelerometer (3) [m/s²], orientation quaternion w, x, y, z (4)) and every later index
+    moves up by its 10 entries. With ``privileged_obs`` the privileged block follows the task
+    command: ``orientation`` (the body's quaternion, 4), ``linear_velocity`` (3) [m/s] and
+    ``angular_velocity`` (3) [rad/s] in the world frame, ``foot_contact`` (6, 1 or 0); zeros
+    on a diverged step.
+
+    Rewards (each in ``info``; the reward is their sum)
+    ---------------------------------------------------
+    Computed by the core (``hexapod_core::engine::TaskParams``). Each weight and kernel width
+    is a keyword; its default is the core's (``BatchEngine.defaults()``), given here in the
+    Arguments table.
+
+    | term | value | keywords |
+    |---|---|---|
+    | ``reward_velocity`` | w · exp(−‖v_xy − v_cmd‖² / ``velocity_width``) | ``w_velocity`` |
+    | ``reward_yaw`` | w · exp(−(ω_z − ω_cmd)² / ``yaw_width``) | ``w_yaw`` |
+    | ``reward_energy`` | −w · ∫ Σ|τ·q̇| dt over the step (energy, J) | ``w_energy`` |
+    | ``reward_stability`` | −w · (roll² + pitch² + (``height_scale`` · Δh)²) | ``w_stability`` |
+    | ``reward_fall`` | −w on the step that ends in a fall | ``w_fall`` |
+
+    ``info`` also carries ``cost_of_transport`` (energy / (m g distance) over the episode so
+    far), ``gait``, ``command`` (v_x, v_y, yaw rate), ``velocity`` (the measured v_x, v_y in
+    the body's heading frame and yaw rate, comparable with ``command``), ``energy`` (the
+    step's mechanical energy [J]), ``distance`` (from the start [m]) and ``sim_diverged``.
+
+    Starting state
+    --------------
+    The ``home`` keyframe, standing in tripod. Each episode samples a task command (speed
+    from ``command_speed_range``, direction uniform, yaw rate from ``command_yaw_range``) and
+    resamples it every ``command_resample_s``.
+
+    Episode end
+    -----------
+    Terminated on a fall (body below ``fall_height`` above the ground, or tilted beyond
+    ``fall_tilt``) or a diverging simulation (``info["sim_diverged"] = True``); truncated
+    after ``max_episode_s``.
+
+    Arguments
+    ---------
+    Every argument is a keyword (``render_mode`` may also come first) and is checked when the
+    env is made: a bad one raises ``ValueError`` naming it, its value and what is allowed; an
+    unknown one ``TypeError``. Each default is written once, in the definition each table
+    names (``tests/test_env.py`` checks the tables against them).
+
+    The env's own (this signature, ``HexapodCPGEnv.__init__``):
+
+    | keyword | default | meaning |
+    |---|---|---|
+    | ``render_mode`` | ``None`` | ``"rgb_array"`` or ``"human"`` |
+    | ``width`` | ``480`` | rendered width [px] |
+    | ``height`` | ``360`` | rendered height [px] |
+    | ``stepper`` | ``"rollout"`` | ``"loop"``: one ``mj_step`` per set-point (the reference) |
+
+    The core's engine (``BatchEngine.defaults()``; the pipeline spec,
+    ``hexapod_core::spec``, lays its values under the other keywords):
+
+    | keyword | default | meaning |
+    |---|---|---|
+    | ``spec`` | ``None`` | a pipeline spec (TOML text or ``.toml`` file) under the keywords |
+    | ``action_mode`` | ``"per_leg"`` | ``"shared"``: one step size and height for all legs |
+    | ``step_size_range`` | ``(0.0, 0.08)`` | step sizes the action maps onto [m] |
+    | ``step_height_range`` | ``(0.0, 0.05)`` | step heights the action maps onto [m] |
+    | ``frequency_range`` | ``(0.5, 2.0)`` | frequencies the action maps onto [Hz] |
+    | ``gait_hysteresis`` | ``0.1`` | score margin of a gait switch |
+    | ``physics_dt`` | ``0.002`` | MuJoCo's step [s] |
+    | ``control_dt`` | ``0.02`` | servo command period [s] |
+    | ``policy_dt`` | ``0.1`` | policy step [s], a multiple of ``control_dt`` |
+    | ``use_imu`` | ``False`` | add the IMU block to the observation |
+    | ``w_velocity`` | ``1.0`` | weight of ``reward_velocity`` |
+    | ``w_yaw`` | ``0.5`` | weight of ``reward_yaw`` |
+    | ``w_energy`` | ``0.05`` | weight of ``reward_energy`` [1/J] |
+    | ``w_stability`` | ``0.2`` | weight of ``reward_stability`` |
+    | ``w_fall`` | ``10.0`` | weight of ``reward_fall`` |
+    | ``velocity_width`` | ``0.01`` | kernel width of ``reward_velocity`` [(m/s)²] |
+    | ``yaw_width`` | ``0.25`` | kernel width of ``reward_yaw`` [(rad/s)²] |
+    | ``height_scale`` | ``100.0`` | scale of the height error in ``reward_stability`` [1/m] |
+    | ``fall_height`` | ``0.04`` | a fall: body lower above the ground [m] |
+    | ``fall_tilt`` | ``math.pi / 3`` | a fall: body tilted further [rad] (60°) |
+
+    The env's options (``envs.options.EnvOptions``):
+
+    | keyword | default | meaning |
+    |---|---|---|
+    | ``privileged_obs`` | ``False`` | add the privileged block to the observation |
+    | ``command_speed_range`` | ``(0.0, 0.15)`` | commanded speed [m/s] |
+    | ``command_yaw_range`` | ``(-0.4, 0.4)`` | commanded yaw rate [rad/s] |
+    | ``command_resample_s`` | ``5.0`` | a new task command after [s] |
+    | ``max_episode_s`` | ``20.0`` | truncation [s] |
+    | ``terrain`` | ``"flat"`` | ``"rough"`` or ``"slope"`` (below) |
+    | ``slope_deg`` | ``8.0`` | the slope's tilt about y [°] |
+    | ``rough_height`` | ``0.015`` | the rough ground's largest bump [m] |
+    | ``disabled_legs`` | ``()`` | legs (0–5) whose servos give no torque: a limp leg |
+
+    Domain randomisation, per episode (``envs.randomization.Randomization``; ``None``:
+    nominal):
+
+    | keyword | default | meaning |
+    |---|---|---|
+    | ``friction_range`` | ``None`` | ground friction sampled per episode |
+    | ``mass_scale_range`` | ``None`` | each body's mass and inertia scaled per episode |
+    | ``servo_gain_range`` | ``None`` | each servo's position gain scaled per episode |
+    | ``latency_ticks_range`` | ``None`` | command latency in control ticks, per episode |
+
+    Scenarios (``envs.scenarios.Scenario``; off by default):
+
+    | keyword | default | meaning |
+    |---|---|---|
+    | ``payload_fraction`` | ``0.0`` | extra mass, a share of the robot's (or a range) |
+    | ``push_impulse`` | ``0.0`` | a lateral push [N·s] |
+    | ``push_time_range`` | ``(2.0, 8.0)`` | when the push comes [s] |
+    | ``observation_delay_ticks`` | ``0`` | the servo readings' age [control ticks] |
+    | ``locked_joints`` | ``()`` | servos (3·leg + joint) stuck at their start angle |
+    | ``failed_legs`` | ``()`` | legs that lose torque at ``failure_time_s`` |
+    | ``failure_time_s`` | ``4.0`` | when ``failed_legs`` fail [s] |
+    | ``random_failure_prob`` | ``0.0`` | per episode, the chance of random leg failures |
+    | ``random_failure_max_legs`` | ``2`` | at most this many random legs fail |
+    | ``random_failure_time_range`` | ``(1.0, 10.0)`` | when random failures come [s] |
+
+    The simulated servos (``HexapodBatch``):
+
+    | keyword | default | meaning |
+    |---|---|---|
+    | ``servo_params`` | ``None`` | servo parameters (``envs.servo_model``; a sysid file) |
+
+    ``servo_params=None`` keeps the model's own servos. The stance profile of eq. (23) is the
+    pipeline spec's ``trajectory.stance_profile``: ``spec='trajectory.stance_profile =
+    "cubic"'`` walks with the printed cubic stance, ``"linear"`` (the default) with constant
+    stance speed (docs/paper.md, "Eq. (23): the stance profile"). ``"rough"`` is a heightfield
+    of smooth bumps up to ``rough_height``, new and seeded every episode; ``"slope"`` tilts
+    the floor by ``slope_deg`` about y. The latency delays the policy's command by whole
+    control ticks before it reaches the core.
+    """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
 
@@ -196,8 +294,8 @@ class HexapodCPGEnv(gym.Env):
         render_mode: str | None = None,
         *,
         stepper: str = "rollout",
-        width: int = 480,
-        height: int = 360,
+        width: int = RENDER_WIDTH,
+        height: int = RENDER_HEIGHT,
         **kwargs: Any,
     ) -> None:
         check_render_mode(render_mode, self.metadata["render_modes"])
@@ -252,11 +350,11 @@ class HexapodCPGEnv(gym.Env):
         else:
             obs, stats = self.batch.step(a[None])
         s = stats[0]
-        terminated = bool(s[6])
+        terminated = bool(s[STATS["terminated"]])
         truncated = bool(self.batch.truncated()[0]) and not terminated
         if self.render_mode == "human":
             self.render()
-        return obs[0].copy(), float(s[5]), terminated, truncated, self.batch.info(0)
+        return obs[0].copy(), float(s[STATS["reward"]]), terminated, truncated, self.batch.info(0)
 
     def _step_loop(self, actions: Array) -> tuple[Array, Array]:
         """The reference stepper: the batch's step with one mj_step per set-point from Python
@@ -292,13 +390,13 @@ class HexapodCPGEnv(gym.Env):
         """Holds the task command at ``command`` (v_x, v_y [m/s], yaw rate [rad/s]) for the
         rest of the episode (no resampling); returns the observation with it."""
         c = np.asarray(command, dtype=np.float64)
-        if c.shape != (3,) or not np.isfinite(c).all():
+        if c.shape != (TASK_COMMAND_LEN,) or not np.isfinite(c).all():
             raise ValueError(f"command = {command!r}: expected three finite numbers")
         b = self.batch
         b.commands[0] = c
         b.next_resample[0] = math.inf
         obs = b.obs[0].copy()
-        obs[b.command_index : b.command_index + 3] = c
+        obs[b.command_index : b.command_index + TASK_COMMAND_LEN] = c
         return obs
 
     def body_height(self) -> float:

@@ -40,8 +40,8 @@ from hexapod_env._core import (
     robot_spec_difference,
 )
 from hexapod_env.envs.action import CpgActionInterface
-from hexapod_env.envs.batch import read_spec
-from hexapod_env.envs.cpg_env import CORE_OBS_LEN, OBS_BOUND
+from hexapod_env.envs.batch import OBS_BOUND, OBSERVATION_STRUCTURE
+from hexapod_env.envs.options import EnvOptions, read_spec
 
 Array = npt.NDArray[np.float64]
 
@@ -64,7 +64,7 @@ class RealHexapodEnv(CpgActionInterface, gym.Env):  # type: ignore[type-arg]
         frequency_range: tuple[float, float] | None = None,
         gait_hysteresis: float | None = None,
         task_command: tuple[float, float, float] = (0.05, 0.0, 0.0),
-        max_episode_s: float = 20.0,
+        max_episode_s: float = EnvOptions.max_episode_s,
         spec: str | os.PathLike[str] | None = None,
     ) -> None:
         if spec is not None:
@@ -111,9 +111,12 @@ class RealHexapodEnv(CpgActionInterface, gym.Env):  # type: ignore[type-arg]
         self.policy_dt = policy_dt
         self.max_episode_s = max_episode_s
         self._task = np.asarray(task_command, dtype=np.float64)
-        self.command_index = CORE_OBS_LEN
+        #: The observation's slices, name → (start, stop): the core's layout without the IMU
+        #: block, the task command last (the robot has no IMU and no privileged block).
+        self.observation_structure: dict[str, tuple[int, int]] = dict(OBSERVATION_STRUCTURE)
+        self.command_index, obs_len = OBSERVATION_STRUCTURE["task_command"]
         self.observation_space = gym.spaces.Box(
-            -OBS_BOUND, OBS_BOUND, shape=(CORE_OBS_LEN + 3,), dtype=np.float64
+            -OBS_BOUND, OBS_BOUND, shape=(obs_len,), dtype=np.float64
         )
         self._started = False
         self._time = 0.0

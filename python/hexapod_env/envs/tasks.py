@@ -1,5 +1,7 @@
-"""The task: the velocity command an episode asks the robot to follow. Its reward terms are
-computed by the core's policy-step engine (``hexapod_core::engine::TaskParams``)."""
+"""The task: the velocity command an episode asks the robot to follow, and the reward for
+following it. The reward terms are computed by the core's policy-step engine
+(``hexapod_core::engine::TaskParams``); their weights and kernel widths are env keywords
+(``REWARD_KEYS``) whose defaults are the core's, ``BatchEngine.defaults()``."""
 
 from __future__ import annotations
 
@@ -8,7 +10,27 @@ import math
 import numpy as np
 import numpy.typing as npt
 
+from hexapod_env.core import BatchEngine
+
 Array = npt.NDArray[np.float64]
+#: The task command's slice of the observation (the core's layout, ``task_command``).
+TASK_COMMAND_SLICE = BatchEngine.observation_structure(False)["task_command"]
+#: Entries of the task command: v_x, v_y [m/s] in the body's heading frame, yaw rate [rad/s].
+TASK_COMMAND_LEN = TASK_COMMAND_SLICE[1] - TASK_COMMAND_SLICE[0]
+#: The reward terms, in the order of the core's step statistics (each also in ``info``).
+REWARD_NAMES = BatchEngine.reward_names()
+#: The reward's keywords: one weight per term, the kernel widths of the tracking terms and
+#: the scale of the height error (defaults: ``BatchEngine.defaults()``).
+REWARD_KEYS = (
+    "w_velocity",
+    "w_yaw",
+    "w_energy",
+    "w_stability",
+    "w_fall",
+    "velocity_width",
+    "yaw_width",
+    "height_scale",
+)
 
 
 def sample_command(

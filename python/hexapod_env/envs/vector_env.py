@@ -31,8 +31,16 @@ import numpy.typing as npt
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 
-from hexapod_env.envs.batch import GAITS, OBS_BOUND, REWARD_NAMES, HexapodBatch
-from hexapod_env.envs.cpg_env import Renderer, check_render_mode
+from hexapod_env.envs.batch import (
+    GAITS,
+    OBS_BOUND,
+    REWARD_COLUMNS,
+    STATS,
+    VELOCITY_COLUMNS,
+    HexapodBatch,
+)
+from hexapod_env.envs.cpg_env import RENDER_HEIGHT, RENDER_WIDTH, Renderer, check_render_mode
+from hexapod_env.envs.tasks import REWARD_NAMES
 
 Array = npt.NDArray[np.float64]
 
@@ -53,8 +61,8 @@ class HexapodCPGVectorEnv(VectorEnv):
         render_mode: str | None = None,
         *,
         num_threads: int | None = None,
-        width: int = 480,
-        height: int = 360,
+        width: int = RENDER_WIDTH,
+        height: int = RENDER_HEIGHT,
         **kwargs: Any,
     ) -> None:
         check_render_mode(render_mode, self.metadata["render_modes"])
@@ -74,6 +82,8 @@ class HexapodCPGVectorEnv(VectorEnv):
         self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, b.n)
         self.policy_dt = b.policy_dt
         self.command_index = b.command_index
+        #: The observation's slices, name → (start, stop) (``HexapodCPGEnv``'s).
+        self.observation_structure = b.observation_structure
         self.mass = b.mass
         self._renderer = Renderer(render_mode, width, height)
         self._rngs: list[np.random.Generator | None] = [None] * b.n
@@ -133,8 +143,8 @@ class HexapodCPGVectorEnv(VectorEnv):
             raise RuntimeError("call reset() before step()")
         b = self.batch
         obs, stats = b.step(actions)
-        rewards = stats[:, 5].copy()
-        terminated = stats[:, 6] != 0.0
+        rewards = stats[:, STATS["reward"]].copy()
+        terminated = stats[:, STATS["terminated"]] != 0.0
         truncated = b.truncated() & ~terminated
         infos = self._infos(stats)
         done = np.flatnonzero(terminated | truncated)
@@ -161,16 +171,18 @@ class HexapodCPGVectorEnv(VectorEnv):
         """The vector ``info`` of a step: each key an array over the envs (views into one
         copy of the step's stats), with its mask."""
         st = stats.copy()
-        gait_index = np.minimum(st[:, 14].astype(np.int64), len(GAITS))
-        infos: dict[str, Any] = {name: st[:, k] for k, name in enumerate(REWARD_NAMES)}
+        gait_index = np.minimum(st[:, STATS["gait"]].astype(np.int64), len(GAITS))
+        infos: dict[str, Any] = {
+            name: st[:, k] for name, k in zip(REWARD_NAMES, REWARD_COLUMNS, strict=True)
+        }
         infos.update(
             gait=self._gait_names[gait_index],
             command=self.batch.commands.copy(),
-            velocity=st[:, 9:12],
-            energy=st[:, 8],
-            distance=st[:, 12],
-            cost_of_transport=st[:, 13],
-            sim_diverged=st[:, 7] != 0.0,
+            velocity=st[:, VELOCITY_COLUMNS],
+            energy=st[:, STATS["energy"]],
+            distance=st[:, STATS["distance"]],
+            cost_of_transport=st[:, STATS["cost_of_transport"]],
+            sim_diverged=st[:, STATS["sim_diverged"]] != 0.0,
         )
         for key in list(infos):
             infos[f"_{key}"] = self._every

@@ -1,0 +1,140 @@
+"""The simulated env's keywords: those handed to the core's engine, the env's own options
+(``EnvOptions``: task commands, episode length, terrain, broken legs, and the
+randomisation and scenario keywords), their checks, and the pipeline spec."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from hexapod_env.envs.randomization import Randomization
+from hexapod_env.envs.scenarios import Scenario
+from hexapod_env.envs.tasks import REWARD_KEYS
+from hexapod_env.envs.terrain import TERRAINS
+
+#: Keywords handed to the core's engine unchanged (defaults: ``BatchEngine.defaults()``).
+ENGINE_KEYS = (
+    "spec",
+    "action_mode",
+    "step_size_range",
+    "step_height_range",
+    "frequency_range",
+    "gait_hysteresis",
+    "physics_dt",
+    "control_dt",
+    "policy_dt",
+    "use_imu",
+    *REWARD_KEYS,
+    "fall_height",
+    "fall_tilt",
+)
+#: The randomisation keywords and the ``Randomization`` field each sets.
+RANDOMIZATION_KEYS = {
+    "friction_range": "friction",
+    "mass_scale_range": "mass_scale",
+    "servo_gain_range": "servo_gain",
+    "latency_ticks_range": "latency_ticks",
+}
+#: The scenario keywords (``hexapod_env.envs.scenarios``).
+SCENARIO_KEYS = tuple(k for k in Scenario.__dataclass_fields__ if k != "payload")
+
+
+@dataclass(frozen=True)
+class EnvOptions:
+    """Every option of the simulated env but the engine's (``ENGINE_KEYS``)."""
+
+    privileged_obs: bool = False
+    command_speed_range: tuple[float, float] = (0.0, 0.15)
+    command_yaw_range: tuple[float, float] = (-0.4, 0.4)
+    command_resample_s: float = 5.0
+    max_episode_s: float = 20.0
+    terrain: str = "flat"
+    slope_deg: float = 8.0
+    rough_height: float = 0.015
+    disabled_legs: tuple[int, ...] = ()
+    randomization: Randomization = field(default_factory=Randomization)
+    scenario: Scenario = field(default_factory=Scenario)
+
+    def check(self, ticks_per_step: int) -> None:
+        """``ValueError`` naming the argument, its value and what is allowed."""
+
+        def finite_range(name: str, r: Any, lo: float, hi: float) -> None:
+            ok = (
+                isinstance(r, tuple | list)
+                and len(r) == 2
+                and all(isinstance(x, int | float) and math.isfinite(x) for x in r)
+                and lo <= r[0] <= r[1] <= hi
+            )
+            if not ok:
+                raise ValueError(
+                    f"{name} = {r!r}: expected (low, high) with {lo} <= low <= high <= {hi}"
+                )
+
+        finite_range("command_speed_range", self.command_speed_range, 0.0, 1.0)
+        finite_range("command_yaw_range", self.command_yaw_range, -5.0, 5.0)
+        for name, v, lo, hi in (
+            ("command_resample_s", self.command_resample_s, 1e-3, math.inf),
+            ("max_episode_s", self.max_episode_s, 1e-3, math.inf),
+            ("slope_deg", self.slope_deg, -45.0, 45.0),
+            ("rough_height", self.rough_height, 1e-4, 0.2),
+        ):
+            if not (isinstance(v, int | float) and lo <= v <= hi):
+                raise ValueError(f"{name} = {v!r} is out of range: allowed {lo} ..= {hi}")
+        if self.terrain not in TERRAINS:
+            raise ValueError(f"terrain = {self.terrain!r}: expected 'flat', 'rough' or 'slope'")
+        if not isinstance(self.privileged_obs, bool):
+            raise ValueError(f"privileged_obs = {self.privileged_obs!r}: expected a bool")
+        bad = [leg for leg in self.disabled_legs if leg not in range(6)]
+        if bad:
+            raise ValueError(f"disabled_legs = {list(self.disabled_legs)}: legs are 0 ..= 5")
+        self.randomization.check(ticks_per_step)
+
+
+def split_options(
+    kwargs: dict[str, Any],
+) -> tuple[dict[str, Any], EnvOptions]:
+    """The engine's keywords (left out: the core's defaults) and the env's options."""
+    engine = {k: kwargs.pop(k) for k in ENGINE_KEYS if k in kwargs}
+    if "spec" in engine:
+        engine["spec"] = read_spec(engine["spec"])
+    if "action_mode" in engine and engine["action_mode"] not in ("per_leg", "shared"):
+        raise ValueError(f"action_mode = {engine['action_mode']!r}: expected 'per_leg' or 'shared'")
+    randomization = Randomization(
+        **{field: kwargs.pop(key) for key, field in RANDOMIZATION_KEYS.items() if key in kwargs}
+    )
+    legs = kwargs.pop("disabled_legs", ())
+    scenario = Scenario(**{k: kwargs.pop(k) for k in SCENARIO_KEYS if k in kwargs})
+    options = EnvOptions(
+        disabled_legs=tuple(sorted(set(legs))),
+        randomization=randomization,
+        scenario=scenario,
+        **kwargs,
+    )
+    return engine, options
+
+
+def read_spec(spec: Any) -> str | None:
+    """A pipeline spec (``hexapod_core::spec``) given as TOML text or as the path of a TOML
+    file (``.toml``); ``None`` for the core's defaults."""
+    if spec is None:
+        return None
+    if isinstance(spec, Path) or (isinstance(spec, str) and spec.endswith(".toml")):
+        return Path(spec).read_text()
+    if isinstance(spec, str):
+        return spec
+    raise ValueError(f"spec = {spec!r}: expected TOML text or the path of a .toml file")
+
+
+def check_keywords(kwargs: dict[str, Any]) -> None:
+    """``TypeError`` naming every keyword the env does not know."""
+    known = (
+        set(ENGINE_KEYS)
+        | set(SCENARIO_KEYS)
+        | set(RANDOMIZATION_KEYS)
+        | (set(EnvOptions.__dataclass_fields__) - {"randomization", "scenario"})
+    )
+    unknown = set(kwargs) - known
+    if unknown:
+        raise TypeError(f"unknown env arguments: {sorted(unknown)}")
