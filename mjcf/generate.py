@@ -13,17 +13,22 @@ import math
 from pathlib import Path
 
 from hexapod_env import RobotGeometry
+from hexapod_env.envs.servo_model import ServoParams
 
 LEGS = ["LF", "LM", "LR", "RR", "RM", "RF"]
 FOOT_RADIUS = 0.01
 # Masses [kg] and centres (fraction of the link) of the links, mjcf/README.md.
 BASE_MASS = 0.878
 LINK_MASS = {"coxa": (0.0646, 0.8), "femur": (0.0746, 0.8), "tibia": (0.020, 0.5)}
-KP = 9.55  # N·m/rad: 1.5 N·m at 9° (compliance slope 32)
-DAMPING = 0.243  # N·m·s/rad: 1.5 N·m / 6.18 rad/s
-ARMATURE = 0.0065  # kg·m²: ~1e-7 × 254²
-FRICTIONLOSS = 0.02  # N·m
-STALL_TORQUE = 1.5  # N·m at 12 V
+# The servos: the defaults of the env's servo parameters, which are the model's by this
+# (kp: the stall torque at 9°, compliance slope 32; damping: stall torque / no-load speed;
+# armature: ~1e-7 kg·m² × 254²; the force range: the stall torque).
+SERVO = ServoParams()
+KP = SERVO.kp_nm_rad
+DAMPING = SERVO.damping_nm_s_rad
+ARMATURE = SERVO.armature_kg_m2
+FRICTIONLOSS = SERVO.frictionloss_nm
+STALL_TORQUE = SERVO.force_limit_nm
 
 
 def f(x: float) -> str:

@@ -29,15 +29,16 @@ from typing import Any
 import numpy as np
 from scipy.signal import welch
 
+from hexapod_env.ax12 import NO_LOAD_SPEED_RAD_S, STALL_TORQUE_NM
 from hexapod_env.baselines import make_baseline
 from hexapod_env.envs.cpg_env import HexapodCPGEnv
 
 ROOT = Path(__file__).resolve().parents[1]
-#: AX-12A, e-manual: stall torque 1.5 N·m and stall current 1.5 A at 12 V, no-load 59 rpm.
-STALL_TORQUE_NM, STALL_CURRENT_A, SUPPLY_V = 1.5, 1.5, 12.0
-NO_LOAD_RAD_S = 59.0 * 2.0 * math.pi / 60.0
+#: AX-12A, e-manual: stall current 1.5 A at 12 V (the stall torque and the no-load speed:
+#: hexapod_env.ax12).
+STALL_CURRENT_A, SUPPLY_V = 1.5, 12.0
 #: Largest mechanical output of a DC motor: a quarter of stall torque × no-load speed.
-MAX_MECHANICAL_W = STALL_TORQUE_NM * NO_LOAD_RAD_S / 4.0
+MAX_MECHANICAL_W = STALL_TORQUE_NM * NO_LOAD_SPEED_RAD_S / 4.0
 #: Frequencies above which a joint's motion counts as chatter [Hz].
 BANDS_HZ = (10.0, 25.0)
 

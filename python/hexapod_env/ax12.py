@@ -1,6 +1,6 @@
-"""The AX-12A's register units on the Python side, in one place (the core's are in
-``rust/hexapod-core/src/servo.rs``): position ticks, the load register, and the servo map
-that turns ticks into joint angles."""
+"""The AX-12A on the Python side, in one place (the core's are in
+``rust/hexapod-core/src/servo.rs``): its stall torque and no-load speed, position ticks, the
+load register, and the servo map that turns ticks into joint angles."""
 
 from __future__ import annotations
 
@@ -9,7 +9,14 @@ import math
 import numpy as np
 import numpy.typing as npt
 
+from hexapod_env.core import BatchEngine
+
 Array = npt.NDArray[np.float64]
+#: The stall torque at 12 V [N·m]: the core's (``BatchEngine.defaults()["stall_torque"]``),
+#: the unit of the load register and the model's actuator force range.
+STALL_TORQUE_NM = float(BatchEngine.defaults()["stall_torque"])
+#: The no-load speed at 12 V (59 rpm) [rad/s]: the core's set-point speed limit.
+NO_LOAD_SPEED_RAD_S = 59.0 * 2.0 * math.pi / 60.0
 
 #: One position tick [rad]: 300° over 1024 ticks.
 RAD_PER_TICK = 300.0 / 1024.0 * math.pi / 180.0

@@ -1,23 +1,25 @@
 """The simulated AX-12A servo's parameters, opt-in: ``servo_params=`` of the env.
 
-By default the env's servos are the model's (``mjcf/hexapod.xml``: position actuators with
-``kp`` 9.55 N·m/rad and ±1.5 N·m, joint damping 0.243, armature 0.0065, friction loss 0.02)
-following the set-points of the core's AX-12A motion (``hexapod_core::servo::Ax12Motion``).
-A ``servo_params`` TOML file (``python -m hexapod_env.sysid`` writes one from a robot's log)
-replaces those values, and adds what the default model does not have: a lower speed limit
-of the set-point, backlash (a play of the set-point: the actuator follows it only once the
-command has crossed the gap) and a delay of the set-point. Every key is optional (a missing
-one keeps the default), an unknown key or a value outside its range is refused naming it::
+By default the env's servos are the model's (``mjcf/hexapod.xml``, written by
+``mjcf/generate.py`` from ``ServoParams()``: position actuators, joint damping, armature and
+friction loss) following the set-points of the core's AX-12A motion
+(``hexapod_core::servo::Ax12Motion``). A ``servo_params`` TOML file (``python -m
+hexapod_env.sysid`` writes one from a robot's log) replaces those values, and adds what the
+default model does not have: a lower speed limit of the set-point, backlash (a play of the
+set-point: the actuator follows it only once the command has crossed the gap) and a delay of
+the set-point. Every key is optional (a missing one keeps its default, the field of
+``ServoParams``), an unknown key or a value outside its range is refused naming it. The
+keys (``ServoParams().to_toml()`` writes every one with its default)::
 
-    kp_nm_rad = 9.55           # position gain [N·m/rad]
-    damping_nm_s_rad = 0.243   # joint damping [N·m·s/rad]
-    armature_kg_m2 = 0.0065    # reflected rotor inertia [kg·m²]
-    frictionloss_nm = 0.02     # dry friction [N·m]
-    max_speed_rad_s = 6.178    # set-point speed limit [rad/s]
-    delay_s = 0.0              # set-point delay [s]
-    backlash_rad = 0.0         # set-point play [rad]
-    force_limit_nm = 1.5       # actuator force range [N·m]
-    kv_nm_s_rad = 0.0          # actuator velocity gain [N·m·s/rad]
+    kp_nm_rad          # position gain [N·m/rad]
+    damping_nm_s_rad   # joint damping [N·m·s/rad]
+    armature_kg_m2     # reflected rotor inertia [kg·m²]
+    frictionloss_nm    # dry friction [N·m]
+    max_speed_rad_s    # set-point speed limit [rad/s] (default: the no-load speed)
+    delay_s            # set-point delay [s]
+    backlash_rad       # set-point play [rad]
+    force_limit_nm     # actuator force range [N·m] (default: the stall torque)
+    kv_nm_s_rad        # actuator velocity gain [N·m·s/rad]
 
 ``kv_nm_s_rad`` moves (some of) the motor's back-EMF line from the joint's passive damping
 into the actuator: the dynamics stay the same when ``damping + kv`` does, but the
@@ -37,10 +39,17 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
-Array = npt.NDArray[np.float64]
+from hexapod_env.ax12 import NO_LOAD_SPEED_RAD_S, STALL_TORQUE_NM
 
-#: The AX-12A's no-load speed at 12 V (59 rpm) [rad/s]: the core's set-point speed limit.
-NO_LOAD_SPEED_RAD_S = 59.0 * 2.0 * math.pi / 60.0
+__all__ = [
+    "NO_LOAD_SPEED_RAD_S",
+    "RANGES",
+    "STALL_TORQUE_NM",
+    "ServoParams",
+    "SetpointFilter",
+    "servo_params_of_config",
+]
+Array = npt.NDArray[np.float64]
 
 #: Allowed range of every parameter.
 RANGES: dict[str, tuple[float, float]] = {
@@ -58,7 +67,8 @@ RANGES: dict[str, tuple[float, float]] = {
 
 @dataclass(frozen=True)
 class ServoParams:
-    """The simulated servo; the defaults are the model's own values (no change)."""
+    """The simulated servo; the defaults are the model's own values (``mjcf/generate.py``
+    writes the model from them): ``ServoParams()`` changes nothing."""
 
     kp_nm_rad: float = 9.55
     damping_nm_s_rad: float = 0.243
@@ -67,7 +77,7 @@ class ServoParams:
     max_speed_rad_s: float = NO_LOAD_SPEED_RAD_S
     delay_s: float = 0.0
     backlash_rad: float = 0.0
-    force_limit_nm: float = 1.5
+    force_limit_nm: float = STALL_TORQUE_NM
     kv_nm_s_rad: float = 0.0
 
     def __post_init__(self) -> None:

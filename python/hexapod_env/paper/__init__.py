@@ -23,7 +23,6 @@ from hexapod_env.paper.figures import (
     stance_speed_spread,
 )
 from hexapod_env.paper.measures import (
-    AX12_NO_LOAD_RAD_S,
     FREQUENCIES,
     GAITS,
     SETTLE_RAD,
@@ -43,7 +42,6 @@ from hexapod_env.paper.measures import (
 )
 
 __all__ = [
-    "AX12_NO_LOAD_RAD_S",
     "FREQUENCIES",
     "GAITS",
     "SETTLE_RAD",

@@ -8,8 +8,8 @@ import math
 from pathlib import Path
 from typing import Any
 
+from hexapod_env.ax12 import NO_LOAD_SPEED_RAD_S
 from hexapod_env.paper.measures import (
-    AX12_NO_LOAD_RAD_S,
     FREQUENCIES,
     GAITS,
     SETTLE_RAD,
@@ -203,7 +203,7 @@ docs/paper.md.
 ## The controller's frequency cap (docs/paper.md, "The frequency cap")
 
 Not a claim of the paper. The largest joint speed the controller commands in steady walking
-(50 mm steps, 30 mm high) against the AX-12A's no-load speed of {AX12_NO_LOAD_RAD_S:.2f} rad/s:
+(50 mm steps, 30 mm high) against the AX-12A's no-load speed of {NO_LOAD_SPEED_RAD_S:.2f} rad/s:
 
 | gait | 1 Hz [rad/s] | 2 Hz | 3 Hz |
 |---|---|---|---|

@@ -256,10 +256,6 @@ def largest_rate_jump(nu: float = 1.0, dt: float = 1e-3) -> tuple[float, float]:
     return worst, steady
 
 
-#: The AX-12A's no-load speed at 12 V [rad/s] (59 rpm).
-AX12_NO_LOAD_RAD_S = 59.0 * 2.0 * math.pi / 60.0
-
-
 def peak_joint_speed(gait: str, hz: float) -> float:
     """The largest joint speed [rad/s] the controller commands over 2 s of steady walking
     (50 mm steps, 30 mm high) at ``hz``."""
