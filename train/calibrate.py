@@ -51,6 +51,7 @@ import numpy as np
 from hexapod_env.core import gait_names, gait_table
 from train import seeds
 from train.envelope import STEP_HEIGHT_M, hold
+from train.protocol import ORACLE_EPISODES
 
 FREQUENCIES_HZ = (0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0)
 #: Candidate lowest frequencies of the schedule [Hz] (stage 3).
@@ -471,7 +472,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--tune-episodes", type=int, default=8)
     p.add_argument("--check-episodes", type=int, default=10)
-    p.add_argument("--oracle-episodes", type=int, default=8)
+    p.add_argument("--oracle-episodes", type=int, default=ORACLE_EPISODES)
     p.add_argument(
         "--measurements",
         type=Path,

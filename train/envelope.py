@@ -30,6 +30,8 @@ from typing import Any
 
 import numpy as np
 
+# STEP_HEIGHT_M: the step height of every measurement [m], the baselines'.
+from hexapod_env.baselines import FOOT_RADIUS_M, STEP_HEIGHT_M
 from hexapod_env.core import gait_names, gait_table
 from train import seeds
 
@@ -40,8 +42,6 @@ SETTLE_MIN_S = 1.5
 #: Periods averaged per measurement, and at least this long [s].
 MEASURE_PERIODS = 3.0
 MEASURE_MIN_S = 3.0
-#: The step height of every measurement [m] (the baselines' default).
-STEP_HEIGHT_M = 0.03
 #: Motions of the sweep: name → (direction of travel [rad], turn).
 MOTIONS: dict[str, tuple[float, float]] = {
     "forward": (0.0, 0.0),
@@ -93,7 +93,7 @@ def hold(
     heading_rad: float = 0.0,
     turn: float = 0.0,
     seed: int = seeds.CALIBRATION.start,
-    foot_radius_m: float = 0.25,
+    foot_radius_m: float = FOOT_RADIUS_M,
     motion: str = "",
 ) -> Measurement:
     """Holds one command from reset and measures the body's steady velocity."""

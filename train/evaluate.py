@@ -52,6 +52,7 @@ from __future__ import annotations
 import argparse
 import glob
 import importlib.util
+import inspect
 import itertools
 import json
 import math
@@ -65,15 +66,18 @@ import numpy as np
 import yaml
 
 from hexapod_env.baselines import BASELINES, GAITS
+from hexapod_env.envs.options import EnvOptions
 from train import report, seeds
 from train.episodes import ENV_ID, recording, run_job, video
 from train.protocol import (
     CALIBRATED,
     DEFAULT_SCENARIOS,
     FAILURE_CASES,
+    FAILURE_EXTRA,
     GRID_DIRECTIONS,
     GRID_SPEED_SHARES,
     GRID_YAW_SHARES,
+    ORACLE_EPISODES,
     RECOVERY_SEEDS,
     SCENARIOS,
     evaluation_kwargs,
@@ -165,9 +169,11 @@ def evaluate(
     recovery_cases: list[tuple[int, ...]] | None = None,
     failure_key: str = "failed_legs",
     failure_extra: dict[str, Any] | None = None,
-    oracle_episodes: int = 8,
+    oracle_episodes: int = ORACLE_EPISODES,
     rerun: bool = False,
 ) -> dict[str, Any]:
+    """Runs every job and writes the report to ``out`` (the module docstring); the arguments
+    are the command's options. ``failure_extra=None``: ``FAILURE_EXTRA``."""
     out.mkdir(parents=True, exist_ok=True)
     names = controllers or ["policy", "warm_start", *CALIBRATED]
     scen = dict(
@@ -188,8 +194,9 @@ def evaluate(
         for label, source in src.items()
         for s, kw in scen.items()
     ]
-    speed_hi = float(env_kwargs.get("command_speed_range", (0.0, 0.15))[1])
-    yaw_hi = float(np.max(np.abs(env_kwargs.get("command_yaw_range", (-0.4, 0.4)))))
+    speed_hi = float(env_kwargs.get("command_speed_range", EnvOptions.command_speed_range)[1])
+    yaw_range = env_kwargs.get("command_yaw_range", EnvOptions.command_yaw_range)
+    yaw_hi = float(np.max(np.abs(yaw_range)))
     grid_speeds = [round(f * speed_hi, 4) for f in GRID_SPEED_SHARES]
     grid_yaws = [round(f * yaw_hi, 4) for f in GRID_YAW_SHARES]
     commands = [
@@ -209,7 +216,7 @@ def evaluate(
             for label, source in src.items()
         ]
     cases = recovery_cases if recovery_cases is not None else FAILURE_CASES
-    extra = dict(failure_extra or {})
+    extra = dict(FAILURE_EXTRA if failure_extra is None else failure_extra)
     case_names = {c: "+".join(str(x) for x in c) for c in cases}
     if recovery:
         chunks = [cases[i : i + 7] for i in range(0, len(cases), 7)]
@@ -301,6 +308,8 @@ def _scenario_arg(text: str) -> tuple[str, dict[str, Any]]:
 def main(argv: list[str] | None = None) -> int:
     from train.runs import RunError, load_run, read_config
 
+    # The options' defaults are evaluate()'s.
+    default = {k: v.default for k, v in inspect.signature(evaluate).parameters.items()}
     p = argparse.ArgumentParser(
         prog="python -m train.evaluate",
         description=__doc__,
@@ -308,13 +317,13 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--run", type=Path, action="append", default=[], help="a run folder")
     p.add_argument("--runs", type=Path, nargs="+", default=[], help="run folders (seeds)")
-    p.add_argument("--which", default="best", choices=["best", "final"])
+    p.add_argument("--which", default=default["which"], choices=["best", "final"])
     p.add_argument("--policy", type=Path, help="evaluate this exported policy file (one run)")
-    p.add_argument("--episodes", type=int, default=20)
+    p.add_argument("--episodes", type=int, default=default["episodes"])
     p.add_argument("--out", type=Path, help="report folder (default RUN/report)")
     p.add_argument("--workers", type=int, help="processes (default: the machine's cores)")
     p.add_argument("--no-video", action="store_true")
-    p.add_argument("--video-scenario", default="leg_failure")
+    p.add_argument("--video-scenario", default=default["video_scenario"])
     p.add_argument(
         "--scenarios",
         nargs="+",
@@ -332,16 +341,18 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--controllers", nargs="+", choices=["policy", "warm_start", *BASELINES])
     p.add_argument("--no-grid", action="store_true", help="no command-grid tracking")
     p.add_argument("--no-recovery", action="store_true", help="no leg-failure table")
-    p.add_argument("--recovery-seeds", type=int, default=RECOVERY_SEEDS)
+    p.add_argument("--recovery-seeds", type=int, default=default["recovery_seeds"])
     p.add_argument("--recovery-cases", type=int, help="only the first N failure cases")
-    p.add_argument("--failure-key", default="failed_legs", help="env kwarg taking the legs")
+    p.add_argument(
+        "--failure-key", default=default["failure_key"], help="env kwarg taking the legs"
+    )
     p.add_argument(
         "--failure-extra",
         type=yaml.safe_load,
-        default={"failure_time_s": 4.0},
-        help="YAML mapping of further env kwargs of a failure case",
+        default=default["failure_extra"],
+        help=f"YAML mapping of further env kwargs of a failure case (default {FAILURE_EXTRA})",
     )
-    p.add_argument("--oracle-episodes", type=int, default=8)
+    p.add_argument("--oracle-episodes", type=int, default=default["oracle_episodes"])
     p.add_argument(
         "--rerun",
         action="store_true",

@@ -9,6 +9,12 @@ from typing import Any
 
 from hexapod_env.baselines import GAITS
 
+#: When a leg fails in the leg-failure scenario and in the recovery cases [s].
+FAILURE_TIME_S = 4.0
+#: The env kwargs a recovery case adds to its legs (``failure_kwargs``) unless told others.
+FAILURE_EXTRA: dict[str, Any] = {"failure_time_s": FAILURE_TIME_S}
+#: Episodes of the oracle's validation block (``seeds.ORACLE``), here and in train.calibrate.
+ORACLE_EPISODES = 8
 #: Every named scenario (env kwargs over the run's; ``python/hexapod_env/envs/scenarios.py`` and the
 #: env's docstring define the options). Delays in 20 ms control ticks.
 SCENARIOS: dict[str, dict[str, Any]] = {
@@ -16,7 +22,7 @@ SCENARIOS: dict[str, dict[str, Any]] = {
     "rough": {"terrain": "rough"},
     "slope": {"terrain": "slope"},
     "leg_disabled": {"disabled_legs": [1]},
-    "leg_failure": {"failed_legs": [1], "failure_time_s": 4.0},
+    "leg_failure": {"failed_legs": [1], "failure_time_s": FAILURE_TIME_S},
     "payload_30": {"payload_fraction": 0.3},
     "payload_60": {"payload_fraction": 0.6},
     "push": {"push_impulse": 0.3},

@@ -42,12 +42,17 @@ import numpy.typing as npt
 
 from hexapod_env.core import gait_names, gait_table
 from hexapod_env.envs.cpg_env import HexapodCPGEnv
+from hexapod_env.envs.tasks import TASK_COMMAND_LEN
 
 GAITS = gait_names()
 #: The fitted tables of the calibrated baselines (``python -m train.calibrate``).
 CALIBRATION_FILE = Path(__file__).resolve().parent / "data" / "baseline_calibration.json"
 #: Directions of travel of the calibration tables [rad], in the order of a full turn.
 DIRECTIONS = {"forward": 0.0, "left": math.pi / 2, "backward": math.pi, "right": -math.pi / 2}
+#: The feet's radius from the body's centre R [m] of the no-slip turning rule (module doc).
+FOOT_RADIUS_M = 0.25
+#: The fixed baselines' step height [m] (the calibrated ones take theirs from the tables).
+STEP_HEIGHT_M = 0.03
 
 
 def _inv(x: float, lo: float, hi: float) -> float:
@@ -62,8 +67,8 @@ class FixedGaitBaseline:
         env: HexapodCPGEnv,
         gait: str,
         frequency: float = 1.0,
-        step_height: float = 0.03,
-        foot_radius: float = 0.25,
+        step_height: float = STEP_HEIGHT_M,
+        foot_radius: float = FOOT_RADIUS_M,
     ) -> None:
         if gait not in GAITS:
             raise ValueError(f"gait = {gait!r}: expected one of {', '.join(GAITS)}")
@@ -77,7 +82,7 @@ class FixedGaitBaseline:
     def task_command(self, obs: npt.ArrayLike) -> tuple[float, float, float]:
         """The task command (v_x, v_y [m/s], yaw rate [rad/s]) in ``obs``."""
         i = self.env.command_index
-        vx, vy, yaw = np.asarray(obs, dtype=np.float64)[i : i + 3]
+        vx, vy, yaw = np.asarray(obs, dtype=np.float64)[i : i + TASK_COMMAND_LEN]
         return float(vx), float(vy), float(yaw)
 
     def command(self, obs: npt.ArrayLike) -> dict[str, Any]:
