@@ -1,5 +1,5 @@
 """The action interface shared by the simulated and the real robot's environments: an action
-in [-1, 1] → the CPG command (the table in ``hexapod_env.envs.cpg_env``), decoded by the
+in [-1, 1] → the CPG command (the table in ``HexapodCPGEnv``'s docstring), decoded by the
 core's ``hexapod_core::action::ActionDecoder``, the very code ``hexapod replay`` runs on the
 robot for an exported policy."""
 
