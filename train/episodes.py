@@ -17,6 +17,7 @@ import numpy as np
 
 from hexapod_env.envs.tasks import TASK_COMMAND_LEN
 from train import seeds
+from train.runs import DEFAULT_MODEL
 
 ENV_ID = "HexapodCPG-v0"
 #: The leg-failure protocol: a 14 s episode, one command held throughout (so "the commanded
@@ -52,7 +53,7 @@ def controller(source: dict[str, Any], env: Any) -> Any:
     from train.runs import TrainedPolicy, load_run
 
     torch.set_num_threads(1)
-    which = "warm_start" if kind == "warm_start" else source.get("which", "best")
+    which = "warm_start" if kind == "warm_start" else source.get("which", DEFAULT_MODEL)
     return TrainedPolicy(load_run(source["run"], which, ENV_ID))
 
 

@@ -83,6 +83,7 @@ from train.protocol import (
     evaluation_kwargs,
     failure_kwargs,
 )
+from train.runs import DEFAULT_MODEL
 from train.scoring import collect, grid_table, json_default, recovery_table
 
 __all__ = [
@@ -161,7 +162,7 @@ def evaluate(
     video_scenario: str = "leg_failure",
     controllers: list[str] | None = None,
     scenarios: dict[str, dict[str, Any]] | None = None,
-    which: str = "best",
+    which: str = DEFAULT_MODEL,
     policy_file: str | None = None,
     grid: bool = True,
     recovery: bool = True,

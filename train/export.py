@@ -23,6 +23,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from train.runs import DEFAULT_MODEL
+
 FORMAT = "hexapod-policy"
 VERSION = "1"
 CHECKSUM_KEY = "data_crc32"
@@ -73,7 +75,7 @@ def actor_layers(model: Any) -> tuple[list[Any], str, str]:
     return layers, activation, output
 
 
-def export(run_dir: Path, out: Path, which: str = "best") -> Path:
+def export(run_dir: Path, out: Path, which: str = DEFAULT_MODEL) -> Path:
     from train.runs import load_run
 
     run = load_run(run_dir, which)
@@ -151,7 +153,7 @@ def main(argv: list[str] | None = None) -> int:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--run", type=Path, required=True)
-    p.add_argument("--which", default="best", choices=["best", "final"])
+    p.add_argument("--which", default=DEFAULT_MODEL, choices=["best", "final"])
     p.add_argument("--out", type=Path, help="default RUN/policy.safetensors")
     a = p.parse_args(argv)
     out = a.out or a.run / "policy.safetensors"

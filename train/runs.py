@@ -67,6 +67,8 @@ MODELS = {
     "final": ("model.zip", "vecnormalize.pkl"),
     "warm_start": ("warm_start_model.zip", "warm_start_vecnormalize.pkl"),
 }
+#: The model a run is loaded, evaluated and exported with unless told another.
+DEFAULT_MODEL = "best"
 
 
 def files(path: Path, which: str) -> tuple[Path, Path]:
@@ -92,7 +94,7 @@ def load_vecnormalize(stats: Path) -> Any:
     return vn
 
 
-def load_run(path: str | Path, which: str = "best", env_id: str | None = None) -> Run:
+def load_run(path: str | Path, which: str = DEFAULT_MODEL, env_id: str | None = None) -> Run:
     """Loads a run; ``env_id``, when given, must be the env the run was trained on."""
     path = Path(path)
     cfg = read_config(path)

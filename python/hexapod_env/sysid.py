@@ -37,6 +37,8 @@ from hexapod_env.envs.terrain import model_path
 
 Array = npt.NDArray[np.float64]
 
+#: Function evaluations of the least-squares fit unless told another.
+MAX_EVALUATIONS = 200
 #: Least excitation a fit takes [s].
 MIN_EXCITATION_S = 5.0
 #: Least span of a joint's goals for it to count as excited [ticks].
@@ -271,7 +273,9 @@ FIT_BOUNDS: dict[str, tuple[float, float]] = {
 FIT_SCALE = np.array([5.0, 0.1, 0.005, 0.02, 1.0, 0.005, 0.005])
 
 
-def fit(log: SysidLog, start: ServoParams | None = None, max_evaluations: int = 200) -> FitResult:
+def fit(
+    log: SysidLog, start: ServoParams | None = None, max_evaluations: int = MAX_EVALUATIONS
+) -> FitResult:
     """Least squares (scipy's trust-region reflective, soft-L1 loss against outliers such as
     a read taken mid-cycle) of the simulated positions to the logged ones."""
     p0 = start if start is not None else ServoParams()
@@ -318,7 +322,7 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m hexapod_env.sysid", description=__doc__)
     p.add_argument("log", type=Path, help="a hexapod sysid --log file")
     p.add_argument("--out", type=Path, required=True, help="the servo parameters (TOML)")
-    p.add_argument("--max-evaluations", type=int, default=200)
+    p.add_argument("--max-evaluations", type=int, default=MAX_EVALUATIONS)
     a = p.parse_args(argv)
     try:
         log = read_sysid_log(a.log)
