@@ -11,7 +11,8 @@ from typing import Any
 
 import numpy as np
 import pytest
-from test_robot import config, emulator, hexapod, policy_file, read_log, walk_on
+
+from robot_harness import config, emulator, hexapod, policy_file, read_log, walk_on
 
 rr = pytest.importorskip("rerun")
 
@@ -149,7 +150,7 @@ def test_a_robot_log_becomes_a_recording_with_its_entities_rows_and_times(
 
 
 def test_a_fault_shows_in_the_text_log_at_its_time(tmp_path: Path):
-    """Servo 8 falls silent mid-walk (test_robot.py has the runtime's side)."""
+    """Servo 8 falls silent mid-walk (test_robot_faults.py has the runtime's side)."""
     with emulator(tmp_path, "--mute", "8@5") as e:
         r, log = walk_on(e, tmp_path, "8")
     assert r.returncode == 3, r.stderr
@@ -205,7 +206,7 @@ def test_a_policy_s_task_command_is_logged_and_recorded_against_its_cpg_command(
 def test_damaged_lines_are_reported_by_number_and_the_rest_is_converted(
     walk: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ):
-    from hexapod_env.replay import read_log as strict_read_log
+    from hexapod_env.log_replay import read_log as strict_read_log
 
     lines = walk.read_text().splitlines()
     cycle_rows = [k for k, x in enumerate(lines) if json.loads(x)["type"] == "cycle"]
@@ -242,7 +243,7 @@ def test_damaged_lines_are_reported_by_number_and_the_rest_is_converted(
 
 
 def test_the_replay_records_the_simulation_under_the_robot_s_paths(walk: Path, tmp_path: Path):
-    from hexapod_env.replay import main as replay_main
+    from hexapod_env.log_replay import main as replay_main
 
     out = tmp_path / "replay.rrd"
     assert replay_main([str(walk), "--rerun", str(out)]) == 0
@@ -260,7 +261,7 @@ def test_the_replay_records_the_simulation_under_the_robot_s_paths(walk: Path, t
     moved = np.array(xyz[-1][0]) - np.array(xyz[0][0])
     assert moved[0] > 0.1 and abs(moved[1]) < 0.03
     # Robot and simulation on one time axis: the present positions agree within a few ticks
-    # (test_robot.py's replay test) where the robot read them, pooled over the 18 joints
+    # (test_robot_walk.py's log-replay test) where the robot read them, pooled over the 18 joints
     # (the median of one joint's ~190 reads moves with the emulator's real-time read order).
     d = []
     for j in JOINT_NAMES:

@@ -1,6 +1,6 @@
 """Calibrate the fixed CPG baselines open-loop on validation seeds.
 
-``python -m train.calibrate --out hexapod_env/data/baseline_calibration.json``
+``python -m train.calibrate --out python/hexapod_env/data/baseline_calibration.json``
 
 Per gait (``docs/baselines.md`` describes the fit and its figures):
 
@@ -51,6 +51,7 @@ import numpy as np
 from hexapod_env.core import gait_names, gait_table
 from train import seeds
 from train.envelope import STEP_HEIGHT_M, hold
+from train.protocol import ORACLE_EPISODES
 
 FREQUENCIES_HZ = (0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0)
 #: Candidate lowest frequencies of the schedule [Hz] (stage 3).
@@ -330,7 +331,7 @@ def calibrate(
     """Every stage of the module doc; ``measurements``: stage 1's rows are read from this
     JSON file when it exists (a previous run's), else measured and written there."""
     from hexapod_env.envs.cpg_env import HexapodCPGEnv
-    from train.evaluate import SCENARIOS
+    from train.protocol import SCENARIOS
 
     ref = HexapodCPGEnv()
     weights, policy_dt = getattr(ref, "weights", REWARD_WEIGHTS), ref.policy_dt
@@ -471,7 +472,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--tune-episodes", type=int, default=8)
     p.add_argument("--check-episodes", type=int, default=10)
-    p.add_argument("--oracle-episodes", type=int, default=8)
+    p.add_argument("--oracle-episodes", type=int, default=ORACLE_EPISODES)
     p.add_argument(
         "--measurements",
         type=Path,

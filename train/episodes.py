@@ -10,9 +10,14 @@ new scenario without code here.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from hexapod_env.envs.tasks import TASK_COMMAND_LEN
+from train import seeds
+from train.runs import DEFAULT_MODEL
 
 ENV_ID = "HexapodCPG-v0"
 #: The leg-failure protocol: a 14 s episode, one command held throughout (so "the commanded
@@ -48,7 +53,7 @@ def controller(source: dict[str, Any], env: Any) -> Any:
     from train.runs import TrainedPolicy, load_run
 
     torch.set_num_threads(1)
-    which = "warm_start" if kind == "warm_start" else source.get("which", "best")
+    which = "warm_start" if kind == "warm_start" else source.get("which", DEFAULT_MODEL)
     return TrainedPolicy(load_run(source["run"], which, ENV_ID))
 
 
@@ -66,7 +71,7 @@ def pin_command(env: Any, command: tuple[float, float, float], obs: Any) -> Any:
     env._command = np.asarray(command, dtype=np.float64)
     env._next_resample = math.inf
     obs = np.array(obs)
-    obs[env.command_index : env.command_index + 3] = command
+    obs[env.command_index : env.command_index + TASK_COMMAND_LEN] = command
     return obs
 
 
@@ -183,3 +188,42 @@ def run_job(job: dict[str, Any]) -> dict[str, Any]:
         raise ValueError(f"job kind = {job['kind']!r}")
     env.close()
     return out
+
+
+def video(job: dict[str, Any]) -> str:
+    """A GIF of the first episode of one controller in the video scenario."""
+    import imageio.v2 as imageio
+
+    from hexapod_env.envs.cpg_env import HexapodCPGEnv
+
+    env = HexapodCPGEnv(
+        render_mode="rgb_array",
+        width=320,
+        height=240,
+        **{**job["env_kwargs"], "max_episode_s": job["seconds"]},
+    )
+    ctl = controller(job["source"], env)
+    obs, _ = env.reset(seed=seeds.TEST.start)
+    frames = [env.render()]
+    done = False
+    while not done:
+        action, _ = ctl.predict(obs, deterministic=True)
+        obs, _, term, trunc, _ = env.step(action)
+        frames.append(env.render())
+        done = term or trunc
+    env.close()
+    path = Path(job["out"]) / f"{job['label'].replace('@', '_')}.gif"
+    imageio.mimsave(path, frames, duration=1000 * env.policy_dt, loop=0)
+    return str(path)
+
+
+def recording(job: dict[str, Any]) -> str:
+    """A Rerun recording of the first test episode of one controller in one scenario."""
+    from hexapod_env.view import record_episode
+
+    env = make_env({**job["env_kwargs"], **job["scenario_kwargs"]})
+    ctl = controller(job["source"], env)
+    path = Path(job["out"]) / f"{job['label'].replace('@', '_')}_{job['scenario']}.rrd"
+    record_episode(env, ctl, job["seed"], path, f"{job['label']} in {job['scenario']}")
+    env.close()
+    return str(path)
