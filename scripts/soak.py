@@ -128,9 +128,11 @@ def soak(tmp: Path, seconds: float) -> dict[str, Any]:
     try:
         while (t := time.monotonic() - t0) < seconds:
             k += 1
-            p.stdin.write(f"step={0.02 + 0.02 * (k % 3):.2f} freq={0.8 + 0.1 * (k % 5):.1f}\n")
+            p.stdin.write(
+                f"step_size={0.02 + 0.02 * (k % 3):.2f} frequency={0.8 + 0.1 * (k % 5):.1f}\n"
+            )
             if k % 50 == 0:
-                p.stdin.write("step=9\n")  # refused: out of range
+                p.stdin.write("step_size=9\n")  # refused: out of range
             p.stdin.flush()
             if k % 10 == 0:
                 samples.append((t, rss_kib(p.pid)))

@@ -150,7 +150,7 @@ def test_a_held_command_is_measured_along_its_direction():
 
     env = HexapodCPGEnv()
     fwd = hold(env, "tripod", 0.04, 1.0)
-    back = hold(env, "tripod", 0.04, 1.0, heading_rad=math.pi)
+    back = hold(env, "tripod", 0.04, 1.0, direction_rad=math.pi)
     turn = hold(env, "tripod", 0.04, 1.0, turn=1.0)
     assert 0.8 < fwd.slip_ratio < 1.0 and abs(fwd.vy_mps) < 0.005, fwd
     assert back.vx_mps < -0.06 and 0.8 < back.slip_ratio < 1.0, back
@@ -164,7 +164,7 @@ def test_the_envelope_keeps_the_fastest_measurement_without_a_fall():
         return {
             "gait": "rice",
             "motion": "forward",
-            "heading_rad": 0.0,
+            "direction_rad": 0.0,
             "turn": 0.0,
             "frequency_hz": f,
             "step_size_m": 0.08,

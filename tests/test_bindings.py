@@ -23,7 +23,7 @@ def parse_script(text: str) -> list[tuple[float, dict]]:
         line = line.strip()
         if not line or line.startswith("#"):
             continue
-        t, gait, size, height, heading, turn, freq = (x.strip() for x in line.split(","))
+        t, gait, size, height, direction, turn, freq = (x.strip() for x in line.split(","))
         entries.append(
             (
                 float(t),
@@ -31,7 +31,7 @@ def parse_script(text: str) -> list[tuple[float, dict]]:
                     "gait": gait,
                     "step_size": float(size),
                     "step_height": float(height),
-                    "heading": float(heading),
+                    "direction": float(direction),
                     "turn": float(turn),
                     "frequency": float(freq),
                 },
@@ -80,7 +80,7 @@ def test_batch_equals_separate_controllers_bit_for_bit():
     freqs = [0.5, 1.0, 1.5, 2.0, 3.0]
     batch = BatchController(n)
     batch.set_command(
-        gait=gaits, step_size=sizes, step_height=heights, heading=0.3, turn=-0.4, frequency=freqs
+        gait=gaits, step_size=sizes, step_height=heights, direction=0.3, turn=-0.4, frequency=freqs
     )
     singles = [Controller() for _ in range(n)]
     for k, c in enumerate(singles):
@@ -88,7 +88,7 @@ def test_batch_equals_separate_controllers_bit_for_bit():
             gait=gaits[k],
             step_size=float(sizes[k]),
             step_height=heights[k].tolist(),
-            heading=0.3,
+            direction=0.3,
             turn=-0.4,
             frequency=freqs[k],
         )
@@ -225,8 +225,8 @@ def test_errors_name_the_field_value_and_range(tmp_path):
     ctl = Controller()
     with pytest.raises(ValueError, match="command.turn = 2 is out of range: allowed -1 ..= 1"):
         ctl.set_command(turn=2.0)
-    with pytest.raises(ValueError, match="heading must be a float"):
-        ctl.set_command(heading="north")
+    with pytest.raises(ValueError, match="direction must be a float"):
+        ctl.set_command(direction="north")
     assert ctl.command["turn"] == 0.0
     with pytest.raises(OSError, match="cannot read"):
         RobotGeometry.from_toml(tmp_path / "missing.toml")
@@ -279,7 +279,7 @@ def _table_decode(a, mode, gait, size_r, height_r, freq_r, hysteresis):
         "gait": gait,
         "step_size": [lin(x, *size_r) for x in size],
         "step_height": [lin(x, *height_r) for x in height],
-        "heading": float(rest[0] * math.pi),
+        "direction": float(rest[0] * math.pi),
         "turn": float(rest[1]),
         "frequency": lin(float(rest[2]), *freq_r),
     }

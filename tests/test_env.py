@@ -284,14 +284,14 @@ def test_rollout_stepper_equals_the_loop_bit_for_bit(kwargs):
             break
 
 
-@pytest.mark.parametrize("heading", [0.0, math.pi])
-def test_slope_height_is_measured_above_the_ground(heading: float):
+@pytest.mark.parametrize("direction", [0.0, math.pi])
+def test_slope_height_is_measured_above_the_ground(direction: float):
     """Walking down (or up) the 8° slope is neither a fall nor a stability error: the
     height above the ground stays near the stance while the world z changes by cm."""
     env = HexapodCPGEnv(terrain="slope", command_speed_range=(0.1, 0.1), command_yaw_range=(0, 0))
     base = FixedGaitBaseline(env, "tripod")
     env.reset(seed=1)
-    obs = env.pin_command([0.1 * math.cos(heading), 0.1 * math.sin(heading), 0.0])
+    obs = env.pin_command([0.1 * math.cos(direction), 0.1 * math.sin(direction), 0.0])
     z0 = float(env.data.qpos[2])
     heights = []
     for _ in range(80):

@@ -36,7 +36,7 @@ def test_action_decodes_to_the_command():
     assert d["gait"] == "rice"
     np.testing.assert_allclose(d["step_size"], c.step_size, atol=1e-12)
     np.testing.assert_allclose(d["step_height"], 0.025, atol=1e-12)
-    assert math.remainder(d["heading"] - c.direction, 2 * math.pi) == pytest.approx(0, abs=1e-12)
+    assert math.remainder(d["direction"] - c.direction, 2 * math.pi) == pytest.approx(0, abs=1e-12)
     assert d["turn"] == pytest.approx(0.25)
     assert d["frequency"] == pytest.approx(1.5)
     with pytest.raises(ValueError, match="outside the env's action ranges"):

@@ -139,3 +139,40 @@ def test_real_env_refuses_a_spec_the_config_does_not_run(tmp_path: Path):
         RealHexapodEnv(config=config(tmp_path), port="/dev/null", spec=trained)
     fitting = config(tmp_path, "\n[controller.cpg]\nalpha = 12.0\n")
     assert robot_spec_difference(str(fitting), trained) is None
+
+
+def test_real_env_faults_arrive_as_values_with_the_servo_the_reading_and_the_limit(
+    tmp_path: Path,
+):
+    """A refused start raises ServoFaultError carrying the ServoFault; a fault mid-walk ends
+    the episode with the ServoFault in info["fault"]."""
+    from hexapod_env import RealHexapodEnv, ServoFault, ServoFaultError
+
+    with emulator(tmp_path, "--hot", "8:67") as e:
+        env = RealHexapodEnv(config=config(tmp_path), port=e.path, action_mode="shared")
+        with pytest.raises(ServoFaultError) as refused:
+            env.reset()
+        env.close()
+    f = refused.value.fault
+    assert isinstance(f, ServoFault) and isinstance(refused.value, RuntimeError)
+    assert (f.servo_id, f.joint) == (8, 7)
+    if f.kind == "temperature":
+        assert f.reading == 67.0 and f.limit[1] < 67.0
+    else:  # the overheating alarm bit came first
+        assert f.kind == "status" and f.alarms == ["overheating"]
+    assert str(f) == f.message and f.message in str(refused.value)
+
+    with emulator(tmp_path, "--mute", "8@4") as e:
+        env = RealHexapodEnv(config=config(tmp_path), port=e.path, action_mode="shared")
+        obs, _ = env.reset()
+        env.set_task_command(0.06, 0.0, 0.0)
+        for _ in range(200):
+            obs, _, term, _, info = env.step(np.zeros(env.action_space.shape))
+            if term:
+                break
+        env.close()
+    f = info["fault"]
+    assert term and isinstance(f, ServoFault)
+    assert (f.kind, f.servo_id, f.joint) == ("no_reply", 8, 7)
+    assert f.reading >= f.limit[1] + 1 and f.alarms == []
+    assert f.message.startswith("servo 8 (LR femur): no reply to")

@@ -32,7 +32,7 @@ from robot_harness import (
 
 
 def test_walk_records_the_start_loop_and_stop_sequences(emu: Emu, tmp_path: Path):
-    r, log = walk_on(emu, tmp_path, "3", "--step", "0.05", "--gait", "wave")
+    r, log = walk_on(emu, tmp_path, "3", "--step-size", "0.05", "--gait", "wave")
     assert r.returncode == 0, r.stderr
     pk = emu.packets()
     # Start: before anything is written, the present position of every servo is read
@@ -92,7 +92,7 @@ def script_goals(script: str, seconds: float, dt: float) -> list[list[int]]:
                 gait=e[1],
                 step_size=float(e[2]),
                 step_height=float(e[3]),
-                heading=float(e[4]),
+                direction=float(e[4]),
                 turn=float(e[5]),
                 frequency=float(e[6]),
             )
@@ -150,13 +150,13 @@ def test_a_stalled_stdin_trips_the_watchdog_and_a_new_line_resumes(emu: Emu, tmp
         text=True,
     )
     assert p.stdin is not None
-    p.stdin.write("gait=tripod step=0.05 height=0.03\n")
+    p.stdin.write("gait=tripod step_size=0.05 step_height=0.03\n")
     p.stdin.flush()
     time.sleep(3.5)  # start (~2 s), then silence beyond the watchdog
-    p.stdin.write("step=0.03\n")
+    p.stdin.write("step_size=0.03\n")
     p.stdin.flush()
     time.sleep(0.2)  # within the watchdog
-    p.stdin.write("step=0.9\n")  # refused: out of range, nothing changes
+    p.stdin.write("step_size=0.9\n")  # refused: out of range, nothing changes
     p.stdin.write("stop\n")
     p.stdin.flush()
     _, err = p.communicate(timeout=20)
@@ -211,18 +211,18 @@ def test_a_signal_settles_and_ends_in_the_configured_state(
 def test_an_invalid_utf8_line_is_refused_and_the_walk_goes_on(emu: Emu, tmp_path: Path):
     p, log = walk_stdin(emu, tmp_path)
     assert p.stdin is not None
-    p.stdin.write(b"gait=tripod step=0.05 height=0.03\n")
+    p.stdin.write(b"gait=tripod step_size=0.05 step_height=0.03\n")
     p.stdin.flush()
     wait_for_event(log, "in stance")
-    p.stdin.write(b"\xff\xfe step=0.01\n")
-    p.stdin.write(b"step=0.03\n")
+    p.stdin.write(b"\xff\xfe step_size=0.01\n")
+    p.stdin.write(b"step_size=0.03\n")
     p.stdin.flush()
     time.sleep(0.3)
     p.stdin.write(b"stop\n")
     p.stdin.flush()
     _, err = p.communicate(timeout=20)
     assert p.returncode == 0, err
-    assert 'rejected: stdin line 2 is not UTF-8: "\ufffd\ufffd step=0.01"' in err.decode()
+    assert 'rejected: stdin line 2 is not UTF-8: "\ufffd\ufffd step_size=0.01"' in err.decode()
     walk = [c for c in read_log(log) if c["type"] == "cycle" and c["phase"] == "walk"]
     sizes = [c["command"]["step_size"][0] for c in walk]
     assert sizes[-1] == 0.03 and 0.01 not in sizes
@@ -233,12 +233,12 @@ def test_a_huge_stdin_line_is_refused_unbuffered_with_a_bounded_echo(emu: Emu, t
     its echo is one short line; the next line is taken."""
     p, log = walk_stdin(emu, tmp_path)
     assert p.stdin is not None
-    p.stdin.write(b"gait=tripod step=0.05 height=0.03\n")
+    p.stdin.write(b"gait=tripod step_size=0.05 step_height=0.03\n")
     p.stdin.flush()
     wait_for_event(log, "in stance")
     rss_before = peak_rss_kib(p.pid)
-    p.stdin.write(b"step=0.02 " + b"x" * (32 << 20) + b"\n")
-    p.stdin.write(b"step=0.03\n")
+    p.stdin.write(b"step_size=0.02 " + b"x" * (32 << 20) + b"\n")
+    p.stdin.write(b"step_size=0.03\n")
     p.stdin.flush()
     time.sleep(0.5)
     rss_after = peak_rss_kib(p.pid)
@@ -249,7 +249,7 @@ def test_a_huge_stdin_line_is_refused_unbuffered_with_a_bounded_echo(emu: Emu, t
     assert rss_after - rss_before < 2048, (rss_before, rss_after)  # KiB: nothing held whole
     rejected = [x for x in err.decode().splitlines() if x.startswith("rejected:")]
     assert rejected == [
-        f'rejected: stdin line 2 is longer than 4096 bytes: "step=0.02 {"x" * 50}"…'
+        f'rejected: stdin line 2 is longer than 4096 bytes: "step_size=0.02 {"x" * 50}"…'
     ], rejected
     lines = read_log(log)
     walk = [c for c in lines if c["type"] == "cycle" and c["phase"] == "walk"]
@@ -308,15 +308,18 @@ def test_bad_config_and_flags_are_refused_with_the_field(tmp_path: Path):
     r = hexapod("walk", "--config", str(bad), "--port", "/dev/null")
     assert r.returncode == 1
     assert "loop_hz = 500 is out of range: allowed 1 ..= 200" in r.stderr
-    r = hexapod("walk", "--step", "0.2", "--port", "/dev/null", "--config", str(config(tmp_path)))
+    r = hexapod(
+        "walk", "--step-size", "0.2", "--port", "/dev/null", "--config", str(config(tmp_path))
+    )
     assert r.returncode == 1
     assert "flags: command.step_size_m[0] = 0.2 is out of range: allowed 0 ..= 0.08" in r.stderr
 
 
 def test_a_robot_log_replays_in_mujoco(emu: Emu, tmp_path: Path):
-    from hexapod_env.log_replay import main, replay_log
+    from hexapod_env.log_replay import replay_log
+    from hexapod_env.log_replay.__main__ import main
 
-    r, log = walk_on(emu, tmp_path, "3", "--step", "0.04")
+    r, log = walk_on(emu, tmp_path, "3", "--step-size", "0.04")
     assert r.returncode == 0, r.stderr
     out = replay_log(log)
     n = len(out["t"])

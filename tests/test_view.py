@@ -60,7 +60,7 @@ def walk(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
     """A 3 s tripod walk on the emulated bus, forward at 4 cm steps: its log."""
     tmp = tmp_path_factory.mktemp("walk")
     with emulator(tmp) as e:
-        r, log = walk_on(e, tmp, "3", "--step", "0.04")
+        r, log = walk_on(e, tmp, "3", "--step-size", "0.04")
     assert r.returncode == 0, r.stderr
     yield log
 
@@ -243,7 +243,7 @@ def test_damaged_lines_are_reported_by_number_and_the_rest_is_converted(
 
 
 def test_the_replay_records_the_simulation_under_the_robot_s_paths(walk: Path, tmp_path: Path):
-    from hexapod_env.log_replay import main as replay_main
+    from hexapod_env.log_replay.__main__ import main as replay_main
 
     out = tmp_path / "replay.rrd"
     assert replay_main([str(walk), "--rerun", str(out)]) == 0

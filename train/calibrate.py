@@ -14,7 +14,7 @@ Per gait (``docs/baselines.md`` describes the fit and its figures):
    speed that maximises the summed reward with frequencies non-decreasing in speed and at
    least ν_min (a dynamic programme); unreachable speeds end the schedule. Along it (foot
    speed S = a ν / β), the measurements interpolated in the step size give the tables: the
-   speed reached along each direction, its heading error, and the yaw rate on the spot.
+   speed reached along each direction, its direction error, and the yaw rate on the spot.
 3. **Tuning.** The steady-state reward ignores how fast a gait answers a new command (the
    CPG needs periods, and the task's command changes every few seconds), so ν_min of
    ``MIN_FREQUENCIES_HZ`` is chosen by the mean return on the tuning episodes; then the
@@ -74,7 +74,7 @@ TABLE_MOTIONS = {
 }
 #: The env's default reward weights (its class docstring), for envs that do not expose them.
 REWARD_WEIGHTS = {"velocity": 1.0, "yaw": 0.5, "energy": 0.05, "stability": 0.2, "fall": 10.0}
-#: A heading error larger than this [rad] is not corrected (a gait that does not walk that
+#: A direction error larger than this [rad] is not corrected (a gait that does not walk that
 #: way at that speed; correcting it would steer by noise).
 MAX_HEADING_ERROR_RAD = 0.5
 
@@ -82,9 +82,9 @@ MAX_HEADING_ERROR_RAD = 0.5
 def _hold(args: tuple[str, float, float, float, float]) -> dict[str, Any]:
     from hexapod_env.envs.cpg_env import HexapodCPGEnv
 
-    gait, step, freq, heading, turn = args
+    gait, step, freq, direction, turn = args
     env = HexapodCPGEnv()
-    m = hold(env, gait, step, freq, heading, turn)
+    m = hold(env, gait, step, freq, direction, turn)
     env.close()
     return {k: getattr(m, k) for k in m.__dataclass_fields__}
 
@@ -183,7 +183,7 @@ def tables(
     speed: dict[str, list[float]] = {}
     error: dict[str, list[float]] = {}
     yaw: dict[str, list[float]] = {}
-    for name, (heading, turn) in TABLE_MOTIONS.items():
+    for name, (direction, turn) in TABLE_MOTIONS.items():
         ms = [_at(rows, name, f, a) for _, f, a in sched]
         if turn:
             yaw[name.removeprefix("turn_")] = [0.0] + [
@@ -193,8 +193,8 @@ def tables(
         along, err = [0.0], [0.0]
         for m in ms:
             vx, vy = m["vx_mps"], m["vy_mps"]
-            along.append(vx * math.cos(heading) + vy * math.sin(heading))
-            e = (math.atan2(vy, vx) - heading + math.pi) % (2 * math.pi) - math.pi
+            along.append(vx * math.cos(direction) + vy * math.sin(direction))
+            e = (math.atan2(vy, vx) - direction + math.pi) % (2 * math.pi) - math.pi
             err.append(e if abs(e) <= MAX_HEADING_ERROR_RAD else 0.0)
         err[0] = err[1] if len(err) > 1 else 0.0
         speed[name] = along
@@ -204,7 +204,7 @@ def tables(
         "frequency_hz": freq,
         "step_size_m": [0.0] + [a for _, _, a in sched],
         "speed_mps": speed,
-        "heading_error_rad": error,
+        "direction_error_rad": error,
         "yaw_rate_radps": yaw,
         "yaw_gain": 1.0,
     }
@@ -264,8 +264,10 @@ def held_job(job: dict[str, Any]) -> dict[str, Any]:
     bias, rmse = {}, {}
     for v in HELD_SPEEDS_MPS:
         err, mean_err = [], []
-        for heading, _ in list(TABLE_MOTIONS.values())[:4]:
-            ep = episode(env, ctl, job["seed"], (v * math.cos(heading), v * math.sin(heading), 0.0))
+        for direction, _ in list(TABLE_MOTIONS.values())[:4]:
+            ep = episode(
+                env, ctl, job["seed"], (v * math.cos(direction), v * math.sin(direction), 0.0)
+            )
             keep = ep["time"] > GRID_SETTLE_S
             e = ep["velocity"][keep, :2] - ep["command"][keep, :2]
             err.append(np.mean(np.sum(e**2, axis=1)))

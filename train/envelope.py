@@ -6,7 +6,7 @@ frequency and step size, measured open-loop in MuJoCo.
 One measurement holds one CPG command (gait, step size, step height, direction of travel,
 turn, frequency) from the start of an episode: after ``settle`` (the CPG's transition from the
 starting tripod and the body's acceleration, at least ``SETTLE_PERIODS`` periods) the body's
-velocity in its heading frame (``info["velocity"]``) is averaged over ``MEASURE_PERIODS``
+velocity in its direction frame (``info["velocity"]``) is averaged over ``MEASURE_PERIODS``
 periods (at least ``MEASURE_MIN_S``). Reported per measurement: the mean forward, sideways
 and yaw velocity, the per-step spread of the velocity about that mean, the mechanical power,
 the mean stability term of the reward, the slip ratio (speed along the commanded direction /
@@ -55,13 +55,13 @@ STEP_SIZES_M = (0.02, 0.04, 0.06, 0.08)
 
 @dataclass
 class Measurement:
-    """One held command and what the body did (velocities in the body's heading frame)."""
+    """One held command and what the body did (velocities in the body's direction frame)."""
 
     gait: str
     motion: str
     frequency_hz: float
     step_size_m: float
-    heading_rad: float
+    direction_rad: float
     turn: float
     vx_mps: float
     vy_mps: float
@@ -90,7 +90,7 @@ def hold(
     gait: str,
     step_size_m: float,
     frequency_hz: float,
-    heading_rad: float = 0.0,
+    direction_rad: float = 0.0,
     turn: float = 0.0,
     seed: int = seeds.CALIBRATION.start,
     foot_radius_m: float = FOOT_RADIUS_M,
@@ -101,7 +101,7 @@ def hold(
         "gait": gait,
         "step_size": step_size_m,
         "step_height": STEP_HEIGHT_M,
-        "heading": heading_rad,
+        "direction": direction_rad,
         "turn": turn,
         "frequency": frequency_hz,
     }
@@ -126,7 +126,7 @@ def hold(
     duty = gait_table(gait)[2]
     foot_speed = step_size_m * frequency_hz / duty
     if turn == 0.0:
-        along = mean[0] * math.cos(heading_rad) + mean[1] * math.sin(heading_rad)
+        along = mean[0] * math.cos(direction_rad) + mean[1] * math.sin(direction_rad)
     else:
         along = math.copysign(1.0, turn) * mean[2] * foot_radius_m
     return Measurement(
@@ -134,7 +134,7 @@ def hold(
         motion=motion,
         frequency_hz=frequency_hz,
         step_size_m=step_size_m,
-        heading_rad=heading_rad,
+        direction_rad=direction_rad,
         turn=turn,
         vx_mps=float(mean[0]),
         vy_mps=float(mean[1]),
@@ -153,8 +153,8 @@ def _job(args: tuple[str, str, float, float, dict[str, Any]]) -> dict[str, Any]:
 
     gait, motion, freq, step, env_kwargs = args
     env = HexapodCPGEnv(**env_kwargs)
-    heading, turn = MOTIONS[motion]
-    m = hold(env, gait, step, freq, heading, turn, motion=motion)
+    direction, turn = MOTIONS[motion]
+    m = hold(env, gait, step, freq, direction, turn, motion=motion)
     env.close()
     return asdict(m)
 
@@ -185,11 +185,11 @@ def envelope(rows: list[dict[str, Any]]) -> dict[str, dict[str, dict[str, float]
     for r in rows:
         if r["fell"]:
             continue
-        heading, turn = r["heading_rad"], r["turn"]
+        direction, turn = r["direction_rad"], r["turn"]
         if turn:
             speed = abs(r["yaw_rate_radps"])
         else:
-            speed = r["vx_mps"] * math.cos(heading) + r["vy_mps"] * math.sin(heading)
+            speed = r["vx_mps"] * math.cos(direction) + r["vy_mps"] * math.sin(direction)
         best = out.setdefault(r["gait"], {}).get(r["motion"])
         if best is None or speed > best["speed"]:
             out[r["gait"]][r["motion"]] = {

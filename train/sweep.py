@@ -51,9 +51,9 @@ import yaml
 from train import seeds
 from train.cluster import ADDRESS_HELP, TRAIN_PACKAGES, ClusterError, check_nodes, connect
 from train.config import ConfigError, cli_overrides, resolve
+from train.trials import METRICS, TRIAL_KEYS, run_name
 
 ENV_ID = "HexapodCPG-v0"
-METRICS = ("best_mean_return", "last_mean_return")
 DISTRIBUTIONS = ("loguniform", "uniform", "randint", "choice")
 #: The Tune experiment's folder inside ``--out``.
 TUNE_NAME = "tune"
@@ -131,19 +131,6 @@ def _tune_space(space: dict[str, tuple[str, list[Any]]]) -> dict[str, Any]:
         "choice": lambda v: tune.choice(v),
     }
     return {key: make[dist](values) for key, (dist, values) in space.items()}
-
-
-# ---------------------------------------------------------------------------- trials
-def run_name(algo: str, preset: str, config: dict[str, Any]) -> tuple[str, int]:
-    """A trial's run folder name and seed (module docstring)."""
-    seed = int(config["seed"])
-    if "trial_index" in config:  # a search's trial
-        return f"{algo}_{preset}_t{int(config['trial_index'])}_s{seed}", seed
-    return f"{algo}_{preset}_s{seed}", seed
-
-
-#: Keys of a trial's config that are not hyperparameters.
-TRIAL_KEYS = ("seed", "trial_index")
 
 
 def _pack(folder: Path) -> bytes:

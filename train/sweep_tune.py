@@ -10,7 +10,7 @@ from typing import Any
 from ray import tune
 from ray.tune.search import Searcher
 
-from train.sweep import METRICS, TRIAL_KEYS, run_name
+from train.trials import METRICS, TRIAL_KEYS, run_name
 
 
 class Ledger(tune.Callback):  # type: ignore[misc]

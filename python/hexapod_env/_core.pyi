@@ -9,6 +9,15 @@ import numpy.typing as npt
 
 __version__: str
 __all__ = [
+    "CENTER_TICK",
+    "CLOCKWISE_BIT",
+    "MAGNITUDE_MASK",
+    "MAX_MAGNITUDE",
+    "MAX_TICK",
+    "NO_LOAD_SPEED_RAD_S",
+    "RAD_PER_TICK",
+    "RAD_S_PER_SPEED_UNIT",
+    "STALL_TORQUE_NM",
     "ActionDecoder",
     "BatchController",
     "BatchEngine",
@@ -17,6 +26,8 @@ __all__ = [
     "Policy",
     "RobotGeometry",
     "RobotRuntime",
+    "ServoFault",
+    "ServoFaultError",
     "SimServos",
     "__version__",
     "gait_names",
@@ -28,6 +39,17 @@ __all__ = [
 ]
 
 _FloatArray = npt.NDArray[np.float64]
+
+# The AX-12A's units (the ax12 crate's).
+CENTER_TICK: int
+MAX_TICK: int
+RAD_PER_TICK: float
+RAD_S_PER_SPEED_UNIT: float
+NO_LOAD_SPEED_RAD_S: float
+STALL_TORQUE_NM: float
+CLOCKWISE_BIT: int
+MAGNITUDE_MASK: int
+MAX_MAGNITUDE: int
 _SixFloats = float | Sequence[float] | npt.ArrayLike
 
 class _TickResult(TypedDict):
@@ -49,7 +71,7 @@ class _CommandDict(TypedDict):
     gait: str
     step_size: _FloatArray
     step_height: _FloatArray
-    heading: float
+    direction: float
     turn: float
     frequency: float
 
@@ -174,7 +196,7 @@ class Controller:
         gait: str | None = None,
         step_size: _SixFloats | None = None,
         step_height: _SixFloats | None = None,
-        heading: float | None = None,
+        direction: float | None = None,
         turn: float | None = None,
         frequency: float | None = None,
     ) -> None: ...
@@ -221,7 +243,7 @@ class _Decoded(TypedDict):
     gait: str
     step_size: list[float]
     step_height: list[float]
-    heading: float
+    direction: float
     turn: float
     frequency: float
 
@@ -250,6 +272,30 @@ class Policy:
     def act_batch(self, obs: _FloatArray) -> _FloatArray: ...
 
 @final
+class ServoFault:
+    """A servo fault: which servo, what it read, what was allowed."""
+
+    @property
+    def kind(self) -> str: ...
+    @property
+    def servo_id(self) -> int: ...
+    @property
+    def joint(self) -> int: ...
+    @property
+    def reading(self) -> float: ...
+    @property
+    def limit(self) -> tuple[float, float]: ...
+    @property
+    def alarms(self) -> list[str]: ...
+    @property
+    def message(self) -> str: ...
+
+class ServoFaultError(RuntimeError):
+    """A servo fault that refused the start; ``.fault`` is the ``ServoFault``."""
+
+    fault: ServoFault
+
+@final
 class RobotRuntime:
     def __new__(
         cls, config: str | None = None, port: str | None = None, log: str | None = None
@@ -263,10 +309,10 @@ class RobotRuntime:
         gait: str | None = None,
         step_size: _SixFloats | None = None,
         step_height: _SixFloats | None = None,
-        heading: float | None = None,
+        direction: float | None = None,
         turn: float | None = None,
         frequency: float | None = None,
-    ) -> str | None: ...
+    ) -> ServoFault | None: ...
     def observation(self, task: Sequence[float]) -> _FloatArray: ...
     def settle(self) -> None: ...
     def close(self) -> None: ...
@@ -296,7 +342,7 @@ class BatchController:
         gait: str | Sequence[str] | None = None,
         step_size: npt.ArrayLike | None = None,
         step_height: npt.ArrayLike | None = None,
-        heading: npt.ArrayLike | None = None,
+        direction: npt.ArrayLike | None = None,
         turn: npt.ArrayLike | None = None,
         frequency: npt.ArrayLike | None = None,
     ) -> None: ...

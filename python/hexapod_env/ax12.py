@@ -1,31 +1,28 @@
-"""The AX-12A on the Python side, in one place (the core's are in
-``rust/hexapod-core/src/servo.rs``): its stall torque and no-load speed, position ticks, the
-load register, and the servo map that turns ticks into joint angles."""
+"""The AX-12A on the Python side: its units come from the core (``rust/ax12``, exposed by
+``hexapod_env._core``): stall torque and no-load speed, position ticks, the load register; and
+the servo map that turns ticks into joint angles."""
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 import numpy.typing as npt
 
-from hexapod_env.core import BatchEngine
+from hexapod_env import _core
 
 Array = npt.NDArray[np.float64]
-#: The stall torque at 12 V [N·m]: the core's (``BatchEngine.defaults()["stall_torque"]``),
-#: the unit of the load register and the model's actuator force range.
-STALL_TORQUE_NM = float(BatchEngine.defaults()["stall_torque"])
+#: The stall torque at 12 V [N·m]: the unit of the load register and the model's actuator
+#: force range.
+STALL_TORQUE_NM = float(_core.STALL_TORQUE_NM)
 #: The no-load speed at 12 V (59 rpm) [rad/s]: the core's set-point speed limit.
-NO_LOAD_SPEED_RAD_S = 59.0 * 2.0 * math.pi / 60.0
-
+NO_LOAD_SPEED_RAD_S = float(_core.NO_LOAD_SPEED_RAD_S)
 #: One position tick [rad]: 300° over 1024 ticks.
-RAD_PER_TICK = 300.0 / 1024.0 * math.pi / 180.0
+RAD_PER_TICK = float(_core.RAD_PER_TICK)
 #: The tick of the centre of travel (angle 0 before the servo map).
-CENTER_TICK = 512.0
+CENTER_TICK = float(_core.CENTER_TICK)
 #: The largest position tick.
-MAX_TICK = 1023
+MAX_TICK = int(_core.MAX_TICK)
 #: Load register: magnitude bits and the direction bit (AX-12A e-manual).
-LOAD_MAGNITUDE, LOAD_DIRECTION = 0x3FF, 0x400
+LOAD_MAGNITUDE, LOAD_DIRECTION = int(_core.MAGNITUDE_MASK), int(_core.CLOCKWISE_BIT)
 
 
 def signed_load(raw: Array) -> Array:

@@ -20,13 +20,13 @@ command, but replace the no-slip relations by tables measured in simulation
 the fit is documented in ``docs/baselines.md``): per gait, a frequency schedule ν(S) over the
 no-slip foot speed S = a ν / β, the speed reached along each of four directions of travel
 (forward, left, backward, right) and the yaw rate reached turning on the spot, at each S of
-the schedule, slip included, and the heading error per direction. A command (v, δ, ω) asks
+the schedule, slip included, and the direction error per direction. A command (v, δ, ω) asks
 for the foot speed S_v that reaches v along δ (the inverse of the tables, interpolated
 between the two nearest directions with weights cos² and sin²) plus the foot speed S_ω that
 reaches |ω| on the spot (times a yaw gain tuned on calibration episodes); the turn blend is
 sign(ω) S_ω / (S_v + S_ω), the frequency ν(S), the step size a = S β / ν with
 S = S_v + S_ω kept within the schedule (a command beyond the gait's reach walks at the
-largest foot speed measured), and the heading δ minus the measured heading error.
+largest foot speed measured), and the direction δ minus the measured direction error.
 """
 
 from __future__ import annotations
@@ -60,7 +60,7 @@ def _inv(x: float, lo: float, hi: float) -> float:
 
 
 class FixedGaitBaseline:
-    """One gait, open-loop: the command → step size, heading, turn, frequency (module doc)."""
+    """One gait, open-loop: the command → step size, direction, turn, frequency (module doc)."""
 
     def __init__(
         self,
@@ -103,7 +103,7 @@ class FixedGaitBaseline:
             "gait": self.gait,
             "step_size": a,
             "step_height": self.step_height if s > 0 else 0.0,
-            "heading": math.atan2(vy, vx) if v > 0 else 0.0,
+            "direction": math.atan2(vy, vx) if v > 0 else 0.0,
             "turn": turn,
             "frequency": nu,
         }
@@ -116,7 +116,7 @@ class FixedGaitBaseline:
         height = _inv(command["step_height"], *env.step_height_range)
         n = 6 if env.action_mode == "per_leg" else 1
         rest = [
-            command["heading"] / math.pi,
+            command["direction"] / math.pi,
             command["turn"],
             _inv(command["frequency"], *env.frequency_range),
         ]
@@ -194,7 +194,7 @@ class CalibratedGaitBaseline(FixedGaitBaseline):
         self.foot_speed = np.asarray(t["foot_speed_mps"], dtype=np.float64)
         self.schedule = np.asarray(t["frequency_hz"], dtype=np.float64)
         self.reached = {d: np.asarray(t["speed_mps"][d]) for d in DIRECTIONS}
-        self.heading_error = {d: np.asarray(t["heading_error_rad"][d]) for d in DIRECTIONS}
+        self.direction_error = {d: np.asarray(t["direction_error_rad"][d]) for d in DIRECTIONS}
         self.yaw_reached = {k: np.asarray(t["yaw_rate_radps"][k]) for k in ("left", "right")}
         self.yaw_gain = float(t.get("yaw_gain", 1.0) if yaw_gain is None else yaw_gain)
 
@@ -213,7 +213,7 @@ class CalibratedGaitBaseline(FixedGaitBaseline):
         near = self._neighbours(delta)
         s_v = sum(w * _inverse(v, self.foot_speed, self.reached[d]) for d, w in near) if v else 0.0
         err = sum(
-            w * float(np.interp(s_v, self.foot_speed, self.heading_error[d])) for d, w in near
+            w * float(np.interp(s_v, self.foot_speed, self.direction_error[d])) for d, w in near
         )
         side = "left" if yaw >= 0 else "right"
         s_w = self.yaw_gain * _inverse(abs(yaw), self.foot_speed, self.yaw_reached[side])
@@ -232,7 +232,7 @@ class CalibratedGaitBaseline(FixedGaitBaseline):
             "gait": self.gait,
             "step_size": a,
             "step_height": self.step_height if s > 0 else 0.0,
-            "heading": _wrap(delta - err) if v > 0 else 0.0,
+            "direction": _wrap(delta - err) if v > 0 else 0.0,
             "turn": turn,
             "frequency": nu,
         }

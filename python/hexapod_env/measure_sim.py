@@ -17,7 +17,7 @@ replayed with ``mj_forward`` and measured:
 - **stability margin**: the distance of the centre of mass's ground projection inside the
   support polygon of the feet in contact (negative outside it, or with fewer than three
   feet down): the static stability margin;
-- **velocity** in the body's heading frame, **roll**, **pitch** and **height** of the body.
+- **velocity** in the body's yaw frame, **roll**, **pitch** and **height** of the body.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Fit the simulation's servo to a robot's servos from a ``hexapod sysid`` log.
 
 ``hexapod sysid --log LOG`` excites the servos one leg at a time with the body on a stand
-(``rust/hexapod-cli/src/runtime/sysid.rs``); its log has the 18 goals of every cycle and
+(``rust/hexapod-robot/src/runtime/sysid.rs``); its log has the 18 goals of every cycle and
 the present positions of the excited leg's servos with the time of each read. This module
 replays the goals through the simulated servos (the core's set-point motion, then the
 opt-in set-point filter and MuJoCo's position actuators, ``hexapod_env.envs.servo_model``)

@@ -150,7 +150,7 @@ class HexapodCPGEnv(gym.Env):
     | 94–95 | ``command`` | cos δ, sin δ of its direction of travel δ | 1 |
     | 96 | ``command`` | its turn | 1 |
     | 97 | ``command`` | its frequency | Hz |
-    | 98–99 | ``task_command`` | commanded velocity v_x, v_y in the body's heading frame | m/s |
+    | 98–99 | ``task_command`` | commanded velocity v_x, v_y in the body's yaw frame | m/s |
     | 100 | ``task_command`` | commanded yaw rate | rad/s |
 
     With ``use_imu`` the ``imu`` slice follows ``joint_load`` (54–63: gyro (3) [rad/s],
@@ -176,7 +176,7 @@ class HexapodCPGEnv(gym.Env):
 
     ``info`` also carries ``cost_of_transport`` (energy / (m g distance) over the episode so
     far), ``gait``, ``command`` (v_x, v_y, yaw rate), ``velocity`` (the measured v_x, v_y in
-    the body's heading frame and yaw rate, comparable with ``command``), ``energy`` (the
+    the body's yaw frame and yaw rate, comparable with ``command``), ``energy`` (the
     step's mechanical energy [J]), ``distance`` (from the start [m]) and ``sim_diverged``.
 
     Starting state

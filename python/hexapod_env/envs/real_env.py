@@ -10,13 +10,16 @@ sequences, fault handling.
 
 - ``reset()``: the first call runs the start sequence (read positions and every servo's
   voltage, temperature and alarm bits, torque on, move slowly to the stance; a servo fault
-  found there raises ``RuntimeError`` naming the servo and the reason, before any torque is
-  on); later calls settle in the stance. The task command comes from
-  ``set_task_command`` (default ``task_command``), not from a random draw.
+  found there raises ``ServoFaultError``, a ``RuntimeError`` naming the servo and the
+  reason, with the ``ServoFault`` as ``.fault``, before any torque is on); later calls
+  settle in the stance. The task command comes from ``set_task_command`` (default
+  ``task_command``), not from a random draw.
 - ``step(action)``: the command runs for ``policy_dt`` (``policy_dt / control_dt`` cycles of
   the config's loop rate). The robot measures no reward: ``reward`` is 0.0 and ``info`` says
-  so. A servo fault ends the episode (``terminated``; ``info["fault"]`` names the servo and
-  why; the robot has settled).
+  so. A servo fault ends the episode (``terminated``; ``info["fault"]`` is the
+  ``ServoFault``: ``kind`` (``temperature``, ``voltage``, ``status``, ``no_reply``),
+  ``servo_id``, ``joint``, ``reading``, ``limit``, ``alarms``, ``message``; the robot has
+  settled).
 - ``close()``: settles and applies the config's stop mode (hold or torque off).
 - ``spec=``: the pipeline spec a policy was trained with (its run folder's ``spec.toml``,
   or TOML text): refused with ``ValueError`` naming the field where the robot config's

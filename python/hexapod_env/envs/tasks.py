@@ -15,7 +15,7 @@ from hexapod_env.core import BatchEngine
 Array = npt.NDArray[np.float64]
 #: The task command's slice of the observation (the core's layout, ``task_command``).
 TASK_COMMAND_SLICE = BatchEngine.observation_structure(False)["task_command"]
-#: Entries of the task command: v_x, v_y [m/s] in the body's heading frame, yaw rate [rad/s].
+#: Entries of the task command: v_x, v_y [m/s] in the body's yaw frame, yaw rate [rad/s].
 TASK_COMMAND_LEN = TASK_COMMAND_SLICE[1] - TASK_COMMAND_SLICE[0]
 #: The reward terms, in the order of the core's step statistics (each also in ``info``).
 REWARD_NAMES = BatchEngine.reward_names()
@@ -38,7 +38,7 @@ def sample_command(
     speed_range: tuple[float, float],
     yaw_range: tuple[float, float],
 ) -> Array:
-    """A task command (v_x, v_y [m/s] in the body's heading frame, yaw rate [rad/s]): speed
+    """A task command (v_x, v_y [m/s] in the body's yaw frame, yaw rate [rad/s]): speed
     from ``speed_range``, direction uniform, yaw rate from ``yaw_range``."""
     speed = rng.uniform(*speed_range)
     direction = rng.uniform(-math.pi, math.pi)

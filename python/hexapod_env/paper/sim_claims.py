@@ -157,7 +157,7 @@ percentile over the window, "unstable" the share of the window with a negative m
 - *Omnidirectional walking* (δ ≠ 0, eq. 25): **{"holds" if omni_ok else "does not hold"}**
   (criterion: no fall, every direction error below 5°, each gait's speed within 10 % over
   all δ). Measure: δ = 0, 30, …, 330° for each gait, 4 s each; speed reached and direction
-  error of the mean velocity in the body's heading frame: largest error {omni_err:.1f}°,
+  error of the mean velocity in the body's yaw frame: largest error {omni_err:.1f}°,
   {omni_falls} falls, speeds within {100 * omni_spread:.0f} % per gait. Figure:
   `sim_omni.png`.
 

@@ -2,7 +2,7 @@
 replays and simulated episodes (the ``viz`` extra, ``pip install ".[viz]"``).
 
 ``python -m hexapod_env.view LOG.jsonl`` turns a telemetry log of ``hexapod walk|replay
---log`` (``rust/hexapod-cli/src/log.rs``) into a recording::
+--log`` (``rust/hexapod-robot/src/log.rs``) into a recording::
 
     python -m hexapod_env.view walk.jsonl --save walk.rrd   # a file (the default: LOG.rrd)
     python -m hexapod_env.view walk.jsonl --spawn           # the native viewer

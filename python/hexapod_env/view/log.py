@@ -38,7 +38,7 @@ def robot_run(log: TelemetryLog) -> Run:
     commands = [c.get("command") for c in cycles]
     command = None
     if n and all(isinstance(x, dict) for x in commands):
-        command = command_arrays(commands, "direction")
+        command = command_arrays(commands)
     phases = [c.get("cpg_phase") for c in cycles]
     tasks = [c.get("task") for c in cycles]
     signs = np.asarray(start.get("signs", np.ones(18)), dtype=float)

@@ -55,14 +55,10 @@ class Run:
     offsets: Array = field(default_factory=lambda: np.zeros(18))
 
 
-def command_arrays(commands: list[dict[str, Any]], direction_key: str) -> dict[str, Array]:
-    """The CPG commands of a run as arrays over time; the direction of travel is
-    ``direction_key`` in them (``direction`` in a log, ``heading`` in the controller's dict)."""
-    keys = {
-        "step_size": "step_size",
-        "step_height": "step_height",
-        "direction": direction_key,
-        "turn": "turn",
-        "frequency": "frequency",
-    }
-    return {k: np.array([c[src] for c in commands], dtype=float) for k, src in keys.items()}
+#: The CPG command's keys, the same in a log's ``command`` and the controller's dict.
+COMMAND_KEYS = ("step_size", "step_height", "direction", "turn", "frequency")
+
+
+def command_arrays(commands: list[dict[str, Any]]) -> dict[str, Array]:
+    """The CPG commands of a run (a log's or the controller's) as arrays over time."""
+    return {k: np.array([c[k] for c in commands], dtype=float) for k in COMMAND_KEYS}

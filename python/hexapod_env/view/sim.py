@@ -84,7 +84,7 @@ class EpisodeRecorder:
             present=angles_to_ticks(np.array([r["q"] for r in rows]).reshape(n, 18), 1.0, zero),
             cpg_phase=np.array([r["phase"] for r in rows]).reshape(n, 6),
             gait=[r["gait"] for r in rows],
-            command=command_arrays(cmds, "heading"),
+            command=command_arrays(cmds),
             task=np.array([nan3 if i is None else i["command"] for i in infos], dtype=float),
             velocity=np.array([nan3 if i is None else i["velocity"] for i in infos], dtype=float),
             body=np.array([r["qpos"] for r in rows]).reshape(n, 7),

@@ -115,9 +115,9 @@ pub struct WalkArgs {
     common: Common,
     #[command(flatten)]
     command: CommandArgs,
-    /// Also read commands from stdin, one per line: `key=value` pairs (gait, step, height,
-    /// dir, dir_deg, turn, freq; six comma-separated values for per-leg step and height),
-    /// e.g. `gait=wave step=0.03 freq=0.8`; an empty line keeps alive; `stop` stops. The
+    /// Also read commands from stdin, one per line: `key=value` pairs (gait, step_size,
+    /// step_height, direction, direction_deg, turn, frequency; six comma-separated values for
+    /// per-leg step sizes and heights), e.g. `gait=wave step_size=0.03 frequency=0.8`; an empty line keeps alive; `stop` stops. The
     /// watchdog then applies and EOF stops.
     #[arg(long)]
     stdin: bool,

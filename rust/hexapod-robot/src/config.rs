@@ -97,7 +97,7 @@ pub struct RobotConfig {
     pub action: Option<ActionSpec>,
     /// The simulation's servo parameters fitted to this robot's servos (a TOML file written
     /// by `python -m hexapod_env.sysid`, relative to this config's folder or absolute);
-    /// `hexapod_env.replay` and `RealHexapodEnv` users load it into the simulated env with
+    /// `hexapod_env.log_replay` and `RealHexapodEnv` users load it into the simulated env with
     /// `servo_params=`. The robot itself does not read it.
     pub sim_servo_params: Option<String>,
 }

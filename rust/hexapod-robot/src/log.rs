@@ -11,7 +11,7 @@
 //!
 //! Every `t` is seconds since the port was opened: one time axis for events and cycles.
 //!
-//! `hexapod_env.replay` feeds the `goals` of the `cycle` lines to the simulated servos, so the
+//! `hexapod_env.log_replay` feeds the `goals` of the `cycle` lines to the simulated servos, so the
 //! simulation and the robot can be compared on the same command stream; `hexapod_env.view`
 //! turns a log into a Rerun recording (the servo map and the geometry of the `start` line give
 //! the pose through the forward kinematics).

@@ -1,7 +1,7 @@
 """Replay a robot telemetry log in MuJoCo: the same goal stream, simulated.
 
 ``hexapod walk|replay --log FILE`` writes one ``cycle`` line per control cycle with the 18
-goals it sent (``rust/hexapod-cli/src/log.rs``). ``replay_log`` feeds those goals, at the
+goals it sent (``rust/hexapod-robot/src/log.rs``). ``replay_log`` feeds those goals, at the
 log's loop rate, to the simulated AX-12A servos and MuJoCo exactly as the env does with the
 core's goals, and returns what the simulation did next to what the robot reported, so the
 two can be compared on one command stream::
@@ -17,10 +17,8 @@ the robot under ``robot/`` and the simulation under ``sim/`` (``hexapod_env.view
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -32,9 +30,8 @@ import numpy.typing as npt
 from hexapod_env.ax12 import CENTER_TICK, RAD_PER_TICK
 from hexapod_env.core import SimServos
 from hexapod_env.envs.cpg_env import HexapodCPGEnv
-from hexapod_env.envs.servo_model import servo_params_of_config
 
-#: The line types of a telemetry log (``rust/hexapod-cli/src/log.rs``).
+#: The line types of a telemetry log (``rust/hexapod-robot/src/log.rs``).
 LINE_TYPES = ("start", "cycle", "sysid", "event", "summary")
 
 
@@ -185,40 +182,3 @@ def foot_contacts(env: HexapodCPGEnv) -> npt.NDArray[np.bool_]:
             if g in (c.geom1, c.geom2):
                 out[leg] = True
     return out
-
-
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m hexapod_env.log_replay", description=__doc__)
-    p.add_argument("log", type=Path)
-    p.add_argument("--servo-params", type=Path, help="the simulated servo (hexapod_env.sysid)")
-    p.add_argument("--config", type=Path, help="a robot config: its sim_servo_params file")
-    p.add_argument(
-        "--rerun", type=Path, metavar="FILE.rrd", help="also write robot and replay to Rerun"
-    )
-    a = p.parse_args(argv)
-    try:
-        params = a.servo_params
-        if params is None and a.config is not None:
-            params = servo_params_of_config(a.config)
-        kw = {} if params is None else {"servo_params": str(params)}
-        r = replay_log(a.log, **kw)
-        if a.rerun is not None:
-            from hexapod_env.view import record_log
-
-            record_log(a.log, a.rerun, sim=True, replayed=r)
-    except (OSError, ValueError, ImportError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    d = np.abs(r["sim_ticks"] - r["robot_ticks"])
-    moved = r["base_xyz"][-1, :2] - r["base_xyz"][0, :2]
-    print(f"{len(r['t'])} cycles over {r['t'][-1] - r['t'][0]:.2f} s")
-    print(f"simulated body moved {np.linalg.norm(moved):.3f} m ({moved[0]:+.3f}, {moved[1]:+.3f})")
-    print(
-        f"present position, simulation vs robot: median {np.nanmedian(d):.1f} ticks, "
-        f"95th percentile {np.nanpercentile(d, 95):.1f} ticks over {np.isfinite(d).sum()} reads"
-    )
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
