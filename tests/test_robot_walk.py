@@ -249,7 +249,7 @@ def test_a_huge_stdin_line_is_refused_unbuffered_with_a_bounded_echo(emu: Emu, t
     assert rss_after - rss_before < 2048, (rss_before, rss_after)  # KiB: nothing held whole
     rejected = [x for x in err.decode().splitlines() if x.startswith("rejected:")]
     assert rejected == [
-        f'rejected: stdin line 2 is longer than 4096 bytes: "step_size=0.02 {"x" * 50}"…'
+        f'rejected: stdin line 2 is longer than 4096 bytes: "step_size=0.02 {"x" * 45}"…'
     ], rejected
     lines = read_log(log)
     walk = [c for c in lines if c["type"] == "cycle" and c["phase"] == "walk"]

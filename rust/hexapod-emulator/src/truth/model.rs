@@ -3,7 +3,7 @@
 //! and what the servos report ([`Reading`]).
 
 use super::TruthParams;
-use ax12::{encode_signed, RAD_PER_TICK as TICK_RAD, RAD_S_PER_SPEED_UNIT as SPEED_UNIT_RAD_S};
+use ax12::{encode_signed, torque_fraction, RAD_PER_TICK, RAD_S_PER_SPEED_UNIT};
 use hexapod_core::kinematics::RobotGeometry;
 use hexapod_core::{JOINTS_PER_LEG, NUM_JOINTS};
 use std::f64::consts::PI;
@@ -197,7 +197,7 @@ impl TruthBus {
         }
         for k in 0..NUM_JOINTS {
             let noise = self.params.encoder_noise_ticks * self.gaussian();
-            self.state[k].reading_ticks = 512.0 + self.state[k].leg / TICK_RAD + noise;
+            self.state[k].reading_ticks = 512.0 + self.state[k].leg / RAD_PER_TICK + noise;
         }
     }
 
@@ -234,27 +234,27 @@ impl TruthBus {
             }
             // Firmware: the profile moves towards the goal at the moving speed (0: at once).
             let (lo, hi) = (d.limits[0].min(d.limits[1]), d.limits[0].max(d.limits[1]));
-            let goal = (f64::from(d.goal.clamp(lo, hi)) - 512.0) * TICK_RAD;
+            let goal = (f64::from(d.goal.clamp(lo, hi)) - 512.0) * RAD_PER_TICK;
             if !d.torque_on {
                 s.profile = s.leg;
             } else if d.moving_speed == 0 {
                 s.profile = goal;
             } else {
-                let step = f64::from(d.moving_speed.min(1023)) * SPEED_UNIT_RAD_S * h;
+                let step = f64::from(d.moving_speed.min(1023)) * RAD_S_PER_SPEED_UNIT * h;
                 let e = goal - s.profile;
                 s.profile += e.clamp(-step, step);
             }
             // Drive from the error in ticks, as the potentiometer reads it.
-            let err_ticks = (512.0 + s.profile / TICK_RAD).round() - s.reading_ticks.round();
+            let err_ticks = (512.0 + s.profile / RAD_PER_TICK).round() - s.reading_ticks.round();
             // Index 0 is clockwise (towards lower ticks), 1 counter-clockwise.
             let side = usize::from(err_ticks > 0.0);
             let margin = f64::from(d.margin[side]);
             let slope = f64::from(d.slope[side].max(1));
-            let limit = f64::from(d.torque_limit.min(1023)) / 1023.0;
+            let limit = torque_fraction(d.torque_limit);
             let drive = if !d.torque_on || err_ticks.abs() <= margin {
                 0.0
             } else {
-                let punch = f64::from(d.punch.min(1023)) / 1023.0;
+                let punch = torque_fraction(d.punch);
                 let m = (punch + (err_ticks.abs() - margin) / slope).min(1.0);
                 m.min(limit).copysign(err_ticks)
             };
@@ -304,7 +304,7 @@ impl TruthBus {
             s.leg_w += h * tau_leg / j_leg;
             s.leg += h * s.leg_w;
             // The servo's mechanical travel: 0 … 1023 ticks and a bit (a hard stop).
-            let end = 512.0 * TICK_RAD + TRAVEL_SLACK_RAD;
+            let end = 512.0 * RAD_PER_TICK + TRAVEL_SLACK_RAD;
             if s.leg.abs() > end {
                 s.leg = end.copysign(s.leg);
                 s.leg_w = 0.0;
@@ -320,12 +320,12 @@ impl TruthBus {
     pub fn reading(&self, k: usize, goal: u16) -> Reading {
         let s = &self.state[k];
         let position = s.reading_ticks.round().clamp(0.0, 1023.0) as u16;
-        let goal_rad = (f64::from(goal) - 512.0) * TICK_RAD;
+        let goal_rad = (f64::from(goal) - 512.0) * RAD_PER_TICK;
         Reading {
             position,
-            speed: encode_signed(s.leg_w / SPEED_UNIT_RAD_S),
+            speed: encode_signed(s.leg_w / RAD_S_PER_SPEED_UNIT),
             load: encode_signed(s.drive * 1023.0),
-            moving: (s.profile - goal_rad).abs() > 0.5 * TICK_RAD,
+            moving: (s.profile - goal_rad).abs() > 0.5 * RAD_PER_TICK,
         }
     }
 }

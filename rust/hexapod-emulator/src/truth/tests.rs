@@ -1,5 +1,5 @@
 use super::*;
-use ax12::RAD_PER_TICK as TICK_RAD;
+use ax12::RAD_PER_TICK;
 use hexapod_core::kinematics::RobotGeometry;
 use hexapod_core::NUM_JOINTS;
 
@@ -130,7 +130,7 @@ fn a_jammed_servo_does_not_move_and_the_hand_holds_a_servo_without_torque() {
     assert!((bus.servo_angle(4) - 0.04).abs() < 1e-12);
     assert_eq!(
         bus.reading(4, 512).position,
-        (512.0 + 0.04 / TICK_RAD).round() as u16
+        (512.0 + 0.04 / RAD_PER_TICK).round() as u16
     );
     assert!((bus.joint_angle(5) + 0.5).abs() < 1e-12);
 }
