@@ -144,9 +144,9 @@ def log_replay(log: Path) -> dict[str, float]:
 
 
 def replay_watchdog() -> dict[str, float]:
-    """The failing-policy watchdog's latency (the hexapod-cli test ``replay_watchdog``)."""
+    """The failing-policy watchdog's latency (the hexapod-robot test ``replay_watchdog``)."""
     text = sh(
-        "cargo", "test", "-q", "--release", "-p", "hexapod-cli", "--test", "replay_watchdog",
+        "cargo", "test", "-q", "--release", "-p", "hexapod-robot", "--test", "replay_watchdog",
         "--", "--nocapture",
     )  # fmt: skip
     for line in text.splitlines():

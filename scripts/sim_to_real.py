@@ -1,7 +1,7 @@
 """The sim-to-real figures: the simulation against the emulator's hidden ground truth.
 
 ``hexapod emulate --truth simreal/truth_hidden.toml --baud 1000000`` is the robot: servos
-of the physical model of ``rust/hexapod-emulator/src/truth.rs`` with parameters unlike the
+of the physical model of ``rust/hexapod-emulator/src/truth/`` with parameters unlike the
 simulation's defaults, on a wire timed at 1 Mbps. This script, with the robot config's
 ``loop_hz = 100``:
 

@@ -6,9 +6,9 @@ emulated AX-12A bus; writes their figures to scripts/soak_results.json.
 
 - loop rate at 50 Hz with no bus faults, ``--drop 0.2`` and ``--drop 0.2 --corrupt 0.2``
   (10 s walks, each repeated; the medians and every run);
-- the replay watchdog's latency (rust/hexapod-cli/tests/replay_watchdog.rs);
+- the replay watchdog's latency (rust/hexapod-robot/tests/replay_watchdog.rs);
 - 10^6 random stdin lines against the shadow controller
-  (rust/hexapod-cli/tests/random_commands.rs);
+  (rust/hexapod-robot/tests/random_commands.rs);
 - a ``--soak-s`` walk with stdin commands every 0.1 s, sampling the walking process's
   resident set every second: its growth after a 20 s warm-up.
 
@@ -89,7 +89,7 @@ def loop_rate(tmp: Path, faults: list[str], seed: int) -> dict[str, Any]:
 
 def cargo_test(test: str, env: dict[str, str] | None = None) -> dict[str, Any]:
     r = subprocess.run(
-        ["cargo", "test", "--release", "-q", "-p", "hexapod-cli", "--test", test]
+        ["cargo", "test", "--release", "-q", "-p", "hexapod-robot", "--test", test]
         + ["--", "--nocapture"],
         capture_output=True,
         text=True,

@@ -1,7 +1,7 @@
 """Reliability of the robot runtime under a failing bus and hostile input: the loop rate with
 dropped and corrupt replies, malformed configs and policy files. The rest of the suite:
-random commands against a shadow controller (rust/hexapod-cli/tests/random_commands.rs),
-a failing policy (rust/hexapod-cli/tests/replay_watchdog.rs), a port that vanishes,
+random commands against a shadow controller (rust/hexapod-robot/tests/random_commands.rs),
+a failing policy (rust/hexapod-robot/tests/replay_watchdog.rs), a port that vanishes,
 invalid and huge stdin lines and a refused start (tests/test_robot_walk.py,
 tests/test_robot_faults.py). The larger runs
 are scripts/soak.py; its figures are in scripts/soak_results.json."""

@@ -3,7 +3,7 @@
 By default the env's servos are the model's (``mjcf/hexapod.xml``, written by
 ``mjcf/generate.py`` from ``ServoParams()``: position actuators, joint damping, armature and
 friction loss) following the set-points of the core's AX-12A motion
-(``hexapod_core::servo::Ax12Motion``). A ``servo_params`` TOML file (``python -m
+(``ax12::Ax12Motion``). A ``servo_params`` TOML file (``python -m
 hexapod_env.sysid`` writes one from a robot's log) replaces those values, and adds what the
 default model does not have: a lower speed limit of the set-point, backlash (a play of the
 set-point: the actuator follows it only once the command has crossed the gap) and a delay of

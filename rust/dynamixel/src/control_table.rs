@@ -1,10 +1,14 @@
-//! The AX-12A control table as data (the units of its values are the `ax12` crate's).
+//! The AX-12A control table as data; the ranges of the position, speed and torque registers
+//! are the `ax12` crate's units.
 //!
 //! Source: ROBOTIS e-manual, AX-12/AX-12A, "Control Table"
 //! (https://emanual.robotis.com/docs/en/dxl/ax/ax-12a/#control-table). Addresses 0–23 are
 //! EEPROM, 24–49 RAM. Ranges are the writable ranges the manual gives.
 
 use crate::error::{Error, Result};
+use ax12::{
+    CENTER_TICK, CLOCKWISE_BIT, MAGNITUDE_MASK, MAX_ID, MAX_MAGNITUDE, MAX_SPEED_UNITS, MAX_TICK,
+};
 
 /// Who may touch a register.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -56,20 +60,23 @@ const fn reg(
 
 use Access::{Rw, R};
 
+/// Largest value of a sign-bit register (present speed, present load): 2047.
+const SIGNED_MAX: u16 = CLOCKWISE_BIT | MAGNITUDE_MASK;
+
 /// Model number register.
 pub const MODEL_NUMBER: Register = reg("Model Number", 0, 2, R, 12, 0, 0xFFFF);
 /// Firmware version.
 pub const FIRMWARE_VERSION: Register = reg("Firmware Version", 2, 1, R, 24, 0, 255);
 /// Id.
-pub const ID: Register = reg("ID", 3, 1, Rw, 1, 0, 253);
+pub const ID: Register = reg("ID", 3, 1, Rw, 1, 0, MAX_ID as u16);
 /// Baud rate divisor: 2 Mbps / (value + 1).
 pub const BAUD_RATE: Register = reg("Baud Rate", 4, 1, Rw, 1, 0, 254);
 /// Return delay: 2 µs per unit.
 pub const RETURN_DELAY_TIME: Register = reg("Return Delay Time", 5, 1, Rw, 250, 0, 254);
 /// Clockwise angle limit.
-pub const CW_ANGLE_LIMIT: Register = reg("CW Angle Limit", 6, 2, Rw, 0, 0, 1023);
+pub const CW_ANGLE_LIMIT: Register = reg("CW Angle Limit", 6, 2, Rw, 0, 0, MAX_TICK);
 /// Counter-clockwise angle limit.
-pub const CCW_ANGLE_LIMIT: Register = reg("CCW Angle Limit", 8, 2, Rw, 1023, 0, 1023);
+pub const CCW_ANGLE_LIMIT: Register = reg("CCW Angle Limit", 8, 2, Rw, MAX_TICK, 0, MAX_TICK);
 /// Highest temperature [°C].
 pub const TEMPERATURE_LIMIT: Register = reg("Temperature Limit", 11, 1, Rw, 70, 0, 150);
 /// Lowest voltage [0.1 V].
@@ -77,7 +84,7 @@ pub const MIN_VOLTAGE_LIMIT: Register = reg("Min Voltage Limit", 12, 1, Rw, 60, 
 /// Highest voltage [0.1 V].
 pub const MAX_VOLTAGE_LIMIT: Register = reg("Max Voltage Limit", 13, 1, Rw, 140, 50, 250);
 /// Maximum torque (EEPROM; copied to Torque Limit at power-on).
-pub const MAX_TORQUE: Register = reg("Max Torque", 14, 2, Rw, 1023, 0, 1023);
+pub const MAX_TORQUE: Register = reg("Max Torque", 14, 2, Rw, MAX_MAGNITUDE, 0, MAX_MAGNITUDE);
 /// 0: reply to PING only, 1: also to READ, 2: to everything.
 pub const STATUS_RETURN_LEVEL: Register = reg("Status Return Level", 16, 1, Rw, 2, 0, 2);
 /// Error bits that light the LED.
@@ -97,17 +104,17 @@ pub const CW_COMPLIANCE_SLOPE: Register = reg("CW Compliance Slope", 28, 1, Rw, 
 /// CCW compliance slope.
 pub const CCW_COMPLIANCE_SLOPE: Register = reg("CCW Compliance Slope", 29, 1, Rw, 32, 0, 254);
 /// Goal position [ticks].
-pub const GOAL_POSITION: Register = reg("Goal Position", 30, 2, Rw, 512, 0, 1023);
+pub const GOAL_POSITION: Register = reg("Goal Position", 30, 2, Rw, CENTER_TICK, 0, MAX_TICK);
 /// Moving speed [0.111 rpm units; 0 = full speed].
-pub const MOVING_SPEED: Register = reg("Moving Speed", 32, 2, Rw, 0, 0, 1023);
+pub const MOVING_SPEED: Register = reg("Moving Speed", 32, 2, Rw, 0, 0, MAX_SPEED_UNITS);
 /// Torque limit (0 after an alarm shutdown; writing it revives the servo).
-pub const TORQUE_LIMIT: Register = reg("Torque Limit", 34, 2, Rw, 1023, 0, 1023);
+pub const TORQUE_LIMIT: Register = reg("Torque Limit", 34, 2, Rw, MAX_MAGNITUDE, 0, MAX_MAGNITUDE);
 /// Present position [ticks].
-pub const PRESENT_POSITION: Register = reg("Present Position", 36, 2, R, 512, 0, 1023);
+pub const PRESENT_POSITION: Register = reg("Present Position", 36, 2, R, CENTER_TICK, 0, MAX_TICK);
 /// Present speed (bit 10: clockwise).
-pub const PRESENT_SPEED: Register = reg("Present Speed", 38, 2, R, 0, 0, 2047);
+pub const PRESENT_SPEED: Register = reg("Present Speed", 38, 2, R, 0, 0, SIGNED_MAX);
 /// Present load (bit 10: clockwise); inferred from the current, not measured.
-pub const PRESENT_LOAD: Register = reg("Present Load", 40, 2, R, 0, 0, 2047);
+pub const PRESENT_LOAD: Register = reg("Present Load", 40, 2, R, 0, 0, SIGNED_MAX);
 /// Present voltage [0.1 V].
 pub const PRESENT_VOLTAGE: Register = reg("Present Voltage", 42, 1, R, 120, 0, 255);
 /// Present temperature [°C].
@@ -119,7 +126,7 @@ pub const MOVING: Register = reg("Moving", 46, 1, R, 0, 0, 1);
 /// EEPROM lock.
 pub const LOCK: Register = reg("Lock", 47, 1, Rw, 0, 0, 1);
 /// Punch (minimum current).
-pub const PUNCH: Register = reg("Punch", 48, 2, Rw, 32, 0, 1023);
+pub const PUNCH: Register = reg("Punch", 48, 2, Rw, 32, 0, MAX_MAGNITUDE);
 
 /// Every register, by address.
 pub const TABLE: [Register; 32] = [

@@ -2,7 +2,7 @@
 //! of goal position and moving speed for 18 servos, then `--reads` telemetry READs
 //! (round-robin), over a real pseudo-terminal, with the servos' default return delay (500 µs).
 //!
-//! `cargo run --release -p dynamixel --example emulator_rate -- [reads] [seconds]`
+//! `cargo run --release -p hexapod-emulator --example emulator_rate -- [reads] [seconds]`
 
 use dynamixel::bus::{Bus, BusConfig};
 use dynamixel::telemetry::Scheduler;

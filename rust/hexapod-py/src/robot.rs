@@ -16,7 +16,7 @@ use pyo3::prelude::*;
 use std::sync::atomic::AtomicBool;
 
 pyo3::create_exception!(
-    _core,
+    hexapod_env._core,
     ServoFaultError,
     PyRuntimeError,
     "A servo fault that refused the start (before any torque was on); `.fault` is the \

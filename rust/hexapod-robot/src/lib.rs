@@ -7,6 +7,7 @@
 //! - [`runtime`]: the fixed-rate loop, start/stop sequences, watchdog, faults;
 //! - [`source`]: command sources (flags, stdin lines, scripts);
 //! - [`replay`]: a policy as a command source;
+//! - [`excitation`]: the excitation of `hexapod sysid`;
 //! - [`log`]: the telemetry log;
 //! - [`fault`]: servo faults ([`fault::FaultKind`]: the reading and the limit);
 //! - [`error`]: the crate's one error type.

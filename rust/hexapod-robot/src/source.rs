@@ -539,7 +539,10 @@ mod tests {
             echo: String::new(),
         }))
         .unwrap();
-        let long = format!("step_size={}", "9".repeat(MAX_LINE_BYTES - 5));
+        let long = format!(
+            "step_size={}",
+            "9".repeat(MAX_LINE_BYTES - "step_size=".len())
+        );
         assert_eq!(echo_message(&long).chars().count(), MESSAGE_CHARS + 1);
         drop(tx);
         let before = src.command;

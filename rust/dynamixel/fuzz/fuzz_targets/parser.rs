@@ -2,8 +2,8 @@
 //! a valid checksum, and the emulator never panics on what it delivers.
 #![no_main]
 
-use hexapod_emulator::emulator::{Emulator, Faults};
 use dynamixel::parser::Parser;
+use hexapod_emulator::emulator::{Emulator, Faults};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {

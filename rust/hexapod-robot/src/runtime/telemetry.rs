@@ -18,7 +18,7 @@ impl Runtime {
     /// Round-robin telemetry reads for the rest of the cycle that began at `start`. A read
     /// starts when one whole attempt of it fits before the cycle's reserve (its reply
     /// timeout and, for a missed reply, the wait for a late one), and the bus ends it there
-    /// ([`Bus::read_status_until`]): the timeout, that wait and the retries of a missed or
+    /// ([`dynamixel::bus::Bus::read_status_until`]): the timeout, that wait and the retries of a missed or
     /// corrupt reply count against the cycle's budget, a retry that does not fit is not
     /// made, and the reads that do not fit move to the next cycle, so a failing bus cannot
     /// make the cycle overrun.

@@ -8,7 +8,8 @@
 //! and heights 0), one cycle, the fault check (a fault found while walking starts the
 //! settle), and the end of the settle (settled in stance, or `settle_timeout_s` passed, after
 //! at least two settle cycles). A fault found on the way is logged once and, when the settle
-//! ends, the overload recovery runs for it.
+//! ends, the overload recovery runs for it. A port that fails in any cycle, settling
+//! included, ends the run through [`Runtime::lost`].
 
 use super::{Phase, Runtime};
 use crate::cycle::{CommandSource, CycleView, Outcome, SourceEvent};
@@ -32,6 +33,9 @@ pub(crate) struct LoopState {
     settle_cycles: u64,
     /// The first fault found, if any.
     fault: Option<Fault>,
+    /// Whether the cycles' reads are checked for faults (not in a settle asked for on its
+    /// own: `settle`, `shutdown`, which end a run whose faults were reported already).
+    watch_faults: bool,
 }
 
 impl LoopState {
@@ -41,6 +45,18 @@ impl LoopState {
             settle_since_s: 0.0,
             settle_cycles: 0,
             fault: None,
+            watch_faults: true,
+        }
+    }
+
+    /// A settle asked for on its own: the stand command is set before its first cycle, so
+    /// that cycle counts as the second of a settle begun while walking, and faults are not
+    /// checked.
+    fn settling_alone() -> Self {
+        LoopState {
+            settle_cycles: 1,
+            watch_faults: false,
+            ..Self::walking()
         }
     }
 }
@@ -74,7 +90,7 @@ impl Runtime {
         if let Err(e) = self.cycle(st.phase, self.period()) {
             return Err(self.lost(e));
         }
-        if st.fault.is_none() {
+        if st.watch_faults && st.fault.is_none() {
             if let Some(f) = self.check_faults() {
                 self.event("fault", &f.to_string());
                 st.fault = Some(f);
@@ -228,11 +244,12 @@ impl Runtime {
     }
 
     /// Stops the gait and runs cycles until the robot has settled in the stance (or
-    /// `settle_timeout_s` has passed). A fault found while settling is logged and, for an
-    /// overload, recovered.
+    /// `settle_timeout_s` has passed).
     pub fn settle(&mut self) -> Result<(), Error> {
         self.start_clock();
-        let mut st = LoopState::walking();
+        let cmd = self.stand_command();
+        self.ctl.set_command(&cmd)?;
+        let mut st = LoopState::settling_alone();
         self.settle_to_end(&mut st)?;
         Ok(())
     }
