@@ -74,7 +74,8 @@ impl TelemetryLog {
         reads: &[ReadResult],
     ) {
         // A full disk must not stop the robot mid-step: the log is best effort.
-        let _ = write_cycle(&mut self.out, t, i, phase, ctl, task, goals, clamped, reads);
+        let walk = CycleKind::Walk { ctl, task };
+        let _ = write_cycle(&mut self.out, t, i, phase, walk, goals, clamped, reads);
     }
 
     /// The `sysid` line: the servo map and the excitation.
@@ -89,7 +90,8 @@ impl TelemetryLog {
         }));
     }
 
-    /// A `cycle` line of the excitation: the reads with their times `times` [s].
+    /// A `cycle` line of the excitation: no command, the reads with their times `times` [s]
+    /// (reads beyond `times` are left out).
     #[allow(clippy::too_many_arguments)]
     pub fn sysid_cycle(
         &mut self,
@@ -101,24 +103,9 @@ impl TelemetryLog {
         reads: &[ReadResult],
         times: &[f64],
     ) {
-        let reads: Vec<Value> = reads
-            .iter()
-            .zip(times)
-            .map(|(r, t)| match *r {
-                ReadResult::Motion { id, position, speed, load, error } => {
-                    json!({"id": id, "t": t, "position": position, "speed": speed, "load": load, "error": error})
-                }
-                ReadResult::Health { id, voltage_v, temperature_c, error } => {
-                    json!({"id": id, "t": t, "voltage": voltage_v, "temperature": temperature_c, "error": error})
-                }
-                ReadResult::Missed { id } => json!({"id": id, "t": t, "missed": true}),
-            })
-            .collect();
-        let goals: Vec<[u16; 2]> = goals.iter().map(|g| [g.1, g.2]).collect();
-        self.line(&json!({
-            "type": "cycle", "t": t, "i": i, "phase": phase.name(),
-            "goals": goals, "clamped": clamped, "reads": reads,
-        }));
+        // As the walk's cycle line: streamed, nothing allocated per cycle.
+        let sysid = CycleKind::Sysid { times };
+        let _ = write_cycle(&mut self.out, t, i, phase, sysid, goals, clamped, reads);
     }
 
     /// An `event` line (flushed: events matter after a crash).
@@ -143,36 +130,50 @@ fn put<T: Serialize + ?Sized>(out: &mut impl Write, v: &T) -> std::io::Result<()
     serde_json::to_writer(out, v).map_err(std::io::Error::from)
 }
 
-/// The `cycle` line of [`TelemetryLog::cycle`].
+/// What a `cycle` line carries besides its time, phase, goals, clamps and reads.
+#[derive(Clone, Copy)]
+enum CycleKind<'a> {
+    /// A cycle of the controller: its command and CPG phases, and a policy's task command.
+    Walk {
+        ctl: &'a Controller,
+        task: Option<[f64; 3]>,
+    },
+    /// A cycle of the excitation: the time of each read [s].
+    Sysid { times: &'a [f64] },
+}
+
+/// The `cycle` line of [`TelemetryLog::cycle`] and [`TelemetryLog::sysid_cycle`], its keys in
+/// sorted order (as serde_json writes the other lines).
 #[allow(clippy::too_many_arguments)]
 fn write_cycle(
     o: &mut impl Write,
     t: f64,
     i: u64,
     phase: Phase,
-    ctl: &Controller,
-    task: Option<[f64; 3]>,
+    kind: CycleKind<'_>,
     goals: &[(u8, u16, u16)],
     clamped: &[usize],
     reads: &[ReadResult],
 ) -> std::io::Result<()> {
-    let cmd = ctl.command();
     o.write_all(b"{\"clamped\":")?;
     put(o, clamped)?;
-    o.write_all(b",\"command\":{\"direction\":")?;
-    put(o, &cmd.direction_rad)?;
-    o.write_all(b",\"frequency\":")?;
-    put(o, &cmd.frequency_hz)?;
-    o.write_all(b",\"gait\":")?;
-    put(o, cmd.gait.kind().name())?;
-    o.write_all(b",\"step_height\":")?;
-    put(o, &cmd.step_height_m)?;
-    o.write_all(b",\"step_size\":")?;
-    put(o, &cmd.step_size_m)?;
-    o.write_all(b",\"turn\":")?;
-    put(o, &cmd.turn)?;
-    o.write_all(b"},\"cpg_phase\":")?;
-    put(o, ctl.cpg().phase())?;
+    if let CycleKind::Walk { ctl, .. } = kind {
+        let cmd = ctl.command();
+        o.write_all(b",\"command\":{\"direction\":")?;
+        put(o, &cmd.direction_rad)?;
+        o.write_all(b",\"frequency\":")?;
+        put(o, &cmd.frequency_hz)?;
+        o.write_all(b",\"gait\":")?;
+        put(o, cmd.gait.kind().name())?;
+        o.write_all(b",\"step_height\":")?;
+        put(o, &cmd.step_height_m)?;
+        o.write_all(b",\"step_size\":")?;
+        put(o, &cmd.step_size_m)?;
+        o.write_all(b",\"turn\":")?;
+        put(o, &cmd.turn)?;
+        o.write_all(b"},\"cpg_phase\":")?;
+        put(o, ctl.cpg().phase())?;
+    }
     o.write_all(b",\"goals\":[")?;
     for (k, g) in goals.iter().enumerate() {
         if k > 0 {
@@ -185,32 +186,74 @@ fn write_cycle(
     o.write_all(b",\"phase\":")?;
     put(o, phase.name())?;
     o.write_all(b",\"reads\":[")?;
-    for (k, r) in reads.iter().enumerate() {
+    let timed = match kind {
+        CycleKind::Walk { .. } => reads.len(),
+        CycleKind::Sysid { times } => reads.len().min(times.len()),
+    };
+    for (k, r) in reads[..timed].iter().enumerate() {
         if k > 0 {
             o.write_all(b",")?;
         }
-        match *r {
-            ReadResult::Motion { id, position, speed, load, error } => write!(
-                o,
-                "{{\"error\":{error},\"id\":{id},\"load\":{load},\"position\":{position},\"speed\":{speed}}}"
-            )?,
-            ReadResult::Health { id, voltage_v, temperature_c, error } => {
-                write!(o, "{{\"error\":{error},\"id\":{id},\"temperature\":")?;
-                put(o, &temperature_c)?;
-                o.write_all(b",\"voltage\":")?;
-                put(o, &voltage_v)?;
-                o.write_all(b"}")?;
-            }
-            ReadResult::Missed { id } => write!(o, "{{\"id\":{id},\"missed\":true}}")?,
-        }
+        let read_t = match kind {
+            CycleKind::Walk { .. } => None,
+            CycleKind::Sysid { times } => Some(times[k]),
+        };
+        write_read(o, r, read_t)?;
     }
     o.write_all(b"],\"t\":")?;
     put(o, &t)?;
-    if let Some(task) = task {
+    if let CycleKind::Walk {
+        task: Some(task), ..
+    } = kind
+    {
         o.write_all(b",\"task\":")?;
         put(o, &task)?;
     }
     o.write_all(b",\"type\":\"cycle\"}\n")
+}
+
+/// One read of a `cycle` line, with its time `t` [s] if given, keys sorted.
+fn write_read(o: &mut impl Write, r: &ReadResult, t: Option<f64>) -> std::io::Result<()> {
+    let put_t = |o: &mut dyn Write| match t {
+        Some(t) => {
+            o.write_all(b",\"t\":")?;
+            serde_json::to_writer(o, &t).map_err(std::io::Error::from)
+        }
+        None => Ok(()),
+    };
+    match *r {
+        ReadResult::Motion {
+            id,
+            position,
+            speed,
+            load,
+            error,
+        } => {
+            write!(
+                o,
+                "{{\"error\":{error},\"id\":{id},\"load\":{load},\"position\":{position},\"speed\":{speed}"
+            )?;
+            put_t(o)?;
+        }
+        ReadResult::Health {
+            id,
+            voltage_v,
+            temperature_c,
+            error,
+        } => {
+            write!(o, "{{\"error\":{error},\"id\":{id}")?;
+            put_t(o)?;
+            o.write_all(b",\"temperature\":")?;
+            put(o, &temperature_c)?;
+            o.write_all(b",\"voltage\":")?;
+            put(o, &voltage_v)?;
+        }
+        ReadResult::Missed { id } => {
+            write!(o, "{{\"id\":{id},\"missed\":true")?;
+            put_t(o)?;
+        }
+    }
+    o.write_all(b"}")
 }
 
 #[cfg(test)]
@@ -262,13 +305,13 @@ mod tests {
         ];
         for task in [None, Some([0.1, -0.05, 0.3])] {
             let mut buf = Vec::new();
+            let walk = CycleKind::Walk { ctl: &ctl, task };
             write_cycle(
                 &mut buf,
                 1.234,
                 7,
                 Phase::Walk,
-                &ctl,
-                task,
+                walk,
                 &goals,
                 &[4, 9],
                 &reads,
@@ -297,5 +340,43 @@ mod tests {
             }
             assert_eq!(text, format!("{want}\n"));
         }
+    }
+
+    /// The excitation's cycle line streams as the JSON value it was built as: no command,
+    /// each read with its time, reads beyond the times left out.
+    #[test]
+    fn a_streamed_sysid_line_equals_its_json_value() {
+        let goals = [(1u8, 500u16, 30u16), (2, 512, 1)];
+        let reads = [
+            ReadResult::Motion {
+                id: 1,
+                position: 500,
+                speed: 1030,
+                load: 12,
+                error: 0,
+            },
+            ReadResult::Health {
+                id: 2,
+                voltage_v: 11.1,
+                temperature_c: 41.0,
+                error: 32,
+            },
+            ReadResult::Missed { id: 3 },
+            ReadResult::Missed { id: 4 },
+        ];
+        let times = [0.5, 0.501, 0.502];
+        let mut buf = Vec::new();
+        let sysid = CycleKind::Sysid { times: &times };
+        write_cycle(&mut buf, 0.49, 3, Phase::Sysid, sysid, &goals, &[], &reads).unwrap();
+        let want = json!({
+            "type": "cycle", "t": 0.49, "i": 3, "phase": "sysid",
+            "goals": [[500, 30], [512, 1]], "clamped": [],
+            "reads": [
+                {"id": 1, "t": 0.5, "position": 500, "speed": 1030, "load": 12, "error": 0},
+                {"id": 2, "t": 0.501, "voltage": 11.1, "temperature": 41.0, "error": 32},
+                {"id": 3, "t": 0.502, "missed": true},
+            ],
+        });
+        assert_eq!(String::from_utf8(buf).unwrap(), format!("{want}\n"));
     }
 }
