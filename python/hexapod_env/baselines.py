@@ -92,8 +92,15 @@ class FixedGaitBaseline:
         u = abs(yaw) * self.foot_radius
         s = v + u
         turn = math.copysign(u / s, yaw) if s > 0 else 0.0
+        direction = math.atan2(vy, vx) if v > 0 else 0.0
+        return self._gait_command(s, self.frequency, direction, turn)
+
+    def _gait_command(self, s: float, nu: float, direction: float, turn: float) -> dict[str, Any]:
+        """The command of foot speed ``s`` [m/s] at frequency ``nu`` [Hz] (clipped to the
+        env's range): step size ``s · duty / ν``, raising ν where that exceeds the largest
+        step size."""
         lo_f, hi_f = self.env.frequency_range
-        nu = float(np.clip(self.frequency, lo_f, hi_f))
+        nu = float(np.clip(nu, lo_f, hi_f))
         a = s * self.duty / nu
         a_max = self.env.step_size_range[1]
         if a > a_max:
@@ -103,7 +110,7 @@ class FixedGaitBaseline:
             "gait": self.gait,
             "step_size": a,
             "step_height": self.step_height if s > 0 else 0.0,
-            "direction": math.atan2(vy, vx) if v > 0 else 0.0,
+            "direction": direction,
             "turn": turn,
             "frequency": nu,
         }
@@ -221,21 +228,8 @@ class CalibratedGaitBaseline(FixedGaitBaseline):
         turn = math.copysign(s_w / s, yaw) if s > 0 else 0.0
         # Beyond the measured schedule the gait was never seen to walk: keep to its end.
         s = min(s, float(self.foot_speed[-1]))
-        lo_f, hi_f = self.env.frequency_range
-        nu = float(np.clip(np.interp(s, self.foot_speed, self.schedule), lo_f, hi_f))
-        a = s * self.duty / nu
-        a_max = self.env.step_size_range[1]
-        if a > a_max:
-            nu = float(np.clip(s * self.duty / a_max, lo_f, hi_f))
-            a = min(a_max, s * self.duty / nu)
-        return {
-            "gait": self.gait,
-            "step_size": a,
-            "step_height": self.step_height if s > 0 else 0.0,
-            "direction": _wrap(delta - err) if v > 0 else 0.0,
-            "turn": turn,
-            "frequency": nu,
-        }
+        nu = float(np.interp(s, self.foot_speed, self.schedule))
+        return self._gait_command(s, nu, _wrap(delta - err) if v > 0 else 0.0, turn)
 
 
 class CalibratedSpeedRule(CalibratedGaitBaseline):
