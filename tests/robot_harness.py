@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hexapod_env.core import RobotGeometry
+from hexapod_env.core import BatchEngine, RobotGeometry
 
 ROOT = Path(__file__).resolve().parents[1]
 # HEXAPOD_BIN: another build of the binary (e.g. an older commit's, to see a test fail).
@@ -121,9 +121,13 @@ def goal_limits() -> list[tuple[int, int]]:
     return out
 
 
+#: Entries of the observation (the core's layout, then the task command).
+OBS_DIM = BatchEngine.observation_structure(False)["task_command"][1]
+
+
 def policy_file(
     path: Path,
-    obs_dim: int = 101,
+    obs_dim: int = OBS_DIM,
     act_dim: int = 9,
     seed: int = 0,
     env_kwargs: dict | None = None,

@@ -52,13 +52,25 @@ def test_replay_runs_an_exported_policy_on_the_robot(emu: Emu, tmp_path: Path):
 
 
 def test_replay_refuses_a_policy_the_robot_cannot_feed(tmp_path: Path):
-    pol = policy_file(tmp_path / "p.safetensors", obs_dim=117)
-    r = hexapod(
-        "replay", "--policy", str(pol), "--port", "/dev/null", "--config", str(config(tmp_path))
-    )
-    assert r.returncode == 1
-    # Refused before the port is opened (here /dev/null, which would not open).
-    assert "the policy takes 117 observations; the robot provides 101" in r.stderr, r.stderr
+    from hexapod_env.core import BatchEngine
+
+    n = BatchEngine.observation_structure(False)["task_command"][1]
+    # A policy of 0.1.0 (101 inputs: no state estimate) and one with the IMU block.
+    for dim in (101, n + 10):
+        pol = policy_file(tmp_path / "p.safetensors", obs_dim=dim)
+        r = hexapod(
+            "replay",
+            "--policy",
+            str(pol),
+            "--port",
+            "/dev/null",
+            "--config",
+            str(config(tmp_path)),
+        )
+        assert r.returncode == 1
+        # Refused before the port is opened (here /dev/null, which would not open).
+        want = f"the policy takes {dim} observations; the robot provides {n}"
+        assert want in r.stderr, r.stderr
 
 
 def test_replay_refuses_a_policy_of_another_pipeline_naming_the_field(tmp_path: Path):
@@ -93,17 +105,22 @@ def test_real_env_has_the_simulated_env_interface(emu: Emu, tmp_path: Path):
     log = tmp_path / "tele.jsonl"
     env = RealHexapodEnv(config=config(tmp_path), port=emu.path, log=log, action_mode="shared")
     sim = HexapodCPGEnv(action_mode="shared")
+    st = sim.observation_structure
+    n = st["task_command"][1]
     assert env.action_space == sim.action_space
-    assert env.observation_space.shape == sim.observation_space.shape == (101,)
+    assert env.observation_space.shape == sim.observation_space.shape == (n,)
+    assert env.observation_structure == st
     obs, info = env.reset()
-    assert obs.shape == (101,) and np.isfinite(obs).all()
+    assert obs.shape == (n,) and np.isfinite(obs).all()
     env.set_task_command(0.06, 0.0, 0.0)
     base = FixedGaitBaseline(env, "tripod")  # type: ignore[arg-type]
+    seen = []
     for _ in range(15):
         obs, reward, term, trunc, info = env.step(base.predict(obs)[0])
         assert not term and not trunc and reward == 0.0 and info["fault"] is None
-    assert obs[98:101].tolist() == [0.06, 0.0, 0.0]
-    amplitudes = obs[54 + 12 : 54 + 18]
+        seen.append(obs.copy())
+    assert obs[slice(*st["task_command"])].tolist() == [0.06, 0.0, 0.0]
+    amplitudes = obs[slice(*st["amplitude"])]
     assert amplitudes.min() > 0.005  # the CPG is walking
     # Joint positions come from the servo telemetry, inside the joint limits.
     lim = np.tile(RobotGeometry.paper().joint_limits, (6, 1))
@@ -112,6 +129,12 @@ def test_real_env_has_the_simulated_env_interface(emu: Emu, tmp_path: Path):
     lines = read_log(log)
     walk = [c for c in lines if c["type"] == "cycle" and c["phase"] == "walk"]
     assert len(walk) == 15 * 5
+    # The observation's state estimate is the one the runtime logged at the end of the
+    # step's last cycle: the same core function of the same readings.
+    for k, o in enumerate(seen):
+        est = walk[5 * k + 4]["estimate"]
+        assert o[slice(*st["contact"])].tolist() == est["contact"], k
+        assert o[slice(*st["odometry"])].tolist() == est["odometry"], k
     assert lines[-1]["type"] == "summary"
     assert [x["detail"] for x in lines if x["type"] == "event"][-1] == "settled in stance"
 

@@ -335,3 +335,43 @@ def test_a_robot_log_replays_in_mujoco(emu: Emu, tmp_path: Path):
     bad.write_text('{"type": "cycle"}\n')
     with pytest.raises(ValueError, match="no 'start' line"):
         replay_log(bad)
+
+
+def test_the_logged_state_estimate_is_the_cores_of_the_logged_readings(emu: Emu, tmp_path: Path):
+    """Replaying a robot log through the core gives the runtime's state estimate: each walk
+    cycle's `estimate` equals the `contact` and `odometry` slices of the core's observation
+    of the readings that the log's reads add up to, number for number."""
+    from hexapod_env.core import BatchEngine, RobotGeometry
+
+    r, log = walk_on(emu, tmp_path, "3", "--step-size", "0.05", "--direction", "30")
+    assert r.returncode == 0, r.stderr
+    lines = read_log(log)
+    start = lines[0]
+    joint = {sid: k for k, sid in enumerate(start["ids"])}
+    core = Controller(RobotGeometry.from_toml_str(start["geometry"]))
+    st = BatchEngine.observation_structure(False)
+    contact, odometry = slice(*st["contact"]), slice(*st["odometry"])
+    position = np.zeros(18, dtype=np.uint16)
+    speed = np.zeros(18, dtype=np.uint16)
+    load = np.zeros(18, dtype=np.uint16)
+    read: set[int] = set()
+    compared, moving = 0, 0
+    for c in lines:
+        if c["type"] != "cycle":
+            continue
+        for x in c["reads"]:
+            if "position" in x:
+                k = joint[x["id"]]
+                position[k], speed[k], load[k] = x["position"], x["speed"], x["load"]
+                read.add(k)
+        # The pose phase reads positions it does not log: compare once every servo's
+        # motion has been read in the log.
+        if len(read) < 18 or c["phase"] != "walk":
+            continue
+        obs = core.observation(position, speed, load)
+        assert obs[contact].tolist() == c["estimate"]["contact"], c["i"]
+        assert obs[odometry].tolist() == c["estimate"]["odometry"], c["i"]
+        compared += 1
+        moving += any(v != 0.0 for v in c["estimate"]["odometry"])
+    assert compared > 100, compared
+    assert moving > 0, "the estimate never moved"

@@ -70,7 +70,7 @@ def test_the_spec_sets_the_physics_and_policy_periods():
     env = HexapodCPGEnv(spec=spec)
     assert env.model.opt.timestep == 0.004 and env.policy_dt == pytest.approx(0.1)
     env.reset(seed=0)
-    assert env.step([0.0] * 19)[0].shape == (101,)
+    assert env.step([0.0] * 19)[0].shape == (110,)
     assert env.batch.states.shape[1] == 25  # five ticks of five 4 ms steps
     with pytest.raises(ValueError, match="timings.substeps"):
         HexapodCPGEnv(spec="[timings]\nphysics_dt_s = 0.004\n")

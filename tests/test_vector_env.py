@@ -43,10 +43,10 @@ def test_make_vec_returns_the_native_vector_env():
     assert isinstance(venv, gym.vector.VectorEnv)
     assert venv.num_envs == 3
     assert venv.action_space.shape == (3, 9)
-    assert venv.observation_space.shape == (3, 101)
+    assert venv.observation_space.shape == (3, 110)
     assert venv.metadata["autoreset_mode"] == gym.vector.AutoresetMode.SAME_STEP
     obs, info = venv.reset(seed=0)
-    assert obs.shape == (3, 101) and info["command"].shape == (3, 3)
+    assert obs.shape == (3, 110) and info["command"].shape == (3, 3)
     venv.close()
 
 
@@ -64,7 +64,7 @@ def test_env_i_equals_the_single_env_with_its_seed_bit_for_bit(kwargs):
         rewards.append(r)
         ends.append(term | trunc)
         for i in np.flatnonzero(term | trunc):
-            assert info["_final_obs"][i] and info["final_obs"][i].shape == (101,)
+            assert info["_final_obs"][i] and info["final_obs"][i].shape == (110,)
     trace, rewards, ends = np.array(trace), np.array(rewards), np.array(ends)
     assert ends.sum() >= n  # the comparison crosses resets
     for i, seed in enumerate([40, 7, 123]):
@@ -120,7 +120,7 @@ def test_a_diverging_env_is_reset_alone_and_flagged(tmp_path, monkeypatch):
     assert term.tolist() == [False, True, False]
     assert np.isfinite(obs).all()  # env 1 already holds its new episode's observation
     assert info["_final_obs"].tolist() == [False, True, False]
-    assert np.array_equal(info["final_obs"][1], np.zeros(101))  # the diverged step's zeros
+    assert np.array_equal(info["final_obs"][1], np.zeros(110))  # the diverged step's zeros
     assert r[1] == -10.0
 
 
@@ -186,11 +186,12 @@ def test_physics_advance_replays_set_points_without_the_controller():
 def test_observation_structure_comes_from_the_core():
     env = HexapodCPGEnv(use_imu=True, privileged_obs=True)
     st = env.observation_structure
-    assert st["joint_position"] == (0, 18) and st["imu"] == (54, 64)
+    assert st["joint_position"] == (0, 18) and st["imu"] == (63, 73)
+    assert st["contact"] == (54, 60) and st["odometry"] == (60, 63)
     assert st["task_command"] == (env.command_index, env.command_index + 3)
     assert st["foot_contact"][1] == env.observation_space.shape[0]
     plain = HexapodCPGEnv()
-    assert plain.observation_structure["task_command"] == (98, 101)
+    assert plain.observation_structure["task_command"] == (107, 110)
 
 
 def test_hostile_actions_are_clipped_or_refused_and_never_diverge():

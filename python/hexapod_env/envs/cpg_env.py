@@ -140,21 +140,28 @@ class HexapodCPGEnv(gym.Env):
     | 0–17 | ``joint_position`` | joint angle k, from the present position | rad |
     | 18–35 | ``joint_speed`` | joint speed k, from the present-speed register | rad/s |
     | 36–53 | ``joint_load`` | load of joint k, signed fraction of the stall torque | 1 |
-    | 54–59 | ``phase`` | sin θ_i of the CPG, leg i = 0 … 5 | 1 |
-    | 60–65 | ``phase`` | cos θ_i | 1 |
-    | 66–71 | ``amplitude`` | a_i, the CPG's step-size state | m |
-    | 72–77 | ``offset`` | c_i, the CPG's offset state (encodes the step height) | m |
-    | 78–81 | ``gait`` | one-hot of wave, tetrapod, rice, tripod (all 0: a custom gait) | 1 |
-    | 82–87 | ``command`` | the CPG command's step size per leg | m |
-    | 88–93 | ``command`` | its step height per leg | m |
-    | 94–95 | ``command`` | cos δ, sin δ of its direction of travel δ | 1 |
-    | 96 | ``command`` | its turn | 1 |
-    | 97 | ``command`` | its frequency | Hz |
-    | 98–99 | ``task_command`` | commanded velocity v_x, v_y in the body's yaw frame | m/s |
-    | 100 | ``task_command`` | commanded yaw rate | rad/s |
+    | 54–59 | ``contact`` | foot i on the ground (1) or not (0), estimated from the servos | 1 |
+    | 60–61 | ``odometry`` | v_x, v_y of the body from leg odometry, body frame | m/s |
+    | 62 | ``odometry`` | yaw rate from leg odometry | rad/s |
+    | 63–68 | ``phase`` | sin θ_i of the CPG, leg i = 0 … 5 | 1 |
+    | 69–74 | ``phase`` | cos θ_i | 1 |
+    | 75–80 | ``amplitude`` | a_i, the CPG's step-size state | m |
+    | 81–86 | ``offset`` | c_i, the CPG's offset state (encodes the step height) | m |
+    | 87–90 | ``gait`` | one-hot of wave, tetrapod, rice, tripod (all 0: a custom gait) | 1 |
+    | 91–96 | ``command`` | the CPG command's step size per leg | m |
+    | 97–102 | ``command`` | its step height per leg | m |
+    | 103–104 | ``command`` | cos δ, sin δ of its direction of travel δ | 1 |
+    | 105 | ``command`` | its turn | 1 |
+    | 106 | ``command`` | its frequency | Hz |
+    | 107–108 | ``task_command`` | commanded velocity v_x, v_y in the body's yaw frame | m/s |
+    | 109 | ``task_command`` | commanded yaw rate | rad/s |
 
-    With ``use_imu`` the ``imu`` slice follows ``joint_load`` (54–63: gyro (3) [rad/s],
-    accelerometer (3) [m/s²], orientation quaternion w, x, y, z (4)) and every later index
+    ``contact`` and ``odometry`` are the core's proprioceptive estimate
+    (``hexapod_core::estimate``), computed from the servos' position, speed and load
+    registers alone, the same way on the robot; ``scripts/estimator_accuracy.py`` measures
+    them against the simulator. With ``use_imu`` the ``imu`` slice follows ``odometry``
+    (63–72: gyro (3) [rad/s], accelerometer (3) [m/s²], orientation quaternion w, x, y, z
+    (4)) and every later index
     moves up by its 10 entries. With ``privileged_obs`` the privileged block follows the task
     command: ``orientation`` (the body's quaternion, 4), ``linear_velocity`` (3) [m/s] and
     ``angular_velocity`` (3) [rad/s] in the world frame, ``foot_contact`` (6, 1 or 0); zeros
@@ -168,16 +175,25 @@ class HexapodCPGEnv(gym.Env):
 
     | term | value | keywords |
     |---|---|---|
-    | ``reward_velocity`` | w · exp(−‖v_xy − v_cmd‖² / ``velocity_width``) | ``w_velocity`` |
-    | ``reward_yaw`` | w · exp(−(ω_z − ω_cmd)² / ``yaw_width``) | ``w_yaw`` |
-    | ``reward_energy`` | −w · ∫ Σ|τ·q̇| dt over the step (energy, J) | ``w_energy`` |
+    | ``reward_velocity`` | w · exp(−‖v̄_xy − v_cmd‖² / ``velocity_width``) | ``w_velocity`` |
+    | ``reward_yaw`` | w · exp(−(ω̄_z − ω_cmd)² / ``yaw_width``) | ``w_yaw`` |
+    | ``reward_energy`` | −w · the servos' electrical energy over the step [J] | ``w_energy`` |
     | ``reward_stability`` | −w · (roll² + pitch² + (``height_scale`` · Δh)²) | ``w_stability`` |
     | ``reward_fall`` | −w on the step that ends in a fall | ``w_fall`` |
 
-    ``info`` also carries ``cost_of_transport`` (energy / (m g distance) over the episode so
-    far), ``gait``, ``command`` (v_x, v_y, yaw rate), ``velocity`` (the measured v_x, v_y in
-    the body's yaw frame and yaw rate, comparable with ``command``), ``energy`` (the
-    step's mechanical energy [J]), ``distance`` (from the start [m]) and ``sim_diverged``.
+    v̄ and ω̄ are the body's velocity in its yaw frame and its yaw rate averaged over the
+    policy step. The kernel widths are a quarter of the square of the largest default
+    command (0.15 m/s, 0.4 rad/s), as legged_gym scales its kernels to its command range, so
+    that a robot that stands still or ignores a turn loses most of the term (the derivation
+    is in ``hexapod_core::engine::TaskParams``); scale them with ``command_speed_range`` and
+    ``command_yaw_range``. The electrical power of a servo is the AX-12A's DC-motor model,
+    copper loss I²R plus back-EMF power, never negative (``ax12::power``).
+
+    ``info`` also carries ``cost_of_transport`` (electrical energy / (m g distance) over the
+    episode so far), ``gait``, ``command`` (v_x, v_y, yaw rate), ``velocity`` (the measured
+    v̄_x, v̄_y in the body's yaw frame and ω̄_z, comparable with ``command``), ``energy``
+    (the step's electrical energy [J]), ``distance`` (from the start [m]) and
+    ``sim_diverged``.
 
     Starting state
     --------------
@@ -224,11 +240,11 @@ class HexapodCPGEnv(gym.Env):
     | ``use_imu`` | ``False`` | add the IMU block to the observation |
     | ``w_velocity`` | ``1.0`` | weight of ``reward_velocity`` |
     | ``w_yaw`` | ``0.5`` | weight of ``reward_yaw`` |
-    | ``w_energy`` | ``0.05`` | weight of ``reward_energy`` [1/J] |
+    | ``w_energy`` | ``0.02`` | weight of ``reward_energy`` [1/J] |
     | ``w_stability`` | ``0.2`` | weight of ``reward_stability`` |
     | ``w_fall`` | ``10.0`` | weight of ``reward_fall`` |
-    | ``velocity_width`` | ``0.01`` | kernel width of ``reward_velocity`` [(m/s)²] |
-    | ``yaw_width`` | ``0.25`` | kernel width of ``reward_yaw`` [(rad/s)²] |
+    | ``velocity_width`` | ``0.005625`` | kernel width of ``reward_velocity`` [(m/s)²] |
+    | ``yaw_width`` | ``0.04`` | kernel width of ``reward_yaw`` [(rad/s)²] |
     | ``height_scale`` | ``100.0`` | scale of the height error in ``reward_stability`` [1/m] |
     | ``fall_height`` | ``0.04`` | a fall: body lower above the ground [m] |
     | ``fall_tilt`` | ``math.pi / 3`` | a fall: body tilted further [rad] (60°) |

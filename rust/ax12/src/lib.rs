@@ -9,15 +9,18 @@
 //!
 //! - [`units`]: the constants and the conversions between register values and SI units;
 //! - [`motion`]: how this project models the servo's motion towards its goal;
+//! - [`power`]: the electrical power it draws for a torque and a speed;
 //! - [`readings`]: what a bank of servos reports.
 //!
 //! This crate depends on nothing and knows nothing of legs: the joint order, the mounting
 //! signs and offsets are the locomotion core's (`hexapod_core::servo`).
 
 pub mod motion;
+pub mod power;
 pub mod readings;
 pub mod units;
 
 pub use motion::{moving_speed_ticks_per_s, Ax12Motion};
+pub use power::electrical_power_w;
 pub use readings::ServoReadings;
 pub use units::*;

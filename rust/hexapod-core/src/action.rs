@@ -13,7 +13,9 @@
 //!
 //! Values outside [-1, 1] are clipped; NaN or infinite entries are refused, naming the entry,
 //! and change nothing. The gait changes only when the best score beats the current gait's
-//! score by more than `gait_hysteresis`.
+//! score by more than `gait_hysteresis`. Scores lie in [-1, 1], so `gait_hysteresis = 2`
+//! (the largest allowed) locks the gait to the tripod every episode starts in: the policy
+//! then modulates step, direction, turn and frequency without selecting a gait.
 
 use crate::controller::Command;
 use crate::error::{Error, Result};
@@ -206,6 +208,21 @@ mod tests {
         assert_eq!(d.decode(&a).unwrap().gait.kind(), GaitKind::Rice);
         a[3] = 0.2; // tripod back above rice, but by 0.05 only
         assert_eq!(d.decode(&a).unwrap().gait.kind(), GaitKind::Rice);
+    }
+
+    #[test]
+    fn the_largest_hysteresis_locks_the_tripod() {
+        let mut d = ActionDecoder::new(ActionSpec {
+            mode: ActionMode::Shared,
+            gait_hysteresis: 2.0,
+            ..ActionSpec::default()
+        });
+        for k in 0..GAIT_SCORES {
+            let mut a = [0.0; 9];
+            a[..GAIT_SCORES].fill(-5.0); // clipped to -1
+            a[k] = 7.0; // clipped to 1
+            assert_eq!(d.decode(&a).unwrap().gait.kind(), GaitKind::Tripod, "{k}");
+        }
     }
 
     #[test]

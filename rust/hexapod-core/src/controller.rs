@@ -7,6 +7,7 @@
 
 use crate::cpg::{CpgNetwork, CpgParams, DT_RANGE_S};
 use crate::error::{in_range, Error, Result};
+use crate::estimate::EstimatorParams;
 use crate::gait::Gait;
 use crate::kinematics::{IkReport, RobotGeometry};
 use crate::servo::{ServoClamp, ServoGoal, ServoMap};
@@ -79,6 +80,8 @@ pub struct ControllerParams {
     pub trajectory: TrajectoryParams,
     /// Command ranges.
     pub limits: CommandLimits,
+    /// The proprioceptive state estimate of the observation (contact, leg odometry).
+    pub estimator: EstimatorParams,
 }
 
 /// The result of one tick, written into a caller-owned buffer.
@@ -158,6 +161,7 @@ impl Controller {
         servos.validate()?;
         params.cpg.validate()?;
         params.trajectory.validate()?;
+        params.estimator.validate()?;
         let l = params.limits;
         in_range(
             || "limits.max_step_size_m".into(),

@@ -11,7 +11,8 @@
 //!    is open-loop within a policy step, so they are known before the physics runs.
 //! 2. the physics steps the set-points (MuJoCo's `rollout`, outside this crate);
 //! 3. [`PolicyStep::finish`] ([`BatchEngine::finish`]): from the recorded physics states,
-//!    the mechanical energy of the step, the body's velocity, height and tilt, the reward
+//!    the electrical energy of the step (`ax12::power`), the body's velocity averaged over
+//!    the step, its height and tilt at the end, the reward
 //!    terms ([`TaskParams`]), the fall test, and the observation: the servo readings the
 //!    simulated servos report ([`crate::servo::readings_from_joints`]), the core's
 //!    observation ([`crate::observation`]) and the task command after it.
@@ -371,8 +372,10 @@ impl PolicyStep {
                 ..StepOutcome::default()
             });
         }
-        // Mechanical energy Σ|τ q̇| dt over the step.
+        // Electrical energy Σ P(τ, q̇) dt over the step (the AX-12A's motor model,
+        // `ax12::power`), and the body's velocity averaged over the step's states.
         let mut energy = 0.0;
+        let mut mean_velocity = [0.0; 3];
         for (row, ctrl) in states
             .chunks_exact(layout.state_size)
             .zip(setpoints.chunks_exact(NUM_JOINTS))
@@ -381,12 +384,21 @@ impl PolicyStep {
             let qd = &row[layout.qvel + FREE_QVEL..layout.qvel + FREE_QVEL + NUM_JOINTS];
             let mut power = 0.0;
             for k in 0..NUM_JOINTS {
-                power += (self.actuators.torque(k, q[k], qd[k], ctrl[k]) * qd[k]).abs();
+                let tau = self.actuators.torque(k, q[k], qd[k], ctrl[k]);
+                power += ax12::electrical_power_w(tau, qd[k]);
             }
             energy += power;
+            let b = Body::read(row, layout);
+            let (s, c) = libm::sincos(b.euler().2);
+            mean_velocity[0] += c * b.vx + s * b.vy;
+            mean_velocity[1] += -s * b.vx + c * b.vy;
+            mean_velocity[2] += b.yaw_rate;
         }
         energy *= self.params.timings.physics_dt_s;
         self.episode_energy_j += energy;
+        for v in mean_velocity.iter_mut() {
+            *v /= steps as f64;
+        }
 
         // The observation: what the servos report of the state reached.
         let seen = steps - 1 - self.observation_delay_steps;
@@ -402,18 +414,16 @@ impl PolicyStep {
 
         // The task.
         let body = Body::read(last, layout);
-        let (roll, pitch, yaw) = body.euler();
+        let (roll, pitch, _) = body.euler();
         let height = self.height(body.x, body.z);
         let fell = height < task.fall_height_m
             || roll.abs() > task.fall_tilt_rad
             || pitch.abs() > task.fall_tilt_rad;
-        let (s, c) = libm::sincos(yaw);
-        let v_fwd = c * body.vx + s * body.vy;
-        let v_side = -s * body.vx + c * body.vy;
+        let [v_fwd, v_side, yaw_rate] = mean_velocity;
         let (dx, dy) = (body.x - self.start_xy[0], body.y - self.start_xy[1]);
         let distance = libm::sqrt(dx * dx + dy * dy);
         let (ex, ey) = (v_fwd - task_command[0], v_side - task_command[1]);
-        let eyaw = body.yaw_rate - task_command[2];
+        let eyaw = yaw_rate - task_command[2];
         let dh = height - self.h0;
         let terms = RewardTerms {
             velocity: task.w_velocity * libm::exp(-(ex * ex + ey * ey) / task.velocity_width),
@@ -435,7 +445,7 @@ impl PolicyStep {
             terminated: fell,
             diverged: false,
             energy_j: energy,
-            velocity: [v_fwd, v_side, body.yaw_rate],
+            velocity: mean_velocity,
             distance_m: distance,
             cost_of_transport: cot,
             gait,

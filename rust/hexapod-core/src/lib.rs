@@ -46,6 +46,7 @@ pub mod controller;
 pub mod cpg;
 pub mod engine;
 pub mod error;
+pub mod estimate;
 pub mod gait;
 pub mod kinematics;
 pub mod observation;

@@ -8,6 +8,8 @@
 //! | `joint_position` | 18 | present position → joint angle (servo sign/offset undone) | rad |
 //! | `joint_speed` | 18 | present speed register (0.111 rpm steps) → joint speed | rad/s |
 //! | `joint_load` | 18 | present load register / 1023, signed like the joint | 1 |
+//! | `contact` | 6 | foot on the ground, 1 or 0, from the loads and the pose ([`crate::estimate`]) | 1 |
+//! | `odometry` | 3 | v_x, v_y [m/s] in the body frame and the yaw rate [rad/s], from the stance feet's motion ([`crate::estimate`]) | |
 //! | `imu` (optional) | 10 | gyro (3) [rad/s], accelerometer (3) [m/s²], orientation quaternion w, x, y, z (4) | |
 //! | `phase` | 12 | sin θ_i (6), cos θ_i (6) | 1 |
 //! | `amplitude` | 6 | a_i, the CPG step size state | m |
@@ -16,9 +18,12 @@
 //! | `command` | 16 | step size (6) [m], step height (6) [m], cos δ, sin δ of the direction, turn, frequency [Hz] | |
 //!
 //! Speeds come from the present-speed register, as the robot reads them (no finite
-//! differences of positions, which the round-robin telemetry would make irregular).
+//! differences of positions, which the round-robin telemetry would make irregular). The
+//! `contact` and `odometry` blocks are computed from the same three registers, so they need
+//! no sensor an AX-12A robot lacks; the IMU block is for robots that carry one.
 
 use crate::controller::Controller;
+use crate::estimate::{estimate, Estimate, ODOMETRY_LEN};
 use crate::gait::GaitKind;
 use crate::servo::{ServoMap, ServoReadings};
 use crate::{NUM_JOINTS, NUM_LEGS};
@@ -43,8 +48,10 @@ pub struct ObservationLayout {
 }
 
 impl ObservationLayout {
-    /// Entries before the optional IMU block: position, speed and load of every servo.
+    /// Position, speed and load of every servo.
     pub const SERVO: usize = 3 * NUM_JOINTS;
+    /// The state estimate: contact per leg, then v_x, v_y and the yaw rate.
+    pub const ESTIMATE: usize = NUM_LEGS + ODOMETRY_LEN;
     /// The IMU block: gyro (3), accelerometer (3), orientation quaternion (4).
     pub const IMU: usize = 3 + 3 + 4;
     /// The CPG phases: sin θ_i and cos θ_i of every leg.
@@ -65,6 +72,8 @@ impl ObservationLayout {
             ("joint_position", NUM_JOINTS),
             ("joint_speed", NUM_JOINTS),
             ("joint_load", NUM_JOINTS),
+            ("contact", NUM_LEGS),
+            ("odometry", ODOMETRY_LEN),
             ("imu", imu),
             ("phase", Self::PHASE),
             ("amplitude", NUM_LEGS),
@@ -78,13 +87,44 @@ impl ObservationLayout {
 
     /// Total length.
     pub fn len(&self) -> usize {
-        Self::SERVO + if self.imu { Self::IMU } else { 0 } + Self::CPG_AND_COMMAND
+        Self::SERVO + Self::ESTIMATE + if self.imu { Self::IMU } else { 0 } + Self::CPG_AND_COMMAND
     }
 
     /// Never empty.
     pub fn is_empty(&self) -> bool {
         false
     }
+}
+
+/// Joint angles [rad], speeds [rad/s] and loads (signed fractions of the stall torque) of
+/// `readings`, the servo signs and offsets of `servos` undone.
+#[allow(clippy::type_complexity)]
+fn joint_state(
+    servos: &ServoMap,
+    readings: &ServoReadings,
+) -> ([f64; NUM_JOINTS], [f64; NUM_JOINTS], [f64; NUM_JOINTS]) {
+    (
+        core::array::from_fn(|k| servos.angle_from_ticks(k, readings.position[k])),
+        core::array::from_fn(|k| servos.speed_from_present(k, readings.speed[k])),
+        core::array::from_fn(|k| load_fraction(readings.load[k]) * servos.joints[k].sign),
+    )
+}
+
+/// The observation's `contact` and `odometry` blocks of `readings` ([`crate::estimate`]),
+/// with `controller`'s geometry and estimator parameters: what the robot runtime logs.
+pub fn estimate_readings(
+    controller: &Controller,
+    servos: &ServoMap,
+    readings: &ServoReadings,
+) -> Estimate {
+    let (angles, speeds, loads) = joint_state(servos, readings);
+    estimate(
+        controller.geometry(),
+        &controller.params().estimator,
+        &angles,
+        &speeds,
+        &loads,
+    )
 }
 
 /// Writes the observation into `out` (length [`ObservationLayout::len`]); returns the number
@@ -100,19 +140,27 @@ pub fn build(
     if out.len() < layout.len() {
         return None;
     }
+    let (angles, speeds, loads) = joint_state(servos, readings);
+    let est = estimate(
+        controller.geometry(),
+        &controller.params().estimator,
+        &angles,
+        &speeds,
+        &loads,
+    );
     let mut n = 0;
     let mut push = |x: f64| {
         out[n] = x;
         n += 1;
     };
-    for k in 0..NUM_JOINTS {
-        push(servos.angle_from_ticks(k, readings.position[k]));
+    for x in angles.iter().chain(&speeds).chain(&loads) {
+        push(*x);
     }
-    for k in 0..NUM_JOINTS {
-        push(servos.speed_from_present(k, readings.speed[k]));
+    for c in est.contact {
+        push(if c { 1.0 } else { 0.0 });
     }
-    for k in 0..NUM_JOINTS {
-        push(load_fraction(readings.load[k]) * servos.joints[k].sign);
+    for v in est.velocity {
+        push(v);
     }
     if let Some(m) = imu {
         for x in m.gyro.iter().chain(&m.accel).chain(&m.quat) {
@@ -174,28 +222,28 @@ mod tests {
             r.load[k] = 512;
         }
         let mut out = [0.0; 200];
-        assert_eq!(ObservationLayout { imu: false }.len(), 54 + 44);
+        assert_eq!(ObservationLayout { imu: false }.len(), 54 + 9 + 44);
         for imu in [false, true] {
             let layout = ObservationLayout { imu };
             assert_eq!(layout.slices().map(|(_, n)| n).sum::<usize>(), layout.len());
         }
         let n = build(&c, &servos, &r, None, &mut out).unwrap();
-        assert_eq!(n, 98);
+        assert_eq!(n, 107);
         assert!((out[0] - servos.angle_from_ticks(0, o.servo_goals[0].position)).abs() < 1e-15);
         assert!((out[18] + 100.0 * RAD_S_PER_SPEED_UNIT).abs() < 1e-12);
         assert!((out[19] - 100.0 * RAD_S_PER_SPEED_UNIT).abs() < 1e-12);
         assert!((out[36] - 512.0 / 1023.0).abs() < 1e-15);
         // gait one-hot: rice is the third built-in gait.
-        assert_eq!(&out[54 + 24..54 + 28], &[0.0, 0.0, 1.0, 0.0]);
-        assert_eq!(out[97], 1.5);
-        assert!((out[94] - 0.5f64.cos()).abs() < 1e-15);
+        assert_eq!(&out[63 + 24..63 + 28], &[0.0, 0.0, 1.0, 0.0]);
+        assert_eq!(out[106], 1.5);
+        assert!((out[103] - 0.5f64.cos()).abs() < 1e-15);
         let imu = ImuReading {
             gyro: [0.1, 0.2, 0.3],
             accel: [0.0, 0.0, 9.81],
             quat: [1.0, 0.0, 0.0, 0.0],
         };
-        assert_eq!(build(&c, &servos, &r, Some(&imu), &mut out), Some(108));
-        assert_eq!(&out[54..58], &[0.1, 0.2, 0.3, 0.0]);
+        assert_eq!(build(&c, &servos, &r, Some(&imu), &mut out), Some(117));
+        assert_eq!(&out[63..67], &[0.1, 0.2, 0.3, 0.0]);
         let mut short = [7.0; 50];
         assert_eq!(build(&c, &servos, &r, None, &mut short), None);
         assert!(short.iter().all(|x| *x == 7.0));

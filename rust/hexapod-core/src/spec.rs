@@ -10,6 +10,7 @@
 //! [cpg]         # crate::cpg::CpgParams: variant, alpha, mu_a, mu_c, integrator, ...
 //! [trajectory]  # crate::trajectory::TrajectoryParams: max_step_height_m, stance_profile, ...
 //! [limits]      # crate::controller::CommandLimits: max_step_size_m, frequency_range_hz
+//! [estimator]   # crate::estimate::EstimatorParams: contact_force_n, stall_torque_nm, ...
 //! [action]      # crate::action::ActionSpec: mode, step_size_range_m, ... gait_hysteresis
 //! [servo]       # crate::servo::ServoParams: speed_scale, min_speed_units
 //! [timings]     # crate::engine::StepTimings: control_dt_s, physics_dt_s, ticks_per_step, substeps
@@ -25,6 +26,7 @@ use crate::controller::{CommandLimits, Controller, ControllerParams};
 use crate::cpg::CpgParams;
 use crate::engine::{EngineParams, StepTimings, TaskParams};
 use crate::error::{Error, Result};
+use crate::estimate::EstimatorParams;
 use crate::kinematics::RobotGeometry;
 use crate::servo::{ServoMap, ServoParams};
 use crate::trajectory::TrajectoryParams;
@@ -42,6 +44,8 @@ pub struct PipelineSpec {
     pub trajectory: TrajectoryParams,
     /// The command limits.
     pub limits: CommandLimits,
+    /// The proprioceptive state estimate (contact, leg odometry) of the observation.
+    pub estimator: EstimatorParams,
     /// The action table.
     pub action: ActionSpec,
     /// The servo speed encoding.
@@ -59,6 +63,7 @@ impl PipelineSpec {
             cpg: self.cpg,
             trajectory: self.trajectory,
             limits: self.limits,
+            estimator: self.estimator,
         }
     }
 

@@ -3,7 +3,7 @@
 //! | `type` | fields |
 //! |---|---|
 //! | `start` | `t`, `loop_hz`, `baud`, `ids` (18, joint order `3·leg + joint`), `signs`, `offsets_rad` (18 each, the config's servo map), `geometry` (the config's geometry, TOML text) |
-//! | `cycle` | `t` [s], `i` (cycle), `phase` (`pose`, `walk`, `settle`), `command` {`gait`, `step_size` (6) [m], `step_height` (6) [m], `direction` [rad], `turn`, `frequency` [Hz]}, `cpg_phase` (6, the CPG phase θ of each leg [rad]), `task` (v_x, v_y [m/s], yaw rate [rad/s]: the task command of a policy, `hexapod replay` only, walk cycles), `goals` (18 × [position ticks, moving speed units], joint order), `clamped` (joints clamped this cycle), `reads` (list of {`id`, `position`, `speed`, `load`, `error`} or {`id`, `voltage`, `temperature`, `error`} or {`id`, `missed`: true}) |
+//! | `cycle` | `t` [s], `i` (cycle), `phase` (`pose`, `walk`, `settle`), `command` {`gait`, `step_size` (6) [m], `step_height` (6) [m], `direction` [rad], `turn`, `frequency` [Hz]}, `cpg_phase` (6, the CPG phase θ of each leg [rad]), `estimate` {`contact` (6, 1 or 0), `odometry` (v_x, v_y [m/s], yaw rate [rad/s])}: the observation's state estimate from the latest readings after the cycle's reads (`hexapod_core::estimate`), `task` (v_x, v_y [m/s], yaw rate [rad/s]: the task command of a policy, `hexapod replay` only, walk cycles), `goals` (18 × [position ticks, moving speed units], joint order), `clamped` (joints clamped this cycle), `reads` (list of {`id`, `position`, `speed`, `load`, `error`} or {`id`, `voltage`, `temperature`, `error`} or {`id`, `missed`: true}) |
 //! | `sysid` | `signs`, `offsets_rad` (18 each, the config's servo map), `legs`, `base_deg` (3), `amplitude_deg`, `max_speed_rad_s`, `chirp_s`, `chirp_hz` (2), `steps`, `step_hold_s` (`hexapod sysid`) |
 //! | `cycle` of `phase` `sysid` | as `cycle` (no `command`), `t` the time the goals were sent, and each read with its time `t` |
 //! | `event` | `t`, `what` (`start`, `stop`, `watchdog`, `fault`, `recovered`, `clamp`, `torque`, `rejected`), `detail` |
@@ -20,6 +20,7 @@ use crate::config::RobotConfig;
 use crate::cycle::{CycleStats, Phase, ReadResult};
 use crate::excitation::SysidParams;
 use hexapod_core::controller::Controller;
+use hexapod_core::estimate::Estimate;
 use hexapod_core::servo::ServoMap;
 use serde::Serialize;
 use serde_json::{json, Value};
@@ -58,9 +59,10 @@ impl TelemetryLog {
         }));
     }
 
-    /// A `cycle` line: the command and the CPG phases of `ctl`, the task command `task` of a
-    /// policy. Written straight to the file, in the key order of the other lines (sorted),
-    /// without building a JSON value: nothing is allocated per cycle.
+    /// A `cycle` line: the command and the CPG phases of `ctl`, the state estimate
+    /// `estimate`, the task command `task` of a policy. Written straight to the file, in the
+    /// key order of the other lines (sorted), without building a JSON value: nothing is
+    /// allocated per cycle.
     #[allow(clippy::too_many_arguments)]
     pub fn cycle(
         &mut self,
@@ -68,13 +70,18 @@ impl TelemetryLog {
         i: u64,
         phase: Phase,
         ctl: &Controller,
+        estimate: &Estimate,
         task: Option<[f64; 3]>,
         goals: &[(u8, u16, u16)],
         clamped: &[usize],
         reads: &[ReadResult],
     ) {
         // A full disk must not stop the robot mid-step: the log is best effort.
-        let walk = CycleKind::Walk { ctl, task };
+        let walk = CycleKind::Walk {
+            ctl,
+            estimate,
+            task,
+        };
         let _ = write_cycle(&mut self.out, t, i, phase, walk, goals, clamped, reads);
     }
 
@@ -133,9 +140,11 @@ fn put<T: Serialize + ?Sized>(out: &mut impl Write, v: &T) -> std::io::Result<()
 /// What a `cycle` line carries besides its time, phase, goals, clamps and reads.
 #[derive(Clone, Copy)]
 enum CycleKind<'a> {
-    /// A cycle of the controller: its command and CPG phases, and a policy's task command.
+    /// A cycle of the controller: its command and CPG phases, the state estimate, and a
+    /// policy's task command.
     Walk {
         ctl: &'a Controller,
+        estimate: &'a Estimate,
         task: Option<[f64; 3]>,
     },
     /// A cycle of the excitation: the time of each read [s].
@@ -157,7 +166,7 @@ fn write_cycle(
 ) -> std::io::Result<()> {
     o.write_all(b"{\"clamped\":")?;
     put(o, clamped)?;
-    if let CycleKind::Walk { ctl, .. } = kind {
+    if let CycleKind::Walk { ctl, estimate, .. } = kind {
         let cmd = ctl.command();
         o.write_all(b",\"command\":{\"direction\":")?;
         put(o, &cmd.direction_rad)?;
@@ -173,6 +182,14 @@ fn write_cycle(
         put(o, &cmd.turn)?;
         o.write_all(b"},\"cpg_phase\":")?;
         put(o, ctl.cpg().phase())?;
+        o.write_all(b",\"estimate\":{\"contact\":[")?;
+        for (k, c) in estimate.contact.iter().enumerate() {
+            o.write_all(if k > 0 { b"," } else { b"" })?;
+            o.write_all(if *c { b"1" } else { b"0" })?;
+        }
+        o.write_all(b"],\"odometry\":")?;
+        put(o, &estimate.velocity)?;
+        o.write_all(b"}")?;
     }
     o.write_all(b",\"goals\":[")?;
     for (k, g) in goals.iter().enumerate() {
@@ -303,9 +320,17 @@ mod tests {
             },
             ReadResult::Missed { id: 3 },
         ];
+        let estimate = Estimate {
+            contact: [true, false, true, false, true, true],
+            velocity: [0.1, -0.02, 0.3],
+        };
         for task in [None, Some([0.1, -0.05, 0.3])] {
             let mut buf = Vec::new();
-            let walk = CycleKind::Walk { ctl: &ctl, task };
+            let walk = CycleKind::Walk {
+                ctl: &ctl,
+                estimate: &estimate,
+                task,
+            };
             write_cycle(
                 &mut buf,
                 1.234,
@@ -327,6 +352,7 @@ mod tests {
                     "turn": -0.1, "frequency": 1.5,
                 },
                 "cpg_phase": ctl.cpg().phase(),
+                "estimate": {"contact": [1, 0, 1, 0, 1, 1], "odometry": [0.1, -0.02, 0.3]},
                 "goals": goals.iter().map(|g| [g.1, g.2]).collect::<Vec<_>>(),
                 "clamped": [4, 9],
                 "reads": [

@@ -36,6 +36,7 @@ use dynamixel::control_table;
 use dynamixel::telemetry::{Block, Read, Scheduler};
 use dynamixel::Error as BusError;
 use hexapod_core::controller::{Command, Controller, TickOutput};
+use hexapod_core::observation::estimate_readings;
 use hexapod_core::servo::{ServoMap, ServoReadings};
 use hexapod_core::{NUM_JOINTS, NUM_LEGS};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -502,11 +503,13 @@ impl Runtime {
             }
         }
         if let Some(log) = self.log.as_mut() {
+            let estimate = estimate_readings(&self.ctl, &self.map, &self.readings);
             log.cycle(
                 t,
                 self.stats.cycles,
                 phase,
                 &self.ctl,
+                &estimate,
                 // The task is tracked while walking only: the settle stands still.
                 self.task.filter(|_| phase == Phase::Walk),
                 &self.goals,

@@ -129,11 +129,29 @@ impl StepTimings {
 ///
 /// | term | value |
 /// |---|---|
-/// | `reward_velocity` | `w_velocity · exp(−‖v_xy − v_cmd‖² / velocity_width)` |
-/// | `reward_yaw` | `w_yaw · exp(−(ω_z − ω_cmd)² / yaw_width)` |
-/// | `reward_energy` | `−w_energy · ∫ Σ|τ·q̇| dt` over the step [J] |
+/// | `reward_velocity` | `w_velocity · exp(−‖v̄_xy − v_cmd‖² / velocity_width)` |
+/// | `reward_yaw` | `w_yaw · exp(−(ω̄_z − ω_cmd)² / yaw_width)` |
+/// | `reward_energy` | `−w_energy · ∫ Σ P_k dt` over the step [J], `P_k` the electrical power of servo k (`ax12::power`) |
 /// | `reward_stability` | `−w_stability · (roll² + pitch² + (height_scale · Δh)²)` |
 /// | `reward_fall` | `−w_fall` on the step that ends in a fall |
+///
+/// `v̄` and `ω̄` are the body's velocity in its yaw frame and its yaw rate averaged over the
+/// policy step's physics states (what a user measures as distance over time; a stride's
+/// own oscillation does not count as a tracking error); roll, pitch and `Δh`, the height
+/// change since the episode's start, are taken at the step's end.
+///
+/// ## Kernel widths from the command envelope
+/// A tracking kernel `exp(−e²/σ²)` only tells controllers apart if `σ` is small against the
+/// commands: a robot that stands still while asked for `v` keeps `exp(−v²/σ²)` of the term.
+/// Averaged over commands uniform in `[0, v_max]` that is
+/// `(σ/v_max) · (√π/2) · erf(v_max/σ)`; legged_gym and Isaac Lab use `σ² = 0.25 · v_max²`
+/// (0.25 (m/s)² for ±1 m/s), where a standing robot keeps 44 % and a robot that reaches half
+/// the commanded speed 75 %. The defaults take the same ratio of this robot's envelope, the
+/// env's default command ranges (speeds 0–0.15 m/s, yaw rates ±0.4 rad/s):
+/// `velocity_width = 0.25 · 0.15² = 0.005625 (m/s)²` (σ = 0.075 m/s) and
+/// `yaw_width = 0.25 · 0.4² = 0.04 (rad/s)²` (σ = 0.2 rad/s), so ignoring a 0.3 rad/s
+/// turn keeps only `exp(−2.25)` = 11 % of the yaw term. Narrower or wider command ranges
+/// should scale both by the square of their largest command.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TaskParams {
@@ -141,7 +159,7 @@ pub struct TaskParams {
     pub w_velocity: f64,
     /// Weight of the yaw-rate-tracking term.
     pub w_yaw: f64,
-    /// Weight of the energy term [1/J].
+    /// Weight of the energy term [1/J] (electrical energy).
     pub w_energy: f64,
     /// Weight of the stability term.
     pub w_stability: f64,
@@ -169,11 +187,12 @@ impl Default for TaskParams {
         TaskParams {
             w_velocity: 1.0,
             w_yaw: 0.5,
-            w_energy: 0.05,
+            w_energy: 0.02,
             w_stability: 0.2,
             w_fall: 10.0,
-            velocity_width: 0.01,
-            yaw_width: 0.25,
+            // 0.25 · 0.15² and 0.25 · 0.4² (the struct's doc).
+            velocity_width: 0.005625,
+            yaw_width: 0.04,
             height_scale: 100.0,
             fall_height_m: 0.04,
             fall_tilt_rad: 60f64.to_radians(),
@@ -426,14 +445,15 @@ pub struct StepOutcome {
     pub terminated: bool,
     /// The physics diverged (a non-finite state or a MuJoCo warning).
     pub diverged: bool,
-    /// Mechanical energy of the step [J].
+    /// Electrical energy of the step [J] (`ax12::power`).
     pub energy_j: f64,
     /// The measured v_x, v_y [m/s] in the body's yaw frame (x forward, z up, rotated by
-    /// the body's yaw only) and yaw rate [rad/s].
+    /// the body's yaw only) and yaw rate [rad/s], averaged over the step's physics states.
     pub velocity: [f64; 3],
     /// Horizontal distance from the episode's start [m].
     pub distance_m: f64,
-    /// Energy of the episode so far / (m g distance) (0 before the body has moved).
+    /// Electrical energy of the episode so far / (m g distance) (0 before the body has
+    /// moved).
     pub cost_of_transport: f64,
     /// Index of the gait in force in [`GaitKind::BUILT_IN`] (4: a custom gait).
     pub gait: usize,

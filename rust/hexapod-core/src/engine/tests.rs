@@ -166,18 +166,30 @@ fn finish_computes_energy_reward_fall_and_observation() {
     let out = e
         .finish(&states, &l, &setpoints, &cmd, None, false, &mut obs)
         .unwrap();
-    // τ = 9.55 · 0.1 − 0.243 · 0.5 per joint, |τ q̇| summed over 18 joints and 0.1 s.
+    // τ = 9.55 · 0.1 − 0.243 · 0.5 per joint; the electrical power (τ/k_t)² R + k_e q̇ τ/k_t
+    // of the AX-12A (k_t = 1 N·m/A, R = 8 Ω, k_e = 12 V / 59 rpm) summed over 18 joints and
+    // 0.1 s.
     let tau: f64 = 9.55 * 0.1 - 0.243 * 0.5;
-    assert!((out.energy_j - 18.0 * (tau * 0.5).abs() * 0.1).abs() < 1e-12);
-    assert_eq!(out.velocity, [0.05, 0.0, 0.1]);
-    assert!((out.terms.velocity - 1.0).abs() < 1e-15); // perfect tracking
-    assert!((out.terms.yaw - 0.5).abs() < 1e-15);
-    assert!((out.terms.energy + 0.05 * out.energy_j).abs() < 1e-15);
+    let k_e = 12.0 / (59.0 * 2.0 * std::f64::consts::PI / 60.0);
+    let power = tau * tau * 8.0 + k_e * 0.5 * tau;
+    assert!(
+        (out.energy_j - 18.0 * power * 0.1).abs() < 1e-9,
+        "{}",
+        out.energy_j
+    );
+    // The step's mean velocity (the same in every state here).
+    for (v, want) in out.velocity.iter().zip([0.05, 0.0, 0.1]) {
+        assert!((v - want).abs() < 1e-15, "{:?}", out.velocity);
+    }
+    assert!((out.terms.velocity - 1.0).abs() < 1e-12); // perfect tracking
+    assert!((out.terms.yaw - 0.5).abs() < 1e-12);
+    assert!((out.terms.energy + 0.02 * out.energy_j).abs() < 1e-15);
     assert_eq!(out.terms.fall, 0.0);
     assert!(!out.terminated);
     assert!((out.distance_m - 0.01).abs() < 1e-15);
     assert!((out.cost_of_transport - out.energy_j / (1.8 * GRAVITY_M_S2 * 0.01)).abs() < 1e-12);
-    assert_eq!(&obs[98..101], &cmd);
+    let core = ObservationLayout { imu: false }.len();
+    assert_eq!(&obs[core..core + 3], &cmd);
     // Loads: τ / 1.5 in 1023 steps, signed like the joint.
     let want = (tau / 1.5 * 1023.0).round() / 1023.0;
     assert!((obs[36] - want).abs() < 1e-12, "{}", obs[36]);
