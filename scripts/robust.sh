@@ -1,13 +1,17 @@
 #!/usr/bin/env bash
-# The README's gait-selection table: the robust PPO preset (train/hyperparams/ppo.yml) trained
-# with three training seeds, then the multi-seed report on test seeds against the calibrated
-# baselines and the oracle in every named scenario, with the 21-case leg-failure table and
-# one GIF per controller for the leg-failure scenario.
-#   bash scripts/robust.sh [OUT]      # OUT defaults to out/robust; about 2 hours on 2 cores
-# The report lands in OUT/report/ (report.md, metrics.json, plots, videos/).
+# The README's gait-selection tables: the robust PPO preset (train/hyperparams/ppo.yml) and its
+# ablation with the gait locked to the tripod (robust_tripod), each trained with three training
+# seeds; then each one's multi-seed report on test block 2 (train/seeds.py) against the
+# calibrated open-loop baselines, the closed-loop baselines and the oracle in every named
+# scenario, with the 21-case leg-failure table; then the paired comparison of the two.
+#   bash scripts/robust.sh [OUT] [STAGE]   # OUT defaults to out/robust; STAGE: all (default),
+#                                          # train, train_tripod, evaluate, compare
+# The reports land in OUT/report/ and OUT/report_tripod/, the comparison in OUT/compare.md.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT="${1:-out/robust}"
+STAGE="${2:-all}"
+BLOCK=2
 bash scripts/setup.sh
 if ldconfig -p 2>/dev/null | grep -q 'libEGL_mesa.so.0'; then
   export MUJOCO_GL=egl
@@ -15,9 +19,27 @@ if ldconfig -p 2>/dev/null | grep -q 'libEGL_mesa.so.0'; then
 else
   VIDEO=(--no-video)
 fi
-for s in 0 1 2; do
-  .venv/bin/python -m train.train --algo ppo --preset robust --seed "$s" --out "$OUT/ppo_robust_s$s" --no-progress
-done
-.venv/bin/python -m train.evaluate --runs "$OUT"/ppo_robust_s0 "$OUT"/ppo_robust_s1 "$OUT"/ppo_robust_s2 \
-  --scenarios all --episodes 20 --out "$OUT/report" "${VIDEO[@]}"
+if [[ "$STAGE" == all || "$STAGE" == train ]]; then
+  for s in 0 1 2; do
+    .venv/bin/python -m train.train --algo ppo --preset robust --seed "$s" --out "$OUT/ppo_robust_s$s" --no-progress
+  done
+fi
+if [[ "$STAGE" == all || "$STAGE" == train_tripod ]]; then
+  for s in 0 1 2; do
+    .venv/bin/python -m train.train --algo ppo --preset robust_tripod --seed "$s" --out "$OUT/ppo_robust_tripod_s$s" --no-progress
+  done
+fi
+if [[ "$STAGE" == all || "$STAGE" == evaluate ]]; then
+  .venv/bin/python -m train.evaluate --runs "$OUT"/ppo_robust_s0 "$OUT"/ppo_robust_s1 "$OUT"/ppo_robust_s2 \
+    --scenarios all --episodes 20 --test-block "$BLOCK" --out "$OUT/report" "${VIDEO[@]}"
+  if [[ -d "$OUT/ppo_robust_tripod_s2" ]]; then
+    .venv/bin/python -m train.evaluate --runs "$OUT"/ppo_robust_tripod_s0 "$OUT"/ppo_robust_tripod_s1 "$OUT"/ppo_robust_tripod_s2 \
+      --scenarios all --episodes 20 --test-block "$BLOCK" --controllers policy warm_start \
+      --out "$OUT/report_tripod" --no-video
+  fi
+fi
+if [[ "$STAGE" == all || "$STAGE" == compare ]] && [[ -f "$OUT/report_tripod/metrics.json" ]]; then
+  .venv/bin/python -m train.compare "$OUT/report/metrics.json" "$OUT/report_tripod/metrics.json" \
+    --out "$OUT/compare.md"
+fi
 echo "report: $OUT/report/report.md"

@@ -13,6 +13,7 @@ from hexapod_env.baselines import (
     GAITS,
     CalibratedGaitBaseline,
     CalibratedSpeedRule,
+    ClosedLoopGaitBaseline,
     FixedGaitBaseline,
     load_calibration,
     make_baseline,
@@ -55,8 +56,43 @@ def test_every_baseline_is_made_by_name_and_a_bad_name_is_refused():
     assert kinds["tripod"] is CalibratedGaitBaseline
     assert kinds["speed_rule"] is CalibratedSpeedRule
     assert kinds["tripod_uncalibrated"] is FixedGaitBaseline
+    assert kinds["tripod_closed_loop"] is ClosedLoopGaitBaseline
     with pytest.raises(ValueError, match="expected one of"):
         make_baseline("tripod_calibrated", env)
+
+
+def test_the_closed_loop_baseline_corrects_by_the_odometry_and_forgets_on_reset():
+    env = HexapodCPGEnv()
+    obs, _ = env.reset(seed=seeds.CALIBRATION.start)
+    gains = {"kp_velocity": 0.5, "ki_velocity": 1.0, "kp_yaw": 1.0, "ki_yaw": 0.0}
+    b = ClosedLoopGaitBaseline(env, "tripod", gains={**gains, "filter_s": 0.0})
+    st = env.observation_structure
+    odo, task = slice(*st["odometry"]), slice(*st["task_command"])
+    o = np.array(obs)
+    o[task] = [0.1, 0.0, 0.2]
+    o[odo] = [0.06, 0.0, 0.3]  # too slow, turning too fast
+    vx, vy, w = b.update(o)
+    # P: 0.1 + 0.5 · 0.04 + I: 1.0 · 0.04 · 0.1 s; the yaw rate: 0.2 + 1.0 · (−0.1).
+    assert vx == pytest.approx(0.1 + 0.02 + 0.004) and vy == pytest.approx(0.0)
+    assert w == pytest.approx(0.1)
+    assert b.update(o)[0] == pytest.approx(0.1 + 0.02 + 0.008)  # the integral grows
+    # A new command clears the integral; a standing command stays standing.
+    o[task] = [0.05, 0.0, 0.0]
+    assert b.update(o)[0] == pytest.approx(0.05 - 0.5 * 0.01 - 0.001)
+    o[task] = [0.0, 0.0, 0.0]
+    assert b.update(o) == (0.0, 0.0, 0.0)
+    b.reset()
+    assert b.integral.tolist() == [0.0, 0.0, 0.0] and b.last_command is None
+    # The corrected command is what the calibrated gait is asked for.
+    o[task] = [0.1, 0.0, 0.0]
+    o[odo] = [0.1, 0.0, 0.0]
+    action, _ = b.predict(o)
+    open_loop = CalibratedGaitBaseline(env, "tripod", yaw_gain=1.0)
+    assert np.array_equal(action, open_loop.predict(o)[0])
+    with pytest.raises(ValueError, match="gains\\['ki_yaw'\\] = -1.0"):
+        ClosedLoopGaitBaseline(env, "tripod", gains={**gains, "ki_yaw": -1.0, "filter_s": 0.2})
+    with pytest.raises(ValueError, match="missing filter_s"):
+        ClosedLoopGaitBaseline(env, "tripod", gains=gains)
 
 
 def test_directions_between_the_tables_blend_with_weights_summing_to_one():

@@ -94,6 +94,14 @@ def test_seed_ranges_are_disjoint_and_the_blocks_lie_in_validation():
         seeds.take(seeds.ORACLE, len(seeds.ORACLE) + 1)
     with pytest.raises(seeds.SeedError, match="training seeds are 0 ..= 9999"):
         seeds.check_training_seed(9_999, n_envs=2)  # its second env would take seed 10000
+    # Test blocks tile the test range; every block of the ledger exists.
+    assert seeds.test_block(0) == range(10_000, 11_000)
+    assert seeds.test_block(9) == range(19_000, 20_000)
+    assert all(seeds.test_block(k)[-1] in seeds.TEST for k in seeds.TEST_BLOCKS)
+    assert seeds.DEFAULT_TEST_BLOCK in seeds.TEST_BLOCKS
+    with pytest.raises(seeds.SeedError, match="test block = 10: expected 0 ..= 9"):
+        seeds.test_block(10)
+    assert seeds.ESTIMATOR.start in seeds.VALIDATION and seeds.ESTIMATOR[-1] in seeds.VALIDATION
 
 
 def test_train_refuses_a_seed_outside_the_training_range(tmp_path: Path):
@@ -187,15 +195,33 @@ def test_evaluate_writes_the_report_across_runs(tiny_run: Path, tmp_path: Path):
     r = _run(*args)
     assert r.returncode == 0, r.stderr
     text = (out / "report.md").read_text()
-    for heading in ("## flat", "## leg_disabled", "## heavy", "## Leg-failure recovery"):
+    for heading in (
+        "## Tracking",
+        "## Return",
+        "## flat",
+        "## leg_disabled",
+        "## heavy",
+        "## Leg-failure recovery",
+    ):
         assert heading in text, heading
+    # Tracking leads the report.
+    assert text.index("## Tracking") < text.index("## Return")
     for name in ("tracking.png", "gait_use.png", "cot.png"):
         assert (out / name).stat().st_size > 10_000, name
     rep = json.loads((out / "metrics.json").read_text())
     labels = {"policy@tiny", "policy@tiny_twin", "warm_start@tiny", "warm_start@tiny_twin"}
-    assert set(rep["summary"]) == labels | {"wave", "tetrapod", "rice", "tripod", "speed_rule"}
+    gaits = {"wave", "tetrapod", "rice", "tripod"}
+    fixed = gaits | {"speed_rule"} | {f"{g}_closed_loop" for g in gaits}
+    assert set(rep["summary"]) == labels | fixed
     assert rep["scenario_kwargs"]["heavy"] == {"mass_scale_range": [1.3, 1.3]}
-    assert rep["meta"]["seeds"] == [10_000, 10_001]  # test seeds
+    # The default test block of train/seeds.py's ledger.
+    assert rep["meta"]["seeds"] == [11_000, 11_001] and rep["meta"]["test_block"] == 1
+    cl = rep["best_closed_loop"]["flat"]
+    assert cl in {f"{g}_closed_loop" for g in gaits}
+    dv = rep["paired"]["flat"]["closed_loop_velocity_rmse"]
+    own_v = np.mean(rep["summary"]["policy@tiny"]["flat"]["episode_velocity_rmse"])
+    base_v = np.mean(rep["summary"][cl]["flat"]["episode_velocity_rmse"])
+    assert dv["mean"] == pytest.approx(own_v - base_v)
     flat = rep["policy"]["flat"]
     assert flat["runs"] == 2 and flat["return_mean_ci95"] == 0.0  # identical twins
     d = rep["paired"]["flat"]["best"]
@@ -207,18 +233,12 @@ def test_evaluate_writes_the_report_across_runs(tiny_run: Path, tmp_path: Path):
     assert rep["oracle"]["flat"]["gait"] in ("wave", "tetrapod", "rice", "tripod")
     rec = rep["recovery"]
     assert rec["cases"] == ["0", "1"] and rec["seeds"] == 2
-    assert set(rec["table"]) == labels - {"warm_start@tiny", "warm_start@tiny_twin"} | {
-        "wave",
-        "tetrapod",
-        "rice",
-        "tripod",
-        "speed_rule",
-    }
+    assert set(rec["table"]) == labels - {"warm_start@tiny", "warm_start@tiny_twin"} | fixed
     shares = [u for u in rep["gait_use"]["flat"] if None not in u.values()]
     assert shares and all(abs(sum(u.values()) - 1.0) < 1e-9 for u in shares)
     if os.environ.get("MUJOCO_GL"):
         gifs = sorted(p.name for p in (out / "videos").glob("*.gif"))
-        assert len(gifs) == 9 and all((out / "videos" / g).stat().st_size > 10_000 for g in gifs)
+        assert len(gifs) == 13 and all((out / "videos" / g).stat().st_size > 10_000 for g in gifs)
 
 
 def _parity(run: Path) -> float:
@@ -239,7 +259,7 @@ def test_export_cli_and_parity_of_the_trained_policy(tiny_run: Path):
     r = _run("train.export", f"--run={tiny_run}", f"--out={tiny_run / 'cli.safetensors'}")
     assert r.returncode == 0, r.stderr
     p = Policy(str(tiny_run / "cli.safetensors"))
-    assert (p.obs_dim, p.action_dim) == (101, 9)  # the quick preset's shared actions
+    assert (p.obs_dim, p.action_dim) == (110, 9)  # the quick preset's shared actions
     assert p.metadata["env_id"] == "HexapodCPG-v0" and p.metadata["output"] == "clip"
     assert json.loads(p.metadata["env_kwargs"]) == {"action_mode": "shared", "max_episode_s": 2.0}
     # The run's resolved pipeline spec travels with the policy (hexapod replay checks it).

@@ -275,6 +275,7 @@ def test_the_replay_records_the_simulation_under_the_robot_s_paths(walk: Path, t
 
 def test_evaluate_rerun_writes_one_recording_per_controller_and_scenario(tmp_path: Path):
     from train.evaluate import CALIBRATED, evaluate
+    from train.protocol import CLOSED_LOOP
 
     rep = evaluate(
         [],
@@ -291,7 +292,7 @@ def test_evaluate_rerun_writes_one_recording_per_controller_and_scenario(tmp_pat
     )
     made = rep["meta"]["recordings"]
     assert sorted(Path(p).name for p in made) == sorted(
-        f"{c}_{s}.rrd" for c in CALIBRATED for s in ("flat", "slope")
+        f"{c}_{s}.rrd" for c in [*CALIBRATED, *CLOSED_LOOP] for s in ("flat", "slope")
     )
     rec = read_recording(tmp_path / "rerun" / "tripod_flat.rrd")
     want = {

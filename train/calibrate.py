@@ -15,13 +15,17 @@ Per gait (``docs/baselines.md`` describes the fit and its figures):
    least ν_min (a dynamic programme); unreachable speeds end the schedule. Along it (foot
    speed S = a ν / β), the measurements interpolated in the step size give the tables: the
    speed reached along each direction, its direction error, and the yaw rate on the spot.
-3. **Tuning.** The steady-state reward ignores how fast a gait answers a new command (the
-   CPG needs periods, and the task's command changes every few seconds), so ν_min of
-   ``MIN_FREQUENCIES_HZ`` is chosen by the mean return on the tuning episodes; then the
-   gain on the command's turning foot speed (``YAW_GAINS``) the same way.
-4. **Speed rule.** On the same episodes, the per-step reward of every calibrated gait is
-   binned by commanded speed; the thresholds are the bin edges of the monotone assignment
-   wave → tetrapod → rice → tripod (any gait may be skipped) with the most reward.
+3. **Tuning by tracking.** The steady state ignores how fast a gait answers a new command
+   (the CPG needs periods, and the task's command changes every few seconds), and the
+   tables measure translation and turning apart. So on the tuning episodes, whose random
+   commands ask for a speed, a direction and a yaw rate together, ν_min of
+   ``MIN_FREQUENCIES_HZ`` is chosen by the tracking cost (``tracking_cost``: the velocity and
+   yaw-rate RMSE, each as a fraction of the largest command of the env's command ranges);
+   then the gain on the command's turning foot speed (``YAW_GAINS``) the same way.
+4. **Speed rule.** On the same episodes, the per-step tracking score of every calibrated
+   gait (the negative squared errors in the same units) is binned by commanded speed; the
+   thresholds are the bin edges of the monotone assignment wave → tetrapod → rice → tripod
+   (any gait may be skipped) with the best score.
 5. **Check.** On other calibration episodes, every gait before (the paper's open-loop
    rule) and after calibration: return, velocity and yaw-rate RMSE; and the steady speed
    error of held commands (``HELD_SPEEDS_MPS`` along the four directions, no turning, after
@@ -48,7 +52,8 @@ from typing import Any
 
 import numpy as np
 
-from hexapod_env.core import gait_names, gait_table
+from hexapod_env.core import BatchEngine, gait_names, gait_table
+from hexapod_env.envs.options import EnvOptions
 from train import seeds
 from train.envelope import STEP_HEIGHT_M, hold
 from train.protocol import ORACLE_EPISODES
@@ -60,7 +65,7 @@ STEP_SIZES_M = (0.01, 0.02, 0.03, 0.04, 0.05, 0.06, 0.07, 0.08)
 #: Target forward speeds of the schedule [m/s].
 SPEEDS_MPS = tuple(round(0.01 * k, 2) for k in range(1, 41))
 #: Candidate yaw gains (stage 3).
-YAW_GAINS = (0.0, 0.1, 0.2, 0.4, 0.6, 1.0)
+YAW_GAINS = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0, 1.2)
 #: Held commands of the check (stage 5): speeds [m/s] along the four table directions.
 HELD_SPEEDS_MPS = (0.03, 0.06, 0.09, 0.12)
 #: Directions of the tables: name → (direction of travel [rad], turn).
@@ -72,8 +77,19 @@ TABLE_MOTIONS = {
     "turn_left": (0.0, 1.0),
     "turn_right": (0.0, -1.0),
 }
-#: The env's default reward weights (its class docstring), for envs that do not expose them.
-REWARD_WEIGHTS = {"velocity": 1.0, "yaw": 0.5, "energy": 0.05, "stability": 0.2, "fall": 10.0}
+#: The env's default reward weights and kernel widths (the core's, ``BatchEngine.defaults()``).
+_D = BatchEngine.defaults()
+_TERMS = ("velocity", "yaw", "energy", "stability", "fall")
+REWARD_WEIGHTS = {k: float(_D[f"w_{k}"]) for k in _TERMS}
+KERNEL_WIDTHS = {"velocity": float(_D["velocity_width"]), "yaw": float(_D["yaw_width"])}
+#: The largest command of the env's default command ranges: v [m/s], yaw rate [rad/s]
+#: (``EnvOptions``), the units of the tracking cost.
+COMMAND_SCALE = (
+    max(abs(x) for x in EnvOptions().command_speed_range),
+    max(abs(x) for x in EnvOptions().command_yaw_range),
+)
+#: A fall in a tuning episode adds this to the tracking cost.
+FALL_COST = 1.0
 #: A direction error larger than this [rad] is not corrected (a gait that does not walk that
 #: way at that speed; correcting it would steer by noise).
 MAX_HEADING_ERROR_RAD = 0.5
@@ -92,8 +108,8 @@ def _hold(args: tuple[str, float, float, float, float]) -> dict[str, Any]:
 def step_reward(m: dict[str, Any], weights: dict[str, float], policy_dt: float) -> float:
     """The reward a policy step earns holding ``m`` when the command equals its mean."""
     return (
-        weights["velocity"] * math.exp(-(m["v_spread_mps"] ** 2) / 0.01)
-        + weights["yaw"] * math.exp(-(m["yaw_spread_radps"] ** 2) / 0.25)
+        weights["velocity"] * math.exp(-(m["v_spread_mps"] ** 2) / KERNEL_WIDTHS["velocity"])
+        + weights["yaw"] * math.exp(-(m["yaw_spread_radps"] ** 2) / KERNEL_WIDTHS["yaw"])
         - weights["energy"] * m["power_w"] * policy_dt
         + m["stability"]
     )
@@ -212,18 +228,17 @@ def tables(
 
 def episode_job(job: dict[str, Any]) -> dict[str, Any]:
     """Episodes of one baseline: per episode the return, falls and squared errors, and per
-    step the commanded speed and reward (for the speed rule's thresholds)."""
-    from hexapod_env.baselines import CalibratedGaitBaseline, make_baseline
+    step the commanded speed and tracking score (for the speed rule's thresholds)."""
+    from hexapod_env.baselines import make_baseline
     from hexapod_env.envs.cpg_env import HexapodCPGEnv
 
     env = HexapodCPGEnv(**job["env_kwargs"])
-    if job.get("tuning"):
-        ctl: Any = CalibratedGaitBaseline(env, job["name"], job["calibration"])
-    else:
-        ctl = make_baseline(job["name"], env, job["calibration"])
+    ctl = make_baseline(job["name"], env, job["calibration"])
     returns, falls, v_sq, y_sq, speeds, rewards = [], 0, [], [], [], []
     for s in job["seeds"]:
         obs, _ = env.reset(seed=s)
+        if hasattr(ctl, "reset"):
+            ctl.reset()
         ret, done = 0.0, False
         while not done:
             action, _ = ctl.predict(obs)
@@ -233,7 +248,7 @@ def episode_job(job: dict[str, Any]) -> dict[str, Any]:
             v_sq.append(float(np.sum((vel[:2] - cmd[:2]) ** 2)))
             y_sq.append(float((vel[2] - cmd[2]) ** 2))
             speeds.append(float(np.hypot(cmd[0], cmd[1])))
-            rewards.append(float(r))
+            rewards.append(-(v_sq[-1] / COMMAND_SCALE[0] ** 2 + y_sq[-1] / COMMAND_SCALE[1] ** 2))
             falls += int(term)
             done = term or trunc
         returns.append(ret)
@@ -250,6 +265,13 @@ def episode_job(job: dict[str, Any]) -> dict[str, Any]:
         "speeds": speeds,
         "rewards": rewards,
     }
+
+
+def tracking_cost(run: dict[str, Any]) -> float:
+    """An episode job's tracking cost: velocity and yaw-rate RMSE as fractions of the largest
+    command (``COMMAND_SCALE``), plus ``FALL_COST`` per fall."""
+    v, w = COMMAND_SCALE
+    return run["velocity_rmse"] / v + run["yaw_rmse"] / w + FALL_COST * run["falls"]
 
 
 def held_job(job: dict[str, Any]) -> dict[str, Any]:
@@ -283,7 +305,8 @@ RULE_BIN_MPS = 0.01
 
 
 def speed_rule(results: dict[str, dict[str, Any]], order: list[str]) -> dict[str, Any]:
-    """The monotone assignment of gaits to speed bins with the most reward (module doc, 4)."""
+    """The monotone assignment of gaits to speed bins with the best summed per-step score
+    (``rewards``: the tracking score, module doc, 4)."""
     top = max(max(r["speeds"]) for r in results.values())
     n_bins = int(math.ceil(top / RULE_BIN_MPS)) + 1
     total = np.zeros((len(order), n_bins))
@@ -367,7 +390,7 @@ def calibrate(
                 )
                 if sched:
                     candidates[g][nu_min] = tables(g, sched, mine[g])
-        # 3. Tuning: the lowest frequency, then the yaw gain, by the mean return.
+        # 3. Tuning: the lowest frequency, then the yaw gain, by the tracking cost.
         tune_seeds = seeds.take(seeds.CALIBRATION, tune_episodes)
 
         def tune(options: dict[str, dict[Any, dict[str, Any]]]) -> dict[str, Any]:
@@ -388,21 +411,21 @@ def calibrate(
         chosen: dict[str, dict[str, Any]] = {}
         tuning: dict[str, Any] = {}
         for g in gaits:
-            nu = max(candidates[g], key=lambda k: by_nu[(g, k)]["return_mean"])
+            nu = min(candidates[g], key=lambda k: tracking_cost(by_nu[(g, k)]))
             chosen[g] = dict(candidates[g][nu], min_frequency_hz=nu)
             tuning[g] = {
                 "min_frequency_hz": {
-                    str(k): round(by_nu[(g, k)]["return_mean"], 2) for k in candidates[g]
+                    str(k): round(tracking_cost(by_nu[(g, k)]), 4) for k in candidates[g]
                 }
             }
         by_gain = tune({g: {k: dict(chosen[g], yaw_gain=k) for k in YAW_GAINS} for g in gaits})
         best_runs = {}
         for g in gaits:
-            k = max(YAW_GAINS, key=lambda k: by_gain[(g, k)]["return_mean"])
+            k = min(YAW_GAINS, key=lambda k: tracking_cost(by_gain[(g, k)]))
             chosen[g]["yaw_gain"] = k
             best_runs[g] = by_gain[(g, k)]
             tuning[g]["yaw_gain"] = {
-                str(k): round(by_gain[(g, k)]["return_mean"], 2) for k in YAW_GAINS
+                str(k): round(tracking_cost(by_gain[(g, k)]), 4) for k in YAW_GAINS
             }
         cal: dict[str, Any] = {"version": 1, "step_height_m": STEP_HEIGHT_M, "gaits": chosen}
         print(f"tuning ({time.monotonic() - t0:.0f} s)", flush=True)
@@ -457,7 +480,7 @@ def calibrate(
             "check": [check_seeds[0], check_seeds[-1]],
             "oracle": [oracle_seeds[0], oracle_seeds[-1]],
         },
-        "tuning_returns": tuning,
+        "tuning_costs": tuning,
         "check": check,
         "wall_time_s": round(time.monotonic() - t0, 1),
     }

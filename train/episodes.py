@@ -82,6 +82,8 @@ def episode(
     obs, _ = env.reset(seed=seed)
     if command is not None:
         obs = pin_command(env, command, obs)
+    if hasattr(ctl, "reset"):
+        ctl.reset()  # a controller with state (the closed-loop baselines) starts afresh
     ret, fell, done, t = 0.0, False, False, 0.0
     cmds, vels, energy, gaits, times = [], [], [], [], []
     info: dict[str, Any] = {"distance": 0.0}
@@ -170,6 +172,7 @@ def run_job(job: dict[str, Any]) -> dict[str, Any]:
                     "yaw_sq_err": float(np.mean((v[:, 2] - c[:, 2]) ** 2))
                     if len(c)
                     else float("nan"),
+                    "reached": v.mean(axis=0).tolist() if len(c) else [float("nan")] * 3,
                 }
             )
         out["cells"] = cells

@@ -10,7 +10,9 @@ another command range).
 Controllers: each run's policy (``--policy FILE`` evaluates an exported policy file of a
 single run through the Rust core instead) and, where the run folder keeps it, its
 warm-started policy before RL; the calibrated fixed gaits (wave, tetrapod, rice, tripod) and
-the calibrated speed rule (``python/hexapod_env/baselines.py``); the uncalibrated ones by name
+the calibrated speed rule (``python/hexapod_env/baselines.py``); the closed-loop ones, each
+calibrated gait with a PI correction from the leg odometry the policy sees
+(``<gait>_closed_loop``); the uncalibrated ones by name
 (``--controllers tripod_uncalibrated …``); and the oracle, per scenario the calibrated gait
 with the best mean return on the validation block ``seeds.ORACLE`` (from the calibration
 file when it holds that scenario, else measured here, before any test episode).
@@ -71,6 +73,7 @@ from train import report, seeds
 from train.episodes import ENV_ID, recording, run_job, video
 from train.protocol import (
     CALIBRATED,
+    CLOSED_LOOP,
     DEFAULT_SCENARIOS,
     FAILURE_CASES,
     FAILURE_EXTRA,
@@ -146,7 +149,8 @@ def _sources(
             }
         if "warm_start" in names and (run / "warm_start_model.zip").is_file():
             src[f"warm_start@{tag}"] = {"kind": "warm_start", "run": str(run)}
-    for b in [*CALIBRATED, *(n for n in names if n in BASELINES and n not in CALIBRATED)]:
+    fixed = [*CALIBRATED, *(n for n in names if n in BASELINES and n not in CALIBRATED)]
+    for b in dict.fromkeys(fixed):
         src[b] = {"kind": "baseline", "name": b}
     return src
 
@@ -172,16 +176,18 @@ def evaluate(
     failure_extra: dict[str, Any] | None = None,
     oracle_episodes: int = ORACLE_EPISODES,
     rerun: bool = False,
+    test_block: int = seeds.DEFAULT_TEST_BLOCK,
 ) -> dict[str, Any]:
     """Runs every job and writes the report to ``out`` (the module docstring); the arguments
     are the command's options. ``failure_extra=None``: ``FAILURE_EXTRA``."""
     out.mkdir(parents=True, exist_ok=True)
-    names = controllers or ["policy", "warm_start", *CALIBRATED]
+    names = controllers or ["policy", "warm_start", *CALIBRATED, *CLOSED_LOOP]
     scen = dict(
         scenarios if scenarios is not None else {s: SCENARIOS[s] for s in DEFAULT_SCENARIOS}
     )
     src = _sources(runs, names, which, policy_file)
-    test_seeds = seeds.take(seeds.TEST, episodes)
+    block = seeds.test_block(test_block)
+    test_seeds = seeds.take(block, episodes)
     jobs: list[dict[str, Any]] = [
         {
             "kind": "scenario",
@@ -212,7 +218,7 @@ def evaluate(
                 "source": source,
                 "env_kwargs": env_kwargs,
                 "commands": commands,
-                "seeds": seeds.take(seeds.TEST, len(commands)),
+                "seeds": seeds.take(block, len(commands)),
             }
             for label, source in src.items()
         ]
@@ -228,7 +234,7 @@ def evaluate(
                 "source": source,
                 "env_kwargs": env_kwargs,
                 "cases": [(case_names[c], failure_kwargs(c, failure_key, extra)) for c in chunk],
-                "seeds": seeds.take(seeds.TEST, recovery_seeds),
+                "seeds": seeds.take(block, recovery_seeds),
             }
             for label, source in src.items()
             if not label.startswith("warm_start")
@@ -286,6 +292,8 @@ def evaluate(
         "env_kwargs": env_kwargs,
         "episodes": episodes,
         "seeds": test_seeds,
+        "test_block": test_block,
+        "test_block_use": seeds.TEST_BLOCKS.get(test_block, "not in the ledger"),
         "videos": made,
         "which": which,
         "policy_file": policy_file,
@@ -355,6 +363,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--oracle-episodes", type=int, default=default["oracle_episodes"])
     p.add_argument(
+        "--test-block",
+        type=int,
+        default=default["test_block"],
+        help="test block of train/seeds.py (its ledger, TEST_BLOCKS, says which is whose)",
+    )
+    p.add_argument(
         "--rerun",
         action="store_true",
         help="a Rerun recording per controller and scenario in OUT/rerun/ (the viz extra)",
@@ -374,7 +388,7 @@ def main(argv: list[str] | None = None) -> int:
         if runs or not a.out:
             p.error("--baselines-only takes no runs and needs --out")
         names = [c for c in (a.controllers or []) if c not in ("policy", "warm_start")]
-        a.controllers = names or list(CALIBRATED)
+        a.controllers = names or [*CALIBRATED, *CLOSED_LOOP]
     elif not runs:
         p.error("give --run DIR or --runs DIR [DIR ...] (or --baselines-only)")
     elif a.env_kwargs:
@@ -428,6 +442,7 @@ def main(argv: list[str] | None = None) -> int:
         failure_extra=a.failure_extra,
         oracle_episodes=a.oracle_episodes,
         rerun=a.rerun,
+        test_block=a.test_block,
     )
     print((out / "report.md").read_text())
     return 0

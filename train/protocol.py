@@ -59,6 +59,9 @@ TRAINING_ONLY = (
 DEFAULT_SCENARIOS = ("flat", "rough", "slope", "leg_disabled", "leg_failure")
 #: The calibrated baselines every report runs (the oracle picks among the gaits).
 CALIBRATED = [*GAITS, "speed_rule"]
+#: The closed-loop baselines every report runs: each calibrated gait with the PI correction
+#: from the leg odometry the policy sees (``hexapod_env.baselines.ClosedLoopGaitBaseline``).
+CLOSED_LOOP = [f"{g}_closed_loop" for g in GAITS]
 #: The command grid: fractions of the env's largest commanded speed and yaw rate, and the
 #: directions of travel [rad].
 GRID_SPEED_SHARES = (0.2, 0.4, 0.6, 0.8, 1.0)

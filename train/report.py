@@ -91,6 +91,8 @@ def summarise(res: dict[str, Any]) -> dict[str, Any]:
         "return_ci95": half,
         "velocity_rmse": float(np.sqrt(v.mean())),
         "yaw_rmse": float(np.sqrt(y.mean())),
+        "velocity_rmse_pct": 100.0 * float(np.sqrt(v.mean() / max((speeds**2).mean(), 1e-12))),
+        "episode_velocity_rmse": [float(np.sqrt(np.mean(e["v_sq_err"]))) for e in eps],
         "cost_of_transport": energy / (weight * dist) if dist > 0 else float("inf"),
         "cot_by_speed": cot,
         "falls": int(sum(e["fell"] for e in eps)),
@@ -134,6 +136,99 @@ def _cell(x: float | None, digits: int = 2) -> str:
     return "–" if x is None or not math.isfinite(x) else f"{x:.{digits}f}"
 
 
+def _pct(rmse: float, rms_command: float) -> str:
+    return f"{100.0 * rmse / rms_command:.0f} %" if rms_command > 0 else "–"
+
+
+def tracking(rep: dict[str, Any]) -> list[str]:
+    """The report's first section: velocity and yaw-rate tracking over the command grid and
+    in each scenario, absolute and as a % of the command, falls; then the policy against the
+    closed-loop baseline."""
+    summ, scen = rep["summary"], rep["scenarios"]
+    lines = ["## Tracking", ""]
+    policies = [c for c in summ if c.startswith("policy@")]
+    if rep.get("grid"):
+        g = rep["grid"]
+        cells = next(iter(g["table"].values()))["cells"]
+        rms_v = math.sqrt(float(np.mean([math.hypot(*c["command"][:2]) ** 2 for c in cells])))
+        rms_w = math.sqrt(float(np.mean([c["command"][2] ** 2 for c in cells])))
+        lines += [
+            f"Held commands (the grid below: {len(cells)} commands, RMS speed {rms_v:.3f} m/s, "
+            f"RMS yaw rate {rms_w:.3f} rad/s). RMSE over every policy step after "
+            f"{g['settle_s']:g} s; % of the RMS command.",
+            "",
+            "| controller | velocity RMSE [m/s] | % of command | yaw-rate RMSE [rad/s] "
+            "| % of command | falls |",
+            "|---|---|---|---|---|---|",
+        ]
+        rows = dict(g["table"])
+        if len(policies) > 1:
+            pv = interval([rows[p]["all"]["v"] for p in policies if p in rows])
+            pw = interval([rows[p]["all"]["yaw"] for p in policies if p in rows])
+            lines.append(
+                f"| policy ({len(policies)} runs) | {fmt(*pv, digits=3)} | "
+                f"{_pct(pv[0], rms_v)} | {fmt(*pw, digits=3)} | {_pct(pw[0], rms_w)} | "
+                f"{sum(rows[p]['falls'] for p in policies if p in rows)} |"
+            )
+        for c, row in rows.items():
+            lines.append(
+                f"| {c} | {row['all']['v']:.3f} | {_pct(row['all']['v'], rms_v)} "
+                f"| {row['all']['yaw']:.3f} | {_pct(row['all']['yaw'], rms_w)} | {row['falls']} |"
+            )
+        lines.append("")
+    lines += [
+        "Random commands, per scenario (the test episodes): velocity RMSE [m/s] (% of the "
+        "RMS commanded speed) / yaw-rate RMSE [rad/s]; for the policy, the mean over runs.",
+        "",
+        "| controller | " + " | ".join(scen) + " |",
+        "|---|" + "---|" * len(scen),
+    ]
+    if policies:
+        cells = []
+        for s in scen:
+            p = rep["policy"].get(s)
+            mine = [summ[x][s] for x in policies if s in summ[x]]
+            pct = float(np.mean([m["velocity_rmse_pct"] for m in mine])) if mine else float("nan")
+            cells.append(
+                f"{fmt(p['velocity_rmse'], p['velocity_rmse_ci95'], 3)} ({pct:.0f} %) / "
+                f"{fmt(p['yaw_rmse'], p['yaw_rmse_ci95'], 3)}"
+                if p
+                else "–"
+            )
+        lines.append(f"| policy ({len(policies)} runs) | " + " | ".join(cells) + " |")
+    for c in summ:
+        if c.startswith("policy@") or not all(s in summ[c] for s in scen):
+            continue
+        cells = [
+            f"{summ[c][s]['velocity_rmse']:.3f} ({summ[c][s]['velocity_rmse_pct']:.0f} %) / "
+            f"{summ[c][s]['yaw_rmse']:.3f}"
+            for s in scen
+        ]
+        lines.append(f"| {c} | " + " | ".join(cells) + " |")
+    if policies and any(rep.get("best_closed_loop", {}).values()):
+        lines += [
+            "",
+            "The policy against the closed-loop baseline that tracks best in each scenario "
+            "(the same gait's PI correction from the same leg odometry): paired difference "
+            "of the per-episode velocity RMSE [m/s] (negative: the policy tracks better) and "
+            "of the return, interval over runs.",
+            "",
+            "| scenario | best closed-loop baseline | its velocity RMSE | policy − it, "
+            "velocity RMSE | policy − it, return |",
+            "|---|---|---|---|---|",
+        ]
+        for s in scen:
+            cl, d = rep["best_closed_loop"].get(s), rep["paired"].get(s)
+            if not cl or not d or "closed_loop_velocity_rmse" not in d:
+                continue
+            dv, dr = d["closed_loop_velocity_rmse"], d["closed_loop_return"]
+            lines.append(
+                f"| {s} | {cl} | {summ[cl][s]['velocity_rmse']:.3f} "
+                f"| {fmt(dv['mean'], dv['ci95'], 4)} | {fmt(dr['mean'], dr['ci95'])} |"
+            )
+    return [*lines, ""]
+
+
 def markdown(rep: dict[str, Any]) -> str:
     """The report (``rep``: what ``train.evaluate`` collected)."""
     meta, summ, scen = rep["meta"], rep["summary"], rep["scenarios"]
@@ -148,12 +243,15 @@ def markdown(rep: dict[str, Any]) -> str:
         )
         + f"; env `{meta['env_id']}` with {meta['env_kwargs'] or 'defaults'}. "
         f"{meta['episodes']} test episodes per controller and scenario, seeds "
-        f"{meta['seeds'][0]} … {meta['seeds'][-1]} (the test range of `train/seeds.py`; the "
-        "same episodes for every controller).",
+        f"{meta['seeds'][0]} … {meta['seeds'][-1]} (test block {meta.get('test_block', 0)} of "
+        f"`train/seeds.py`: {meta.get('test_block_use', '')}; the same episodes for every "
+        "controller).",
         "",
         "Baselines: the calibrated fixed gaits and speed rule (`python/hexapod_env/baselines.py`, "
         "tables fitted on validation seeds by `train.calibrate`); `*_uncalibrated`: the "
-        "paper's open-loop rule. Oracle: per scenario, the calibrated gait with the best "
+        "paper's open-loop rule; `*_closed_loop`: the calibrated gait with a PI correction "
+        "from the leg odometry the policy sees (gains tuned on validation seeds by "
+        "`train.closed_loop`). Oracle: per scenario, the calibrated gait with the best "
         "mean return on the validation block `seeds.ORACLE` (chosen before the test episodes "
         "are run). Best calibrated baseline: the calibrated baseline with the highest test "
         "mean (a comparison, not a selection of the policy: it can only favour the "
@@ -162,10 +260,11 @@ def markdown(rep: dict[str, Any]) -> str:
         "Return: mean ± 95 % interval; for the policy and its warm start the interval is over "
         "the per-run means (t, runs − 1 dof), for a baseline over its episodes. Paired "
         "differences: per run over the same episodes, interval over the runs. RMSE over "
-        "every policy step; CoT: total mechanical energy / (m g · distance); falls: "
-        "episodes ending in a fall.",
+        "every policy step; CoT: total electrical energy of the servos / (m g · distance); "
+        "falls: episodes ending in a fall.",
         "",
-        "## Summary",
+        *tracking(rep),
+        "## Return",
         "",
         "| scenario | policy | warm start | best calibrated baseline | oracle (validation) "
         "| policy − best | policy − oracle | policy fall rate |",
@@ -235,8 +334,8 @@ def markdown(rep: dict[str, Any]) -> str:
         "",
         f"## Cost of transport against commanded speed ({first})",
         "",
-        "Per speed bin: mechanical energy / (m g · path length), over the steps commanded at "
-        "those speeds.",
+        "Per speed bin: the servos' electrical energy / (m g · path length), over the steps "
+        "commanded at those speeds.",
         "",
         "| controller | " + " | ".join(bin_labels()) + " |",
         "|---|" + "---|" * len(bin_labels()),
@@ -286,7 +385,14 @@ def markdown(rep: dict[str, Any]) -> str:
             )
             + " |"
         )
-    lines += ["", "![tracking](tracking.png)", "![CoT](cot.png)", "![gait use](gait_use.png)", ""]
+    lines += [
+        "",
+        "![tracking](tracking.png)",
+        "![commanded against reached](commanded.png)",
+        "![CoT](cot.png)",
+        "![gait use](gait_use.png)",
+        "",
+    ]
     if meta.get("videos"):
         lines += [
             "Videos (first episode of the video scenario): "
@@ -294,6 +400,38 @@ def markdown(rep: dict[str, Any]) -> str:
             "",
         ]
     return "\n".join(lines)
+
+
+def commanded_plot(path: Path, grid: dict[str, Any], plt: Any) -> None:
+    """commanded.png: over the command grid, the speed reached along the command against the
+    commanded speed, and the yaw rate reached against the commanded one (means per commanded
+    value, per controller; the diagonal is perfect tracking)."""
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4.3))
+    for c, row in grid["table"].items():
+        by_v: dict[float, list[float]] = {}
+        by_w: dict[float, list[float]] = {}
+        for cell in row["cells"]:
+            cx, cy, cw = cell["command"]
+            rx, ry, rw = cell.get("reached", [float("nan")] * 3)
+            v = math.hypot(cx, cy)
+            by_v.setdefault(round(v, 4), []).append((rx * cx + ry * cy) / v if v else 0.0)
+            by_w.setdefault(round(cw, 4), []).append(rw)
+        vs = sorted(by_v)
+        ws = sorted(by_w)
+        a1.plot(vs, [np.nanmean(by_v[v]) for v in vs], marker="o", label=c)
+        a2.plot(ws, [np.nanmean(by_w[w]) for w in ws], marker="o", label=c)
+    for ax, name, unit in ((a1, "speed", "m/s"), (a2, "yaw rate", "rad/s")):
+        lo, hi = ax.get_xlim()
+        ax.plot([lo, hi], [lo, hi], color="k", lw=0.8, ls="--")
+        ax.set_xlabel(f"commanded {name} [{unit}]")
+        ax.set_ylabel(f"reached {name} [{unit}]")
+        ax.grid(alpha=0.3)
+    a1.set_title("Speed along the command (grid)")
+    a2.set_title("Yaw rate (grid)")
+    a2.legend(fontsize=6)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
 
 
 def plots(out: Path, rep: dict[str, Any]) -> None:
@@ -318,6 +456,9 @@ def plots(out: Path, rep: dict[str, Any]) -> None:
     fig.tight_layout()
     fig.savefig(out / "tracking.png", dpi=120)
     plt.close(fig)
+
+    if rep.get("grid"):
+        commanded_plot(out / "commanded.png", rep["grid"], plt)
 
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
     centres = [

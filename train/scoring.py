@@ -17,7 +17,7 @@ from train.episodes import (
     RECOVERY_SHARE,
     RECOVERY_WINDOW_S,
 )
-from train.protocol import CALIBRATED, GRID_DIRECTIONS, RECOVERY_PASS
+from train.protocol import CALIBRATED, CLOSED_LOOP, GRID_DIRECTIONS, RECOVERY_PASS
 
 
 def json_default(x: Any) -> Any:
@@ -53,12 +53,18 @@ def collect(
         "policy": {},
         "warm_start": {},
         "best": {},
+        "best_closed_loop": {},
         "paired": {},
         "gait_use": {},
     }
+    closed = [c for c in CLOSED_LOOP if c in summary and summary[c]]
     for s in scen:
         best = max(CALIBRATED, key=lambda c: summary[c][s]["return_mean"])
         rep["best"][s] = best
+        # The closed-loop baseline that tracks best on these test episodes (a comparison
+        # that can only favour the baseline).
+        best_cl = min(closed, key=lambda c: summary[c][s]["velocity_rmse"]) if closed else None
+        rep["best_closed_loop"][s] = best_cl
         if policies:
             rep["policy"][s] = report.across_runs([summary[p][s] for p in policies])
             runs = [summary[p][s]["returns"] for p in policies]
@@ -66,6 +72,14 @@ def collect(
                 "best": report.paired(runs, summary[best][s]["returns"]),
                 "oracle": report.paired(runs, summary[oracle[s]["gait"]][s]["returns"]),
             }
+            if best_cl is not None:
+                track = [summary[p][s]["episode_velocity_rmse"] for p in policies]
+                rep["paired"][s]["closed_loop_return"] = report.paired(
+                    runs, summary[best_cl][s]["returns"]
+                )
+                rep["paired"][s]["closed_loop_velocity_rmse"] = report.paired(
+                    track, summary[best_cl][s]["episode_velocity_rmse"]
+                )
             pooled = {
                 "mass": by_scenario[(policies[0], s)]["mass"],
                 "policy_dt": by_scenario[(policies[0], s)]["policy_dt"],

@@ -12,6 +12,11 @@ An episode reset with seed ``s`` samples its commands, terrain and randomisation
 alone, so two controllers reset with the same seed meet the same episode. The validation
 range is split into blocks, one per purpose, so that a selection never reuses the episodes
 another selection was made on (``EVAL_DURING_TRAINING``, ``CALIBRATION``, ``ORACLE``).
+
+The test range is split into blocks of ``TEST_BLOCK_SIZE`` seeds (``test_block``). A block
+serves one report of one design: once anything changes after a report has been seen, the
+next report takes a fresh block. ``TEST_BLOCKS`` is the ledger of the blocks used and for
+what; ``train.evaluate --test-block K`` picks one (default ``DEFAULT_TEST_BLOCK``).
 """
 
 from __future__ import annotations
@@ -26,6 +31,24 @@ EVAL_DURING_TRAINING = range(20_000, 21_000)
 CALIBRATION = range(21_000, 22_000)
 #: Validation block: the episodes on which the oracle picks its gait per scenario.
 ORACLE = range(22_000, 23_000)
+#: Validation block: the episodes that report the proprioceptive estimate's accuracy
+#: (``scripts/estimator_accuracy.py``).
+ESTIMATOR = range(23_000, 24_000)
+
+
+#: Seeds of a test block.
+TEST_BLOCK_SIZE = 1000
+#: The ledger: every test block a committed report used, and for which design.
+TEST_BLOCKS = {
+    0: "version 0.1.0: the quick preset's report (the main job); the robust preset's "
+    "report, then the robust preset again after its teacher and DAgger rounds changed "
+    "(two designs on one block, before this ledger existed)",
+    1: "version 0.2.0 (state estimate in the observation, envelope-scaled reward, "
+    "electrical energy): the quick preset's report (the main job)",
+    2: "version 0.2.0: the robust preset's report, with the closed-loop baselines",
+}
+#: The block ``train.evaluate`` uses unless told another: the main job's.
+DEFAULT_TEST_BLOCK = 1
 
 
 class SeedError(ValueError):
@@ -37,6 +60,15 @@ def take(block: range, n: int) -> list[int]:
     if not 0 <= n <= len(block):
         raise SeedError(f"{n} seeds asked of a block of {len(block)} ({block.start} …)")
     return list(block[:n])
+
+
+def test_block(k: int) -> range:
+    """Test block ``k`` (``TEST_BLOCK_SIZE`` seeds from ``TEST.start + k · size``)."""
+    n = len(TEST) // TEST_BLOCK_SIZE
+    if not 0 <= k < n:
+        raise SeedError(f"test block = {k}: expected 0 ..= {n - 1}")
+    start = TEST.start + k * TEST_BLOCK_SIZE
+    return range(start, start + TEST_BLOCK_SIZE)
 
 
 def check_training_seed(seed: int, n_envs: int = 1) -> None:

@@ -27,6 +27,14 @@ reaches |ω| on the spot (times a yaw gain tuned on calibration episodes); the t
 sign(ω) S_ω / (S_v + S_ω), the frequency ν(S), the step size a = S β / ν with
 S = S_v + S_ω kept within the schedule (a command beyond the gait's reach walks at the
 largest foot speed measured), and the direction δ minus the measured direction error.
+
+Closed-loop baselines (``ClosedLoopGaitBaseline``, named ``<gait>_closed_loop``) are the
+calibrated gait with feedback: the observation's ``odometry`` block (the body's velocity and
+yaw rate from leg odometry, what the policy sees too), low-pass filtered, drives a PI
+correction of the velocity and yaw rate the calibrated gait is asked for. The gains are tuned
+on calibration episodes by tracking error (``python -m train.closed_loop``) and stored in the
+calibration file; the feed-forward turning takes the tables' full yaw rate (gain 1), so
+that the correction has something to correct.
 """
 
 from __future__ import annotations
@@ -254,11 +262,103 @@ class CalibratedSpeedRule(CalibratedGaitBaseline):
         return self.fixed[self.order[k]].command(obs)
 
 
+#: Gains of the closed-loop baselines where the calibration file has none (no correction).
+OPEN_LOOP_GAINS = {
+    "kp_velocity": 0.0,
+    "ki_velocity": 0.0,
+    "kp_yaw": 0.0,
+    "ki_yaw": 0.0,
+    "filter_s": 0.2,
+}
+#: The closed-loop baselines' corrected command stays within these [m/s], [rad/s]: a
+#: little beyond the env's default command ranges.
+MAX_CORRECTED = (0.2, 0.6)
+
+
+class ClosedLoopGaitBaseline(CalibratedGaitBaseline):
+    """A calibrated gait with a PI correction from the observation's leg odometry (module
+    doc). ``gains``: ``kp_velocity``, ``ki_velocity`` [1/s], ``kp_yaw``, ``ki_yaw`` [1/s] and the
+    estimate's low-pass time constant ``filter_s`` [s]; default: the calibration file's
+    ``closed_loop`` block for the gait. Keeps state: call ``reset()`` at each episode's start
+    (``train.episodes.episode`` does); a new task command also clears the integrators."""
+
+    def __init__(
+        self,
+        env: HexapodCPGEnv,
+        gait: str,
+        calibration: dict[str, Any] | None = None,
+        gains: dict[str, float] | None = None,
+    ) -> None:
+        cal = calibration if calibration is not None else load_calibration()
+        super().__init__(env, gait, cal, yaw_gain=1.0)
+        g = gains if gains is not None else cal.get("closed_loop", {}).get(gait, OPEN_LOOP_GAINS)
+        missing = set(OPEN_LOOP_GAINS) - set(g)
+        if missing:
+            raise ValueError(f"gains: missing {', '.join(sorted(missing))}")
+        self.gains = {k: float(g[k]) for k in OPEN_LOOP_GAINS}
+        for k, v in self.gains.items():
+            if not math.isfinite(v) or v < 0.0:
+                raise ValueError(f"gains[{k!r}] = {v}: expected a finite number >= 0")
+        st = env.observation_structure
+        self._odometry = slice(*st["odometry"])
+        self.dt = float(env.policy_dt)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forgets the filtered estimate, the integrators and the last command."""
+        self.estimate = np.zeros(3)
+        self.integral = np.zeros(3)
+        self.last_command: tuple[float, float, float] | None = None
+        self.corrected = (0.0, 0.0, 0.0)
+
+    def update(self, obs: npt.ArrayLike) -> tuple[float, float, float]:
+        """One policy step of the feedback: the corrected task command for ``obs``."""
+        o = np.asarray(obs, dtype=np.float64)
+        cmd = super().task_command(o)
+        if cmd != self.last_command:
+            self.integral[:] = 0.0
+            self.last_command = cmd
+        g = self.gains
+        alpha = self.dt / (g["filter_s"] + self.dt)
+        self.estimate += alpha * (o[self._odometry] - self.estimate)
+        err = np.asarray(cmd) - self.estimate
+        kp = np.array([g["kp_velocity"], g["kp_velocity"], g["kp_yaw"]])
+        ki = np.array([g["ki_velocity"], g["ki_velocity"], g["ki_yaw"]])
+        lim = np.array([MAX_CORRECTED[0], MAX_CORRECTED[0], MAX_CORRECTED[1]])
+        self.integral = np.clip(self.integral + ki * err * self.dt, -lim, lim)
+        out = np.asarray(cmd) + kp * err + self.integral
+        v = math.hypot(out[0], out[1])
+        if v > MAX_CORRECTED[0]:
+            out[:2] *= MAX_CORRECTED[0] / v
+        out[2] = float(np.clip(out[2], -MAX_CORRECTED[1], MAX_CORRECTED[1]))
+        # A standing command stays standing: feedback only corrects a motion asked for.
+        if cmd == (0.0, 0.0, 0.0):
+            out[:] = 0.0
+        self.corrected = (float(out[0]), float(out[1]), float(out[2]))
+        return self.corrected
+
+    def task_command(self, obs: npt.ArrayLike) -> tuple[float, float, float]:
+        """The corrected task command of the last ``update``."""
+        return self.corrected
+
+    def predict(
+        self,
+        obs: npt.ArrayLike,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[npt.NDArray[np.float32], None]:
+        self.update(obs)
+        return self.action(self.command(obs)), None
+
+
 #: Every baseline by name: the calibrated ones under the gait's name and ``speed_rule``,
-#: the paper's uncalibrated ones with the suffix ``_uncalibrated``.
+#: the closed-loop ones with the suffix ``_closed_loop``, the paper's uncalibrated ones with
+#: the suffix ``_uncalibrated``.
 BASELINES = (
     *GAITS,
     "speed_rule",
+    *(f"{g}_closed_loop" for g in GAITS),
     *(f"{g}_uncalibrated" for g in GAITS),
     "speed_rule_uncalibrated",
 )
@@ -272,6 +372,8 @@ def make_baseline(
         return CalibratedSpeedRule(env, calibration)
     if name in GAITS:
         return CalibratedGaitBaseline(env, name, calibration)
+    if name.endswith("_closed_loop") and name.removesuffix("_closed_loop") in GAITS:
+        return ClosedLoopGaitBaseline(env, name.removesuffix("_closed_loop"), calibration)
     if name == "speed_rule_uncalibrated":
         return SpeedRuleBaseline(env)
     base = name.removesuffix("_uncalibrated")

@@ -1,0 +1,102 @@
+"""The provenance of a committed figure: ``manifest.json`` beside a producer's outputs, with
+the command line, the commit (and whether the tree was dirty), the machine, its load at the
+start and the end, the start and end times, the seeds and the package versions that matter.
+
+    m = Manifest.start(seeds=[...])
+    ...  # produce the figures
+    m.finish(out_dir)  # writes out_dir/manifest.json
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+#: The packages whose versions a figure may depend on.
+PACKAGES = ("mujoco", "numpy", "gymnasium", "stable-baselines3", "torch", "scipy")
+
+
+def _git(*args: str) -> str:
+    try:
+        return subprocess.run(
+            ["git", *args], capture_output=True, text=True, check=True
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def _cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def _load() -> list[float]:
+    try:
+        return [round(x, 2) for x in os.getloadavg()]
+    except OSError:
+        return []
+
+
+def _versions() -> dict[str, str]:
+    out = {}
+    for name in PACKAGES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            continue
+    return out
+
+
+@dataclass
+class Manifest:
+    """What a producer records of its run (module doc)."""
+
+    command: list[str]
+    commit: str
+    dirty: bool
+    machine: dict[str, Any]
+    load_start: list[float]
+    started: str
+    seeds: list[int]
+    packages: dict[str, str]
+    sources: list[str] = field(default_factory=list)
+    load_end: list[float] = field(default_factory=list)
+    finished: str = ""
+
+    @classmethod
+    def start(cls, seeds: list[int], sources: list[str] | None = None) -> Manifest:
+        """The manifest of a run starting now, with the `seeds` it uses and the `sources`
+        (paths or globs) its figures depend on."""
+        return cls(
+            command=[Path(sys.argv[0]).name, *sys.argv[1:]],
+            commit=_git("rev-parse", "--short", "HEAD"),
+            dirty=bool(_git("status", "--porcelain", "--untracked-files=no")),
+            machine={"cores": os.cpu_count(), "cpu": _cpu_model()},
+            load_start=_load(),
+            started=time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            seeds=list(seeds),
+            packages=_versions(),
+            sources=list(sources or []),
+        )
+
+    def finish(self, out_dir: Path) -> Path:
+        """Records the end and writes ``out_dir/manifest.json``; returns its path."""
+        self.load_end = _load()
+        self.finished = time.strftime("%Y-%m-%dT%H:%M:%S%z")
+        out_dir.mkdir(parents=True, exist_ok=True)
+        path = out_dir / "manifest.json"
+        path.write_text(json.dumps(asdict(self), indent=2) + "\n")
+        return path
