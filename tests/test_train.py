@@ -501,3 +501,61 @@ def test_dagger_rounds_add_data_and_bad_rounds_are_refused():
     assert any(
         not torch.equal(a, b) for a, b in zip(before, model.policy.parameters(), strict=True)
     )
+
+
+def test_compare_takes_welch_intervals_over_runs_and_refuses_other_seeds(tmp_path: Path):
+    from train.compare import compare, main, welch
+
+    def rep(returns: list[float], vel: list[float], seeds_: list[int]) -> dict:
+        summary = {
+            f"policy@r{k}": {
+                "flat": {
+                    "velocity_rmse": v,
+                    "yaw_rmse": 0.1,
+                    "cost_of_transport": 5.0,
+                    "return_mean": r,
+                }
+            }
+            for k, (r, v) in enumerate(zip(returns, vel, strict=True))
+        }
+        grid = {
+            "table": {
+                p: {"all": {"v": s["flat"]["velocity_rmse"], "yaw": 0.2}}
+                for p, s in summary.items()
+            }
+        }
+        return {
+            "meta": {"seeds": seeds_, "runs": list(summary)},
+            "scenarios": ["flat"],
+            "summary": summary,
+            "grid": grid,
+        }
+
+    a = rep([10.0, 12.0, 14.0], [0.02, 0.03, 0.04], [1, 2])
+    b = rep([9.0, 9.0, 9.0], [0.05, 0.05, 0.05], [1, 2])
+    c = compare(a, b)
+    r = c["scenarios"]["flat"]["return_mean"]
+    # B has no spread: the interval is A's alone, t(2) · s / sqrt(3).
+    assert r["diff"] == pytest.approx(3.0)
+    assert r["ci95"] == pytest.approx(4.303 * 2.0 / np.sqrt(3.0))
+    assert c["grid"]["v"]["diff"] == pytest.approx(-0.02)
+    assert welch([1.0, 1.0], [1.0, 1.0]) == (0.0, 0.0)
+    with pytest.raises(ValueError, match="test seeds differ"):
+        compare(a, rep([9.0] * 3, [0.05] * 3, [3, 4]))
+    pa, pb = tmp_path / "a.json", tmp_path / "b.json"
+    pa.write_text(json.dumps(a))
+    pb.write_text(json.dumps(b))
+    assert main([str(pa), str(pb), "--out", str(tmp_path / "c.md")]) == 0
+    assert "| flat | return | 12.0 | 9.0 | +3.0 ± 5.0 |" in (tmp_path / "c.md").read_text()
+
+
+def test_a_manifest_records_the_command_commit_machine_load_and_seeds(tmp_path: Path):
+    from hexapod_env.manifest import Manifest
+
+    m = Manifest.start([23_000, 23_001], sources=["rust/hexapod-core/src/estimate.rs"])
+    path = m.finish(tmp_path / "out")
+    d = json.loads(path.read_text())
+    assert d["seeds"] == [23_000, 23_001] and d["machine"]["cores"] >= 1
+    assert len(d["commit"]) >= 7 and isinstance(d["dirty"], bool)
+    assert d["started"] <= d["finished"] and d["packages"]["numpy"] == np.__version__
+    assert d["sources"] == ["rust/hexapod-core/src/estimate.rs"] and d["command"]

@@ -8,7 +8,8 @@ turn, frequency) from the start of an episode: after ``settle`` (the CPG's trans
 starting tripod and the body's acceleration, at least ``SETTLE_PERIODS`` periods) the body's
 velocity in its direction frame (``info["velocity"]``) is averaged over ``MEASURE_PERIODS``
 periods (at least ``MEASURE_MIN_S``). Reported per measurement: the mean forward, sideways
-and yaw velocity, the per-step spread of the velocity about that mean, the mechanical power,
+and yaw velocity, the per-step spread of the velocity about that mean, the servos' electrical
+power (``info["energy"]``),
 the mean stability term of the reward, the slip ratio (speed along the commanded direction /
 the no-slip foot speed a ν / β) and whether the robot fell. The episodes are reset with
 calibration seeds (``train/seeds.py``) on flat ground; the command the env samples plays no

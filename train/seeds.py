@@ -44,8 +44,8 @@ TEST_BLOCKS = {
     "report, then the robust preset again after its teacher and DAgger rounds changed "
     "(two designs on one block, before this ledger existed)",
     1: "version 0.2.0 (state estimate in the observation, envelope-scaled reward, "
-    "electrical energy): the quick preset's report (the main job)",
-    2: "version 0.2.0: the robust preset's report, with the closed-loop baselines",
+    "electrical energy, closed-loop baselines): the quick preset's three-seed report "
+    "(scripts/quick.sh) and the main job's report of its seed 0",
 }
 #: The block ``train.evaluate`` uses unless told another: the main job's.
 DEFAULT_TEST_BLOCK = 1

@@ -81,7 +81,8 @@ class Manifest:
         """The manifest of a run starting now, with the `seeds` it uses and the `sources`
         (paths or globs) its figures depend on."""
         return cls(
-            command=[Path(sys.argv[0]).name, *sys.argv[1:]],
+            # The interpreter's own arguments too (``-m module``), not the script's path.
+            command=["python", *getattr(sys, "orig_argv", sys.argv)[1:]],
             commit=_git("rev-parse", "--short", "HEAD"),
             dirty=bool(_git("status", "--porcelain", "--untracked-files=no")),
             machine={"cores": os.cpu_count(), "cpu": _cpu_model()},

@@ -233,6 +233,18 @@ impl TruthParams {
         self.stall_torque_nm / self.no_load_speed_rad_s
     }
 
+    /// The electrical power [W] the supply gives a servo driven at duty `drive` (−1 … 1)
+    /// while its output turns at `speed_rad_s`: `V d I` with the winding current
+    /// `I = (V d − k_e ω) / R`, the resistance `R` and back-EMF `k_e` of the DC motor whose
+    /// stall torque, no-load speed and stall current (`ax12::STALL_CURRENT_A`) these
+    /// parameters give at the rated voltage. Negative when the load drives the motor.
+    pub fn electrical_power_w(&self, drive: f64, speed_rad_s: f64) -> f64 {
+        let resistance = self.rated_voltage_v / ax12::power::STALL_CURRENT_A;
+        let back_emf = self.rated_voltage_v / self.no_load_speed_rad_s;
+        let v = self.supply_voltage_v * drive;
+        v * (v - back_emf * speed_rad_s) / resistance
+    }
+
     /// The rotor's inertia seen at the output [kg·m²].
     pub fn reflected_inertia_kg_m2(&self) -> f64 {
         self.rotor_inertia_kg_m2 * self.gear_ratio * self.gear_ratio

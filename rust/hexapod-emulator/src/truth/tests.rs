@@ -134,3 +134,27 @@ fn a_jammed_servo_does_not_move_and_the_hand_holds_a_servo_without_torque() {
     );
     assert!((bus.joint_angle(5) + 0.5).abs() < 1e-12);
 }
+
+/// The core's electrical power of a servo (`ax12::electrical_power_w`, from the torque and
+/// speed the simulation knows) is the ground truth's DC motor's `V d I` for the torque its
+/// drive gives at that speed, wherever the supply gives power (the core counts none back).
+#[test]
+fn the_cores_electrical_power_is_the_truth_motors() {
+    let p = TruthParams::default();
+    let (stall, emf) = (p.stall_torque_at_supply_nm(), p.back_emf_nm_s_rad());
+    let mut compared = 0;
+    for i in -10..=10 {
+        let d = f64::from(i) / 10.0;
+        for j in -12..=12 {
+            let w = f64::from(j) * p.no_load_speed_rad_s / 10.0;
+            let torque = stall * d - emf * w;
+            let truth = p.electrical_power_w(d, w);
+            let core = ax12::electrical_power_w(torque, w);
+            assert!((core - truth.max(0.0)).abs() < 1e-9, "d {d}, w {w}: {core} against {truth}");
+            compared += usize::from(truth > 0.0);
+        }
+    }
+    assert!(compared > 200, "{compared}");
+    // At stall, 18 W at 12 V.
+    assert!((p.electrical_power_w(1.0, 0.0) - 18.0).abs() < 1e-9);
+}
