@@ -349,3 +349,43 @@ def test_the_class_docstring_is_the_spec_of_the_observation_and_of_every_default
     want |= {k: getattr(Scenario(), k) for k in SCENARIO_KEYS}
     want["servo_params"] = None
     assert documented == want
+
+
+def test_the_imu_block_carries_the_documented_noise_and_changes_no_other_draw():
+    from hexapod_env.envs.options import IMU_ACCEL_NOISE_M_S2, IMU_GYRO_NOISE_RAD_S
+
+    def run(**kw: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        env = HexapodCPGEnv(use_imu=True, **kw)
+        st = env.observation_structure
+        imu = slice(*st["imu"])
+        env.reset(seed=5)
+        seen, true, cmds = [], [], []
+        zero = np.zeros(env.action_space.shape)
+        for _ in range(60):
+            obs, *_, info = env.step(zero)
+            d = env.data
+            true.append(np.concatenate([d.sensor("imu_gyro").data, d.sensor("imu_accel").data]))
+            seen.append(obs[imu][:6])
+            cmds.append(info["command"])
+        return np.array(seen), np.array(true), np.array(cmds)
+
+    seen, true, cmds = run()
+    err = seen - true
+    bias = err[:, :3].mean(axis=0)
+    # White noise about a constant gyro bias; accelerometer noise about zero.
+    assert np.allclose(err[:, :3].std(axis=0), IMU_GYRO_NOISE_RAD_S, rtol=0.4)
+    assert np.allclose(err[:, 3:].std(axis=0), IMU_ACCEL_NOISE_M_S2, rtol=0.4)
+    assert np.abs(err[:, 3:].mean(axis=0)).max() < 4 * IMU_ACCEL_NOISE_M_S2 / np.sqrt(60)
+    assert np.abs(bias).max() > 3 * IMU_GYRO_NOISE_RAD_S / np.sqrt(60)  # a bias, not noise
+    # Without noise the reading is the simulator's; the noise draws leave the commands alone,
+    # with the IMU or without it.
+    quiet, true_q, cmds_q = run(imu_gyro_noise=0.0, imu_accel_noise=0.0, imu_gyro_bias=0.0)
+    assert np.array_equal(quiet, true_q)
+    assert np.array_equal(cmds, cmds_q)
+    plain = HexapodCPGEnv()
+    plain.reset(seed=5)
+    zero = np.zeros(plain.action_space.shape)
+    no_imu = np.array([plain.step(zero)[4]["command"] for _ in range(60)])
+    assert np.array_equal(cmds, no_imu) and len({tuple(c) for c in cmds}) > 1
+    with pytest.raises(ValueError, match="imu_gyro_noise = -1.0 is out of range"):
+        HexapodCPGEnv(use_imu=True, imu_gyro_noise=-1.0)

@@ -142,6 +142,9 @@ class HexapodBatch:
         self.next_resample = np.zeros(n)
         self.imu = np.zeros((n, IMU_LEN)) if self.use_imu else None
         self.rngs: list[np.random.Generator | None] = [None] * n
+        #: Each env's IMU noise stream and gyro bias of the episode (``use_imu``).
+        self.imu_rngs: list[np.random.Generator | None] = [None] * n
+        self.gyro_bias = np.zeros((n, 3))
         sc = o.scenario
         for i in range(n):
             self.engine.set_observation_delay(i, sc.observation_delay_ticks)
@@ -181,6 +184,11 @@ class HexapodBatch:
             self.servo_filter.reset(i, d.qpos[7:])
         self.time[i] = 0.0
         self._sample_command(i)
+        if self.use_imu:
+            # The noise has its own stream, spawned from the episode's seed sequence without
+            # drawing from it, so that it changes no other draw of the episode.
+            self.imu_rngs[i] = r = rng.spawn(1)[0]
+            self.gyro_bias[i] = r.normal(0.0, o.imu_gyro_bias, 3)
         mujoco.mj_getState(m, d, self.state0[i], STATE_SPEC)
         imu = self._imu_of(i) if self.use_imu else None
         self.engine.observe_reset(
@@ -346,10 +354,15 @@ class HexapodBatch:
         mujoco.mj_forward(self.models[i], self.data(i))
 
     def _imu_of(self, i: int, out: Array | None = None) -> Array:
-        d = self.data(i)
+        """Env ``i``'s IMU reading: the simulated sensors with the noise model of
+        ``EnvOptions`` (``hexapod_env.envs.options``: white noise and a gyro bias)."""
+        d, o, r = self.data(i), self.options, self.imu_rngs[i]
         v = np.concatenate(
             [d.sensor("imu_gyro").data, d.sensor("imu_accel").data, d.sensor("imu_quat").data]
         )
+        if r is not None:
+            v[0:3] += self.gyro_bias[i] + r.normal(0.0, o.imu_gyro_noise, 3)
+            v[3:6] += r.normal(0.0, o.imu_accel_noise, 3)
         if out is not None:
             out[:] = v
             return out

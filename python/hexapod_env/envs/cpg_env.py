@@ -161,7 +161,9 @@ class HexapodCPGEnv(gym.Env):
     registers alone, the same way on the robot; ``scripts/estimator_accuracy.py`` measures
     them against the simulator. With ``use_imu`` the ``imu`` slice follows ``odometry``
     (63–72: gyro (3) [rad/s], accelerometer (3) [m/s²], orientation quaternion w, x, y, z
-    (4)) and every later index
+    (4), with the noise model of ``imu_gyro_noise``, ``imu_accel_noise`` and
+    ``imu_gyro_bias``: white noise per reading and a gyro bias per episode) and every later
+    index
     moves up by its 10 entries. With ``privileged_obs`` the privileged block follows the task
     command: ``orientation`` (the body's quaternion, 4), ``linear_velocity`` (3) [m/s] and
     ``angular_velocity`` (3) [rad/s] in the world frame, ``foot_contact`` (6, 1 or 0); zeros
@@ -262,6 +264,9 @@ class HexapodCPGEnv(gym.Env):
     | ``slope_deg`` | ``8.0`` | the slope's tilt about y [°] |
     | ``rough_height`` | ``0.015`` | the rough ground's largest bump [m] |
     | ``disabled_legs`` | ``()`` | legs (0–5) whose servos give no torque: a limp leg |
+    | ``imu_gyro_noise`` | ``0.0006`` | IMU gyro white noise per reading, σ [rad/s] |
+    | ``imu_accel_noise`` | ``0.026`` | IMU accelerometer white noise per reading, σ [m/s²] |
+    | ``imu_gyro_bias`` | ``0.005`` | IMU gyro bias per axis and episode, σ [rad/s] |
 
     Domain randomisation, per episode (``envs.randomization.Randomization``; ``None``:
     nominal):

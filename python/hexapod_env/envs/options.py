@@ -37,6 +37,15 @@ RANDOMIZATION_KEYS = {
     "servo_gain_range": "servo_gain",
     "latency_ticks_range": "latency_ticks",
 }
+#: The IMU's noise model (``use_imu``), a MEMS IMU of the MPU-6050 class read through its
+#: 44 Hz low-pass filter (datasheet, typical): white noise per reading of the gyro
+#: (0.005 °/s/√Hz · √44 Hz = 0.0006 rad/s) and of the accelerometer (400 µg/√Hz · √44 Hz
+#: = 0.026 m/s²), and a constant gyro bias per axis and episode (σ 0.005 rad/s, about
+#: 0.3 °/s: what remains after a start-up calibration). The orientation quaternion is the
+#: true one: a robot's attitude filter adds errors this model leaves out.
+IMU_GYRO_NOISE_RAD_S = 0.0006
+IMU_ACCEL_NOISE_M_S2 = 0.026
+IMU_GYRO_BIAS_RAD_S = 0.005
 #: The scenario keywords (``hexapod_env.envs.scenarios``).
 SCENARIO_KEYS = tuple(k for k in Scenario.__dataclass_fields__ if k != "payload")
 
@@ -54,6 +63,9 @@ class EnvOptions:
     slope_deg: float = 8.0
     rough_height: float = 0.015
     disabled_legs: tuple[int, ...] = ()
+    imu_gyro_noise: float = IMU_GYRO_NOISE_RAD_S
+    imu_accel_noise: float = IMU_ACCEL_NOISE_M_S2
+    imu_gyro_bias: float = IMU_GYRO_BIAS_RAD_S
     randomization: Randomization = field(default_factory=Randomization)
     scenario: Scenario = field(default_factory=Scenario)
 
@@ -79,6 +91,9 @@ class EnvOptions:
             ("max_episode_s", self.max_episode_s, 1e-3, math.inf),
             ("slope_deg", self.slope_deg, -45.0, 45.0),
             ("rough_height", self.rough_height, 1e-4, 0.2),
+            ("imu_gyro_noise", self.imu_gyro_noise, 0.0, 10.0),
+            ("imu_accel_noise", self.imu_accel_noise, 0.0, 100.0),
+            ("imu_gyro_bias", self.imu_gyro_bias, 0.0, 10.0),
         ):
             if not (isinstance(v, int | float) and lo <= v <= hi):
                 raise ValueError(f"{name} = {v!r} is out of range: allowed {lo} ..= {hi}")

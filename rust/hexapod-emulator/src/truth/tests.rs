@@ -150,7 +150,10 @@ fn the_cores_electrical_power_is_the_truth_motors() {
             let torque = stall * d - emf * w;
             let truth = p.electrical_power_w(d, w);
             let core = ax12::electrical_power_w(torque, w);
-            assert!((core - truth.max(0.0)).abs() < 1e-9, "d {d}, w {w}: {core} against {truth}");
+            assert!(
+                (core - truth.max(0.0)).abs() < 1e-9,
+                "d {d}, w {w}: {core} against {truth}"
+            );
             compared += usize::from(truth > 0.0);
         }
     }
