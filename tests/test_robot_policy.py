@@ -199,3 +199,48 @@ def test_real_env_faults_arrive_as_values_with_the_servo_the_reading_and_the_lim
     assert (f.kind, f.servo_id, f.joint) == ("no_reply", 8, 7)
     assert f.reading >= f.limit[1] + 1 and f.alarms == []
     assert f.message.startswith("servo 8 (LR femur): no reply to")
+
+
+POLICIES = sorted((Path(__file__).resolve().parents[1] / "policies").glob("*.safetensors"))
+
+
+@pytest.mark.parametrize("path", POLICIES, ids=[p.stem for p in POLICIES])
+def test_a_shipped_policy_walks_in_simulation_and_replays_on_the_emulated_robot(
+    path: Path, emu: Emu, tmp_path: Path
+):
+    """The trained policies in policies/ run without training: through the Rust core in
+    the simulated env they were trained in, and with `hexapod replay` on the emulated bus."""
+    import json
+
+    from hexapod_env.core import Policy
+    from hexapod_env.envs.cpg_env import HexapodCPGEnv
+    from train.export import RustPolicy
+
+    meta = Policy(str(path)).metadata
+    env = HexapodCPGEnv(**json.loads(meta["env_kwargs"]))
+    policy = RustPolicy(path)
+    obs, _ = env.reset(seed=0)
+    obs = env.pin_command([0.08, 0.0, 0.0])
+    for _ in range(30):
+        obs, _, term, _, info = env.step(policy.predict(obs)[0])
+        assert not term
+    assert info["distance"] > 0.1, info["distance"]  # it walks
+    log = tmp_path / "tele.jsonl"
+    r = hexapod(
+        "replay",
+        "--policy",
+        str(path),
+        "--port",
+        emu.path,
+        "--config",
+        str(config(tmp_path)),
+        "--duration",
+        "1",
+        "--vx",
+        "0.08",
+        "--log",
+        str(log),
+    )
+    assert r.returncode == 0, r.stderr
+    walk = [c for c in read_log(log) if c["type"] == "cycle" and c["phase"] == "walk"]
+    assert len(walk) > 30 and all(c["task"] == [0.08, 0.0, 0.0] for c in walk)

@@ -1,5 +1,6 @@
-//! The control tick allocates nothing: a counting global allocator sees zero allocations
-//! across thousands of ticks and command changes (including gait changes). It counts only
+//! The control tick and the observation (with its state estimate) allocate nothing: a
+//! counting global allocator sees zero allocations across thousands of ticks and command
+//! changes (including gait changes) and observations. It counts only
 //! on the test's own thread: the test harness's main thread may allocate meanwhile (a run
 //! once saw one such allocation).
 
@@ -10,6 +11,8 @@
 
 use hexapod_core::controller::{Command, Controller, TickOutput};
 use hexapod_core::gait::Gait;
+use hexapod_core::observation::{build, ObservationLayout};
+use hexapod_core::servo::ServoReadings;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -62,4 +65,40 @@ fn tick_and_set_command_do_not_allocate() {
     let after = ALLOCATIONS.load(Ordering::SeqCst);
     assert_eq!(after - before, 0);
     assert!(out.time_s > 99.0);
+}
+
+#[test]
+fn the_observation_and_its_state_estimate_do_not_allocate() {
+    let mut c = Controller::paper().unwrap();
+    let mut out = TickOutput::default();
+    c.set_command(&Command {
+        gait: Gait::tripod(),
+        step_size_m: [0.04; 6],
+        step_height_m: [0.02; 6],
+        direction_rad: 0.3,
+        turn: 0.1,
+        frequency_hz: 1.0,
+    })
+    .unwrap();
+    let servos = c.servos().clone();
+    let mut r = ServoReadings::default();
+    let mut obs = [0.0; 256];
+    let n = ObservationLayout { imu: false }.len();
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    COUNT_HERE.with(|c| c.set(true));
+    let mut contacts = 0.0;
+    for k in 0..2000 {
+        c.tick(0.02, &mut out).unwrap();
+        for j in 0..18 {
+            r.position[j] = out.servo_goals[j].position;
+            r.speed[j] = (k * 7 + j as u16) % 2047;
+            r.load[j] = (k * 13 + 3 * j as u16) % 2047;
+        }
+        assert_eq!(build(&c, &servos, &r, None, &mut obs), Some(n));
+        contacts += obs[54..60].iter().sum::<f64>();
+    }
+    COUNT_HERE.with(|c| c.set(false));
+    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    assert_eq!(after - before, 0);
+    assert!(contacts > 0.0, "the estimate ran");
 }
