@@ -559,3 +559,14 @@ def test_a_manifest_records_the_command_commit_machine_load_and_seeds(tmp_path: 
     assert len(d["commit"]) >= 7 and isinstance(d["dirty"], bool)
     assert d["started"] <= d["finished"] and d["packages"]["numpy"] == np.__version__
     assert d["sources"] == ["rust/hexapod-core/src/estimate.rs"] and d["command"]
+    # The command-line form a shell producer brackets its work with.
+    from hexapod_env.manifest import main
+
+    out = tmp_path / "shell"
+    assert main(["end", str(out)]) == 2  # nothing begun
+    assert main(["begin", str(out), "--command", "bash scripts/quick.sh", "--seeds", "0", "1"]) == 0
+    begun = json.loads((out / "manifest.json").read_text())
+    assert begun["command"] == ["bash", "scripts/quick.sh"] and begun["finished"] == ""
+    assert main(["end", str(out)]) == 0
+    ended = json.loads((out / "manifest.json").read_text())
+    assert ended["seeds"] == [0, 1] and ended["finished"] >= ended["started"]

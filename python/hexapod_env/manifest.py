@@ -5,10 +5,17 @@ start and the end, the start and end times, the seeds and the package versions t
     m = Manifest.start(seeds=[...])
     ...  # produce the figures
     m.finish(out_dir)  # writes out_dir/manifest.json
+
+A shell producer brackets its work with the command line instead::
+
+    python -m hexapod_env.manifest begin OUT --command "bash scripts/quick.sh" --seeds 0 1 2
+    ...
+    python -m hexapod_env.manifest end OUT
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import platform
@@ -101,3 +108,31 @@ class Manifest:
         path = out_dir / "manifest.json"
         path.write_text(json.dumps(asdict(self), indent=2) + "\n")
         return path
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m hexapod_env.manifest", description=__doc__)
+    p.add_argument("stage", choices=["begin", "end"])
+    p.add_argument("out", type=Path, help="the producer's output folder")
+    p.add_argument("--command", help="the producer's command line (begin)")
+    p.add_argument("--seeds", type=int, nargs="*", default=[], help="seeds it uses (begin)")
+    p.add_argument("--sources", nargs="*", default=[], help="source paths or globs (begin)")
+    a = p.parse_args(argv)
+    path = a.out / "manifest.json"
+    if a.stage == "begin":
+        m = Manifest.start(a.seeds, a.sources)
+        if a.command:
+            m.command = a.command.split()
+        a.out.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(asdict(m), indent=2) + "\n")
+        return 0
+    if not path.is_file():
+        print(f"error: {path}: no manifest begun there", file=sys.stderr)
+        return 2
+    m = Manifest(**json.loads(path.read_text()))
+    m.finish(a.out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
