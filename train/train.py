@@ -157,9 +157,11 @@ def train(
     )
     from stable_baselines3.common.vec_env import VecNormalize
 
+    from hexapod_env.manifest import source_state
     from train.warm_start import warm_start
 
     torch.set_num_threads(1)
+    commit, dirty = source_state()
     workers = None
     if env_workers is not None or envs_per_worker is not None:
         workers = _check_env_workers(env_workers, envs_per_worker)
@@ -297,6 +299,11 @@ def train(
         timesteps=int(model.num_timesteps),
         wall_time_s=round(time.monotonic() - t0, 1),
         cpus=os.cpu_count(),
+        # The code it was trained with: the commit at the start, and whether the tree
+        # differed from it.
+        commit=commit,
+        dirty=dirty,
+        load_average_end=[round(x, 2) for x in os.getloadavg()],
     )
     (out / "evaluation.json").write_text(json.dumps(evaluation, indent=2))
     venv.close()

@@ -40,6 +40,13 @@ def _git(*args: str) -> str:
         return "unknown"
 
 
+def source_state() -> tuple[str, bool]:
+    """The checkout's commit (short) and whether tracked files differ from it."""
+    return _git("rev-parse", "--short", "HEAD"), bool(
+        _git("status", "--porcelain", "--untracked-files=no")
+    )
+
+
 def _cpu_model() -> str:
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -87,11 +94,12 @@ class Manifest:
     def start(cls, seeds: list[int], sources: list[str] | None = None) -> Manifest:
         """The manifest of a run starting now, with the `seeds` it uses and the `sources`
         (paths or globs) its figures depend on."""
+        commit, dirty = source_state()
         return cls(
             # The interpreter's own arguments too (``-m module``), not the script's path.
             command=["python", *getattr(sys, "orig_argv", sys.argv)[1:]],
-            commit=_git("rev-parse", "--short", "HEAD"),
-            dirty=bool(_git("status", "--porcelain", "--untracked-files=no")),
+            commit=commit,
+            dirty=dirty,
             machine={"cores": os.cpu_count(), "cpu": _cpu_model()},
             load_start=_load(),
             started=time.strftime("%Y-%m-%dT%H:%M:%S%z"),
