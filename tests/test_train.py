@@ -80,6 +80,9 @@ def test_train_writes_a_complete_run_folder(tiny_run: Path):
     # The starting policy (the warm start) is evaluated first, then every 256 steps.
     assert ev["timesteps"] == 512 and [e["timesteps"] for e in ev["evaluations"]] == [0, 256, 512]
     assert np.isfinite(ev["warm_start"]["action_mse"])
+    # Where it came from: the commit it was trained at (this checkout's).
+    assert len(ev["commit"]) >= 7 and isinstance(ev["dirty"], bool)
+    assert len(ev["load_average_end"]) == 3
     assert load_run(tiny_run, "final").model.num_timesteps == 512
     # The warm start is the policy before RL: no RL step taken.
     assert load_run(tiny_run, "warm_start").model.num_timesteps == 0
