@@ -7,7 +7,8 @@ For the default servos (and for any ``--servo-params`` file) on flat ground:
 - walking: 20 s of the calibrated tripod baseline at a held 0.1 m/s forward command;
 
 per physics step (500 Hz) the actuator torque ``τ = clip(kp (set-point − q), ±1.5 N·m)``,
-the joint speed ``q̇`` and the env's energy measure ``Σ|τ q̇|`` (``τ`` with the actuator's
+the joint speed ``q̇`` and the gross mechanical measure ``Σ|τ q̇|`` (the env's energy term is the
+servos' electrical power instead, ``ax12::power``) (``τ`` with the actuator's
 velocity term when ``kv_nm_s_rad`` is set). Reported: the mean power
 standing and walking [W], the cost of transport ``E / (m g d)``, the share of the joint
 speed's and the torque's variance above the servo's bandwidth (Welch spectra), the largest

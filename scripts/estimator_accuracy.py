@@ -6,15 +6,17 @@ true velocity in its yaw frame at the same instant.
 For every calibrated fixed gait (wave, tetrapod, rice, tripod) and held command (speeds
 0.03, 0.07, 0.11 m/s forward and to the left, and 0.07 m/s forward while asked for
 0.3 rad/s of yaw, with the baseline's turning gain at 1 so that it does turn), one episode on
-flat ground per seed, the first 2 s left out (the start-up). Reported per gait and speed:
+flat ground per seed with the ground friction, the masses and the servo gains drawn per
+episode (``RANDOMIZATION``: so each seed is another robot on another floor), the first 2 s
+left out (the start-up). Reported per gait and speed:
 the velocity RMSE ``sqrt(mean ‖v_est − v_true‖²)`` [m/s] and as a % of the commanded speed,
 the yaw-rate RMSE [rad/s], and the contact precision and recall.
 
 The seeds are validation seeds (``train.seeds.ESTIMATOR``); the estimator's thresholds were
-chosen on episodes of training seeds. Writes ``results/estimator/metrics.json``,
+chosen on other episodes (training seed 3, nominal robot, flat ground). Writes ``results/estimator/metrics.json``,
 ``report.md`` and ``manifest.json``::
 
-    .venv/bin/python -m scripts.estimator_accuracy [--episodes 2] [--seconds 8] [--out DIR]
+    .venv/bin/python -m scripts.estimator_accuracy [--episodes 4] [--seconds 8] [--out DIR]
 """
 
 from __future__ import annotations
@@ -39,6 +41,12 @@ DIRECTIONS_RAD = (0.0, math.pi / 2)
 TURN = (0.07, 0.3)
 #: Left out at the start of each episode [s].
 SKIP_S = 2.0
+#: Drawn per episode: the ``full`` preset's randomisation (``train/hyperparams/ppo.yml``).
+RANDOMIZATION = {
+    "friction_range": (0.6, 1.0),
+    "mass_scale_range": (0.9, 1.1),
+    "servo_gain_range": (0.8, 1.2),
+}
 
 
 def true_velocity(env: HexapodCPGEnv) -> np.ndarray:
@@ -99,7 +107,7 @@ def score(rows: list[dict[str, np.ndarray]], speed: float) -> dict[str, Any]:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--episodes", type=int, default=2, help="episodes (seeds) per case")
+    p.add_argument("--episodes", type=int, default=4, help="episodes (seeds) per case")
     p.add_argument("--seconds", type=float, default=8.0, help="length of an episode [s]")
     p.add_argument("--out", type=Path, default=Path("results/estimator"))
     a = p.parse_args()
@@ -107,7 +115,7 @@ def main() -> None:
     manifest = Manifest.start(
         seeds, sources=["rust/hexapod-core/src/estimate.rs", "scripts/estimator_accuracy.py"]
     )
-    env = HexapodCPGEnv(privileged_obs=True)
+    env = HexapodCPGEnv(privileged_obs=True, **RANDOMIZATION)
     cases: list[dict[str, Any]] = []
     pooled: list[dict[str, np.ndarray]] = []
     for gait in GAITS:
@@ -135,8 +143,8 @@ def main() -> None:
         "",
         "Written by `scripts/estimator_accuracy.py` (its docstring says how); "
         f"{a.episodes} episode(s) of {a.seconds:g} s per case, validation seeds {seeds}, "
-        "flat ground, the calibrated fixed gaits at held commands. No IMU: velocity from "
-        "leg odometry only.",
+        f"flat ground with {RANDOMIZATION} drawn per episode, the calibrated fixed gaits at "
+        "held commands. No IMU: velocity from leg odometry only.",
         "",
         "| gait | command | velocity RMSE [m/s] | % of command | yaw-rate RMSE [rad/s] | "
         "contact precision | contact recall |",

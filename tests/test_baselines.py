@@ -83,12 +83,22 @@ def test_the_closed_loop_baseline_corrects_by_the_odometry_and_forgets_on_reset(
     assert b.update(o) == (0.0, 0.0, 0.0)
     b.reset()
     assert b.integral.tolist() == [0.0, 0.0, 0.0] and b.last_command is None
-    # The corrected command is what the calibrated gait is asked for.
-    o[task] = [0.1, 0.0, 0.0]
-    o[odo] = [0.1, 0.0, 0.0]
+    # The corrected command is what the calibrated gait is asked for: the open-loop gait
+    # given the corrected command acts the same.
+    o[task] = [0.1, 0.0, 0.1]
+    o[odo] = [0.07, 0.0, 0.2]
     action, _ = b.predict(o)
-    open_loop = CalibratedGaitBaseline(env, "tripod", yaw_gain=1.0)
-    assert np.array_equal(action, open_loop.predict(o)[0])
+    asked = np.array(o)
+    asked[task] = b.corrected
+    assert b.corrected[0] > 0.1 and b.corrected[2] < 0.1
+    open_loop = CalibratedGaitBaseline(env, "tripod")
+    assert np.array_equal(action, open_loop.predict(asked)[0])
+    assert not np.array_equal(action, open_loop.predict(o)[0])
+    # With zero gains it is the open-loop baseline.
+    zero = dict.fromkeys(gains, 0.0) | {"filter_s": 0.2}
+    assert np.array_equal(
+        ClosedLoopGaitBaseline(env, "tripod", gains=zero).predict(o)[0], open_loop.predict(o)[0]
+    )
     with pytest.raises(ValueError, match="gains\\['ki_yaw'\\] = -1.0"):
         ClosedLoopGaitBaseline(env, "tripod", gains={**gains, "ki_yaw": -1.0, "filter_s": 0.2})
     with pytest.raises(ValueError, match="missing filter_s"):

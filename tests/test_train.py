@@ -3,6 +3,7 @@
 import json
 import math
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -81,7 +82,7 @@ def test_train_writes_a_complete_run_folder(tiny_run: Path):
     assert ev["timesteps"] == 512 and [e["timesteps"] for e in ev["evaluations"]] == [0, 256, 512]
     assert np.isfinite(ev["warm_start"]["action_mse"])
     # Where it came from: the commit it was trained at (this checkout's).
-    assert len(ev["commit"]) >= 7 and isinstance(ev["dirty"], bool)
+    assert re.fullmatch("[0-9a-f]{7,40}", ev["commit"]) and isinstance(ev["dirty"], bool)
     assert len(ev["load_average_end"]) == 3
     assert load_run(tiny_run, "final").model.num_timesteps == 512
     # The warm start is the policy before RL: no RL step taken.
@@ -559,7 +560,7 @@ def test_a_manifest_records_the_command_commit_machine_load_and_seeds(tmp_path: 
     path = m.finish(tmp_path / "out")
     d = json.loads(path.read_text())
     assert d["seeds"] == [23_000, 23_001] and d["machine"]["cores"] >= 1
-    assert len(d["commit"]) >= 7 and isinstance(d["dirty"], bool)
+    assert re.fullmatch("[0-9a-f]{7,40}", d["commit"]) and isinstance(d["dirty"], bool)
     assert d["started"] <= d["finished"] and d["packages"]["numpy"] == np.__version__
     assert d["sources"] == ["rust/hexapod-core/src/estimate.rs"] and d["command"]
     # The command-line form a shell producer brackets its work with.

@@ -33,8 +33,8 @@ calibrated gait with feedback: the observation's ``odometry`` block (the body's 
 yaw rate from leg odometry, what the policy sees too), low-pass filtered, drives a PI
 correction of the velocity and yaw rate the calibrated gait is asked for. The gains are tuned
 on calibration episodes by tracking error (``python -m train.closed_loop``) and stored in the
-calibration file; the feed-forward turning takes the tables' full yaw rate (gain 1), so
-that the correction has something to correct.
+calibration file. The feed-forward is the calibrated gait's own (its tuned yaw gain), so
+with zero gains a closed-loop baseline is its open-loop one.
 """
 
 from __future__ import annotations
@@ -290,7 +290,7 @@ class ClosedLoopGaitBaseline(CalibratedGaitBaseline):
         gains: dict[str, float] | None = None,
     ) -> None:
         cal = calibration if calibration is not None else load_calibration()
-        super().__init__(env, gait, cal, yaw_gain=1.0)
+        super().__init__(env, gait, cal)
         g = gains if gains is not None else cal.get("closed_loop", {}).get(gait, OPEN_LOOP_GAINS)
         missing = set(OPEN_LOOP_GAINS) - set(g)
         if missing:

@@ -89,6 +89,8 @@ class Manifest:
     sources: list[str] = field(default_factory=list)
     load_end: list[float] = field(default_factory=list)
     finished: str = ""
+    #: Anything the fields above cannot say (e.g. a manifest written after the run).
+    note: str = ""
 
     @classmethod
     def start(cls, seeds: list[int], sources: list[str] | None = None) -> Manifest:

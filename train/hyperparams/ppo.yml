@@ -41,14 +41,13 @@ HexapodCPG-v0:
   quick_tripod:
     # The ablation of the quick preset: the same observation, reward and budget, the gait
     # locked to the tripod (gait_hysteresis 2: scores lie in [-1, 1], so no score ever
-    # beats the tripod's by more), and the paper's tripod rule as the warm start's teacher
-    # (the quick preset's is the paper's speed rule). What the quick policy gains over it
-    # is what gait selection adds.
+    # beats the tripod's by more), and the same teacher (its gait scores go unheeded). What
+    # the quick policy gains over it is what gait selection adds.
     total_timesteps: 180000
     n_envs: 2
     env_kwargs: {action_mode: shared, gait_hysteresis: 2.0}
     normalize: {norm_obs: true, norm_reward: true, clip_obs: 10.0, gamma: 0.95}
-    warm_start: {baseline: tripod_uncalibrated, steps: 16000, epochs: 100, noise: 0.25, learning_rate: 0.001}
+    warm_start: {baseline: speed_rule_uncalibrated, steps: 16000, epochs: 100, noise: 0.25, learning_rate: 0.001}
     policy: MlpPolicy
     policy_kwargs: {net_arch: {pi: [64, 64], vf: [64, 64]}, activation_fn: tanh, log_std_init: -1.6}
     learning_rate: 0.0001
@@ -140,10 +139,10 @@ HexapodCPG-v0:
   robust_tripod:
     # The ablation of the robust preset: the same observation, reward, budget and
     # training distribution, the gait locked to the tripod (gait_hysteresis 2: scores lie
-    # in [-1, 1], so no score ever beats the tripod's by more), and the calibrated tripod
-    # as the warm start's teacher throughout. It learns to modulate step, direction, turn
-    # and frequency without selecting a gait; what the robust policy gains over it is
-    # what gait selection adds.
+    # in [-1, 1], so no score ever beats the tripod's by more), and the same teacher (its
+    # gait scores go unheeded). It learns to modulate step, direction, turn and frequency
+    # without selecting a gait; what the robust policy gains over it is what gait
+    # selection adds.
     total_timesteps: 320000
     n_envs: 16
     env_kwargs:
@@ -162,7 +161,7 @@ HexapodCPG-v0:
       random_failure_max_legs: 2
       random_failure_time_range: [1.0, 10.0]
     normalize: {norm_obs: true, norm_reward: true, clip_obs: 10.0, gamma: 0.95}
-    warm_start: {baseline: tripod, steps: 48000, epochs: 60, dagger_rounds: 2, dagger_epochs: 20, noise: 0.25, learning_rate: 0.001}
+    warm_start: {baseline: tripod, after_failure: tetrapod, steps: 48000, epochs: 60, dagger_rounds: 2, dagger_epochs: 20, noise: 0.25, learning_rate: 0.001}
     policy: MlpPolicy
     policy_kwargs: {net_arch: {pi: [64, 64], vf: [64, 64]}, activation_fn: tanh, log_std_init: -1.6}
     learning_rate: 0.0001

@@ -23,8 +23,9 @@ keys (``ServoParams().to_toml()`` writes every one with its default)::
 
 ``kv_nm_s_rad`` moves (some of) the motor's back-EMF line from the joint's passive damping
 into the actuator: the dynamics stay the same when ``damping + kv`` does, but the
-actuator's torque, which the env's energy measure ``Σ|τ q̇|`` uses, is then the motor's net
-output rather than its gross drive (``simreal/servo_params_back_emf.toml``).
+actuator's torque is then the motor's net output rather than its gross drive
+(``simreal/servo_params_back_emf.toml``). The env's energy term, the servos' electrical power,
+takes the drive either way (the actuator's torque less its own velocity term).
 """
 
 from __future__ import annotations

@@ -21,6 +21,6 @@ pub mod readings;
 pub mod units;
 
 pub use motion::{moving_speed_ticks_per_s, Ax12Motion};
-pub use power::electrical_power_w;
+pub use power::{electrical_power_of_drive_w, electrical_power_w};
 pub use readings::ServoReadings;
 pub use units::*;

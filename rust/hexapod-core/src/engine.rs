@@ -353,7 +353,8 @@ impl PolicyStep {
             });
         }
         let last = &states[(steps - 1) * layout.state_size..];
-        let diverged = warned || !last.iter().all(|v| v.is_finite());
+        // Every state of the step counts: the task averages the velocity over all of them.
+        let diverged = warned || !states.iter().all(|v| v.is_finite());
         let gait = GaitKind::BUILT_IN
             .iter()
             .position(|g| *g == self.decoder.gait())
@@ -384,8 +385,11 @@ impl PolicyStep {
             let qd = &row[layout.qvel + FREE_QVEL..layout.qvel + FREE_QVEL + NUM_JOINTS];
             let mut power = 0.0;
             for k in 0..NUM_JOINTS {
-                let tau = self.actuators.torque(k, q[k], qd[k], ctrl[k]);
-                power += ax12::electrical_power_w(tau, qd[k]);
+                // The actuator's torque less its own velocity term is the motor's drive
+                // (the joint's damping is the back-EMF line): `ax12::power`.
+                let drive = self.actuators.torque(k, q[k], qd[k], ctrl[k])
+                    - self.actuators.bias2[k] * qd[k];
+                power += ax12::electrical_power_of_drive_w(drive, qd[k]);
             }
             energy += power;
             let b = Body::read(row, layout);

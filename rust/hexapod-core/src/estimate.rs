@@ -250,6 +250,9 @@ mod tests {
         let qd_up = speeds_for(&g, &q_low, v, &stance, Vector3::new(0.0, 0.0, 0.2));
         let e_up = estimate(&g, &p, &q_low, &qd_up, &loads);
         assert_eq!(e_up.contact, e.contact);
+        for i in 0..3 {
+            assert!((e_up.velocity[i] - v[i]).abs() < 1e-9, "{:?}", e_up.velocity);
+        }
         let qd_slow = speeds_for(&g, &q_low, v, &stance, Vector3::zeros());
         let mut pulling = loads;
         for leg in [1usize, 3, 5] {

@@ -273,7 +273,7 @@ impl PyController {
     fn output<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_slice(py, &self.inner.cpg().output())
     }
-    /// The observation (`hexapod_core::observation`: 98 entries, 108 with the IMU) from the
+    /// The observation (`hexapod_core::observation`: 107 entries, 117 with the IMU) from the
     /// servo readings ((18,) uint16 position, speed, load registers) and an optional IMU
     /// `(gyro[3], accel[3], quat[4])`.
     #[pyo3(signature = (position, speed, load, imu=None))]

@@ -203,7 +203,7 @@ impl PyRobotRuntime {
         Ok(fault.as_ref().map(PyServoFault::from))
     }
 
-    /// The core's observation of the latest telemetry (98 entries) followed by `task`
+    /// The core's observation of the latest telemetry (107 entries) followed by `task`
     /// (v_x, v_y [m/s], yaw rate [rad/s]): what the simulated env gives a policy.
     fn observation<'py>(
         &mut self,

@@ -131,7 +131,7 @@ impl StepTimings {
 /// |---|---|
 /// | `reward_velocity` | `w_velocity · exp(−‖v̄_xy − v_cmd‖² / velocity_width)` |
 /// | `reward_yaw` | `w_yaw · exp(−(ω̄_z − ω_cmd)² / yaw_width)` |
-/// | `reward_energy` | `−w_energy · ∫ Σ P_k dt` over the step [J], `P_k` the electrical power of servo k (`ax12::power`) |
+/// | `reward_energy` | `−w_energy · ∫ Σ P_k dt` over the step [J], `P_k` the electrical power of servo k (`ax12::power`, from its drive: the actuator's torque less the actuator's own velocity term, the joint's damping being the back-EMF line) |
 /// | `reward_stability` | `−w_stability · (roll² + pitch² + (height_scale · Δh)²)` |
 /// | `reward_fall` | `−w_fall` on the step that ends in a fall |
 ///

@@ -152,8 +152,11 @@ fn finish_computes_energy_reward_fall_and_observation() {
     for (t, row) in states.chunks_exact_mut(l.state_size).enumerate() {
         row[0] = 0.002 * (t + 1) as f64;
         row[l.qpos..l.qpos + 7].copy_from_slice(&[0.01, 0.0, 0.1, 1.0, 0.0, 0.0, 0.0]);
-        row[l.qvel] = 0.05; // v_x
-        row[l.qvel + 5] = 0.1; // yaw rate
+        // v_x and the yaw rate swing about 0.05 m/s and 0.1 rad/s within the step: the task
+        // measures their mean over the step, not the last state's.
+        let swing = if t % 2 == 0 { 1.0 } else { -1.0 };
+        row[l.qvel] = 0.05 + 0.02 * swing; // v_x
+        row[l.qvel + 5] = 0.1 - 0.05 * swing; // yaw rate
         for k in 0..NUM_JOINTS {
             row[l.qvel + 6 + k] = 0.5; // every joint turns at 0.5 rad/s
         }
@@ -166,18 +169,19 @@ fn finish_computes_energy_reward_fall_and_observation() {
     let out = e
         .finish(&states, &l, &setpoints, &cmd, None, false, &mut obs)
         .unwrap();
-    // τ = 9.55 · 0.1 − 0.243 · 0.5 per joint; the electrical power (τ/k_t)² R + k_e q̇ τ/k_t
-    // of the AX-12A (k_t = 1 N·m/A, R = 8 Ω, k_e = 12 V / 59 rpm) summed over 18 joints and
-    // 0.1 s.
+    // The actuator's torque 9.55 · 0.1 − 0.243 · 0.5 less its velocity term is the drive
+    // 0.955 N·m, a duty d = 0.955 / 1.5; the AX-12A draws V d (V d − k_e q̇) / R (V = 12 V,
+    // k_e = 12 V / 59 rpm, R = 8 Ω), summed over 18 joints and 0.1 s.
     let tau: f64 = 9.55 * 0.1 - 0.243 * 0.5;
     let k_e = 12.0 / (59.0 * 2.0 * std::f64::consts::PI / 60.0);
-    let power = tau * tau * 8.0 + k_e * 0.5 * tau;
+    let vd = 12.0 * 0.955 / 1.5;
+    let power = vd * (vd - k_e * 0.5) / 8.0;
     assert!(
         (out.energy_j - 18.0 * power * 0.1).abs() < 1e-9,
         "{}",
         out.energy_j
     );
-    // The step's mean velocity (the same in every state here).
+    // The step's mean velocity (the last state alone would give 0.03 m/s and 0.15 rad/s).
     for (v, want) in out.velocity.iter().zip([0.05, 0.0, 0.1]) {
         assert!((v - want).abs() < 1e-15, "{:?}", out.velocity);
     }

@@ -135,9 +135,10 @@ fn a_jammed_servo_does_not_move_and_the_hand_holds_a_servo_without_torque() {
     assert!((bus.joint_angle(5) + 0.5).abs() < 1e-12);
 }
 
-/// The core's electrical power of a servo (`ax12::electrical_power_w`, from the torque and
-/// speed the simulation knows) is the ground truth's DC motor's `V d I` for the torque its
-/// drive gives at that speed, wherever the supply gives power (the core counts none back).
+/// The core's electrical power of a servo is the ground truth's DC motor's `V d I`, wherever
+/// the supply gives power (the core counts none back): from the output torque the drive
+/// gives at that speed (`ax12::electrical_power_w`) and from the drive itself
+/// (`ax12::electrical_power_of_drive_w`, what the simulation's engine computes).
 #[test]
 fn the_cores_electrical_power_is_the_truth_motors() {
     let p = TruthParams::default();
@@ -150,6 +151,12 @@ fn the_cores_electrical_power_is_the_truth_motors() {
             let torque = stall * d - emf * w;
             let truth = p.electrical_power_w(d, w);
             let core = ax12::electrical_power_w(torque, w);
+            // The simulation's form: from the drive (its actuator's torque), not the output.
+            let sim = ax12::electrical_power_of_drive_w(stall * d, w);
+            assert!(
+                (sim - truth.max(0.0)).abs() < 1e-9,
+                "d {d}, w {w}: {sim} against {truth}"
+            );
             assert!(
                 (core - truth.max(0.0)).abs() < 1e-9,
                 "d {d}, w {w}: {core} against {truth}"
