@@ -497,6 +497,8 @@ def test_dagger_rounds_add_data_and_bad_rounds_are_refused():
         warm_start(model, venv, kwargs, epochs=1, dagger_rounds=-1, **common)
     with pytest.raises(ValueError, match=r"warm_start\.dagger_epochs: 0 \(allowed: 1 or more\)"):
         warm_start(model, venv, kwargs, epochs=1, dagger_rounds=1, dagger_epochs=0, **common)
+    with pytest.raises(ValueError, match=r"warm_start\.after_failure = 'rice_closed_loop'"):
+        warm_start(model, venv, kwargs, epochs=1, after_failure="rice_closed_loop", **common)
     # The refused call changed nothing.
     assert all(torch.equal(a, b) for a, b in zip(before, model.policy.parameters(), strict=True))
     out = warm_start(model, venv, kwargs, epochs=1, dagger_rounds=2, dagger_epochs=1, **common)

@@ -160,6 +160,14 @@ def warm_start(
         raise ValueError(f"warm_start.dagger_rounds: {dagger_rounds} (allowed: 0 or more)")
     if dagger_epochs is not None and dagger_epochs < 1:
         raise ValueError(f"warm_start.dagger_epochs: {dagger_epochs} (allowed: 1 or more)")
+    for role, name in (("baseline", baseline), ("after_failure", after_failure)):
+        if name and name.endswith("_closed_loop"):
+            # One teacher labels every env's steps: a controller with state (a filter and
+            # integrators per episode) would mix the envs.
+            raise ValueError(
+                f"warm_start.{role} = {name!r}: a closed-loop baseline keeps state per "
+                "episode and cannot teach several envs at once; use an open-loop one"
+            )
     ref_env = HexapodCPGEnv(**env_kwargs)
     expert = make_baseline(baseline, ref_env)
     fallback = make_baseline(after_failure, ref_env) if after_failure else None
