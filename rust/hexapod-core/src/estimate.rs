@@ -251,7 +251,11 @@ mod tests {
         let e_up = estimate(&g, &p, &q_low, &qd_up, &loads);
         assert_eq!(e_up.contact, e.contact);
         for i in 0..3 {
-            assert!((e_up.velocity[i] - v[i]).abs() < 1e-9, "{:?}", e_up.velocity);
+            assert!(
+                (e_up.velocity[i] - v[i]).abs() < 1e-9,
+                "{:?}",
+                e_up.velocity
+            );
         }
         let qd_slow = speeds_for(&g, &q_low, v, &stance, Vector3::zeros());
         let mut pulling = loads;
