@@ -1,7 +1,7 @@
 algo: ppo
 env_id: HexapodCPG-v0
 preset: quick
-seed: 0
+seed: 2
 hyperparams:
   total_timesteps: 180000
   n_envs: 2
