@@ -13,8 +13,8 @@ the velocity RMSE ``sqrt(mean ‖v_est − v_true‖²)`` [m/s] and as a % of th
 the yaw-rate RMSE [rad/s], and the contact precision and recall.
 
 The seeds are validation seeds (``train.seeds.ESTIMATOR``); the estimator's thresholds were
-chosen on other episodes (training seed 3, nominal robot, flat ground). Writes ``results/estimator/metrics.json``,
-``report.md`` and ``manifest.json``::
+chosen on other episodes (training seed 3, nominal robot, flat ground). Writes
+``results/estimator/metrics.json``, ``report.md`` and ``manifest.json``::
 
     .venv/bin/python -m scripts.estimator_accuracy [--episodes 4] [--seconds 8] [--out DIR]
 """
