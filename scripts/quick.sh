@@ -38,7 +38,8 @@ fi
 if [[ "$STAGE" == all || "$STAGE" == evaluate_tripod ]]; then
   "${M[@]}" begin "$OUT/report_tripod" --command "bash scripts/quick.sh $OUT evaluate_tripod" --seeds 0 1 2
   .venv/bin/python -m train.evaluate --runs "$OUT"/ppo_quick_tripod_s0 "$OUT"/ppo_quick_tripod_s1 "$OUT"/ppo_quick_tripod_s2 \
-    --episodes 20 --test-block "$BLOCK" --controllers policy warm_start --out "$OUT/report_tripod" --no-video
+    --episodes 20 --test-block "$BLOCK" --controllers policy warm_start --out "$OUT/report_tripod" --no-video \
+    --no-recovery  # the quick preset never trains with a failed leg: the ablation compares tracking
   "${M[@]}" end "$OUT/report_tripod"
 fi
 if [[ "$STAGE" == all || "$STAGE" == compare ]]; then
