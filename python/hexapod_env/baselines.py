@@ -341,15 +341,11 @@ class ClosedLoopGaitBaseline(CalibratedGaitBaseline):
         """The corrected task command of the last ``update``."""
         return self.corrected
 
-    def predict(
-        self,
-        obs: npt.ArrayLike,
-        state: Any = None,
-        episode_start: Any = None,
-        deterministic: bool = True,
-    ) -> tuple[npt.NDArray[np.float32], None]:
+    def command(self, obs: npt.ArrayLike) -> dict[str, Any]:
+        """One step of the feedback, then the calibrated gait's command for the corrected
+        task command (``predict`` is the baselines' own)."""
         self.update(obs)
-        return self.action(self.command(obs)), None
+        return super().command(obs)
 
 
 #: Every baseline by name: the calibrated ones under the gait's name and ``speed_rule``,
