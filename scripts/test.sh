@@ -9,6 +9,8 @@ echo "== cargo clippy -D warnings"
 cargo clippy --workspace --all-targets --quiet -- -D warnings
 echo "== cargo test"
 cargo test --workspace --release
+echo "== cargo doc, warnings as errors"
+RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --quiet
 echo "== build the hexapod binary (the SDK conformance tests run it)"
 cargo build --release --quiet -p hexapod-cli
 echo "== ruff"

@@ -33,7 +33,7 @@ impl Ax12Motion {
         }
     }
 
-    /// Advances by `dt` [s] towards `goal` within `[cw_limit, ccw_limit]` at `moving_speed`.
+    /// Advances by `dt` \[s] towards `goal` within `[cw_limit, ccw_limit]` at `moving_speed`.
     /// Returns the speed actually moved [ticks/s, signed].
     pub fn step(
         &mut self,
@@ -63,7 +63,7 @@ impl Ax12Motion {
         moved / dt
     }
 
-    /// The position the servo reports [ticks].
+    /// The position the servo reports \[ticks].
     pub fn present_ticks(&self) -> u16 {
         self.position_ticks.round().clamp(0.0, f64::from(MAX_TICK)) as u16
     }

@@ -23,18 +23,18 @@
 
 use crate::units::{NO_LOAD_SPEED_RAD_S, STALL_TORQUE_NM};
 
-/// Stall current at 12 V [A].
+/// Stall current at 12 V \[A].
 pub const STALL_CURRENT_A: f64 = 1.5;
-/// Rated supply voltage [V].
+/// Rated supply voltage \[V].
 pub const RATED_VOLTAGE_V: f64 = 12.0;
 /// Torque per ampere at the output [N·m/A].
 pub const TORQUE_PER_AMPERE_NM_A: f64 = STALL_TORQUE_NM / STALL_CURRENT_A;
-/// Winding resistance [Ω].
+/// Winding resistance \[Ω].
 pub const WINDING_RESISTANCE_OHM: f64 = RATED_VOLTAGE_V / STALL_CURRENT_A;
 /// Back-EMF per output speed [V·s/rad].
 pub const BACK_EMF_V_S_RAD: f64 = RATED_VOLTAGE_V / NO_LOAD_SPEED_RAD_S;
 
-/// Electrical power drawn [W] for an output torque [N·m] (the drive less the back-EMF
+/// Electrical power drawn \[W] for an output torque [N·m] (the drive less the back-EMF
 /// damping) and a speed [rad/s] (module doc); never negative, 0 for non-finite input.
 #[inline]
 pub fn electrical_power_w(torque_nm: f64, speed_rad_s: f64) -> f64 {
@@ -47,7 +47,7 @@ pub fn electrical_power_w(torque_nm: f64, speed_rad_s: f64) -> f64 {
     }
 }
 
-/// Electrical power drawn [W] for a drive torque `τ_stall d` [N·m] (the duty's torque at
+/// Electrical power drawn \[W] for a drive torque `τ_stall d` [N·m] (the duty's torque at
 /// stall, clamped to ±`STALL_TORQUE_NM`) at a speed [rad/s]: `V d (V d − k_e ω) / R`
 /// (module doc); never negative, 0 for non-finite input.
 #[inline]

@@ -3,7 +3,7 @@
 /// The registers read from `N` servos, one entry per servo.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ServoReadings<const N: usize> {
-    /// Present position [ticks].
+    /// Present position \[ticks].
     pub position: [u16; N],
     /// Present-speed register (bit 10 = clockwise).
     pub speed: [u16; N],

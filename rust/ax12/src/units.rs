@@ -4,17 +4,17 @@ use core::f64::consts::PI;
 
 /// Largest servo id on a bus (254 is the broadcast id).
 pub const MAX_ID: u8 = 253;
-/// Largest travel either side of the centre [rad] (150°).
+/// Largest travel either side of the centre \[rad] (150°).
 pub const HALF_TRAVEL_RAD: f64 = 150.0 * PI / 180.0;
-/// Goal or present position of the servo's centre [ticks].
+/// Goal or present position of the servo's centre \[ticks].
 pub const CENTER_TICK: u16 = 512;
-/// Largest goal or present position [ticks].
+/// Largest goal or present position \[ticks].
 pub const MAX_TICK: u16 = 1023;
-/// One position tick [rad]: 300°/1024.
+/// One position tick \[rad]: 300°/1024.
 pub const RAD_PER_TICK: f64 = 300.0 / 1024.0 * PI / 180.0;
 /// One moving-speed or present-speed unit [rad/s]: 0.111 rpm.
 pub const RAD_S_PER_SPEED_UNIT: f64 = 0.111 * 2.0 * PI / 60.0;
-/// Largest moving-speed value [units].
+/// Largest moving-speed value \[units].
 pub const MAX_SPEED_UNITS: u16 = 1023;
 /// No-load speed at 12 V [rad/s] (59 rpm).
 pub const NO_LOAD_SPEED_RAD_S: f64 = 59.0 * 2.0 * PI / 60.0;
@@ -26,15 +26,15 @@ pub const CLOCKWISE_BIT: u16 = 0x400;
 /// Bits 0–9 of the present-speed and present-load registers: the magnitude.
 pub const MAGNITUDE_MASK: u16 = 0x3FF;
 /// Largest magnitude of a sign-bit register, and the full scale of torque-like registers
-/// (present load, torque limit, punch, max torque) [units].
+/// (present load, torque limit, punch, max torque) \[units].
 pub const MAX_MAGNITUDE: u16 = 1023;
 
-/// Position [ticks] → servo angle from the centre [rad].
+/// Position \[ticks] → servo angle from the centre \[rad].
 pub fn ticks_to_rad(ticks: u16) -> f64 {
     (f64::from(ticks) - f64::from(CENTER_TICK)) * RAD_PER_TICK
 }
 
-/// Servo angle from the centre [rad] → position [ticks], rounded and clamped to 0–1023;
+/// Servo angle from the centre \[rad] → position \[ticks], rounded and clamped to 0–1023;
 /// NaN gives the centre.
 pub fn rad_to_ticks(rad: f64) -> u16 {
     let t = (f64::from(CENTER_TICK) + rad / RAD_PER_TICK).round();
@@ -45,7 +45,7 @@ pub fn rad_to_ticks(rad: f64) -> u16 {
     }
 }
 
-/// Sign-bit register value (bit 10 = clockwise = negative) → signed magnitude [units].
+/// Sign-bit register value (bit 10 = clockwise = negative) → signed magnitude \[units].
 pub fn decode_signed(raw: u16) -> i32 {
     let m = i32::from(raw & MAGNITUDE_MASK);
     if raw & CLOCKWISE_BIT != 0 {
@@ -55,7 +55,7 @@ pub fn decode_signed(raw: u16) -> i32 {
     }
 }
 
-/// Signed magnitude [units] → sign-bit register value: the magnitude rounded and clamped
+/// Signed magnitude \[units] → sign-bit register value: the magnitude rounded and clamped
 /// to 0–1023, bit 10 set when negative. NaN gives 1023 (`f64::min` drops the NaN).
 pub fn encode_signed(units: f64) -> u16 {
     let m = units.abs().round().min(f64::from(MAX_MAGNITUDE)) as u16;

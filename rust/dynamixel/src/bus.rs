@@ -28,9 +28,9 @@ pub struct BusConfig {
     pub baud: u32,
     /// Extra attempts after a missing or corrupt reply.
     pub retries: u32,
-    /// Adapter and operating-system latency added to every reply timeout [µs].
+    /// Adapter and operating-system latency added to every reply timeout \[µs].
     pub latency_us: u64,
-    /// The servos' return delay [µs] (register 5 × 2 µs; default 250 × 2 = 500 µs).
+    /// The servos' return delay \[µs] (register 5 × 2 µs; default 250 × 2 = 500 µs).
     pub return_delay_us: u64,
     /// The servos' status return level (0, 1 or 2).
     pub status_return_level: u8,
@@ -49,12 +49,12 @@ impl Default for BusConfig {
 }
 
 impl BusConfig {
-    /// Time on the wire of `bytes` bytes [µs] (8N1: 10 bits a byte).
+    /// Time on the wire of `bytes` bytes \[µs] (8N1: 10 bits a byte).
     pub fn wire_time_us(&self, bytes: usize) -> f64 {
         bytes as f64 * 10.0 * 1e6 / f64::from(self.baud)
     }
 
-    /// Reply timeout for a request of `tx` bytes and a reply of `rx` bytes [µs].
+    /// Reply timeout for a request of `tx` bytes and a reply of `rx` bytes \[µs].
     pub fn reply_timeout_us(&self, tx: usize, rx: usize) -> u64 {
         self.wire_time_us(tx + rx).ceil() as u64 + self.return_delay_us + self.latency_us
     }

@@ -2,7 +2,7 @@
 //! are the `ax12` crate's units.
 //!
 //! Source: ROBOTIS e-manual, AX-12/AX-12A, "Control Table"
-//! (https://emanual.robotis.com/docs/en/dxl/ax/ax-12a/#control-table). Addresses 0–23 are
+//! (<https://emanual.robotis.com/docs/en/dxl/ax/ax-12a/#control-table>). Addresses 0–23 are
 //! EEPROM, 24–49 RAM. Ranges are the writable ranges the manual gives.
 
 use crate::error::{Error, Result};
@@ -103,13 +103,13 @@ pub const CCW_COMPLIANCE_MARGIN: Register = reg("CCW Compliance Margin", 27, 1, 
 pub const CW_COMPLIANCE_SLOPE: Register = reg("CW Compliance Slope", 28, 1, Rw, 32, 0, 254);
 /// CCW compliance slope.
 pub const CCW_COMPLIANCE_SLOPE: Register = reg("CCW Compliance Slope", 29, 1, Rw, 32, 0, 254);
-/// Goal position [ticks].
+/// Goal position \[ticks].
 pub const GOAL_POSITION: Register = reg("Goal Position", 30, 2, Rw, CENTER_TICK, 0, MAX_TICK);
 /// Moving speed [0.111 rpm units; 0 = full speed].
 pub const MOVING_SPEED: Register = reg("Moving Speed", 32, 2, Rw, 0, 0, MAX_SPEED_UNITS);
 /// Torque limit (0 after an alarm shutdown; writing it revives the servo).
 pub const TORQUE_LIMIT: Register = reg("Torque Limit", 34, 2, Rw, MAX_MAGNITUDE, 0, MAX_MAGNITUDE);
-/// Present position [ticks].
+/// Present position \[ticks].
 pub const PRESENT_POSITION: Register = reg("Present Position", 36, 2, R, CENTER_TICK, 0, MAX_TICK);
 /// Present speed (bit 10: clockwise).
 pub const PRESENT_SPEED: Register = reg("Present Speed", 38, 2, R, 0, 0, SIGNED_MAX);

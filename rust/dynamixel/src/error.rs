@@ -92,7 +92,7 @@ pub enum Error {
     Timeout {
         /// Servo id.
         id: u8,
-        /// The reply timeout of one attempt [µs].
+        /// The reply timeout of one attempt \[µs].
         timeout_us: u64,
         /// Attempts made.
         attempts: u32,
@@ -127,5 +127,5 @@ impl Error {
     }
 }
 
-/// Result with the crate's [`Error`].
+/// Result with the crate's [`Error`](enum@Error).
 pub type Result<T> = std::result::Result<T, Error>;

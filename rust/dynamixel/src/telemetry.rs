@@ -81,7 +81,7 @@ impl Scheduler {
         Scheduler { ring, cursor: 0 }
     }
 
-    /// Expected time of one read [µs]: wire time, return delay and latency.
+    /// Expected time of one read \[µs]: wire time, return delay and latency.
     pub fn cost_us(config: &BusConfig, block: Block) -> u64 {
         config.wire_time_us(block.wire_bytes()).ceil() as u64
             + config.return_delay_us

@@ -75,13 +75,13 @@ struct EmulateArgs {
     /// Fraction of replies to send with a corrupt checksum (0–1).
     #[arg(long, default_value_t = 0.0)]
     corrupt: f64,
-    /// Extra delay before every reply [µs].
+    /// Extra delay before every reply \[µs].
     #[arg(long, default_value_t = 0)]
     delay_us: u64,
     /// Overload this servo: full load, alarm shutdown while its torque is on.
     #[arg(long)]
     overload: Option<u8>,
-    /// Supply voltage [V] (default 12, or the truth file's).
+    /// Supply voltage \[V] (default 12, or the truth file's).
     #[arg(long)]
     voltage: Option<f64>,
     /// Answer nothing at all.

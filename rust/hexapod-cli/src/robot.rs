@@ -23,7 +23,7 @@ pub const EXIT_FAULT: u8 = 3;
 /// start or the loop: nothing more can be sent, the servos hold their last goal.
 pub const EXIT_BUS_LOST: u8 = 4;
 
-/// Longest `--duration` [s] (about 11.6 days); leave the flag out to run until stopped.
+/// Longest `--duration` \[s] (about 11.6 days); leave the flag out to run until stopped.
 pub const MAX_DURATION_S: f64 = 1.0e6;
 
 /// `--duration`: a number of seconds in `0 ..= MAX_DURATION_S` (not NaN, not infinite).
@@ -91,19 +91,19 @@ pub struct CommandArgs {
     /// Gait: wave, tetrapod, rice, tripod.
     #[arg(long, default_value = "tripod")]
     gait: String,
-    /// Step size [m] (all legs).
+    /// Step size \[m] (all legs).
     #[arg(long, default_value_t = 0.04)]
     step_size: f64,
-    /// Step height [m].
+    /// Step height \[m].
     #[arg(long, default_value_t = 0.03)]
     step_height: f64,
-    /// Direction of travel [rad] (0 forward, π/2 left).
+    /// Direction of travel \[rad] (0 forward, π/2 left).
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     direction: f64,
     /// Turn, −1 (right on the spot) … 1 (left on the spot).
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     turn: f64,
-    /// Stepping frequency [Hz].
+    /// Stepping frequency \[Hz].
     #[arg(long, default_value_t = 1.0)]
     frequency: f64,
 }
@@ -177,13 +177,13 @@ pub struct SysidArgs {
     /// Legs to excite, one at a time: names (LF, LM, LR, RR, RM, RF), comma-separated.
     #[arg(long, default_value = "LF,LM,LR,RR,RM,RF")]
     legs: String,
-    /// Amplitude of the chirps and steps [degrees] (1–25).
+    /// Amplitude of the chirps and steps \[degrees] (1–25).
     #[arg(long, default_value_t = 12.0)]
     amplitude_deg: f64,
     /// Largest moving speed sent [rad/s] (0.1–6).
     #[arg(long, default_value_t = 4.0)]
     max_speed: f64,
-    /// Chirp length per joint [s].
+    /// Chirp length per joint \[s].
     #[arg(long, default_value_t = 8.0)]
     chirp_s: f64,
     /// Steps per joint.

@@ -7,7 +7,7 @@
 //! | 0–3 | 0–3 | gait scores: wave, tetrapod, rice, tripod | argmax with hysteresis |
 //! | 4–9 | 4 | step size per leg (shared: one for all) | linear onto `step_size_range_m` |
 //! | 10–15 | 5 | step height per leg (shared: one) | linear onto `step_height_range_m` |
-//! | 16 | 6 | direction of travel | × π [rad] |
+//! | 16 | 6 | direction of travel | × π \[rad] |
 //! | 17 | 7 | turn | × 1 |
 //! | 18 | 8 | frequency | linear onto `frequency_range_hz` |
 //!
@@ -40,11 +40,11 @@ pub enum ActionMode {
 pub struct ActionSpec {
     /// Per-leg or shared.
     pub mode: ActionMode,
-    /// Step size range [m].
+    /// Step size range \[m].
     pub step_size_range_m: (f64, f64),
-    /// Step height range [m].
+    /// Step height range \[m].
     pub step_height_range_m: (f64, f64),
-    /// Frequency range [Hz].
+    /// Frequency range \[Hz].
     pub frequency_range_hz: (f64, f64),
     /// Score margin a new gait needs over the current one.
     pub gait_hysteresis: f64,

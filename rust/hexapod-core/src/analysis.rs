@@ -18,7 +18,7 @@ use crate::gait::Gait;
 use crate::NUM_LEGS;
 use core::f64::consts::PI;
 
-/// Phase error below which a transition counts as done [rad].
+/// Phase error below which a transition counts as done \[rad].
 pub const SETTLE_RAD: f64 = 0.05;
 /// Relative distance from `c ± a` beyond which an extremum is an invalid turning point.
 pub const TURNING_POINT_TOLERANCE: f64 = 1e-3;
@@ -26,9 +26,9 @@ pub const TURNING_POINT_TOLERANCE: f64 = 1e-3;
 /// What one transition looked like.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TransitionStats {
-    /// Transition time [s] (NaN if it never settled within the run).
+    /// Transition time \[s] (NaN if it never settled within the run).
     pub settle_s: f64,
-    /// The time-optimal bound [s].
+    /// The time-optimal bound \[s].
     pub bound_s: f64,
     /// Smallest phase rate of any leg during the run [rad/s].
     pub min_rate: f64,
@@ -38,7 +38,7 @@ pub struct TransitionStats {
     pub invalid_turning_points: usize,
 }
 
-/// The time-optimal bound for switching `net` (in its current phases) to `to` [s].
+/// The time-optimal bound for switching `net` (in its current phases) to `to` \[s].
 pub fn time_optimal_bound(net: &CpgNetwork, to: &Gait) -> f64 {
     let th = net.phase();
     let nu = net.frequency()[0];

@@ -2,7 +2,7 @@
 
 use core::f64::consts::{FRAC_PI_2, PI, TAU};
 
-/// Wraps an angle to `[-π, π)` [rad].
+/// Wraps an angle to `[-π, π)` \[rad].
 ///
 /// Inputs within one turn of the interval take a subtraction (exact by Sterbenz's lemma,
 /// so bit-identical to the `rem_euclid` path); others take `rem_euclid`.
@@ -25,7 +25,7 @@ pub fn wrap_pi(x: f64) -> f64 {
     }
 }
 
-/// Wraps an angle to `[0, 2π)` [rad], with the same fast path as [`wrap_pi`].
+/// Wraps an angle to `[0, 2π)` \[rad], with the same fast path as [`wrap_pi`].
 #[inline]
 pub fn wrap_2pi(x: f64) -> f64 {
     let y = if (0.0..TAU).contains(&x) {
@@ -45,7 +45,7 @@ pub fn wrap_2pi(x: f64) -> f64 {
 }
 
 /// `arcsin(sin θ)` without trigonometry: the triangle wave that rises with slope 1 from
-/// `-π/2` at `θ = -π/2` to `π/2` at `θ = π/2` and falls back with slope −1 [rad].
+/// `-π/2` at `θ = -π/2` to `π/2` at `θ = π/2` and falls back with slope −1 \[rad].
 ///
 /// Equal to `asin(sin θ)` up to rounding; used for eq. (22), where the paper writes
 /// `arcsin((r − c)/a)` and `(r − c)/a = sin θ` by eq. (16).

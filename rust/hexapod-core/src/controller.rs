@@ -24,16 +24,16 @@ use serde::{Deserialize, Serialize};
 pub struct Command {
     /// The gait; a change starts the CPG's smooth transition.
     pub gait: Gait,
-    /// Per-leg step size (stride length, the oscillator amplitude `A_i`) [m].
+    /// Per-leg step size (stride length, the oscillator amplitude `A_i`) \[m].
     pub step_size_m: [f64; NUM_LEGS],
-    /// Per-leg step height (`h_i`, through the offset `C_i`) [m].
+    /// Per-leg step height (`h_i`, through the offset `C_i`) \[m].
     pub step_height_m: [f64; NUM_LEGS],
-    /// Direction of travel in the body frame, from +x towards +y [rad]. Any finite value.
+    /// Direction of travel in the body frame, from +x towards +y \[rad]. Any finite value.
     pub direction_rad: f64,
     /// Turn: 0 straight, +1 turn left on the spot, −1 turn right on the spot; values in
     /// between blend each leg's heading between the direction and its turning tangent.
     pub turn: f64,
-    /// Stepping frequency ν [Hz].
+    /// Stepping frequency ν \[Hz].
     pub frequency_hz: f64,
 }
 
@@ -55,9 +55,9 @@ impl Default for Command {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CommandLimits {
-    /// Largest step size [m] (Fig. 8 goes to 70 mm).
+    /// Largest step size \[m] (Fig. 8 goes to 70 mm).
     pub max_step_size_m: f64,
-    /// Stepping frequency range [Hz].
+    /// Stepping frequency range \[Hz].
     pub frequency_range_hz: (f64, f64),
 }
 
@@ -87,15 +87,15 @@ pub struct ControllerParams {
 /// The result of one tick, written into a caller-owned buffer.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TickOutput {
-    /// Controller time after the tick [s].
+    /// Controller time after the tick \[s].
     pub time_s: f64,
-    /// Joint angles per leg (coxa, femur, tibia) [rad].
+    /// Joint angles per leg (coxa, femur, tibia) \[rad].
     pub joint_angles_rad: [[f64; JOINTS_PER_LEG]; NUM_LEGS],
     /// Joint velocities per leg [rad/s] (analytic Jacobian).
     pub joint_velocities_rad_s: [[f64; JOINTS_PER_LEG]; NUM_LEGS],
     /// Servo goals, leg-major (index `3 · leg + joint`).
     pub servo_goals: [ServoGoal; NUM_JOINTS],
-    /// Foot targets in the body frame [m] (eq. 25).
+    /// Foot targets in the body frame \[m] (eq. 25).
     pub foot_positions_m: [Vector3<f64>; NUM_LEGS],
     /// Foot target velocities in the body frame [m/s].
     pub foot_velocities_m_s: [Vector3<f64>; NUM_LEGS],
@@ -135,6 +135,31 @@ impl TickOutput {
 }
 
 /// The locomotion controller: CPG + trajectory + IK + servo encoding.
+///
+/// A command in, servo goals out, one control tick at a time:
+/// ```
+/// use hexapod_core::controller::{Command, Controller, TickOutput};
+///
+/// let mut controller = Controller::paper()?;
+/// controller.set_command(&Command {
+///     step_size_m: [0.04; 6],
+///     step_height_m: [0.02; 6],
+///     ..Command::default()
+/// })?;
+/// let mut out = TickOutput::default();
+/// for _ in 0..50 {
+///     controller.tick(0.02, &mut out)?; // 1 s at the default 50 Hz control rate
+/// }
+/// assert!((out.time_s - 1.0).abs() < 1e-9);
+/// assert_eq!(out.clamp_count(), 0); // every goal reached the servos unclamped
+/// assert!(out.servo_goals.iter().all(|g| g.position <= 1023 && (1..=1023).contains(&g.speed)));
+///
+/// // A command outside the limits is refused and changes nothing.
+/// let too_long = Command { step_size_m: [1.0; 6], ..Command::default() };
+/// assert!(controller.set_command(&too_long).is_err());
+/// assert_eq!(controller.command().step_size_m, [0.04; 6]);
+/// # Ok::<(), hexapod_core::Error>(())
+/// ```
 #[derive(Debug, Clone)]
 pub struct Controller {
     params: ControllerParams,
@@ -277,7 +302,7 @@ impl Controller {
         Ok(())
     }
 
-    /// Advances by `dt` [s] and writes the tick's outputs into `out`.
+    /// Advances by `dt` \[s] and writes the tick's outputs into `out`.
     pub fn tick(&mut self, dt: f64, out: &mut TickOutput) -> Result<()> {
         in_range(|| "dt".into(), dt, DT_RANGE_S.0, DT_RANGE_S.1)?;
         self.cpg.step(dt)?;

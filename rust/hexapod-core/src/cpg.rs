@@ -1,5 +1,5 @@
 //! The CPG network: the paper's modified phase oscillators (eq. 15–19) and, behind the same
-//! interface, the "traditional" Kuramoto-style network of the paper's ref. [31].
+//! interface, the "traditional" Kuramoto-style network of the paper's ref. \[31].
 //!
 //! Each leg `i` has an oscillator with phase `θ_i`, amplitude `a_i` and offset `c_i`:
 //!
@@ -14,9 +14,9 @@
 //!   reverses. `ν_i` is a frequency in Hz (the paper's "rad·s⁻¹" is a unit slip: docs/paper.md,
 //!   "Units and frames").
 //! - eq. (16) `r_i = a_i sin θ_i + c_i`.
-//! - Traditional ([31], docs/paper.md, "The traditional network"): `θ̇_i = 2πν_i + Σ_{j≠i} λ (a_j/a_ref) sin(θ_j − θ_i − Δφ_ij)`,
-//!   all-to-all. [31]'s amplitude is dimensionless; here `a_j` may be a step size in metres,
-//!   so it is divided by [`CpgParams::coupling_amplitude_ref`] (default 1, which is [31]).
+//! - Traditional (\[31], docs/paper.md, "The traditional network"): `θ̇_i = 2πν_i + Σ_{j≠i} λ (a_j/a_ref) sin(θ_j − θ_i − Δφ_ij)`,
+//!   all-to-all. \[31]'s amplitude is dimensionless; here `a_j` may be a step size in metres,
+//!   so it is divided by [`CpgParams::coupling_amplitude_ref`] (default 1, which is \[31]).
 //!
 //! On a gait change `Δφ` switches at once and each leg's `ψ` ramps linearly from its current
 //! value to the new gait's over one period `1/ν_i` (Section 3, after Table 2). The ramp's
@@ -43,9 +43,8 @@
 //! `cos x` of `x = θ_j − θ_i − Δφ_ij` come from the angle-addition formulas applied to the
 //! six `sin θ_i, cos θ_i` and the cached `sin Δφ, cos Δφ`, and `sin(x/2)` from the exact
 //! half-angle identities. Pair errors within [`WRAP_TIE`] of ±π count as +π, so a follower
-//! facing an exactly opposite target always speeds up (see [`half_angle_sin`]).
-//!
-//! [`half_angle_sin`]: dynamics::half_angle_sin
+//! facing an exactly opposite target always speeds up (see `half_angle_sin` in the
+//! private `dynamics` module).
 
 mod dynamics;
 mod integrate;

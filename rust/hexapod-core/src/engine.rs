@@ -7,7 +7,7 @@
 //!    controller's limits, queued for the command latency, and the controller ticks
 //!    `ticks_per_step` times; after each tick the simulated AX-12A servos
 //!    ([`crate::servo::ServoBank`]) move their set-points for `substeps` physics steps. The
-//!    set-points of the whole step come out, `(ticks_per_step · substeps, 18)` [rad]: the core
+//!    set-points of the whole step come out, `(ticks_per_step · substeps, 18)` \[rad]: the core
 //!    is open-loop within a policy step, so they are known before the physics runs.
 //! 2. the physics steps the set-points (MuJoCo's `rollout`, outside this crate);
 //! 3. [`PolicyStep::finish`] ([`BatchEngine::finish`]): from the recorded physics states,
@@ -117,6 +117,36 @@ pub fn assemble_observation(
 
 /// One simulated robot's policy step: controller, action decoder, command-latency queue,
 /// simulated servos, task state and observation builder.
+///
+/// Built from a pipeline spec; an action in, the step's servo set-points out:
+/// ```
+/// use hexapod_core::controller::Controller;
+/// use hexapod_core::engine::{Actuators, PolicyStep};
+/// use hexapod_core::kinematics::RobotGeometry;
+/// use hexapod_core::spec::PipelineSpec;
+///
+/// let spec = PipelineSpec::default();
+/// let controller = spec.controller(&RobotGeometry::paper())?;
+/// let params = spec.engine_params();
+/// let mut step = PolicyStep::new(controller, params, 1.4)?;
+/// let mut qpos = [0.0; 25]; // the free body (position, unit quaternion), then 18 joints
+/// qpos[2] = 0.1;
+/// qpos[3] = 1.0;
+/// step.reset(&qpos, &Actuators::default(), 0)?;
+///
+/// // Per-leg mode: 4 gait scores, 6 step sizes, 6 step heights, direction, turn, frequency.
+/// let mut action = vec![0.0; params.action.len()];
+/// action[0] = 1.0; // the tripod's score wins
+/// step.apply(&action)?;
+/// let mut setpoints = vec![0.0; params.timings.physics_steps() * 18];
+/// step.drive(&mut setpoints)?; // [rad], one row of 18 per physics step
+/// assert!(setpoints.iter().all(|q| q.is_finite()));
+///
+/// // A rejected action (here a NaN) names the entry and changes nothing.
+/// action[4] = f64::NAN;
+/// assert!(step.apply(&action).is_err());
+/// # Ok::<(), hexapod_core::Error>(())
+/// ```
 #[derive(Debug, Clone)]
 pub struct PolicyStep {
     params: EngineParams,
@@ -271,7 +301,7 @@ impl PolicyStep {
 
     /// Ticks the controller through one policy step and moves the servos; writes the
     /// set-points after every physics step into `out`, row-major
-    /// `(ticks_per_step · substeps, 18)` [rad]. A pending command comes into force after
+    /// `(ticks_per_step · substeps, 18)` \[rad]. A pending command comes into force after
     /// `latency_ticks` ticks.
     pub fn drive(&mut self, out: &mut [f64]) -> Result<()> {
         let t = self.params.timings;

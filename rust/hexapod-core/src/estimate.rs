@@ -47,7 +47,7 @@ pub const ODOMETRY_LEN: usize = 3;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EstimatorParams {
-    /// A foot on the ground is at most this far above the lowest foot [m].
+    /// A foot on the ground is at most this far above the lowest foot \[m].
     pub contact_height_m: f64,
     /// A foot on the ground moves vertically slower than this [m/s].
     pub contact_speed_m_s: f64,
@@ -100,7 +100,7 @@ pub struct Estimate {
     pub velocity: [f64; ODOMETRY_LEN],
 }
 
-/// The estimate from joint angles [rad], joint speeds [rad/s] and joint loads (signed
+/// The estimate from joint angles \[rad], joint speeds [rad/s] and joint loads (signed
 /// fractions of the stall torque, positive along the joint's positive direction), each in
 /// servo order (`3·leg + joint`). Allocation-free.
 pub fn estimate(

@@ -71,7 +71,7 @@ pub struct Gait {
     psi: f64,
 }
 
-/// Two phases closer than this [rad] put legs into the same group.
+/// Two phases closer than this \[rad] put legs into the same group.
 pub const GROUP_TOLERANCE_RAD: f64 = 1e-6;
 
 impl Gait {
@@ -144,8 +144,8 @@ impl Gait {
         }
     }
 
-    /// A user-defined gait from the six leg phases `φ_i` [rad] (any finite values; only
-    /// differences matter). `psi` [rad] is the swing/stance angle; `None` takes
+    /// A user-defined gait from the six leg phases `φ_i` \[rad] (any finite values; only
+    /// differences matter). `psi` \[rad] is the swing/stance angle; `None` takes
     /// `π/2 − π/M` from the number of distinct phases `M`.
     ///
     /// Rejected: non-finite phases, a gait with fewer than two leg groups (no leg would
@@ -187,7 +187,7 @@ impl Gait {
     pub fn name(&self) -> &'static str {
         self.kind.name()
     }
-    /// Phase of each leg relative to leg 1, `φ_i` [rad].
+    /// Phase of each leg relative to leg 1, `φ_i` \[rad].
     pub fn phases(&self) -> &[f64; NUM_LEGS] {
         &self.phases
     }
@@ -195,7 +195,7 @@ impl Gait {
     pub fn groups(&self) -> u8 {
         self.groups
     }
-    /// Swing/stance angle `ψ` of eq. (20)–(23) [rad].
+    /// Swing/stance angle `ψ` of eq. (20)–(23) \[rad].
     pub fn psi(&self) -> f64 {
         self.psi
     }
@@ -213,7 +213,7 @@ impl Gait {
     }
 }
 
-/// `ψ` may not reach π/2 (no swing at all): it is kept this far below [rad].
+/// `ψ` may not reach π/2 (no swing at all): it is kept this far below \[rad].
 pub const PSI_MARGIN_RAD: f64 = 1e-3;
 
 /// `ψ = π/2 − π/M`: every group swings for `1/M` of the cycle.

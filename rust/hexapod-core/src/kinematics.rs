@@ -28,36 +28,36 @@ use core::f64::consts::{FRAC_PI_2, FRAC_PI_6, PI};
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
-/// Joint angle limits of one joint role [rad]: `[min, max]`.
+/// Joint angle limits of one joint role \[rad]: `[min, max]`.
 pub type JointLimits = [f64; 2];
 
 /// Geometry of the robot. `Default` (= [`RobotGeometry::paper`]) is the paper's robot.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RobotGeometry {
-    /// L0: body centre to the coxa axis [m] (100 mm, Section 4).
+    /// L0: body centre to the coxa axis \[m] (100 mm, Section 4).
     pub hip_radius_m: f64,
-    /// L1: coxa length, coxa axis to femur axis [m] (53 mm).
+    /// L1: coxa length, coxa axis to femur axis \[m] (53 mm).
     pub coxa_m: f64,
-    /// L2: femur length [m] (68 mm; printed "L3" in Section 4, docs/paper.md, "Link lengths").
+    /// L2: femur length \[m] (68 mm; printed "L3" in Section 4, docs/paper.md, "Link lengths").
     pub femur_m: f64,
-    /// L3: tibia length [m] (107 mm; printed "L4").
+    /// L3: tibia length \[m] (107 mm; printed "L4").
     pub tibia_m: f64,
-    /// θ0: mounting angle of each leg around the body, from +x towards +y [rad].
+    /// θ0: mounting angle of each leg around the body, from +x towards +y \[rad].
     /// Default: a regular hexagon, LF 30°, LM 90°, LR 150°, RR −150°, RM −90°, RF −30°
     /// (the paper gives no angles; its robot's body is a regular hexagon).
     pub mount_angles_rad: [f64; NUM_LEGS],
     /// Height of the hip above the ground when standing: the neutral feet are this far
-    /// below the body frame's origin [m].
+    /// below the body frame's origin \[m].
     pub body_height_m: f64,
-    /// Horizontal distance from the femur axis to the foot in the neutral stance [m]
+    /// Horizontal distance from the femur axis to the foot in the neutral stance \[m]
     /// (when `neutral_feet_m` is not given).
     pub neutral_reach_m: f64,
-    /// Neutral foot points in the body frame [m]; `None` derives them from the mounting
+    /// Neutral foot points in the body frame \[m]; `None` derives them from the mounting
     /// angles: along the leg's mounting direction at `L0 + L1 + neutral_reach_m`, at
     /// `z = −body_height_m`.
     pub neutral_feet_m: Option<[[f64; 3]; NUM_LEGS]>,
-    /// Joint limits per joint role (coxa, femur, tibia) [rad], inside the AX-12A's 300°.
+    /// Joint limits per joint role (coxa, femur, tibia) \[rad], inside the AX-12A's 300°.
     pub joint_limits_rad: [JointLimits; JOINTS_PER_LEG],
 }
 
@@ -224,13 +224,13 @@ impl RobotGeometry {
         Ok(())
     }
 
-    /// Position of leg `leg`'s coxa axis in the body frame [m] (`L0 (C0, S0, 0)`).
+    /// Position of leg `leg`'s coxa axis in the body frame \[m] (`L0 (C0, S0, 0)`).
     pub fn hip(&self, leg: usize) -> Vector3<f64> {
         let (s, c) = libm::sincos(self.mount_angles_rad[leg % NUM_LEGS]);
         Vector3::new(self.hip_radius_m * c, self.hip_radius_m * s, 0.0)
     }
 
-    /// Neutral foot point of leg `leg` in the body frame [m] (the origin of its `R_i`).
+    /// Neutral foot point of leg `leg` in the body frame \[m] (the origin of its `R_i`).
     pub fn neutral_foot(&self, leg: usize) -> Vector3<f64> {
         let leg = leg % NUM_LEGS;
         if let Some(feet) = &self.neutral_feet_m {
@@ -242,7 +242,7 @@ impl RobotGeometry {
         Vector3::new(r * c, r * s, -self.body_height_m)
     }
 
-    /// Forward kinematics, eq. (5): foot position in the body frame [m].
+    /// Forward kinematics, eq. (5): foot position in the body frame \[m].
     pub fn forward(&self, leg: usize, q: &[f64; 3]) -> Vector3<f64> {
         let (s0, c0) = libm::sincos(self.mount_angles_rad[leg % NUM_LEGS]);
         let (s01, c01) = libm::sincos(self.mount_angles_rad[leg % NUM_LEGS] + q[0]);
@@ -456,9 +456,9 @@ impl RobotGeometry {
     }
 }
 
-/// Below this horizontal distance from the coxa axis the coxa angle is undefined [m].
+/// Below this horizontal distance from the coxa axis the coxa angle is undefined \[m].
 pub const MIN_HORIZONTAL_DISTANCE_M: f64 = 1e-9;
-/// Damping of the least-squares inverse near a singularity [m].
+/// Damping of the least-squares inverse near a singularity \[m].
 pub const SINGULARITY_DAMPING_M: f64 = 1e-4;
 
 /// Sines and cosines of a leg's joint sums, shared by IK and the Jacobian.
@@ -479,7 +479,7 @@ pub struct IkReport {
     pub workspace_clamped: bool,
     /// A joint angle was outside its limits and was clamped.
     pub limit_clamped: bool,
-    /// Distance between the target and the foot position the returned angles reach [m].
+    /// Distance between the target and the foot position the returned angles reach \[m].
     pub error_m: f64,
 }
 

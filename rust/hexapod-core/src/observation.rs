@@ -15,7 +15,7 @@
 //! | `amplitude` | 6 | a_i, the CPG step size state | m |
 //! | `offset` | 6 | c_i, the CPG offset state (encodes step height) | m |
 //! | `gait` | 4 | one-hot of wave, tetrapod, rice, tripod (all 0 for a custom gait) | 1 |
-//! | `command` | 16 | step size (6) [m], step height (6) [m], cos δ, sin δ of the direction, turn, frequency [Hz] | |
+//! | `command` | 16 | step size (6) \[m], step height (6) \[m], cos δ, sin δ of the direction, turn, frequency \[Hz] | |
 //!
 //! Speeds come from the present-speed register, as the robot reads them (no finite
 //! differences of positions, which the round-robin telemetry would make irregular). The

@@ -18,7 +18,7 @@ use crate::NUM_LEGS;
 /// One timed command.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ScriptEntry {
-    /// When the command takes effect [s].
+    /// When the command takes effect \[s].
     pub t_s: f64,
     /// The command.
     pub command: Command,

@@ -20,6 +20,23 @@
 //! [`PipelineSpec::validate`] checks each part and that the action table's ranges fit inside
 //! the command limits. [`PipelineSpec::first_difference`] names the first field where two
 //! specs disagree: the robot refuses a policy whose spec differs from its own config there.
+//!
+//! ```
+//! use hexapod_core::spec::PipelineSpec;
+//!
+//! // Fields left out keep their defaults; unknown fields are refused.
+//! let spec = PipelineSpec::from_toml("[timings]\nticks_per_step = 10\n")?;
+//! spec.validate()?;
+//! assert_eq!(spec.timings.ticks_per_step, 10); // the default: 5 ticks of 0.02 s
+//! let diff = spec.first_difference(&PipelineSpec::default());
+//! assert!(diff.is_some_and(|d| d.contains("ticks_per_step")));
+//! assert!(PipelineSpec::from_toml("[timings]\nticks = 5\n").is_err());
+//!
+//! // The text round-trips.
+//! let again = PipelineSpec::from_toml(&spec.to_toml()?)?;
+//! assert_eq!(again, spec);
+//! # Ok::<(), hexapod_core::Error>(())
+//! ```
 
 use crate::action::ActionSpec;
 use crate::controller::{CommandLimits, Controller, ControllerParams};

@@ -81,7 +81,7 @@ impl StanceProfile {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TrajectoryParams {
-    /// `H` of eq. (21): the largest step height [m]. Fig. 8 goes up to 50 mm.
+    /// `H` of eq. (21): the largest step height \[m]. Fig. 8 goes up to 50 mm.
     pub max_step_height_m: f64,
     /// Stance profile of eq. (23).
     pub stance_profile: StanceProfile,
@@ -89,7 +89,7 @@ pub struct TrajectoryParams {
     pub mu_yaw: f64,
     /// Damping coefficient of eq. (24) (the printed 1.5).
     pub yaw_damping: f64,
-    /// Below this amplitude [m] the step-height ratio of eq. (21) is blended towards the
+    /// Below this amplitude \[m] the step-height ratio of eq. (21) is blended towards the
     /// commanded ratio (module doc): the lift fades with the amplitude when stopping.
     pub height_blend_amplitude_m: f64,
 }
@@ -132,25 +132,25 @@ impl TrajectoryParams {
     }
 }
 
-/// Below this amplitude [m] the step-height ratio `(a + c)/(2a)` is not evaluated.
+/// Below this amplitude \[m] the step-height ratio `(a + c)/(2a)` is not evaluated.
 pub const MIN_AMPLITUDE: f64 = 1e-6;
 
 /// One leg's oscillator state as the trajectory generator reads it.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct LegOscillator {
-    /// Phase θ [rad].
+    /// Phase θ \[rad].
     pub theta: f64,
     /// Phase rate θ̇ [rad/s].
     pub theta_rate: f64,
-    /// Amplitude a (the step size) [m] and its rate [m/s].
+    /// Amplitude a (the step size) \[m] and its rate [m/s].
     pub a: f64,
     /// `ȧ` [m/s].
     pub a_rate: f64,
-    /// Offset c [m].
+    /// Offset c \[m].
     pub c: f64,
     /// `ċ` [m/s].
     pub c_rate: f64,
-    /// Swing/stance angle ψ [rad] and its rate [rad/s].
+    /// Swing/stance angle ψ \[rad] and its rate [rad/s].
     pub psi: f64,
     /// `ψ̇` [rad/s].
     pub psi_rate: f64,
@@ -161,11 +161,11 @@ pub struct LegOscillator {
 /// Foot displacement in the leg's frame `R_i`: along the heading and up.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct StepPoint {
-    /// Horizontal displacement u along the heading [m] (eq. 23).
+    /// Horizontal displacement u along the heading \[m] (eq. 23).
     pub u: f64,
     /// `u̇` [m/s].
     pub u_rate: f64,
-    /// Height z above the neutral point [m] (eq. 21).
+    /// Height z above the neutral point \[m] (eq. 21).
     pub z: f64,
     /// `ż` [m/s].
     pub z_rate: f64,
@@ -266,7 +266,7 @@ pub fn offset_for_height(step_height_m: f64, amplitude: f64, max_step_height_m: 
     (2.0 * step_height_m / max_step_height_m - 1.0) * amplitude
 }
 
-/// Eq. (24) for one leg: the heading δ [rad] and its rate, driven towards a target.
+/// Eq. (24) for one leg: the heading δ \[rad] and its rate, driven towards a target.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Heading {
     angle: f64,
@@ -283,7 +283,7 @@ impl Default for Heading {
 }
 
 impl Heading {
-    /// A heading at rest at `angle` [rad].
+    /// A heading at rest at `angle` \[rad].
     pub fn at(angle: f64) -> Self {
         let (sin, cos) = libm::sincos(angle);
         Heading {
@@ -295,7 +295,7 @@ impl Heading {
         }
     }
 
-    /// δ [rad].
+    /// δ \[rad].
     pub fn angle(&self) -> f64 {
         self.angle
     }
@@ -303,7 +303,7 @@ impl Heading {
     pub fn rate(&self) -> f64 {
         self.rate
     }
-    /// δ_target [rad], unwrapped to within π of the heading when it was set.
+    /// δ_target \[rad], unwrapped to within π of the heading when it was set.
     pub fn target(&self) -> f64 {
         self.target
     }
@@ -360,12 +360,12 @@ pub fn foot(
 }
 
 /// The direction in which leg `neutral` moves the body for a pure left (counter-clockwise)
-/// turn about the body centre: the tangent `ẑ × p / |p|` [rad].
+/// turn about the body centre: the tangent `ẑ × p / |p|` \[rad].
 pub fn turn_direction(neutral: &Vector3<f64>) -> f64 {
     libm::atan2(neutral.x, -neutral.y)
 }
 
-/// A leg's heading target for walking in `direction` [rad] while turning with
+/// A leg's heading target for walking in `direction` \[rad] while turning with
 /// `turn ∈ [−1, 1]` (+1 = pure left turn on the spot): the blend
 /// `(1 − |turn|) (cos δ, sin δ) + turn · t̂_i` of the direction and the leg's tangent
 /// `t̂_i`. Where the blend vanishes (half turn against the tangent) the direction is used.

@@ -38,9 +38,9 @@ const READ_ATTEMPTS: usize = 20;
 /// The procedure's parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CalibrationParams {
-    /// The reference pose: coxa, femur, tibia joint angles [degrees], every leg.
+    /// The reference pose: coxa, femur, tibia joint angles \[degrees], every leg.
     pub reference_deg: [f64; JOINTS_PER_LEG],
-    /// The check pose [degrees], every joint some way from the reference.
+    /// The check pose \[degrees], every joint some way from the reference.
     pub check_deg: [f64; JOINTS_PER_LEG],
     /// Reads of each servo's position per pose (averaged: the potentiometer is noisy).
     pub samples: usize,

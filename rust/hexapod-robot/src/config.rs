@@ -56,12 +56,12 @@ pub struct RobotConfig {
     pub port: String,
     /// Baud rate [bit/s]; one of [`AX12_BAUDS`].
     pub baud: u32,
-    /// Control loop rate [Hz]: one SYNC_WRITE per cycle.
+    /// Control loop rate \[Hz]: one SYNC_WRITE per cycle.
     pub loop_hz: f64,
-    /// Adapter latency added to every reply timeout [µs] (an FTDI adapter with its latency
+    /// Adapter latency added to every reply timeout \[µs] (an FTDI adapter with its latency
     /// timer at 1 ms: 1000).
     pub latency_us: u64,
-    /// Servo return delay [µs] (register 5 × 2 µs).
+    /// Servo return delay \[µs] (register 5 × 2 µs).
     pub return_delay_us: u64,
     /// Retries of a missing reply.
     pub retries: u32,
@@ -71,17 +71,17 @@ pub struct RobotConfig {
     pub max_missed_replies: u32,
     /// Speed of pose moves and of the move to the stance at start [rad/s].
     pub pose_speed_rad_s: f64,
-    /// Longest wait for a pose move or for the gait to settle [s].
+    /// Longest wait for a pose move or for the gait to settle \[s].
     pub settle_timeout_s: f64,
-    /// Watchdog: longest time without a command or policy action while walking [s].
+    /// Watchdog: longest time without a command or policy action while walking \[s].
     pub watchdog_s: f64,
     /// After the stop.
     pub stop: StopMode,
     /// Temperature above which a servo is a fault [°C] (the AX-12A's limit is 70 by default).
     pub max_temperature_c: f64,
-    /// Voltage range outside which a servo is a fault [V].
+    /// Voltage range outside which a servo is a fault \[V].
     pub voltage_range_v: [f64; 2],
-    /// Body height of the sit pose [m] (the stance is the geometry's `body_height_m`, the
+    /// Body height of the sit pose \[m] (the stance is the geometry's `body_height_m`, the
     /// height the gait walks at, so the start never jumps).
     pub sit_height_m: f64,
     /// Geometry.
@@ -283,7 +283,7 @@ impl RobotConfig {
             .unwrap_or_else(|| ServoMap::for_geometry(&self.geometry))
     }
 
-    /// Control period [s].
+    /// Control period \[s].
     pub fn period_s(&self) -> f64 {
         1.0 / self.loop_hz
     }

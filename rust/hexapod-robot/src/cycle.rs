@@ -28,7 +28,7 @@ pub enum SourceEvent {
 
 /// What a source sees of the robot in a cycle.
 pub struct CycleView<'a> {
-    /// Time since the loop started [s].
+    /// Time since the loop started \[s].
     pub t_s: f64,
     /// Cycle index.
     pub cycle: u64,
@@ -60,20 +60,20 @@ pub trait CommandSource {
 pub struct CycleStats {
     /// Cycles run.
     pub cycles: u64,
-    /// Sum of the measured periods [µs].
+    /// Sum of the measured periods \[µs].
     pub period_sum_us: f64,
-    /// Largest |period − nominal| [µs].
+    /// Largest |period − nominal| \[µs].
     pub jitter_max_us: f64,
-    /// Sum of |period − nominal| [µs].
+    /// Sum of |period − nominal| \[µs].
     pub jitter_sum_us: f64,
     /// Cycles whose work overran the period.
     pub overruns: u64,
-    /// Longest work (tick, write, reads) of a cycle [µs].
+    /// Longest work (tick, write, reads) of a cycle \[µs].
     pub work_max_us: f64,
 }
 
 impl CycleStats {
-    /// Mean loop rate [Hz].
+    /// Mean loop rate \[Hz].
     pub fn rate_hz(&self) -> f64 {
         if self.cycles > 1 {
             (self.cycles - 1) as f64 / (self.period_sum_us * 1e-6)
@@ -81,7 +81,7 @@ impl CycleStats {
             0.0
         }
     }
-    /// Mean jitter [µs].
+    /// Mean jitter \[µs].
     pub fn jitter_mean_us(&self) -> f64 {
         if self.cycles > 1 {
             self.jitter_sum_us / (self.cycles - 1) as f64
@@ -136,7 +136,7 @@ pub enum ReadResult {
     Health {
         /// Servo id.
         id: u8,
-        /// Present voltage [V].
+        /// Present voltage \[V].
         voltage_v: f64,
         /// Present temperature [°C].
         temperature_c: f64,

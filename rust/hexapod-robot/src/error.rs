@@ -147,9 +147,9 @@ pub enum Error {
         joint: usize,
         /// Servo id.
         id: u8,
-        /// Its turn [degrees].
+        /// Its turn \[degrees].
         turned_deg: f64,
-        /// The joint's change [degrees].
+        /// The joint's change \[degrees].
         expected_deg: f64,
     },
     /// Calibration: a servo that turned against the config's sign.
@@ -166,9 +166,9 @@ pub enum Error {
         id: u8,
         /// The config's sign.
         sign: f64,
-        /// Its turn [degrees].
+        /// Its turn \[degrees].
         turned_deg: f64,
-        /// The joint's change [degrees].
+        /// The joint's change \[degrees].
         expected_deg: f64,
     },
     /// Calibration: a servo that turned far more than the joint should have.
@@ -182,9 +182,9 @@ pub enum Error {
         joint: usize,
         /// Servo id.
         id: u8,
-        /// Its turn [degrees].
+        /// Its turn \[degrees].
         turned_deg: f64,
-        /// The joint's change [degrees].
+        /// The joint's change \[degrees].
         expected_deg: f64,
     },
     /// Calibration: the person ended the input before the procedure was done.
@@ -250,15 +250,15 @@ pub enum Error {
     ControlDt {
         /// The policy's `control_dt`, as JSON.
         trained: String,
-        /// The config's loop rate [Hz].
+        /// The config's loop rate \[Hz].
         loop_hz: f64,
     },
     /// A policy period that is not a whole number of control periods.
     #[error("env_kwargs.policy_dt = {policy_dt} is not a multiple of control_dt = {control_dt}")]
     PolicyDt {
-        /// The policy period [s].
+        /// The policy period \[s].
         policy_dt: f64,
-        /// The control period [s].
+        /// The control period \[s].
         control_dt: f64,
     },
     /// A policy whose input is not the robot's observation.

@@ -4,7 +4,7 @@
 use crate::error::{Error, Result};
 use hexapod_core::JOINTS_PER_LEG;
 
-/// Largest excitation amplitude [degrees].
+/// Largest excitation amplitude \[degrees].
 pub const MAX_AMPLITUDE_DEG: f64 = 25.0;
 
 /// The excitation.
@@ -12,19 +12,19 @@ pub const MAX_AMPLITUDE_DEG: f64 = 25.0;
 pub struct SysidParams {
     /// Legs to excite, in order (0–5).
     pub legs: Vec<usize>,
-    /// Base pose of every leg: coxa, femur, tibia [degrees].
+    /// Base pose of every leg: coxa, femur, tibia \[degrees].
     pub base_deg: [f64; JOINTS_PER_LEG],
-    /// Amplitude of the chirps and steps [degrees] (at most [`MAX_AMPLITUDE_DEG`]).
+    /// Amplitude of the chirps and steps \[degrees] (at most [`MAX_AMPLITUDE_DEG`]).
     pub amplitude_deg: f64,
     /// Largest moving speed sent [rad/s] (and at most each joint's `max_speed_rad_s`).
     pub max_speed_rad_s: f64,
-    /// Chirp length [s].
+    /// Chirp length \[s].
     pub chirp_s: f64,
-    /// Chirp start and end frequency [Hz].
+    /// Chirp start and end frequency \[Hz].
     pub chirp_hz: [f64; 2],
     /// Steps per joint.
     pub steps: usize,
-    /// Time each step is held [s].
+    /// Time each step is held \[s].
     pub step_hold_s: f64,
 }
 
@@ -79,12 +79,12 @@ impl SysidParams {
         Ok(())
     }
 
-    /// Length of one joint's excitation [s].
+    /// Length of one joint's excitation \[s].
     pub fn joint_s(&self) -> f64 {
         self.chirp_s + self.steps as f64 * self.step_hold_s
     }
 
-    /// Offset from the base [rad] and its rate [rad/s] at `t` [s] into a joint's
+    /// Offset from the base \[rad] and its rate [rad/s] at `t` \[s] into a joint's
     /// excitation.
     pub fn signal(&self, t: f64) -> (f64, f64) {
         let a = self.amplitude_deg.to_radians();

@@ -27,11 +27,11 @@ pub enum FaultKind {
     },
     /// Present voltage outside the config's `voltage_range_v`.
     Voltage {
-        /// The reading [V].
+        /// The reading \[V].
         volts: f64,
-        /// The range's lower end [V].
+        /// The range's lower end \[V].
         min_volts: f64,
-        /// The range's upper end [V].
+        /// The range's upper end \[V].
         max_volts: f64,
     },
     /// Alarm bits of a status packet: overload, overheating or input voltage (the bits the

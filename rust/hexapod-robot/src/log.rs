@@ -3,7 +3,7 @@
 //! | `type` | fields |
 //! |---|---|
 //! | `start` | `t`, `loop_hz`, `baud`, `ids` (18, joint order `3·leg + joint`), `signs`, `offsets_rad` (18 each, the config's servo map), `geometry` (the config's geometry, TOML text) |
-//! | `cycle` | `t` [s], `i` (cycle), `phase` (`pose`, `walk`, `settle`), `command` {`gait`, `step_size` (6) [m], `step_height` (6) [m], `direction` [rad], `turn`, `frequency` [Hz]}, `cpg_phase` (6, the CPG phase θ of each leg [rad]), `estimate` {`contact` (6, 1 or 0), `odometry` (v_x, v_y [m/s], yaw rate [rad/s])}: the observation's state estimate from the latest readings after the cycle's reads (`hexapod_core::estimate`), `task` (v_x, v_y [m/s], yaw rate [rad/s]: the task command of a policy, `hexapod replay` only, walk cycles), `goals` (18 × [position ticks, moving speed units], joint order), `clamped` (joints clamped this cycle), `reads` (list of {`id`, `position`, `speed`, `load`, `error`} or {`id`, `voltage`, `temperature`, `error`} or {`id`, `missed`: true}) |
+//! | `cycle` | `t` \[s], `i` (cycle), `phase` (`pose`, `walk`, `settle`), `command` {`gait`, `step_size` (6) \[m], `step_height` (6) \[m], `direction` \[rad], `turn`, `frequency` \[Hz]}, `cpg_phase` (6, the CPG phase θ of each leg \[rad]), `estimate` {`contact` (6, 1 or 0), `odometry` (v_x, v_y [m/s], yaw rate [rad/s])}: the observation's state estimate from the latest readings after the cycle's reads (`hexapod_core::estimate`), `task` (v_x, v_y [m/s], yaw rate [rad/s]: the task command of a policy, `hexapod replay` only, walk cycles), `goals` (18 × [position ticks, moving speed units], joint order), `clamped` (joints clamped this cycle), `reads` (list of {`id`, `position`, `speed`, `load`, `error`} or {`id`, `voltage`, `temperature`, `error`} or {`id`, `missed`: true}) |
 //! | `sysid` | `signs`, `offsets_rad` (18 each, the config's servo map), `legs`, `base_deg` (3), `amplitude_deg`, `max_speed_rad_s`, `chirp_s`, `chirp_hz` (2), `steps`, `step_hold_s` (`hexapod sysid`) |
 //! | `cycle` of `phase` `sysid` | as `cycle` (no `command`), `t` the time the goals were sent, and each read with its time `t` |
 //! | `event` | `t`, `what` (`start`, `stop`, `watchdog`, `fault`, `recovered`, `clamp`, `torque`, `rejected`), `detail` |
@@ -97,7 +97,7 @@ impl TelemetryLog {
         }));
     }
 
-    /// A `cycle` line of the excitation: no command, the reads with their times `times` [s]
+    /// A `cycle` line of the excitation: no command, the reads with their times `times` \[s]
     /// (reads beyond `times` are left out).
     #[allow(clippy::too_many_arguments)]
     pub fn sysid_cycle(

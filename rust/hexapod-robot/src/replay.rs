@@ -58,7 +58,7 @@ pub struct PolicySource {
     /// The task command and the stdin lines.
     pub input: FlagSource,
     duration_s: Option<f64>,
-    /// Longest inference [µs].
+    /// Longest inference \[µs].
     pub act_max_us: f64,
     /// Actions taken.
     pub actions: u64,

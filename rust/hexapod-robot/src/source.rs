@@ -12,7 +12,7 @@
 //! ```
 //!
 //! The keys are the command's names everywhere (the Python keywords, the log's `command`):
-//! `step_size` [m], `step_height` [m], `direction` [rad], `turn`, `frequency` [Hz].
+//! `step_size` \[m], `step_height` \[m], `direction` \[rad], `turn`, `frequency` \[Hz].
 //!
 //! ```text
 //! stop                                     # stop walking, settle, end
@@ -36,7 +36,7 @@ use hexapod_core::script::ScriptEntry;
 use std::io::BufRead;
 use std::sync::mpsc::{Receiver, TryRecvError};
 
-/// Longest stdin line taken [bytes], newline excluded.
+/// Longest stdin line taken \[bytes], newline excluded.
 pub const MAX_LINE_BYTES: usize = 4096;
 /// Most characters of a refused line echoed in its message.
 pub const ECHO_CHARS: usize = 60;

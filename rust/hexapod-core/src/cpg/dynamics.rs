@@ -131,7 +131,7 @@ fn arc_centre(x: &[f64; NUM_LEGS]) -> f64 {
     s[start] + 0.5 * (TAU - gap)
 }
 
-/// Phase errors within this distance of ±π [rad] count as +π (see [`half_angle_sin`]).
+/// Phase errors within this distance of ±π \[rad] count as +π (see `half_angle_sin`).
 pub const WRAP_TIE: f64 = 1e-9;
 
 /// `sin(wrap(x)/2)` from `sin x`, `cos x`: exact half-angle identities, without

@@ -9,6 +9,28 @@ use crate::gait::Gait;
 use crate::NUM_LEGS;
 
 /// The CPG network of six oscillators.
+///
+/// A gait change is a smooth transition: the phase differences converge to the new
+/// gait's.
+/// ```
+/// use hexapod_core::cpg::{CpgNetwork, CpgParams};
+/// use hexapod_core::gait::Gait;
+///
+/// let mut cpg = CpgNetwork::new(CpgParams::default(), Gait::tripod(), 1.0)?;
+/// cpg.set_gait(Gait::wave());
+/// for _ in 0..1000 {
+///     cpg.step(0.01)?; // 10 s
+/// }
+/// let wave = Gait::wave();
+/// let phase = cpg.phase();
+/// for i in 1..6 {
+///     let error = hexapod_core::angle::wrap_pi(
+///         (phase[i] - phase[0]) - (wave.phases()[i] - wave.phases()[0]),
+///     );
+///     assert!(error.abs() < 1e-3, "leg {i}: {error}");
+/// }
+/// # Ok::<(), hexapod_core::Error>(())
+/// ```
 #[derive(Debug, Clone)]
 pub struct CpgNetwork {
     pub(super) params: CpgParams,
@@ -115,12 +137,12 @@ impl CpgNetwork {
         self.refresh_rate();
     }
 
-    /// Sets every leg's frequency target `ν_i` [Hz].
+    /// Sets every leg's frequency target `ν_i` \[Hz].
     pub fn set_frequency(&mut self, hz: f64) -> Result<()> {
         self.set_frequencies([hz; NUM_LEGS])
     }
 
-    /// Sets each leg's frequency `ν_i` [Hz]; all six are checked before any is applied.
+    /// Sets each leg's frequency `ν_i` \[Hz]; all six are checked before any is applied.
     pub fn set_frequencies(&mut self, hz: [f64; NUM_LEGS]) -> Result<()> {
         for (i, f) in hz.iter().enumerate() {
             in_range(
@@ -166,7 +188,7 @@ impl CpgNetwork {
         Ok(())
     }
 
-    /// Sets the oscillator phases `θ_i` [rad] (kept modulo 2π), e.g. to start a transition
+    /// Sets the oscillator phases `θ_i` \[rad] (kept modulo 2π), e.g. to start a transition
     /// from arbitrary phases.
     pub fn set_phases(&mut self, phases: [f64; NUM_LEGS]) -> Result<()> {
         for (i, p) in phases.iter().enumerate() {
@@ -188,7 +210,7 @@ impl CpgNetwork {
         self.refresh_rate();
     }
 
-    /// Advances the network by `dt` [s].
+    /// Advances the network by `dt` \[s].
     pub fn step(&mut self, dt: f64) -> Result<()> {
         in_range(|| "dt".into(), dt, DT_RANGE_S.0, DT_RANGE_S.1)?;
         let n = substeps(dt, self.params.max_substep_s);
@@ -230,11 +252,11 @@ impl CpgNetwork {
     pub fn gait(&self) -> &Gait {
         &self.gait
     }
-    /// Time integrated so far [s].
+    /// Time integrated so far \[s].
     pub fn time_s(&self) -> f64 {
         self.time_s
     }
-    /// Phases `θ_i` in `[0, 2π)` [rad].
+    /// Phases `θ_i` in `[0, 2π)` \[rad].
     pub fn phase(&self) -> &[f64; NUM_LEGS] {
         &self.state.theta
     }
@@ -266,7 +288,7 @@ impl CpgNetwork {
     pub fn offset_target(&self) -> &[f64; NUM_LEGS] {
         &self.offset_target
     }
-    /// Frequencies `ν_i` [Hz].
+    /// Frequencies `ν_i` \[Hz].
     pub fn frequency(&self) -> &[f64; NUM_LEGS] {
         &self.frequency_hz
     }
@@ -274,7 +296,7 @@ impl CpgNetwork {
     pub fn coupling_term(&self) -> &[f64; NUM_LEGS] {
         &self.coupling_term
     }
-    /// Each leg's current swing/stance angle `ψ_i` [rad] (ramping after a gait change).
+    /// Each leg's current swing/stance angle `ψ_i` \[rad] (ramping after a gait change).
     pub fn psi(&self) -> &[f64; NUM_LEGS] {
         &self.psi
     }
@@ -304,7 +326,7 @@ impl CpgNetwork {
         }
         r
     }
-    /// Phase errors `wrap(θ_j − θ_i − Δφ_ij)` for every pair, the largest absolute one [rad].
+    /// Phase errors `wrap(θ_j − θ_i − Δφ_ij)` for every pair, the largest absolute one \[rad].
     pub fn max_phase_error(&self) -> f64 {
         let mut worst: f64 = 0.0;
         for i in 0..NUM_LEGS {

@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 pub enum Variant {
     /// The paper's network, eq. (15)–(19).
     Modified,
-    /// The Kuramoto-style network of the paper's ref. [31].
+    /// The Kuramoto-style network of the paper's ref. \[31].
     Traditional,
     /// **This project's** variant, not the paper's: eq. (18) unchanged, but each follower
     /// couples only to the leader (oscillator 1) with a frequency-independent gain κ,
@@ -75,7 +75,7 @@ pub enum Integrator {
 pub struct CpgParams {
     /// Which network.
     pub variant: Variant,
-    /// Coupling gain α of eq. (17) [Hz]: 15 in the paper's figures.
+    /// Coupling gain α of eq. (17) \[Hz]: 15 in the paper's figures.
     pub alpha: f64,
     /// Coupling λ of the traditional network [rad/s]: 15 (Fig. 11) or 5 (Fig. 12).
     pub coupling: f64,
@@ -92,7 +92,7 @@ pub struct CpgParams {
     pub damping: f64,
     /// The integration method.
     pub integrator: Integrator,
-    /// Longest integration substep [s].
+    /// Longest integration substep \[s].
     pub max_substep_s: f64,
 }
 
@@ -113,11 +113,11 @@ impl Default for CpgParams {
     }
 }
 
-/// Allowed oscillator frequency [Hz].
+/// Allowed oscillator frequency \[Hz].
 pub const FREQUENCY_RANGE_HZ: (f64, f64) = (0.05, 10.0);
 /// Allowed |amplitude| and |offset| targets of the bare network [unit of `a`].
 pub const TARGET_LIMIT: f64 = 1.0e3;
-/// Allowed step `dt` [s].
+/// Allowed step `dt` \[s].
 pub const DT_RANGE_S: (f64, f64) = (1.0e-6, 1.0);
 /// Most substeps one `step` may take.
 pub const MAX_SUBSTEPS: u32 = 10_000;

@@ -10,16 +10,16 @@ use serde::{Deserialize, Serialize};
 
 use super::{MAX_STEPS_PER_POLICY_STEP, NUM_REWARD_TERMS, TASK_COMMAND_LEN};
 
-/// Longest policy step [s].
+/// Longest policy step \[s].
 pub const MAX_POLICY_DT_S: f64 = 10.0;
 
 /// Timings of a policy step.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct StepTimings {
-    /// Servo command period: one controller tick [s] (the robot runtime's cycle).
+    /// Servo command period: one controller tick \[s] (the robot runtime's cycle).
     pub control_dt_s: f64,
-    /// Physics step [s].
+    /// Physics step \[s].
     pub physics_dt_s: f64,
     /// Controller ticks per policy step (`policy_dt / control_dt`).
     pub ticks_per_step: usize,
@@ -40,7 +40,7 @@ impl Default for StepTimings {
 }
 
 impl StepTimings {
-    /// The timings of `physics_dt`, `control_dt` and `policy_dt` [s]: `control_dt` must be a
+    /// The timings of `physics_dt`, `control_dt` and `policy_dt` \[s]: `control_dt` must be a
     /// whole multiple of `physics_dt` and `policy_dt` of `control_dt`.
     pub fn from_periods(physics_dt_s: f64, control_dt_s: f64, policy_dt_s: f64) -> Result<Self> {
         in_range(|| "physics_dt".into(), physics_dt_s, 1e-5, 0.1)?;
@@ -119,7 +119,7 @@ impl StepTimings {
         self.ticks_per_step * self.substeps
     }
 
-    /// The policy period [s].
+    /// The policy period \[s].
     pub fn policy_dt_s(&self) -> f64 {
         self.control_dt_s * self.ticks_per_step as f64
     }
@@ -131,7 +131,7 @@ impl StepTimings {
 /// |---|---|
 /// | `reward_velocity` | `w_velocity · exp(−‖v̄_xy − v_cmd‖² / velocity_width)` |
 /// | `reward_yaw` | `w_yaw · exp(−(ω̄_z − ω_cmd)² / yaw_width)` |
-/// | `reward_energy` | `−w_energy · ∫ Σ P_k dt` over the step [J], `P_k` the electrical power of servo k (`ax12::power`, from its drive: the actuator's torque less the actuator's own velocity term, the joint's damping being the back-EMF line) |
+/// | `reward_energy` | `−w_energy · ∫ Σ P_k dt` over the step \[J], `P_k` the electrical power of servo k (`ax12::power`, from its drive: the actuator's torque less the actuator's own velocity term, the joint's damping being the back-EMF line) |
 /// | `reward_stability` | `−w_stability · (roll² + pitch² + (height_scale · Δh)²)` |
 /// | `reward_fall` | `−w_fall` on the step that ends in a fall |
 ///
@@ -171,9 +171,9 @@ pub struct TaskParams {
     pub yaw_width: f64,
     /// Scale of the height change in the stability term [1/m].
     pub height_scale: f64,
-    /// A fall: the body below this height above the ground [m] ...
+    /// A fall: the body below this height above the ground \[m] ...
     pub fall_height_m: f64,
-    /// ... or tilted (roll or pitch) beyond this angle [rad].
+    /// ... or tilted (roll or pitch) beyond this angle \[rad].
     pub fall_tilt_rad: f64,
     /// Tangent of the floor's slope about y (0 on flat or rough ground): the body's height
     /// above a floor tilted through the origin is `z + x · slope_tan`.
@@ -243,9 +243,9 @@ impl TaskParams {
 pub struct StateLayout {
     /// Entries of a state row.
     pub state_size: usize,
-    /// Index of qpos[0] in a row.
+    /// Index of qpos\[0] in a row.
     pub qpos: usize,
-    /// Index of qvel[0] in a row.
+    /// Index of qvel\[0] in a row.
     pub qvel: usize,
 }
 
@@ -341,7 +341,7 @@ impl Actuators {
     }
 }
 
-/// Everything a [`PolicyStep`] is built from.
+/// Everything a [`PolicyStep`](crate::engine::PolicyStep) is built from.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EngineParams {
@@ -419,7 +419,7 @@ pub struct RewardTerms {
 }
 
 impl RewardTerms {
-    /// In the order of [`REWARD_TERM_NAMES`].
+    /// In the order of [`REWARD_TERM_NAMES`](crate::engine::REWARD_TERM_NAMES).
     pub fn as_array(&self) -> [f64; NUM_REWARD_TERMS] {
         [
             self.velocity,
@@ -430,7 +430,7 @@ impl RewardTerms {
         ]
     }
 
-    /// The reward: the sum of the terms, in the order of [`REWARD_TERM_NAMES`].
+    /// The reward: the sum of the terms, in the order of [`REWARD_TERM_NAMES`](crate::engine::REWARD_TERM_NAMES).
     pub fn total(&self) -> f64 {
         self.as_array().iter().sum()
     }
@@ -445,16 +445,16 @@ pub struct StepOutcome {
     pub terminated: bool,
     /// The physics diverged (a non-finite state or a MuJoCo warning).
     pub diverged: bool,
-    /// Electrical energy of the step [J] (`ax12::power`).
+    /// Electrical energy of the step \[J] (`ax12::power`).
     pub energy_j: f64,
     /// The measured v_x, v_y [m/s] in the body's yaw frame (x forward, z up, rotated by
     /// the body's yaw only) and yaw rate [rad/s], averaged over the step's physics states.
     pub velocity: [f64; 3],
-    /// Horizontal distance from the episode's start [m].
+    /// Horizontal distance from the episode's start \[m].
     pub distance_m: f64,
     /// Electrical energy of the episode so far / (m g distance) (0 before the body has
     /// moved).
     pub cost_of_transport: f64,
-    /// Index of the gait in force in [`GaitKind::BUILT_IN`] (4: a custom gait).
+    /// Index of the gait in force in [`GaitKind::BUILT_IN`](crate::gait::GaitKind::BUILT_IN) (4: a custom gait).
     pub gait: usize,
 }

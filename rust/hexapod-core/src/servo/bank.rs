@@ -15,7 +15,7 @@ pub struct ServoBank {
 }
 
 impl ServoBank {
-    /// Servos at rest at the given joint angles [rad], with the angle limits of `servos`.
+    /// Servos at rest at the given joint angles \[rad], with the angle limits of `servos`.
     pub fn new(servos: &ServoMap, angles: &[f64; NUM_JOINTS]) -> Self {
         let mut motions = [Ax12Motion::at(CENTER_TICK); NUM_JOINTS];
         let mut limits = [(0, MAX_TICK); NUM_JOINTS];
@@ -29,8 +29,8 @@ impl ServoBank {
         ServoBank { motions, limits }
     }
 
-    /// Advances every servo by `dt` [s] towards its goal; writes the set-points as joint
-    /// angles [rad] into `angles`.
+    /// Advances every servo by `dt` \[s] towards its goal; writes the set-points as joint
+    /// angles \[rad] into `angles`.
     pub fn follow(
         &mut self,
         servos: &ServoMap,

@@ -19,9 +19,9 @@ pub struct JointServo {
     pub id: u8,
     /// +1 if the servo turns with the joint angle, −1 if against it.
     pub sign: f64,
-    /// Servo angle at joint angle 0, from the servo's centre [rad].
+    /// Servo angle at joint angle 0, from the servo's centre \[rad].
     pub offset_rad: f64,
-    /// Joint angle limits [rad]: `[min, max]`.
+    /// Joint angle limits \[rad]: `[min, max]`.
     pub limits_rad: [f64; 2],
     /// Largest moving speed sent to this joint [rad/s].
     pub max_speed_rad_s: f64,
@@ -33,7 +33,7 @@ pub struct JointServo {
 pub struct ServoParams {
     /// Moving speed sent = `speed_scale · |joint speed|` (1 = arrive exactly at the next tick).
     pub speed_scale: f64,
-    /// Smallest moving speed sent [units]; never 0 (0 means full speed).
+    /// Smallest moving speed sent \[units]; never 0 (0 means full speed).
     pub min_speed_units: u16,
 }
 
@@ -174,7 +174,7 @@ impl ServoMap {
         Ok(())
     }
 
-    /// Joint `k`'s angle [rad] and speed [rad/s] → goal position and moving speed, clamped.
+    /// Joint `k`'s angle \[rad] and speed [rad/s] → goal position and moving speed, clamped.
     /// Non-finite inputs give the centre of the limits at the slowest speed, reported as
     /// clamped (the controller never produces them).
     pub fn encode(&self, k: usize, angle_rad: f64, speed_rad_s: f64) -> (ServoGoal, ServoClamp) {
@@ -217,7 +217,7 @@ impl ServoMap {
         (ServoGoal { position, speed }, clamp)
     }
 
-    /// Goal or present position [ticks] → joint angle [rad].
+    /// Goal or present position \[ticks] → joint angle \[rad].
     pub fn angle_from_ticks(&self, k: usize, ticks: u16) -> f64 {
         let j = &self.joints[k % NUM_JOINTS];
         (ticks_to_rad(ticks) - j.offset_rad) / j.sign

@@ -7,7 +7,7 @@ use ax12::{rad_s_to_speed, rad_to_ticks, torque_to_load};
 /// What the robot's 18 servos report, one entry per servo `3·leg + joint`.
 pub type ServoReadings = ax12::ServoReadings<NUM_JOINTS>;
 
-/// What simulated servos report for joint angles [rad], velocities [rad/s] and torques
+/// What simulated servos report for joint angles \[rad], velocities [rad/s] and torques
 /// [N·m]: positions rounded to ticks, speeds to 0.111 rpm steps with the clockwise bit, loads
 /// as the fraction of `stall_torque_nm` in 0–1023 with the clockwise bit.
 pub fn readings_from_joints(

@@ -65,7 +65,7 @@ impl Emulator {
         }
     }
 
-    /// Emulated time [s].
+    /// Emulated time \[s].
     pub fn clock_s(&self) -> f64 {
         self.clock_s
     }

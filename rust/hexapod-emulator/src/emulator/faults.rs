@@ -9,11 +9,11 @@ pub struct Faults {
     pub drop_fraction: f64,
     /// Fraction of replies sent with a wrong checksum (0–1).
     pub corrupt_fraction: f64,
-    /// Extra delay before every reply [µs].
+    /// Extra delay before every reply \[µs].
     pub delay_us: u64,
     /// This servo reports full load and trips its overload alarm while its torque is on.
     pub overload_id: Option<u8>,
-    /// Supply voltage [V] (default 12.0).
+    /// Supply voltage \[V] (default 12.0).
     pub supply_voltage: Option<f64>,
     /// Answer nothing at all.
     pub silent: bool,
@@ -35,7 +35,7 @@ pub struct HotServo {
     pub id: u8,
     /// Its temperature [°C].
     pub celsius: f64,
-    /// From this emulated time on [s].
+    /// From this emulated time on \[s].
     pub after_s: f64,
 }
 

@@ -12,7 +12,7 @@ use dynamixel::StatusError;
 pub struct Reply {
     /// The bytes.
     pub bytes: Vec<u8>,
-    /// Delay before sending [µs]: the servo's return delay plus any injected delay.
+    /// Delay before sending \[µs]: the servo's return delay plus any injected delay.
     pub delay_us: u64,
 }
 

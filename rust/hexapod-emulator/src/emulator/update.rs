@@ -118,7 +118,7 @@ impl Servo {
 }
 
 impl Emulator {
-    /// Advances every servo by `dt` [s].
+    /// Advances every servo by `dt` \[s].
     pub fn advance(&mut self, dt: f64) {
         self.clock_s += dt;
         let supply = self.faults.supply_voltage.unwrap_or(12.0);

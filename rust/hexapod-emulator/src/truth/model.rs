@@ -18,26 +18,26 @@ const STICK_SPEED_RAD_S: f64 = 1e-4;
 pub struct Drive {
     /// Torque Enable (and a torque limit above 0).
     pub torque_on: bool,
-    /// Goal Position [ticks].
+    /// Goal Position \[ticks].
     pub goal: u16,
-    /// Moving Speed [units]; 0 is "no speed control".
+    /// Moving Speed \[units]; 0 is "no speed control".
     pub moving_speed: u16,
     /// Torque Limit (0–1023).
     pub torque_limit: u16,
-    /// CW and CCW Compliance Margin [ticks].
+    /// CW and CCW Compliance Margin \[ticks].
     pub margin: [u16; 2],
-    /// CW and CCW Compliance Slope [ticks].
+    /// CW and CCW Compliance Slope \[ticks].
     pub slope: [u16; 2],
     /// Punch (0–1023): the smallest drive outside the margin.
     pub punch: u16,
-    /// CW and CCW Angle Limits [ticks].
+    /// CW and CCW Angle Limits \[ticks].
     pub limits: [u16; 2],
 }
 
 /// What a ground-truth servo reports.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Reading {
-    /// Present Position [ticks].
+    /// Present Position \[ticks].
     pub position: u16,
     /// Present Speed (bit 10: clockwise).
     pub speed: u16,
@@ -68,7 +68,7 @@ struct JointState {
 pub enum Hand {
     /// Nothing: the legs move freely.
     Off,
-    /// Every joint whose torque is off is held at these joint angles [rad] (coxa, femur,
+    /// Every joint whose torque is off is held at these joint angles \[rad] (coxa, femur,
     /// tibia, the same for every leg).
     Hold([f64; JOINTS_PER_LEG]),
 }
@@ -85,12 +85,12 @@ pub struct TruthBus {
     hand: Hand,
 }
 
-/// Integration step of the truth model [s].
+/// Integration step of the truth model \[s].
 pub const TRUTH_DT_S: f64 = 1e-4;
-/// Longest time one [`TruthBus::advance`] integrates [s] (a stalled caller does not make
+/// Longest time one [`TruthBus::advance`] integrates \[s] (a stalled caller does not make
 /// the emulator spin through minutes of physics at once).
 pub const MAX_ADVANCE_S: f64 = 1.0;
-/// How far past the end ticks the servo's output can turn before its hard stop [rad].
+/// How far past the end ticks the servo's output can turn before its hard stop \[rad].
 pub const TRAVEL_SLACK_RAD: f64 = 0.02;
 
 impl TruthBus {
@@ -128,7 +128,7 @@ impl TruthBus {
         self.params.ids.iter().position(|i| *i == id)
     }
 
-    /// Joint angle [rad] of joint `k` (the truth, not a reading).
+    /// Joint angle \[rad] of joint `k` (the truth, not a reading).
     pub fn joint_angle(&self, k: usize) -> f64 {
         let p = &self.params;
         (self.state[k].leg - p.mounting_offsets_rad[k]) / p.signs[k]
@@ -184,7 +184,7 @@ impl TruthBus {
         }
     }
 
-    /// Advances every servo by `dt` [s]; `drives[k]` is joint `k`'s firmware registers
+    /// Advances every servo by `dt` \[s]; `drives[k]` is joint `k`'s firmware registers
     /// (`None`: no servo on the bus for that joint, it stays where it is).
     pub fn advance(&mut self, dt: f64, drives: &[Option<Drive>; NUM_JOINTS]) {
         if dt.is_nan() || dt <= 0.0 || !dt.is_finite() {

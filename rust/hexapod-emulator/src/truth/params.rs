@@ -10,14 +10,14 @@ use std::f64::consts::PI;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TruthParams {
-    /// Supply voltage [V] (a 3S LiPo: 11.1 nominal; the e-manual rates the AX-12A at
+    /// Supply voltage \[V] (a 3S LiPo: 11.1 nominal; the e-manual rates the AX-12A at
     /// 9–12 V). Also what the Present Voltage register reports.
     pub supply_voltage_v: f64,
     /// Stall torque at `rated_voltage_v` [N·m] (e-manual: 1.5 N·m at 12 V, 1.5 A).
     pub stall_torque_nm: f64,
     /// No-load speed at `rated_voltage_v` [rad/s] (e-manual: 59 rpm at 12 V).
     pub no_load_speed_rad_s: f64,
-    /// Voltage at which the two figures above hold [V].
+    /// Voltage at which the two figures above hold \[V].
     pub rated_voltage_v: f64,
     /// Gear ratio (e-manual: 254:1).
     pub gear_ratio: f64,
@@ -32,16 +32,16 @@ pub struct TruthParams {
     pub static_nm: f64,
     /// Stribeck speed [rad/s]: the friction falls from static to Coulomb over this speed.
     pub stribeck_rad_s: f64,
-    /// Backlash of the gear train at the output [rad] (hobby-servo spur gears: a few
+    /// Backlash of the gear train at the output \[rad] (hobby-servo spur gears: a few
     /// tenths of a degree).
     pub backlash_rad: f64,
     /// Stiffness of the gear train outside the backlash [N·m/rad].
     pub gear_stiffness_nm_rad: f64,
     /// Damping of the gear train in contact [N·m·s/rad].
     pub gear_damping_nm_s_rad: f64,
-    /// Standard deviation of the potentiometer's noise before quantisation [ticks].
+    /// Standard deviation of the potentiometer's noise before quantisation \[ticks].
     pub encoder_noise_ticks: f64,
-    /// Masses of the coxa, femur and tibia links with the servos they carry [kg] (the
+    /// Masses of the coxa, femur and tibia links with the servos they carry \[kg] (the
     /// simulation's estimates, `mjcf/README.md`).
     pub link_masses_kg: [f64; 3],
     /// Centre of mass of each link as a fraction of its length from its joint.
@@ -52,7 +52,7 @@ pub struct TruthParams {
     pub ids: [u8; NUM_JOINTS],
     /// Mounting sign of each joint's servo: servo angle = sign · joint angle + offset.
     pub signs: [f64; NUM_JOINTS],
-    /// Mounting offset of each joint's servo [rad] (what calibration finds).
+    /// Mounting offset of each joint's servo \[rad] (what calibration finds).
     pub mounting_offsets_rad: [f64; NUM_JOINTS],
     /// Ids of servos whose output does not turn (a stripped gear, a jammed joint).
     pub jammed_ids: Vec<u8>,
@@ -233,7 +233,7 @@ impl TruthParams {
         self.stall_torque_nm / self.no_load_speed_rad_s
     }
 
-    /// The electrical power [W] the supply gives a servo driven at duty `drive` (−1 … 1)
+    /// The electrical power \[W] the supply gives a servo driven at duty `drive` (−1 … 1)
     /// while its output turns at `speed_rad_s`: `V d I` with the winding current
     /// `I = (V d − k_e ω) / R`, the resistance `R` and back-EMF `k_e` of the DC motor whose
     /// stall torque, no-load speed and stall current (`ax12::STALL_CURRENT_A`) these
