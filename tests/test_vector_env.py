@@ -8,6 +8,7 @@ import pytest
 
 import hexapod_env  # noqa: F401  (registers the env)
 from hexapod_env.envs.cpg_env import HexapodCPGEnv
+from hexapod_env.envs.tasks import REWARD_NAMES
 from hexapod_env.envs.vector_env import HexapodCPGVectorEnv
 
 #: Options that make every env differ: its own rough ground, friction and latency.
@@ -224,3 +225,28 @@ def test_hostile_actions_are_clipped_or_refused_and_never_diverge():
         assert obs.tobytes() == o2.tobytes() and r.tobytes() == r2.tobytes()
         assert np.isfinite(obs).all() and np.isfinite(r).all()
         assert not info["sim_diverged"].any()
+
+
+def test_reset_info_has_the_step_info_keys_with_nothing_done_yet():
+    env = gym.make("HexapodCPG-v0")
+    _, reset_info = env.reset(seed=3)
+    _, _, _, _, step_info = env.step(env.action_space.sample())
+    assert reset_info.keys() == step_info.keys()
+    for key, value in step_info.items():
+        assert type(reset_info[key]) is type(value), key
+    for name in REWARD_NAMES:
+        assert reset_info[name] == 0.0, name
+    assert reset_info["gait"] == "tripod" and not reset_info["sim_diverged"]
+    assert np.array_equal(reset_info["velocity"], np.zeros(3))
+    env.close()
+
+    venv = gym.make_vec("HexapodCPG-v0", num_envs=2)
+    _, reset_infos = venv.reset(seed=3)
+    _, _, _, _, step_infos = venv.step(venv.action_space.sample())
+    assert reset_infos.keys() == step_infos.keys()
+    assert np.array_equal(reset_infos["command"][0], reset_info["command"])
+    assert all(reset_infos[f"_{k}"].all() for k in REWARD_NAMES)
+    assert reset_infos["reward_velocity"].tolist() == [0.0, 0.0]
+    _, partial = venv.reset(options={"reset_mask": np.array([False, True])})
+    assert partial["_reward_velocity"].tolist() == [False, True]
+    venv.close()

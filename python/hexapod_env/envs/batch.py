@@ -31,6 +31,8 @@ from hexapod_env.envs.terrain import build_model, slope_tan
 
 Array = npt.NDArray[np.float64]
 GAITS = gait_names()
+#: The ``info`` gait labels by the stats' gait index (the last: a custom gait).
+_GAIT_LABELS = np.array([*GAITS, "custom"], dtype=object)
 LEGS = ["LF", "LM", "LR", "RR", "RM", "RF"]
 #: What a rollout carries from step to step.
 STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -386,18 +388,36 @@ class HexapodBatch:
         failed = ev.fail_legs if ev.failed else ()
         return tuple(sorted({*self.options.disabled_legs, *failed}))
 
-    def info(self, i: int) -> dict[str, Any]:
-        """Env ``i``'s ``info`` of the last step: every reward term, and the diagnostics."""
-        s = self.stats[i]
-        info: dict[str, Any] = dict(zip(REWARD_NAMES, s[REWARD_COLUMNS].tolist(), strict=True))
-        gait = int(s[STATS["gait"]])
-        info.update(
-            gait=GAITS[gait] if gait < len(GAITS) else "custom",
-            command=self.commands[i].copy(),
-            velocity=s[VELOCITY_COLUMNS].copy(),
-            energy=float(s[STATS["energy"]]),
-            distance=float(s[STATS["distance"]]),
-            cost_of_transport=float(s[STATS["cost_of_transport"]]),
-            sim_diverged=bool(s[STATS["sim_diverged"]]),
+    def infos(self, envs: npt.ArrayLike | None = None, *, reset: bool = False) -> dict[str, Any]:
+        """The ``info`` of the last step of the envs ``envs`` (all if None), each key an
+        array over them: every reward term, the gait in force, the task command, the body's
+        velocity and yaw rate, the step's energy, distance and cost of transport, and whether
+        the physics diverged. ``reset``: the same keys for envs just reset (nothing done yet:
+        the terms 0, the gait the tripod every episode starts in, the body at rest)."""
+        idx = np.arange(self.n) if envs is None else np.asarray(envs, dtype=np.int64)
+        st = self.stats[idx].copy()
+        if reset:
+            st[:] = 0.0
+            st[:, STATS["gait"]] = GAITS.index("tripod")
+        gait = np.minimum(st[:, STATS["gait"]].astype(np.int64), len(GAITS))
+        out: dict[str, Any] = {
+            name: st[:, k] for name, k in zip(REWARD_NAMES, REWARD_COLUMNS, strict=True)
+        }
+        out.update(
+            gait=_GAIT_LABELS[gait],
+            command=self.commands[idx].copy(),
+            velocity=st[:, VELOCITY_COLUMNS],
+            energy=st[:, STATS["energy"]],
+            distance=st[:, STATS["distance"]],
+            cost_of_transport=st[:, STATS["cost_of_transport"]],
+            sim_diverged=st[:, STATS["sim_diverged"]] != 0.0,
         )
-        return info
+        return out
+
+    def info(self, i: int, *, reset: bool = False) -> dict[str, Any]:
+        """Env ``i``'s ``info`` (:meth:`infos`), with Python scalars where a key holds one
+        number."""
+        return {
+            k: (v[0].copy() if v.ndim > 1 else v.tolist()[0])
+            for k, v in self.infos([i], reset=reset).items()
+        }

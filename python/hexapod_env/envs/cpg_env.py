@@ -195,7 +195,8 @@ class HexapodCPGEnv(gym.Env):
     episode so far), ``gait``, ``command`` (v_x, v_y, yaw rate), ``velocity`` (the measured
     v̄_x, v̄_y in the body's yaw frame and ω̄_z, comparable with ``command``), ``energy``
     (the step's electrical energy [J]), ``distance`` (from the start [m]) and
-    ``sim_diverged``.
+    ``sim_diverged``. ``reset`` gives the same keys, with nothing done yet: every term,
+    energy, distance and velocity 0, the gait ``tripod``.
 
     Starting state
     --------------
@@ -358,7 +359,7 @@ class HexapodCPGEnv(gym.Env):
         if self.options.terrain == "rough":
             self._renderer.invalidate()
         self._reset_done = True
-        return obs, {"command": self.batch.commands[0].copy()}
+        return obs, self.batch.info(0, reset=True)
 
     def step(self, action: npt.ArrayLike) -> tuple[Array, float, bool, bool, dict[str, Any]]:
         if not self._reset_done:

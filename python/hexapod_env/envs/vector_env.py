@@ -31,16 +31,8 @@ import numpy.typing as npt
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 
-from hexapod_env.envs.batch import (
-    GAITS,
-    OBS_BOUND,
-    REWARD_COLUMNS,
-    STATS,
-    VELOCITY_COLUMNS,
-    HexapodBatch,
-)
+from hexapod_env.envs.batch import OBS_BOUND, STATS, HexapodBatch
 from hexapod_env.envs.cpg_env import RENDER_HEIGHT, RENDER_WIDTH, Renderer, check_render_mode
-from hexapod_env.envs.tasks import REWARD_NAMES
 
 Array = npt.NDArray[np.float64]
 
@@ -87,7 +79,6 @@ class HexapodCPGVectorEnv(VectorEnv):
         self.mass = b.mass
         self._renderer = Renderer(render_mode, width, height)
         self._rngs: list[np.random.Generator | None] = [None] * b.n
-        self._gait_names = np.array([*GAITS, "custom"], dtype=object)
         self._every = np.ones(b.n, dtype=bool)
         self._every.setflags(write=False)
         self._ready = False
@@ -134,7 +125,8 @@ class HexapodCPGVectorEnv(VectorEnv):
         self._ready = True
         if self.batch.options.terrain == "rough":
             self._renderer.invalidate()
-        return self.batch.obs.copy(), {"command": self.batch.commands.copy()}
+        every = np.ones(self.num_envs, dtype=bool) if mask is None else mask
+        return self.batch.obs.copy(), self._masked(self.batch.infos(reset=True), every)
 
     def step(
         self, actions: npt.ArrayLike
@@ -146,7 +138,7 @@ class HexapodCPGVectorEnv(VectorEnv):
         rewards = stats[:, STATS["reward"]].copy()
         terminated = stats[:, STATS["terminated"]] != 0.0
         truncated = b.truncated() & ~terminated
-        infos = self._infos(stats)
+        infos = self._masked(b.infos(), self._every)
         done = np.flatnonzero(terminated | truncated)
         if done.size:
             final_obs = np.full(self.num_envs, None, dtype=object)
@@ -167,25 +159,11 @@ class HexapodCPGVectorEnv(VectorEnv):
             infos["final_info"], infos["_final_info"] = final_info, mask.copy()
         return b.obs.copy(), rewards, terminated, truncated, infos
 
-    def _infos(self, stats: Array) -> dict[str, Any]:
-        """The vector ``info`` of a step: each key an array over the envs (views into one
-        copy of the step's stats), with its mask."""
-        st = stats.copy()
-        gait_index = np.minimum(st[:, STATS["gait"]].astype(np.int64), len(GAITS))
-        infos: dict[str, Any] = {
-            name: st[:, k] for name, k in zip(REWARD_NAMES, REWARD_COLUMNS, strict=True)
-        }
-        infos.update(
-            gait=self._gait_names[gait_index],
-            command=self.batch.commands.copy(),
-            velocity=st[:, VELOCITY_COLUMNS],
-            energy=st[:, STATS["energy"]],
-            distance=st[:, STATS["distance"]],
-            cost_of_transport=st[:, STATS["cost_of_transport"]],
-            sim_diverged=st[:, STATS["sim_diverged"]] != 0.0,
-        )
+    @staticmethod
+    def _masked(infos: dict[str, Any], mask: npt.NDArray[np.bool_]) -> dict[str, Any]:
+        """Gymnasium's vector ``info``: each key with its mask ``_key``."""
         for key in list(infos):
-            infos[f"_{key}"] = self._every
+            infos[f"_{key}"] = mask
         return infos
 
     def legs_out(self) -> list[tuple[int, ...]]:
