@@ -1,4 +1,4 @@
-"""Regenerates every figure the README quotes that needs no training, into one file.
+"""Regenerates every figure docs/performance.md quotes (no training), into one file.
 
     bash scripts/measure.sh          # set-up, builds, then this script
     .venv/bin/python scripts/measure.py [--out docs/measured] [--skip-sim]

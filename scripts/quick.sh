@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The README's quick-preset tables: the quick PPO preset (train/hyperparams/ppo.yml) and its
+# The quick-preset tables of docs/results.md: the quick PPO preset (train/hyperparams/ppo.yml) and its
 # ablation with the gait locked to the tripod (quick_tripod), each trained with three training
 # seeds; their reports on test block 1 (train/seeds.py) against the calibrated open-loop
 # baselines, the closed-loop baselines and the oracle (tracking over the command grid and in

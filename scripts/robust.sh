@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The README's gait-selection tables: the robust PPO preset (train/hyperparams/ppo.yml) and its
+# The gait-selection tables of docs/results.md: the robust PPO preset (train/hyperparams/ppo.yml) and its
 # ablation with the gait locked to the tripod (robust_tripod), each trained with three training
 # seeds; then each one's multi-seed report on test block 2 (train/seeds.py) against the
 # calibrated open-loop baselines, the closed-loop baselines and the oracle in every named

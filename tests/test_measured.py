@@ -1,4 +1,5 @@
-"""The README quotes docs/measured/measure.json and claims.md as scripts/measure.sh wrote them."""
+"""docs/performance.md and docs/robot.md quote docs/measured/measure.json and claims.md
+as scripts/measure.sh wrote them."""
 
 import json
 from pathlib import Path
@@ -7,9 +8,9 @@ ROOT = Path(__file__).resolve().parents[1]
 MEASURED = ROOT / "docs" / "measured"
 
 
-def test_readme_figures_are_those_of_measure_json():
+def test_performance_figures_are_those_of_measure_json():
     m = json.loads((MEASURED / "measure.json").read_text())
-    readme = (ROOT / "README.md").read_text()
+    readme = "".join((ROOT / "docs" / f).read_text() for f in ("performance.md", "robot.md"))
     tick, loop = m["tick"], m["robot_loop"]
     quoted = [
         m["commit"][:7],

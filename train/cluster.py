@@ -47,7 +47,7 @@ def require_ray() -> Any:
     except ImportError:
         raise ClusterError(
             "Ray is not installed: pip install '.[cluster]' (the same wheel and extras on "
-            "every node; README: Running on a cluster)"
+            "every node; docs/cluster.md)"
         ) from None
     return ray
 
@@ -136,7 +136,7 @@ def check_nodes(packages: tuple[str, ...] = TRAIN_PACKAGES) -> list[dict[str, An
     if problems:
         raise ClusterError(
             "the cluster's nodes differ from this machine (install the same wheel and "
-            "extras on every node; README: Running on a cluster):\n  " + "\n  ".join(problems)
+            "extras on every node; docs/cluster.md):\n  " + "\n  ".join(problems)
         )
     return nodes
 

@@ -5,7 +5,7 @@
 #   env_kwargs       keyword arguments of the env (see the class docstring)
 #   normalize        VecNormalize arguments
 #   warm_start       behaviour cloning of a baseline before RL (train/warm_start.py); null: none.
-#                    The paper's uncalibrated speed rule, as in the runs the README reports;
+#                    The paper's uncalibrated speed rule, as in the runs docs/results.md reports;
 #                    "speed_rule" is the calibrated one (python/hexapod_env/baselines.py).
 #                    after_failure: the teacher's baseline once a leg has failed;
 #                    dagger_rounds, dagger_epochs: DAgger rounds after the cloning
@@ -14,7 +14,7 @@
 #   everything else  the algorithm's keyword arguments
 HexapodCPG-v0:
   quick:
-    # Training: 430 s for 180 224 env steps alone on 2 cores, 934-1171 s with other jobs beside it (README).
+    # Training: 430 s for 180 224 env steps alone on 2 cores, 934-1171 s with other jobs beside it (docs/results.md).
     total_timesteps: 180000
     n_envs: 2
     env_kwargs: {action_mode: shared}
