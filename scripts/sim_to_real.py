@@ -97,7 +97,7 @@ def loop_figures(log: Path) -> dict[str, Any]:
 
 
 def truth_equivalents(t: dict[str, float]) -> dict[str, float | None]:
-    """The simulation's parameters the truth's physics comes nearest to (see docs/sim-to-real.md)."""
+    """The simulation's parameters the truth's physics comes nearest to (docs/sim-to-real.md)."""
     scale = t["supply_voltage_v"] / t["rated_voltage_v"]
     emf = t["stall_torque_nm"] / t["no_load_speed_rad_s"]
     return {

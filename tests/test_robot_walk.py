@@ -337,6 +337,60 @@ def test_a_robot_log_replays_in_mujoco(emu: Emu, tmp_path: Path):
         replay_log(bad)
 
 
+def _mirrored_servos_toml() -> str:
+    """A servo map unlike the default: the right legs' coxa and femur servos turned round
+    (sign −1) and every coxa and femur servo mounted off centre by ±0.05 rad."""
+    from hexapod_env.ax12 import NO_LOAD_SPEED_RAD_S
+    from hexapod_env.core import RobotGeometry
+
+    limits = RobotGeometry.paper().joint_limits
+    lines = ["[servos]"]
+    for k in range(18):
+        leg, joint = divmod(k, 3)
+        sign = -1.0 if leg >= 3 and joint < 2 else 1.0
+        offset = (0.05 if k % 2 else -0.05) if joint < 2 else 0.0
+        lo, hi = (float(x) for x in limits[joint])
+        lines += [
+            "[[servos.joints]]",
+            f"id = {k + 1}",
+            f"sign = {sign}",
+            f"offset_rad = {offset}",
+            f"limits_rad = [{lo!r}, {hi!r}]",
+            f"max_speed_rad_s = {NO_LOAD_SPEED_RAD_S!r}",
+        ]
+    return "\n".join(lines) + "\n"
+
+
+def test_a_log_of_a_robot_with_its_own_signs_and_offsets_replays_like_the_default(
+    emu: Emu, tmp_path: Path
+):
+    """The goals of a robot log are in that robot's ticks: the replay turns them into joint
+    angles through the log's servo map, so a robot with turned-round and off-centre servos
+    replays as the default robot does, walking the same command."""
+    from hexapod_env.log_replay import read_log, replay_log
+
+    runs = {}
+    for name, cfg in (("default", ""), ("mirrored", _mirrored_servos_toml())):
+        folder = tmp_path / name
+        folder.mkdir()
+        r, log = walk_on(emu, folder, "3", "--step-size", "0.04", cfg=cfg)
+        assert r.returncode == 0, r.stderr
+        start, _ = read_log(log)
+        runs[name] = (start, replay_log(log))
+    start, mirrored = runs["mirrored"]
+    assert sorted(set(start["signs"])) == [-1.0, 1.0] and max(start["offsets_rad"]) == 0.05
+    _, default = runs["default"]
+    n = min(len(default["t"]), len(mirrored["t"]))
+    # Same joint angles to within the goals' quantisation (a tick is 5.1 mrad) ...
+    walk = slice(n // 3, n)
+    assert np.abs(mirrored["sim_q"][walk] - default["sim_q"][walk]).max() < 0.03
+    moved = {k: runs[k][1]["base_xyz"][n - 1] - runs[k][1]["base_xyz"][0] for k in runs}
+    assert moved["mirrored"][0] > 0.1 and abs(moved["mirrored"][0] - moved["default"][0]) < 0.02
+    # ... and the simulated present positions in the robot's own ticks.
+    d = np.abs(mirrored["sim_ticks"] - mirrored["robot_ticks"])
+    assert np.isfinite(d).sum() > 500 and np.nanmedian(d) < 6
+
+
 def test_the_logged_state_estimate_is_the_cores_of_the_logged_readings(emu: Emu, tmp_path: Path):
     """Replaying a robot log through the core gives the runtime's state estimate: each walk
     cycle's `estimate` equals the `contact` and `odometry` slices of the core's observation

@@ -226,7 +226,13 @@ class _Readings(TypedDict):
 
 @final
 class SimServos:
-    def __new__(cls, angles: _FloatArray, geometry: RobotGeometry | None = None) -> SimServos: ...
+    def __new__(
+        cls,
+        angles: _FloatArray,
+        geometry: RobotGeometry | None = None,
+        signs: _FloatArray | None = None,
+        offsets_rad: _FloatArray | None = None,
+    ) -> SimServos: ...
     def follow(self, goals: npt.NDArray[np.uint16], dt: float, substeps: int) -> _FloatArray: ...
     def drive(
         self, controller: Controller, ticks: int, control_dt: float, dt: float, substeps: int

@@ -27,7 +27,7 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
-from hexapod_env.ax12 import CENTER_TICK, RAD_PER_TICK
+from hexapod_env.ax12 import angles_to_ticks
 from hexapod_env.core import SimServos
 from hexapod_env.envs.cpg_env import HexapodCPGEnv
 
@@ -134,13 +134,17 @@ def replay_cycles(
     """Simulates the goals of ``cycles`` at the ``start`` line's loop rate; returns per cycle
     the simulated joint angles ``sim_q`` (n, 18) [rad], the robot's reported present
     positions ``robot_ticks`` (n, 18, NaN where a servo was not read that cycle), the
-    simulated present positions ``sim_ticks`` (n, 18), the body position ``base_xyz`` (n, 3),
-    its orientation ``base_quat`` (n, 4, w x y z), the foot contacts ``contacts`` (n, 6) and
-    the times ``t``."""
+    simulated present positions ``sim_ticks`` (n, 18, through the robot's servo map), the
+    body position ``base_xyz`` (n, 3), its orientation ``base_quat`` (n, 4, w x y z), the
+    foot contacts ``contacts`` (n, 6) and the times ``t``."""
     dt = 1.0 / float(start["loop_hz"])
     env = HexapodCPGEnv(control_dt=dt, policy_dt=dt, **env_kwargs)
     env.reset(seed=0)
-    servos = SimServos(env.data.qpos[7:].copy())
+    # The goals are in the robot's ticks: its servo map (the start line's signs and offsets;
+    # a log without them is of the default map) turns them into joint angles.
+    signs = np.asarray(start.get("signs", np.ones(18)), dtype=np.float64)
+    offsets = np.asarray(start.get("offsets_rad", np.zeros(18)), dtype=np.float64)
+    servos = SimServos(env.data.qpos[7:].copy(), signs=signs, offsets_rad=offsets)
     ids = list(start["ids"])
     n = len(cycles)
     sim_q = np.empty((n, 18))
@@ -153,7 +157,7 @@ def replay_cycles(
         setpoints = servos.follow(goals, env.model.opt.timestep, env.substeps)
         env.advance(setpoints)
         sim_q[k] = env.data.qpos[7:]
-        sim_ticks[k] = CENTER_TICK + sim_q[k] / RAD_PER_TICK
+        sim_ticks[k] = angles_to_ticks(sim_q[k], signs, offsets)
         base[k] = env.data.qpos[:7]
         contacts[k] = foot_contacts(env)
         for r in c["reads"]:

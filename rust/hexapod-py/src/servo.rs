@@ -31,11 +31,33 @@ pub struct PySimServos {
 
 #[pymethods]
 impl PySimServos {
+    /// Servos at rest at the joint `angles` (18) [rad], mapped as `geometry`'s default servo
+    /// map (ids 1–18, the geometry's limits) with the robot's `signs` (±1) and `offsets_rad`
+    /// (18 each; default +1 and 0): goals in a robot log's ticks become that robot's joint
+    /// angles.
     #[new]
-    #[pyo3(signature = (angles, geometry=None))]
-    fn new(angles: PyReadonlyArray1<'_, f64>, geometry: Option<PyRobotGeometry>) -> PyResult<Self> {
+    #[pyo3(signature = (angles, geometry=None, signs=None, offsets_rad=None))]
+    fn new(
+        angles: PyReadonlyArray1<'_, f64>,
+        geometry: Option<PyRobotGeometry>,
+        signs: Option<PyReadonlyArray1<'_, f64>>,
+        offsets_rad: Option<PyReadonlyArray1<'_, f64>>,
+    ) -> PyResult<Self> {
         let g: RobotGeometry = geometry.map(|g| g.inner).unwrap_or_default();
-        let map = ServoMap::for_geometry(&g);
+        let mut map = ServoMap::for_geometry(&g);
+        if let Some(signs) = signs {
+            let signs: [f64; NUM_JOINTS] = fixed(signs, "signs")?;
+            for (j, s) in map.joints.iter_mut().zip(signs) {
+                j.sign = s;
+            }
+        }
+        if let Some(offsets) = offsets_rad {
+            let offsets: [f64; NUM_JOINTS] = fixed(offsets, "offsets_rad")?;
+            for (j, o) in map.joints.iter_mut().zip(offsets) {
+                j.offset_rad = o;
+            }
+        }
+        map.validate().py()?;
         let bank = ServoBank::new(&map, &fixed(angles, "angles")?);
         Ok(PySimServos { map, bank })
     }
