@@ -13,9 +13,10 @@ import math
 from pathlib import Path
 
 from hexapod_env import RobotGeometry
+from hexapod_env.core import JOINT_NAMES, LEG_NAMES
 from hexapod_env.envs.servo_model import ServoParams
 
-LEGS = ["LF", "LM", "LR", "RR", "RM", "RF"]
+LEGS = LEG_NAMES
 FOOT_RADIUS = 0.01
 # Masses [kg] and centres (fraction of the link) of the links, mjcf/README.md.
 BASE_MASS = 0.878
@@ -57,7 +58,7 @@ def build(g: RobotGeometry) -> str:
     )
     a(f'      <position kp="{KP}" forcerange="-{STALL_TORQUE} {STALL_TORQUE}"/>')
     a('      <geom contype="0" conaffinity="0" group="2" rgba="0.85 0.85 0.88 1"/>')
-    for k, (role, axis) in enumerate((("coxa", "0 0 1"), ("femur", "0 -1 0"), ("tibia", "0 -1 0"))):
+    for k, (role, axis) in enumerate(zip(JOINT_NAMES, ("0 0 1", "0 -1 0", "0 -1 0"), strict=True)):
         lo, hi = f(lim[k, 0]), f(lim[k, 1])
         a(f'      <default class="{role}">')
         a(f'        <joint axis="{axis}" range="{lo} {hi}"/>')
@@ -91,7 +92,7 @@ def build(g: RobotGeometry) -> str:
         y = g.hip_radius * math.sin(theta0)
         indent = "      "
         a(f'{indent}<body name="{name}_coxa" pos="{f(x)} {f(y)} 0" euler="0 0 {f(theta0)}">')
-        for depth, role in enumerate(("coxa", "femur", "tibia")):
+        for depth, role in enumerate(JOINT_NAMES):
             pad = indent + "  " * (depth + 1)
             length = lengths[role]
             mass, at = LINK_MASS[role]
@@ -114,7 +115,7 @@ def build(g: RobotGeometry) -> str:
     a("")
     a("  <actuator>")
     for name in LEGS:
-        for role in ("coxa", "femur", "tibia"):
+        for role in JOINT_NAMES:
             a(f'    <position name="{name}_{role}" joint="{name}_{role}_joint" class="{role}"/>')
     a("  </actuator>")
     a("")

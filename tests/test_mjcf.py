@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 
 from hexapod_env import RobotGeometry
+from hexapod_env.core import LEG_NAMES
 
 ROOT = Path(__file__).resolve().parents[1]
-LEGS = ["LF", "LM", "LR", "RR", "RM", "RF"]
+LEGS = LEG_NAMES
 
 
 @pytest.fixture(scope="module")

@@ -11,6 +11,8 @@ __version__: str
 __all__ = [
     "CENTER_TICK",
     "CLOCKWISE_BIT",
+    "JOINT_NAMES",
+    "LEG_NAMES",
     "MAGNITUDE_MASK",
     "MAX_MAGNITUDE",
     "MAX_TICK",
@@ -39,6 +41,10 @@ __all__ = [
 ]
 
 _FloatArray = npt.NDArray[np.float64]
+
+# The legs (LF LM LR RR RM RF) and the joints of a leg (coxa femur tibia), in the core's order.
+LEG_NAMES: list[str]
+JOINT_NAMES: list[str]
 
 # The AX-12A's units (the ax12 crate's).
 CENTER_TICK: int

@@ -31,7 +31,7 @@ from mujoco import rollout
 from scipy.optimize import least_squares
 
 from hexapod_env.ax12 import CENTER_TICK, MAX_TICK, RAD_PER_TICK
-from hexapod_env.core import SimServos
+from hexapod_env.core import JOINT_NAMES, LEG_NAMES, SimServos
 from hexapod_env.envs.servo_model import ServoParams, SetpointFilter
 from hexapod_env.envs.terrain import model_path
 
@@ -59,8 +59,8 @@ FITTED = (
 STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
 #: Physics step of the fit [s] (the env's).
 PHYSICS_DT = 0.002
-LEGS = ("LF", "LM", "LR", "RR", "RM", "RF")
-JOINTS = ("coxa", "femur", "tibia")
+LEGS = LEG_NAMES
+JOINTS = JOINT_NAMES
 
 
 @dataclass

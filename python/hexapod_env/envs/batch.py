@@ -21,7 +21,7 @@ import numpy as np
 import numpy.typing as npt
 from mujoco import rollout
 
-from hexapod_env.core import BatchEngine, gait_names
+from hexapod_env.core import LEG_NAMES, BatchEngine, gait_names
 from hexapod_env.envs.options import check_keywords, split_options
 from hexapod_env.envs.randomization import JOINTS_PER_LEG, ModelVariation
 from hexapod_env.envs.scenarios import EpisodeEvents, draw, push_velocity
@@ -33,7 +33,8 @@ Array = npt.NDArray[np.float64]
 GAITS = gait_names()
 #: The ``info`` gait labels by the stats' gait index (the last: a custom gait).
 _GAIT_LABELS = np.array([*GAITS, "custom"], dtype=object)
-LEGS = ["LF", "LM", "LR", "RR", "RM", "RF"]
+#: The legs in the core's order (``hexapod_env.core.LEG_NAMES``).
+LEGS = LEG_NAMES
 #: What a rollout carries from step to step.
 STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
 #: Bounds of the observation box: finite (Gymnasium warns on infinite ones) and far beyond

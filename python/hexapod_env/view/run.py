@@ -9,12 +9,12 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from hexapod_env.envs.batch import LEGS
+from hexapod_env.core import JOINT_NAMES as JOINTS  # noqa: F401 (hexapod_env.view exports it)
+from hexapod_env.core import SERVO_NAMES
 
 Array = npt.NDArray[np.float64]
-JOINTS = ("coxa", "femur", "tibia")
 #: The 18 joints in the core's order (``3·leg + joint``).
-JOINT_NAMES = [f"{leg}_{j}" for leg in LEGS for j in JOINTS]
+JOINT_NAMES = list(SERVO_NAMES)
 REWARD_TERMS = ("velocity", "yaw", "energy", "stability", "fall")
 
 
