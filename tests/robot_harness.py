@@ -131,11 +131,16 @@ def policy_file(
     act_dim: int = 9,
     seed: int = 0,
     env_kwargs: dict | None = None,
-    spec: str | None = None,
+    spec: str | None = "shared",
 ) -> Path:
     """A small random policy in the exported format (no torch needed); `spec`: the pipeline
-    spec it says it was trained with."""
+    spec it says it was trained with (TOML; "shared": the defaults with shared actions, as
+    `train.export` writes them; None: none, as no export writes)."""
+    from hexapod_env.core import pipeline_spec
     from train.export import policy_bytes
+
+    if spec == "shared":
+        spec = pipeline_spec('[action]\nmode = "shared"\n')
 
     rng = np.random.default_rng(seed)
     sizes = [obs_dim, 16, act_dim]

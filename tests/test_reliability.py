@@ -58,31 +58,36 @@ def replay_refusal(pol: Path, tmp_path: Path) -> str:
     return r.stderr
 
 
+SHARED = '[action]\nmode = "shared"\n'
+
+
 @pytest.mark.parametrize(
-    ("kwargs", "message"),
+    ("spec", "message"),
     [
-        ({"action_mode": 5}, 'env_kwargs.action_mode = 5: expected "per_leg" or "shared"'),
-        ({"action_mode": "both"}, "env_kwargs.action_mode"),
-        ({"policy_dt": 0}, "env_kwargs.policy_dt = 0 is out of range: allowed 0.02 ..= 10"),
-        ({"policy_dt": -1}, "env_kwargs.policy_dt = -1 is out of range"),
-        ({"policy_dt": 1e30}, "env_kwargs.policy_dt = 1e+30 is out of range"),
-        ({"policy_dt": 0.05}, "policy_dt = 0.05 is not a multiple of control_dt = 0.02"),
-        ({"policy_dt": "0.1"}, 'env_kwargs.policy_dt = "0.1" is out of range'),
-        ({"control_dt": 0.01}, "trained at control_dt = 0.01"),
-        ({"step_size_range": [0, 10]}, "env_kwargs.step_size_range = [0,10]: expected [low"),
-        ({"step_size_range": [0.05, 0.01]}, "env_kwargs.step_size_range"),
-        ({"step_height_range": [0, 1]}, "env_kwargs.step_height_range"),
-        ({"frequency_range": [0, 2]}, "env_kwargs.frequency_range"),
-        ({"frequency_range": [1]}, "env_kwargs.frequency_range"),
-        ({"gait_hysteresis": -0.1}, "env_kwargs.gait_hysteresis = -0.1 is out of range"),
-        ({"use_imu": "yes"}, 'env_kwargs.use_imu = "yes": expected a bool'),
-        ({"use_imu": True}, "trained with use_imu=True"),
+        ("[action]\nmode = 5\n", "policy pipeline_spec: malformed TOML"),
+        ("[action]\nmode = 'both'\n", "unknown variant `both`, expected `per_leg` or `shared`"),
+        ("[timings]\nticks_per_step = 0\n", "timings.ticks_per_step = 0 is out of range"),
+        ("[timings]\nticks_per_step = 1000000000\n", "ticks_per_step = 1000000000 is out of"),
+        (
+            "[timings]\ncontrol_dt_s = 0.01\nsubsteps = 5\n",
+            "trained at timings.control_dt_s = 0.01;",
+        ),
+        (SHARED + "step_size_range_m = [0.0, 10.0]\n", "action.step_size_range[1] = 10 is out of"),
+        (SHARED + "step_size_range_m = [0.05, 0.01]\n", "action.step_size_range[1] = 0.01"),
+        (SHARED + "step_height_range_m = [0.0, 1.0]\n", "action.step_height_range[1] = 1 is"),
+        (SHARED + "frequency_range_hz = [0.0, 2.0]\n", "action.frequency_range[0] = 0 is out"),
+        (SHARED + "frequency_range_hz = [1.0]\n", "expected a tuple of size 2"),
+        (SHARED + "gait_hysteresis = -0.1\n", "action.gait_hysteresis = -0.1 is out of range"),
+        ('use_imu = "yes"\n' + SHARED, 'invalid type: string "yes", expected a boolean'),
+        ("use_imu = true\n" + SHARED, "trained with use_imu = true: the robot runtime has no IMU"),
+        ("bogus = 1\n", "unknown field `bogus`"),
+        ("not toml [[[", "policy pipeline_spec: malformed TOML"),
     ],
 )
-def test_policy_options_outside_the_spec_are_refused_naming_them(
-    tmp_path: Path, kwargs: dict, message: str
+def test_policy_specs_the_robot_cannot_run_are_refused_naming_the_field(
+    tmp_path: Path, spec: str, message: str
 ):
-    pol = policy_file(tmp_path / "p.safetensors", env_kwargs={"action_mode": "shared", **kwargs})
+    pol = policy_file(tmp_path / "p.safetensors", spec=spec)
     assert message in replay_refusal(pol, tmp_path)
 
 

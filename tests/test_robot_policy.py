@@ -73,6 +73,14 @@ def test_replay_refuses_a_policy_the_robot_cannot_feed(tmp_path: Path):
         assert want in r.stderr, r.stderr
 
 
+def test_replay_refuses_a_policy_file_without_its_pipeline_spec(tmp_path: Path):
+    pol = policy_file(tmp_path / "p.safetensors", spec=None)
+    r = hexapod("replay", "--policy", str(pol), "--port", "/dev/null")
+    assert r.returncode == 1
+    assert "(format hexapod-policy version 1) carries no pipeline_spec" in r.stderr, r.stderr
+    assert "export it again" in r.stderr
+
+
 def test_replay_refuses_a_policy_of_another_pipeline_naming_the_field(tmp_path: Path):
     from hexapod_env.core import pipeline_spec
 
@@ -139,6 +147,46 @@ def test_real_env_has_the_simulated_env_interface(emu: Emu, tmp_path: Path):
     assert [x["detail"] for x in lines if x["type"] == "event"][-1] == "settled in stance"
 
 
+def test_the_robot_and_the_simulation_decode_an_action_sequence_to_the_same_commands(
+    emu: Emu, tmp_path: Path
+):
+    """One policy step for every driver: the same actions, through RealHexapodEnv on the
+    emulated robot and through the simulation engine, give the same commands, number for
+    number; a refused action changes neither."""
+    from hexapod_env import RealHexapodEnv
+    from hexapod_env.envs.cpg_env import HexapodCPGEnv
+
+    rng = np.random.default_rng(5)
+    actions = rng.uniform(-1.0, 1.0, (12, 9))
+    log = tmp_path / "tele.jsonl"
+    env = RealHexapodEnv(config=config(tmp_path), port=emu.path, log=log, action_mode="shared")
+    sim = HexapodCPGEnv(action_mode="shared")
+    env.reset()
+    sim.reset(seed=0)
+    sim_commands, gaits = [], []
+    for k, a in enumerate(actions):
+        if k == 6:
+            bad = a.copy()
+            bad[4] = np.nan
+            with pytest.raises(ValueError, match="action"):
+                env.step(bad)
+            with pytest.raises(ValueError, match="action"):
+                sim.step(bad)
+        env.step(a)
+        sim.step(a)
+        c = sim.batch.engine.command(0)
+        sim_commands.append({key: np.asarray(v).tolist() for key, v in c.items()})
+        gaits.append((env.runtime.gait, c["gait"]))
+    env.close()
+    walk = [c for c in read_log(log) if c["type"] == "cycle" and c["phase"] == "walk"]
+    assert len(walk) == 12 * env.ticks
+    for k, want in enumerate(sim_commands):
+        for cycle in walk[k * env.ticks : (k + 1) * env.ticks]:
+            assert cycle["command"] == want, (k, cycle["command"], want)
+    assert all(robot == simulated for robot, simulated in gaits)
+    assert len({g for g, _ in gaits}) > 1  # the sequence switches gaits
+
+
 def test_real_env_reset_refuses_a_start_with_a_servo_fault(tmp_path: Path):
     from hexapod_env import RealHexapodEnv
 
@@ -158,7 +206,7 @@ def test_real_env_refuses_a_spec_the_config_does_not_run(tmp_path: Path):
 
     trained = pipeline_spec('[action]\nmode = "shared"\n[cpg]\nalpha = 12.0\n')
     assert robot_spec_difference(None, trained) == "cpg.alpha: 12.0 against 15.0"
-    with pytest.raises(ValueError, match=r"spec: the robot config differs: cpg.alpha"):
+    with pytest.raises(ValueError, match=r"another pipeline than the config.s: cpg.alpha: 12.0"):
         RealHexapodEnv(config=config(tmp_path), port="/dev/null", spec=trained)
     fitting = config(tmp_path, "\n[controller.cpg]\nalpha = 12.0\n")
     assert robot_spec_difference(str(fitting), trained) is None

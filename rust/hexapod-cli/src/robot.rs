@@ -468,11 +468,9 @@ pub fn replay(a: ReplayArgs) -> ExitCode {
         // The policy is checked against the config before the port is opened.
         let policy = Policy::load(&a.policy)?;
         let cfg = config(&a.common)?;
-        hexapod_robot::replay::check_spec(&policy, &cfg)
-            .map_err(|e| Error::input(format!("--policy {}", a.policy.display()), e))?;
         let mut input = FlagSource::new(Command::default(), a.stdin.then(stdin_lines), None);
         input.task = [a.vx, a.vy, a.yaw];
-        let mut src = PolicySource::new(policy, cfg.period_s(), input, a.duration)
+        let mut src = PolicySource::new(policy, &cfg, input, a.duration)
             .map_err(|e| Error::input(format!("--policy {}", a.policy.display()), e))?;
         let rt = open_with(cfg, &a.common)?;
         let out = drive(rt, &mut src);

@@ -17,19 +17,19 @@
 //!    simulated servos report ([`crate::servo::readings_from_joints`]), the core's
 //!    observation ([`crate::observation`]) and the task command after it.
 //!
-//! The observation and the task command are assembled here only, for the simulation and
-//! (through [`assemble_observation`]) the robot.
+//! The observation a policy sees and the command its action decodes to come from one place,
+//! [`PolicyIo`], for the simulation and the robot.
 
-use crate::action::ActionDecoder;
 use crate::controller::{Command, Controller, TickOutput};
 use crate::error::{in_range, Error, Result};
 use crate::gait::GaitKind;
-use crate::observation::{self, ImuReading, ObservationLayout};
-use crate::servo::{readings_from_joints, ServoBank, ServoReadings};
+use crate::observation::ImuReading;
+use crate::servo::{readings_from_joints, ServoBank};
 use crate::NUM_JOINTS;
 
 mod batch;
 mod params;
+mod policy_io;
 #[cfg(test)]
 mod tests;
 
@@ -39,6 +39,7 @@ pub use params::{
     MAX_POLICY_DT_S,
 };
 use params::{FREE_QPOS, FREE_QVEL};
+pub use policy_io::{Decision, PolicyIo};
 
 /// Length of the task command appended to the core observation: v_x, v_y [m/s] in the
 /// body's yaw frame (x forward, z up, rotated by the body's yaw only) and the yaw rate [rad/s].
@@ -95,26 +96,6 @@ impl Body {
     }
 }
 
-/// Writes the policy's observation into `out` (length `ObservationLayout::len() + 3`): the
-/// core's observation of `controller` and `readings`, then the task command. The one place
-/// the observation is assembled, for the simulation and the robot. `None` if `out` is too
-/// short (then nothing is written).
-pub fn assemble_observation(
-    controller: &Controller,
-    readings: &ServoReadings,
-    imu: Option<&ImuReading>,
-    task_command: &[f64; TASK_COMMAND_LEN],
-    out: &mut [f64],
-) -> Option<usize> {
-    let n = ObservationLayout { imu: imu.is_some() }.len();
-    if out.len() < n + TASK_COMMAND_LEN {
-        return None;
-    }
-    observation::build(controller, controller.servos(), readings, imu, out)?;
-    out[n..n + TASK_COMMAND_LEN].copy_from_slice(task_command);
-    Some(n + TASK_COMMAND_LEN)
-}
-
 /// One simulated robot's policy step: controller, action decoder, command-latency queue,
 /// simulated servos, task state and observation builder.
 ///
@@ -136,7 +117,7 @@ pub fn assemble_observation(
 ///
 /// // Per-leg mode: 4 gait scores, 6 step sizes, 6 step heights, direction, turn, frequency.
 /// let mut action = vec![0.0; params.action.len()];
-/// action[0] = 1.0; // the tripod's score wins
+/// action[3] = 1.0; // the gait scores: wave, tetrapod, rice, tripod
 /// step.apply(&action)?;
 /// let mut setpoints = vec![0.0; params.timings.physics_steps() * 18];
 /// step.drive(&mut setpoints)?; // [rad], one row of 18 per physics step
@@ -152,7 +133,7 @@ pub struct PolicyStep {
     params: EngineParams,
     template: Controller,
     controller: Controller,
-    decoder: ActionDecoder,
+    io: PolicyIo,
     bank: ServoBank,
     actuators: Actuators,
     /// A decoded command waiting for its latency to pass.
@@ -176,7 +157,7 @@ impl PolicyStep {
         let bank = ServoBank::new(controller.servos(), &[0.0; NUM_JOINTS]);
         Ok(PolicyStep {
             params,
-            decoder: ActionDecoder::new(params.action),
+            io: PolicyIo::new(params.action, params.use_imu),
             template: controller.clone(),
             controller,
             bank,
@@ -204,7 +185,7 @@ impl PolicyStep {
 
     /// The gait the action decoder holds (the hysteresis compares with it).
     pub fn decoder_gait(&self) -> GaitKind {
-        self.decoder.gait()
+        self.io.gait()
     }
 
     /// Starts an episode: a fresh controller standing in tripod, the decoder back to tripod,
@@ -239,7 +220,7 @@ impl PolicyStep {
         let mut angles = [0.0; NUM_JOINTS];
         angles.copy_from_slice(&qpos[FREE_QPOS..]);
         self.controller = self.template.clone();
-        self.decoder = ActionDecoder::new(self.params.action);
+        self.io.reset();
         self.bank = ServoBank::new(self.controller.servos(), &angles);
         self.actuators = *actuators;
         self.pending = None;
@@ -272,25 +253,22 @@ impl PolicyStep {
         Ok(())
     }
 
-    /// The command `action` decodes to, and the decoder after it, without changing
-    /// anything: the command is checked against the controller's limits.
-    fn check(&self, action: &[f64]) -> Result<(ActionDecoder, Command)> {
-        let mut decoder = self.decoder.clone();
-        let cmd = decoder.decode(action)?;
-        self.controller.check_command(&cmd)?;
-        Ok((decoder, cmd))
+    /// The command `action` decodes to, checked against the controller's limits, without
+    /// changing anything ([`PolicyIo::check`]).
+    fn check(&self, action: &[f64]) -> Result<Decision> {
+        self.io.check(&self.controller, action)
     }
 
     /// Decodes `action` and queues its command: in force at once without latency, after
     /// `latency_ticks` ticks of the next [`drive`](Self::drive) otherwise. A rejected action
     /// (wrong length, NaN or infinite entries, a command outside the limits) changes nothing.
     pub fn apply(&mut self, action: &[f64]) -> Result<()> {
-        let (decoder, cmd) = self.check(action)?;
-        self.commit(decoder, cmd)
+        let decision = self.check(action)?;
+        self.commit(decision)
     }
 
-    fn commit(&mut self, decoder: ActionDecoder, cmd: Command) -> Result<()> {
-        self.decoder = decoder;
+    fn commit(&mut self, decision: Decision) -> Result<()> {
+        let cmd = self.io.commit(decision);
         if self.latency_ticks == 0 {
             self.controller.set_command(&cmd)?;
         } else {
@@ -387,7 +365,7 @@ impl PolicyStep {
         let diverged = warned || !states.iter().all(|v| v.is_finite());
         let gait = GaitKind::BUILT_IN
             .iter()
-            .position(|g| *g == self.decoder.gait())
+            .position(|g| *g == self.io.gait())
             .unwrap_or(GaitKind::BUILT_IN.len());
         let task = self.params.task;
         if diverged {
@@ -548,12 +526,8 @@ impl PolicyStep {
             &torques,
             self.params.task.stall_torque_nm,
         );
-        assemble_observation(&self.controller, &readings, imu, task_command, obs).ok_or(
-            Error::InvalidConfig {
-                field: "observation buffer".into(),
-                reason: "too short".into(),
-            },
-        )?;
+        self.io
+            .observe(&self.controller, &readings, imu, task_command, obs)?;
         Ok(())
     }
 }

@@ -29,9 +29,10 @@
 //! input bound, plus |bias|) must stay finite, so [`Policy::act`] can never produce NaN
 //! or infinity from a finite observation.
 //!
-//! Other metadata (`env_id`, `env_kwargs` as JSON, `algo`, …) is kept and readable with
-//! [`Policy::metadata`]; the runtime uses it to build the observation the policy was trained
-//! on. The action is always in [-1, 1], the environment's action space.
+//! Other metadata (`pipeline_spec`, `env_id`, `env_kwargs` as JSON, `algo`, …) is kept and
+//! readable with [`Policy::metadata`]; the robot runtime takes the action table, the
+//! observation and the policy period from `pipeline_spec` alone (`env_kwargs` is for the
+//! simulated env). The action is always in [-1, 1], the environment's action space.
 //!
 //! [`Policy::act`] does not allocate: every layer writes into a buffer owned by the policy.
 

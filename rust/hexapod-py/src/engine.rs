@@ -71,18 +71,24 @@ fn actuators(a: PyReadonlyArray2<'_, f64>) -> PyResult<Actuators> {
     })
 }
 
-/// Every keyword of the engine with its value in `p`.
-fn params_dict<'py>(py: Python<'py>, p: &EngineParams) -> PyResult<Bound<'py, PyDict>> {
-    let out = PyDict::new(py);
-    let mode = match p.action.mode {
+/// The action table's keywords with their values in `a`, into `out`.
+pub(crate) fn action_items(out: &Bound<'_, PyDict>, a: &ActionSpec) -> PyResult<()> {
+    let mode = match a.mode {
         ActionMode::PerLeg => "per_leg",
         ActionMode::Shared => "shared",
     };
     out.set_item("action_mode", mode)?;
-    out.set_item("step_size_range", p.action.step_size_range_m)?;
-    out.set_item("step_height_range", p.action.step_height_range_m)?;
-    out.set_item("frequency_range", p.action.frequency_range_hz)?;
-    out.set_item("gait_hysteresis", p.action.gait_hysteresis)?;
+    out.set_item("step_size_range", a.step_size_range_m)?;
+    out.set_item("step_height_range", a.step_height_range_m)?;
+    out.set_item("frequency_range", a.frequency_range_hz)?;
+    out.set_item("gait_hysteresis", a.gait_hysteresis)?;
+    Ok(())
+}
+
+/// Every keyword of the engine with its value in `p`.
+fn params_dict<'py>(py: Python<'py>, p: &EngineParams) -> PyResult<Bound<'py, PyDict>> {
+    let out = PyDict::new(py);
+    action_items(&out, &p.action)?;
     out.set_item("physics_dt", p.timings.physics_dt_s)?;
     out.set_item("control_dt", p.timings.control_dt_s)?;
     out.set_item("policy_dt", p.timings.policy_dt_s())?;

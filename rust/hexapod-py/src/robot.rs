@@ -1,18 +1,18 @@
 //! `RobotRuntime`: wraps `hexapod_robot::runtime::Runtime`, the robot runtime of the `hexapod`
 //! binary, so `hexapod_env.RealHexapodEnv` drives the robot through the same code.
 
-use crate::controller::apply_fields;
 use crate::error::{value_error, IntoPy};
-use hexapod_core::engine::{assemble_observation, TASK_COMMAND_LEN};
-use hexapod_core::observation::ObservationLayout;
+use hexapod_core::engine::{PolicyIo, TASK_COMMAND_LEN};
 use hexapod_core::spec::PipelineSpec;
 use hexapod_robot::config::RobotConfig;
 use hexapod_robot::log::TelemetryLog;
+use hexapod_robot::replay::runnable_spec;
 use hexapod_robot::runtime::Runtime;
 use hexapod_robot::{Error, Fault, FaultKind};
-use numpy::PyArray1;
+use numpy::{PyArray1, PyReadonlyArray1};
 use pyo3::exceptions::{PyOSError, PyRuntimeError};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 use std::sync::atomic::AtomicBool;
 
 pyo3::create_exception!(
@@ -118,6 +118,10 @@ fn to_py(e: Error) -> PyErr {
 pub struct PyRobotRuntime {
     rt: Option<Runtime>,
     stop: AtomicBool,
+    /// The policy's side of a step: the core's, as in the simulation.
+    io: PolicyIo,
+    /// Cycles of one policy step.
+    ticks: u64,
 }
 
 impl PyRobotRuntime {
@@ -137,15 +141,26 @@ impl PyRobotRuntime {
 
 #[pymethods]
 impl PyRobotRuntime {
-    /// Opens the port of `config` (a TOML file; None: the paper's robot), or `port`.
+    /// Opens the port of `config` (a TOML file; None: the paper's robot), or `port`, for a
+    /// policy of the pipeline spec `spec` (TOML text, fields left out at their defaults;
+    /// None: the config's own): its action table, observation and policy period. A spec the
+    /// config does not run (another controller or action table, an IMU, another control
+    /// period) is refused with `ValueError` naming the first field that differs.
     #[new]
-    #[pyo3(signature = (config=None, port=None, log=None))]
+    #[pyo3(signature = (config=None, port=None, log=None, spec=None))]
     fn new(
         config: Option<std::path::PathBuf>,
         port: Option<String>,
         log: Option<std::path::PathBuf>,
+        spec: Option<&str>,
     ) -> PyResult<Self> {
         let cfg = RobotConfig::load(config.as_deref()).map_err(to_py)?;
+        let trained = match spec {
+            Some(text) => PipelineSpec::from_toml(text).py()?,
+            None => cfg.pipeline_spec(&PipelineSpec::default()),
+        };
+        trained.validate().py()?;
+        let spec = runnable_spec(&trained, &cfg).map_err(to_py)?;
         let log = match log {
             Some(p) => Some(TelemetryLog::create(&p).map_err(|e| to_py(Error::Log(e)))?),
             None => None,
@@ -154,6 +169,8 @@ impl PyRobotRuntime {
         Ok(PyRobotRuntime {
             rt: Some(rt),
             stop: AtomicBool::new(false),
+            io: PolicyIo::new(spec.action, false),
+            ticks: spec.timings.ticks_per_step as u64,
         })
     }
 
@@ -171,49 +188,85 @@ impl PyRobotRuntime {
         py.detach(|| rt.start(stop)).map_err(to_py)
     }
 
-    /// Applies a command (the keywords of `Controller.set_command`; fields not given keep
-    /// their value) and runs `cycles` cycles; returns None, or the fault that stopped the
-    /// gait (the robot has then settled).
-    #[pyo3(signature = (cycles, gait=None, step_size=None, step_height=None, direction=None, turn=None, frequency=None))]
-    #[allow(clippy::too_many_arguments)]
-    fn step(
-        &mut self,
-        py: Python<'_>,
-        cycles: u64,
-        gait: Option<&str>,
-        step_size: Option<Bound<'_, PyAny>>,
-        step_height: Option<Bound<'_, PyAny>>,
-        direction: Option<Bound<'_, PyAny>>,
-        turn: Option<Bound<'_, PyAny>>,
-        frequency: Option<Bound<'_, PyAny>>,
-    ) -> PyResult<Option<PyServoFault>> {
-        let (rt, stop) = self.parts()?;
-        let cmd = apply_fields(
-            *rt.controller().command(),
-            gait,
-            step_size,
-            step_height,
-            direction,
-            turn,
-            frequency,
-        )?;
-        let fault = py
-            .detach(|| rt.step_cycles(&cmd, cycles, stop))
-            .map_err(to_py)?;
-        Ok(fault.as_ref().map(PyServoFault::from))
+    /// Entries of an action (the spec's action table).
+    #[getter]
+    fn action_len(&self) -> usize {
+        self.io.action_len()
     }
 
-    /// The core's observation of the latest telemetry (107 entries) followed by `task`
-    /// (v_x, v_y [m/s], yaw rate [rad/s]): what the simulated env gives a policy.
+    /// Entries of the observation (the core's, then the task command).
+    #[getter]
+    fn observation_len(&self) -> usize {
+        self.io.observation_len()
+    }
+
+    /// The action table: `action_mode`, `step_size_range`, `step_height_range`,
+    /// `frequency_range`, `gait_hysteresis` (the simulated env's attributes of those names).
+    #[getter]
+    fn action_table<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let out = PyDict::new(py);
+        crate::engine::action_items(&out, self.io.action_spec())?;
+        Ok(out)
+    }
+
+    /// Control cycles of one policy step (the spec's `timings.ticks_per_step`).
+    #[getter]
+    fn ticks_per_step(&self) -> u64 {
+        self.ticks
+    }
+
+    /// The gait the action decoder holds.
+    #[getter]
+    fn gait(&self) -> &'static str {
+        self.io.gait().name()
+    }
+
+    /// The decoder back to tripod, as every episode starts.
+    fn reset_policy(&mut self) {
+        self.io.reset();
+    }
+
+    /// One policy step, as the simulation makes it: `action` is decoded by the spec's action
+    /// table and checked against the controller's limits (a refused one raises `ValueError`
+    /// naming the entry, changes nothing and runs no cycle), its command runs for
+    /// `ticks_per_step` cycles, and the observation of the latest telemetry with `task` (v_x,
+    /// v_y [m/s], yaw rate [rad/s]) last is returned with None, or with the fault that stopped
+    /// the gait (the robot has then settled).
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        action: PyReadonlyArray1<'_, f64>,
+        task: [f64; TASK_COMMAND_LEN],
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Option<PyServoFault>)> {
+        let action = action.as_slice()?.to_vec();
+        let ticks = self.ticks;
+        let mut obs = vec![0.0; self.io.observation_len()];
+        let rt = self
+            .rt
+            .as_mut()
+            .ok_or_else(|| PyRuntimeError::new_err("the robot runtime is closed"))?;
+        let (io, stop) = (&mut self.io, &self.stop);
+        let fault = py
+            .detach(|| rt.policy_step(io, &action, &task, ticks, stop, &mut obs))
+            .map_err(to_py)?;
+        Ok((
+            PyArray1::from_vec(py, obs),
+            fault.as_ref().map(PyServoFault::from),
+        ))
+    }
+
+    /// The observation of the latest telemetry followed by `task` (v_x, v_y [m/s], yaw rate
+    /// [rad/s]): what the simulated env gives a policy.
     fn observation<'py>(
         &mut self,
         py: Python<'py>,
-        task: [f64; 3],
+        task: [f64; TASK_COMMAND_LEN],
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let mut out = vec![0.0; self.io.observation_len()];
+        let io = self.io.clone();
         let rt = self.rt()?;
-        let mut out = vec![0.0; ObservationLayout { imu: false }.len() + TASK_COMMAND_LEN];
-        assemble_observation(rt.controller(), rt.readings(), None, &task, &mut out)
-            .ok_or_else(|| value_error("observation buffer too short"))?;
+        io.observe(rt.controller(), rt.readings(), None, &task, &mut out)
+            .py()?;
         Ok(PyArray1::from_vec(py, out))
     }
 

@@ -196,31 +196,15 @@ pub enum Error {
     /// Calibration: stopped by another error.
     #[error("{0}; nothing written")]
     CalibrationStopped(Box<Error>),
-    /// A policy file's env keyword of the wrong kind (`key` empty: the keywords as a whole).
-    #[error("env_kwargs{}{key} = {value}: expected {expected}", if key.is_empty() { "" } else { "." })]
-    PolicyKwarg {
-        /// The keyword.
-        key: String,
-        /// Its value, as JSON.
-        value: String,
-        /// What it must be.
-        expected: String,
+    /// A policy file without the pipeline spec it was trained with.
+    #[error(
+        "the policy file (format hexapod-policy version {version}) carries no pipeline_spec: \
+         it was exported by an older train.export; export it again (python -m train.export)"
+    )]
+    PolicyWithoutSpec {
+        /// The file's format version.
+        version: String,
     },
-    /// A policy file's env keyword outside its range.
-    #[error("env_kwargs.{key} = {value} is out of range: allowed {min} ..= {max}")]
-    PolicyKwargRange {
-        /// The keyword.
-        key: String,
-        /// Its value, as JSON.
-        value: String,
-        /// Smallest allowed value.
-        min: f64,
-        /// Largest allowed value.
-        max: f64,
-    },
-    /// A policy file whose env keywords are not JSON.
-    #[error("policy env_kwargs: {0}")]
-    PolicyKwargs(serde_json::Error),
     /// A policy file whose pipeline spec the core refuses.
     #[error("policy pipeline_spec: {0}")]
     PolicySpec(hexapod_core::Error),
@@ -234,32 +218,21 @@ pub enum Error {
         difference: String,
     },
     /// A policy that needs what the robot lacks.
-    #[error(
-        "the policy was trained with {flag}=True: the robot runtime has no IMU driver and no \
-         privileged state"
-    )]
+    #[error("the policy was trained with {flag} = true: the robot runtime has no IMU driver")]
     PolicyNeeds {
-        /// The env keyword (`use_imu`, `privileged_obs`).
+        /// The pipeline spec's field.
         flag: &'static str,
     },
     /// A policy trained at another control period than the config's loop rate.
     #[error(
-        "the policy was trained at control_dt = {trained}; set loop_hz = 1 / control_dt in the \
-         config (now {loop_hz} Hz)"
+        "the policy was trained at timings.control_dt_s = {trained}; set loop_hz = 1 / \
+         control_dt_s in the config (now {loop_hz} Hz)"
     )]
     ControlDt {
-        /// The policy's `control_dt`, as JSON.
-        trained: String,
+        /// The policy's control period \[s].
+        trained: f64,
         /// The config's loop rate \[Hz].
         loop_hz: f64,
-    },
-    /// A policy period that is not a whole number of control periods.
-    #[error("env_kwargs.policy_dt = {policy_dt} is not a multiple of control_dt = {control_dt}")]
-    PolicyDt {
-        /// The policy period \[s].
-        policy_dt: f64,
-        /// The control period \[s].
-        control_dt: f64,
     },
     /// A policy whose input is not the robot's observation.
     #[error(

@@ -1,10 +1,12 @@
 //! `hexapod replay`: a policy exported by `train/` runs in Rust on the robot.
 //!
-//! Every `policy_dt` (from the policy file's env options; 0.1 s by default) the core's
-//! observation builder turns the latest servo telemetry into the observation the policy saw
-//! in simulation, the task command (v_x, v_y, yaw rate: flags or stdin `vx= vy= yaw=`) is
-//! appended, the policy acts, and `hexapod_core::action` decodes the action into the command
-//! exactly as the environment does. The loop rate must be the env's `control_dt`.
+//! Every policy step (the `[timings]` of the pipeline spec in the policy file: 5 cycles of
+//! 0.02 s by default) the core's [`PolicyIo`], the one the simulation steps with, turns the
+//! latest servo telemetry and the task command (v_x, v_y, yaw rate: flags or stdin `vx= vy=
+//! yaw=`) into the observation the policy saw in simulation, the policy acts, and the same
+//! [`PolicyIo`] decodes the action into the command and checks it against the controller's
+//! limits, exactly as the environment does. The action table comes from the spec too; the
+//! loop rate must be the spec's control rate.
 //!
 //! Watchdog: only a valid action resets the runtime's watchdog. The cycles between two
 //! decisions, a decision whose action is refused (not finite, wrong length) and a decision
@@ -16,13 +18,10 @@ use crate::config::RobotConfig;
 use crate::error::Error;
 use crate::runtime::{CommandSource, CycleView, SourceEvent};
 use crate::source::FlagSource;
-use hexapod_core::action::{ActionDecoder, ActionMode, ActionSpec};
-use hexapod_core::controller::ControllerParams;
-use hexapod_core::engine::{StepTimings, MAX_POLICY_DT_S, TASK_COMMAND_LEN};
-use hexapod_core::observation::{build, ObservationLayout};
+use hexapod_core::action::ActionSpec;
+use hexapod_core::engine::PolicyIo;
 use hexapod_core::policy::Policy;
 use hexapod_core::spec::PipelineSpec;
-use serde_json::Value;
 use std::time::Instant;
 
 /// What turns an observation into an action in [-1, 1]: an exported [`Policy`], or a
@@ -51,7 +50,7 @@ impl Actor for Policy {
 /// The policy as a command source.
 pub struct PolicySource {
     actor: Box<dyn Actor + Send>,
-    decoder: ActionDecoder,
+    io: PolicyIo,
     every: u64,
     obs: Vec<f64>,
     action: Vec<f64>,
@@ -68,171 +67,64 @@ pub struct PolicySource {
     streak: u64,
 }
 
-/// Largest gait hysteresis (action scores lie in [-1, 1], so 2 never switches).
-const MAX_GAIT_HYSTERESIS: f64 = 2.0;
-/// How close `policy_dt` must be to a whole number of control periods (relative).
+/// How close the policy's control period must be to the loop's (relative).
 const PERIOD_TOLERANCE: f64 = 1e-9;
-
-/// `[low, high]` inside `lo ..= hi` (the controller's limits), low ≤ high.
-fn pair(v: &Value, key: &str, default: (f64, f64), lo: f64, hi: f64) -> Result<(f64, f64), Error> {
-    let bad = |shown: &Value| Error::PolicyKwarg {
-        key: key.into(),
-        value: shown.to_string(),
-        expected: format!("[low, high] with {lo} <= low <= high <= {hi}"),
-    };
-    match v.get(key) {
-        None => Ok(default),
-        Some(Value::Array(a)) if a.len() == 2 => match (a[0].as_f64(), a[1].as_f64()) {
-            (Some(l), Some(h)) if lo <= l && l <= h && h <= hi => Ok((l, h)),
-            _ => Err(bad(&Value::Array(a.clone()))),
-        },
-        Some(other) => Err(bad(other)),
-    }
-}
-
-/// A number in `lo ..= hi`.
-fn number(v: &Value, key: &str, default: f64, lo: f64, hi: f64) -> Result<f64, Error> {
-    match v.get(key) {
-        None => Ok(default),
-        Some(x) => match x.as_f64() {
-            Some(n) if lo <= n && n <= hi => Ok(n),
-            _ => Err(Error::PolicyKwargRange {
-                key: key.into(),
-                value: x.to_string(),
-                min: lo,
-                max: hi,
-            }),
-        },
-    }
-}
 
 /// The metadata key of a policy file's pipeline spec (TOML, `hexapod_core::spec`).
 pub const SPEC_KEY: &str = "pipeline_spec";
 
-/// Checks the pipeline spec a policy was trained with (if its file carries one) against the
-/// robot config: they must agree on the controller, the servo encoding and the action table,
-/// or the error names the first field where they differ.
-pub fn check_spec(policy: &Policy, cfg: &RobotConfig) -> Result<(), Error> {
+/// The pipeline spec a policy was trained with: the metadata every file `train.export`
+/// writes carries, checked by the core. A file without one is refused, naming its format.
+pub fn trained_spec(policy: &Policy) -> Result<PipelineSpec, Error> {
     let Some(text) = policy.metadata(SPEC_KEY) else {
-        return Ok(());
+        return Err(Error::PolicyWithoutSpec {
+            version: policy.metadata("version").unwrap_or("?").to_string(),
+        });
     };
-    let trained = PipelineSpec::from_toml(text).map_err(Error::PolicySpec)?;
-    match trained.first_difference(&cfg.pipeline_spec(&trained)) {
-        None => Ok(()),
-        Some(difference) => Err(Error::PipelineDiffers { difference }),
+    let spec = PipelineSpec::from_toml(text).map_err(Error::PolicySpec)?;
+    spec.validate().map_err(Error::PolicySpec)?;
+    Ok(spec)
+}
+
+/// The pipeline spec a policy trained with `trained` runs with on this robot: `trained`
+/// itself, once the config agrees with it on the controller, the servo encoding and the
+/// action table (else the error names the first field where they differ), it needs no IMU,
+/// and its control period is the config's loop period.
+pub fn runnable_spec(trained: &PipelineSpec, cfg: &RobotConfig) -> Result<PipelineSpec, Error> {
+    if let Some(difference) = trained.first_difference(&cfg.pipeline_spec(trained)) {
+        return Err(Error::PipelineDiffers { difference });
     }
+    if trained.use_imu {
+        return Err(Error::PolicyNeeds { flag: "use_imu" });
+    }
+    let (trained_dt, period) = (trained.timings.control_dt_s, cfg.period_s());
+    if ((trained_dt - period) / period).abs() > PERIOD_TOLERANCE {
+        return Err(Error::ControlDt {
+            trained: trained_dt,
+            loop_hz: 1.0 / period,
+        });
+    }
+    Ok(*trained)
 }
 
 impl PolicySource {
-    /// Loads the policy and checks that it can run on this robot at `period_s`.
+    /// Loads the policy and checks that it can run on the robot of `cfg`: its action table,
+    /// observation and policy period are those of the pipeline spec it carries (the one
+    /// carrier of how it was trained, [`runnable_spec`]).
     pub fn new(
         policy: Policy,
-        period_s: f64,
+        cfg: &RobotConfig,
         input: FlagSource,
         duration_s: Option<f64>,
     ) -> Result<Self, Error> {
-        let kwargs: Value = match policy.metadata("env_kwargs") {
-            Some(s) => serde_json::from_str(s).map_err(Error::PolicyKwargs)?,
-            None => Value::Object(Default::default()),
-        };
-        let Value::Object(options) = &kwargs else {
-            return Err(Error::PolicyKwarg {
-                key: String::new(),
-                value: kwargs.to_string(),
-                expected: "an object".into(),
-            });
-        };
-        for flag in ["use_imu", "privileged_obs"] {
-            match options.get(flag) {
-                None | Some(Value::Bool(false)) => {}
-                Some(Value::Bool(true)) => return Err(Error::PolicyNeeds { flag }),
-                Some(other) => {
-                    return Err(Error::PolicyKwarg {
-                        key: flag.into(),
-                        value: other.to_string(),
-                        expected: "a bool".into(),
-                    })
-                }
-            }
-        }
-        let defaults = ActionSpec::default();
-        let mode = match options.get("action_mode") {
-            None => ActionMode::PerLeg,
-            Some(Value::String(m)) if m == "per_leg" => ActionMode::PerLeg,
-            Some(Value::String(m)) if m == "shared" => ActionMode::Shared,
-            Some(other) => {
-                return Err(Error::PolicyKwarg {
-                    key: "action_mode".into(),
-                    value: other.to_string(),
-                    expected: "\"per_leg\" or \"shared\"".into(),
-                })
-            }
-        };
-        let params = ControllerParams::default();
-        let max_step = params.limits.max_step_size_m;
-        let max_height = params.trajectory.max_step_height_m;
-        let (f_lo, f_hi) = params.limits.frequency_range_hz;
-        let spec = ActionSpec {
-            mode,
-            step_size_range_m: pair(
-                &kwargs,
-                "step_size_range",
-                defaults.step_size_range_m,
-                0.0,
-                max_step,
-            )?,
-            step_height_range_m: pair(
-                &kwargs,
-                "step_height_range",
-                defaults.step_height_range_m,
-                0.0,
-                max_height,
-            )?,
-            frequency_range_hz: pair(
-                &kwargs,
-                "frequency_range",
-                defaults.frequency_range_hz,
-                f_lo,
-                f_hi,
-            )?,
-            gait_hysteresis: number(
-                &kwargs,
-                "gait_hysteresis",
-                defaults.gait_hysteresis,
-                0.0,
-                MAX_GAIT_HYSTERESIS,
-            )?,
-        };
-        let (dt_lo, dt_hi) = (
-            period_s * (1.0 - PERIOD_TOLERANCE),
-            period_s * (1.0 + PERIOD_TOLERANCE),
-        );
-        let control_dt = number(&kwargs, "control_dt", period_s, dt_lo, dt_hi).map_err(|_| {
-            Error::ControlDt {
-                trained: kwargs
-                    .get("control_dt")
-                    .map_or(Value::Null, Clone::clone)
-                    .to_string(),
-                loop_hz: 1.0 / period_s,
-            }
-        })?;
-        let default_policy_dt = StepTimings::default().policy_dt_s();
-        let policy_dt = number(
-            &kwargs,
-            "policy_dt",
-            default_policy_dt,
-            control_dt,
-            MAX_POLICY_DT_S,
-        )?;
-        let ticks = policy_dt / control_dt;
-        if (ticks - ticks.round()).abs() > PERIOD_TOLERANCE * ticks {
-            return Err(Error::PolicyDt {
-                policy_dt,
-                control_dt,
-            });
-        }
-        let every = ticks.round() as u64;
-        Self::with_actor(Box::new(policy), spec, every, input, duration_s)
+        let spec = runnable_spec(&trained_spec(&policy)?, cfg)?;
+        Self::with_actor(
+            Box::new(policy),
+            spec.action,
+            spec.timings.ticks_per_step as u64,
+            input,
+            duration_s,
+        )
     }
 
     /// A source around any [`Actor`]: decides every `every` cycles and decodes with `spec`.
@@ -244,7 +136,8 @@ impl PolicySource {
         duration_s: Option<f64>,
     ) -> Result<Self, Error> {
         let policy = actor;
-        let obs_len = ObservationLayout { imu: false }.len() + TASK_COMMAND_LEN;
+        let io = PolicyIo::new(spec, false);
+        let obs_len = io.observation_len();
         if policy.obs_dim() != obs_len {
             return Err(Error::ObservationSize {
                 policy: policy.obs_dim(),
@@ -261,7 +154,7 @@ impl PolicySource {
             action: vec![0.0; policy.action_dim()],
             obs: vec![0.0; obs_len],
             actor: policy,
-            decoder: ActionDecoder::new(spec),
+            io,
             every: every.max(1),
             input,
             duration_s,
@@ -288,25 +181,22 @@ impl CommandSource for PolicySource {
             return SourceEvent::Idle;
         }
         let t0 = Instant::now();
-        let n = ObservationLayout { imu: false }.len();
-        if build(
+        let observed = self.io.observe(
             view.controller,
-            view.map,
             view.readings,
             None,
-            &mut self.obs[..n],
-        )
-        .is_none()
-        {
+            &self.input.task,
+            &mut self.obs,
+        );
+        if observed.is_err() {
             self.failures += 1;
             self.streak += 1;
             return SourceEvent::Idle;
         }
-        self.obs[n..n + 3].copy_from_slice(&self.input.task);
         let result = self
             .actor
             .act(&self.obs, &mut self.action)
-            .and_then(|_| self.decoder.decode(&self.action));
+            .and_then(|_| self.io.decide(view.controller, &self.action));
         self.act_max_us = self.act_max_us.max(t0.elapsed().as_secs_f64() * 1e6);
         match result {
             Ok(cmd) => {

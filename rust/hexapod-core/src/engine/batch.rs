@@ -2,9 +2,7 @@
 //! Each robot's numbers equal those of a [`PolicyStep`] stepped alone, bit for bit: the
 //! robots share nothing and each is stepped by exactly the same code.
 
-use super::{PolicyStep, StateLayout, StepOutcome, TASK_COMMAND_LEN};
-use crate::action::ActionDecoder;
-use crate::controller::Command;
+use super::{Decision, PolicyStep, StateLayout, StepOutcome, TASK_COMMAND_LEN};
 use crate::error::{Error, Result};
 use crate::observation::{ImuReading, ObservationLayout};
 use crate::NUM_JOINTS;
@@ -15,7 +13,7 @@ use rayon::prelude::*;
 pub struct BatchEngine {
     engines: Vec<PolicyStep>,
     /// The checked actions of the step under way (kept to avoid an allocation per step).
-    checked: Vec<Option<(ActionDecoder, Command)>>,
+    checked: Vec<Option<Decision>>,
 }
 
 /// Names the robot an error belongs to.
@@ -99,8 +97,8 @@ impl BatchEngine {
             .zip(setpoints.par_chunks_exact_mut(s_len))
             .enumerate()
             .try_for_each(|(i, ((engine, checked), out))| -> Result<()> {
-                if let Some((decoder, cmd)) = checked.take() {
-                    engine.commit(decoder, cmd).map_err(in_env(i))?;
+                if let Some(decision) = checked.take() {
+                    engine.commit(decision).map_err(in_env(i))?;
                 }
                 engine.drive(out).map_err(in_env(i))
             })

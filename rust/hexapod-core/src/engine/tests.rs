@@ -1,5 +1,6 @@
 use super::*;
-use crate::action::{ActionMode, ActionSpec};
+use crate::action::{ActionDecoder, ActionMode, ActionSpec};
+use crate::observation::ObservationLayout;
 use crate::servo::ServoMap;
 
 fn engine(latency: usize) -> PolicyStep {

@@ -16,6 +16,7 @@ use crate::cycle::{CommandSource, CycleView, Outcome, SourceEvent};
 use crate::error::Error;
 use crate::fault::Fault;
 use hexapod_core::controller::Command;
+use hexapod_core::engine::PolicyIo;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
@@ -241,6 +242,39 @@ impl Runtime {
             self.wait(self.period());
         }
         Ok(None)
+    }
+
+    /// One policy step of a step-driven policy (`hexapod_env.RealHexapodEnv`), through the
+    /// core's [`PolicyIo`], the one the simulation steps with: `action` is decoded and
+    /// checked against the controller's limits (a refused action changes nothing and runs
+    /// no cycle), its command runs for `cycles` cycles with `task` as the logged task
+    /// command, and the observation of the latest telemetry with `task` last goes into
+    /// `obs`. Returns the fault that stopped the gait, if one did (the robot has settled).
+    pub fn policy_step(
+        &mut self,
+        io: &mut PolicyIo,
+        action: &[f64],
+        task: &[f64; 3],
+        cycles: u64,
+        stop: &AtomicBool,
+        obs: &mut [f64],
+    ) -> Result<Option<Fault>, Error> {
+        if obs.len() != io.observation_len() {
+            return Err(Error::Core(hexapod_core::Error::InvalidConfig {
+                field: "observation".into(),
+                reason: format!(
+                    "has {} entries, expected {}",
+                    obs.len(),
+                    io.observation_len()
+                ),
+            }));
+        }
+        let decision = io.check(&self.ctl, action)?;
+        let command = io.commit(decision);
+        self.task = Some(*task);
+        let fault = self.step_cycles(&command, cycles, stop)?;
+        io.observe(&self.ctl, &self.readings, None, task, obs)?;
+        Ok(fault)
     }
 
     /// Stops the gait and runs cycles until the robot has settled in the stance (or

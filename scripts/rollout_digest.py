@@ -1,0 +1,89 @@
+"""A seeded rollout of the simulated env, digested: the check that a refactor changes no
+number. Run it on the code before and after; equal digests mean equal observations,
+rewards, terminations and info values, bit for bit.
+
+    .venv/bin/python scripts/rollout_digest.py [--steps N] [--out FILE.npz]
+
+Three configurations, each a native vector env of 4 envs seeded 0-3 for N steps (default
+300, with automatic resets) under uniform random actions from a fixed stream: the default
+env; rough ground with domain randomisation, command latency and an observation delay; and
+a leg that fails mid-episode with pushes and the IMU block.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import hexapod_env  # noqa: F401  (registers the env)
+
+CONFIGS: dict[str, dict[str, Any]] = {
+    "default": {},
+    "rough_randomised": {
+        "terrain": "rough",
+        "friction_range": [0.6, 1.0],
+        "mass_scale_range": [0.9, 1.1],
+        "servo_gain_range": [0.8, 1.2],
+        "latency_ticks_range": [0, 1],
+        "observation_delay_ticks": 1,
+    },
+    "leg_failure_imu": {
+        "failed_legs": (1,),
+        "failure_time_s": 2.0,
+        "push_impulse": 1.0,
+        "push_time_range": [1.0, 3.0],
+        "use_imu": True,
+        "max_episode_s": 6.0,
+    },
+}
+
+
+def rollout(kwargs: dict[str, Any], steps: int) -> dict[str, np.ndarray]:
+    venv = gym.make_vec("HexapodCPG-v0", num_envs=4, **kwargs)
+    rng = np.random.default_rng(12345)
+    obs, info = venv.reset(seed=0)
+    rows: dict[str, list[np.ndarray]] = {"obs": [obs], "reward": [], "terminated": []}
+    rows.update({"truncated": [], "velocity": [], "energy": []})
+    for _ in range(steps):
+        action = rng.uniform(-1.0, 1.0, venv.action_space.shape)
+        obs, reward, terminated, truncated, info = venv.step(action)
+        rows["obs"].append(obs)
+        rows["reward"].append(reward)
+        rows["terminated"].append(terminated)
+        rows["truncated"].append(truncated)
+        rows["velocity"].append(info["velocity"])
+        rows["energy"].append(info["energy"])
+    venv.close()
+    return {k: np.asarray(v) for k, v in rows.items()}
+
+
+def digest(arrays: dict[str, np.ndarray]) -> str:
+    h = hashlib.sha256()
+    for k in sorted(arrays):
+        h.update(k.encode())
+        h.update(np.ascontiguousarray(arrays[k]).tobytes())
+    return h.hexdigest()
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--steps", type=int, default=300)
+    p.add_argument("--out", type=Path, help="also write every array to this .npz")
+    a = p.parse_args(argv)
+    saved: dict[str, np.ndarray] = {}
+    for name, kwargs in CONFIGS.items():
+        arrays = rollout(kwargs, a.steps)
+        print(f"{name}: {digest(arrays)}")
+        saved.update({f"{name}/{k}": v for k, v in arrays.items()})
+    if a.out is not None:
+        np.savez_compressed(a.out, **saved)  # type: ignore[arg-type]
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
