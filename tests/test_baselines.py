@@ -246,3 +246,23 @@ def test_evaluate_refuses_unusable_arguments():
     assert r.returncode == 2 and "matches no folder" in r.stderr, r.stderr
     r = run("--baselines-only", "--out", "x", "--scenarios", "moon")
     assert r.returncode == 2 and "known are flat" in r.stderr, r.stderr
+
+
+def test_an_ablations_gait_lock_holds_its_policy_not_the_baselines_it_is_compared_with():
+    """A run locked to the tripod (gait_hysteresis 2) is evaluated beside the baselines in
+    the baselines' own env: the lock would make every fixed gait walk the tripod."""
+    from train.evaluate import env_kwargs_for
+
+    run_kwargs = {"action_mode": "shared", "gait_hysteresis": 2.0}
+    assert env_kwargs_for({"kind": "policy"}, run_kwargs) == run_kwargs
+    own = env_kwargs_for({"kind": "baseline", "name": "rice"}, run_kwargs)
+    assert own == {"action_mode": "shared"}
+    gaits = {}
+    for label, kwargs in (("locked", run_kwargs), ("own", own)):
+        env = HexapodCPGEnv(**kwargs)
+        obs, _ = env.reset(seed=seeds.VALIDATION[0])
+        rice = make_baseline("rice", env)
+        for _ in range(3):
+            obs, _, _, _, info = env.step(rice.predict(obs)[0])
+        gaits[label] = info["gait"]
+    assert gaits == {"locked": "tripod", "own": "rice"}

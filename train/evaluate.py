@@ -100,9 +100,22 @@ __all__ = [
 ]
 
 
+#: Options of the policy's action decoding only: the baselines and the oracle run without them
+#: (a fixed gait picks its gait by its gait scores, which an ablation's lock would overrule).
+POLICY_ONLY_KEYS = ("gait_hysteresis",)
+
+
+def env_kwargs_for(source: dict[str, Any], env_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The env options a controller runs with: the runs' own, less the policy-only ones for a
+    fixed baseline."""
+    if source["kind"] != "baseline":
+        return env_kwargs
+    return {k: v for k, v in env_kwargs.items() if k not in POLICY_ONLY_KEYS}
+
+
 def _baseline_env_key(env_kwargs: dict[str, Any]) -> dict[str, Any]:
     """The env options that change what a baseline does (not the action layout)."""
-    return {k: v for k, v in env_kwargs.items() if k != "action_mode"}
+    return {k: v for k, v in env_kwargs.items() if k not in ("action_mode", *POLICY_ONLY_KEYS)}
 
 
 def oracle_choice(
@@ -186,6 +199,12 @@ def evaluate(
         scenarios if scenarios is not None else {s: SCENARIOS[s] for s in DEFAULT_SCENARIOS}
     )
     src = _sources(runs, names, which, policy_file)
+    # The baselines and the oracle run without the runs' policy-only options.
+    baseline_kwargs = env_kwargs_for({"kind": "baseline"}, env_kwargs)
+
+    def kwargs_of(source: dict[str, Any]) -> dict[str, Any]:
+        return env_kwargs_for(source, env_kwargs)
+
     block = seeds.test_block(test_block)
     test_seeds = seeds.take(block, episodes)
     jobs: list[dict[str, Any]] = [
@@ -195,7 +214,7 @@ def evaluate(
             "source": source,
             "scenario": s,
             "scenario_kwargs": kw,
-            "env_kwargs": env_kwargs,
+            "env_kwargs": kwargs_of(source),
             "seeds": test_seeds,
         }
         for label, source in src.items()
@@ -216,7 +235,7 @@ def evaluate(
                 "kind": "grid",
                 "label": label,
                 "source": source,
-                "env_kwargs": env_kwargs,
+                "env_kwargs": kwargs_of(source),
                 "commands": commands,
                 "seeds": seeds.take(block, len(commands)),
             }
@@ -232,7 +251,7 @@ def evaluate(
                 "kind": "recovery",
                 "label": label,
                 "source": source,
-                "env_kwargs": env_kwargs,
+                "env_kwargs": kwargs_of(source),
                 "cases": [(case_names[c], failure_kwargs(c, failure_key, extra)) for c in chunk],
                 "seeds": seeds.take(block, recovery_seeds),
             }
@@ -244,18 +263,19 @@ def evaluate(
     with ctx.Pool(workers or os.cpu_count() or 1) as pool:
         # The oracle is chosen on validation episodes before any test episode runs.
         oracle = {
-            s: oracle_choice(s, kw, env_kwargs, oracle_episodes, pool) for s, kw in scen.items()
+            s: oracle_choice(s, kw, baseline_kwargs, oracle_episodes, pool)
+            for s, kw in scen.items()
         }
         results = pool.map(run_job, jobs, chunksize=1)
         made: list[str] = []
         if videos:
             (out / "videos").mkdir(exist_ok=True)
-            vkw = {**env_kwargs, **{**SCENARIOS, **scen}[video_scenario]}
+            vkw = {**SCENARIOS, **scen}[video_scenario]
             vjobs = [
                 {
                     "label": label,
                     "source": source,
-                    "env_kwargs": vkw,
+                    "env_kwargs": {**kwargs_of(source), **vkw},
                     "seconds": video_seconds,
                     "out": str(out / "videos"),
                 }
@@ -271,7 +291,7 @@ def evaluate(
                     "source": source,
                     "scenario": s,
                     "scenario_kwargs": kw,
-                    "env_kwargs": env_kwargs,
+                    "env_kwargs": kwargs_of(source),
                     "seed": test_seeds[0],
                     "out": str(out / "rerun"),
                 }

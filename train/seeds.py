@@ -45,7 +45,8 @@ TEST_BLOCKS = {
     "(two designs on one block, before this ledger existed)",
     1: "version 0.2.0 (state estimate in the observation, envelope-scaled reward, "
     "electrical energy, closed-loop baselines): the quick preset's three-seed report "
-    "(scripts/quick.sh) and the main job's report of its seed 0",
+    "and its ablation quick_tripod's, for their paired comparison (scripts/quick.sh; both "
+    "designs fixed before either report), and the main job's report of its seed 0",
 }
 #: The block ``train.evaluate`` uses unless told another: the main job's.
 DEFAULT_TEST_BLOCK = 1
