@@ -127,6 +127,15 @@ def test_batch_rejects_a_bad_command_for_all_and_names_the_controller():
         batch.set_command(gait=["wave", "rice"])
     with pytest.raises(ValueError, match="n = 0"):
         BatchController(0)
+    # Numbers only: numpy would read "0.04" and True as numbers; nothing changes.
+    for bad, kind in (("0.04", "str"), (b"0.04", "bytes"), (True, "bool"), ([0.04, "x"], "list")):
+        with pytest.raises(ValueError, match=f"step_size = .*: expected numbers, got {kind}"):
+            batch.set_command(step_size=bad)
+    with pytest.raises(ValueError, match="frequency = '1': expected numbers, got str"):
+        batch.set_command(frequency="1")
+    for k in range(3):
+        assert batch.command(k)["step_size"].tolist() == [0.03] * 6
+        assert batch.command(k)["frequency"] == 1.0
 
 
 def test_batch_releases_the_gil():

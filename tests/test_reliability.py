@@ -91,6 +91,21 @@ def test_policy_specs_the_robot_cannot_run_are_refused_naming_the_field(
     assert message in replay_refusal(pol, tmp_path)
 
 
+def test_files_without_end_are_refused_at_a_size_limit_not_read_until_memory_runs_out(
+    tmp_path: Path,
+):
+    assert "cannot read /dev/zero: larger than 268435456 bytes" in replay_refusal(
+        Path("/dev/zero"), tmp_path
+    )
+    r = subprocess.run(
+        [str(HEXAPOD), "walk", "--config", "/dev/zero", "--port", "/dev/null"],
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
+    assert r.returncode == 1 and "config: cannot read /dev/zero: larger than" in r.stderr
+
+
 def test_damaged_and_non_finite_policy_files_are_refused(tmp_path: Path):
     good = policy_file(tmp_path / "good.safetensors").read_bytes()
     n = 8 + struct.unpack("<Q", good[:8])[0]

@@ -233,8 +233,8 @@ fn emulate(a: EmulateArgs) -> Result<(), String> {
     }
     let truth = match &a.truth {
         Some(p) => {
-            let text =
-                std::fs::read_to_string(p).map_err(|e| format!("--truth {}: {e}", p.display()))?;
+            let text = hexapod_core::files::read_text(p)
+                .map_err(|e| format!("--truth {}: {e}", p.display()))?;
             Some(
                 TruthParams::from_toml_str(&text)
                     .map_err(|e| format!("--truth {}: {e}", p.display()))?,

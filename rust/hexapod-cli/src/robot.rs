@@ -441,7 +441,7 @@ pub fn walk(a: WalkArgs) -> ExitCode {
         }
         let rt = open_with(cfg, &a.common)?;
         if let Some(path) = &a.script {
-            let text = std::fs::read_to_string(path)
+            let text = hexapod_core::files::read_text(path)
                 .map_err(|e| Error::input(format!("--script {}", path.display()), e))?;
             let entries = hexapod_core::script::parse(&text)?;
             for (k, e) in entries.iter().enumerate() {

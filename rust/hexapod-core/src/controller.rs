@@ -19,6 +19,11 @@ use crate::{JOINTS_PER_LEG, NUM_JOINTS, NUM_LEGS};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
+/// Largest |direction of travel| a command may give \[rad] (about 159 turns): any angle has
+/// an equivalent inside, and beyond it a double's spacing grows towards a degree
+/// (1e-13 rad here, 2 rad at 1e16), so sin and cos of it would mean little.
+pub const MAX_DIRECTION_RAD: f64 = 1000.0;
+
 /// What the robot should do. Ranges: [`CommandLimits`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Command {
@@ -28,7 +33,8 @@ pub struct Command {
     pub step_size_m: [f64; NUM_LEGS],
     /// Per-leg step height (`h_i`, through the offset `C_i`) \[m].
     pub step_height_m: [f64; NUM_LEGS],
-    /// Direction of travel in the body frame, from +x towards +y \[rad]. Any finite value.
+    /// Direction of travel in the body frame, from +x towards +y \[rad], within
+    /// ±[`MAX_DIRECTION_RAD`].
     pub direction_rad: f64,
     /// Turn: 0 straight, +1 turn left on the spot, −1 turn right on the spot; values in
     /// between blend each leg's heading between the direction and its turning tangent.
@@ -266,6 +272,12 @@ impl Controller {
                 value: cmd.direction_rad,
             });
         }
+        in_range(
+            || "command.direction_rad".into(),
+            cmd.direction_rad,
+            -MAX_DIRECTION_RAD,
+            MAX_DIRECTION_RAD,
+        )?;
         in_range(|| "command.turn".into(), cmd.turn, -1.0, 1.0)?;
         in_range(
             || "command.frequency_hz".into(),

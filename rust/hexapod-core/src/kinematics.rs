@@ -137,7 +137,7 @@ impl RobotGeometry {
 
     /// Reads [`RobotGeometry::from_toml_str`] from a file.
     pub fn from_toml_file(path: &std::path::Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
+        let text = crate::files::read_text(path).map_err(|e| Error::Io {
             path: path.display().to_string(),
             reason: e.to_string(),
         })?;

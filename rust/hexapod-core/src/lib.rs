@@ -47,6 +47,7 @@ pub mod cpg;
 pub mod engine;
 pub mod error;
 pub mod estimate;
+pub mod files;
 pub mod gait;
 pub mod kinematics;
 pub mod observation;

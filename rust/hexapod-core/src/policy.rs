@@ -143,10 +143,11 @@ impl Policy {
     /// Reads a policy file.
     pub fn load(path: impl AsRef<std::path::Path>) -> Result<Self> {
         let p = path.as_ref().display().to_string();
-        let bytes = std::fs::read(path.as_ref()).map_err(|e| Error::Io {
-            path: p.clone(),
-            reason: e.to_string(),
-        })?;
+        let bytes = crate::files::read_limited(path.as_ref(), crate::files::MAX_POLICY_BYTES)
+            .map_err(|e| Error::Io {
+                path: p.clone(),
+                reason: e.to_string(),
+            })?;
         Self::from_bytes(&bytes, &p)
     }
 

@@ -327,6 +327,24 @@ pub struct PyBatchController {
     inner: Vec<Controller>,
 }
 
+/// `v` as a float64 array, if it holds real numbers: strings, bytes, booleans and objects
+/// are refused, naming `name` (numpy would turn "0.04" and True into numbers).
+fn numeric<'py>(py: Python<'py>, v: &Bound<'py, PyAny>, name: &str) -> PyResult<Bound<'py, PyAny>> {
+    let np = py.import("numpy")?;
+    let raw = np
+        .call_method1("asarray", (v,))
+        .map_err(|_| value_error(format!("{name} = {v}: expected numbers")))?;
+    let kind: String = raw.getattr("dtype")?.getattr("kind")?.extract()?;
+    if !matches!(kind.as_str(), "i" | "u" | "f") {
+        return Err(value_error(format!(
+            "{name} = {}: expected numbers, got {}",
+            v.repr()?,
+            v.get_type().name()?
+        )));
+    }
+    np.call_method1("asarray", (raw, "float64"))
+}
+
 /// A float, `(n,)` or `(n, 6)` array broadcast to `(n, 6)`.
 fn per_leg(
     py: Python<'_>,
@@ -335,7 +353,7 @@ fn per_leg(
     name: &str,
 ) -> PyResult<Vec<[f64; NUM_LEGS]>> {
     let np = py.import("numpy")?;
-    let arr = np.call_method1("asarray", (v, "float64"))?;
+    let arr = numeric(py, v, name)?;
     let arr = if arr.getattr("ndim")?.extract::<usize>()? == 1 {
         arr.call_method1("reshape", ((-1i64, 1i64),))?
     } else {
@@ -361,7 +379,7 @@ fn per_leg(
 /// A float or `(n,)` array broadcast to `(n,)`.
 fn per_robot(py: Python<'_>, v: &Bound<'_, PyAny>, n: usize, name: &str) -> PyResult<Vec<f64>> {
     let np = py.import("numpy")?;
-    let arr = np.call_method1("asarray", (v, "float64"))?;
+    let arr = numeric(py, v, name)?;
     let b = np
         .call_method1("broadcast_to", (arr, (n,)))
         .map_err(|_| value_error(format!("{name} must broadcast to ({n},)")))?;

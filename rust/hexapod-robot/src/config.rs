@@ -184,10 +184,11 @@ impl RobotConfig {
         let cfg: RobotConfig = match path {
             None => RobotConfig::default(),
             Some(p) => {
-                let text = std::fs::read_to_string(p).map_err(|source| Error::ConfigRead {
-                    path: p.to_path_buf(),
-                    source,
-                })?;
+                let text =
+                    hexapod_core::files::read_text(p).map_err(|source| Error::ConfigRead {
+                        path: p.to_path_buf(),
+                        source,
+                    })?;
                 Self::parse(&text).map_err(|e| Error::ConfigFile {
                     path: p.to_path_buf(),
                     source: Box::new(e),

@@ -187,6 +187,13 @@ fn rejected_commands_change_nothing() {
         ),
         (
             Command {
+                direction_rad: 5000.0,
+                ..walking(0.04, 0.02)
+            },
+            "command.direction_rad = 5000 is out of range: allowed -1000 ..= 1000",
+        ),
+        (
+            Command {
                 turn: 1.5,
                 ..walking(0.04, 0.02)
             },
