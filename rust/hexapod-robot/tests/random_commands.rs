@@ -149,6 +149,7 @@ fn shadow(
         .all(|s| (0.0..=l.max_step_size_m).contains(s))
         && c.step_height_m.iter().all(|s| (0.0..=h).contains(s))
         && c.direction_rad.is_finite()
+        && c.direction_rad.abs() <= hexapod_core::controller::MAX_DIRECTION_RAD
         && (-1.0..=1.0).contains(&c.turn)
         && (l.frequency_range_hz.0..=l.frequency_range_hz.1).contains(&c.frequency_hz);
     ok.then_some((Line::Update, c, t))
