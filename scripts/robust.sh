@@ -11,7 +11,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT="${1:-out/robust}"
 STAGE="${2:-all}"
-BLOCK=2  # not yet in the ledger of train/seeds.py: added with its first report
+BLOCK=2  # the ledger of train/seeds.py
 bash scripts/setup.sh
 if ldconfig -p 2>/dev/null | grep -q 'libEGL_mesa.so.0'; then
   export MUJOCO_GL=egl
