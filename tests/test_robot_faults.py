@@ -114,7 +114,13 @@ def test_a_servo_that_stops_answering_stops_the_gait_and_the_rest_settle(tmp_pat
         cycles = [x for x in lines if x["type"] == "cycle"]
         assert cycles[-1]["phase"] == "settle"
         assert cycles[-1]["command"]["step_size"] == [0.0] * 6
-        assert len(torque_on_writes(e)) == 18
+        # Torque on for every servo at the start only (a write retried on a loaded machine
+        # counts twice), none after the fault.
+        packets = [p["raw"] for p in e.packets()]
+        first_sync = next(i for i, p in enumerate(packets) if p[4] == SYNC_WRITE)
+        on = [i for i, p in enumerate(packets) if p[4] == WRITE and p[5:7] == b"\x18\x01"]
+        assert {packets[i][2] for i in on} == set(range(1, 19))
+        assert all(i < first_sync for i in on), (on, first_sync)
 
 
 def test_a_vanished_port_logs_a_fault_and_the_summary_and_exits_4(tmp_path: Path):
