@@ -120,6 +120,14 @@ def read_log(path: str | Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
     return log.start, [c for c in log.cycles if c.get("phase") != "pose"]
 
 
+def servo_map_of(start: dict[str, Any]) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """The servo signs and offsets [rad] (18 each) of a log's ``start`` line; a log without
+    them is of the default map (+1, 0)."""
+    signs = np.asarray(start.get("signs", np.ones(18)), dtype=np.float64)
+    offsets = np.asarray(start.get("offsets_rad", np.zeros(18)), dtype=np.float64)
+    return signs, offsets
+
+
 def replay_log(path: str | Path, **env_kwargs: Any) -> dict[str, Any]:
     """Simulates the log's goal stream (``replay_cycles`` of its walk and settle cycles)."""
     start, cycles = read_log(path)
@@ -140,10 +148,8 @@ def replay_cycles(
     dt = 1.0 / float(start["loop_hz"])
     env = HexapodCPGEnv(control_dt=dt, policy_dt=dt, **env_kwargs)
     env.reset(seed=0)
-    # The goals are in the robot's ticks: its servo map (the start line's signs and offsets;
-    # a log without them is of the default map) turns them into joint angles.
-    signs = np.asarray(start.get("signs", np.ones(18)), dtype=np.float64)
-    offsets = np.asarray(start.get("offsets_rad", np.zeros(18)), dtype=np.float64)
+    # The goals are in the robot's ticks: its servo map turns them into joint angles.
+    signs, offsets = servo_map_of(start)
     servos = SimServos(env.data.qpos[7:].copy(), signs=signs, offsets_rad=offsets)
     ids = list(start["ids"])
     n = len(cycles)

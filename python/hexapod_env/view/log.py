@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from hexapod_env.ax12 import signed_load
-from hexapod_env.log_replay import TelemetryLog
+from hexapod_env.log_replay import TelemetryLog, servo_map_of
 from hexapod_env.view.run import Run, command_arrays
 
 
@@ -41,8 +41,7 @@ def robot_run(log: TelemetryLog) -> Run:
         command = command_arrays(commands)
     phases = [c.get("cpg_phase") for c in cycles]
     tasks = [c.get("task") for c in cycles]
-    signs = np.asarray(start.get("signs", np.ones(18)), dtype=float)
-    offsets = np.asarray(start.get("offsets_rad", np.zeros(18)), dtype=float)
+    signs, offsets = servo_map_of(start)
     return Run(
         t=np.array([c["t"] for c in cycles], dtype=float),
         present=present,

@@ -131,11 +131,17 @@ impl PyRobotRuntime {
 
     /// The runtime and the stop flag, borrowed apart (the loop reads the flag).
     fn parts(&mut self) -> PyResult<(&mut Runtime, &AtomicBool)> {
+        let (rt, stop, _) = self.all_parts()?;
+        Ok((rt, stop))
+    }
+
+    /// The runtime, the stop flag and the policy interface, borrowed apart.
+    fn all_parts(&mut self) -> PyResult<(&mut Runtime, &AtomicBool, &mut PolicyIo)> {
         let rt = self
             .rt
             .as_mut()
             .ok_or_else(|| PyRuntimeError::new_err("the robot runtime is closed"))?;
-        Ok((rt, &self.stop))
+        Ok((rt, &self.stop, &mut self.io))
     }
 }
 
@@ -241,11 +247,7 @@ impl PyRobotRuntime {
         let action = action.as_slice()?.to_vec();
         let ticks = self.ticks;
         let mut obs = vec![0.0; self.io.observation_len()];
-        let rt = self
-            .rt
-            .as_mut()
-            .ok_or_else(|| PyRuntimeError::new_err("the robot runtime is closed"))?;
-        let (io, stop) = (&mut self.io, &self.stop);
+        let (rt, stop, io) = self.all_parts()?;
         let fault = py
             .detach(|| rt.policy_step(io, &action, &task, ticks, stop, &mut obs))
             .map_err(to_py)?;
@@ -263,8 +265,7 @@ impl PyRobotRuntime {
         task: [f64; TASK_COMMAND_LEN],
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let mut out = vec![0.0; self.io.observation_len()];
-        let io = self.io.clone();
-        let rt = self.rt()?;
+        let (rt, _, io) = self.all_parts()?;
         io.observe(rt.controller(), rt.readings(), None, &task, &mut out)
             .py()?;
         Ok(PyArray1::from_vec(py, out))
