@@ -18,7 +18,7 @@ else
 fi
 RUN="$OUT/runs/ppo_quick_s0"
 rm -rf "$RUN"
-.venv/bin/python -m train.train --algo ppo --preset quick --seed 0 --out "$RUN"
+.venv/bin/python -m train.train --algo ppo --preset quick --seed 0 --out "$RUN" --overwrite
 .venv/bin/python -m train.evaluate --run "$RUN" --episodes 20 "${VIDEO[@]}"
 .venv/bin/python -m train.export --run "$RUN"
 echo "report: $RUN/report/report.md; policy: $RUN/policy.safetensors"

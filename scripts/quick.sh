@@ -21,7 +21,7 @@ fi
 M=(.venv/bin/python -m hexapod_env.manifest)
 if [[ "$STAGE" == all || "$STAGE" == train ]]; then
   for s in 0 1 2; do
-    .venv/bin/python -m train.train --algo ppo --preset quick --seed "$s" --out "$OUT/ppo_quick_s$s" --no-progress
+    .venv/bin/python -m train.train --algo ppo --preset quick --seed "$s" --out "$OUT/ppo_quick_s$s" --no-progress --overwrite
   done
 fi
 if [[ "$STAGE" == all || "$STAGE" == evaluate ]]; then
@@ -32,7 +32,7 @@ if [[ "$STAGE" == all || "$STAGE" == evaluate ]]; then
 fi
 if [[ "$STAGE" == all || "$STAGE" == train_tripod ]]; then
   for s in 0 1 2; do
-    .venv/bin/python -m train.train --algo ppo --preset quick_tripod --seed "$s" --out "$OUT/ppo_quick_tripod_s$s" --no-progress
+    .venv/bin/python -m train.train --algo ppo --preset quick_tripod --seed "$s" --out "$OUT/ppo_quick_tripod_s$s" --no-progress --overwrite
   done
 fi
 if [[ "$STAGE" == all || "$STAGE" == evaluate_tripod ]]; then

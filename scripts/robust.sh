@@ -22,12 +22,12 @@ fi
 M=(.venv/bin/python -m hexapod_env.manifest)
 if [[ "$STAGE" == all || "$STAGE" == train ]]; then
   for s in 0 1 2; do
-    .venv/bin/python -m train.train --algo ppo --preset robust --seed "$s" --out "$OUT/ppo_robust_s$s" --no-progress
+    .venv/bin/python -m train.train --algo ppo --preset robust --seed "$s" --out "$OUT/ppo_robust_s$s" --no-progress --overwrite
   done
 fi
 if [[ "$STAGE" == all || "$STAGE" == train_tripod ]]; then
   for s in 0 1 2; do
-    .venv/bin/python -m train.train --algo ppo --preset robust_tripod --seed "$s" --out "$OUT/ppo_robust_tripod_s$s" --no-progress
+    .venv/bin/python -m train.train --algo ppo --preset robust_tripod --seed "$s" --out "$OUT/ppo_robust_tripod_s$s" --no-progress --overwrite
   done
 fi
 if [[ "$STAGE" == all || "$STAGE" == evaluate ]]; then

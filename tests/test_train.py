@@ -7,6 +7,7 @@ import re
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -169,6 +170,128 @@ def test_resume_continues_from_the_latest_checkpoint(tmp_path: Path):
     # The evaluation log continues: the evaluations before the resume are kept.
     ev = json.loads((run / "evaluation.json").read_text())
     assert [e["timesteps"] for e in ev["evaluations"]] == [0, 256, 512, 768]
+
+
+def test_a_training_killed_at_random_moments_resumes_to_a_whole_run(tmp_path: Path):
+    """SIGKILL within a second after a checkpoint appears, and before any checkpoint (at the
+    config's appearance), each followed by --resume to the end: every file whole, no partial
+    file left, the evaluation log strictly increasing, the final model at its full step
+    count (train/soak_kill.py; its 20-kill soak is committed in results/soak_kill/)."""
+    from train.soak_kill import kill_and_resume
+
+    after_checkpoint = kill_and_resume(tmp_path / "a", k=2, delay_s=0.3)
+    assert after_checkpoint["killed"], after_checkpoint
+    assert after_checkpoint["resume_exit"] == 0, after_checkpoint
+    assert after_checkpoint["problems"] == [], after_checkpoint["problems"]
+    assert any("resuming from" in line for line in after_checkpoint["resume_said"])
+    before_any = kill_and_resume(tmp_path / "b", k=0, delay_s=0.0)
+    assert before_any["killed"] and before_any["resume_exit"] == 0, before_any
+    assert before_any["problems"] == [], before_any["problems"]
+
+
+def test_a_second_writer_is_refused_with_the_holders_pid_and_changes_nothing(tmp_path: Path):
+    run = tmp_path / "locked"
+    holder = subprocess.Popen(
+        [sys.executable, "-m", "train.train", f"--out={run}", *TINY, "--timesteps=100000"],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        while not (run / "config.yml").exists():  # the lock is taken before the config
+            assert holder.poll() is None, "the holder ended before writing its config"
+            time.sleep(0.01)
+        before = (run / "config.yml").read_bytes()
+        for args in (["--resume"], ["--overwrite", *TINY]):
+            r = _run("train.train", f"--out={run}", *args)
+            assert r.returncode == 2, r.stderr
+            assert f"another training is writing this run folder (pid {holder.pid}" in r.stderr
+        assert (run / "config.yml").read_bytes() == before
+        assert holder.poll() is None  # still training
+    finally:
+        holder.kill()
+        holder.wait()
+
+
+def test_a_fresh_training_refuses_a_folder_holding_a_run(tiny_run: Path):
+    model = tiny_run / "model.zip"
+    stamp = model.stat().st_mtime_ns
+    r = _run("train.train", f"--out={tiny_run}", *TINY)
+    assert r.returncode == 2
+    assert "holds a finished run already; --resume continues it, --overwrite replaces it" in (
+        r.stderr
+    )
+    assert model.stat().st_mtime_ns == stamp
+
+
+def test_a_damaged_newest_checkpoint_is_skipped_and_named(tmp_path: Path):
+    run = tmp_path / "damaged"
+    r = _run("train.train", f"--out={run}", *TINY)
+    assert r.returncode == 0, r.stderr
+    newest = run / "checkpoints" / "model_512_steps.zip"
+    newest.write_bytes(newest.read_bytes()[: newest.stat().st_size // 2])  # a torn file
+    cfg = yaml.safe_load((run / "config.yml").read_text())
+    cfg["hyperparams"]["total_timesteps"] = 768
+    (run / "config.yml").write_text(yaml.safe_dump(cfg))
+    r = _run("train.train", f"--out={run}", "--resume", "--no-progress")
+    assert r.returncode == 0, r.stderr
+    assert f"skipped a damaged checkpoint: {newest}: not a stable-baselines3 model" in r.stdout
+    assert "model_256_steps.zip (256 env steps)" in r.stdout
+    assert load_run(run, "final").model.num_timesteps == 768
+    ev = json.loads((run / "evaluation.json").read_text())
+    assert [e["timesteps"] for e in ev["evaluations"]] == [0, 256, 512, 768]
+
+
+def test_an_interrupted_atomic_write_leaves_the_previous_file(tmp_path: Path):
+    from train.durable import atomic_save, atomic_write_text
+
+    f = tmp_path / "evaluation.json"
+    atomic_write_text(f, "old")
+
+    def torn(tmp: Path) -> None:
+        tmp.write_text("ne")  # half the new content, then the writer dies
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        atomic_save(f, torn)
+    assert f.read_text() == "old"
+    assert [p.name for p in tmp_path.iterdir()] == ["evaluation.json"]
+    atomic_write_text(f, "new")
+    assert f.read_text() == "new"
+
+
+def test_a_full_disk_gives_a_clear_error_and_keeps_the_last_checkpoint(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+):
+    """The device fills while the 512-step checkpoint is written (its statistics' flush
+    fails with ENOSPC): the training stops with an error naming the file and the newest
+    complete checkpoint, which loads; after space is freed, --resume finishes the run."""
+    import errno
+
+    from train import durable
+    from train.config import cli_overrides
+    from train.train import train
+
+    real = durable._fsync_path
+
+    def full(path: Path, flags: int = os.O_RDONLY) -> None:
+        if "model_vecnormalize_512_steps" in path.name:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        real(path, flags)
+
+    monkeypatch.setattr(durable, "_fsync_path", full)
+    run = tmp_path / "full"
+    over = cli_overrides([a.removeprefix("--set=") for a in TINY if a.startswith("--set")], 1024)
+    with pytest.raises(RunError) as e:
+        train("ppo", "quick", 3, run, overrides=over, progress=False)
+    msg = str(e.value)
+    assert "model_vecnormalize_512_steps.pkl: no space left on the device" in msg
+    assert f"the newest complete checkpoint: {run / 'checkpoints' / 'model_256_steps.zip'}" in msg
+    assert not list(run.rglob("*.partial*"))
+    assert not (run / "checkpoints" / "model_512_steps.zip").exists()
+    monkeypatch.setattr(durable, "_fsync_path", real)
+    train("ppo", "quick", 3, run, resume=True, progress=False)
+    assert load_run(run, "final").model.num_timesteps == 1024
 
 
 def test_evaluate_writes_the_report_across_runs(tiny_run: Path, tmp_path: Path):

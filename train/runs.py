@@ -10,11 +10,13 @@ Layout of ``runs/NAME/``::
     checkpoints/          model_N_steps.zip and model_vecnormalize_N_steps.pkl (resume)
     eval/evaluations.npz  EvalCallback's log;  evaluation.json: the run's own evaluation
     tb/                   tensorboard logs
+    .lock                 held by the training writing the folder (train/durable.py)
 """
 
 from __future__ import annotations
 
 import pickle
+import re
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -94,6 +96,65 @@ def load_vecnormalize(stats: Path) -> Any:
     return vn
 
 
+#: The members every stable-baselines3 model archive holds. A torn archive can still open as
+#: a zip: its tail may be the nested torch archive of ``policy.pth``, whose own directory
+#: ``zipfile`` then finds.
+SB3_MEMBERS = ("data", "policy.pth")
+
+
+def check_model_file(model_file: Path) -> None:
+    """Refuses a model file that is missing, not a zip archive, without the members of a
+    stable-baselines3 model, or with a member failing its CRC, with a RunError naming it."""
+    if not model_file.is_file():
+        raise RunError(f"{model_file}: missing (training did not finish?)")
+    try:
+        with zipfile.ZipFile(model_file) as z:
+            missing = [m for m in SB3_MEMBERS if m not in z.namelist()]
+            bad = None if missing else z.testzip()
+    except (zipfile.BadZipFile, OSError) as e:
+        raise RunError(f"{model_file}: not a stable-baselines3 model ({e})") from None
+    if missing:
+        raise RunError(
+            f"{model_file}: not a stable-baselines3 model (no {', '.join(missing)} in the "
+            "archive: a torn or foreign file)"
+        )
+    if bad is not None:
+        raise RunError(f"{model_file}: damaged (member {bad!r} fails its CRC)")
+
+
+#: A checkpoint's model and statistics files, by the number of env steps it was taken at.
+CHECKPOINT_MODEL = re.compile(r"model_(\d+)_steps\.zip")
+
+
+def checkpoint_files(run: Path, steps: int) -> tuple[Path, Path]:
+    d = run / "checkpoints"
+    return d / f"model_{steps}_steps.zip", d / f"model_vecnormalize_{steps}_steps.pkl"
+
+
+def newest_checkpoint(run: Path) -> tuple[int, Path, Path, list[str]] | None:
+    """The newest checkpoint whose model and statistics both load: (steps, model, statistics,
+    why each newer one was skipped), or None when there is none."""
+    found = sorted(
+        (
+            int(m.group(1))
+            for f in (run / "checkpoints").glob("model_*_steps.zip")
+            if (m := CHECKPOINT_MODEL.fullmatch(f.name))
+        ),
+        reverse=True,
+    )
+    skipped: list[str] = []
+    for steps in found:
+        model, stats = checkpoint_files(run, steps)
+        try:
+            check_model_file(model)
+            load_vecnormalize(stats)
+        except RunError as e:
+            skipped.append(str(e))
+            continue
+        return steps, model, stats, skipped
+    return None
+
+
 def load_run(path: str | Path, which: str = DEFAULT_MODEL, env_id: str | None = None) -> Run:
     """Loads a run; ``env_id``, when given, must be the env the run was trained on."""
     path = Path(path)
@@ -103,16 +164,13 @@ def load_run(path: str | Path, which: str = DEFAULT_MODEL, env_id: str | None = 
     model_file, stats = files(path, which)
     if which == "best" and not model_file.is_file():
         model_file, stats = files(path, "final")
-    if not model_file.is_file():
-        raise RunError(f"{model_file}: missing (training did not finish?)")
+    check_model_file(model_file)
     vn = load_vecnormalize(stats)
     from stable_baselines3 import PPO, SAC
 
     algo = {"ppo": PPO, "sac": SAC}.get(cfg["algo"])
     if algo is None:
         raise RunError(f"{path / 'config.yml'}: algo = {cfg['algo']!r}: expected ppo or sac")
-    if not zipfile.is_zipfile(model_file):
-        raise RunError(f"{model_file}: not a stable-baselines3 model (not a zip archive)")
     try:
         model = algo.load(model_file, device="cpu")
     except Exception as e:  # noqa: BLE001 - torch and zip errors alike mean a corrupt file

@@ -1,8 +1,10 @@
 """Train a gait-selection policy: ``python -m train.train --algo ppo --preset quick``.
 
 Writes a run folder (layout in ``train/runs.py``): the resolved config, the final and the
-best model with their VecNormalize statistics, the warm-started model before RL, checkpoints
-(``--resume`` continues from the latest), tensorboard logs and ``evaluation.json``. Seeds:
+best model with their VecNormalize statistics, the warm-started model before RL, checkpoints,
+tensorboard logs and, last, ``evaluation.json``. Every file is written atomically and the
+folder is locked while training (``train/durable.py``), so a kill at any moment leaves whole
+files: ``--resume`` continues from the newest checkpoint that loads. Seeds:
 ``--seed`` is a training seed, the evaluations during training run on validation seeds
 (``train/seeds.py``).
 """
@@ -12,7 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import re
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -24,7 +26,22 @@ import yaml
 from train import seeds
 from train.cluster import ClusterError  # imports no Ray (only its functions do)
 from train.config import ConfigError, algo_kwargs, cli_overrides, resolve
-from train.runs import RunError, load_vecnormalize, read_config
+from train.durable import (
+    PARTIAL_SUFFIX,
+    DiskFull,
+    FolderLocked,
+    RunLock,
+    atomic_save,
+    atomic_write_text,
+    remove_partials,
+)
+from train.runs import (
+    RunError,
+    checkpoint_files,
+    load_vecnormalize,
+    newest_checkpoint,
+    read_config,
+)
 
 ENV_ID = "HexapodCPG-v0"
 
@@ -124,16 +141,36 @@ def _resolved_spec(cfg: dict[str, Any]) -> str:
     return env.batch.spec_toml
 
 
-def _latest_checkpoint(run: Path) -> tuple[Path, Path, int]:
-    found = []
-    for f in (run / "checkpoints").glob("model_*_steps.zip"):
-        m = re.fullmatch(r"model_(\d+)_steps\.zip", f.name)
-        if m:
-            found.append((int(m.group(1)), f))
-    if not found:
-        raise RunError(f"{run / 'checkpoints'}: no checkpoint to resume from")
-    steps, f = max(found)
-    return f, run / "checkpoints" / f"model_vecnormalize_{steps}_steps.pkl", steps
+#: What a run folder holds besides its config and spec: removed by ``--overwrite``, and by a
+#: resume that finds no complete checkpoint (it starts the run afresh from its config).
+RUN_OUTPUTS = (
+    "model.zip",
+    "vecnormalize.pkl",
+    "best_model.zip",
+    "best_vecnormalize.pkl",
+    "warm_start_model.zip",
+    "warm_start_vecnormalize.pkl",
+    "evaluation.json",
+    "checkpoints",
+    "eval",
+    "tb",
+)
+
+
+def _clear_outputs(out: Path) -> None:
+    for name in RUN_OUTPUTS:
+        p = out / name
+        if p.is_dir():
+            shutil.rmtree(p)
+        else:
+            p.unlink(missing_ok=True)
+
+
+def _save_pair(model: Any, venv: Any, model_file: Path, stats_file: Path) -> None:
+    """A model and its statistics, each written atomically: the statistics first, so that a
+    model file never stands without the statistics it was saved with."""
+    atomic_save(stats_file, lambda tmp: venv.save(str(tmp)))
+    atomic_save(model_file, lambda tmp: model.save(tmp))
 
 
 def train(
@@ -146,13 +183,59 @@ def train(
     progress: bool = True,
     env_workers: int | None = None,
     envs_per_worker: int | None = None,
+    overwrite: bool = False,
+) -> Path:
+    """Trains into the run folder ``out`` while holding its lock (train/durable.py).
+
+    A fresh training refuses a folder that already holds a run unless ``overwrite``; a resume
+    continues from the newest checkpoint that loads, skipping (and naming) damaged ones, and
+    starts afresh from the folder's config when none is left.
+    """
+    out = Path(out)
+    try:
+        with RunLock(out):
+            stale = remove_partials(out)
+            if stale:
+                print(f"removed {len(stale)} partial file(s) of a killed writer", flush=True)
+            return _train_locked(
+                algo,
+                preset,
+                seed,
+                out,
+                resume,
+                overrides,
+                progress,
+                env_workers,
+                envs_per_worker,
+                overwrite,
+            )
+    except FolderLocked as e:
+        raise RunError(str(e)) from None
+    except DiskFull as e:
+        newest = newest_checkpoint(out)
+        where = f"{newest[1]} ({newest[0]} env steps)" if newest else "none yet"
+        raise RunError(
+            f"{e.strerror}; the newest complete checkpoint: {where}. Free space, then --resume"
+        ) from None
+
+
+def _train_locked(
+    algo: str,
+    preset: str,
+    seed: int,
+    out: Path,
+    resume: bool,
+    overrides: dict[str, Any] | None,
+    progress: bool,
+    env_workers: int | None,
+    envs_per_worker: int | None,
+    overwrite: bool,
 ) -> Path:
     import torch
     from stable_baselines3 import PPO, SAC
     from stable_baselines3.common.callbacks import (
         BaseCallback,
         CallbackList,
-        CheckpointCallback,
         EvalCallback,
     )
     from stable_baselines3.common.vec_env import VecNormalize
@@ -166,16 +249,35 @@ def train(
     if env_workers is not None or envs_per_worker is not None:
         workers = _check_env_workers(env_workers, envs_per_worker)
         overrides = {**(overrides or {}), "n_envs": workers["workers"] * workers["envs_per_worker"]}
+    checkpoint = None
     if resume:
         cfg = read_config(out)
         workers = workers or cfg.get("env_workers")
+        checkpoint = newest_checkpoint(out)
+        if checkpoint is None:
+            print(
+                f"{out}: no complete checkpoint; starting the run afresh from its config",
+                flush=True,
+            )
+            _clear_outputs(out)
+            resume = False
+        else:
+            for why in checkpoint[3]:
+                print(f"skipped a damaged checkpoint: {why}", flush=True)
     else:
+        if (out / "config.yml").exists() and not overwrite:
+            state = "finished" if (out / "evaluation.json").exists() else "unfinished"
+            raise RunError(
+                f"{out}: holds a {state} run already; --resume continues it, --overwrite "
+                "replaces it"
+            )
         cfg = resolve(algo, ENV_ID, preset, seed, overrides)
         if workers:
             cfg["env_workers"] = workers  # the training envs live in Ray actors
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "config.yml").write_text(yaml.safe_dump(cfg, sort_keys=False))
-        (out / "spec.toml").write_text(_resolved_spec(cfg))
+        _clear_outputs(out)
+        atomic_write_text(out / "spec.toml", _resolved_spec(cfg))
+        # The config last: a folder with a config is a run (a resume needs only the config).
+        atomic_write_text(out / "config.yml", yaml.safe_dump(cfg, sort_keys=False))
     hp = cfg["hyperparams"]
     env_kwargs = dict(hp.get("env_kwargs") or {})
     n_envs = int(hp["n_envs"])
@@ -197,8 +299,9 @@ def train(
     )
     t0 = time.monotonic()
     warm: dict[str, float] = {}
-    if resume:
-        model_file, stats, done_steps = _latest_checkpoint(out)
+    if checkpoint is not None:
+        done_steps, model_file, stats, _ = checkpoint
+        print(f"resuming from {model_file} ({done_steps} env steps)", flush=True)
         vn = load_vecnormalize(stats)
         vn.set_venv(venv)
         venv = vn
@@ -219,32 +322,63 @@ def train(
             warm = warm_start(model, venv, env_kwargs, seed=seed, **ws)
             print(f"warm start from {ws['baseline']}: {warm}", flush=True)
             # The behaviour-cloned policy before RL: the report's warm-start-only row.
-            model.save(str(out / "warm_start_model.zip"))
-            venv.save(str(out / "warm_start_vecnormalize.pkl"))
+            _save_pair(
+                model, venv, out / "warm_start_model.zip", out / "warm_start_vecnormalize.pkl"
+            )
 
-    class SaveStatsOnBest(BaseCallback):
+    class SaveOnBest(BaseCallback):
         def _on_step(self) -> bool:
-            venv.save(str(out / "best_vecnormalize.pkl"))
+            _save_pair(model, venv, out / "best_model.zip", out / "best_vecnormalize.pkl")
+            return True
+
+    class DurableCheckpoint(BaseCallback):
+        """CheckpointCallback's files (model_N_steps.zip, model_vecnormalize_N_steps.pkl),
+        each written atomically, the statistics first: a checkpoint's model file exists only
+        once both are whole."""
+
+        def __init__(self, save_freq: int) -> None:
+            super().__init__()
+            self.save_freq = save_freq
+
+        def _on_step(self) -> bool:
+            if self.n_calls % self.save_freq == 0:
+                (out / "checkpoints").mkdir(exist_ok=True)
+                _save_pair(model, venv, *checkpoint_files(out, self.num_timesteps))
             return True
 
     class SeededEval(EvalCallback):
         """EvalCallback on the same seeded episodes every time; the starting policy (the
         warm start) is evaluated first, so the best model is never worse than it."""
 
+        def _init_callback(self) -> None:
+            super()._init_callback()
+            # EvalCallback rewrites its log in place; it writes a partial file here instead,
+            # which _on_step renames over the log once whole.
+            self.log_path = str(out / "eval" / f".evaluations{PARTIAL_SUFFIX}.npz")
+
         def _on_training_start(self) -> None:
             super()._on_training_start()
             log = out / "eval" / "evaluations.npz"
             if resume and log.exists():
                 # Continue the log and the best score instead of starting them afresh, so a
-                # resumed run neither forgets its evaluations nor replaces a better model.
+                # resumed run neither forgets its evaluations nor replaces a better model. The
+                # evaluations after the checkpoint are dropped (they are made again); the best
+                # score keeps them, as best_model.zip does.
                 import numpy as np
 
-                d = np.load(log)
-                self.evaluations_timesteps = [int(t) for t in d["timesteps"]]
-                self.evaluations_results = [list(r) for r in d["results"]]
-                self.evaluations_length = [list(n) for n in d["ep_lengths"]]
-                if len(d["results"]):
-                    self.best_mean_reward = float(np.max(np.mean(d["results"], axis=1)))
+                try:
+                    d = np.load(log)
+                    t = [int(x) for x in d["timesteps"]]
+                    results, lengths = d["results"], d["ep_lengths"]
+                except Exception as e:  # noqa: BLE001 - a damaged log: start it afresh
+                    print(f"{log}: not readable ({e}); the evaluation log restarts", flush=True)
+                    return
+                keep = [i for i, x in enumerate(t) if x <= done_steps]
+                self.evaluations_timesteps = [t[i] for i in keep]
+                self.evaluations_results = [list(results[i]) for i in keep]
+                self.evaluations_length = [list(lengths[i]) for i in keep]
+                if len(results):
+                    self.best_mean_reward = float(np.max(np.mean(results, axis=1)))
             elif not resume:
                 self._evaluate_now()
 
@@ -257,26 +391,24 @@ def train(
         def _on_step(self) -> bool:
             if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
                 self.eval_env.env_method("restart")
-            return super()._on_step()
+            go_on = super()._on_step()
+            partial = Path(str(self.log_path))
+            if partial.exists():
+                atomic_save(out / "eval" / "evaluations.npz", partial.rename)
+            return go_on
 
     callbacks = CallbackList(
         [
             SeededEval(
                 eval_env,
-                callback_on_new_best=SaveStatsOnBest(),
-                best_model_save_path=str(out),
+                callback_on_new_best=SaveOnBest(),
                 log_path=str(out / "eval"),
                 eval_freq=max(int(hp.get("eval_freq", 20000)) // n_envs, 1),
                 n_eval_episodes=eval_episodes,
                 deterministic=True,
                 verbose=0,
             ),
-            CheckpointCallback(
-                save_freq=max(int(hp.get("checkpoint_freq", 50000)) // n_envs, 1),
-                save_path=str(out / "checkpoints"),
-                name_prefix="model",
-                save_vecnormalize=True,
-            ),
+            DurableCheckpoint(max(int(hp.get("checkpoint_freq", 50000)) // n_envs, 1)),
         ]
     )
     remaining = int(hp["total_timesteps"]) - done_steps
@@ -288,11 +420,9 @@ def train(
             reset_num_timesteps=not resume,
             tb_log_name=cfg["algo"],
         )
-    model.save(str(out / "model.zip"))
-    venv.save(str(out / "vecnormalize.pkl"))
+    _save_pair(model, venv, out / "model.zip", out / "vecnormalize.pkl")
     if not (out / "best_model.zip").exists():
-        model.save(str(out / "best_model.zip"))
-        venv.save(str(out / "best_vecnormalize.pkl"))
+        _save_pair(model, venv, out / "best_model.zip", out / "best_vecnormalize.pkl")
     evaluation = _own_evaluation(out)
     evaluation.update(
         warm_start=warm,
@@ -305,7 +435,8 @@ def train(
         dirty=dirty,
         load_average_end=[round(x, 2) for x in os.getloadavg()],
     )
-    (out / "evaluation.json").write_text(json.dumps(evaluation, indent=2))
+    # Last: a run folder with an evaluation.json is a finished run.
+    atomic_write_text(out / "evaluation.json", json.dumps(evaluation, indent=2))
     venv.close()
     eval_env.close()
     return out
@@ -332,7 +463,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--preset", default="quick", help="a preset of train/hyperparams/ALGO.yml")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", type=Path, help="run folder (default runs/ALGO_PRESET_sSEED)")
-    p.add_argument("--resume", action="store_true", help="continue --out from its checkpoint")
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue --out from its newest complete checkpoint (afresh from its config if none)",
+    )
+    p.add_argument(
+        "--overwrite", action="store_true", help="replace the run --out holds, if it holds one"
+    )
     p.add_argument("--timesteps", type=int, help="override total_timesteps")
     p.add_argument(
         "--set",
@@ -367,6 +505,7 @@ def main(argv: list[str] | None = None) -> int:
             not a.no_progress,
             a.env_workers,
             a.envs_per_worker,
+            a.overwrite,
         )
     except (ConfigError, RunError, seeds.SeedError) as e:
         print(f"error: {e}", file=sys.stderr)
