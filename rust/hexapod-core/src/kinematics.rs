@@ -67,6 +67,10 @@ impl Default for RobotGeometry {
     }
 }
 
+/// The shortest length a geometry field accepts \[m]: a zero length (hips at the body's
+/// centre, a leg without a coxa, a foot under the hip) is a typo, not a robot.
+pub const MIN_LENGTH_M: f64 = 1e-3;
+
 impl RobotGeometry {
     /// The paper's robot (Section 4, Table 1; docs/paper.md, "Link lengths").
     pub fn paper() -> Self {
@@ -149,28 +153,38 @@ impl RobotGeometry {
         toml::to_string(self).map_err(|e| Error::Toml(e.to_string()))
     }
 
-    /// Checks every field: finite positive lengths, limits ordered and inside the
-    /// AX-12A's travel, and every neutral foot reachable within the joint limits.
+    /// Checks every field: finite lengths of at least [`MIN_LENGTH_M`], limits ordered and
+    /// inside the AX-12A's travel, and every neutral foot reachable within the joint limits.
     pub fn validate(&self) -> Result<()> {
         in_range(
             || "geometry.hip_radius_m".into(),
             self.hip_radius_m,
-            0.0,
+            MIN_LENGTH_M,
             2.0,
         )?;
-        in_range(|| "geometry.coxa_m".into(), self.coxa_m, 0.0, 1.0)?;
-        in_range(|| "geometry.femur_m".into(), self.femur_m, 1e-3, 1.0)?;
-        in_range(|| "geometry.tibia_m".into(), self.tibia_m, 1e-3, 1.0)?;
+        in_range(|| "geometry.coxa_m".into(), self.coxa_m, MIN_LENGTH_M, 1.0)?;
+        in_range(
+            || "geometry.femur_m".into(),
+            self.femur_m,
+            MIN_LENGTH_M,
+            1.0,
+        )?;
+        in_range(
+            || "geometry.tibia_m".into(),
+            self.tibia_m,
+            MIN_LENGTH_M,
+            1.0,
+        )?;
         in_range(
             || "geometry.body_height_m".into(),
             self.body_height_m,
-            0.0,
+            MIN_LENGTH_M,
             2.0,
         )?;
         in_range(
             || "geometry.neutral_reach_m".into(),
             self.neutral_reach_m,
-            0.0,
+            MIN_LENGTH_M,
             2.0,
         )?;
         for (i, a) in self.mount_angles_rad.iter().enumerate() {

@@ -336,3 +336,31 @@ fn table_1_gives_eq_5_with_the_twist_on_joint_2_not_3() {
     // As printed the femur swings in the horizontal plane: the foot misses by centimetres.
     assert!(worst_printed > 0.05, "{worst_printed}");
 }
+
+/// A zero length is refused, naming the field, its value and the range, and the geometry
+/// the error came from is left as it was.
+#[test]
+fn degenerate_lengths_are_refused_with_field_value_and_range() {
+    for field in [
+        "hip_radius_m",
+        "coxa_m",
+        "femur_m",
+        "tibia_m",
+        "body_height_m",
+        "neutral_reach_m",
+    ] {
+        let mut g = RobotGeometry::default();
+        match field {
+            "hip_radius_m" => g.hip_radius_m = 0.0,
+            "coxa_m" => g.coxa_m = 0.0,
+            "femur_m" => g.femur_m = 0.0,
+            "tibia_m" => g.tibia_m = 0.0,
+            "body_height_m" => g.body_height_m = 0.0,
+            _ => g.neutral_reach_m = 0.0,
+        }
+        let e = g.validate().unwrap_err().to_string();
+        assert!(e.contains(&format!("geometry.{field}")), "{e}");
+        assert!(e.contains(&format!("{MIN_LENGTH_M}")), "{e}");
+    }
+    RobotGeometry::default().validate().unwrap();
+}

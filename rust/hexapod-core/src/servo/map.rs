@@ -27,6 +27,10 @@ pub struct JointServo {
     pub max_speed_rad_s: f64,
 }
 
+/// The smallest `speed_scale` accepted: at 0 every moving speed sent would be the floor
+/// `min_speed_units`, whatever the motion.
+pub const MIN_SPEED_SCALE: f64 = 0.01;
+
 /// Parameters of the speed encoding.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -160,7 +164,7 @@ impl ServoMap {
         in_range(
             || "servo.params.speed_scale".into(),
             self.params.speed_scale,
-            0.0,
+            MIN_SPEED_SCALE,
             100.0,
         )?;
         if self.params.min_speed_units == 0 || self.params.min_speed_units > MAX_SPEED_UNITS {
@@ -330,6 +334,13 @@ mod tests {
         let mut m = map();
         m.params.min_speed_units = 0;
         assert!(m.validate().is_err());
+        let mut m = map();
+        m.params.speed_scale = 0.0;
+        let e = m.validate().unwrap_err().to_string();
+        assert!(
+            e.contains("servo.params.speed_scale") && e.contains("0.01"),
+            "{e}"
+        );
         map().validate().unwrap();
     }
 }
