@@ -3,6 +3,9 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
+
+import pytest
 
 from hexapod_env.core import measure_transition
 from hexapod_env.paper import (
@@ -12,6 +15,8 @@ from hexapod_env.paper import (
     largest_rate_jump,
     stance_speed_spread,
 )
+
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_paper_command_writes_figures_and_claims(tmp_path):
@@ -77,3 +82,41 @@ def test_three_bounds_leader_fixed_is_the_cores_and_a_free_leader_halves_tetrapo
     lead, thresh, free = bounds("tetrapod", "tripod", 1.0)
     assert abs(lead - 1.0) < 1e-9 and abs(free - 0.5) < 1e-3
     assert abs(thresh - (1.0 - 0.05 / 3.141592653589793)) < 1e-9
+
+
+def test_every_verdict_can_be_given():
+    from hexapod_env.paper.measures import verdict
+
+    assert verdict(6, 6) == "holds"
+    assert verdict(3, 6) == "partly holds"
+    assert verdict(5, 6) == "partly holds"
+    assert verdict(2, 6) == "does not hold"
+    assert verdict(0, 0) == "does not hold"
+    with pytest.raises(ValueError, match="met = 7"):
+        verdict(7, 6)
+
+
+def test_the_sim_verdicts_follow_the_data():
+    """The committed sim.json's per-leg lift (most legs outside 10 %) gives "does not hold",
+    and a lift within 10 % on every leg would give "holds"."""
+    import copy
+
+    from hexapod_env.paper.sim_claims import sim_section
+
+    sim = json.loads((ROOT / "docs" / "measured" / "sim.json").read_text())
+    legs = sim["per_leg"]["legs"]
+    met = sum(abs(r["lift_m"] / r["step_height_m"] - 1) <= 0.1 for r in legs)
+    text = sim_section(sim)
+    want = (
+        "holds"
+        if met == len(legs)
+        else "partly holds"
+        if 2 * met >= len(legs)
+        else ("does not hold")
+    )
+    assert f"{want} for the lift** (criterion: within 10 % on every leg; {met} of" in text
+    ideal = copy.deepcopy(sim)
+    for r in ideal["per_leg"]["legs"]:
+        r["lift_m"] = r["step_height_m"]
+    assert "holds for the lift** (criterion" in sim_section(ideal)
+    assert "partly holds for the lift" not in sim_section(ideal)

@@ -12,6 +12,7 @@ from hexapod_env.ax12 import NO_LOAD_SPEED_RAD_S
 from hexapod_env.paper.measures import (
     FREQUENCIES,
     GAITS,
+    NO_EFFECT_CYCLES,
     SETTLE_RAD,
     VARIANTS,
     Row,
@@ -21,6 +22,7 @@ from hexapod_env.paper.measures import (
     measure,
     peak_joint_speed,
     peak_phase_acceleration,
+    verdict,
 )
 from hexapod_env.paper.sim_claims import sim_section
 
@@ -92,6 +94,7 @@ def claims(
         for name, r in euler.items()
     )
     about_one = sum(1 for r in mod if 0.5 <= r.periods <= 1.5)
+    about_one_word = verdict(about_one, len(mod))
     slowest = max(mod, key=lambda r: r.periods)
     fastest = min(mod, key=lambda r: r.periods)
     slip_lines = "\n".join(
@@ -102,7 +105,14 @@ def claims(
     rice_tripod_5 = [r for r in t5 if (r.start, r.to) == ("rice", "tripod")]
     changes = frequency_changes()
     same = {(c.start, c.to): c for c in changes if c.after_hz == 1.0}
-    shift = max(abs(c.settle_cycles - same[(c.start, c.to)].settle_cycles) for c in changes)
+    shifts = [
+        abs(c.settle_cycles - same[(c.start, c.to)].settle_cycles)
+        for c in changes
+        if c.after_hz != 1.0
+    ]
+    shift = max(shifts)
+    no_effect = sum(x <= NO_EFFECT_CYCLES for x in shifts)
+    fig9_word = verdict(no_effect, len(shifts))
     fc_lo = min(c.min_rate for c in changes)
     fc_hi = max(c.max_rate for c in changes)
     fc_rows = "\n".join(
@@ -150,9 +160,9 @@ docs/paper.md.
 
 ## Verdicts of the CPG's claims
 
-- *"Transition between any two gaits in about one period 1/ν"*: **partly holds.**
+- *"Transition between any two gaits in about one period 1/ν"*: **{about_one_word}.**
   Measure: transition time of the paper's network for all 12 ordered pairs at 0.5, 1, 2 and
-  3 Hz. {about_one} of 48 take 0.5–1.5 periods; the fastest, {fastest.start} → {fastest.to}
+  3 Hz. {about_one} of {len(mod)} take 0.5–1.5 periods; the fastest, {fastest.start} → {fastest.to}
   at {fastest.nu:g} Hz, {fastest.periods:.2f} periods; the slowest, {slowest.start} →
   {slowest.to} at {slowest.nu:g} Hz, {slowest.periods:.2f} periods. Tripod → tetrapod takes
   over two periods at every frequency: one follower starts exactly opposite its target and
@@ -167,11 +177,14 @@ docs/paper.md.
   {jump:.2f} rad/s, against {steady_jump:.2e} rad/s in steady walking. Eq. (17) jumps where a
   pair error crosses ±π (sin(x/2) goes from +1 to −1), so θ̇, and with it ṙ, jumps there
   (the kink of oscillator 6 just after the switch in fig10.png); r itself stays continuous.
-- *Fig. 9: "changing the gait while changing the velocity has no effect"*: **holds for the
-  network.** Measure: every ordered pair at 1 Hz, with the frequency kept, raised to 2 Hz
-  or lowered to 0.5 Hz half a period after the switch; transition time in seconds and in
-  the leader's cycles (∫ν dt). In cycles the three differ by at most {shift:.2f} per pair;
-  θ̇ stays within {fc_lo:.3f}–{fc_hi:.3f} π times the frequency in force.
+- *Fig. 9: "changing the gait while changing the velocity has no effect"*: **{fig9_word}
+  for the network** (criterion: the transition's length in the leader's cycles within
+  {NO_EFFECT_CYCLES} cycles of the same transition at a constant 1 Hz). Measure: every
+  ordered pair at 1 Hz, with the frequency kept, raised to 2 Hz or lowered to 0.5 Hz half a
+  period after the switch; transition time in seconds and in the leader's cycles (∫ν dt).
+  {no_effect} of the {len(shifts)} frequency changes meet it; the largest difference is
+  {shift:.3f} cycles. θ̇ stays within {fc_lo:.3f}–{fc_hi:.3f} π times the frequency in
+  force.
 
 | transition | 1 Hz kept | → 2 Hz at 0.5 s | → 0.5 Hz at 0.5 s |
 |---|---|---|---|

@@ -267,3 +267,21 @@ def peak_joint_speed(gait: str, hz: float) -> float:
         if k >= 2000:
             peak = max(peak, float(np.abs(o["joint_velocities"]).max()))
     return peak
+
+
+#: "No effect" of a frequency change on a transition: its length in the leader's cycles
+#: within this many cycles of the same transition at a constant frequency.
+NO_EFFECT_CYCLES = 0.1
+
+
+def verdict(met: int, cases: int) -> str:
+    """The verdict of a claim tested on ``cases`` cases, ``met`` of which meet its
+    criterion: "holds" when all do, "partly holds" when at least half do, "does not hold"
+    otherwise (and for no case at all)."""
+    if not 0 <= met <= cases:
+        raise ValueError(f"met = {met}: expected 0 ..= cases = {cases}")
+    if cases and met == cases:
+        return "holds"
+    if cases and 2 * met >= cases:
+        return "partly holds"
+    return "does not hold"

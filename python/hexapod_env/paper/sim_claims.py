@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from hexapod_env.paper.measures import GAITS
+from hexapod_env.paper.measures import GAITS, verdict
 
 
 def _head(cols: list[str]) -> str:
@@ -68,8 +68,10 @@ def sim_section(sim: dict[str, Any]) -> str:
         f"{1e3 * r['lift_m']:.1f} |"
         for r in legs
     )
-    stride_err = max(abs(r["stride_m"] - r["step_size_m"]) / r["step_size_m"] for r in legs)
+    stride_errs = [abs(r["stride_m"] - r["step_size_m"]) / r["step_size_m"] for r in legs]
+    stride_err = max(stride_errs)
     lift_ratio = [r["lift_m"] / r["step_height_m"] for r in legs]
+    lift_met = sum(abs(x - 1.0) <= 0.1 for x in lift_ratio)
     falls_f7 = sum(bool(r["fell"]) for r in sim["fig7"].values())
     nan_free = all(math.isfinite(omni[k]["speed_m_s"]) for k in omni)
     if not worse:
@@ -100,8 +102,13 @@ def sim_section(sim: dict[str, Any]) -> str:
         max(r["during"]["roll_max_deg"], r["during"]["pitch_max_deg"]) for r in f9.values()
     )
     f9_ok = f9_falls == 0 and tilt_f9 < 2.0
-    stride_word = "holds" if stride_err < 0.1 else "does not hold"
-    lift_word = "holds" if min(lift_ratio) > 0.9 else "partly holds"
+    stride_word = verdict(sum(e <= 0.1 for e in stride_errs), len(legs))
+    lift_word = verdict(lift_met, len(legs))
+    # The frequency change's run against the same transition at a constant frequency.
+    f9_tilts = {
+        name: max(max(r[ph]["roll_max_deg"], r[ph]["pitch_max_deg"]) for ph in ("during", "after"))
+        for name, r in f9.items()
+    }
     h_slip = _head(
         [
             "gait",
@@ -175,18 +182,20 @@ percentile over the window, "unstable" the share of the window with a negative m
 {chr(10).join(f7_rows)}
 
 - *Fig. 9: "changing the gait while changing the velocity has no effect"* (in physics):
-  **{"holds" if f9_ok else "does not hold"} in simulation** (the same criterion as Fig. 7;
-  {f9_falls} falls, largest tilt {tilt_f9:.2f}°). Measure: rice → tripod at 1 Hz with the
-  frequency raised to 1.5 Hz half a period after the switch, against the same transition
-  at a constant 1 Hz. Figure: `sim_fig9.png`.
+  **{"holds" if f9_ok else "does not hold"} in simulation for the one transition measured**
+  (the same criterion as Fig. 7; {f9_falls} falls, largest tilt {tilt_f9:.2f}°), which does
+  not show that the change has no effect: the largest tilt per run is
+  {", ".join(f"{k.replace('->', '→')} {v:.2f}°" for k, v in f9_tilts.items())}. Measure:
+  rice → tripod at 1 Hz with the frequency raised to 1.5 Hz half a period after the switch,
+  against the same transition at a constant 1 Hz. Figure: `sim_fig9.png`.
 
 | run | window | speed [m/s] | max roll [°] | max pitch [°] | margin p5 [mm] | unstable [%] | fell |
 |---|---|---|---|---|---|---|---|
 {chr(10).join(f9_rows)}
 
 - *Independent step size and step height per leg*: **{stride_word} for the stride,
-  {lift_word} for the lift** (criterion:
-  within 10 %). Measure: tripod at 1 Hz with six different step sizes
+  {lift_word} for the lift** (criterion: within 10 % on every leg; {lift_met} of
+  {len(legs)} legs meet it for the lift). Measure: tripod at 1 Hz with six different step sizes
   and heights; stride = the foot's travel along x in the body frame (1st to 99th
   percentile), lift = its highest point above its median stance height, over 6 s. The
   controller's foot targets lift exactly by the command; in MuJoCo the feet reach
