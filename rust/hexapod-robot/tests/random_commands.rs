@@ -73,8 +73,19 @@ fn line(rng: &mut Rng) -> String {
         let key = KEYS[rng.below(KEYS.len())];
         let value = match key {
             "gait" => GAITS[rng.below(GAITS.len())].to_string(),
-            "step" | "height" => match rng.below(3) {
-                0 => (0..6).map(|_| number(rng)).collect::<Vec<_>>().join(","),
+            "step_size" | "step_height" => match rng.below(3) {
+                0 => {
+                    // Six values on one scale, so that whole lists land inside the limits
+                    // often enough (one value in twenty is hostile).
+                    let scale = [0.03, 0.06, 1.0][rng.below(3)];
+                    (0..6)
+                        .map(|_| match rng.below(20) {
+                            0 => number(rng),
+                            _ => format!("{:.4}", (rng.unit() - 0.1) * scale),
+                        })
+                        .collect::<Vec<_>>()
+                        .join(",")
+                }
                 1 => (0..1 + rng.below(7))
                     .map(|_| number(rng))
                     .collect::<Vec<_>>()
@@ -176,6 +187,8 @@ fn random_lines_agree_with_the_shadow_and_never_drive_a_joint_past_its_limits() 
     let (mut cmd, mut task) = (Command::default(), [0.0; 3]);
     let mut out = TickOutput::default();
     let (mut taken, mut refused, mut ticks) = (0u64, 0u64, 0u64);
+    // Lines taken with a per-leg list (six comma-separated values): the branch must run.
+    let mut per_leg_taken = 0u64;
     let start = std::time::Instant::now();
     for i in 0..n {
         let l = line(&mut rng);
@@ -187,6 +200,19 @@ fn random_lines_agree_with_the_shadow_and_never_drive_a_joint_past_its_limits() 
                 assert_eq!(kind, k, "line {i}: {l:?}");
                 assert_eq!((&cmd, &task), (c, t), "line {i}: {l:?}");
                 taken += 1;
+                let per_leg = |key: &str| {
+                    l.split('#')
+                        .next()
+                        .unwrap_or("")
+                        .split_whitespace()
+                        .any(|t| {
+                            t.strip_prefix(key)
+                                .is_some_and(|v| v.matches(',').count() == 5)
+                        })
+                };
+                if per_leg("step_size=") || per_leg("step_height=") {
+                    per_leg_taken += 1;
+                }
             }
             (None, Err(_)) => {
                 assert_eq!((cmd, task), (before_cmd, before_task), "line {i}: {l:?}");
@@ -215,10 +241,15 @@ fn random_lines_agree_with_the_shadow_and_never_drive_a_joint_past_its_limits() 
         taken > n / 5 && refused > n / 5,
         "{taken} taken, {refused} refused"
     );
+    assert!(
+        per_leg_taken > n / 200,
+        "{per_leg_taken} lines with a per-leg list taken of {n}"
+    );
     println!(
         "{}",
         serde_json::json!({
-            "lines": n, "taken": taken, "refused": refused, "cycles": ticks,
+            "lines": n, "taken": taken, "refused": refused,
+            "per_leg_taken": per_leg_taken, "cycles": ticks,
             "goals_outside_limits": 0, "seconds": start.elapsed().as_secs_f64(),
         })
     );
