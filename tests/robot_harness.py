@@ -8,7 +8,7 @@ import re
 import signal
 import subprocess
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -177,6 +177,30 @@ def wait_for_event(log: Path, detail: str, timeout: float = 20.0) -> None:
             return
         time.sleep(0.05)
     pytest.fail(f"no event {detail!r} in {log} after {timeout} s")
+
+
+def wait_for_cycle(
+    log: Path, want: Callable[[dict], bool], what: str, timeout: float = 20.0
+) -> dict:
+    """Waits until the log has a cycle line for which ``want`` is true; returns it. The
+    timeout bounds a hang, it times nothing."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if log.exists():
+            for text in log.read_text().splitlines():
+                try:
+                    x = json.loads(text)
+                except json.JSONDecodeError:  # the line being written
+                    continue
+                if x.get("type") == "cycle" and want(x):
+                    return x
+        time.sleep(0.05)
+    pytest.fail(f"no cycle with {what} in {log} after {timeout} s")
+
+
+def walking_with_step_size(step_size: float) -> Callable[[dict], bool]:
+    """A cycle of the walk whose first leg's commanded step size is ``step_size``."""
+    return lambda c: c["phase"] == "walk" and c["command"]["step_size"][0] == step_size
 
 
 def walk_stdin(e: Emu, tmp_path: Path) -> tuple[subprocess.Popen, Path]:

@@ -4,7 +4,6 @@ silent, a vanished port, and a start refused after the torque went on."""
 
 import re
 import subprocess
-import time
 from pathlib import Path
 
 import pytest
@@ -19,6 +18,7 @@ from robot_harness import (
     read_log,
     start_emulator,
     torque_on_writes,
+    wait_for_cycle,
     wait_for_event,
     walk_on,
 )
@@ -134,7 +134,7 @@ def test_a_vanished_port_logs_a_fault_and_the_summary_and_exits_4(tmp_path: Path
     )
     try:
         wait_for_event(log, "in stance")
-        time.sleep(0.5)
+        wait_for_cycle(log, lambda c: c["phase"] == "walk" and c["i"] > 10, "cycle 11")
     finally:
         e.proc.kill()
         e.proc.communicate(timeout=10)

@@ -4,7 +4,6 @@ watchdog, SIGINT and SIGTERM, stdin commands, the telemetry log and its replay i
 
 import signal
 import subprocess
-import time
 from pathlib import Path
 
 import numpy as np
@@ -25,9 +24,11 @@ from robot_harness import (
     peak_rss_kib,
     read_log,
     sync_goals,
+    wait_for_cycle,
     wait_for_event,
     walk_on,
     walk_stdin,
+    walking_with_step_size,
 )
 
 
@@ -152,10 +153,10 @@ def test_a_stalled_stdin_trips_the_watchdog_and_a_new_line_resumes(emu: Emu, tmp
     assert p.stdin is not None
     p.stdin.write("gait=tripod step_size=0.05 step_height=0.03\n")
     p.stdin.flush()
-    time.sleep(3.5)  # start (~2 s), then silence beyond the watchdog
+    wait_for_event(log, "gait stopped")  # silence beyond the watchdog
     p.stdin.write("step_size=0.03\n")
     p.stdin.flush()
-    time.sleep(0.2)  # within the watchdog
+    wait_for_cycle(log, walking_with_step_size(0.03), "step size 0.03")
     p.stdin.write("step_size=0.9\n")  # refused: out of range, nothing changes
     p.stdin.write("stop\n")
     p.stdin.flush()
@@ -193,7 +194,7 @@ def test_a_signal_settles_and_ends_in_the_configured_state(
         stderr=subprocess.PIPE,
         text=True,
     )
-    time.sleep(3.5)
+    wait_for_cycle(log, lambda c: c["phase"] == "walk", "the walk")
     p.send_signal(sig)
     _, err = p.communicate(timeout=20)
     assert p.returncode == 0, err
@@ -217,7 +218,7 @@ def test_an_invalid_utf8_line_is_refused_and_the_walk_goes_on(emu: Emu, tmp_path
     p.stdin.write(b"\xff\xfe step_size=0.01\n")
     p.stdin.write(b"step_size=0.03\n")
     p.stdin.flush()
-    time.sleep(0.3)
+    wait_for_cycle(log, walking_with_step_size(0.03), "step size 0.03")
     p.stdin.write(b"stop\n")
     p.stdin.flush()
     _, err = p.communicate(timeout=20)
@@ -240,7 +241,7 @@ def test_a_huge_stdin_line_is_refused_unbuffered_with_a_bounded_echo(emu: Emu, t
     p.stdin.write(b"step_size=0.02 " + b"x" * (32 << 20) + b"\n")
     p.stdin.write(b"step_size=0.03\n")
     p.stdin.flush()
-    time.sleep(0.5)
+    wait_for_cycle(log, walking_with_step_size(0.03), "step size 0.03")
     rss_after = peak_rss_kib(p.pid)
     p.stdin.write(b"stop\n")
     p.stdin.flush()
