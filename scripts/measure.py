@@ -10,7 +10,7 @@ figures, ``paper.json``, ``sim.json`` and ``claims.md`` into OUT. Parts:
 - ``paper``: the CPG's claims and the MuJoCo measurements (``hexapod_env.paper``);
 - ``tick``, ``policy``, ``packets``: the criterion medians of the Rust benches [ns];
 - ``batch_controller``: ``scripts/bench_batch.py``'s leg-ticks per second;
-- ``emulator_rate``: control cycles per second over the emulated bus (the dynamixel
+- ``emulator_rate``: control cycles per second over the emulated bus (the hexapod-emulator
   crate's ``emulator_rate`` example);
 - ``robot_loop``: ``hexapod walk`` against ``hexapod emulate`` for 10 s at 50 and 100 Hz,
   the log's summary line;
@@ -90,8 +90,8 @@ def emulator_rate() -> dict[str, float]:
     out = {}
     for reads in ("2", "4"):
         text = sh(
-            "cargo", "run", "-q", "--release", "-p", "dynamixel", "--example", "emulator_rate",
-            "--", reads, "3",
+            "cargo", "run", "-q", "--release", "-p", "hexapod-emulator",
+            "--example", "emulator_rate", "--", reads, "3",
         )  # fmt: skip
         m = re.search(r"(\d+) cycles/s .* (\d+) reads/s", text)
         if m is None:
