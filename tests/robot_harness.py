@@ -130,7 +130,6 @@ def policy_file(
     obs_dim: int = OBS_DIM,
     act_dim: int = 9,
     seed: int = 0,
-    env_kwargs: dict | None = None,
     spec: str | None = "shared",
 ) -> Path:
     """A small random policy in the exported format (no torch needed); `spec`: the pipeline
@@ -156,7 +155,6 @@ def policy_file(
         "obs_clip": "10.0",
         "obs_epsilon": "1e-8",
         "env_id": "HexapodCPG-v0",
-        "env_kwargs": json.dumps({"action_mode": "shared"} if env_kwargs is None else env_kwargs),
     }
     if spec is not None:
         meta["pipeline_spec"] = spec

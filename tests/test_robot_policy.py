@@ -257,15 +257,13 @@ def test_a_shipped_policy_walks_in_simulation_and_replays_on_the_emulated_robot(
     path: Path, emu: Emu, tmp_path: Path
 ):
     """The trained policies in policies/ run without training: through the Rust core in
-    the simulated env they were trained in, and with `hexapod replay` on the emulated bus."""
-    import json
-
+    the simulated env built from the pipeline spec the file carries (the one record of how
+    the policy acts and observes), and with `hexapod replay` on the emulated bus."""
     from hexapod_env.core import Policy
     from hexapod_env.envs.cpg_env import HexapodCPGEnv
     from train.export import RustPolicy
 
-    meta = Policy(str(path)).metadata
-    env = HexapodCPGEnv(**json.loads(meta["env_kwargs"]))
+    env = HexapodCPGEnv(spec=Policy(str(path)).metadata["pipeline_spec"])
     policy = RustPolicy(path)
     obs, _ = env.reset(seed=0)
     obs = env.pin_command([0.08, 0.0, 0.0])

@@ -388,10 +388,16 @@ def test_export_cli_and_parity_of_the_trained_policy(tiny_run: Path):
     p = Policy(str(tiny_run / "cli.safetensors"))
     assert (p.obs_dim, p.action_dim) == (110, 9)  # the quick preset's shared actions
     assert p.metadata["env_id"] == "HexapodCPG-v0" and p.metadata["output"] == "clip"
-    assert json.loads(p.metadata["env_kwargs"]) == {"action_mode": "shared", "max_episode_s": 2.0}
-    # The run's resolved pipeline spec travels with the policy (hexapod replay checks it).
+    # The run's resolved pipeline spec travels with the policy, as its one record of how it
+    # acts and observes (hexapod replay checks it; the simulated env is built from it).
+    assert "env_kwargs" not in p.metadata
     assert p.metadata["pipeline_spec"] == (tiny_run / "spec.toml").read_text()
     assert 'mode = "shared"' in p.metadata["pipeline_spec"]
+    from hexapod_env.envs.cpg_env import HexapodCPGEnv
+
+    env = HexapodCPGEnv(spec=p.metadata["pipeline_spec"])
+    assert env.action_space.shape == (p.action_dim,)
+    assert env.observation_space.shape == (p.obs_dim,)
     assert _parity(tiny_run) <= 1e-5
 
 

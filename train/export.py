@@ -4,8 +4,9 @@
 
 The file is format ``hexapod-policy`` version 1 (safetensors; the layout is documented in
 ``rust/hexapod-core/src/policy.rs``): the actor's linear layers, VecNormalize's observation
-mean, variance, clip and epsilon, the env id and options as metadata, and a CRC-32 of the
-data (``data_crc32``) the reader verifies. PPO's action is
+mean, variance, clip and epsilon, the env id and the run's resolved pipeline spec
+(``pipeline_spec``, the one record of how the policy acts and observes) as metadata, and a
+CRC-32 of the data (``data_crc32``) the reader verifies. PPO's action is
 its Gaussian mean clipped to [-1, 1]; SAC's is tanh of its mean, as SB3's deterministic
 ``predict`` computes them.
 """
@@ -13,7 +14,6 @@ its Gaussian mean clipped to [-1, 1]; SAC's is tanh of its mean, as SB3's determ
 from __future__ import annotations
 
 import argparse
-import json
 import struct
 import sys
 import zlib
@@ -101,7 +101,6 @@ def export(run_dir: Path, out: Path, which: str = DEFAULT_MODEL) -> Path:
         "obs_epsilon": repr(float(vn.epsilon)),
         "algo": run.config["algo"],
         "env_id": run.env_id,
-        "env_kwargs": json.dumps(run.env_kwargs),
         "obs_dim": str(n),
         "action_dim": str(int(np.prod(run.model.action_space.shape))),
         "source": f"{run_dir.name}/{which}",

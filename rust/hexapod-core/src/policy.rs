@@ -29,10 +29,13 @@
 //! input bound, plus |bias|) must stay finite, so [`Policy::act`] can never produce NaN
 //! or infinity from a finite observation.
 //!
-//! Other metadata (`pipeline_spec`, `env_id`, `env_kwargs` as JSON, `algo`, …) is kept and
-//! readable with [`Policy::metadata`]; the robot runtime takes the action table, the
-//! observation and the policy period from `pipeline_spec` alone (`env_kwargs` is for the
-//! simulated env). The action is always in [-1, 1], the environment's action space.
+//! Other metadata (`pipeline_spec`, `env_id`, `algo`, `source`, …) is kept and readable
+//! with [`Policy::metadata`]. `pipeline_spec` is the one record of how the policy acts and
+//! observes: the robot runtime takes the action table, the observation and the policy
+//! period from it, and the simulated env is built from it (`HexapodCPGEnv(spec=…)`). Files
+//! written before it was the only carrier also hold `env_kwargs` (the training env's
+//! keywords as JSON); nothing reads it. The action is always in [-1, 1], the environment's
+//! action space.
 //!
 //! [`Policy::act`] does not allocate: every layer writes into a buffer owned by the policy.
 
