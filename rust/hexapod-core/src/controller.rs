@@ -391,5 +391,8 @@ impl Controller {
     }
 }
 
+mod batch;
+pub use batch::BatchController;
+
 #[cfg(test)]
 mod tests;

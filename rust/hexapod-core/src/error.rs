@@ -69,6 +69,14 @@ pub enum Error {
         /// What went wrong there.
         source: Box<Error>,
     },
+    /// An error of one controller of a [`crate::controller::BatchController`].
+    #[error("controller {index}: {source}")]
+    InController {
+        /// The controller's index in the batch.
+        index: usize,
+        /// What went wrong there.
+        source: Box<Error>,
+    },
     /// A file that could not be read.
     #[error("cannot read {path}: {reason}")]
     Io {

@@ -4,7 +4,9 @@ use crate::convert::{fixed, float, six};
 use crate::cpg::params as cpg_params;
 use crate::error::{value_error, IntoPy};
 use crate::kinematics::PyRobotGeometry;
-use hexapod_core::controller::{Command, Controller, ControllerParams, TickOutput};
+use hexapod_core::controller::{
+    BatchController, Command, Controller, ControllerParams, TickOutput,
+};
 use hexapod_core::gait::Gait;
 use hexapod_core::kinematics::RobotGeometry;
 use hexapod_core::observation::{self, ImuReading, ObservationLayout};
@@ -324,7 +326,7 @@ impl PyController {
 /// Results equal `n` separate `Controller`s bit for bit.
 #[pyclass(name = "BatchController", module = "hexapod_env._core")]
 pub struct PyBatchController {
-    inner: Vec<Controller>,
+    inner: BatchController,
 }
 
 /// `v` as a float64 array, if it holds real numbers: strings, bytes, booleans and objects
@@ -408,11 +410,6 @@ impl PyBatchController {
         max_step_height: Option<f64>,
         mu_yaw: Option<f64>,
     ) -> PyResult<Self> {
-        if n == 0 || n > 1_000_000 {
-            return Err(value_error(format!(
-                "n = {n} is out of range: allowed 1 ..= 1000000"
-            )));
-        }
         let one = build(
             geometry,
             variant,
@@ -428,7 +425,7 @@ impl PyBatchController {
             mu_yaw,
         )?;
         Ok(PyBatchController {
-            inner: vec![one; n],
+            inner: BatchController::new(one, n).py()?,
         })
     }
 
@@ -454,7 +451,7 @@ impl PyBatchController {
         frequency: Option<Bound<'_, PyAny>>,
     ) -> PyResult<()> {
         let n = self.inner.len();
-        let mut cmds: Vec<Command> = self.inner.iter().map(|c| *c.command()).collect();
+        let mut cmds: Vec<Command> = self.inner.commands();
         if let Some(g) = gait {
             let names: Vec<String> = if let Ok(one) = g.extract::<String>() {
                 vec![one; n]
@@ -496,30 +493,23 @@ impl PyBatchController {
                 c.frequency_hz = x;
             }
         }
-        for (k, (ctl, c)) in self.inner.iter().zip(&cmds).enumerate() {
-            ctl.check_command(c)
-                .map_err(|e| value_error(format!("controller {k}: {e}")))?;
-        }
-        for (ctl, c) in self.inner.iter_mut().zip(&cmds) {
-            ctl.set_command(c).py()?;
-        }
-        Ok(())
+        self.inner.set_commands(&cmds).py()
     }
 
     /// Advances every controller by `dt` [s] without the GIL. Returns the dict of
     /// `Controller.step` with a leading axis of length n; `time` is a float.
     fn step<'py>(&mut self, py: Python<'py>, dt: f64) -> PyResult<Bound<'py, PyDict>> {
-        let ctls = &mut self.inner;
-        let n = ctls.len();
+        let batch = &mut self.inner;
+        let n = batch.len();
         let (b, time) = py
             .detach(|| -> hexapod_core::Result<(Buffers, f64)> {
                 let mut b = Buffers::with_capacity(n);
-                let mut out = TickOutput::default();
-                for c in ctls.iter_mut() {
-                    c.tick(dt, &mut out)?;
-                    b.push(&out);
-                }
-                Ok((b, out.time_s))
+                let mut time = 0.0;
+                batch.tick(dt, |_, out| {
+                    b.push(out);
+                    time = out.time_s;
+                })?;
+                Ok((b, time))
             })
             .py()?;
         b.into_dict(py, &[n], time)
