@@ -8,7 +8,7 @@ use crate::kinematics::PyRobotGeometry;
 use hexapod_core::action::{ActionMode, ActionSpec};
 use hexapod_core::engine::{
     imu_reading, Actuators, BatchEngine, EngineParams, PolicyStep, StateLayout, StepOutcome,
-    StepTimings, TaskParams, NUM_REWARD_TERMS, REWARD_TERM_NAMES, TASK_COMMAND_LEN,
+    StepTimings, TaskParams, REWARD_TERM_NAMES, TASK_COMMAND_LEN,
 };
 use hexapod_core::kinematics::RobotGeometry;
 use hexapod_core::observation::ObservationLayout;
@@ -22,24 +22,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 /// Columns of the `stats` array `finish` writes, one row per robot.
-const STATS: [&str; 14] = [
-    "reward_velocity",
-    "reward_yaw",
-    "reward_energy",
-    "reward_stability",
-    "reward_fall",
-    "reward",
-    "terminated",
-    "sim_diverged",
-    "energy",
-    "velocity_x",
-    "velocity_y",
-    "yaw_rate",
-    "distance",
-    "cost_of_transport",
-];
-/// The gait index column after `STATS`.
-const STATS_LEN: usize = STATS.len() + 1;
+const STATS_LEN: usize = StepOutcome::STATS_NAMES.len();
 
 fn mode(name: &str) -> PyResult<ActionMode> {
     match name {
@@ -291,7 +274,7 @@ impl PyBatchEngine {
     /// index of the gait in `gait_names()`).
     #[staticmethod]
     fn stats_names() -> Vec<&'static str> {
-        STATS.iter().copied().chain(["gait"]).collect()
+        StepOutcome::STATS_NAMES.to_vec()
     }
 
     /// The observation's layout: name → (start, stop) of each slice (the core's table in
@@ -445,15 +428,7 @@ impl PyBatchEngine {
         py.detach(|| inner.finish(st, layout, sp, cmd, m, w, o, outcomes))
             .py()?;
         for (row, r) in s.chunks_exact_mut(STATS_LEN).zip(outcomes.iter()) {
-            row[..NUM_REWARD_TERMS].copy_from_slice(&r.terms.as_array());
-            row[5] = r.terms.total();
-            row[6] = f64::from(u8::from(r.terminated));
-            row[7] = f64::from(u8::from(r.diverged));
-            row[8] = r.energy_j;
-            row[9..12].copy_from_slice(&r.velocity);
-            row[12] = r.distance_m;
-            row[13] = r.cost_of_transport;
-            row[14] = r.gait as f64;
+            row.copy_from_slice(&r.stats_row());
         }
         Ok(())
     }

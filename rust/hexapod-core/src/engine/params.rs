@@ -458,3 +458,48 @@ pub struct StepOutcome {
     /// Index of the gait in force in [`GaitKind::BUILT_IN`](crate::gait::GaitKind::BUILT_IN) (4: a custom gait).
     pub gait: usize,
 }
+
+impl StepOutcome {
+    /// The names of [`StepOutcome::stats_row`]'s columns: the reward terms, the reward, the
+    /// termination and divergence flags (0 or 1), the energy \[J], v_x, v_y [m/s], the yaw
+    /// rate [rad/s], the distance \[m], the cost of transport and the gait's index.
+    pub const STATS_NAMES: [&'static str; 15] = [
+        "reward_velocity",
+        "reward_yaw",
+        "reward_energy",
+        "reward_stability",
+        "reward_fall",
+        "reward",
+        "terminated",
+        "sim_diverged",
+        "energy",
+        "velocity_x",
+        "velocity_y",
+        "yaw_rate",
+        "distance",
+        "cost_of_transport",
+        "gait",
+    ];
+
+    /// The outcome as one row of numbers, in the order of [`StepOutcome::STATS_NAMES`].
+    pub fn stats_row(&self) -> [f64; 15] {
+        let t = self.terms.as_array();
+        [
+            t[0],
+            t[1],
+            t[2],
+            t[3],
+            t[4],
+            self.terms.total(),
+            f64::from(u8::from(self.terminated)),
+            f64::from(u8::from(self.diverged)),
+            self.energy_j,
+            self.velocity[0],
+            self.velocity[1],
+            self.velocity[2],
+            self.distance_m,
+            self.cost_of_transport,
+            self.gait as f64,
+        ]
+    }
+}

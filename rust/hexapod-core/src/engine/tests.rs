@@ -272,3 +272,36 @@ fn a_batch_equals_separate_engines_and_refuses_a_bad_action_for_all() {
     assert_eq!(&out[..steps], &o[..]);
     assert!(BatchEngine::new(singles[0].clone(), 0).is_err());
 }
+
+#[test]
+fn a_stats_row_names_its_columns_and_starts_with_the_reward_terms() {
+    assert_eq!(
+        StepOutcome::STATS_NAMES[..NUM_REWARD_TERMS],
+        REWARD_TERM_NAMES
+    );
+    let o = StepOutcome {
+        terms: RewardTerms {
+            velocity: 1.0,
+            yaw: 2.0,
+            energy: -0.5,
+            stability: 0.25,
+            fall: -4.0,
+        },
+        terminated: true,
+        diverged: false,
+        energy_j: 3.5,
+        velocity: [0.1, -0.2, 0.3],
+        distance_m: 1.5,
+        cost_of_transport: 7.0,
+        gait: 3,
+    };
+    let row = o.stats_row();
+    let col = |name: &str| {
+        let k = StepOutcome::STATS_NAMES.iter().position(|n| *n == name);
+        row[k.expect("a column of that name")]
+    };
+    assert_eq!(col("reward"), 1.0 + 2.0 - 0.5 + 0.25 - 4.0);
+    assert_eq!((col("terminated"), col("sim_diverged")), (1.0, 0.0));
+    assert_eq!((col("velocity_y"), col("yaw_rate")), (-0.2, 0.3));
+    assert_eq!((col("cost_of_transport"), col("gait")), (7.0, 3.0));
+}
