@@ -60,6 +60,28 @@ impl BusConfig {
     }
 }
 
+/// Who answers an id ([`Bus::probe`]).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Probe {
+    /// No reply to any PING.
+    Silent,
+    /// One servo: its status (error bits included).
+    Answers(Status),
+    /// Every PING got a garbled reply or more than one status: more than one servo answers
+    /// the id, and their replies collide on the wire (random corruption garbles every one
+    /// of `attempts` replies only rarely).
+    Collision,
+}
+
+/// What came back for one PING in its whole reply timeout.
+enum Echo {
+    Silent,
+    One(Status),
+    /// Bytes that made no valid status (a failed checksum, a broken header), or several
+    /// statuses from the id.
+    Garbled,
+}
+
 /// The bus.
 pub struct Bus {
     port: Box<dyn SerialPort>,
@@ -238,6 +260,75 @@ impl Bus {
                 id,
                 reason: "no status for PING".into(),
             })
+    }
+
+    /// PING, listening for the whole reply timeout: one status, none, or garbage.
+    fn ping_echo(&mut self, id: u8) -> Result<Echo> {
+        let p = protocol::ping(id)?;
+        let timeout = Duration::from_micros(self.config.reply_timeout_us(p.len(), 6));
+        let _ = self.port.clear(serialport::ClearBuffer::Input);
+        self.parser.clear();
+        let before = self.parser.stats();
+        self.port.write_all(&p)?;
+        self.port.flush()?;
+        let end = Instant::now() + timeout;
+        let mut chunk = [0u8; 256];
+        let mut statuses = Vec::new();
+        loop {
+            while let Some(f) = self.parser.next_frame() {
+                if f.id == id {
+                    statuses.push(Status {
+                        id: f.id,
+                        error: StatusError(f.code),
+                        params: f.params,
+                    });
+                }
+            }
+            if Instant::now() >= end {
+                break;
+            }
+            match self.port.read(&mut chunk) {
+                Ok(n) => self.parser.push(&chunk[..n]),
+                Err(e) if e.kind() == std::io::ErrorKind::TimedOut => {}
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(e.into()),
+            }
+        }
+        let after = self.parser.stats();
+        let garbage = after.bad_checksum > before.bad_checksum
+            || after.skipped > before.skipped
+            || self.parser.pending() > 0;
+        self.parser.clear();
+        let echo = match (statuses.len(), garbage) {
+            (0, false) => Echo::Silent,
+            (1, false) => Echo::One(statuses.remove(0)),
+            _ => Echo::Garbled,
+        };
+        if !matches!(echo, Echo::One(_)) {
+            self.missed_replies += 1;
+        }
+        Ok(echo)
+    }
+
+    /// Who answers `id`: up to `attempts` PINGs, each listened to for its whole reply
+    /// timeout; the first clean status ends it. Every PING garbled (a failed checksum, a
+    /// broken header, or two statuses to one PING) is a [`Probe::Collision`]; a mix of
+    /// silence and garbage is [`Probe::Silent`]. For the untimed scan and start, not the
+    /// loop.
+    pub fn probe(&mut self, id: u8, attempts: usize) -> Result<Probe> {
+        let mut garbled = 0;
+        for _ in 0..attempts {
+            match self.ping_echo(id)? {
+                Echo::One(s) => return Ok(Probe::Answers(s)),
+                Echo::Garbled => garbled += 1,
+                Echo::Silent => {}
+            }
+        }
+        Ok(if attempts > 0 && garbled == attempts {
+            Probe::Collision
+        } else {
+            Probe::Silent
+        })
     }
 
     /// READ, returning the status with its error bits (an overloaded servo still reports

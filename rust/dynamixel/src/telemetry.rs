@@ -1,6 +1,11 @@
 //! Round-robin telemetry: AX-12A firmware has no Sync Read or Bulk Read, so each cycle,
 //! after its SYNC_WRITE, reads as many servos as fit in the remaining budget, one read per
 //! servo, and the next cycle continues where this one stopped.
+//!
+//! Besides the round, a watch: one servo's Torque Enable per cycle, servo after servo
+//! ([`Scheduler::peek_watch`]). A servo that resets (a supply dip) comes back with its torque
+//! off and answers as before; the watch sees it within one turn, as many cycles as there
+//! are servos, however long the round is.
 
 use crate::bus::BusConfig;
 use crate::control_table;
@@ -17,6 +22,8 @@ pub enum Block {
     Motion,
     /// Present voltage and temperature (42, 2 bytes).
     Health,
+    /// Torque Enable (24, 1 byte): 0 after a reset, whatever the runtime wrote.
+    Torque,
 }
 
 impl Block {
@@ -25,6 +32,7 @@ impl Block {
         match self {
             Block::Motion => (control_table::PRESENT_POSITION.addr, 6),
             Block::Health => (control_table::PRESENT_VOLTAGE.addr, 2),
+            Block::Torque => (control_table::TORQUE_ENABLE.addr, 1),
         }
     }
 
@@ -53,11 +61,13 @@ pub struct Read {
 }
 
 /// The round-robin schedule: every servo's motion block, and every `health_every`-th round
-/// each servo's health block.
+/// each servo's health block; and the watch, every servo's torque block in turn.
 #[derive(Debug, Clone)]
 pub struct Scheduler {
     ring: Vec<Read>,
     cursor: usize,
+    watch: Vec<Read>,
+    watch_cursor: usize,
 }
 
 impl Scheduler {
@@ -78,7 +88,37 @@ impl Scheduler {
                 }
             }
         }
-        Scheduler { ring, cursor: 0 }
+        let watch = ids
+            .iter()
+            .map(|id| Read {
+                id: *id,
+                block: Block::Torque,
+            })
+            .collect();
+        Scheduler {
+            ring,
+            cursor: 0,
+            watch,
+            watch_cursor: 0,
+        }
+    }
+
+    /// The watch's read of this cycle (one servo's torque block), without advancing.
+    pub fn peek_watch(&self) -> Option<Read> {
+        self.watch.get(self.watch_cursor).copied()
+    }
+
+    /// Moves the watch to the next servo. A caller that leaves it (the read failed) reads
+    /// the same servo again next cycle.
+    pub fn advance_watch(&mut self) {
+        if !self.watch.is_empty() {
+            self.watch_cursor = (self.watch_cursor + 1) % self.watch.len();
+        }
+    }
+
+    /// Servos the watch goes through: the cycles of one turn when every read succeeds.
+    pub fn watch_len(&self) -> usize {
+        self.watch.len()
     }
 
     /// Expected time of one read \[µs]: wire time, return delay and latency.
@@ -163,5 +203,28 @@ mod tests {
         // A budget smaller than one read plans nothing.
         s.plan(&cfg, 10, &mut plan);
         assert!(plan.is_empty());
+    }
+
+    #[test]
+    fn the_watch_reads_every_torque_enable_in_one_turn_and_stays_where_it_is_left() {
+        let ids: Vec<u8> = (1..=18).collect();
+        let mut s = Scheduler::new(&ids, 10);
+        assert_eq!(s.watch_len(), 18);
+        assert_eq!(Block::Torque.span(), (24, 1));
+        assert_eq!(Block::Torque.request_reply_bytes(), (8, 7));
+        let mut seen = Vec::new();
+        for _ in 0..18 {
+            let r = s.peek_watch().unwrap();
+            assert_eq!(r.block, Block::Torque);
+            seen.push(r.id);
+            s.advance_watch();
+        }
+        assert_eq!(seen, ids);
+        // Not advanced (a failed read): the same servo again; the round is not touched.
+        let before = s.peek();
+        assert_eq!(s.peek_watch().unwrap().id, 1);
+        assert_eq!(s.peek_watch().unwrap().id, 1);
+        assert_eq!(s.peek(), before);
+        assert!(Scheduler::new(&[], 1).peek_watch().is_none());
     }
 }

@@ -143,6 +143,15 @@ pub enum ReadResult {
         /// Status error bits.
         error: u8,
     },
+    /// Torque Enable (0 after a reset).
+    Torque {
+        /// Servo id.
+        id: u8,
+        /// The register: 1 on, 0 off.
+        enabled: u8,
+        /// Status error bits.
+        error: u8,
+    },
     /// No valid reply.
     Missed {
         /// Servo id.

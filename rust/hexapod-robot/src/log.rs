@@ -3,7 +3,7 @@
 //! | `type` | fields |
 //! |---|---|
 //! | `start` | `t`, `loop_hz`, `baud`, `ids` (18, joint order `3·leg + joint`), `signs`, `offsets_rad` (18 each, the config's servo map), `geometry` (the config's geometry, TOML text) |
-//! | `cycle` | `t` \[s], `i` (cycle), `phase` (`pose`, `walk`, `settle`), `command` {`gait`, `step_size` (6) \[m], `step_height` (6) \[m], `direction` \[rad], `turn`, `frequency` \[Hz]}, `cpg_phase` (6, the CPG phase θ of each leg \[rad]), `estimate` {`contact` (6, 1 or 0), `odometry` (v_x, v_y [m/s], yaw rate [rad/s])}: the observation's state estimate from the latest readings after the cycle's reads (`hexapod_core::estimate`), `task` (v_x, v_y [m/s], yaw rate [rad/s]: the task command of a policy, `hexapod replay` only, walk cycles), `goals` (18 × [position ticks, moving speed units], joint order), `clamped` (joints clamped this cycle), `reads` (list of {`id`, `position`, `speed`, `load`, `error`} or {`id`, `voltage`, `temperature`, `error`} or {`id`, `missed`: true}) |
+//! | `cycle` | `t` \[s], `i` (cycle), `phase` (`pose`, `walk`, `settle`), `command` {`gait`, `step_size` (6) \[m], `step_height` (6) \[m], `direction` \[rad], `turn`, `frequency` \[Hz]}, `cpg_phase` (6, the CPG phase θ of each leg \[rad]), `estimate` {`contact` (6, 1 or 0), `odometry` (v_x, v_y [m/s], yaw rate [rad/s])}: the observation's state estimate from the latest readings after the cycle's reads (`hexapod_core::estimate`), `task` (v_x, v_y [m/s], yaw rate [rad/s]: the task command of a policy, `hexapod replay` only, walk cycles), `goals` (18 × [position ticks, moving speed units], joint order), `clamped` (joints clamped this cycle), `reads` (list of {`id`, `position`, `speed`, `load`, `error`} or {`id`, `voltage`, `temperature`, `error`} or {`id`, `torque` (Torque Enable, 0 or 1), `error`} or {`id`, `missed`: true}) |
 //! | `sysid` | `signs`, `offsets_rad` (18 each, the config's servo map), `legs`, `base_deg` (3), `amplitude_deg`, `max_speed_rad_s`, `chirp_s`, `chirp_hz` (2), `steps`, `step_hold_s` (`hexapod sysid`) |
 //! | `cycle` of `phase` `sysid` | as `cycle` (no `command`), `t` the time the goals were sent, and each read with its time `t` |
 //! | `event` | `t`, `what` (`start`, `stop`, `watchdog`, `fault`, `recovered`, `clamp`, `torque`, `rejected`), `detail` |
@@ -265,6 +265,11 @@ fn write_read(o: &mut impl Write, r: &ReadResult, t: Option<f64>) -> std::io::Re
             o.write_all(b",\"voltage\":")?;
             put(o, &voltage_v)?;
         }
+        ReadResult::Torque { id, enabled, error } => {
+            write!(o, "{{\"error\":{error},\"id\":{id}")?;
+            put_t(o)?;
+            write!(o, ",\"torque\":{enabled}")?;
+        }
         ReadResult::Missed { id } => {
             write!(o, "{{\"id\":{id},\"missed\":true")?;
             put_t(o)?;
@@ -319,6 +324,11 @@ mod tests {
                 error: 32,
             },
             ReadResult::Missed { id: 3 },
+            ReadResult::Torque {
+                id: 4,
+                enabled: 0,
+                error: 1,
+            },
         ];
         let estimate = Estimate {
             contact: [true, false, true, false, true, true],
@@ -359,6 +369,7 @@ mod tests {
                     {"id": 1, "position": 500, "speed": 1030, "load": 12, "error": 0},
                     {"id": 2, "voltage": 11.1, "temperature": 41.0, "error": 32},
                     {"id": 3, "missed": true},
+                    {"id": 4, "torque": 0, "error": 1},
                 ],
             });
             if let Some(task) = task {

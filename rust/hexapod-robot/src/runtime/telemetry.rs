@@ -83,6 +83,11 @@ impl Runtime {
                         temperature_c: ax12::celsius(p[1]),
                         error: s.error.0,
                     },
+                    Block::Torque => ReadResult::Torque {
+                        id: r.id,
+                        enabled: p[0],
+                        error: s.error.0,
+                    },
                 }
             }
             Err(e) if e.is_port_failure() => return Err(Error::Bus(e)),
@@ -97,7 +102,9 @@ impl Runtime {
     pub(crate) fn check_faults(&self) -> Option<Fault> {
         for r in &self.results {
             let (id, error) = match *r {
-                ReadResult::Motion { id, error, .. } => (id, error),
+                ReadResult::Motion { id, error, .. } | ReadResult::Torque { id, error, .. } => {
+                    (id, error)
+                }
                 ReadResult::Health {
                     id,
                     voltage_v,
