@@ -20,7 +20,7 @@ mod robot;
 
 use clap::{Args, Parser, Subcommand};
 use hexapod_core::kinematics::RobotGeometry;
-use hexapod_emulator::emulator::{Emulator, Faults, HotServo};
+use hexapod_emulator::emulator::{BrownOut, Emulator, Faults, HotServo, ServoReset};
 use hexapod_emulator::pty::{serve_with, Pty, ServeOptions};
 use hexapod_emulator::truth::{Hand, TruthParams};
 use std::io::Write;
@@ -95,6 +95,20 @@ struct EmulateArgs {
     /// One servo stops answering after some seconds, `ID@SECONDS`, e.g. `7@2.5`.
     #[arg(long, value_parser = parse_mute)]
     mute: Option<(u8, f64)>,
+    /// One servo resets once the bus has carried SYNCS SYNC_WRITEs (the runtime sends one a
+    /// cycle), `ID@SYNCS`, e.g. `8@500`: torque off, RAM registers at their defaults, EEPROM
+    /// kept. Repeat for more.
+    #[arg(long, value_parser = parse_servo_reset)]
+    reset: Vec<ServoReset>,
+    /// A brown-out, `VOLTS@SYNCS+LENGTH`, e.g. `5@500+10`: the supply is VOLTS (under the
+    /// servos' 6.0 V minimum) from the SYNCS-th SYNC_WRITE for LENGTH more, then every servo
+    /// resets.
+    #[arg(long, value_parser = parse_brownout)]
+    brownout: Option<BrownOut>,
+    /// One servo's EEPROM id becomes 1 as it resets, `ID@SYNCS` (as `--reset`), e.g.
+    /// `8@0`: with a servo 1 on the bus, two servos answer id 1. Repeat for more.
+    #[arg(long, value_parser = parse_servo_reset)]
+    id_reset: Vec<ServoReset>,
     /// Seed of the fault generator.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -213,6 +227,54 @@ fn parse_mute(text: &str) -> Result<(u8, f64), String> {
     id_and_value(text, '@', "SECONDS", 0.0, 1.0e6)
 }
 
+/// Largest SYNC_WRITE count of a scheduled fault (over 230 days at 50 Hz).
+const MAX_SYNCS: u64 = 1_000_000_000;
+
+/// A SYNC_WRITE count in `0 ..= MAX_SYNCS`, `what` naming it in the message.
+fn syncs(text: &str, what: &str, whole: &str) -> Result<u64, String> {
+    text.trim()
+        .parse::<u64>()
+        .ok()
+        .filter(|n| *n <= MAX_SYNCS)
+        .ok_or_else(|| format!("{whole:?}: {what} must be a whole number in 0 ..= {MAX_SYNCS}"))
+}
+
+fn parse_servo_reset(text: &str) -> Result<ServoReset, String> {
+    let (id, n) = text
+        .split_once('@')
+        .ok_or_else(|| format!("{text:?}: expected ID@SYNCS"))?;
+    let id = id
+        .trim()
+        .parse::<u8>()
+        .ok()
+        .filter(|i| *i <= 253)
+        .ok_or_else(|| format!("{text:?}: the id must be in 0 ..= 253"))?;
+    Ok(ServoReset {
+        id,
+        after_syncs: syncs(n, "SYNCS", text)?,
+    })
+}
+
+/// Highest supply voltage of a brown-out \[V]: under the AX-12A's 6.0 V minimum.
+const MAX_BROWNOUT_V: f64 = 5.9;
+
+fn parse_brownout(text: &str) -> Result<BrownOut, String> {
+    let expected = || format!("{text:?}: expected VOLTS@SYNCS+LENGTH");
+    let (v, rest) = text.split_once('@').ok_or_else(expected)?;
+    let (at, len) = rest.split_once('+').ok_or_else(expected)?;
+    let volts = v
+        .trim()
+        .parse::<f64>()
+        .ok()
+        .filter(|v| (0.0..=MAX_BROWNOUT_V).contains(v))
+        .ok_or_else(|| format!("{text:?}: VOLTS must be a number in 0 ..= {MAX_BROWNOUT_V}"))?;
+    Ok(BrownOut {
+        volts,
+        after_syncs: syncs(at, "SYNCS", text)?,
+        syncs: syncs(len, "LENGTH", text)?,
+    })
+}
+
 fn fraction(name: &str, v: f64) -> Result<f64, String> {
     if (0.0..=1.0).contains(&v) {
         Ok(v)
@@ -253,6 +315,9 @@ fn emulate(a: EmulateArgs) -> Result<(), String> {
         silent: a.silent,
         hot: a.hot,
         mute: a.mute,
+        resets: a.reset,
+        brownout: a.brownout,
+        id_resets: a.id_reset,
         seed: a.seed,
     };
     let mut emu = match truth {
@@ -353,6 +418,64 @@ mod tests {
         assert!(parse_ids("5-2").is_err());
         assert!(parse_ids("").is_err());
         assert!(fraction("drop", 1.5).is_err());
+    }
+
+    #[test]
+    fn resets_and_brownouts_are_scheduled_by_sync_writes_and_bad_ones_name_the_part() {
+        assert_eq!(
+            parse_servo_reset("8@500"),
+            Ok(ServoReset {
+                id: 8,
+                after_syncs: 500
+            })
+        );
+        assert_eq!(
+            parse_brownout("5@500+10"),
+            Ok(BrownOut {
+                volts: 5.0,
+                after_syncs: 500,
+                syncs: 10
+            })
+        );
+        for (bad, why) in [
+            ("8", "expected ID@SYNCS"),
+            ("254@3", "the id must be in 0 ..= 253"),
+            ("8@2.5", "SYNCS must be a whole number in 0 ..= 1000000000"),
+            ("8@-1", "SYNCS must be a whole number"),
+            ("8@1000000001", "SYNCS must be a whole number"),
+        ] {
+            let e = parse_servo_reset(bad).unwrap_err();
+            assert!(e.contains(why), "{bad}: {e}");
+        }
+        for (bad, why) in [
+            ("5@500", "expected VOLTS@SYNCS+LENGTH"),
+            ("7@500+10", "VOLTS must be a number in 0 ..= 5.9"),
+            ("nan@500+10", "VOLTS must be a number"),
+            ("5@x+10", "SYNCS must be a whole number"),
+            ("5@500+-3", "LENGTH must be a whole number"),
+        ] {
+            let e = parse_brownout(bad).unwrap_err();
+            assert!(e.contains(why), "{bad}: {e}");
+        }
+        let cli = Cli::try_parse_from([
+            "hexapod",
+            "emulate",
+            "--reset",
+            "3@10",
+            "--reset",
+            "9@20",
+            "--id-reset",
+            "8@0",
+            "--brownout",
+            "4.5@30+5",
+        ])
+        .unwrap();
+        let Command::Emulate(a) = cli.command else {
+            panic!("not emulate")
+        };
+        assert_eq!(a.reset.len(), 2);
+        assert_eq!(a.id_reset[0].id, 8);
+        assert_eq!(a.brownout.map(|b| b.end_syncs()), Some(35));
     }
 
     #[test]

@@ -17,6 +17,6 @@ mod tests;
 mod update;
 
 pub use bus::Emulator;
-pub use faults::{Faults, HotServo};
+pub use faults::{BrownOut, Faults, HotServo, ResetCause, ResetRecord, ServoReset};
 pub use instructions::{Event, Reply};
 pub use servo::Servo;

@@ -2,10 +2,10 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // test code
 
-use dynamixel::bus::{Bus, BusConfig, PORT_POLL};
+use dynamixel::bus::{Bus, BusConfig, Probe, PORT_POLL};
 use dynamixel::control_table;
 use dynamixel::Error;
-use hexapod_emulator::emulator::{Emulator, Faults};
+use hexapod_emulator::emulator::{Emulator, Faults, ServoReset};
 use hexapod_emulator::pty::{serve, Pty};
 use std::io::Write;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -274,4 +274,41 @@ fn the_emulator_outlives_a_client_that_does_not_read_its_replies() {
     drop(raw);
     let mut b = bus(&emu.path);
     b.ping(1).unwrap();
+}
+
+#[test]
+fn a_probe_tells_two_servos_on_one_id_from_one_servo_and_from_none() {
+    // Servo 3 reset to id 1: servos 1 and 3 both answer id 1.
+    let emu = start(
+        &[1, 2, 3],
+        Faults {
+            id_resets: vec![ServoReset {
+                id: 3,
+                after_syncs: 0,
+            }],
+            ..Faults::default()
+        },
+    );
+    let mut b = bus(&emu.path);
+    assert_eq!(b.probe(1, 3).unwrap(), Probe::Collision);
+    assert!(matches!(b.probe(2, 3).unwrap(), Probe::Answers(s) if s.id == 2));
+    assert_eq!(b.probe(3, 2).unwrap(), Probe::Silent);
+    assert_eq!(b.probe(1, 0).unwrap(), Probe::Silent);
+    // A plain ping to id 1 sees only a missing reply.
+    assert!(matches!(b.ping(1), Err(Error::Timeout { id: 1, .. })));
+    // Randomly corrupt replies are not a collision: some reply of three comes clean.
+    let emu = start(
+        &[1],
+        Faults {
+            corrupt_fraction: 0.3,
+            seed: 5,
+            ..Faults::default()
+        },
+    );
+    let mut b = bus(&emu.path);
+    let collisions = (0..30)
+        .filter(|_| b.probe(1, 3).unwrap() == Probe::Collision)
+        .count();
+    // 0.3³ = 2.7 % of probes: at most a few of 30.
+    assert!(collisions <= 3, "{collisions}");
 }

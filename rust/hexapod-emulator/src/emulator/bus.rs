@@ -1,6 +1,6 @@
 //! The bus of emulated servos, with or without a ground truth, and what it tells of them.
 
-use super::{Faults, Servo};
+use super::{Faults, ResetRecord, Servo};
 use crate::truth::{Hand, TruthBus, TruthParams};
 use dynamixel::parser::Parser;
 use hexapod_core::kinematics::RobotGeometry;
@@ -17,6 +17,10 @@ pub struct Emulator {
     pub(super) rng: u64,
     pub(super) clock_s: f64,
     pub(super) truth: Option<TruthBus>,
+    /// SYNC_WRITEs received: the clock of the scheduled resets.
+    pub(super) syncs: u64,
+    /// Every reset injected so far.
+    pub(super) records: Vec<ResetRecord>,
 }
 
 impl Emulator {
@@ -31,8 +35,11 @@ impl Emulator {
             rng,
             clock_s: 0.0,
             truth: None,
+            syncs: 0,
+            records: Vec::new(),
         };
         e.advance(0.0); // present values (voltage, load) from the start
+        e.apply_scheduled(); // the faults at 0 SYNC_WRITEs: before the first packet
         e
     }
 
@@ -86,5 +93,16 @@ impl Emulator {
     /// How many servos answer to `id` (more than one: their replies collide).
     pub fn count(&self, id: u8) -> usize {
         self.servos.iter().filter(|s| s.id() == id).count()
+    }
+
+    /// SYNC_WRITEs received so far (one a cycle of the runtime).
+    pub fn sync_writes(&self) -> u64 {
+        self.syncs
+    }
+
+    /// Every reset injected so far ([`Faults::resets`], [`Faults::brownout`],
+    /// [`Faults::id_resets`]), in order, with what the bus did to each servo after it.
+    pub fn resets(&self) -> &[ResetRecord] {
+        &self.records
     }
 }

@@ -33,10 +33,14 @@ impl Emulator {
         while let Some(frame) = self.parser.next_frame() {
             let muted =
                 matches!(self.faults.mute, Some((id, t)) if id == frame.id && self.clock_s >= t);
-            let reply = self
-                .execute(&frame)
-                .filter(|_| !muted)
-                .and_then(|r| self.inject(r));
+            let (reply, off_read) = self.execute(&frame);
+            let unchanged = off_read.and(reply.as_ref()).map(|r| r.bytes.clone());
+            let reply = reply.filter(|_| !muted).and_then(|r| self.inject(r));
+            if let (Some(k), Some(sent), Some(bytes)) = (off_read, reply.as_ref(), unchanged) {
+                if sent.bytes == bytes {
+                    self.note_off_read(k);
+                }
+            }
             events.push(Event {
                 received: frame,
                 reply,
@@ -45,8 +49,9 @@ impl Emulator {
         events
     }
 
-    /// Executes one instruction packet; the reply, if the servo sends one.
-    fn execute(&mut self, f: &Frame) -> Option<Reply> {
+    /// Executes one instruction packet; the reply, if the servo sends one, and the servo
+    /// whose reply, if it arrives intact, shows its Torque Enable 0 (for the reset records).
+    fn execute(&mut self, f: &Frame) -> (Option<Reply>, Option<usize>) {
         let Some(instr) = Instruction::from_code(f.code) else {
             let replies = self
                 .servos
@@ -54,27 +59,38 @@ impl Emulator {
                 .filter(|s| s.id() == f.id)
                 .filter_map(|s| Self::reply_from(s, f.id, StatusError::INSTRUCTION, &[], 2))
                 .collect();
-            return collide(replies);
+            return (collide(replies), None);
         };
         if instr == Instruction::SyncWrite {
             if f.id == BROADCAST_ID && f.params.len() >= 2 {
                 let (addr, n) = (f.params[0], usize::from(f.params[1]));
                 if n > 0 && (f.params.len() - 2) % (n + 1) == 0 {
+                    let goal = covers(addr, n, control_table::GOAL_POSITION.addr);
                     for chunk in f.params[2..].chunks(n + 1) {
-                        for s in self.servos.iter_mut().filter(|s| s.id() == chunk[0]) {
-                            s.write(addr, &chunk[1..]);
+                        for k in 0..self.servos.len() {
+                            if self.servos[k].id() == chunk[0] {
+                                let err = self.servos[k].write(addr, &chunk[1..]);
+                                if goal && err & StatusError::RANGE == 0 {
+                                    self.note_sync_goal(k);
+                                }
+                            }
                         }
                     }
+                    self.syncs += 1;
+                    self.apply_scheduled();
                 }
             }
-            return None;
+            return (None, None);
         }
         // Every servo the packet is for, by its id now (a broadcast: all of them).
         let targets: Vec<usize> = (0..self.servos.len())
             .filter(|k| f.id == BROADCAST_ID || self.servos[*k].id() == f.id)
             .collect();
+        let alone = f.id != BROADCAST_ID && targets.len() == 1;
+        let mut off_read = None;
         let mut replies = Vec::new();
         for k in targets {
+            let torque_before = self.servos[k].get(&control_table::TORQUE_ENABLE);
             let (err, data, level) = {
                 let s = &mut self.servos[k];
                 match instr {
@@ -112,6 +128,21 @@ impl Emulator {
                     Instruction::SyncWrite => continue,
                 }
             };
+            let torque = control_table::TORQUE_ENABLE.addr;
+            match (instr, f.params.as_slice()) {
+                (Instruction::Read, [addr, len])
+                    if alone
+                        && covers(*addr, usize::from(*len), torque)
+                        && data.get(usize::from(torque - addr)) == Some(&0) =>
+                {
+                    off_read = Some(k);
+                }
+                (Instruction::Write, [addr, rest @ ..]) if err & StatusError::RANGE == 0 => {
+                    let goal = covers(*addr, rest.len(), control_table::GOAL_POSITION.addr);
+                    self.note_write(k, torque_before, goal);
+                }
+                _ => {}
+            }
             if f.id != BROADCAST_ID {
                 // The status carries the id the request was sent to (a servo that has just
                 // taken a new id still answers this request from its old one).
@@ -120,7 +151,7 @@ impl Emulator {
                 }
             }
         }
-        collide(replies)
+        (collide(replies), off_read)
     }
 
     /// A status packet from servo `s` as `id`, if its status return level allows one for
@@ -135,6 +166,11 @@ impl Emulator {
             delay_us: 2 * u64::from(s.get(&control_table::RETURN_DELAY_TIME)),
         })
     }
+}
+
+/// Whether `len` bytes from `addr` include address `at`.
+fn covers(addr: u8, len: usize, at: u8) -> bool {
+    addr <= at && usize::from(at) < usize::from(addr) + len
 }
 
 /// What the wire carries when several servos answer at once: nothing for none, the reply

@@ -39,6 +39,35 @@ impl Servo {
         self.alarm = 0;
     }
 
+    /// A power-on reset, as a supply dip gives one: the torque off, every RAM register
+    /// (address 24 on) back to its default, Torque Limit from Max Torque (as at power-on),
+    /// the goal at the present position, no alarm; the EEPROM (id, limits, return delay,
+    /// status return level) kept, and so are the present position, voltage and temperature.
+    pub(super) fn power_reset(&mut self) {
+        for r in TABLE.iter() {
+            if r.addr >= control_table::TORQUE_ENABLE.addr && r.access == control_table::Access::Rw
+            {
+                self.put(r, r.default);
+            }
+        }
+        self.put(
+            &control_table::TORQUE_LIMIT,
+            self.get(&control_table::MAX_TORQUE),
+        );
+        let pos = self.get(&control_table::PRESENT_POSITION);
+        self.put(&control_table::GOAL_POSITION, pos);
+        for r in [
+            &control_table::PRESENT_SPEED,
+            &control_table::PRESENT_LOAD,
+            &control_table::REGISTERED,
+            &control_table::MOVING,
+        ] {
+            self.put(r, 0);
+        }
+        self.registered = None;
+        self.alarm = 0;
+    }
+
     pub(super) fn put(&mut self, r: &Register, v: u16) {
         let a = usize::from(r.addr);
         self.table[a] = v.to_le_bytes()[0];

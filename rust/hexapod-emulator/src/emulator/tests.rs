@@ -273,3 +273,137 @@ fn a_write_of_the_id_rekeys_at_once_and_colliding_ids_garble_their_replies() {
     one(&mut e, protocol::write(1, 3, &[7]).unwrap());
     assert_eq!(e.count(7), 2);
 }
+
+/// One SYNC_WRITE of goal position and speed to every servo of `ids`.
+fn sync_goals(e: &mut Emulator, ids: &[u8], goal: u16) {
+    let data = [goal.to_le_bytes()[0], goal.to_le_bytes()[1], 100, 0];
+    let entries: Vec<(u8, &[u8])> = ids.iter().map(|id| (*id, &data[..])).collect();
+    assert_eq!(one(e, protocol::sync_write(30, 4, &entries).unwrap()), None);
+}
+
+#[test]
+fn a_reset_at_its_sync_write_turns_the_torque_off_and_keeps_the_eeprom() {
+    let mut e = Emulator::new(
+        &[1, 2],
+        Faults {
+            resets: vec![ServoReset {
+                id: 2,
+                after_syncs: 3,
+            }],
+            ..Faults::default()
+        },
+    );
+    // EEPROM and RAM settings the reset must keep or restore.
+    one(&mut e, protocol::write(2, 5, &[10]).unwrap()); // return delay 20 µs
+    one(&mut e, protocol::write(2, 6, &[100, 0]).unwrap()); // CW angle limit 100
+    one(&mut e, protocol::write(2, 14, &[0x00, 0x02]).unwrap()); // Max Torque 512
+    one(&mut e, protocol::write(2, 26, &[4, 4, 64, 64]).unwrap()); // compliance
+    one(&mut e, protocol::write(2, 34, &[0xFF, 0x03]).unwrap()); // torque limit 1023
+    one(&mut e, protocol::write(2, 24, &[1]).unwrap());
+    one(&mut e, protocol::write(1, 24, &[1]).unwrap());
+    for n in 1..=2 {
+        sync_goals(&mut e, &[1, 2], 600);
+        e.advance(0.05);
+        assert_eq!(e.sync_writes(), n);
+        assert!(e.resets().is_empty());
+    }
+    sync_goals(&mut e, &[1, 2], 600);
+    let s = e.servo(2).unwrap();
+    let present = s.get(&control_table::PRESENT_POSITION);
+    assert!(present > 512, "it had moved: {present}");
+    assert_eq!(s.get(&control_table::TORQUE_ENABLE), 0);
+    assert_eq!(s.get(&control_table::GOAL_POSITION), present);
+    assert_eq!(s.get(&control_table::MOVING_SPEED), 0);
+    assert_eq!(s.get(&control_table::CW_COMPLIANCE_MARGIN), 1);
+    assert_eq!(s.get(&control_table::CW_COMPLIANCE_SLOPE), 32);
+    assert_eq!(s.get(&control_table::TORQUE_LIMIT), 512, "from Max Torque");
+    assert_eq!(s.get(&control_table::RETURN_DELAY_TIME), 10);
+    assert_eq!(s.get(&control_table::CW_ANGLE_LIMIT), 100);
+    assert_eq!(s.id(), 2);
+    assert_eq!(e.servo(1).unwrap().get(&control_table::TORQUE_ENABLE), 1);
+    let r = &e.resets()[0];
+    assert_eq!((r.id, r.cause, r.at_syncs), (2, ResetCause::Reset, 3));
+    assert_eq!(r.off_read_at_syncs, None);
+    // A goal before anyone read its torque, one after, a goal write, the torque on.
+    sync_goals(&mut e, &[1, 2], 610);
+    assert_eq!(
+        status(one(&mut e, protocol::read(2, 24, 1).unwrap())).2,
+        vec![0]
+    );
+    sync_goals(&mut e, &[1, 2], 620);
+    one(&mut e, protocol::write(2, 30, &[0x20, 0x02]).unwrap());
+    one(&mut e, protocol::write(2, 24, &[1]).unwrap());
+    sync_goals(&mut e, &[1, 2], 630);
+    let r = &e.resets()[0];
+    assert_eq!(r.off_read_at_syncs, Some(4));
+    assert_eq!(r.torque_on_at_syncs, Some(5));
+    assert_eq!((r.sync_goals, r.sync_goals_after_off_read), (2, 1));
+    assert_eq!(r.last_sync_goal_at_syncs, Some(5));
+    let present = e.servo(2).unwrap().get(&control_table::PRESENT_POSITION);
+    assert_eq!(r.goal_writes_after_off_read, vec![(0x220, present)]);
+    assert!(!r.open());
+}
+
+#[test]
+fn a_brownout_dips_the_supply_then_resets_every_servo() {
+    let mut e = Emulator::new(
+        &[1, 2],
+        Faults {
+            brownout: Some(BrownOut {
+                volts: 5.0,
+                after_syncs: 1,
+                syncs: 2,
+            }),
+            ..Faults::default()
+        },
+    );
+    for id in [1, 2] {
+        one(&mut e, protocol::write(id, 24, &[1]).unwrap());
+    }
+    sync_goals(&mut e, &[1, 2], 600);
+    // In the dip: 5.0 V, under the 6.0 V minimum, in every status; the torque still on.
+    let (_, err, data) = status(one(&mut e, protocol::read(1, 42, 1).unwrap()));
+    assert_eq!((err, data), (StatusError::INPUT_VOLTAGE, vec![50]));
+    e.advance(0.01);
+    assert_eq!(e.servo(2).unwrap().get(&control_table::TORQUE_ENABLE), 1);
+    sync_goals(&mut e, &[1, 2], 600);
+    assert!(e.resets().is_empty());
+    sync_goals(&mut e, &[1, 2], 600);
+    // Back to 12 V, every servo reset.
+    let (_, err, data) = status(one(&mut e, protocol::read(2, 42, 1).unwrap()));
+    assert_eq!((err, data), (0, vec![120]));
+    assert_eq!(e.resets().len(), 2);
+    for (r, id) in e.resets().iter().zip([1, 2]) {
+        assert_eq!((r.id, r.cause, r.at_syncs), (id, ResetCause::BrownOut, 3));
+        assert_eq!(e.servo(id).unwrap().get(&control_table::TORQUE_ENABLE), 0);
+    }
+}
+
+#[test]
+fn an_id_reset_gives_id_1_and_two_servos_answering_it_garble_their_replies() {
+    let mut e = Emulator::new(
+        &[1, 2, 3],
+        Faults {
+            id_resets: vec![ServoReset {
+                id: 3,
+                after_syncs: 0,
+            }],
+            ..Faults::default()
+        },
+    );
+    assert_eq!(e.ids(), vec![1, 2]);
+    assert_eq!(e.count(1), 2);
+    let r = &e.resets()[0];
+    assert_eq!((r.id, r.cause, r.at_syncs), (3, ResetCause::IdReset, 0));
+    assert_eq!(one(&mut e, protocol::ping(3).unwrap()), None);
+    let garbled = one(&mut e, protocol::read(1, 24, 1).unwrap()).unwrap();
+    let mut p = Parser::new();
+    p.push(&garbled.bytes);
+    assert!(p.next_frame().is_none());
+    // A collided read is no reading of the reset servo's torque.
+    assert_eq!(e.resets()[0].off_read_at_syncs, None);
+    // Servo 1's goals reach the reset servo too.
+    sync_goals(&mut e, &[1, 2], 700);
+    assert_eq!(e.resets()[0].sync_goals, 1);
+    assert_eq!(e.resets()[0].last_sync_goal_at_syncs, Some(1));
+}

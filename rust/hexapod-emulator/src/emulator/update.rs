@@ -121,7 +121,7 @@ impl Emulator {
     /// Advances every servo by `dt` \[s].
     pub fn advance(&mut self, dt: f64) {
         self.clock_s += dt;
-        let supply = self.faults.supply_voltage.unwrap_or(12.0);
+        let supply = self.supply_v();
         let hot = self.faults.hot;
         if let Some(truth) = self.truth.as_mut() {
             let mut drives = [None; NUM_JOINTS];
