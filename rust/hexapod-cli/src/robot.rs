@@ -1,6 +1,7 @@
 //! The robot subcommands: `scan`, `pose`, `walk`, `replay`.
 
 use clap::{Args, ValueEnum};
+use dynamixel::bus::Probe;
 use dynamixel::control_table;
 use hexapod_core::controller::Command;
 use hexapod_core::gait::Gait;
@@ -37,7 +38,8 @@ pub fn parse_duration(text: &str) -> Result<f64, String> {
     }
 }
 
-/// Attempts per register read of `scan`.
+/// Attempts per register read of `scan`, and PINGs of an id before it counts as silent (or,
+/// every one garbled, as an ID collision).
 const SCAN_ATTEMPTS: usize = 3;
 
 /// Options of every robot subcommand.
@@ -307,7 +309,8 @@ fn exit(outcome: Result<Outcome, Error>) -> ExitCode {
     }
 }
 
-/// `hexapod scan`: every id that answers, with model, firmware, voltage and temperature.
+/// `hexapod scan`: every id that answers, with model, firmware, voltage and temperature, and
+/// every id that more than one servo answers (an ID collision: each PING garbled).
 pub fn scan(a: ScanArgs) -> ExitCode {
     let run = || -> Result<Outcome, Error> {
         let mut rt = open(&a.common)?;
@@ -319,10 +322,19 @@ pub fn scan(a: ScanArgs) -> ExitCode {
             .map(|j| j.id)
             .collect();
         let mut found = Vec::new();
+        let mut collisions = Vec::new();
         println!("id  model  firmware  voltage  temperature  joint");
         for id in 0..=a.max_id {
-            if rt.bus().ping(id).is_err() && rt.bus().ping_status(id).is_err() {
-                continue;
+            match rt.bus().probe(id, SCAN_ATTEMPTS)? {
+                Probe::Answers(_) => {}
+                Probe::Silent => continue,
+                Probe::Collision => {
+                    println!(
+                        "{id:>3}  ID collision: more than one servo answers id {id} (every reply garbled)"
+                    );
+                    collisions.push(id);
+                    continue;
+                }
             }
             // Scanning is not timed: each register gets a few attempts.
             let bus = rt.bus();
@@ -364,6 +376,12 @@ pub fn scan(a: ScanArgs) -> ExitCode {
             found.len(),
             expected.len()
         );
+        if let Some(&id) = collisions.first() {
+            if !missing.is_empty() {
+                println!("missing ids: {missing:?}");
+            }
+            return Err(Error::IdCollision { id, start: false });
+        }
         if !missing.is_empty() {
             println!("missing ids: {missing:?}");
             // A brownout resets an AX-12A to factory defaults: id 1, return delay 250

@@ -7,6 +7,8 @@
 //! baud = 1000000
 //! loop_hz = 50.0            # SYNC_WRITE rate
 //! stop = "hold"             # after stopping: "hold" the stance or "torque_off"
+//! on_servo_reset = "stop"   # a servo found reset (torque off, no alarm): "stop" the walk
+//!                           # or "reinit" the servo and walk on
 //! watchdog_s = 1.0          # no command (or policy action) for this long: stop and settle
 //! sim_servo_params = "servo_params.toml"  # the simulation's servo fitted to this robot
 //!
@@ -48,6 +50,21 @@ pub enum StopMode {
     TorqueOff,
 }
 
+/// What the runtime does with a servo it finds reset: its torque off without an alarm
+/// while the runtime had it on (a supply dip resets an AX-12A's RAM registers).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ResetAction {
+    /// A fault: the gait stops and settles and the run ends (exit code 3); the reset servo
+    /// gets no goal any more and stays limp.
+    #[default]
+    Stop,
+    /// Re-initialise the servo at once, as the start does (goal at its present position,
+    /// the pose speed, torque on), let its goal ramp back to the gait's at
+    /// `pose_speed_rad_s`, and walk on; a `recovered` event says so.
+    Reinit,
+}
+
 /// The robot config. Field docs give units; `validate` gives the allowed ranges.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -77,6 +94,8 @@ pub struct RobotConfig {
     pub watchdog_s: f64,
     /// After the stop.
     pub stop: StopMode,
+    /// A servo found reset: `stop` (default) or `reinit`.
+    pub on_servo_reset: ResetAction,
     /// Temperature above which a servo is a fault [°C] (the AX-12A's limit is 70 by default).
     pub max_temperature_c: f64,
     /// Voltage range outside which a servo is a fault \[V].
@@ -117,6 +136,7 @@ impl Default for RobotConfig {
             settle_timeout_s: 4.0,
             watchdog_s: 1.0,
             stop: StopMode::Hold,
+            on_servo_reset: ResetAction::Stop,
             max_temperature_c: 65.0,
             voltage_range_v: [9.0, 13.5],
             sit_height_m: 0.03,
@@ -312,6 +332,33 @@ mod tests {
         assert!(toml::from_str::<RobotConfig>("lop_hz = 5.0").is_err());
         let e = toml::from_str::<RobotConfig>("stop = \"drop\"").unwrap_err();
         assert!(e.to_string().contains("hold"), "{e}");
+    }
+
+    #[test]
+    fn on_servo_reset_defaults_to_stop_takes_reinit_and_refuses_others_naming_the_choices() {
+        assert_eq!(RobotConfig::default().on_servo_reset, ResetAction::Stop);
+        let cfg = RobotConfig::parse("on_servo_reset = \"reinit\"").unwrap();
+        assert_eq!(cfg.on_servo_reset, ResetAction::Reinit);
+        cfg.validate().unwrap();
+        assert_eq!(
+            RobotConfig::parse("on_servo_reset = \"stop\"")
+                .unwrap()
+                .on_servo_reset,
+            ResetAction::Stop
+        );
+        // Written back as it is read (a calibrated config keeps it).
+        let text = toml::to_string(&cfg).unwrap();
+        assert!(text.contains("on_servo_reset = \"reinit\""), "{text}");
+        for bad in ["\"restart\"", "\"Reinit\"", "1"] {
+            let e = RobotConfig::parse(&format!("on_servo_reset = {bad}"))
+                .unwrap_err()
+                .to_string();
+            // The field (the quoted line), the value and the allowed values.
+            assert!(e.contains(&format!("on_servo_reset = {bad}")), "{e}");
+            if bad.starts_with('"') {
+                assert!(e.contains("expected `stop` or `reinit`"), "{e}");
+            }
+        }
     }
 
     #[test]

@@ -117,6 +117,20 @@ pub enum Error {
         /// The bus's error.
         source: BusError,
     },
+    /// More than one servo answers one id, so their replies collide (a servo reset to id 1
+    /// by a brown-out, or two servos given one id): found by a scan or before the start.
+    #[error(
+        "{}ID collision at id {id}: more than one servo answers it and their replies collide \
+         (a servo reset to id 1 by a brown-out, or two servos given one id); connect the \
+         servos one at a time and give each its own id",
+        if *start { "start refused: " } else { "" }
+    )]
+    IdCollision {
+        /// The id.
+        id: u8,
+        /// Before the start (which it refuses) rather than in a scan.
+        start: bool,
+    },
     /// Servos that do not answer a scan.
     #[error("{count} servo(s) missing")]
     MissingServos {

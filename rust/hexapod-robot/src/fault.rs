@@ -44,16 +44,30 @@ pub enum FaultKind {
         /// The config's `max_missed_replies`.
         max_reads: u32,
     },
+    /// Torque Enable read 0 without an alarm while the runtime had the torque on: the
+    /// servo has reset (a supply dip returns its RAM registers to their defaults), or, with
+    /// `on_servo_reset = "reinit"`, one whose re-initialisation failed.
+    Reset,
+    /// More than one servo answers this id: every reply is garbled (a servo reset to id 1
+    /// by a brown-out, or two servos given one id). Found behind a servo that stopped
+    /// answering; no re-initialisation can tell the two apart.
+    IdCollision {
+        /// The servo that fell silent (likely the one that took this id), if another.
+        silent_id: Option<u8>,
+    },
 }
 
 impl FaultKind {
-    /// A short name: `temperature`, `voltage`, `status` or `no_reply`.
+    /// A short name: `temperature`, `voltage`, `status`, `no_reply`, `reset` or
+    /// `id_collision`.
     pub fn name(&self) -> &'static str {
         match self {
             FaultKind::Temperature { .. } => "temperature",
             FaultKind::Voltage { .. } => "voltage",
             FaultKind::Status(_) => "status",
             FaultKind::NoReply { .. } => "no_reply",
+            FaultKind::Reset => "reset",
+            FaultKind::IdCollision { .. } => "id_collision",
         }
     }
 
@@ -78,6 +92,20 @@ impl std::fmt::Display for FaultKind {
             } => write!(f, "voltage {volts} V outside {min_volts} ..= {max_volts} V"),
             FaultKind::Status(s) => write!(f, "{s}"),
             FaultKind::NoReply { reads, .. } => write!(f, "no reply to {reads} reads in a row"),
+            FaultKind::Reset => write!(
+                f,
+                "reset: its torque is off without an alarm (a supply dip resets the RAM registers)"
+            ),
+            FaultKind::IdCollision { silent_id } => {
+                write!(
+                    f,
+                    "ID collision: more than one servo answers this id and their replies collide"
+                )?;
+                match silent_id {
+                    Some(s) => write!(f, " (servo {s} fell silent: reset to this id?)"),
+                    None => Ok(()),
+                }
+            }
         }
     }
 }
@@ -134,5 +162,35 @@ mod tests {
             .to_string(),
             "no reply to 5 reads in a row"
         );
+    }
+
+    #[test]
+    fn a_reset_and_an_id_collision_are_named_and_not_recovered_as_an_overload() {
+        let f = Fault {
+            joint: 7,
+            id: 8,
+            kind: FaultKind::Reset,
+        };
+        assert_eq!(f.kind.name(), "reset");
+        assert_eq!(
+            f.to_string(),
+            "servo 8 (LR femur): reset: its torque is off without an alarm (a supply dip \
+             resets the RAM registers)"
+        );
+        assert!(!f.kind.is_overload());
+        let c = Fault {
+            joint: 0,
+            id: 1,
+            kind: FaultKind::IdCollision { silent_id: Some(8) },
+        };
+        assert_eq!(c.kind.name(), "id_collision");
+        assert_eq!(
+            c.to_string(),
+            "servo 1 (LF coxa): ID collision: more than one servo answers this id and their \
+             replies collide (servo 8 fell silent: reset to this id?)"
+        );
+        assert!(!c.kind.is_overload());
+        let alone = FaultKind::IdCollision { silent_id: None }.to_string();
+        assert!(alone.ends_with("their replies collide"), "{alone}");
     }
 }

@@ -3,10 +3,10 @@
 //! | `type` | fields |
 //! |---|---|
 //! | `start` | `t`, `loop_hz`, `baud`, `ids` (18, joint order `3·leg + joint`), `signs`, `offsets_rad` (18 each, the config's servo map), `geometry` (the config's geometry, TOML text) |
-//! | `cycle` | `t` \[s], `i` (cycle), `phase` (`pose`, `walk`, `settle`), `command` {`gait`, `step_size` (6) \[m], `step_height` (6) \[m], `direction` \[rad], `turn`, `frequency` \[Hz]}, `cpg_phase` (6, the CPG phase θ of each leg \[rad]), `estimate` {`contact` (6, 1 or 0), `odometry` (v_x, v_y [m/s], yaw rate [rad/s])}: the observation's state estimate from the latest readings after the cycle's reads (`hexapod_core::estimate`), `task` (v_x, v_y [m/s], yaw rate [rad/s]: the task command of a policy, `hexapod replay` only, walk cycles), `goals` (18 × [position ticks, moving speed units], joint order), `clamped` (joints clamped this cycle), `reads` (list of {`id`, `position`, `speed`, `load`, `error`} or {`id`, `voltage`, `temperature`, `error`} or {`id`, `torque` (Torque Enable, 0 or 1), `error`} or {`id`, `missed`: true}) |
+//! | `cycle` | `t` \[s], `i` (cycle), `phase` (`pose`, `walk`, `settle`), `command` {`gait`, `step_size` (6) \[m], `step_height` (6) \[m], `direction` \[rad], `turn`, `frequency` \[Hz]}, `cpg_phase` (6, the CPG phase θ of each leg \[rad]), `estimate` {`contact` (6, 1 or 0), `odometry` (v_x, v_y [m/s], yaw rate [rad/s])}: the observation's state estimate from the latest readings after the cycle's reads (`hexapod_core::estimate`), `task` (v_x, v_y [m/s], yaw rate [rad/s]: the task command of a policy, `hexapod replay` only, walk cycles), `goals` (18 × [position ticks, moving speed units], joint order), `clamped` (joints clamped this cycle), `held` (only when some are: joints whose goal was not sent, a reset servo until its re-initialisation or for good, or an id more than one servo answers; their `goals` entry is the controller's), `reads` (list of {`id`, `position`, `speed`, `load`, `error`} or {`id`, `voltage`, `temperature`, `error`} or {`id`, `torque` (Torque Enable, 0 or 1), `error`} or {`id`, `missed`: true}) |
 //! | `sysid` | `signs`, `offsets_rad` (18 each, the config's servo map), `legs`, `base_deg` (3), `amplitude_deg`, `max_speed_rad_s`, `chirp_s`, `chirp_hz` (2), `steps`, `step_hold_s` (`hexapod sysid`) |
 //! | `cycle` of `phase` `sysid` | as `cycle` (no `command`), `t` the time the goals were sent, and each read with its time `t` |
-//! | `event` | `t`, `what` (`start`, `stop`, `watchdog`, `fault`, `recovered`, `clamp`, `torque`, `rejected`), `detail` |
+//! | `event` | `t`, `what` (`start`, `stop`, `watchdog`, `fault`, `reset` (a servo found reset), `recovered`, `recovery failed`, `clamp`, `torque`, `rejected`), `detail` |
 //! | `summary` | `cycles`, `rate_hz`, `jitter_mean_us`, `jitter_max_us`, `overruns`, `work_max_us`, `missed_replies` |
 //!
 //! Every `t` is seconds since the port was opened: one time axis for events and cycles.
@@ -74,6 +74,7 @@ impl TelemetryLog {
         task: Option<[f64; 3]>,
         goals: &[(u8, u16, u16)],
         clamped: &[usize],
+        held: &[usize],
         reads: &[ReadResult],
     ) {
         // A full disk must not stop the robot mid-step: the log is best effort.
@@ -82,7 +83,8 @@ impl TelemetryLog {
             estimate,
             task,
         };
-        let _ = write_cycle(&mut self.out, t, i, phase, walk, goals, clamped, reads);
+        let joints = Joints { clamped, held };
+        let _ = write_cycle(&mut self.out, t, i, phase, walk, goals, joints, reads);
     }
 
     /// The `sysid` line: the servo map and the excitation.
@@ -112,7 +114,8 @@ impl TelemetryLog {
     ) {
         // As the walk's cycle line: streamed, nothing allocated per cycle.
         let sysid = CycleKind::Sysid { times };
-        let _ = write_cycle(&mut self.out, t, i, phase, sysid, goals, clamped, reads);
+        let joints = Joints { clamped, held: &[] };
+        let _ = write_cycle(&mut self.out, t, i, phase, sysid, goals, joints, reads);
     }
 
     /// An `event` line (flushed: events matter after a crash).
@@ -151,6 +154,13 @@ enum CycleKind<'a> {
     Sysid { times: &'a [f64] },
 }
 
+/// The joints a `cycle` line names: clamped this cycle, and held out of the goals.
+#[derive(Clone, Copy)]
+struct Joints<'a> {
+    clamped: &'a [usize],
+    held: &'a [usize],
+}
+
 /// The `cycle` line of [`TelemetryLog::cycle`] and [`TelemetryLog::sysid_cycle`], its keys in
 /// sorted order (as serde_json writes the other lines).
 #[allow(clippy::too_many_arguments)]
@@ -161,11 +171,11 @@ fn write_cycle(
     phase: Phase,
     kind: CycleKind<'_>,
     goals: &[(u8, u16, u16)],
-    clamped: &[usize],
+    joints: Joints<'_>,
     reads: &[ReadResult],
 ) -> std::io::Result<()> {
     o.write_all(b"{\"clamped\":")?;
-    put(o, clamped)?;
+    put(o, joints.clamped)?;
     if let CycleKind::Walk { ctl, estimate, .. } = kind {
         let cmd = ctl.command();
         o.write_all(b",\"command\":{\"direction\":")?;
@@ -198,7 +208,12 @@ fn write_cycle(
         }
         write!(o, "[{},{}]", g.1, g.2)?;
     }
-    o.write_all(b"],\"i\":")?;
+    o.write_all(b"]")?;
+    if !joints.held.is_empty() {
+        o.write_all(b",\"held\":")?;
+        put(o, joints.held)?;
+    }
+    o.write_all(b",\"i\":")?;
     put(o, &i)?;
     o.write_all(b",\"phase\":")?;
     put(o, phase.name())?;
@@ -334,7 +349,8 @@ mod tests {
             contact: [true, false, true, false, true, true],
             velocity: [0.1, -0.02, 0.3],
         };
-        for task in [None, Some([0.1, -0.05, 0.3])] {
+        // Held joints are written only when there are some.
+        for (task, held) in [(None, &[][..]), (Some([0.1, -0.05, 0.3]), &[7, 8][..])] {
             let mut buf = Vec::new();
             let walk = CycleKind::Walk {
                 ctl: &ctl,
@@ -348,7 +364,10 @@ mod tests {
                 Phase::Walk,
                 walk,
                 &goals,
-                &[4, 9],
+                Joints {
+                    clamped: &[4, 9],
+                    held,
+                },
                 &reads,
             )
             .unwrap();
@@ -374,6 +393,9 @@ mod tests {
             });
             if let Some(task) = task {
                 want["task"] = json!(task);
+            }
+            if !held.is_empty() {
+                want["held"] = json!(held);
             }
             assert_eq!(text, format!("{want}\n"));
         }
@@ -404,7 +426,21 @@ mod tests {
         let times = [0.5, 0.501, 0.502];
         let mut buf = Vec::new();
         let sysid = CycleKind::Sysid { times: &times };
-        write_cycle(&mut buf, 0.49, 3, Phase::Sysid, sysid, &goals, &[], &reads).unwrap();
+        let joints = Joints {
+            clamped: &[],
+            held: &[],
+        };
+        write_cycle(
+            &mut buf,
+            0.49,
+            3,
+            Phase::Sysid,
+            sysid,
+            &goals,
+            joints,
+            &reads,
+        )
+        .unwrap();
         let want = json!({
             "type": "cycle", "t": 0.49, "i": 3, "phase": "sysid",
             "goals": [[500, 30], [512, 1]], "clamped": [],

@@ -19,6 +19,12 @@
 //!   and settles, the servo and the reason are reported, an overload shutdown is recovered by
 //!   rewriting the torque limit (as the e-manual says), and the run ends as a fault,
 //!   holding the stance;
+//! - servo resets (a supply dip: torque off, RAM registers at their defaults, replies as
+//!   before): one Torque Enable read a cycle, servo after servo, finds a reset servo within
+//!   as many cycles as there are servos ([`resets`]); from then on it gets no goal, and the
+//!   config's `on_servo_reset` re-initialises it (`reinit`) or ends the walk as a fault
+//!   (`stop`). A servo that stops answering while another id answers garbled is an ID
+//!   collision (a servo reset to id 1), and so is an id that answers garbled at the start;
 //! - a start refused after the torque went on (a servo that stops answering half-way)
 //!   switches the torque off again on every servo;
 //! - a port that fails (an unplugged adapter): a `fault` and a `stop` event and the summary
@@ -42,6 +48,7 @@ use hexapod_core::{NUM_JOINTS, NUM_LEGS};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+pub mod resets;
 pub mod sysid;
 mod telemetry;
 mod walk;
@@ -99,6 +106,12 @@ pub struct Runtime {
     stance_goals: [u16; NUM_JOINTS],
     /// The task command of the source (a policy's), for the log.
     task: Option<[f64; 3]>,
+    /// Each joint's servo as the runtime knows it: torque, alarms, reset.
+    joints: [resets::JointState; NUM_JOINTS],
+    /// The goals sent this cycle (the held joints' left out).
+    sent: Vec<(u8, u16, u16)>,
+    /// The joints held out of the goals this cycle (a buffer of `NUM_JOINTS`).
+    held: Vec<usize>,
 }
 
 /// A joint's stance angles for body height `h` (the neutral foot at that height).
@@ -163,6 +176,9 @@ impl Runtime {
             clamped: Vec::with_capacity(NUM_JOINTS),
             stance_goals,
             task: None,
+            joints: [resets::JointState::default(); NUM_JOINTS],
+            sent: Vec::with_capacity(NUM_JOINTS),
+            held: Vec::with_capacity(NUM_JOINTS),
             cfg,
         })
     }
@@ -203,19 +219,28 @@ impl Runtime {
     }
 
     /// Reads every servo's present position (a few more attempts than in the loop: nothing
-    /// is moving yet); a servo that does not answer refuses the start.
+    /// is moving yet); a servo that does not answer refuses the start, as an ID collision
+    /// if its id, or the factory id 1 behind a silent one, answers garbled.
     pub fn read_positions(&mut self) -> Result<[f64; NUM_JOINTS], Error> {
         let mut q = [0.0; NUM_JOINTS];
         for k in 0..NUM_JOINTS {
             let id = self.ids[k];
-            let ticks = self
-                .patiently(|rt| rt.present_position(id))
-                .map_err(|source| Error::Unreadable {
-                    id,
-                    joint: k,
-                    start: true,
-                    source,
-                })?;
+            let ticks = match self.patiently(|rt| rt.present_position(id)) {
+                Ok(t) => t,
+                Err(source) => {
+                    if !source.is_port_failure() {
+                        if let Some(id) = self.collision_behind(id)? {
+                            return Err(Error::IdCollision { id, start: true });
+                        }
+                    }
+                    return Err(Error::Unreadable {
+                        id,
+                        joint: k,
+                        start: true,
+                        source,
+                    });
+                }
+            };
             self.readings.position[k] = ticks;
             q[k] = self.map.angle_from_ticks(k, ticks);
         }
@@ -282,7 +307,11 @@ impl Runtime {
 
     /// Torque on or off on every servo.
     pub fn torque(&mut self, on: bool) -> Result<(), Error> {
-        for id in self.ids {
+        for k in 0..NUM_JOINTS {
+            let id = self.ids[k];
+            // Expected on from the first write: a servo that took it and then failed the
+            // others' writes is switched off again by the refused start.
+            self.joints[k].set_torque(on);
             self.write_patiently(id, &control_table::TORQUE_ENABLE, u16::from(on))?;
         }
         let what = if on { "torque on" } else { "torque off" };
@@ -316,6 +345,7 @@ impl Runtime {
                 &format!("pose joints {clamped:?} clamped to their limits"),
             );
         }
+        self.held.clear();
         self.bus.sync_write_goals(&self.goals)?;
         self.log_cycle(Phase::Pose, None, &[]);
         let deadline = Instant::now()
@@ -374,6 +404,9 @@ impl Runtime {
     /// Best effort: torque off on every servo, each write tried patiently, failures counted.
     fn torque_off_after_refusal(&mut self, cause: &Error) {
         let mut failed = 0;
+        for j in self.joints.iter_mut() {
+            j.set_torque(false);
+        }
         for id in self.ids {
             if self
                 .write_patiently(id, &control_table::TORQUE_ENABLE, 0)
@@ -399,9 +432,12 @@ impl Runtime {
         }
     }
 
-    /// Settled: every goal within [`SETTLED_TICKS`] of the stance and the CPG's amplitudes
-    /// and offsets below [`SETTLED_CPG_M`].
+    /// Settled: every goal within [`SETTLED_TICKS`] of the stance, the CPG's amplitudes
+    /// and offsets below [`SETTLED_CPG_M`], and no re-initialised joint still ramping back.
     pub(crate) fn settled(&self) -> bool {
+        if self.joints.iter().any(resets::JointState::rejoining) {
+            return false;
+        }
         let cpg = self.ctl.cpg();
         let small = cpg
             .amplitude()
@@ -470,11 +506,19 @@ impl Runtime {
         self.stats.cycles += 1;
         self.ctl.tick(self.cfg.period_s(), &mut self.out)?;
         self.goals.clear();
+        self.sent.clear();
+        self.held.clear();
         for k in 0..NUM_JOINTS {
-            let g = self.out.servo_goals[k];
-            self.goals.push((self.ids[k], g.position, g.speed));
+            let (position, speed) = self.goal_of(k);
+            self.goals.push((self.ids[k], position, speed));
+            if self.joints[k].held {
+                self.held.push(k);
+            } else {
+                self.sent.push((self.ids[k], position, speed));
+            }
         }
-        self.bus.sync_write_goals(&self.goals)?;
+        // Every cycle has its SYNC_WRITE, one without a servo too (every joint held).
+        self.bus.sync_write_goals(&self.sent)?;
         self.telemetry(start, period)?;
         let work = start.elapsed().as_secs_f64() * 1e6;
         self.stats.work_max_us = self.stats.work_max_us.max(work);
@@ -514,6 +558,7 @@ impl Runtime {
                 self.task.filter(|_| phase == Phase::Walk),
                 &self.goals,
                 clamped.unwrap_or(&[]),
+                &self.held,
                 reads,
             );
         }

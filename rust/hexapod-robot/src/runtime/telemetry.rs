@@ -1,5 +1,5 @@
-//! The cycle's telemetry: round-robin reads in the cycle's remaining budget, the fault
-//! check of the reads, and the overload recovery.
+//! The cycle's telemetry: the watch's Torque Enable read and the round-robin reads in the
+//! cycle's remaining budget, the fault check of the reads, and the overload recovery.
 
 use super::{
     Runtime, CYCLE_RESERVE_FRACTION, MAX_READS_PER_CYCLE, SYNC_WRITE_ENTRY_BYTES,
@@ -15,13 +15,15 @@ use hexapod_core::NUM_JOINTS;
 use std::time::{Duration, Instant};
 
 impl Runtime {
-    /// Round-robin telemetry reads for the rest of the cycle that began at `start`. A read
-    /// starts when one whole attempt of it fits before the cycle's reserve (its reply
-    /// timeout and, for a missed reply, the wait for a late one), and the bus ends it there
-    /// ([`dynamixel::bus::Bus::read_status_until`]): the timeout, that wait and the retries of a missed or
-    /// corrupt reply count against the cycle's budget, a retry that does not fit is not
-    /// made, and the reads that do not fit move to the next cycle, so a failing bus cannot
-    /// make the cycle overrun.
+    /// Telemetry reads for the rest of the cycle that began at `start`: first the watch's
+    /// (one servo's Torque Enable, [`super::resets`]; a read not answered is made again next
+    /// cycle, until the servo has missed `max_missed_replies` in a row), then round-robin
+    /// reads. A read starts when one whole attempt of it fits before the cycle's reserve (its
+    /// reply timeout and, for a missed reply, the wait for a late one), and the bus ends it
+    /// there ([`dynamixel::bus::Bus::read_status_until`]): the timeout, that wait and the
+    /// retries of a missed or corrupt reply count against the cycle's budget, a retry that
+    /// does not fit is not made, and the reads that do not fit move to the next cycle, so a
+    /// failing bus cannot make the cycle overrun.
     pub(crate) fn telemetry(&mut self, start: Instant, period: Duration) -> Result<(), Error> {
         let config = *self.bus.config();
         // The SYNC_WRITE may still be on the wire when the first request is queued.
@@ -30,15 +32,28 @@ impl Runtime {
                 * 1e-6,
         );
         let end = start + period.mul_f64(1.0 - CYCLE_RESERVE_FRACTION);
-        self.results.clear();
-        let most = MAX_READS_PER_CYCLE.min(self.sched.len());
-        while self.results.len() < most {
-            let Some(r) = self.sched.peek() else { break };
-            // A whole first attempt must fit: its reply timeout and, if the reply is missed,
-            // the wait for a late one; only retries can be cut short by the cycle's end.
+        // A whole first attempt must fit: its reply timeout and, if the reply is missed,
+        // the wait for a late one; only retries can be cut short by the cycle's end.
+        let fits = |r: Read| {
             let (tx, rx) = r.block.request_reply_bytes();
             let attempt = Duration::from_micros(2 * config.reply_timeout_us(tx, rx));
-            if Instant::now() + write + attempt > end {
+            Instant::now() + write + attempt <= end
+        };
+        self.results.clear();
+        if let Some(r) = self.sched.peek_watch().filter(|r| fits(*r)) {
+            let res = self.read(r, Some(end))?;
+            let stuck = self
+                .joint_of(r.id)
+                .is_some_and(|k| self.missed[k] >= self.cfg.max_missed_replies);
+            if !matches!(res, ReadResult::Missed { .. }) || stuck {
+                self.sched.advance_watch();
+            }
+            self.results.push(res);
+        }
+        let most = MAX_READS_PER_CYCLE.min(self.results.len() + self.sched.len());
+        while self.results.len() < most {
+            let Some(r) = self.sched.peek() else { break };
+            if !fits(r) {
                 break;
             }
             self.sched.advance();
@@ -179,10 +194,13 @@ impl Runtime {
             .write_patiently(id, &control_table::TORQUE_LIMIT, max)
             .and_then(|_| self.write_patiently(id, &control_table::TORQUE_ENABLE, 1));
         match ok {
-            Ok(()) => self.event(
-                "recovered",
-                &format!("servo {id}: torque limit reset to {max}, torque on"),
-            ),
+            Ok(()) => {
+                self.torque_back_on(id);
+                self.event(
+                    "recovered",
+                    &format!("servo {id}: torque limit reset to {max}, torque on"),
+                );
+            }
             Err(e) => self.event("recovery failed", &format!("servo {id}: {e}")),
         }
     }

@@ -5,7 +5,8 @@
 //!   [`Runtime::shutdown`] end a run.
 //!
 //! Both run the same [`Runtime::advance`]: in the settle phase the stand command (step sizes
-//! and heights 0), one cycle, the fault check (a fault found while walking starts the
+//! and heights 0), one cycle, the resets (found and handled in every cycle, settling
+//! included: [`super::resets`]), the fault check (a fault found while walking starts the
 //! settle), and the end of the settle (settled in stance, or `settle_timeout_s` passed, after
 //! at least two settle cycles). A fault found on the way is logged once and, when the settle
 //! ends, the overload recovery runs for it. A port that fails in any cycle, settling
@@ -91,8 +92,19 @@ impl Runtime {
         if let Err(e) = self.cycle(st.phase, self.period()) {
             return Err(self.lost(e));
         }
+        let reset = match self.handle_resets() {
+            Ok(f) => f,
+            Err(e) => return Err(self.lost(e)),
+        };
         if st.watch_faults && st.fault.is_none() {
-            if let Some(f) = self.check_faults() {
+            let found = match reset.or_else(|| self.check_faults()) {
+                Some(f) => match self.diagnose(f) {
+                    Ok(f) => Some(f),
+                    Err(e) => return Err(self.lost(e)),
+                },
+                None => None,
+            };
+            if let Some(f) = found {
                 self.event("fault", &f.to_string());
                 st.fault = Some(f);
                 self.begin_settle(st);
@@ -206,12 +218,18 @@ impl Runtime {
         }
         if let Some(f) = st.fault.take() {
             self.recover(&f);
-            let how = if self.settled() {
-                "holding in stance after the fault"
+            let mut how = if self.settled() {
+                "holding in stance after the fault".to_string()
             } else {
-                "holding after the fault (settle timed out)"
+                "holding after the fault (settle timed out)".to_string()
             };
-            self.event("stop", how);
+            let held = self.held_ids();
+            if !held.is_empty() {
+                how.push_str(&format!(
+                    "; servos {held:?} got no goal since they were found reset or colliding"
+                ));
+            }
+            self.event("stop", &how);
             self.finish();
             return Ok(Outcome::Fault(f));
         }
