@@ -11,11 +11,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::thread::JoinHandle;
 
-/// A running emulator; stops when dropped.
+/// A running emulator; stops when dropped, or hands itself back with [`Bus::finish`].
 pub struct Bus {
     pub path: String,
     stop: Arc<AtomicBool>,
-    thread: Option<JoinHandle<()>>,
+    thread: Option<JoinHandle<Emulator>>,
 }
 
 impl Bus {
@@ -35,12 +35,22 @@ impl Bus {
             if let Err(e) = serve(&mut emu, master, &s, None) {
                 eprintln!("emulator: {e}");
             }
+            emu
         });
         Bus {
             path,
             stop,
             thread: Some(thread),
         }
+    }
+}
+
+impl Bus {
+    /// Stops the emulator and returns it, with what it recorded (its resets).
+    pub fn finish(mut self) -> Emulator {
+        self.stop.store(true, Ordering::Relaxed);
+        let thread = self.thread.take().expect("a running emulator");
+        thread.join().expect("the emulator's thread")
     }
 }
 
