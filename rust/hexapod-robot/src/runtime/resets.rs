@@ -22,6 +22,9 @@
 //! - `on_servo_reset = "stop"`: a [`FaultKind::Reset`] fault ends the walk as the other
 //!   faults do (settle, hold, exit code 3); the reset servos stay limp.
 //!
+//! The sweep and the re-initialisation are not timed: the cycle that finds a reset overruns
+//! by them (on the emulator 14 ms at most for one servo, 65 ms for all 18 after a brown-out).
+//!
 //! A servo that stops answering ([`FaultKind::NoReply`]) is probed for an ID collision: if
 //! its id, or the factory id 1 behind it, answers every PING garbled, more than one servo
 //! answers that id (a servo reset to id 1 by a brown-out) and the fault is an
