@@ -27,16 +27,20 @@ pyo3::create_exception!(
 #[pyclass(name = "ServoFault", module = "hexapod_env._core", frozen, get_all)]
 #[derive(Clone)]
 pub struct PyServoFault {
-    /// `temperature`, `voltage`, `status` (alarm bits) or `no_reply`.
+    /// `temperature`, `voltage`, `status` (alarm bits), `no_reply`, `reset` (torque found
+    /// off without an alarm) or `id_collision` (more than one servo answers its id).
     kind: &'static str,
     /// Dynamixel id of the servo.
     servo_id: u8,
     /// Joint index `3 · leg + joint`.
     joint: usize,
-    /// The reading: °C, V, the alarm bits, or the reads missed in a row.
+    /// The reading: °C, V, the alarm bits, the reads missed in a row, the Torque Enable read
+    /// (0) for a reset, or the id of the servo that fell silent for an ID collision (NaN
+    /// when none did).
     reading: f64,
     /// The allowed range of the reading `(min, max)`: no lower limit (−inf) for the
-    /// temperature, `(0, 0)` for alarm bits, `(0, max_missed_replies − 1)` for missed reads.
+    /// temperature, `(0, 0)` for alarm bits, `(0, max_missed_replies − 1)` for missed reads,
+    /// `(1, 1)` for a reset, NaN for an ID collision.
     limit: (f64, f64),
     /// The alarm bit names (`overload`, `overheating`, `input voltage`), for `status`.
     alarms: Vec<&'static str>,
@@ -60,6 +64,14 @@ impl From<&Fault> for PyServoFault {
             FaultKind::NoReply { reads, max_reads } => (
                 f64::from(reads),
                 (0.0, f64::from(max_reads.saturating_sub(1))),
+                Vec::new(),
+            ),
+            // Torque Enable read 0 where the runtime had written 1.
+            FaultKind::Reset => (0.0, (1.0, 1.0), Vec::new()),
+            // The servo that fell silent behind the colliding id, if another.
+            FaultKind::IdCollision { silent_id } => (
+                silent_id.map_or(f64::NAN, f64::from),
+                (f64::NAN, f64::NAN),
                 Vec::new(),
             ),
             _ => (f64::NAN, (f64::NAN, f64::NAN), Vec::new()),
