@@ -392,7 +392,7 @@ impl Controller {
 }
 
 mod batch;
-pub use batch::BatchController;
+pub use batch::{BatchController, MAX_BATCH};
 
 #[cfg(test)]
 mod tests;
