@@ -50,3 +50,35 @@ def test_claims_md_is_the_committed_paper_json_and_sim_json():
     for name in ("sim_slip", "sim_omni", "sim_fig7", "sim_fig9", "sim_per_leg", "fig10"):
         assert (MEASURED / f"{name}.png").stat().st_size > 20_000, name
         assert name in claims or name.startswith("fig")
+
+
+def _pm(diff: float, ci: float, digits: int) -> str:
+    """``+0.0017 ± 0.0058`` as docs/results.md prints a paired difference (a real minus)."""
+    sign = "+" if diff >= 0 else "−"
+    return f"{sign}{abs(diff):.{digits}f} ± {ci:.{digits}f}"
+
+
+def test_the_robust_ablation_figures_are_those_of_its_compare_json():
+    """docs/results.md's and the README's robust-against-ablation figures come from
+    results/robust_report/ablation/compare.json."""
+    c = json.loads((ROOT / "results/robust_report/ablation/compare.json").read_text())
+    results = (ROOT / "docs" / "results.md").read_text()
+    readme = (ROOT / "README.md").read_text()
+    g = c["grid"]
+    row = f"| held-command grid | {_pm(g['v']['diff'], g['v']['ci95'], 4)} | "
+    assert row + f"{_pm(g['yaw']['diff'], g['yaw']['ci95'], 4)} |" in results
+    for name, label in (("flat", "flat"), ("leg_disabled", "leg LM limp")):
+        s = c["scenarios"][name]
+        v, y = s["velocity_rmse"], s["yaw_rmse"]
+        cot, ret = s["cost_of_transport"], s["return_mean"]
+        bold = "**" if name != "flat" else ""
+        want = (
+            f"| {label} | {bold}{_pm(v['diff'], v['ci95'], 4)}{bold} | "
+            f"{bold}{_pm(y['diff'], y['ci95'], 4)}{bold} | {_pm(cot['diff'], cot['ci95'], 1)} | "
+            f"{bold}{_pm(ret['diff'], ret['ci95'], 1)}{bold} |"
+        )
+        assert want in results, want
+    lost = c["scenarios"]["leg_disabled"]["velocity_rmse"]
+    assert f"{_pm(lost['diff'], lost['ci95'], 3)} m/s with a limp leg" in readme
+    assert c["recovery"] == {"a": [15, 15, 15], "b": [12, 8, 10]}
+    assert "against\n12, 8 and 10" in results and "recovered against 8–12" in readme
