@@ -389,3 +389,20 @@ def test_the_imu_block_carries_the_documented_noise_and_changes_no_other_draw():
     assert np.array_equal(cmds, no_imu) and len({tuple(c) for c in cmds}) > 1
     with pytest.raises(ValueError, match="imu_gyro_noise = -1.0 is out of range"):
         HexapodCPGEnv(use_imu=True, imu_gyro_noise=-1.0)
+
+
+@pytest.mark.parametrize("seed", [-1, "7", 1.5])
+def test_a_refused_reset_leaves_the_env_as_it_was(seed):
+    """reset(seed=...) with a seed Gymnasium refuses raises, and the episode in progress
+    goes on exactly as it would have: the next step equals a twin's that was never asked."""
+    env, twin = gym.make("HexapodCPG-v0"), gym.make("HexapodCPG-v0")
+    action = np.full(env.action_space.shape, 0.3, dtype=np.float32)
+    for e in (env, twin):
+        e.reset(seed=4)
+        e.step(action)
+    with pytest.raises(gym.error.Error, match="Seed must be"):
+        env.reset(seed=seed)
+    got, want = env.step(action), twin.step(action)
+    assert np.array_equal(got[0], want[0]) and got[1] == want[1]
+    env.close()
+    twin.close()
