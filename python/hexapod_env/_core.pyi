@@ -11,6 +11,7 @@ __version__: str
 __all__ = [
     "CENTER_TICK",
     "CLOCKWISE_BIT",
+    "DEFAULT_TASK_COMMAND",
     "JOINT_NAMES",
     "LEG_NAMES",
     "MAGNITUDE_MASK",
@@ -45,6 +46,8 @@ _FloatArray = npt.NDArray[np.float64]
 # The legs (LF LM LR RR RM RF) and the joints of a leg (coxa femur tibia), in the core's order.
 LEG_NAMES: list[str]
 JOINT_NAMES: list[str]
+# The task command (v_x, v_y [m/s], yaw rate [rad/s]) a replay starts with unless told another.
+DEFAULT_TASK_COMMAND: list[float]
 
 # The AX-12A's units (the ax12 crate's).
 CENTER_TICK: int

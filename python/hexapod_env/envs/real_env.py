@@ -41,9 +41,16 @@ import gymnasium as gym
 import numpy as np
 import numpy.typing as npt
 
-from hexapod_env._core import RobotRuntime
+from hexapod_env._core import DEFAULT_TASK_COMMAND, RobotRuntime
 from hexapod_env.envs.batch import OBS_BOUND, OBSERVATION_STRUCTURE
 from hexapod_env.envs.options import EnvOptions, read_spec
+
+#: The task command a replay starts with unless told another (the core's, as `hexapod replay`).
+_TASK_COMMAND: tuple[float, float, float] = (
+    DEFAULT_TASK_COMMAND[0],
+    DEFAULT_TASK_COMMAND[1],
+    DEFAULT_TASK_COMMAND[2],
+)
 
 Array = npt.NDArray[np.float64]
 
@@ -61,7 +68,7 @@ class RealHexapodEnv(gym.Env):  # type: ignore[type-arg]
         log: str | os.PathLike[str] | None = None,
         spec: str | os.PathLike[str] | None = None,
         action_mode: str | None = None,
-        task_command: tuple[float, float, float] = (0.05, 0.0, 0.0),
+        task_command: tuple[float, float, float] = _TASK_COMMAND,
         max_episode_s: float = EnvOptions.max_episode_s,
     ) -> None:
         if spec is not None and action_mode is not None:

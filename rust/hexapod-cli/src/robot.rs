@@ -9,7 +9,7 @@ use hexapod_core::policy::Policy;
 use hexapod_core::{JOINT_NAMES, LEG_NAMES};
 use hexapod_robot::config::RobotConfig;
 use hexapod_robot::log::TelemetryLog;
-use hexapod_robot::replay::PolicySource;
+use hexapod_robot::replay::{PolicySource, DEFAULT_TASK_COMMAND};
 use hexapod_robot::runtime::{pose_angles, CommandSource, Outcome, Runtime};
 use hexapod_robot::source::{stdin_lines, FlagSource, ScriptSource};
 use hexapod_robot::Error;
@@ -245,13 +245,13 @@ pub struct ReplayArgs {
     #[arg(long)]
     policy: PathBuf,
     /// Task command: forward speed [m/s] in the body frame.
-    #[arg(long, default_value_t = 0.05, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = DEFAULT_TASK_COMMAND[0], allow_hyphen_values = true)]
     vx: f64,
     /// Task command: left speed [m/s].
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = DEFAULT_TASK_COMMAND[1], allow_hyphen_values = true)]
     vy: f64,
     /// Task command: yaw rate [rad/s].
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = DEFAULT_TASK_COMMAND[2], allow_hyphen_values = true)]
     yaw: f64,
     /// Also read `vx= vy= yaw=` (and `stop`) from stdin; EOF stops.
     #[arg(long)]

@@ -60,6 +60,10 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     // The legs and joints in the core's order (servo k is joint k % 3 of leg k / 3).
     m.add("LEG_NAMES", hexapod_core::LEG_NAMES)?;
     m.add("JOINT_NAMES", hexapod_core::JOINT_NAMES)?;
+    m.add(
+        "DEFAULT_TASK_COMMAND",
+        hexapod_robot::replay::DEFAULT_TASK_COMMAND.to_vec(),
+    )?;
     // The AX-12A's units, from the one place that defines them (the ax12 crate).
     m.add("CENTER_TICK", ax12::CENTER_TICK)?;
     m.add("MAX_TICK", ax12::MAX_TICK)?;

@@ -24,6 +24,10 @@ use hexapod_core::policy::Policy;
 use hexapod_core::spec::PipelineSpec;
 use std::time::Instant;
 
+/// The task command a replay starts with unless told another: v_x 0.05 m/s forward, v_y 0
+/// and yaw rate 0 (`hexapod replay --vx --vy --yaw`, `RealHexapodEnv(task_command=...)`).
+pub const DEFAULT_TASK_COMMAND: [f64; 3] = [0.05, 0.0, 0.0];
+
 /// What turns an observation into an action in [-1, 1]: an exported [`Policy`], or a
 /// stand-in (a test's failing policy).
 pub trait Actor {
