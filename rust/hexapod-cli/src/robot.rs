@@ -8,6 +8,7 @@ use hexapod_core::gait::Gait;
 use hexapod_core::policy::Policy;
 use hexapod_core::{JOINT_NAMES, LEG_NAMES};
 use hexapod_robot::config::RobotConfig;
+use hexapod_robot::excitation;
 use hexapod_robot::log::TelemetryLog;
 use hexapod_robot::replay::{PolicySource, DEFAULT_TASK_COMMAND};
 use hexapod_robot::runtime::{pose_angles, CommandSource, Outcome, Runtime};
@@ -180,16 +181,16 @@ pub struct SysidArgs {
     #[arg(long, default_value = "LF,LM,LR,RR,RM,RF")]
     legs: String,
     /// Amplitude of the chirps and steps \[degrees] (1–25).
-    #[arg(long, default_value_t = 12.0)]
+    #[arg(long, default_value_t = excitation::DEFAULT_AMPLITUDE_DEG)]
     amplitude_deg: f64,
     /// Largest moving speed sent [rad/s] (0.1–6).
-    #[arg(long, default_value_t = 4.0)]
+    #[arg(long, default_value_t = excitation::DEFAULT_MAX_SPEED_RAD_S)]
     max_speed: f64,
     /// Chirp length per joint \[s].
-    #[arg(long, default_value_t = 8.0)]
+    #[arg(long, default_value_t = excitation::DEFAULT_CHIRP_S)]
     chirp_s: f64,
     /// Steps per joint.
-    #[arg(long, default_value_t = 6)]
+    #[arg(long, default_value_t = excitation::DEFAULT_STEPS)]
     steps: usize,
 }
 
@@ -210,7 +211,7 @@ pub fn sysid(a: SysidArgs) -> ExitCode {
                 })?;
             legs.push(leg);
         }
-        let params = hexapod_robot::excitation::SysidParams {
+        let params = excitation::SysidParams {
             legs,
             amplitude_deg: a.amplitude_deg,
             max_speed_rad_s: a.max_speed,

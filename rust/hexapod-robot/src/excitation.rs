@@ -7,6 +7,16 @@ use hexapod_core::JOINTS_PER_LEG;
 /// Largest excitation amplitude \[degrees].
 pub const MAX_AMPLITUDE_DEG: f64 = 25.0;
 
+/// The default excitation's amplitude \[degrees], the one written down for
+/// `SysidParams::default` and `hexapod sysid --amplitude-deg`.
+pub const DEFAULT_AMPLITUDE_DEG: f64 = 12.0;
+/// The default largest moving speed sent [rad/s].
+pub const DEFAULT_MAX_SPEED_RAD_S: f64 = 4.0;
+/// The default chirp length per joint \[s].
+pub const DEFAULT_CHIRP_S: f64 = 8.0;
+/// The default number of steps per joint.
+pub const DEFAULT_STEPS: usize = 6;
+
 /// The excitation.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SysidParams {
@@ -33,11 +43,11 @@ impl Default for SysidParams {
         SysidParams {
             legs: (0..6).collect(),
             base_deg: [0.0, 15.0, -75.0],
-            amplitude_deg: 12.0,
-            max_speed_rad_s: 4.0,
-            chirp_s: 8.0,
+            amplitude_deg: DEFAULT_AMPLITUDE_DEG,
+            max_speed_rad_s: DEFAULT_MAX_SPEED_RAD_S,
+            chirp_s: DEFAULT_CHIRP_S,
             chirp_hz: [0.3, 2.5],
-            steps: 6,
+            steps: DEFAULT_STEPS,
             step_hold_s: 0.6,
         }
     }
