@@ -47,9 +47,10 @@ TEST_BLOCKS = {
     "electrical energy, closed-loop baselines): the quick preset's three-seed report "
     "and its ablation quick_tripod's, for their paired comparison (scripts/quick.sh; both "
     "designs fixed before either report), and the main job's report of its seed 0",
-    2: "version 0.2.0: the robust preset's three-seed report (scripts/robust.sh); its "
-    "ablation robust_tripod's report joins it for their paired comparison (both designs "
-    "fixed before either report)",
+    2: "version 0.2.0: the robust preset's three-seed report (scripts/robust.sh) and its "
+    "ablation robust_tripod's, for their paired comparison (both designs fixed before "
+    "either report; the ablation reported by version 0.3.0's code, whose simulation is "
+    "0.2.0's bit for bit)",
 }
 #: The block ``train.evaluate`` uses unless told another: the main job's.
 DEFAULT_TEST_BLOCK = 1
