@@ -22,7 +22,7 @@ use clap::{Args, Parser, Subcommand};
 use hexapod_core::kinematics::RobotGeometry;
 use hexapod_emulator::emulator::{BrownOut, Emulator, Faults, HotServo, ServoReset};
 use hexapod_emulator::pty::{serve_with, Pty, ServeOptions};
-use hexapod_emulator::truth::{Hand, TruthParams};
+use hexapod_emulator::truth::{Hand, ThermalParams, TruthParams};
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -55,7 +55,7 @@ enum Command {
     /// Excite the servos (chirps and steps, one leg at a time) for system identification.
     Sysid(robot::SysidArgs),
     /// Emulate a bus of AX-12A servos on a pseudo-terminal.
-    Emulate(EmulateArgs),
+    Emulate(Box<EmulateArgs>),
 }
 
 #[derive(Args)]
@@ -123,11 +123,57 @@ struct EmulateArgs {
     /// plus their bytes). Default: an untimed wire.
     #[arg(long)]
     baud: Option<u32>,
+    /// The ground truth's thermal model (`hexapod_emulator::truth::ThermalParams`).
+    #[command(flatten)]
+    thermal: ThermalArgs,
     /// Read a person's hand from stdin (with `--truth`), one line at a time:
     /// `hold COXA FEMUR TIBIA` (joint angles in degrees, every leg: the joints whose torque
     /// is off are held there) or `release`.
     #[arg(long, requires = "truth")]
     hand_stdin: bool,
+}
+
+/// The thermal model's flags; off without `--thermal`. Defaults: `ThermalParams::default`.
+#[derive(Args)]
+struct ThermalArgs {
+    /// Heat each servo's winding by its copper loss (with `--truth`): Present Temperature
+    /// follows it, and at the Temperature Limit (70 °C) the servo shuts down.
+    #[arg(long, requires = "truth")]
+    thermal: bool,
+    /// Ambient temperature [°C] (default 25).
+    #[arg(long, requires = "thermal")]
+    ambient_c: Option<f64>,
+    /// Thermal resistance of the winding to the ambient [°C/W] (default 25).
+    #[arg(long, requires = "thermal")]
+    thermal_resistance_c_per_w: Option<f64>,
+    /// Heat capacity of a servo [J/°C] (default 12: a time constant of 300 s).
+    #[arg(long, requires = "thermal")]
+    heat_capacity_j_per_c: Option<f64>,
+    /// Factor on the copper loss, to make a test short (default 1).
+    #[arg(long, requires = "thermal")]
+    heat_scale: Option<f64>,
+    /// Factor on the thermal model's time, heating and cooling, to make a test short
+    /// (default 1).
+    #[arg(long, requires = "thermal")]
+    thermal_time_scale: Option<f64>,
+}
+
+impl ThermalArgs {
+    /// The parameters, `None` without `--thermal` (checked by `Emulator::set_thermal`).
+    fn params(&self) -> Option<ThermalParams> {
+        let d = ThermalParams::default();
+        self.thermal.then(|| ThermalParams {
+            ambient_c: self.ambient_c.unwrap_or(d.ambient_c),
+            thermal_resistance_c_per_w: self
+                .thermal_resistance_c_per_w
+                .unwrap_or(d.thermal_resistance_c_per_w),
+            heat_capacity_j_per_c: self
+                .heat_capacity_j_per_c
+                .unwrap_or(d.heat_capacity_j_per_c),
+            heat_scale: self.heat_scale.unwrap_or(d.heat_scale),
+            time_scale: self.thermal_time_scale.unwrap_or(d.time_scale),
+        })
+    }
 }
 
 /// One line of `--hand-stdin`.
@@ -324,6 +370,8 @@ fn emulate(a: EmulateArgs) -> Result<(), String> {
         Some(t) => Emulator::with_truth(&ids, faults, t, RobotGeometry::paper()),
         None => Emulator::new(&ids, faults),
     };
+    emu.set_thermal(a.thermal.params())
+        .map_err(|e| format!("--thermal: {e}"))?;
     let mut pty = Pty::open().map_err(|e| e.to_string())?;
     if let Some(link) = &a.link {
         let _ = std::fs::remove_file(link);
@@ -395,7 +443,7 @@ fn main() -> ExitCode {
         Command::Replay(a) => return robot::replay(a),
         Command::Calibrate(a) => return robot::calibrate(a),
         Command::Sysid(a) => return robot::sysid(a),
-        Command::Emulate(a) => emulate(a),
+        Command::Emulate(a) => emulate(*a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -476,6 +524,47 @@ mod tests {
         assert_eq!(a.reset.len(), 2);
         assert_eq!(a.id_reset[0].id, 8);
         assert_eq!(a.brownout.map(|b| b.end_syncs()), Some(35));
+    }
+
+    #[test]
+    fn the_thermal_flags_need_truth_and_thermal_and_default_to_the_models() {
+        let parse = |args: &[&str]| {
+            let mut all = vec!["hexapod", "emulate"];
+            all.extend_from_slice(args);
+            Cli::try_parse_from(all).map(|cli| match cli.command {
+                Command::Emulate(a) => a.thermal.params(),
+                _ => panic!("not emulate"),
+            })
+        };
+        assert_eq!(parse(&["--truth", "t.toml"]).unwrap(), None);
+        assert_eq!(
+            parse(&["--truth", "t.toml", "--thermal"]).unwrap(),
+            Some(ThermalParams::default())
+        );
+        let p = parse(&[
+            "--truth",
+            "t.toml",
+            "--thermal",
+            "--ambient-c",
+            "35",
+            "--heat-scale",
+            "40",
+            "--thermal-time-scale",
+            "10",
+        ])
+        .unwrap()
+        .unwrap();
+        assert_eq!(
+            (p.ambient_c, p.heat_scale, p.time_scale),
+            (35.0, 40.0, 10.0)
+        );
+        assert_eq!(
+            p.heat_capacity_j_per_c,
+            ThermalParams::default().heat_capacity_j_per_c
+        );
+        // No model without the ground truth; no parameter without the model.
+        assert!(parse(&["--thermal"]).is_err());
+        assert!(parse(&["--truth", "t.toml", "--heat-scale", "3"]).is_err());
     }
 
     #[test]

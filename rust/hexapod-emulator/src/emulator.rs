@@ -14,6 +14,8 @@ mod instructions;
 mod servo;
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod thermal_tests;
 mod update;
 
 pub use bus::Emulator;

@@ -15,6 +15,10 @@
 //! and the firmware closes its loop on that reading. Every servo has its own mounting
 //! offset and sign (what `hexapod calibrate` must find).
 //!
+//! Optionally ([`TruthBus::set_thermal`], `hexapod emulate --thermal`), each servo's winding
+//! heats by its copper loss and cools towards the ambient ([`ThermalParams`]), and its
+//! Present Temperature reports it.
+//!
 //! The parameters come from a TOML file (`hexapod emulate --truth FILE`, [`TruthParams`]);
 //! the defaults and their sources are listed on each field. Unknown keys are refused, and
 //! every value is checked against its range, naming the field.
@@ -23,6 +27,8 @@ mod model;
 mod params;
 #[cfg(test)]
 mod tests;
+mod thermal;
 
 pub use model::{Drive, Hand, Reading, TruthBus, MAX_ADVANCE_S, TRAVEL_SLACK_RAD, TRUTH_DT_S};
 pub use params::{TruthError, TruthParams};
+pub use thermal::{Thermal, ThermalParams, MIN_SCALED_TIME_CONSTANT_S};

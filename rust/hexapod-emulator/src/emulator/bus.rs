@@ -1,7 +1,7 @@
 //! The bus of emulated servos, with or without a ground truth, and what it tells of them.
 
 use super::{Faults, ResetRecord, Servo};
-use crate::truth::{Hand, TruthBus, TruthParams};
+use crate::truth::{Hand, ThermalParams, TruthBus, TruthError, TruthParams};
 use dynamixel::parser::Parser;
 use hexapod_core::kinematics::RobotGeometry;
 
@@ -58,6 +58,26 @@ impl Emulator {
         e.truth = Some(TruthBus::new(params, geometry));
         e.advance(0.0);
         e
+    }
+
+    /// Switches the ground truth's thermal model on with `params` (Present Temperature
+    /// reports it; at the Temperature Limit a servo raises its overheating alarm and, as its
+    /// Shutdown register says, turns its torque off) or off (`None`). Refused, changing
+    /// nothing, for parameters out of range or a bus without a ground truth.
+    pub fn set_thermal(&mut self, params: Option<ThermalParams>) -> Result<(), TruthError> {
+        match self.truth.as_mut() {
+            Some(t) => t.set_thermal(params)?,
+            None if params.is_some() => return Err(TruthError::NoTruth),
+            None => {}
+        }
+        self.advance(0.0);
+        Ok(())
+    }
+
+    /// Overheating alarms raised so far, every servo together (thermal shutdowns, by
+    /// default).
+    pub fn overheats(&self) -> u32 {
+        self.servos.iter().map(Servo::overheats).sum()
     }
 
     /// The ground truth, if the servos have one.

@@ -12,6 +12,8 @@ pub struct Servo {
     pub(super) motion: Ax12Motion,
     pub(super) registered: Option<(u8, Vec<u8>)>,
     pub(super) alarm: u8,
+    /// Times its overheating alarm has been raised.
+    pub(super) overheats: u32,
 }
 
 impl Servo {
@@ -22,6 +24,7 @@ impl Servo {
             motion: Ax12Motion::at(512),
             registered: None,
             alarm: 0,
+            overheats: 0,
         };
         s.factory_reset();
         s.table[usize::from(control_table::ID.addr)] = id;
@@ -84,6 +87,12 @@ impl Servo {
         } else {
             u16::from(self.table[a])
         }
+    }
+
+    /// Times its overheating alarm has been raised (each a thermal shutdown when its
+    /// Shutdown register has the overheating bit, as by default).
+    pub fn overheats(&self) -> u32 {
+        self.overheats
     }
 
     /// The servo's id.

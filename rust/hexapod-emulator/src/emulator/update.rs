@@ -1,5 +1,6 @@
 //! The per-step update: each servo's present values (voltage, temperature, position,
-//! speed, load, moving) and its alarm shutdowns, its motion by `ax12::Ax12Motion` or by the
+//! speed, load, moving; the temperature from `--hot` or the ground truth's thermal model)
+//! and its alarm shutdowns, its motion by `ax12::Ax12Motion` or by the
 //! ground truth, and the bus's clock.
 
 use super::{Emulator, Servo};
@@ -59,6 +60,9 @@ impl Servo {
             let c = t.round().clamp(0.0, 255.0) as u16;
             self.put(&control_table::PRESENT_TEMPERATURE, c);
             if c >= self.get(&control_table::TEMPERATURE_LIMIT) {
+                if self.alarm & StatusError::OVERHEATING == 0 {
+                    self.overheats += 1;
+                }
                 self.alarm |= StatusError::OVERHEATING;
                 if self.get(&control_table::SHUTDOWN) & u16::from(StatusError::OVERHEATING) != 0 {
                     self.put(&control_table::TORQUE_ENABLE, 0);
@@ -133,9 +137,14 @@ impl Emulator {
         }
         for s in self.servos.iter_mut() {
             let id = s.id();
+            // A `--hot` servo's temperature, else the thermal model's (if it is on).
             let temperature = hot
                 .filter(|h| h.id == id && self.clock_s >= h.after_s)
-                .map(|h| h.celsius);
+                .map(|h| h.celsius)
+                .or_else(|| {
+                    let t = self.truth.as_ref()?;
+                    Some(t.thermal()?.temperature_c(t.joint_of(id)?))
+                });
             let reading = self.truth.as_ref().and_then(|t| {
                 t.joint_of(id)
                     .map(|k| t.reading(k, s.get(&control_table::GOAL_POSITION)))

@@ -2,6 +2,7 @@
 //! the two-body dynamics of each servo with its leg's load, the person's hand ([`Hand`]),
 //! and what the servos report ([`Reading`]).
 
+use super::thermal::{Thermal, ThermalParams};
 use super::TruthParams;
 use ax12::{encode_signed, torque_fraction, RAD_PER_TICK, RAD_S_PER_SPEED_UNIT};
 use hexapod_core::kinematics::RobotGeometry;
@@ -83,6 +84,8 @@ pub struct TruthBus {
     rng: u64,
     carry_s: f64,
     hand: Hand,
+    /// The winding temperatures, when the thermal model is on.
+    thermal: Option<Thermal<NUM_JOINTS>>,
 }
 
 /// Integration step of the truth model \[s].
@@ -106,6 +109,7 @@ impl TruthBus {
             rng,
             carry_s: 0.0,
             hand: Hand::Off,
+            thermal: None,
         };
         for k in 0..NUM_JOINTS {
             b.state[k].reading_ticks = 512.0;
@@ -116,6 +120,21 @@ impl TruthBus {
     /// The parameters.
     pub fn params(&self) -> &TruthParams {
         &self.params
+    }
+
+    /// Switches the thermal model on with `params` (every servo at the ambient temperature),
+    /// or off (`None`); checks the parameters first, and a refused set changes nothing.
+    pub fn set_thermal(&mut self, params: Option<ThermalParams>) -> Result<(), super::TruthError> {
+        if let Some(p) = &params {
+            p.validate()?;
+        }
+        self.thermal = params.map(Thermal::new);
+        Ok(())
+    }
+
+    /// The thermal model, when it is on.
+    pub fn thermal(&self) -> Option<&Thermal<NUM_JOINTS>> {
+        self.thermal.as_ref()
     }
 
     /// Sets what the person's hand does.
@@ -207,6 +226,9 @@ impl TruthBus {
         let stall = p.stall_torque_at_supply_nm();
         let emf = p.back_emf_nm_s_rad();
         let jm = p.reflected_inertia_kg_m2();
+        // The winding: current per output torque and resistance (`super::thermal`).
+        let amps_per_nm = ax12::power::STALL_CURRENT_A / p.stall_torque_nm;
+        let resistance_ohm = p.rated_voltage_v / ax12::power::STALL_CURRENT_A;
         for k in 0..NUM_JOINTS {
             let Some(d) = drives[k] else { continue };
             let leg = k / JOINTS_PER_LEG;
@@ -215,6 +237,12 @@ impl TruthBus {
             let (tau_g_joint, inertia) = self.leg_load(j, q);
             let sign = p.signs[k];
             let s = &mut self.state[k];
+            if self.jammed[k] || matches!((self.hand, d.torque_on), (Hand::Hold(_), false)) {
+                // No current: it only cools (a jammed servo's stall is not modelled).
+                if let Some(t) = self.thermal.as_mut() {
+                    t.step(k, h, 0.0, resistance_ohm);
+                }
+            }
             if self.jammed[k] {
                 s.motor_w = 0.0;
                 s.leg_w = 0.0;
@@ -265,6 +293,9 @@ impl TruthBus {
             } else {
                 0.0
             };
+            if let Some(t) = self.thermal.as_mut() {
+                t.step(k, h, tau_motor * amps_per_nm, resistance_ohm);
+            }
             // Gear train with backlash.
             let gap = s.motor - s.leg;
             let half = 0.5 * p.backlash_rad;

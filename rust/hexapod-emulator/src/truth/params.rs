@@ -115,6 +115,9 @@ pub enum TruthError {
         /// The other joint with that id.
         other: usize,
     },
+    /// The thermal model asked for on a bus without a ground truth.
+    #[error("truth: the thermal model needs the ground truth (`--truth FILE`)")]
+    NoTruth,
     /// TOML that does not parse (an unknown key, a wrong type or length).
     #[error("truth: {0}")]
     Parse(String),
