@@ -10,6 +10,10 @@
 //! on_servo_reset = "stop"   # a servo found reset (torque off, no alarm): "stop" the walk
 //!                           # or "reinit" the servo and walk on
 //! watchdog_s = 1.0          # no command (or policy action) for this long: stop and settle
+//! max_temperature_c = 65.0  # a servo above it is a fault (the walk ends)
+//! thermal_guard = true      # from derate_from_c on, lower the step height and frequency,
+//! derate_from_c = 55.0      # one step a degree, down to min_derate of the command at
+//! min_derate = 0.4          # max_temperature_c; restored as the servo cools
 //! sim_servo_params = "servo_params.toml"  # the simulation's servo fitted to this robot
 //!
 //! [geometry]                # hexapod_core::kinematics::RobotGeometry; default: the paper's
@@ -98,6 +102,15 @@ pub struct RobotConfig {
     pub on_servo_reset: ResetAction,
     /// Temperature above which a servo is a fault [°C] (the AX-12A's limit is 70 by default).
     pub max_temperature_c: f64,
+    /// Thermal guard: a servo nearing `max_temperature_c` lowers the step height and the
+    /// stepping frequency, restored as it cools (`runtime::thermal`).
+    pub thermal_guard: bool,
+    /// The guard derates from this temperature on [°C], one step a degree up to
+    /// `max_temperature_c`.
+    pub derate_from_c: f64,
+    /// The guard's strongest derating: the fraction of the step height and the frequency
+    /// kept at `max_temperature_c`.
+    pub min_derate: f64,
     /// Voltage range outside which a servo is a fault \[V].
     pub voltage_range_v: [f64; 2],
     /// Body height of the sit pose \[m] (the stance is the geometry's `body_height_m`, the
@@ -138,6 +151,9 @@ impl Default for RobotConfig {
             stop: StopMode::Hold,
             on_servo_reset: ResetAction::Stop,
             max_temperature_c: 65.0,
+            thermal_guard: true,
+            derate_from_c: 55.0,
+            min_derate: 0.4,
             voltage_range_v: [9.0, 13.5],
             sit_height_m: 0.03,
             geometry: RobotGeometry::paper(),
@@ -253,6 +269,13 @@ impl RobotConfig {
         range("settle_timeout_s", self.settle_timeout_s, 0.1, 60.0)?;
         range("watchdog_s", self.watchdog_s, 0.05, 60.0)?;
         range("max_temperature_c", self.max_temperature_c, 20.0, 85.0)?;
+        range(
+            "derate_from_c",
+            self.derate_from_c,
+            0.0,
+            self.max_temperature_c - 1.0,
+        )?;
+        range("min_derate", self.min_derate, 0.1, 1.0)?;
         range("voltage_range_v[0]", self.voltage_range_v[0], 5.0, 16.0)?;
         range(
             "voltage_range_v[1]",
@@ -359,6 +382,37 @@ mod tests {
                 assert!(e.contains("expected `stop` or `reinit`"), "{e}");
             }
         }
+    }
+
+    #[test]
+    fn the_thermal_guards_fields_are_checked_against_their_ranges() {
+        let cfg = RobotConfig::default();
+        assert!(cfg.thermal_guard);
+        for (text, message) in [
+            (
+                "derate_from_c = 65.0",
+                "config: derate_from_c = 65 is out of range: allowed 0 ..= 64",
+            ),
+            (
+                "max_temperature_c = 50.0",
+                "config: derate_from_c = 55 is out of range: allowed 0 ..= 49",
+            ),
+            (
+                "min_derate = 0.05",
+                "config: min_derate = 0.05 is out of range: allowed 0.1 ..= 1",
+            ),
+            (
+                "min_derate = nan",
+                "config: min_derate = NaN is out of range: allowed 0.1 ..= 1",
+            ),
+        ] {
+            let e = RobotConfig::parse(text).unwrap().validate().unwrap_err();
+            assert_eq!(e.to_string(), message, "{text}");
+        }
+        let cfg = RobotConfig::parse("thermal_guard = false\nderate_from_c = 60.0").unwrap();
+        cfg.validate().unwrap();
+        assert!(!cfg.thermal_guard);
+        assert!(RobotConfig::parse("thermal_guard = 1").is_err());
     }
 
     #[test]

@@ -19,6 +19,8 @@
 //!   and settles, the servo and the reason are reported, an overload shutdown is recovered by
 //!   rewriting the torque limit (as the e-manual says), and the run ends as a fault,
 //!   holding the stance;
+//! - heat: the thermal guard ([`thermal`], `thermal_guard`) lowers the step height and
+//!   frequency as a servo nears `max_temperature_c`, and restores them as it cools;
 //! - servo resets (a supply dip: torque off, RAM registers at their defaults, replies as
 //!   before): one Torque Enable read a cycle, servo after servo, finds a reset servo within
 //!   as many cycles as there are servos ([`resets`]); from then on it gets no goal, and the
@@ -51,6 +53,7 @@ use std::time::{Duration, Instant};
 pub mod resets;
 pub mod sysid;
 mod telemetry;
+pub mod thermal;
 mod walk;
 pub use crate::cycle::*;
 
@@ -112,6 +115,8 @@ pub struct Runtime {
     sent: Vec<(u8, u16, u16)>,
     /// The joints held out of the goals this cycle (a buffer of `NUM_JOINTS`).
     held: Vec<usize>,
+    /// The thermal guard's temperatures and derating.
+    guard: thermal::Guard,
 }
 
 /// A joint's stance angles for body height `h` (the neutral foot at that height).
@@ -179,6 +184,7 @@ impl Runtime {
             joints: [resets::JointState::default(); NUM_JOINTS],
             sent: Vec::with_capacity(NUM_JOINTS),
             held: Vec::with_capacity(NUM_JOINTS),
+            guard: thermal::Guard::default(),
             cfg,
         })
     }

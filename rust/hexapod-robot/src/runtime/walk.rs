@@ -9,7 +9,8 @@
 //! included: [`super::resets`]), the fault check (a fault found while walking starts the
 //! settle), and the end of the settle (settled in stance, or `settle_timeout_s` passed, after
 //! at least two settle cycles). A fault found on the way is logged once and, when the settle
-//! ends, the overload recovery runs for it. A port that fails in any cycle, settling
+//! ends, the overload recovery runs for it. Without a fault, the thermal guard
+//! ([`super::thermal`]) derates or restores the walking command. A port that fails in any cycle, settling
 //! included, ends the run through [`Runtime::lost`].
 
 use super::{Phase, Runtime};
@@ -110,6 +111,9 @@ impl Runtime {
                 self.begin_settle(st);
             }
         }
+        if st.fault.is_none() {
+            self.guard_temperatures(st.phase == Phase::Walk);
+        }
         if st.phase == Phase::Settle {
             st.settle_cycles += 1;
             let timed_out = self.now_s() - st.settle_since_s > self.cfg.settle_timeout_s;
@@ -174,7 +178,7 @@ impl Runtime {
                         SourceEvent::Command(c) => {
                             // Only a command the controller takes is a sign of life: a
                             // source whose every command is refused trips the watchdog.
-                            match self.ctl.set_command(&c) {
+                            match self.set_walk_command(&c) {
                                 Err(e) => self.event("rejected", &e.to_string()),
                                 Ok(()) => {
                                     last_alive = t;
@@ -247,7 +251,7 @@ impl Runtime {
         stop: &AtomicBool,
     ) -> Result<Option<Fault>, Error> {
         self.start_clock();
-        self.ctl.set_command(command)?;
+        self.set_walk_command(command)?;
         let mut st = LoopState::walking();
         for _ in 0..cycles {
             if stop.load(Ordering::Relaxed) {

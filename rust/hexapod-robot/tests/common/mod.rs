@@ -22,7 +22,11 @@ impl Bus {
     /// Servos 1–18 with `faults`.
     pub fn start(faults: Faults) -> Bus {
         let ids: Vec<u8> = (1..=18).collect();
-        let mut emu = Emulator::new(&ids, faults);
+        Bus::serve(Emulator::new(&ids, faults))
+    }
+
+    /// `emu` on a pseudo-terminal.
+    pub fn serve(mut emu: Emulator) -> Bus {
         let mut pty = Pty::open().expect("a pseudo-terminal");
         let path = pty.path.clone();
         let stop = Arc::new(AtomicBool::new(false));
