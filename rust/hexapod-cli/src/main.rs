@@ -430,6 +430,18 @@ fn emulate(a: EmulateArgs) -> Result<(), String> {
     if let Some(link) = &a.link {
         let _ = std::fs::remove_file(link);
     }
+    if let Some(t) = emu.truth() {
+        if let Some(th) = t.thermal() {
+            let (k, peak) = (0..t.params().ids.len())
+                .map(|k| (k, th.peak_c(k)))
+                .fold((0, f64::NEG_INFINITY), |a, b| if b.1 > a.1 { b } else { a });
+            eprintln!(
+                "hexapod emulate: thermal: {} overheating alarms, hottest servo {} at {peak:.1} °C",
+                emu.overheats(),
+                t.params().ids[k]
+            );
+        }
+    }
     eprintln!("hexapod emulate: stopped");
     result
 }
