@@ -17,17 +17,19 @@
 //! nothing can reach any more, hold their last goal.
 
 mod robot;
+mod thermal_args;
 
 use clap::{Args, Parser, Subcommand};
 use hexapod_core::kinematics::RobotGeometry;
-use hexapod_emulator::emulator::{BrownOut, Emulator, Faults, HotServo, ServoReset};
+use hexapod_emulator::emulator::{BrownOut, BusStall, Emulator, Faults, HotServo, ServoReset};
 use hexapod_emulator::pty::{serve_with, Pty, ServeOptions};
-use hexapod_emulator::truth::{Hand, ThermalParams, TruthParams};
+use hexapod_emulator::truth::{Hand, TruthParams};
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
+use thermal_args::ThermalArgs;
 
 #[derive(Parser)]
 #[command(
@@ -109,6 +111,10 @@ struct EmulateArgs {
     /// `8@0`: with a servo 1 on the bus, two servos answer id 1. Repeat for more.
     #[arg(long, value_parser = parse_servo_reset)]
     id_reset: Vec<ServoReset>,
+    /// A stall of the whole bus, `SYNCS+LENGTH`, e.g. `500+150`: from the SYNCS-th
+    /// SYNC_WRITE on, for LENGTH more, no servo answers; then every one answers again.
+    #[arg(long, value_parser = parse_stall)]
+    stall: Option<BusStall>,
     /// Seed of the fault generator.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -131,49 +137,6 @@ struct EmulateArgs {
     /// is off are held there) or `release`.
     #[arg(long, requires = "truth")]
     hand_stdin: bool,
-}
-
-/// The thermal model's flags; off without `--thermal`. Defaults: `ThermalParams::default`.
-#[derive(Args)]
-struct ThermalArgs {
-    /// Heat each servo's winding by its copper loss (with `--truth`): Present Temperature
-    /// follows it, and at the Temperature Limit (70 °C) the servo shuts down.
-    #[arg(long, requires = "truth")]
-    thermal: bool,
-    /// Ambient temperature [°C] (default 25).
-    #[arg(long, requires = "thermal")]
-    ambient_c: Option<f64>,
-    /// Thermal resistance of the winding to the ambient [°C/W] (default 25).
-    #[arg(long, requires = "thermal")]
-    thermal_resistance_c_per_w: Option<f64>,
-    /// Heat capacity of a servo [J/°C] (default 12: a time constant of 300 s).
-    #[arg(long, requires = "thermal")]
-    heat_capacity_j_per_c: Option<f64>,
-    /// Factor on the copper loss, to make a test short (default 1).
-    #[arg(long, requires = "thermal")]
-    heat_scale: Option<f64>,
-    /// Factor on the thermal model's time, heating and cooling, to make a test short
-    /// (default 1).
-    #[arg(long, requires = "thermal")]
-    thermal_time_scale: Option<f64>,
-}
-
-impl ThermalArgs {
-    /// The parameters, `None` without `--thermal` (checked by `Emulator::set_thermal`).
-    fn params(&self) -> Option<ThermalParams> {
-        let d = ThermalParams::default();
-        self.thermal.then(|| ThermalParams {
-            ambient_c: self.ambient_c.unwrap_or(d.ambient_c),
-            thermal_resistance_c_per_w: self
-                .thermal_resistance_c_per_w
-                .unwrap_or(d.thermal_resistance_c_per_w),
-            heat_capacity_j_per_c: self
-                .heat_capacity_j_per_c
-                .unwrap_or(d.heat_capacity_j_per_c),
-            heat_scale: self.heat_scale.unwrap_or(d.heat_scale),
-            time_scale: self.thermal_time_scale.unwrap_or(d.time_scale),
-        })
-    }
 }
 
 /// One line of `--hand-stdin`.
@@ -321,6 +284,16 @@ fn parse_brownout(text: &str) -> Result<BrownOut, String> {
     })
 }
 
+fn parse_stall(text: &str) -> Result<BusStall, String> {
+    let (at, len) = text
+        .split_once('+')
+        .ok_or_else(|| format!("{text:?}: expected SYNCS+LENGTH"))?;
+    Ok(BusStall {
+        after_syncs: syncs(at, "SYNCS", text)?,
+        syncs: syncs(len, "LENGTH", text)?,
+    })
+}
+
 fn fraction(name: &str, v: f64) -> Result<f64, String> {
     if (0.0..=1.0).contains(&v) {
         Ok(v)
@@ -364,6 +337,7 @@ fn emulate(a: EmulateArgs) -> Result<(), String> {
         resets: a.reset,
         brownout: a.brownout,
         id_resets: a.id_reset,
+        stall: a.stall,
         seed: a.seed,
     };
     let mut emu = match truth {
@@ -528,6 +502,8 @@ mod tests {
             "8@0",
             "--brownout",
             "4.5@30+5",
+            "--stall",
+            "40+150",
         ])
         .unwrap();
         let Command::Emulate(a) = cli.command else {
@@ -536,6 +512,21 @@ mod tests {
         assert_eq!(a.reset.len(), 2);
         assert_eq!(a.id_reset[0].id, 8);
         assert_eq!(a.brownout.map(|b| b.end_syncs()), Some(35));
+        assert_eq!(
+            a.stall,
+            Some(BusStall {
+                after_syncs: 40,
+                syncs: 150
+            })
+        );
+        for (bad, why) in [
+            ("40", "expected SYNCS+LENGTH"),
+            ("x+3", "SYNCS must be a whole number"),
+            ("3+-1", "LENGTH must be a whole number"),
+        ] {
+            let e = parse_stall(bad).unwrap_err();
+            assert!(e.contains(why), "{bad}: {e}");
+        }
     }
 
     #[test]
@@ -551,7 +542,7 @@ mod tests {
         assert_eq!(parse(&["--truth", "t.toml"]).unwrap(), None);
         assert_eq!(
             parse(&["--truth", "t.toml", "--thermal"]).unwrap(),
-            Some(ThermalParams::default())
+            Some(hexapod_emulator::truth::ThermalParams::default())
         );
         let p = parse(&[
             "--truth",
@@ -572,7 +563,7 @@ mod tests {
         );
         assert_eq!(
             p.heat_capacity_j_per_c,
-            ThermalParams::default().heat_capacity_j_per_c
+            hexapod_emulator::truth::ThermalParams::default().heat_capacity_j_per_c
         );
         // No model without the ground truth; no parameter without the model.
         assert!(parse(&["--thermal"]).is_err());

@@ -298,6 +298,10 @@ fn exit(outcome: Result<Outcome, Error>) -> ExitCode {
             eprintln!("hexapod: {e}");
             ExitCode::from(EXIT_FAULT)
         }
+        Err(e @ Error::BusStall { .. }) => {
+            eprintln!("hexapod: {e}");
+            ExitCode::from(EXIT_BUS_LOST)
+        }
         Err(Error::Bus(e)) if e.is_port_failure() => {
             eprintln!("hexapod: bus lost: {e}; the servos hold their last goal");
             ExitCode::from(EXIT_BUS_LOST)

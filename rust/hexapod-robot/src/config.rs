@@ -14,6 +14,8 @@
 //! thermal_guard = true      # from derate_from_c on, lower the step height and frequency,
 //! derate_from_c = 55.0      # one step a degree, down to min_derate of the command at
 //! min_derate = 0.4          # max_temperature_c; restored as the servo cools
+//! bus_stall_grace_s = 5.0   # every servo silent at once: hold, resume if the bus answers
+//!                           # within this, else end (exit code 4)
 //! sim_servo_params = "servo_params.toml"  # the simulation's servo fitted to this robot
 //!
 //! [geometry]                # hexapod_core::kinematics::RobotGeometry; default: the paper's
@@ -111,6 +113,9 @@ pub struct RobotConfig {
     /// The guard's strongest derating: the fraction of the step height and the frequency
     /// kept at `max_temperature_c`.
     pub min_derate: f64,
+    /// A bus stall (every servo silent at once) may last this long before the run ends
+    /// \[s]; the walk resumes if the bus answers within it (`runtime::stall`).
+    pub bus_stall_grace_s: f64,
     /// Voltage range outside which a servo is a fault \[V].
     pub voltage_range_v: [f64; 2],
     /// Body height of the sit pose \[m] (the stance is the geometry's `body_height_m`, the
@@ -154,6 +159,7 @@ impl Default for RobotConfig {
             thermal_guard: true,
             derate_from_c: 55.0,
             min_derate: 0.4,
+            bus_stall_grace_s: 5.0,
             voltage_range_v: [9.0, 13.5],
             sit_height_m: 0.03,
             geometry: RobotGeometry::paper(),
@@ -276,6 +282,7 @@ impl RobotConfig {
             self.max_temperature_c - 1.0,
         )?;
         range("min_derate", self.min_derate, 0.1, 1.0)?;
+        range("bus_stall_grace_s", self.bus_stall_grace_s, 0.0, 60.0)?;
         range("voltage_range_v[0]", self.voltage_range_v[0], 5.0, 16.0)?;
         range(
             "voltage_range_v[1]",
@@ -385,7 +392,7 @@ mod tests {
     }
 
     #[test]
-    fn the_thermal_guards_fields_are_checked_against_their_ranges() {
+    fn the_thermal_guard_and_bus_stall_fields_are_checked_against_their_ranges() {
         let cfg = RobotConfig::default();
         assert!(cfg.thermal_guard);
         for (text, message) in [
@@ -400,6 +407,10 @@ mod tests {
             (
                 "min_derate = 0.05",
                 "config: min_derate = 0.05 is out of range: allowed 0.1 ..= 1",
+            ),
+            (
+                "bus_stall_grace_s = 61.0",
+                "config: bus_stall_grace_s = 61 is out of range: allowed 0 ..= 60",
             ),
             (
                 "min_derate = nan",

@@ -93,6 +93,18 @@ pub enum Error {
     /// A config that cannot be written as TOML.
     #[error("config: {0}")]
     ConfigWrite(#[from] toml::ser::Error),
+    /// Every servo stopped answering at once and none answered again within the config's
+    /// `bus_stall_grace_s` (`runtime::stall`): `hexapod` exits with code 4, as for a lost bus.
+    #[error(
+        "bus stalled: no servo answered for {seconds:.2} s, longer than bus_stall_grace_s = \
+         {grace_s} s; the servos hold their last goal"
+    )]
+    BusStall {
+        /// How long nothing answered \[s].
+        seconds: f64,
+        /// The config's `bus_stall_grace_s` \[s].
+        grace_s: f64,
+    },
     /// The serial port cannot be opened.
     #[error("cannot open {port}: {source}")]
     Port {

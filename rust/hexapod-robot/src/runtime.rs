@@ -32,6 +32,9 @@
 //! - a port that fails (an unplugged adapter): a `fault` and a `stop` event and the summary
 //!   are logged and the run ends with the bus error (exit code 4 of `hexapod`); nothing can
 //!   reach the servos any more, and they hold their last goal;
+//! - a bus stall (every servo silent at once, [`stall`]): the gait frozen and the goals
+//!   held; the walk goes on if the bus answers within `bus_stall_grace_s`, else the run
+//!   ends (exit code 4, as a lost bus);
 //! - a failing bus (missed or corrupt replies): a read starts only when one whole attempt
 //!   fits in the cycle and ends by the cycle's reserve, retries included, so the loop keeps
 //!   its rate; reads that do not fit move to the next cycle.
@@ -51,6 +54,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 pub mod resets;
+pub mod stall;
 pub mod sysid;
 mod telemetry;
 pub mod thermal;
@@ -117,6 +121,10 @@ pub struct Runtime {
     held: Vec<usize>,
     /// The thermal guard's temperatures and derating.
     guard: thermal::Guard,
+    /// When the bus stall going on began [s since the port opened] ([`stall`]).
+    stall_since_s: Option<f64>,
+    /// The bus's run of missed reads ([`stall`]).
+    silence: stall::Silence,
 }
 
 /// A joint's stance angles for body height `h` (the neutral foot at that height).
@@ -185,6 +193,8 @@ impl Runtime {
             sent: Vec::with_capacity(NUM_JOINTS),
             held: Vec::with_capacity(NUM_JOINTS),
             guard: thermal::Guard::default(),
+            stall_since_s: None,
+            silence: stall::Silence::default(),
             cfg,
         })
     }
@@ -510,7 +520,10 @@ impl Runtime {
         }
         self.last_start = Some(start);
         self.stats.cycles += 1;
-        self.ctl.tick(self.cfg.period_s(), &mut self.out)?;
+        // In a bus stall the gait is frozen: the last goals again.
+        if !self.stalled() {
+            self.ctl.tick(self.cfg.period_s(), &mut self.out)?;
+        }
         self.goals.clear();
         self.sent.clear();
         self.held.clear();

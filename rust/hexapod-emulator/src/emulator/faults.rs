@@ -1,4 +1,4 @@
-//! Injected faults ([`Faults`], [`HotServo`], [`ServoReset`], [`BrownOut`]), the replies
+//! Injected faults ([`Faults`], [`HotServo`], [`ServoReset`], [`BrownOut`], [`BusStall`]), the replies
 //! they drop, corrupt or delay, the resets on their bus events, and the record of each reset
 //! ([`ResetRecord`]).
 
@@ -32,8 +32,28 @@ pub struct Faults {
     /// Servos whose EEPROM id becomes 1 as they reset, each at its bus event: with a servo 1
     /// on the bus, two servos answer id 1 and their replies collide.
     pub id_resets: Vec<ServoReset>,
+    /// A stall of the whole bus: no servo answers for a number of SYNC_WRITEs, then every
+    /// one answers again (a frozen adapter or emulator: nothing resets).
+    pub stall: Option<BusStall>,
     /// Seed of the fault generator.
     pub seed: u64,
+}
+
+/// A bus stall: from the `after_syncs`-th SYNC_WRITE on, for `syncs` SYNC_WRITEs, no reply
+/// leaves the bus (the servos still take what is sent, as if only their replies were cut).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct BusStall {
+    /// SYNC_WRITEs received before it.
+    pub after_syncs: u64,
+    /// SYNC_WRITEs it lasts.
+    pub syncs: u64,
+}
+
+impl BusStall {
+    /// Whether the bus is stalled at a SYNC_WRITE count.
+    pub fn covers(&self, syncs: u64) -> bool {
+        syncs >= self.after_syncs && syncs < self.after_syncs.saturating_add(self.syncs)
+    }
 }
 
 /// One servo's reset at a bus event: once the bus has carried `after_syncs` SYNC_WRITEs
@@ -245,7 +265,7 @@ impl Emulator {
     }
 
     pub(super) fn inject(&mut self, mut r: Reply) -> Option<Reply> {
-        if self.faults.silent {
+        if self.faults.silent || self.faults.stall.is_some_and(|b| b.covers(self.syncs)) {
             return None;
         }
         if self.faults.drop_fraction > 0.0 && self.random() < self.faults.drop_fraction {

@@ -407,3 +407,33 @@ fn an_id_reset_gives_id_1_and_two_servos_answering_it_garble_their_replies() {
     assert_eq!(e.resets()[0].sync_goals, 1);
     assert_eq!(e.resets()[0].last_sync_goal_at_syncs, Some(1));
 }
+
+#[test]
+fn a_stalled_bus_answers_nothing_for_its_sync_writes_then_answers_again() {
+    let mut e = Emulator::new(
+        &[1, 2],
+        Faults {
+            stall: Some(BusStall {
+                after_syncs: 1,
+                syncs: 2,
+            }),
+            ..Faults::default()
+        },
+    );
+    let sync = |e: &mut Emulator| {
+        let goal = protocol::word(600);
+        e.receive(&protocol::sync_write(30, 2, &[(1, &goal[..]), (2, &goal[..])]).unwrap());
+    };
+    assert!(one(&mut e, protocol::ping(1).unwrap()).is_some());
+    sync(&mut e);
+    assert_eq!(one(&mut e, protocol::ping(1).unwrap()), None);
+    assert_eq!(one(&mut e, protocol::read(2, 30, 2).unwrap()), None);
+    sync(&mut e);
+    assert_eq!(one(&mut e, protocol::ping(2).unwrap()), None);
+    sync(&mut e);
+    // Back, and the goals sent during the stall were taken.
+    assert_eq!(
+        status(one(&mut e, protocol::read(2, 30, 2).unwrap())).2,
+        protocol::word(600).to_vec()
+    );
+}

@@ -93,6 +93,12 @@ impl Runtime {
         if let Err(e) = self.cycle(st.phase, self.period()) {
             return Err(self.lost(e));
         }
+        match self.check_stall() {
+            Ok(true) => return Ok(false),
+            Ok(false) => {}
+            Err(e @ Error::BusStall { .. }) => return Err(e),
+            Err(e) => return Err(self.lost(e)),
+        }
         let reset = match self.handle_resets() {
             Ok(f) => f,
             Err(e) => return Err(self.lost(e)),
