@@ -537,7 +537,12 @@ impl Runtime {
             }
         }
         // Every cycle has its SYNC_WRITE, one without a servo too (every joint held).
-        self.bus.sync_write_goals(&self.sent)?;
+        match self.bus.sync_write_goals(&self.sent) {
+            // A port that does not take the bytes (its other side not reading: a frozen
+            // bus) is a bus stall's sign, not a lost port: the reads tell ([`stall`]).
+            Err(e) if !stall::write_blocked(&e) => return Err(e.into()),
+            _ => {}
+        }
         self.telemetry(start, period)?;
         let work = start.elapsed().as_secs_f64() * 1e6;
         self.stats.work_max_us = self.stats.work_max_us.max(work);

@@ -11,6 +11,10 @@
 //! - after `bus_stall_grace_s` without an answer the run ends with [`Error::BusStall`]
 //!   (exit code 4 of `hexapod`, as a lost bus), after a `fault` and a `stop` event and the
 //!   summary; the servos hold their last goal.
+//!
+//! A goal or request write that the port does not take in time (a paused emulator stops
+//! reading its side, and the pseudo-terminal's buffer fills) counts as part of it: the
+//! goals are not sent that cycle, the read is missed.
 
 use super::Runtime;
 use crate::cycle::ReadResult;
@@ -25,6 +29,15 @@ pub(crate) struct Silence {
     reads: u32,
     /// The joints among them.
     servos: [bool; NUM_JOINTS],
+}
+
+/// A port that did not take the bytes in time (its other side does not read them: a paused
+/// emulator, a frozen adapter): part of a stall, unlike a port that failed.
+pub(crate) fn write_blocked(e: &dynamixel::Error) -> bool {
+    matches!(e, dynamixel::Error::Io(io) if matches!(
+        io.kind(),
+        std::io::ErrorKind::TimedOut | std::io::ErrorKind::WouldBlock
+    ))
 }
 
 impl Runtime {

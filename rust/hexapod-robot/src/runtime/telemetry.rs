@@ -63,8 +63,9 @@ impl Runtime {
         Ok(())
     }
 
-    /// One telemetry read. A missing or corrupt reply is a [`ReadResult::Missed`]; a port
-    /// that failed is an error (the loop cannot go on).
+    /// One telemetry read. A missing or corrupt reply, or a request the port did not take
+    /// in time (a frozen bus), is a [`ReadResult::Missed`]; a port that failed is an error
+    /// (the loop cannot go on).
     pub(crate) fn read(&mut self, r: Read, deadline: Option<Instant>) -> Result<ReadResult, Error> {
         let (addr, len) = r.block.span();
         let Some(k) = self.joint_of(r.id) else {
@@ -105,7 +106,9 @@ impl Runtime {
                     },
                 }
             }
-            Err(e) if e.is_port_failure() => return Err(Error::Bus(e)),
+            Err(e) if e.is_port_failure() && !super::stall::write_blocked(&e) => {
+                return Err(Error::Bus(e))
+            }
             _ => {
                 self.missed[k] += 1;
                 ReadResult::Missed { id: r.id }
