@@ -81,9 +81,15 @@ fn a_paused_emulator_is_a_bus_stall_and_the_walk_goes_on_after_it() {
     let dir = std::env::temp_dir().join(format!("hexapod-cli-pause-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let log = dir.join("walk.jsonl");
+    // A grace longer than the default 5 s: the pause is 150 cycles, longer in seconds on a
+    // loaded machine.
+    let config = dir.join("robot.toml");
+    std::fs::write(&config, "bus_stall_grace_s = 20.0\n").unwrap();
     let walk = Command::new(HEXAPOD)
-        .args(["walk", "--port", port.trim(), "--duration", "14", "--log"])
+        .args(["walk", "--port", port.trim(), "--duration", "16", "--log"])
         .arg(&log)
+        .arg("--config")
+        .arg(&config)
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()

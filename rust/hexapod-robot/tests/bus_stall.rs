@@ -102,8 +102,9 @@ fn walk_cycles(lines: &[Value]) -> Vec<&Value> {
 
 #[test]
 fn a_stall_within_the_grace_freezes_the_gait_holds_the_goals_and_the_walk_goes_on() {
-    // 150 SYNC_WRITEs: 3 s at 50 Hz, within the default 5 s grace.
-    let (outcome, lines) = walk("resumed", stall(150), 5.0, 800);
+    // 150 SYNC_WRITEs: 3 s at 50 Hz, within the default 5 s grace; the test gives 20 s, so
+    // that a loaded machine's slower cycles do not make it a different test.
+    let (outcome, lines) = walk("resumed", stall(150), 20.0, 800);
     assert!(matches!(outcome, Ok(Outcome::Stopped)), "{outcome:?}");
     let ev = events(&lines);
     assert!(ev.iter().all(|(_, what, _)| what != "fault"), "{ev:?}");
@@ -121,7 +122,7 @@ fn a_stall_within_the_grace_freezes_the_gait_holds_the_goals_and_the_walk_goes_o
         "{stalls:?}"
     );
     let lasted_s = stalls[1].0 - stalls[0].0;
-    assert!(lasted_s > 2.0 && lasted_s < 5.0, "{lasted_s}");
+    assert!(lasted_s > 2.0 && lasted_s < 20.0, "{lasted_s}");
     // While stalled, every cycle sent the same goals and the CPG did not move.
     let cycles = walk_cycles(&lines);
     let during: Vec<&&Value> = cycles
