@@ -104,7 +104,8 @@ impl PyServoFault {
 
 /// The runtime's errors as Python exceptions: `ServoFaultError` (a `RuntimeError`) for a
 /// start refused by a servo fault, with the fault as `.fault`; `OSError` for the port, the
-/// bus, the log and files; `ValueError` for everything else (a config or an input).
+/// bus (a bus stall past its grace too), the log and files; `ValueError` for everything
+/// else (a config or an input).
 fn to_py(e: Error) -> PyErr {
     match e {
         Error::Core(e) => crate::error::to_py(e),
@@ -118,9 +119,11 @@ fn to_py(e: Error) -> PyErr {
             });
             err
         }
-        e @ (Error::Port { .. } | Error::Bus(_) | Error::Log(_) | Error::ConfigRead { .. }) => {
-            PyOSError::new_err(e.to_string())
-        }
+        e @ (Error::Port { .. }
+        | Error::Bus(_)
+        | Error::BusStall { .. }
+        | Error::Log(_)
+        | Error::ConfigRead { .. }) => PyOSError::new_err(e.to_string()),
         other => value_error(other.to_string()),
     }
 }
