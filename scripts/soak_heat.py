@@ -5,7 +5,7 @@ two walks of the default command (tripod, 4 cm steps, 3 cm high, 1 Hz), one with
 ``--walk-s`` seconds (default 600). Passes when the unguarded walk stops at
 ``max_temperature_c`` (a temperature fault, exit code 3) and the guarded one walks the whole
 time with 0 thermal shutdowns (overheating alarms in the emulator) and every temperature read
-below the limit. Writes scripts/soak_heat_results.json.
+below the limit. Writes results/soak_heat/soak_heat.json and its manifest.
 
 ``.venv/bin/python scripts/soak_heat.py [--walk-s 600] [--heat-scale 20]``
 (after ``cargo build --release -p hexapod-cli``); about twice ``--walk-s`` in all. A quick
@@ -33,7 +33,7 @@ from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 HEXAPOD = ROOT / "target" / "release" / "hexapod"
-OUT = Path(__file__).resolve().parent / "soak_heat_results.json"
+OUT = Path(__file__).resolve().parent.parent / "results" / "soak_heat"
 MAX_TEMPERATURE_C = 65.0
 THERMAL = re.compile(r"thermal: (\d+) overheating alarms, hottest servo (\d+) at ([-\d.]+) °C")
 
@@ -98,7 +98,11 @@ def main() -> None:
     ap.add_argument("--heat-scale", type=float, default=20.0)
     ap.add_argument("--time-scale", type=float, default=1.0, help="only for a quick check")
     ap.add_argument("--hexapod", type=Path, default=HEXAPOD)
+    ap.add_argument("--out", type=Path, default=OUT, help="output folder")
     a = ap.parse_args()
+    from hexapod_env.manifest import Manifest
+
+    m = Manifest.start(seeds=[], sources=["rust/hexapod-robot/src/runtime/thermal.rs"])
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         off = walk(tmp, "unguarded", False, a)
@@ -121,7 +125,9 @@ def main() -> None:
         "guarded_keeps_walking": guarded_walks,
         "passed": unguarded_stops and guarded_walks,
     }
-    OUT.write_text(json.dumps(result, indent=2) + "\n")
+    a.out.mkdir(parents=True, exist_ok=True)
+    (a.out / "soak_heat.json").write_text(json.dumps(result, indent=2) + "\n")
+    m.finish(a.out)
     print(json.dumps(result, indent=2))
     raise SystemExit(0 if result["passed"] else 1)
 
