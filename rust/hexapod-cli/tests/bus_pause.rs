@@ -106,19 +106,34 @@ fn a_paused_emulator_is_a_bus_stall_and_the_walk_goes_on_after_it() {
     std::io::Read::read_to_string(walk.0.stderr.as_mut().unwrap(), &mut err).unwrap();
     assert!(status.success(), "{status}: {err}");
     let l = lines(&log);
+    // Stalls come in pairs (stopped, answers again). The pause is the first pair; after the
+    // SIGCONT the emulator drains the requests queued while it slept, and replies late to
+    // a few of them, which may show as a further short stall that the walk also rides out.
     let stalls = stall_events(&l);
-    assert_eq!(stalls.len(), 2, "{err}");
     let detail = |v: &Value| v["detail"].as_str().unwrap().to_string();
-    assert!(detail(stalls[0]).starts_with("every servo stopped answering"));
-    assert!(detail(stalls[1]).starts_with("the bus answers again after"));
+    assert!(
+        stalls.len() >= 2 && stalls.len() % 2 == 0,
+        "{} stall events: {err}",
+        stalls.len()
+    );
+    for pair in stalls.chunks(2) {
+        assert!(
+            detail(pair[0]).starts_with("every servo stopped answering"),
+            "{err}"
+        );
+        assert!(
+            detail(pair[1]).starts_with("the bus answers again after"),
+            "{err}"
+        );
+    }
     let paused_s = stalls[1]["t"].as_f64().unwrap() - stalls[0]["t"].as_f64().unwrap();
     assert!(paused_s > 2.0, "{paused_s}");
     assert!(
         l.iter().all(|x| x["what"] != "fault"),
         "a fault in the log: {err}"
     );
-    // Walking after the pause, to the end of the duration.
-    let resumed = stalls[1]["t"].as_f64().unwrap();
+    // Walking after the last stall, to the end of the duration.
+    let resumed = stalls[stalls.len() - 1]["t"].as_f64().unwrap();
     let after = l
         .iter()
         .filter(|x| x["type"] == "cycle" && x["phase"] == "walk")
