@@ -8,13 +8,11 @@
 
 mod common;
 
-use common::{events, read_log, temp_path, Bus};
-use hexapod_core::controller::Command;
-use hexapod_core::gait::Gait;
+use common::{events, read_log, temp_path, Bus, Cycles};
 use hexapod_emulator::emulator::{BusStall, Faults};
 use hexapod_robot::config::RobotConfig;
 use hexapod_robot::log::TelemetryLog;
-use hexapod_robot::runtime::{CommandSource, CycleView, Outcome, Runtime, SourceEvent};
+use hexapod_robot::runtime::{Outcome, Runtime};
 use hexapod_robot::{Error, FaultKind};
 use serde_json::Value;
 use std::sync::atomic::AtomicBool;
@@ -25,35 +23,6 @@ static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
 
 /// The stall begins after this many SYNC_WRITEs (6 s of walking at 50 Hz).
 const STALL_AFTER_SYNCS: u64 = 300;
-
-struct Cycles {
-    end: u64,
-    sent: bool,
-}
-
-impl CommandSource for Cycles {
-    fn poll(&mut self, view: &CycleView<'_>) -> SourceEvent {
-        if view.cycle >= self.end {
-            return SourceEvent::End;
-        }
-        if self.sent {
-            return SourceEvent::Alive;
-        }
-        self.sent = true;
-        SourceEvent::Command(Command {
-            gait: Gait::tripod(),
-            step_size_m: [0.04; 6],
-            step_height_m: [0.03; 6],
-            direction_rad: 0.0,
-            turn: 0.0,
-            frequency_hz: 1.0,
-        })
-    }
-
-    fn watched(&self) -> bool {
-        false
-    }
-}
 
 fn walk(
     name: &str,

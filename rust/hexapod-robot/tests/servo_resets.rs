@@ -15,15 +15,13 @@
 mod common;
 
 use ax12::RAD_PER_TICK;
-use common::{read_log, temp_path, Bus};
+use common::{read_log, temp_path, Bus, Cycles};
 use dynamixel::control_table;
-use hexapod_core::controller::Command;
-use hexapod_core::gait::Gait;
 use hexapod_emulator::emulator::{BrownOut, Emulator, Faults, ResetCause, ResetRecord, ServoReset};
 use hexapod_robot::config::{ResetAction, RobotConfig};
 use hexapod_robot::log::TelemetryLog;
 use hexapod_robot::runtime::resets::RESET_DETECT_CYCLES;
-use hexapod_robot::runtime::{CommandSource, CycleView, Outcome, Runtime, SourceEvent};
+use hexapod_robot::runtime::{Outcome, Runtime};
 use hexapod_robot::{Error, FaultKind};
 use serde_json::Value;
 use std::sync::atomic::AtomicBool;
@@ -35,36 +33,6 @@ static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
 
 /// A minute at the default loop rate.
 const MINUTE_CYCLES: u64 = 3000;
-
-/// Walks the tripod with one command and ends after `end` cycles.
-struct Cycles {
-    end: u64,
-    sent: bool,
-}
-
-impl CommandSource for Cycles {
-    fn poll(&mut self, view: &CycleView<'_>) -> SourceEvent {
-        if view.cycle >= self.end {
-            return SourceEvent::End;
-        }
-        if self.sent {
-            return SourceEvent::Alive;
-        }
-        self.sent = true;
-        SourceEvent::Command(Command {
-            gait: Gait::tripod(),
-            step_size_m: [0.04; 6],
-            step_height_m: [0.03; 6],
-            direction_rad: 0.0,
-            turn: 0.0,
-            frequency_hz: 1.0,
-        })
-    }
-
-    fn watched(&self) -> bool {
-        false
-    }
-}
 
 /// A walk that ran: its outcome, its log, the emulator after it.
 struct Walk {

@@ -3,8 +3,11 @@
 
 #![allow(dead_code, missing_docs, clippy::unwrap_used, clippy::expect_used)] // test code
 
+use hexapod_core::controller::Command;
+use hexapod_core::gait::Gait;
 use hexapod_emulator::emulator::{Emulator, Faults};
 use hexapod_emulator::pty::{serve, Pty};
+use hexapod_robot::runtime::{CommandSource, CycleView, SourceEvent};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -96,4 +99,36 @@ pub fn events(lines: &[Value]) -> Vec<(f64, String, String)> {
             )
         })
         .collect()
+}
+
+/// Walks the tripod with one command and ends after `end` cycles.
+pub struct Cycles {
+    /// The cycle at which the source ends.
+    pub end: u64,
+    /// Whether the command has been sent.
+    pub sent: bool,
+}
+
+impl CommandSource for Cycles {
+    fn poll(&mut self, view: &CycleView<'_>) -> SourceEvent {
+        if view.cycle >= self.end {
+            return SourceEvent::End;
+        }
+        if self.sent {
+            return SourceEvent::Alive;
+        }
+        self.sent = true;
+        SourceEvent::Command(Command {
+            gait: Gait::tripod(),
+            step_size_m: [0.04; 6],
+            step_height_m: [0.03; 6],
+            direction_rad: 0.0,
+            turn: 0.0,
+            frequency_hz: 1.0,
+        })
+    }
+
+    fn watched(&self) -> bool {
+        false
+    }
 }
