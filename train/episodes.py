@@ -43,7 +43,7 @@ def controller(source: dict[str, Any], env: Any) -> Any:
     if kind == "baseline":
         from hexapod_env.baselines import make_baseline
 
-        return make_baseline(source["name"], env)
+        return make_baseline(source["name"], env, options=source.get("options"))
     if source.get("policy_file"):
         from train.export import RustPolicy
 

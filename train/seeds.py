@@ -34,6 +34,9 @@ ORACLE = range(22_000, 23_000)
 #: Validation block: the episodes that report the proprioceptive estimate's accuracy
 #: (``scripts/estimator_accuracy.py``).
 ESTIMATOR = range(23_000, 24_000)
+#: Validation block: the leg-loss episodes that tune the damage rule
+#: (``hexapod_env.baselines.DamageRuleBaseline``, ``train.damage``).
+DAMAGE = range(24_000, 25_000)
 
 
 #: Seeds of a test block.

@@ -10,7 +10,9 @@ to improve on it. The same pass warms up VecNormalize's statistics.
 
 With ``after_failure`` the expert is a teacher that knows which legs have lost torque
 (``HexapodBatch.legs_out``, which the policy never sees): ``baseline`` while every leg
-works, the calibrated baseline ``after_failure`` from the moment one does not. The policy
+works, the calibrated baseline ``after_failure`` from the moment one does not
+(``damage_rule``: the damage rule's adaptation of it to the lost legs, four-leg gait and
+posture, ``hexapod_env.baselines.DamageTeacher``). The policy
 cloned from it has only the sensed observation, so it must tell a failed leg from its
 servos' loads and positions to switch gait when the teacher does.
 
@@ -28,10 +30,14 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from hexapod_env.baselines import BASELINES, make_baseline
+from hexapod_env.baselines import BASELINES, DAMAGE_RULE, DamageTeacher, make_baseline
 from hexapod_env.envs.cpg_env import HexapodCPGEnv
 
-__all__ = ["BASELINES", "make_baseline", "warm_start"]
+__all__ = ["BASELINES", "DAMAGE_TEACHER", "make_baseline", "warm_start"]
+
+#: The ``after_failure`` teacher that knows the lost legs and adapts the calibrated gait to
+#: them as the damage rule does (``hexapod_env.baselines.DamageTeacher``).
+DAMAGE_TEACHER = "damage_rule"
 
 
 def _returns(rewards: npt.NDArray[np.float64], dones: npt.NDArray[np.bool_], gamma: float) -> Any:
@@ -59,6 +65,16 @@ def _legs_out(venv: Any) -> Any:
     return v.legs_out
 
 
+def _label(expert: Any, fallback: Any, obs: Any, lost: Any) -> Any:
+    """The teacher's action: the expert's, or with a leg out the fallback's (told which legs
+    when it asks, like ``DamageTeacher.predict_for``)."""
+    if fallback is None or not lost:
+        return expert.predict(obs)[0]
+    if hasattr(fallback, "predict_for"):
+        return fallback.predict_for(obs, tuple(lost))[0]
+    return fallback.predict(obs)[0]
+
+
 def collect(
     venv: Any,
     expert: Any,
@@ -80,10 +96,7 @@ def collect(
         obs = venv.get_original_obs()
         out = legs_out() if legs_out is not None else [()] * n
         target = np.stack(
-            [
-                (fallback if fallback is not None and lost else expert).predict(o)[0]
-                for o, lost in zip(obs, out, strict=True)
-            ]
+            [_label(expert, fallback, o, lost) for o, lost in zip(obs, out, strict=True)]
         )
         base = target if actor is None else np.asarray(actor(obs), dtype=np.float64)
         act = np.clip(base + noise * rng.standard_normal(target.shape), -1.0, 1.0)
@@ -170,7 +183,11 @@ def warm_start(
             )
     ref_env = HexapodCPGEnv(**env_kwargs)
     expert = make_baseline(baseline, ref_env)
-    fallback = make_baseline(after_failure, ref_env) if after_failure else None
+    fallback: Any = None
+    if after_failure == DAMAGE_TEACHER:
+        fallback = DamageTeacher(ref_env, **DAMAGE_RULE)
+    elif after_failure:
+        fallback = make_baseline(after_failure, ref_env)
     rng = np.random.default_rng(seed)
     gamma = float(getattr(model, "gamma", 0.99))
     gen = torch.Generator().manual_seed(seed)

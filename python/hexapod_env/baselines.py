@@ -63,10 +63,6 @@ FOOT_RADIUS_M = 0.25
 STEP_HEIGHT_M = 0.03
 
 
-def _inv(x: float, lo: float, hi: float) -> float:
-    return float(np.clip(2.0 * (x - lo) / (hi - lo) - 1.0, -1.0, 1.0)) if hi > lo else -1.0
-
-
 class FixedGaitBaseline:
     """One gait, open-loop: the command → step size, direction, turn, frequency (module doc)."""
 
@@ -124,18 +120,8 @@ class FixedGaitBaseline:
         }
 
     def action(self, command: dict[str, Any]) -> npt.NDArray[np.float32]:
-        """The action that decodes to ``command``."""
-        env = self.env
-        scores = [1.0 if g == command["gait"] else -1.0 for g in GAITS]
-        size = _inv(command["step_size"], *env.step_size_range)
-        height = _inv(command["step_height"], *env.step_height_range)
-        n = 6 if env.action_mode == "per_leg" else 1
-        rest = [
-            command["direction"] / math.pi,
-            command["turn"],
-            _inv(command["frequency"], *env.frequency_range),
-        ]
-        return np.array(scores + [size] * n + [height] * n + rest, dtype=np.float32)
+        """The action of the env's table that decodes to ``command`` (the core's encoder)."""
+        return self.env.batch.engine.encode_action(**command).astype(np.float32)
 
     def predict(
         self,
@@ -348,6 +334,149 @@ class ClosedLoopGaitBaseline(CalibratedGaitBaseline):
         return super().command(obs)
 
 
+#: Policy steps in a row without ground contact after which the damage rule takes a leg
+#: for lost (2 s at the default 0.1 s policy step; a working leg in stance touches the
+#: ground within a cycle at every frequency of the action table).
+LOST_AFTER_STEPS = 20
+#: The command the damage rule's postures are computed for: walking forward, the working
+#: legs at this step size [m] and height [m], at this frequency [Hz].
+DAMAGE_REFERENCE = {"step_size": 0.04, "step_height": 0.03, "frequency": 1.0}
+
+
+@cache
+def damage_posture(lost: tuple[int, ...], gait: str) -> dict[str, Any]:
+    """The core's posture for walking ``gait`` with the ``lost`` legs parked
+    (``Controller.damage_posture`` at ``DAMAGE_REFERENCE``), cached per process."""
+    from hexapod_env.core import Controller
+
+    step = [0.0 if i in lost else DAMAGE_REFERENCE["step_size"] for i in range(6)]
+    height = [0.0 if i in lost else DAMAGE_REFERENCE["step_height"] for i in range(6)]
+    c = Controller()
+    c.set_command(
+        gait=gait, step_size=step, step_height=height, frequency=DAMAGE_REFERENCE["frequency"]
+    )
+    return dict(c.damage_posture(list(lost)))
+
+
+def damage_command(
+    c: dict[str, Any], lost: tuple[int, ...], four_leg: bool, posture_scale: float
+) -> dict[str, Any]:
+    """``c`` (a baseline's command) adapted to the ``lost`` legs, as the damage rule does:
+    zero step size and height for them; with exactly two lost and ``four_leg``, the
+    four-leg wave parking them; with at most two lost, the core's damage posture
+    (``damage_posture``) scaled by ``posture_scale``."""
+    if not lost:
+        return c
+    step = [0.0 if i in lost else float(np.mean(c["step_size"])) for i in range(6)]
+    height = [0.0 if i in lost else float(np.mean(c["step_height"])) for i in range(6)]
+    c = {**c, "step_size": step, "step_height": height}
+    if four_leg and len(lost) == 2:
+        c["gait"] = f"four_leg:{lost[0]},{lost[1]}"
+    if posture_scale > 0 and len(lost) <= 2:
+        p = damage_posture(lost, c["gait"])
+        k = posture_scale
+        c["body_height"] = k * p["body_height"]
+        c["body_shift"] = [k * x for x in p["body_shift"]]
+        c["foot_radial"] = [k * x for x in p["foot_radial"]]
+        c["foot_tangential"] = [k * x for x in p["foot_tangential"]]
+    return c
+
+
+def _check_damage_options(env: HexapodCPGEnv, posture_scale: float, four_leg: bool) -> None:
+    if not (math.isfinite(posture_scale) and 0.0 <= posture_scale <= 1.0):
+        raise ValueError(f"posture_scale = {posture_scale}: allowed 0 ..= 1")
+    if (four_leg or posture_scale > 0) and env.action_mode != "per_leg_posture":
+        raise ValueError(
+            "the damage rule's four-leg gait and posture need action_mode = "
+            f"'per_leg_posture', not {env.action_mode!r}"
+        )
+
+
+#: Where ``train.damage`` writes the damage rule's tuned options.
+DAMAGE_RULE_PATH = Path(__file__).parent / "data" / "damage_rule.json"
+
+
+def _damage_rule() -> dict[str, Any]:
+    if not DAMAGE_RULE_PATH.is_file():
+        return {"gait": "tetrapod", "posture_scale": 1.0, "four_leg": True}
+    return dict(json.loads(DAMAGE_RULE_PATH.read_text())["options"])
+
+
+#: The damage rule's options as tuned on the validation block ``seeds.DAMAGE``
+#: (``DAMAGE_RULE_PATH``, written by ``train.damage``): base gait, posture scale, four-leg gait.
+DAMAGE_RULE: dict[str, Any] = _damage_rule()
+
+
+class DamageRuleBaseline(ClosedLoopGaitBaseline):
+    """A fixed rule for leg loss on top of a closed-loop calibrated gait: a leg whose contact
+    estimate (the observation's ``contact`` block) stays 0 for ``lost_after_steps`` policy
+    steps is taken for lost, for the rest of the episode, and the command is adapted to the
+    lost legs (``damage_command``: zero steps for them, the four-leg wave with two lost,
+    and the core's damage posture). Needs the ``per_leg_posture`` action mode when
+    ``four_leg`` or a posture is used. Its options are tuned on the validation block
+    ``seeds.DAMAGE`` (``train.damage``)."""
+
+    def __init__(
+        self,
+        env: HexapodCPGEnv,
+        gait: str = "tetrapod",
+        calibration: dict[str, Any] | None = None,
+        posture_scale: float = 1.0,
+        four_leg: bool = True,
+        lost_after_steps: int = LOST_AFTER_STEPS,
+    ) -> None:
+        _check_damage_options(env, posture_scale, four_leg)
+        if lost_after_steps < 1:
+            raise ValueError(f"lost_after_steps = {lost_after_steps}: allowed >= 1")
+        self.posture_scale = float(posture_scale)
+        self.four_leg = bool(four_leg)
+        self.lost_after_steps = int(lost_after_steps)
+        self._contact = slice(*env.observation_structure["contact"])
+        super().__init__(env, gait, calibration)
+
+    def reset(self) -> None:
+        """Forgets the feedback's state and the lost legs."""
+        super().reset()
+        self.silent = np.zeros(6, dtype=np.int64)
+        self.lost: tuple[int, ...] = ()
+
+    def command(self, obs: npt.ArrayLike) -> dict[str, Any]:
+        o = np.asarray(obs, dtype=np.float64)
+        touching = o[self._contact] > 0.5
+        self.silent = np.where(touching, 0, self.silent + 1)
+        found = np.flatnonzero(self.silent >= self.lost_after_steps)
+        self.lost = tuple(sorted({*self.lost, *(int(i) for i in found)}))
+        return damage_command(super().command(obs), self.lost, self.four_leg, self.posture_scale)
+
+
+class DamageTeacher(CalibratedGaitBaseline):
+    """The damage rule as a teacher for behaviour cloning (``train.warm_start``): open-loop
+    and without state, told which legs are lost (``predict_for``) instead of detecting
+    them, so one instance labels every training env."""
+
+    def __init__(
+        self,
+        env: HexapodCPGEnv,
+        gait: str = "tetrapod",
+        calibration: dict[str, Any] | None = None,
+        posture_scale: float = 1.0,
+        four_leg: bool = True,
+    ) -> None:
+        _check_damage_options(env, posture_scale, four_leg)
+        self.posture_scale = float(posture_scale)
+        self.four_leg = bool(four_leg)
+        super().__init__(env, gait, calibration)
+
+    def predict_for(
+        self, obs: npt.ArrayLike, lost: tuple[int, ...]
+    ) -> tuple[npt.NDArray[np.float32], None]:
+        """The action for ``obs`` with the ``lost`` legs out."""
+        c = damage_command(
+            self.command(obs), tuple(sorted(lost)), self.four_leg, self.posture_scale
+        )
+        return self.action(c), None
+
+
 #: Every baseline by name: the calibrated ones under the gait's name and ``speed_rule``,
 #: the closed-loop ones with the suffix ``_closed_loop``, the paper's uncalibrated ones with
 #: the suffix ``_uncalibrated``.
@@ -357,13 +486,22 @@ BASELINES = (
     *(f"{g}_closed_loop" for g in GAITS),
     *(f"{g}_uncalibrated" for g in GAITS),
     "speed_rule_uncalibrated",
+    "damage_rule",
 )
 
 
 def make_baseline(
-    name: str, env: HexapodCPGEnv, calibration: dict[str, Any] | None = None
+    name: str,
+    env: HexapodCPGEnv,
+    calibration: dict[str, Any] | None = None,
+    options: dict[str, Any] | None = None,
 ) -> FixedGaitBaseline:
-    """A baseline by name (``BASELINES``)."""
+    """A baseline by name (``BASELINES``); ``options`` are the damage rule's (default: its
+    tuned ones, ``DAMAGE_RULE``)."""
+    if name == "damage_rule":
+        return DamageRuleBaseline(env, calibration=calibration, **(options or DAMAGE_RULE))
+    if options:
+        raise ValueError(f"baseline {name!r} takes no options")
     if name == "speed_rule":
         return CalibratedSpeedRule(env, calibration)
     if name in GAITS:

@@ -15,6 +15,7 @@ from hexapod_env.envs.tasks import REWARD_KEYS
 from hexapod_env.envs.terrain import TERRAINS
 
 #: Keywords handed to the core's engine unchanged (defaults: ``BatchEngine.defaults()``).
+ACTION_MODES = ("per_leg", "shared", "per_leg_posture")
 ENGINE_KEYS = (
     "spec",
     "action_mode",
@@ -114,8 +115,11 @@ def split_options(
     engine = {k: kwargs.pop(k) for k in ENGINE_KEYS if k in kwargs}
     if "spec" in engine:
         engine["spec"] = read_spec(engine["spec"])
-    if "action_mode" in engine and engine["action_mode"] not in ("per_leg", "shared"):
-        raise ValueError(f"action_mode = {engine['action_mode']!r}: expected 'per_leg' or 'shared'")
+    if "action_mode" in engine and engine["action_mode"] not in ACTION_MODES:
+        raise ValueError(
+            f"action_mode = {engine['action_mode']!r}: expected 'per_leg', 'shared' or "
+            "'per_leg_posture'"
+        )
     randomization = Randomization(
         **{field: kwargs.pop(key) for key, field in RANDOMIZATION_KEYS.items() if key in kwargs}
     )

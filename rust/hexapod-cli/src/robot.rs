@@ -438,6 +438,7 @@ fn command_from(c: &CommandArgs) -> Result<Command, Error> {
         direction_rad: c.direction,
         turn: c.turn,
         frequency_hz: c.frequency,
+        posture: Default::default(),
     })
 }
 

@@ -19,6 +19,7 @@ fn walking(gait: Gait) -> Command {
         direction_rad: 0.2,
         turn: 0.1,
         frequency_hz: 1.5,
+        ..Command::default()
     }
 }
 

@@ -11,6 +11,7 @@ fn main() -> hexapod_core::Result<()> {
         direction_rad: 0.2,
         turn: 0.1,
         frequency_hz: 1.5,
+        ..Command::default()
     })?;
     let mut out = TickOutput::default();
     for _ in 0..200_000 {

@@ -41,6 +41,8 @@ pub struct Command {
     pub turn: f64,
     /// Stepping frequency ν \[Hz].
     pub frequency_hz: f64,
+    /// Body posture and foot placement (beyond the paper; all zero: the paper's stance).
+    pub posture: Posture,
 }
 
 impl Default for Command {
@@ -53,6 +55,7 @@ impl Default for Command {
             direction_rad: 0.0,
             turn: 0.0,
             frequency_hz: 1.0,
+            posture: Posture::default(),
         }
     }
 }
@@ -65,6 +68,8 @@ pub struct CommandLimits {
     pub max_step_size_m: f64,
     /// Stepping frequency range \[Hz].
     pub frequency_range_hz: (f64, f64),
+    /// Posture ranges and rate.
+    pub posture: PostureLimits,
 }
 
 impl Default for CommandLimits {
@@ -72,6 +77,7 @@ impl Default for CommandLimits {
         CommandLimits {
             max_step_size_m: 0.08,
             frequency_range_hz: (0.1, 3.0),
+            posture: PostureLimits::default(),
         }
     }
 }
@@ -111,6 +117,8 @@ pub struct TickOutput {
     pub ik: [IkReport; NUM_LEGS],
     /// What the servo encoding clamped per joint.
     pub servo_clamped: [ServoClamp; NUM_JOINTS],
+    /// The posture in force.
+    pub posture: Posture,
 }
 
 impl Default for TickOutput {
@@ -125,6 +133,7 @@ impl Default for TickOutput {
             swing: [false; NUM_LEGS],
             ik: [IkReport::default(); NUM_LEGS],
             servo_clamped: [ServoClamp::default(); NUM_JOINTS],
+            posture: Posture::default(),
         }
     }
 }
@@ -179,6 +188,9 @@ pub struct Controller {
     heading: [Heading; NUM_LEGS],
     command: Command,
     height_ratio: [f64; NUM_LEGS],
+    /// The posture in force (converging to `command.posture`) and its rate of change.
+    posture: Posture,
+    posture_rate: [f64; POSTURE_LEN],
 }
 
 impl Controller {
@@ -212,6 +224,7 @@ impl Controller {
             l.frequency_range_hz.0,
             crate::cpg::FREQUENCY_RANGE_HZ.1,
         )?;
+        l.posture.validate()?;
         let command = Command::default();
         let mut neutral = [Vector3::zeros(); NUM_LEGS];
         let mut tangent = [0.0; NUM_LEGS];
@@ -236,6 +249,8 @@ impl Controller {
             heading: [Heading::at(0.0); NUM_LEGS],
             command,
             height_ratio: [0.0; NUM_LEGS],
+            posture: Posture::default(),
+            posture_rate: [0.0; POSTURE_LEN],
         };
         c.set_command(&command)?;
         Ok(c)
@@ -285,7 +300,43 @@ impl Controller {
             l.frequency_range_hz.0,
             l.frequency_range_hz.1,
         )?;
+        l.posture.check(&cmd.posture)?;
+        posture::check_reach(
+            &self.geometry,
+            &l.posture,
+            &self.neutral,
+            &self.mount,
+            &cmd.posture,
+            &cmd.step_size_m,
+            &cmd.step_height_m,
+        )?;
         Ok(())
+    }
+
+    /// `cmd` with its posture scaled towards the paper's stance (all zero) by the largest
+    /// factor in [0, 1] that [`check_command`](Self::check_command) accepts (1 if it
+    /// already passes, else found by 12 halvings), for callers that must walk whatever
+    /// they are given, like a policy's action. The rest of the command is untouched, so a
+    /// command refused for another reason is refused still.
+    pub fn fit_posture(&self, cmd: &Command) -> Command {
+        if cmd.posture == Posture::default() || self.check_command(cmd).is_ok() {
+            return *cmd;
+        }
+        let scaled = |k: f64| {
+            let mut c = *cmd;
+            c.posture = Posture::from_array(&cmd.posture.to_array().map(|x| k * x));
+            c
+        };
+        let (mut good, mut bad) = (0.0, 1.0);
+        for _ in 0..12 {
+            let mid = 0.5 * (good + bad);
+            if self.check_command(&scaled(mid)).is_ok() {
+                good = mid;
+            } else {
+                bad = mid;
+            }
+        }
+        scaled(good)
     }
 
     /// Applies a command (checked first; on error nothing changes).
@@ -322,6 +373,10 @@ impl Controller {
         for h in self.heading.iter_mut() {
             h.step(&self.params.trajectory, dt, n);
         }
+        if self.posture != self.command.posture || self.posture_rate != [0.0; POSTURE_LEN] {
+            let rate = self.params.limits.posture.rate_per_s;
+            self.posture_rate = self.posture.converge(&self.command.posture, rate, dt);
+        }
         self.evaluate(out);
         Ok(())
     }
@@ -346,7 +401,11 @@ impl Controller {
             };
             let trig = [sin_t[leg], cos_t[leg], sin_p[leg], cos_p[leg]];
             let sp = step_point_trig(&self.params.trajectory, &osc, trig);
-            let (p, v) = foot(&self.neutral[leg], &self.heading[leg], &sp);
+            let neutral = self.neutral[leg] + self.posture.foot_offset(leg, self.mount[leg]);
+            let (p, mut v) = foot(&neutral, &self.heading[leg], &sp);
+            if self.posture_rate != [0.0; POSTURE_LEN] {
+                v += Posture::from_array(&self.posture_rate).foot_offset(leg, self.mount[leg]);
+            }
             let (q, trig, report) = self.geometry.solve(leg, self.mount[leg], &p);
             let qd = self.geometry.velocities(&trig, &v);
             out.foot_positions_m[leg] = p;
@@ -363,6 +422,7 @@ impl Controller {
             }
         }
         out.time_s = cpg.time_s();
+        out.posture = self.posture;
     }
 
     /// The command in force.
@@ -385,6 +445,10 @@ impl Controller {
     pub fn params(&self) -> &ControllerParams {
         &self.params
     }
+    /// The posture in force (it converges to the command's).
+    pub fn posture(&self) -> &Posture {
+        &self.posture
+    }
     /// Each leg's heading state (eq. 24).
     pub fn headings(&self) -> &[Heading; NUM_LEGS] {
         &self.heading
@@ -392,7 +456,9 @@ impl Controller {
 }
 
 mod batch;
+pub mod posture;
 pub use batch::{BatchController, MAX_BATCH};
+pub use posture::{Posture, PostureLimits, POSTURE_LEN};
 
 #[cfg(test)]
 mod tests;

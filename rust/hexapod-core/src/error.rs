@@ -20,6 +20,20 @@ pub enum Error {
         /// Largest allowed value.
         max: f64,
     },
+    /// A posture that puts a leg's stride beyond its reach.
+    #[error("{field} = {value} puts leg {leg}'s stride out of reach: allowed {min} ..= {max} with the rest of the command")]
+    OutOfReach {
+        /// Name of the field, e.g. `command.posture.foot_radial_m[2]`.
+        field: String,
+        /// The rejected value.
+        value: f64,
+        /// Smallest value the leg could reach with (NaN: none).
+        min: f64,
+        /// Largest value the leg could reach with (NaN: none).
+        max: f64,
+        /// The leg's name.
+        leg: &'static str,
+    },
     /// A number that must be finite was NaN or infinite.
     #[error("{field} = {value} is not finite")]
     NotFinite {
@@ -29,7 +43,7 @@ pub enum Error {
         value: f64,
     },
     /// A gait name that is not one of the built-in gaits.
-    #[error("unknown gait {name:?}: expected one of wave, tetrapod, rice, tripod")]
+    #[error("unknown gait {name:?}: expected one of wave, tetrapod, rice, tripod, or four_leg:A,B with two different parked legs (LF, LM, LR, RR, RM, RF or 0-5)")]
     UnknownGait {
         /// The name that was given.
         name: String,

@@ -35,6 +35,9 @@ pub enum GaitKind {
     Rice,
     /// Tripod gait, {1,3,5} against {2,4,6} (M = 2).
     Tripod,
+    /// The four-leg wave of [`Gait::four_leg`]: two legs parked, the other four swinging
+    /// one at a time.
+    FourLeg,
     /// A gait built with [`Gait::from_phases`].
     Custom,
 }
@@ -55,6 +58,7 @@ impl GaitKind {
             GaitKind::Tetrapod => "tetrapod",
             GaitKind::Rice => "rice",
             GaitKind::Tripod => "tripod",
+            GaitKind::FourLeg => "four_leg",
             GaitKind::Custom => "custom",
         }
     }
@@ -69,6 +73,8 @@ pub struct Gait {
     phases: [f64; NUM_LEGS],
     groups: u8,
     psi: f64,
+    /// The parked legs of a [`GaitKind::FourLeg`] gait, in increasing order.
+    parked: Option<[usize; 2]>,
 }
 
 /// Two phases closer than this \[rad] put legs into the same group.
@@ -117,31 +123,149 @@ impl Gait {
             phases,
             groups,
             psi: default_psi(groups),
+            parked: None,
         }
     }
 
-    /// A built-in gait by its lower-case name (`wave`, `tetrapod`, `rice`, `tripod`).
+    /// A gait by its name: a built-in gait's lower-case name (`wave`, `tetrapod`, `rice`,
+    /// `tripod`), `four_leg:A,B` for [`Gait::four_leg`] with the parked legs `A` and `B`, or
+    /// `four_leg:A,B,C,D` for [`Gait::four_leg_in_order`] with the working legs in swing
+    /// order; legs by name (`LF` …, [`crate::LEG_NAMES`]) or index (0–5), e.g.
+    /// `four_leg:LF,LM`. [`Gait::label`] gives the four-leg form back.
     pub fn by_name(name: &str) -> Result<Self> {
         match name {
             "wave" => Ok(Self::wave()),
             "tetrapod" => Ok(Self::tetrapod()),
             "rice" => Ok(Self::rice()),
             "tripod" => Ok(Self::tripod()),
-            _ => Err(Error::UnknownGait {
-                name: name.to_owned(),
-            }),
+            _ => {
+                let unknown = || Error::UnknownGait {
+                    name: name.to_owned(),
+                };
+                let legs = name.strip_prefix("four_leg:").ok_or_else(unknown)?;
+                let leg = |t: &str| -> Option<usize> {
+                    let t = t.trim();
+                    crate::LEG_NAMES
+                        .iter()
+                        .position(|n| n.eq_ignore_ascii_case(t))
+                        .or_else(|| t.parse::<usize>().ok().filter(|i| *i < NUM_LEGS))
+                };
+                let named: Vec<Option<usize>> = legs.split(',').map(leg).collect();
+                match named.as_slice() {
+                    [Some(a), Some(b)] => Self::four_leg([*a, *b]),
+                    [Some(a), Some(b), Some(c), Some(d)] => {
+                        Self::four_leg_in_order([*a, *b, *c, *d])
+                    }
+                    _ => Err(unknown()),
+                }
+            }
         }
     }
 
-    /// The built-in gait of a kind; `None` for [`GaitKind::Custom`].
+    /// The name [`Gait::by_name`] reads back: the built-in name, `four_leg:A,B,C,D` with the
+    /// working legs' names in swing order, or `custom`.
+    pub fn label(&self) -> String {
+        match self.working_order() {
+            Some(w) => format!(
+                "four_leg:{},{},{},{}",
+                crate::LEG_NAMES[w[0]],
+                crate::LEG_NAMES[w[1]],
+                crate::LEG_NAMES[w[2]],
+                crate::LEG_NAMES[w[3]]
+            ),
+            None => self.name().to_owned(),
+        }
+    }
+
+    /// A four-leg gait's working legs in swing order (phases 0, −π/2, −π, −3π/2).
+    pub fn working_order(&self) -> Option<[usize; 4]> {
+        let parked = self.parked?;
+        let mut w = [0usize; 4];
+        for (k, leg) in (0..NUM_LEGS).filter(|l| !parked.contains(l)).enumerate() {
+            w[k] = leg;
+        }
+        // Phase 0 first, then each a quarter cycle later.
+        w.sort_by(|a, b| self.phases[*b].total_cmp(&self.phases[*a]));
+        Some(w)
+    }
+
+    /// The parked legs of a four-leg gait.
+    pub fn parked(&self) -> Option<[usize; 2]> {
+        self.parked
+    }
+
+    /// The built-in gait of a kind; `None` for [`GaitKind::FourLeg`] (it needs its parked
+    /// legs) and [`GaitKind::Custom`].
     pub fn built_in(kind: GaitKind) -> Option<Self> {
         match kind {
             GaitKind::Wave => Some(Self::wave()),
             GaitKind::Tetrapod => Some(Self::tetrapod()),
             GaitKind::Rice => Some(Self::rice()),
             GaitKind::Tripod => Some(Self::tripod()),
-            GaitKind::Custom => None,
+            GaitKind::FourLeg | GaitKind::Custom => None,
         }
+    }
+
+    /// A gait for a robot with two legs out of use: the `parked` legs (any two) keep the
+    /// phase of a working neighbour and are meant to be commanded with zero step size, and
+    /// the other four swing one at a time, each for a quarter of the cycle (M = 4, ψ = π/4,
+    /// duty factor 3/4), so three feet carry the body at every instant. The working legs
+    /// swing in [`four_leg_sequence`] order; [`Gait::four_leg_in_order`] takes any other.
+    pub fn four_leg(parked: [usize; 2]) -> Result<Self> {
+        for (k, leg) in parked.iter().enumerate() {
+            if *leg >= NUM_LEGS {
+                return Err(Error::OutOfRange {
+                    field: format!("gait.parked[{k}]"),
+                    value: *leg as f64,
+                    min: 0.0,
+                    max: (NUM_LEGS - 1) as f64,
+                });
+            }
+        }
+        if parked[0] == parked[1] {
+            return Err(Error::InvalidGait {
+                reason: format!("the two parked legs are the same leg ({})", parked[0]),
+            });
+        }
+        Self::four_leg_in_order(four_leg_sequence(parked))
+    }
+
+    /// [`Gait::four_leg`] with the four working legs given in swing order (each lags the
+    /// one before by a quarter cycle); the two legs not named are parked.
+    pub fn four_leg_in_order(working: [usize; 4]) -> Result<Self> {
+        for (k, leg) in working.iter().enumerate() {
+            if *leg >= NUM_LEGS || working[..k].contains(leg) {
+                return Err(Error::InvalidGait {
+                    reason: format!(
+                        "working legs {working:?}: expected four different legs 0 ..= 5"
+                    ),
+                });
+            }
+        }
+        let mut phases = [0.0; NUM_LEGS];
+        for (slot, leg) in working.iter().enumerate() {
+            phases[*leg] = -(slot as f64) * FRAC_PI_2;
+        }
+        // A parked leg shares the phase of the next working leg clockwise (down the
+        // indices), so it adds no group.
+        for leg in (0..NUM_LEGS).filter(|l| !working.contains(l)) {
+            let mut n = (leg + NUM_LEGS - 1) % NUM_LEGS;
+            while !working.contains(&n) {
+                n = (n + NUM_LEGS - 1) % NUM_LEGS;
+            }
+            phases[leg] = phases[n];
+        }
+        let mut parked = [0usize; 2];
+        for (k, leg) in (0..NUM_LEGS).filter(|l| !working.contains(l)).enumerate() {
+            parked[k] = leg;
+        }
+        Ok(Gait {
+            kind: GaitKind::FourLeg,
+            phases,
+            groups: 4,
+            psi: default_psi(4),
+            parked: Some(parked),
+        })
     }
 
     /// A user-defined gait from the six leg phases `φ_i` \[rad] (any finite values; only
@@ -176,6 +300,7 @@ impl Gait {
             phases,
             groups,
             psi,
+            parked: None,
         })
     }
 
@@ -211,6 +336,30 @@ impl Gait {
     pub fn phase_difference(&self, i: usize, j: usize) -> f64 {
         wrap_pi(self.phases[j % NUM_LEGS] - self.phases[i % NUM_LEGS])
     }
+}
+
+/// The four working legs of [`Gait::four_leg`] in swing order: clockwise around the body
+/// as seen from above (down the indices, wrapping), starting at the working leg just
+/// counter-clockwise of the parked ones (for LF and LM parked: LR, RF, RM, RR). The static
+/// stability margin does not single out an order: with two neighbouring legs parked it is
+/// negative in every order, even with the damage posture (`crate::analysis::damage_posture`;
+/// docs/architecture.md, "Posture"), so the robot walks on them dynamically.
+pub fn four_leg_sequence(parked: [usize; 2]) -> [usize; 4] {
+    let mut out = [0usize; 4];
+    let mut k = 0;
+    // Start just before the parked legs (counter-clockwise side) and go clockwise.
+    let start = (0..NUM_LEGS)
+        .find(|l| !parked.contains(l) && parked.contains(&((l + NUM_LEGS - 1) % NUM_LEGS)))
+        .unwrap_or(0);
+    let mut leg = start;
+    for _ in 0..NUM_LEGS {
+        if !parked.contains(&leg) && k < 4 {
+            out[k] = leg;
+            k += 1;
+        }
+        leg = (leg + NUM_LEGS - 1) % NUM_LEGS;
+    }
+    out
 }
 
 /// `ψ` may not reach π/2 (no swing at all): it is kept this far below \[rad].
@@ -284,7 +433,7 @@ mod tests {
                 ],
                 PI,
             ),
-            GaitKind::Custom => unreachable!(),
+            GaitKind::FourLeg | GaitKind::Custom => unreachable!(),
         }
     }
 

@@ -210,6 +210,7 @@ mod tests {
             direction_rad: 0.5,
             turn: 0.1,
             frequency_hz: 1.5,
+            ..Command::default()
         })
         .unwrap();
         let mut o = TickOutput::default();

@@ -62,6 +62,7 @@ pub fn parse(text: &str) -> Result<Vec<ScriptEntry>> {
             direction_rad: num(4, "direction_rad")?,
             turn: num(5, "turn")?,
             frequency_hz: num(6, "frequency_hz")?,
+            posture: Default::default(),
         };
         out.push(ScriptEntry { t_s, command });
     }

@@ -9,7 +9,7 @@
 // A global allocator is the one place this project needs `unsafe`: it only counts.
 #![allow(unsafe_code)]
 
-use hexapod_core::controller::{Command, Controller, TickOutput};
+use hexapod_core::controller::{Command, Controller, Posture, TickOutput};
 use hexapod_core::gait::Gait;
 use hexapod_core::observation::{build, ObservationLayout};
 use hexapod_core::servo::ServoReadings;
@@ -56,6 +56,12 @@ fn tick_and_set_command_do_not_allocate() {
                 direction_rad: k as f64 * 0.001,
                 turn: 0.2,
                 frequency_hz: 1.5,
+                // A posture change every other command: converging allocates nothing either.
+                posture: Posture {
+                    body_height_m: 0.01 * ((k / 500) % 2) as f64,
+                    body_shift_m: [0.0, -0.02 * ((k / 500) % 2) as f64],
+                    ..Posture::default()
+                },
             };
             c.set_command(&cmd).unwrap();
         }
@@ -78,6 +84,7 @@ fn the_observation_and_its_state_estimate_do_not_allocate() {
         direction_rad: 0.3,
         turn: 0.1,
         frequency_hz: 1.0,
+        ..Command::default()
     })
     .unwrap();
     let servos = c.servos().clone();

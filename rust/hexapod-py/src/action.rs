@@ -1,8 +1,8 @@
 //! `ActionDecoder`: wraps `hexapod_core::action::ActionDecoder`, the decoding the robot
 //! runtime applies to a replayed policy's actions (tested equal to the env's).
 
-use crate::error::{value_error, IntoPy};
-use hexapod_core::action::{ActionDecoder, ActionMode, ActionSpec};
+use crate::error::IntoPy;
+use hexapod_core::action::{ActionDecoder, ActionSpec};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -26,13 +26,7 @@ impl PyActionDecoder {
         let d = ActionSpec::default();
         let mode = match action_mode {
             None => d.mode,
-            Some("per_leg") => ActionMode::PerLeg,
-            Some("shared") => ActionMode::Shared,
-            Some(other) => {
-                return Err(value_error(format!(
-                    "action_mode = {other:?}: expected 'per_leg' or 'shared'"
-                )))
-            }
+            Some(name) => crate::engine::mode(name)?,
         };
         let step_size_range = step_size_range.unwrap_or(d.step_size_range_m);
         let step_height_range = step_height_range.unwrap_or(d.step_height_range_m);
@@ -45,6 +39,7 @@ impl PyActionDecoder {
                 step_height_range_m: step_height_range,
                 frequency_range_hz: frequency_range,
                 gait_hysteresis,
+                posture: d.posture,
             }),
         })
     }
@@ -53,12 +48,15 @@ impl PyActionDecoder {
     fn decode<'py>(&mut self, py: Python<'py>, action: Vec<f64>) -> PyResult<Bound<'py, PyDict>> {
         let c = self.inner.decode(&action).py()?;
         let d = PyDict::new(py);
-        d.set_item("gait", c.gait.kind().name())?;
+        d.set_item("gait", c.gait.label())?;
         d.set_item("step_size", c.step_size_m.to_vec())?;
         d.set_item("step_height", c.step_height_m.to_vec())?;
         d.set_item("direction", c.direction_rad)?;
         d.set_item("turn", c.turn)?;
         d.set_item("frequency", c.frequency_hz)?;
+        if self.inner.spec().mode.posture_entries() > 0 {
+            crate::controller::posture_items(&d, &c.posture)?;
+        }
         Ok(d)
     }
 }

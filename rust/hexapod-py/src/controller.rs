@@ -5,7 +5,7 @@ use crate::cpg::params as cpg_params;
 use crate::error::{value_error, IntoPy};
 use crate::kinematics::PyRobotGeometry;
 use hexapod_core::controller::{
-    BatchController, Command, Controller, ControllerParams, TickOutput,
+    BatchController, Command, Controller, ControllerParams, Posture, TickOutput,
 };
 use hexapod_core::gait::Gait;
 use hexapod_core::kinematics::RobotGeometry;
@@ -63,6 +63,7 @@ fn build(
 }
 
 /// `base` with the given fields replaced (the keywords of `Controller.set_command`).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn apply_fields(
     base: Command,
     gait: Option<&str>,
@@ -71,8 +72,10 @@ pub(crate) fn apply_fields(
     direction: Option<Bound<'_, PyAny>>,
     turn: Option<Bound<'_, PyAny>>,
     frequency: Option<Bound<'_, PyAny>>,
+    posture: PostureFields<'_>,
 ) -> PyResult<Command> {
     let mut c = base;
+    posture.apply(&mut c.posture)?;
     if let Some(g) = gait {
         c.gait = Gait::by_name(g).py()?;
     }
@@ -92,6 +95,47 @@ pub(crate) fn apply_fields(
         c.frequency_hz = float(&v, "frequency")?;
     }
     Ok(c)
+}
+
+/// The posture keywords of `set_command`: body height [m], body shift (x, y) [m], radial
+/// and tangential foot placements (a float or six values) [m].
+#[derive(Default)]
+pub(crate) struct PostureFields<'py> {
+    pub(crate) body_height: Option<Bound<'py, PyAny>>,
+    pub(crate) body_shift: Option<Bound<'py, PyAny>>,
+    pub(crate) foot_radial: Option<Bound<'py, PyAny>>,
+    pub(crate) foot_tangential: Option<Bound<'py, PyAny>>,
+}
+
+impl PostureFields<'_> {
+    fn apply(&self, p: &mut Posture) -> PyResult<()> {
+        if let Some(v) = &self.body_height {
+            p.body_height_m = float(v, "body_height")?;
+        }
+        if let Some(v) = &self.body_shift {
+            let xy: Vec<Bound<'_, PyAny>> = v
+                .try_iter()
+                .and_then(|it| it.collect::<PyResult<Vec<_>>>())
+                .map_err(|_| value_error(format!("body_shift = {v}: expected (x, y) in metres")))?;
+            if xy.len() != 2 {
+                return Err(value_error(format!(
+                    "body_shift = {v}: expected 2 values (x, y), got {}",
+                    xy.len()
+                )));
+            }
+            p.body_shift_m = [
+                float(&xy[0], "body_shift[0]")?,
+                float(&xy[1], "body_shift[1]")?,
+            ];
+        }
+        if let Some(v) = &self.foot_radial {
+            p.foot_radial_m = six(v, "foot_radial")?;
+        }
+        if let Some(v) = &self.foot_tangential {
+            p.foot_tangential_m = six(v, "foot_tangential")?;
+        }
+        Ok(())
+    }
 }
 
 /// One tick's outputs as flat buffers, appended per controller.
@@ -164,14 +208,35 @@ impl Buffers {
     }
 }
 
+fn margin_dict<'py>(
+    py: Python<'py>,
+    m: &hexapod_core::analysis::MarginStats,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("min_m", m.min_m)?;
+    d.set_item("mean_m", m.mean_m)?;
+    d.set_item("unstable_fraction", m.unstable_fraction)?;
+    Ok(d)
+}
+
+/// A posture's `set_command` keywords into `d`.
+pub(crate) fn posture_items(d: &Bound<'_, PyDict>, p: &Posture) -> PyResult<()> {
+    d.set_item("body_height", p.body_height_m)?;
+    d.set_item("body_shift", p.body_shift_m.to_vec())?;
+    d.set_item("foot_radial", p.foot_radial_m.to_vec())?;
+    d.set_item("foot_tangential", p.foot_tangential_m.to_vec())?;
+    Ok(())
+}
+
 pub(crate) fn command_dict<'py>(py: Python<'py>, c: &Command) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    d.set_item("gait", c.gait.name())?;
+    d.set_item("gait", c.gait.label())?;
     d.set_item("step_size", PyArray1::from_slice(py, &c.step_size_m))?;
     d.set_item("step_height", PyArray1::from_slice(py, &c.step_height_m))?;
     d.set_item("direction", c.direction_rad)?;
     d.set_item("turn", c.turn)?;
     d.set_item("frequency", c.frequency_hz)?;
+    posture_items(&d, &c.posture)?;
     Ok(d)
 }
 
@@ -220,9 +285,13 @@ impl PyController {
 
     /// Changes the command; fields not given keep their value. `step_size` and
     /// `step_height` [m] are a float or six values, `direction` [rad] the direction of travel
-    /// (0 = forward, π/2 = left), `turn` in [−1, 1], `frequency` [Hz]. A rejected command
-    /// raises `ValueError` naming the field, the value and the range, and changes nothing.
-    #[pyo3(signature = (gait=None, step_size=None, step_height=None, direction=None, turn=None, frequency=None))]
+    /// (0 = forward, π/2 = left), `turn` in [−1, 1], `frequency` [Hz]; `gait` a name
+    /// (`four_leg:LF,LM` parks two legs). The posture: `body_height` [m] (+ raises the
+    /// body), `body_shift` (x, y) [m], `foot_radial` and `foot_tangential` [m] (a float or
+    /// six values). A rejected command raises `ValueError` naming the field, the value and
+    /// the range, and changes nothing.
+    #[pyo3(signature = (gait=None, step_size=None, step_height=None, direction=None, turn=None, frequency=None, *, body_height=None, body_shift=None, foot_radial=None, foot_tangential=None))]
+    #[allow(clippy::too_many_arguments)]
     fn set_command(
         &mut self,
         gait: Option<&str>,
@@ -231,6 +300,10 @@ impl PyController {
         direction: Option<Bound<'_, PyAny>>,
         turn: Option<Bound<'_, PyAny>>,
         frequency: Option<Bound<'_, PyAny>>,
+        body_height: Option<Bound<'_, PyAny>>,
+        body_shift: Option<Bound<'_, PyAny>>,
+        foot_radial: Option<Bound<'_, PyAny>>,
+        foot_tangential: Option<Bound<'_, PyAny>>,
     ) -> PyResult<()> {
         let c = apply_fields(
             *self.inner.command(),
@@ -240,6 +313,12 @@ impl PyController {
             direction,
             turn,
             frequency,
+            PostureFields {
+                body_height,
+                body_shift,
+                foot_radial,
+                foot_tangential,
+            },
         )?;
         self.inner.set_command(&c).py()
     }
@@ -253,6 +332,53 @@ impl PyController {
         let mut b = Buffers::with_capacity(1);
         b.push(&out);
         b.into_dict(py, &[], out.time_s)
+    }
+
+    /// The static stability margin along the walk of the command in force (on a copy:
+    /// this controller does not move): after `settle` [s], over `duration` [s] in ticks of
+    /// `dt`, of the stance feet other than the `parked` legs around the body centre.
+    /// Returns min_m, mean_m [m] and unstable_fraction (`hexapod_core::analysis`).
+    #[pyo3(signature = (parked=Vec::new(), settle=4.0, duration=2.0, dt=0.01))]
+    fn stability_margin<'py>(
+        &self,
+        py: Python<'py>,
+        parked: Vec<usize>,
+        settle: f64,
+        duration: f64,
+        dt: f64,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let mut c = self.inner.clone();
+        let cmd = *c.command();
+        let m = py
+            .detach(|| {
+                hexapod_core::analysis::margin_along(&mut c, &cmd, &parked, settle, duration, dt)
+            })
+            .py()?;
+        margin_dict(py, &m)
+    }
+
+    /// A posture for the command in force with the `parked` legs carrying nothing
+    /// (`hexapod_core::analysis::damage_posture`): the posture keywords of `set_command`
+    /// and the margin it gives (min_m, mean_m, unstable_fraction).
+    #[pyo3(signature = (parked))]
+    fn damage_posture<'py>(
+        &self,
+        py: Python<'py>,
+        parked: Vec<usize>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        if let Some(l) = parked.iter().find(|l| **l >= NUM_LEGS) {
+            return Err(value_error(format!(
+                "parked = {parked:?}: leg {l} is not 0 ..= 5"
+            )));
+        }
+        let c = &self.inner;
+        let cmd = *c.command();
+        let r = py
+            .detach(|| hexapod_core::analysis::damage_posture(c, &cmd, &parked))
+            .py()?;
+        let d = margin_dict(py, &r.margin)?;
+        posture_items(&d, &r.posture)?;
+        Ok(d)
     }
 
     /// The command in force, as a dict.
@@ -378,6 +504,19 @@ fn per_leg(
         .collect())
 }
 
+/// A `(2,)` or `(n, 2)` array of body shifts broadcast to `(n, 2)`.
+fn per_robot_xy(py: Python<'_>, v: &Bound<'_, PyAny>, n: usize) -> PyResult<Vec<[f64; 2]>> {
+    let np = py.import("numpy")?;
+    let arr = numeric(py, v, "body_shift")?;
+    let b = np
+        .call_method1("broadcast_to", (arr, (n, 2)))
+        .map_err(|_| value_error(format!("body_shift must broadcast to ({n}, 2)")))?;
+    let b = np.call_method1("ascontiguousarray", (b,))?;
+    let a: PyReadonlyArray2<f64> = b.extract()?;
+    let view = a.as_array();
+    Ok((0..n).map(|i| [view[[i, 0]], view[[i, 1]]]).collect())
+}
+
 /// A float or `(n,)` array broadcast to `(n,)`.
 fn per_robot(py: Python<'_>, v: &Bound<'_, PyAny>, n: usize, name: &str) -> PyResult<Vec<f64>> {
     let np = py.import("numpy")?;
@@ -436,9 +575,11 @@ impl PyBatchController {
 
     /// Changes the commands of all `n` controllers; fields not given keep their values.
     /// `gait`: a name or `n` names; `step_size`, `step_height`: float, (n,) or (n, 6);
-    /// `direction`, `turn`, `frequency`: float or (n,). All `n` commands are checked before any
-    /// is applied; a `ValueError` names the controller, the field, the value and the range.
-    #[pyo3(signature = (gait=None, step_size=None, step_height=None, direction=None, turn=None, frequency=None))]
+    /// `direction`, `turn`, `frequency`, `body_height`: float or (n,); `body_shift`: (2,) or
+    /// (n, 2); `foot_radial`, `foot_tangential`: like `step_size`. All `n` commands are
+    /// checked before any is applied; a `ValueError` names the controller, the field, the
+    /// value and the range.
+    #[pyo3(signature = (gait=None, step_size=None, step_height=None, direction=None, turn=None, frequency=None, *, body_height=None, body_shift=None, foot_radial=None, foot_tangential=None))]
     #[allow(clippy::too_many_arguments)]
     fn set_command(
         &mut self,
@@ -449,6 +590,10 @@ impl PyBatchController {
         direction: Option<Bound<'_, PyAny>>,
         turn: Option<Bound<'_, PyAny>>,
         frequency: Option<Bound<'_, PyAny>>,
+        body_height: Option<Bound<'_, PyAny>>,
+        body_shift: Option<Bound<'_, PyAny>>,
+        foot_radial: Option<Bound<'_, PyAny>>,
+        foot_tangential: Option<Bound<'_, PyAny>>,
     ) -> PyResult<()> {
         let n = self.inner.len();
         let mut cmds: Vec<Command> = self.inner.commands();
@@ -491,6 +636,26 @@ impl PyBatchController {
         if let Some(v) = frequency {
             for (c, x) in cmds.iter_mut().zip(per_robot(py, &v, n, "frequency")?) {
                 c.frequency_hz = x;
+            }
+        }
+        if let Some(v) = body_height {
+            for (c, x) in cmds.iter_mut().zip(per_robot(py, &v, n, "body_height")?) {
+                c.posture.body_height_m = x;
+            }
+        }
+        if let Some(v) = body_shift {
+            for (c, xy) in cmds.iter_mut().zip(per_robot_xy(py, &v, n)?) {
+                c.posture.body_shift_m = xy;
+            }
+        }
+        if let Some(v) = foot_radial {
+            for (c, row) in cmds.iter_mut().zip(per_leg(py, &v, n, "foot_radial")?) {
+                c.posture.foot_radial_m = row;
+            }
+        }
+        if let Some(v) = foot_tangential {
+            for (c, row) in cmds.iter_mut().zip(per_leg(py, &v, n, "foot_tangential")?) {
+                c.posture.foot_tangential_m = row;
             }
         }
         self.inner.set_commands(&cmds).py()

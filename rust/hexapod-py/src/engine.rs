@@ -24,14 +24,12 @@ use pyo3::types::PyDict;
 /// Columns of the `stats` array `finish` writes, one row per robot.
 const STATS_LEN: usize = StepOutcome::STATS_NAMES.len();
 
-fn mode(name: &str) -> PyResult<ActionMode> {
-    match name {
-        "per_leg" => Ok(ActionMode::PerLeg),
-        "shared" => Ok(ActionMode::Shared),
-        other => Err(value_error(format!(
-            "action_mode = {other:?}: expected 'per_leg' or 'shared'"
-        ))),
-    }
+pub(crate) fn mode(name: &str) -> PyResult<ActionMode> {
+    ActionMode::by_name(name).map_err(|_| {
+        value_error(format!(
+            "action_mode = {name:?}: expected 'per_leg', 'shared' or 'per_leg_posture'"
+        ))
+    })
 }
 
 fn actuators(a: PyReadonlyArray2<'_, f64>) -> PyResult<Actuators> {
@@ -56,11 +54,7 @@ fn actuators(a: PyReadonlyArray2<'_, f64>) -> PyResult<Actuators> {
 
 /// The action table's keywords with their values in `a`, into `out`.
 pub(crate) fn action_items(out: &Bound<'_, PyDict>, a: &ActionSpec) -> PyResult<()> {
-    let mode = match a.mode {
-        ActionMode::PerLeg => "per_leg",
-        ActionMode::Shared => "shared",
-    };
-    out.set_item("action_mode", mode)?;
+    out.set_item("action_mode", a.mode.name())?;
     out.set_item("step_size_range", a.step_size_range_m)?;
     out.set_item("step_height_range", a.step_height_range_m)?;
     out.set_item("frequency_range", a.frequency_range_hz)?;
@@ -182,6 +176,7 @@ impl PyBatchEngine {
             step_height_range_m: step_height_range.unwrap_or(a.step_height_range_m),
             frequency_range_hz: frequency_range.unwrap_or(a.frequency_range_hz),
             gait_hysteresis: gait_hysteresis.unwrap_or(a.gait_hysteresis),
+            posture: a.posture,
         };
         let k = base.task;
         base.task = TaskParams {
@@ -241,6 +236,44 @@ impl PyBatchEngine {
     #[getter]
     fn action_len(&self) -> usize {
         self.params.action.len()
+    }
+
+    /// An action of this engine's table that decodes to the command of the given
+    /// `Controller.set_command` keywords (fields not given: the default command), as a
+    /// float64 array: score 1 for the gait, −1 for the others, every other entry the
+    /// inverse of its mapping, clipped to [-1, 1].
+    #[pyo3(signature = (gait=None, step_size=None, step_height=None, direction=None, turn=None, frequency=None, *, body_height=None, body_shift=None, foot_radial=None, foot_tangential=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn encode_action<'py>(
+        &self,
+        py: Python<'py>,
+        gait: Option<&str>,
+        step_size: Option<Bound<'_, PyAny>>,
+        step_height: Option<Bound<'_, PyAny>>,
+        direction: Option<Bound<'_, PyAny>>,
+        turn: Option<Bound<'_, PyAny>>,
+        frequency: Option<Bound<'_, PyAny>>,
+        body_height: Option<Bound<'_, PyAny>>,
+        body_shift: Option<Bound<'_, PyAny>>,
+        foot_radial: Option<Bound<'_, PyAny>>,
+        foot_tangential: Option<Bound<'_, PyAny>>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let c = crate::controller::apply_fields(
+            hexapod_core::controller::Command::default(),
+            gait,
+            step_size,
+            step_height,
+            direction,
+            turn,
+            frequency,
+            crate::controller::PostureFields {
+                body_height,
+                body_shift,
+                foot_radial,
+                foot_tangential,
+            },
+        )?;
+        Ok(PyArray1::from_vec(py, self.params.action.encode(&c)))
     }
 
     /// Entries of an observation (the core's, then the task command).

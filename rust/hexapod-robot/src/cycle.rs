@@ -14,6 +14,9 @@ pub enum Outcome {
 }
 
 /// What a command source says in one cycle.
+// A command (with its posture, about 300 bytes) travels by value: boxing it would allocate
+// in the control loop, which stays allocation-free.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum SourceEvent {
     /// Nothing new (the watchdog keeps counting).

@@ -311,6 +311,7 @@ mod tests {
             direction_rad: 0.25,
             turn: -0.1,
             frequency_hz: 1.5,
+            ..Command::default()
         })
         .unwrap();
         let mut out = TickOutput::default();

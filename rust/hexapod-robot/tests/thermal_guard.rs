@@ -51,6 +51,7 @@ fn hot_command() -> Command {
         direction_rad: 0.0,
         turn: 0.0,
         frequency_hz: 1.0,
+        ..Command::default()
     }
 }
 

@@ -11,6 +11,7 @@ fn walking(step: f64, height: f64) -> Command {
         direction_rad: 0.0,
         turn: 0.0,
         frequency_hz: 1.0,
+        posture: Posture::default(),
     }
 }
 
@@ -301,6 +302,7 @@ fn any_command() -> impl Strategy<Value = Command> {
             direction_rad: d,
             turn: t,
             frequency_hz: f,
+            posture: Posture::default(),
         })
 }
 
@@ -395,7 +397,7 @@ proptest! {
         let mut out = TickOutput::default();
         c.tick(0.02, &mut out).unwrap();
         let twin = c.clone();
-        let cmd = Command { gait: Gait::rice(), step_size_m: s, step_height_m: h, direction_rad: d, turn: t, frequency_hz: f };
+        let cmd = Command { gait: Gait::rice(), step_size_m: s, step_height_m: h, direction_rad: d, turn: t, frequency_hz: f, posture: Default::default() };
         match c.set_command(&cmd) {
             Ok(()) => {
                 prop_assert!(s.iter().all(|x| (0.0..=0.08).contains(x)));

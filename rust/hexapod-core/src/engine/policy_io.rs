@@ -104,7 +104,7 @@ impl PolicyIo {
     /// command is outside the limits is refused, naming the entry or the field.
     pub fn check(&self, controller: &Controller, action: &[f64]) -> Result<Decision> {
         let mut decoder = self.decoder.clone();
-        let command = decoder.decode(action)?;
+        let command = controller.fit_posture(&decoder.decode(action)?);
         controller.check_command(&command)?;
         Ok(Decision { decoder, command })
     }

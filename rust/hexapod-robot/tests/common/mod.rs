@@ -125,6 +125,7 @@ impl CommandSource for Cycles {
             direction_rad: 0.0,
             turn: 0.0,
             frequency_hz: 1.0,
+            ..Command::default()
         })
     }
 
