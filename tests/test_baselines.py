@@ -14,10 +14,13 @@ from hexapod_env.baselines import (
     CalibratedGaitBaseline,
     CalibratedSpeedRule,
     ClosedLoopGaitBaseline,
+    DamageRuleBaseline,
+    DamageTeacher,
     FixedGaitBaseline,
     load_calibration,
     make_baseline,
 )
+from hexapod_env.core import ActionDecoder
 from hexapod_env.envs.cpg_env import HexapodCPGEnv
 from train import seeds
 from train.calibrate import schedule, speed_rule
@@ -51,8 +54,14 @@ def test_the_calibration_ships_in_the_package_and_covers_every_gait():
 
 
 def test_every_baseline_is_made_by_name_and_a_bad_name_is_refused():
-    env = HexapodCPGEnv()
+    env = HexapodCPGEnv(action_mode="per_leg_posture")
     kinds = {name: type(make_baseline(name, env)) for name in BASELINES}
+    assert kinds["damage_rule"] is DamageRuleBaseline
+    # The damage rule's gait and posture need the posture action table.
+    with pytest.raises(ValueError, match="action_mode = 'per_leg_posture', not 'per_leg'"):
+        make_baseline("damage_rule", HexapodCPGEnv())
+    with pytest.raises(ValueError, match="takes no options"):
+        make_baseline("tripod", env, options={"posture_scale": 1.0})
     assert kinds["tripod"] is CalibratedGaitBaseline
     assert kinds["speed_rule"] is CalibratedSpeedRule
     assert kinds["tripod_uncalibrated"] is FixedGaitBaseline
@@ -266,3 +275,68 @@ def test_an_ablations_gait_lock_holds_its_policy_not_the_baselines_it_is_compare
             obs, _, _, _, info = env.step(rice.predict(obs)[0])
         gaits[label] = info["gait"]
     assert gaits == {"locked": "tripod", "own": "rice"}
+
+
+@pytest.mark.parametrize("mode", ["per_leg", "shared", "per_leg_posture"])
+def test_a_baselines_action_decodes_to_its_command(mode: str):
+    """The core's encoder speaks each action table: the action decodes to the command."""
+    env = HexapodCPGEnv(action_mode=mode)
+    dec = ActionDecoder(action_mode=mode)
+    cmd = {
+        "gait": "rice", "step_size": 0.03, "step_height": 0.02, "direction": 0.4,
+        "turn": -0.2, "frequency": 1.25,
+    }  # fmt: skip
+    if mode == "per_leg_posture":
+        cmd |= {
+            "gait": "four_leg:LF+LM", "step_size": [0, 0, 0.03, 0.03, 0.03, 0.03],
+            "body_height": -0.01, "body_shift": [0.02, -0.03],
+            "foot_radial": [0.0, 0.01, -0.02, 0.0, 0.0, 0.03], "foot_tangential": -0.02,
+        }  # fmt: skip
+    a = env.batch.engine.encode_action(**cmd)
+    assert a.shape == env.action_space.shape
+    got = dec.decode(a.tolist())
+    for k, v in cmd.items():
+        if k == "gait":
+            want = "four_leg:LR+RF+RM+RR" if mode == "per_leg_posture" else v
+            assert got[k] == want
+        else:
+            np.testing.assert_allclose(np.broadcast_to(got[k], np.shape(got[k])),
+                                       np.broadcast_to(v, np.shape(got[k])), atol=1e-12)  # fmt: skip
+
+
+def test_the_damage_rule_finds_the_lost_legs_and_walks_the_four_leg_gait():
+    env = HexapodCPGEnv(action_mode="per_leg_posture", failed_legs=(0, 1), failure_time_s=1.0)
+    rule = DamageRuleBaseline(env)
+    obs, _ = env.reset(seed=seeds.DAMAGE.start)
+    rule.reset()
+    gaits = []
+    for _ in range(60):
+        obs, _, term, _, info = env.step(rule.predict(obs)[0])
+        gaits.append(str(info["gait"]))
+        assert not term
+    # Found from the contact estimate alone, within the detection window after the failure.
+    assert rule.lost == (0, 1)
+    assert gaits[0] == "tripod" or gaits[0] in GAITS
+    assert gaits[-1] == "four_leg"
+    cmd = rule.command(obs)
+    assert cmd["gait"] == "four_leg:0+1"
+    assert cmd["step_size"][0] == cmd["step_size"][1] == 0.0
+    assert cmd["body_shift"] != [0.0, 0.0]
+    # A new episode forgets the legs.
+    rule.reset()
+    assert rule.lost == ()
+
+
+def test_the_damage_teacher_is_told_the_lost_legs():
+    env = HexapodCPGEnv(action_mode="per_leg_posture")
+    obs, _ = env.reset(seed=seeds.DAMAGE.start)
+    t = DamageTeacher(env)
+    dec = ActionDecoder(action_mode="per_leg_posture")
+    intact = dec.decode(t.predict(obs)[0].tolist())
+    lost = ActionDecoder(action_mode="per_leg_posture").decode(
+        t.predict_for(obs, (4, 3))[0].tolist()
+    )
+    assert intact["gait"] == "tetrapod" and intact["body_shift"] == [0.0, 0.0]
+    assert lost["gait"].startswith("four_leg:") and lost["step_size"][3] == 0.0
+    with pytest.raises(ValueError, match="posture_scale = 2"):
+        DamageTeacher(env, posture_scale=2.0)

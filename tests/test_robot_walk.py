@@ -89,6 +89,10 @@ def script_goals(script: str, seconds: float, dt: float) -> list[list[int]]:
     for k in range(round(seconds / dt)):
         while nxt < len(entries) and float(entries[nxt][0]) <= k * dt + 1e-9:
             e = [x.strip() for x in entries[nxt]]
+            posture = {}
+            if len(e) == 12:  # the posture fields, each shared by all legs
+                h, sx, sy, r, t = (float(x) for x in e[7:])
+                posture = dict(body_height=h, body_shift=(sx, sy), foot_radial=r, foot_tangential=t)
             c.set_command(
                 gait=e[1],
                 step_size=float(e[2]),
@@ -96,6 +100,7 @@ def script_goals(script: str, seconds: float, dt: float) -> list[list[int]]:
                 direction=float(e[4]),
                 turn=float(e[5]),
                 frequency=float(e[6]),
+                **posture,
             )
             nxt += 1
         out.append(c.step(dt)["servo_goals"].tolist())
@@ -130,6 +135,39 @@ def test_the_same_script_gives_the_same_goal_bytes_on_robot_and_in_simulation(
     for k, want in enumerate(sim):
         got = sync_goals(syncs[k])
         assert [list(got[i + 1]) for i in range(18)] == want, f"cycle {k}"
+
+
+def test_a_posture_changing_script_gives_the_same_goal_bytes_and_stays_in_the_limits(
+    emu: Emu, tmp_path: Path
+):
+    """Posture changes and the four-leg gait reach the servos exactly as the simulation
+    computes them, every goal inside its joint's tick range."""
+    script = """# t, gait, step, height, direction, turn, frequency, height, shift x, y, radial, tangential
+0.0, tripod, 0.04, 0.03, 0.0, 0.0, 1.0
+0.5, tripod, 0.04, 0.03, 0.0, 0.0, 1.0, -0.01, 0.02, -0.02, -0.02, 0.0
+1.2, four_leg:LF+LM, 0.03, 0.03, 0.0, 0.0, 1.0, 0.0, -0.03, -0.03, -0.03, 0.01
+1.9, wave, 0.03, 0.02, 0.5, 0.2, 0.8, 0.02, 0.0, 0.0, 0.0, 0.0
+"""
+    path = tmp_path / "script.csv"
+    path.write_text(script)
+    r = hexapod(
+        "walk", "--port", emu.path, "--config", str(config(tmp_path)), "--script", str(path),
+        "--duration", "2.6",
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    syncs = [p for p in emu.packets() if p["raw"][4] == SYNC_WRITE][1:]  # after the pose
+    sim = script_goals(script, 2.6, 0.02)
+    assert len(syncs) >= len(sim)
+    limits = goal_limits()
+    moved = 0
+    for k, want in enumerate(sim):
+        got = sync_goals(syncs[k])
+        assert [list(got[i + 1]) for i in range(18)] == want, f"cycle {k}"
+        for j in range(18):
+            lo, hi = limits[j]
+            assert lo <= got[j + 1][0] <= hi, (k, j, got[j + 1])
+        moved += k > 0 and want != sim[k - 1]
+    assert moved > 100
 
 
 def test_a_stalled_stdin_trips_the_watchdog_and_a_new_line_resumes(emu: Emu, tmp_path: Path):

@@ -2,7 +2,7 @@
 
 from collections.abc import Sequence
 from os import PathLike
-from typing import Any, TypedDict, final
+from typing import Any, NotRequired, TypedDict, final
 
 import numpy as np
 import numpy.typing as npt
@@ -83,6 +83,10 @@ class _CommandDict(TypedDict):
     direction: float
     turn: float
     frequency: float
+    body_height: float
+    body_shift: list[float]
+    foot_radial: list[float]
+    foot_tangential: list[float]
 
 def gait_names() -> list[str]: ...
 def gait_table(name: str) -> tuple[list[float], float, float]: ...
@@ -208,8 +212,21 @@ class Controller:
         direction: float | None = None,
         turn: float | None = None,
         frequency: float | None = None,
+        *,
+        body_height: float | None = None,
+        body_shift: Sequence[float] | None = None,
+        foot_radial: _SixFloats | None = None,
+        foot_tangential: _SixFloats | None = None,
     ) -> None: ...
     def step(self, dt: float) -> _TickResult: ...
+    def stability_margin(
+        self,
+        parked: Sequence[int] = ...,
+        settle: float = 4.0,
+        duration: float = 2.0,
+        dt: float = 0.01,
+    ) -> _Margin: ...
+    def damage_posture(self, parked: Sequence[int]) -> _DamagePosture: ...
     @property
     def command(self) -> _CommandDict: ...
     @property
@@ -261,6 +278,21 @@ class _Decoded(TypedDict):
     direction: float
     turn: float
     frequency: float
+    body_height: NotRequired[float]
+    body_shift: NotRequired[list[float]]
+    foot_radial: NotRequired[list[float]]
+    foot_tangential: NotRequired[list[float]]
+
+class _Margin(TypedDict):
+    min_m: float
+    mean_m: float
+    unstable_fraction: float
+
+class _DamagePosture(_Margin):
+    body_height: float
+    body_shift: list[float]
+    foot_radial: list[float]
+    foot_tangential: list[float]
 
 @final
 class ActionDecoder:
@@ -368,6 +400,11 @@ class BatchController:
         direction: npt.ArrayLike | None = None,
         turn: npt.ArrayLike | None = None,
         frequency: npt.ArrayLike | None = None,
+        *,
+        body_height: npt.ArrayLike | None = None,
+        body_shift: npt.ArrayLike | None = None,
+        foot_radial: npt.ArrayLike | None = None,
+        foot_tangential: npt.ArrayLike | None = None,
     ) -> None: ...
     def step(self, dt: float) -> _TickResult: ...
     def command(self, k: int) -> _CommandDict: ...
@@ -418,6 +455,20 @@ class BatchEngine:
     def __len__(self) -> int: ...
     @property
     def action_len(self) -> int: ...
+    def encode_action(
+        self,
+        gait: str | None = None,
+        step_size: _SixFloats | None = None,
+        step_height: _SixFloats | None = None,
+        direction: float | None = None,
+        turn: float | None = None,
+        frequency: float | None = None,
+        *,
+        body_height: float | None = None,
+        body_shift: Sequence[float] | None = None,
+        foot_radial: _SixFloats | None = None,
+        foot_tangential: _SixFloats | None = None,
+    ) -> _FloatArray: ...
     @property
     def observation_len(self) -> int: ...
     @property

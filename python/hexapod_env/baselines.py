@@ -371,7 +371,7 @@ def damage_command(
     height = [0.0 if i in lost else float(np.mean(c["step_height"])) for i in range(6)]
     c = {**c, "step_size": step, "step_height": height}
     if four_leg and len(lost) == 2:
-        c["gait"] = f"four_leg:{lost[0]},{lost[1]}"
+        c["gait"] = f"four_leg:{lost[0]}+{lost[1]}"
     if posture_scale > 0 and len(lost) <= 2:
         p = damage_posture(lost, c["gait"])
         k = posture_scale

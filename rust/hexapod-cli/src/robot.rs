@@ -3,7 +3,7 @@
 use clap::{Args, ValueEnum};
 use dynamixel::bus::Probe;
 use dynamixel::control_table;
-use hexapod_core::controller::Command;
+use hexapod_core::controller::{Command, Posture};
 use hexapod_core::gait::Gait;
 use hexapod_core::policy::Policy;
 use hexapod_core::{JOINT_NAMES, LEG_NAMES};
@@ -91,7 +91,8 @@ pub struct PoseArgs {
 /// The command flags of `walk`.
 #[derive(Args, Clone)]
 pub struct CommandArgs {
-    /// Gait: wave, tetrapod, rice, tripod.
+    /// Gait: wave, tetrapod, rice, tripod, or four_leg:A,B (legs A and B parked, e.g.
+    /// four_leg:LF,LM).
     #[arg(long, default_value = "tripod")]
     gait: String,
     /// Step size \[m] (all legs).
@@ -109,6 +110,53 @@ pub struct CommandArgs {
     /// Stepping frequency \[Hz].
     #[arg(long, default_value_t = 1.0)]
     frequency: f64,
+    /// Body height change \[m] (+ raises the body).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    body_height: f64,
+    /// Body shift `X,Y` \[m] in the body frame (the feet move the other way).
+    #[arg(long, value_parser = parse_pair, default_value = "0,0", allow_hyphen_values = true)]
+    body_shift: [f64; 2],
+    /// Radial foot placement \[m]: one value for all legs or six comma-separated.
+    #[arg(long, value_parser = parse_legs, default_value = "0", allow_hyphen_values = true)]
+    foot_radial: [f64; 6],
+    /// Tangential foot placement \[m] (counter-clockwise about the body): one or six values.
+    #[arg(long, value_parser = parse_legs, default_value = "0", allow_hyphen_values = true)]
+    foot_tangential: [f64; 6],
+}
+
+/// `X,Y` as two numbers.
+fn parse_pair(v: &str) -> Result<[f64; 2], String> {
+    let xs: Vec<f64> = v
+        .split(',')
+        .map(|t| {
+            t.trim()
+                .parse::<f64>()
+                .map_err(|_| format!("{t:?} is not a number"))
+        })
+        .collect::<Result<_, _>>()?;
+    match xs.as_slice() {
+        [x, y] => Ok([*x, *y]),
+        _ => Err(format!("{v:?}: expected two comma-separated numbers X,Y")),
+    }
+}
+
+/// One number for all six legs, or six comma-separated.
+fn parse_legs(v: &str) -> Result<[f64; 6], String> {
+    let xs: Vec<f64> = v
+        .split(',')
+        .map(|t| {
+            t.trim()
+                .parse::<f64>()
+                .map_err(|_| format!("{t:?} is not a number"))
+        })
+        .collect::<Result<_, _>>()?;
+    match xs.as_slice() {
+        [x] => Ok([*x; 6]),
+        [a, b, c, d, e, f] => Ok([*a, *b, *c, *d, *e, *f]),
+        _ => Err(format!(
+            "{v:?}: expected one or six comma-separated numbers"
+        )),
+    }
 }
 
 /// `hexapod walk`.
@@ -119,8 +167,8 @@ pub struct WalkArgs {
     #[command(flatten)]
     command: CommandArgs,
     /// Also read commands from stdin, one per line: `key=value` pairs (gait, step_size,
-    /// step_height, direction, direction_deg, turn, frequency; six comma-separated values for
-    /// per-leg step sizes and heights), e.g. `gait=wave step_size=0.03 frequency=0.8`; an empty line keeps alive; `stop` stops. The
+    /// step_height, direction, direction_deg, turn, frequency, body_height, body_shift (x,y),
+    /// foot_radial, foot_tangential; six comma-separated values for per-leg values), e.g. `gait=wave step_size=0.03 frequency=0.8`; an empty line keeps alive; `stop` stops. The
     /// watchdog then applies and EOF stops.
     #[arg(long)]
     stdin: bool,
@@ -438,7 +486,12 @@ fn command_from(c: &CommandArgs) -> Result<Command, Error> {
         direction_rad: c.direction,
         turn: c.turn,
         frequency_hz: c.frequency,
-        posture: Default::default(),
+        posture: Posture {
+            body_height_m: c.body_height,
+            body_shift_m: c.body_shift,
+            foot_radial_m: c.foot_radial,
+            foot_tangential_m: c.foot_tangential,
+        },
     })
 }
 

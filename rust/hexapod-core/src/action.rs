@@ -431,4 +431,94 @@ mod tests {
         assert_eq!(d.decode(&a).unwrap().gait.kind(), GaitKind::Tripod);
         assert!(d.decode(&[0.0; 9]).is_err());
     }
+
+    fn posture_spec() -> ActionSpec {
+        ActionSpec {
+            mode: ActionMode::PerLegPosture,
+            ..ActionSpec::default()
+        }
+    }
+
+    #[test]
+    fn the_posture_mode_decodes_its_table() {
+        let spec = posture_spec();
+        assert_eq!(spec.len(), 35);
+        let mut d = ActionDecoder::new(spec);
+        let mut a = [0.0; 35];
+        a[4] = 1.0; // four_leg
+        a[5] = -1.0; // LF parked (step 0)
+        a[6] = -0.9; // LM parked (step 0.004)
+        a[7..11].fill(0.5);
+        a[20] = 1.0; // body height +0.03
+        a[21] = -0.5; // shift x −0.03
+        a[22] = 0.25; // shift y +0.015
+        a[23] = -1.0; // LF radial −0.05
+        a[34] = 1.0; // RF tangential +0.06
+        let c = d.decode(&a).unwrap();
+        assert_eq!(c.gait.kind(), GaitKind::FourLeg);
+        assert_eq!(c.gait.parked(), Some([0, 1]));
+        assert_eq!(c.posture.body_height_m, 0.03);
+        assert_eq!(c.posture.body_shift_m, [-0.03, 0.015]);
+        assert_eq!(c.posture.foot_radial_m[0], -0.05);
+        assert_eq!(c.posture.foot_tangential_m[5], 0.06);
+        assert_eq!(c.posture.foot_radial_m[1], 0.0);
+        // The encoder inverts it.
+        let back = spec.encode(&c);
+        assert_eq!(back.len(), 35);
+        let mut again = ActionDecoder::new(spec);
+        assert_eq!(again.decode(&back).unwrap(), c);
+    }
+
+    #[test]
+    fn the_parked_pair_has_hysteresis() {
+        let spec = posture_spec();
+        let mut d = ActionDecoder::new(spec);
+        let mut a = [0.0; 35];
+        a[4] = 1.0;
+        a[5..11].copy_from_slice(&[-1.0, -1.0, 0.5, 0.5, 0.5, 0.5]);
+        assert_eq!(d.decode(&a).unwrap().gait.parked(), Some([0, 1]));
+        // LR's step drops just below LM's: within the margin (0.1 × 0.04 m), the pair stays.
+        a[6] = -0.95;
+        a[7] = -0.96;
+        assert_eq!(d.decode(&a).unwrap().gait.parked(), Some([0, 1]));
+        // Clearly shorter: the pair changes.
+        a[6] = 0.0;
+        a[7] = -1.0;
+        assert_eq!(d.decode(&a).unwrap().gait.parked(), Some([0, 2]));
+    }
+
+    #[test]
+    fn the_encoder_inverts_the_other_modes() {
+        for mode in [ActionMode::PerLeg, ActionMode::Shared] {
+            let spec = ActionSpec {
+                mode,
+                ..ActionSpec::default()
+            };
+            let c = Command {
+                gait: Gait::rice(),
+                step_size_m: [0.04; NUM_LEGS],
+                step_height_m: [0.025; NUM_LEGS],
+                direction_rad: 0.5,
+                turn: -0.25,
+                frequency_hz: 1.25,
+                ..Command::default()
+            };
+            let a = spec.encode(&c);
+            assert_eq!(a.len(), spec.len());
+            let got = ActionDecoder::new(spec).decode(&a).unwrap();
+            assert_eq!(got.gait, c.gait);
+            for i in 0..NUM_LEGS {
+                assert!((got.step_size_m[i] - 0.04).abs() < 1e-15);
+                assert!((got.step_height_m[i] - 0.025).abs() < 1e-15);
+            }
+            assert!((got.direction_rad - 0.5).abs() < 1e-15);
+            assert!((got.frequency_hz - 1.25).abs() < 1e-15);
+        }
+        assert_eq!(
+            ActionMode::by_name("per_leg_posture").unwrap(),
+            ActionMode::PerLegPosture
+        );
+        let e = ActionMode::by_name("legs").unwrap_err().to_string();
+        assert!(e.contains("per_leg, shared, per_leg_posture"), "{e}");
+    }
 }

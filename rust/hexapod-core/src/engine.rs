@@ -363,10 +363,10 @@ impl PolicyStep {
         let last = &states[(steps - 1) * layout.state_size..];
         // Every state of the step counts: the task averages the velocity over all of them.
         let diverged = warned || !states.iter().all(|v| v.is_finite());
-        let gait = GaitKind::BUILT_IN
+        let gait = crate::action::POSTURE_GAITS
             .iter()
             .position(|g| *g == self.io.gait())
-            .unwrap_or(GaitKind::BUILT_IN.len());
+            .unwrap_or(crate::action::POSTURE_GAITS.len());
         let task = self.params.task;
         if diverged {
             obs.fill(0.0);

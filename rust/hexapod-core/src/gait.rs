@@ -130,8 +130,9 @@ impl Gait {
     /// A gait by its name: a built-in gait's lower-case name (`wave`, `tetrapod`, `rice`,
     /// `tripod`), `four_leg:A,B` for [`Gait::four_leg`] with the parked legs `A` and `B`, or
     /// `four_leg:A,B,C,D` for [`Gait::four_leg_in_order`] with the working legs in swing
-    /// order; legs by name (`LF` …, [`crate::LEG_NAMES`]) or index (0–5), e.g.
-    /// `four_leg:LF,LM`. [`Gait::label`] gives the four-leg form back.
+    /// order; legs by name (`LF` …, [`crate::LEG_NAMES`]) or index (0–5), separated by `,`
+    /// or `+`, e.g. `four_leg:LF+LM`. [`Gait::label`] gives the four-leg form back, with `+`
+    /// (so it fits in a CSV field).
     pub fn by_name(name: &str) -> Result<Self> {
         match name {
             "wave" => Ok(Self::wave()),
@@ -150,7 +151,7 @@ impl Gait {
                         .position(|n| n.eq_ignore_ascii_case(t))
                         .or_else(|| t.parse::<usize>().ok().filter(|i| *i < NUM_LEGS))
                 };
-                let named: Vec<Option<usize>> = legs.split(',').map(leg).collect();
+                let named: Vec<Option<usize>> = legs.split([',', '+']).map(leg).collect();
                 match named.as_slice() {
                     [Some(a), Some(b)] => Self::four_leg([*a, *b]),
                     [Some(a), Some(b), Some(c), Some(d)] => {
@@ -162,12 +163,12 @@ impl Gait {
         }
     }
 
-    /// The name [`Gait::by_name`] reads back: the built-in name, `four_leg:A,B,C,D` with the
+    /// The name [`Gait::by_name`] reads back: the built-in name, `four_leg:A+B+C+D` with the
     /// working legs' names in swing order, or `custom`.
     pub fn label(&self) -> String {
         match self.working_order() {
             Some(w) => format!(
-                "four_leg:{},{},{},{}",
+                "four_leg:{}+{}+{}+{}",
                 crate::LEG_NAMES[w[0]],
                 crate::LEG_NAMES[w[1]],
                 crate::LEG_NAMES[w[2]],
@@ -493,5 +494,71 @@ mod tests {
         // Phases equal modulo 2π are one group.
         let g = Gait::from_phases([0.0, TAU, PI, PI + TAU, 0.0, PI], None).unwrap();
         assert_eq!(g.groups(), 2);
+    }
+
+    #[test]
+    fn the_four_leg_gait_swings_the_working_legs_one_at_a_time() {
+        for parked in [[0, 1], [2, 3], [5, 0], [1, 4], [3, 0]] {
+            let g = Gait::four_leg(parked).unwrap();
+            assert_eq!(g.kind(), GaitKind::FourLeg);
+            assert_eq!((g.groups(), g.duty_factor()), (4, 0.75));
+            let mut p = parked;
+            p.sort_unstable();
+            assert_eq!(g.parked(), Some(p));
+            let w = g.working_order().unwrap();
+            // Four different working legs a quarter cycle apart, in four_leg_sequence order.
+            assert_eq!(w, four_leg_sequence(parked));
+            for (slot, leg) in w.iter().enumerate() {
+                assert!(!parked.contains(leg));
+                assert_eq!(g.phases()[*leg], -(slot as f64) * FRAC_PI_2);
+            }
+            // A parked leg shares a working leg's phase: no fifth group.
+            for leg in parked {
+                assert!(w.iter().any(|x| g.phases()[*x] == g.phases()[leg]));
+            }
+            // The label reads back to the same gait, by names and by indices.
+            assert_eq!(Gait::by_name(&g.label()).unwrap(), g);
+            let by_index = format!("four_leg:{},{}", parked[0], parked[1]);
+            assert_eq!(Gait::by_name(&by_index).unwrap(), g);
+        }
+        assert_eq!(four_leg_sequence([0, 1]), [2, 5, 4, 3]);
+        assert_eq!(
+            Gait::four_leg([0, 1]).unwrap().label(),
+            "four_leg:LR+RF+RM+RR"
+        );
+        assert_eq!(
+            Gait::by_name("four_leg:LF+LM").unwrap(),
+            Gait::four_leg([0, 1]).unwrap()
+        );
+        // Another order by its working legs.
+        let g = Gait::by_name("four_leg:LR,RR,RM,RF").unwrap();
+        assert_eq!(g.working_order(), Some([2, 3, 4, 5]));
+        assert_eq!(g.parked(), Some([0, 1]));
+        assert_eq!(Gait::four_leg([0, 1]).unwrap().name(), "four_leg");
+        assert_eq!(Gait::built_in(GaitKind::FourLeg), None);
+    }
+
+    #[test]
+    fn bad_four_leg_gaits_are_refused() {
+        for bad in [
+            "four_leg:LF",
+            "four_leg:LF,LF",
+            "four_leg:LF,XX",
+            "four_leg:0,6",
+            "four_leg:1,2,3",
+            "four_leg:",
+        ] {
+            assert!(Gait::by_name(bad).is_err(), "{bad}");
+        }
+        let e = Gait::four_leg([2, 2]).unwrap_err().to_string();
+        assert!(e.contains("same leg"), "{e}");
+        let e = Gait::four_leg([0, 7]).unwrap_err().to_string();
+        assert!(e.starts_with("gait.parked[1] = 7 is out of range"), "{e}");
+        let e = Gait::four_leg_in_order([0, 1, 1, 2])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("four different legs"), "{e}");
+        let e = Gait::by_name("gallop").unwrap_err().to_string();
+        assert!(e.contains("four_leg:A,B"), "{e}");
     }
 }

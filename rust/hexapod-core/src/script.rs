@@ -6,11 +6,15 @@
 //! 4.0, wave,   0.04, 0.02, 0.0, 0.0, 1.0
 //! ```
 //!
+//! A line may add the posture (`crate::controller::posture`) in five more fields, each
+//! shared by all legs: `body_height_m, body_shift_x_m, body_shift_y_m, foot_radial_m,
+//! foot_tangential_m`; a gait name may be a four-leg one (`four_leg:LF+LM`).
+//!
 //! Blank lines and lines starting with `#` are ignored; times must not decrease. The same
 //! script drives the golden test here, the Python parity tests and the robot runtime, so all
 //! of them can be compared on one command stream.
 
-use crate::controller::{Command, Controller, TickOutput};
+use crate::controller::{Command, Controller, Posture, TickOutput};
 use crate::error::{Error, Result};
 use crate::gait::Gait;
 use crate::NUM_LEGS;
@@ -37,9 +41,9 @@ pub fn parse(text: &str) -> Result<Vec<ScriptEntry>> {
             field: format!("script line {}", n + 1),
             reason,
         };
-        if fields.len() != 7 {
+        if fields.len() != 7 && fields.len() != 12 {
             return Err(bad(format!(
-                "expected 7 comma-separated fields, found {}",
+                "expected 7 comma-separated fields (12 with the posture), found {}",
                 fields.len()
             )));
         }
@@ -62,7 +66,16 @@ pub fn parse(text: &str) -> Result<Vec<ScriptEntry>> {
             direction_rad: num(4, "direction_rad")?,
             turn: num(5, "turn")?,
             frequency_hz: num(6, "frequency_hz")?,
-            posture: Default::default(),
+            posture: if fields.len() == 12 {
+                Posture {
+                    body_height_m: num(7, "body_height_m")?,
+                    body_shift_m: [num(8, "body_shift_x_m")?, num(9, "body_shift_y_m")?],
+                    foot_radial_m: [num(10, "foot_radial_m")?; NUM_LEGS],
+                    foot_tangential_m: [num(11, "foot_tangential_m")?; NUM_LEGS],
+                }
+            } else {
+                Posture::default()
+            },
         };
         out.push(ScriptEntry { t_s, command });
     }
@@ -100,4 +113,34 @@ pub fn run(
         each(&out);
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_line_may_carry_the_posture_and_a_four_leg_gait() {
+        let s = parse(
+            "# t, gait, ...\n0, tripod, 0.04, 0.02, 0, 0, 1\n\
+             2, four_leg:LF+LM, 0.03, 0.02, 0, 0, 0.8, -0.01, -0.02, 0.03, 0.01, -0.005\n",
+        )
+        .unwrap();
+        assert_eq!(s.len(), 2);
+        assert_eq!(s[0].command.posture, Posture::default());
+        let c = s[1].command;
+        assert_eq!(c.gait, Gait::four_leg([0, 1]).unwrap());
+        assert_eq!(c.posture.body_height_m, -0.01);
+        assert_eq!(c.posture.body_shift_m, [-0.02, 0.03]);
+        assert_eq!(c.posture.foot_radial_m, [0.01; NUM_LEGS]);
+        assert_eq!(c.posture.foot_tangential_m, [-0.005; NUM_LEGS]);
+        let e = parse("0, tripod, 0.04, 0.02, 0, 0, 1, 0.01\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("12 with the posture"), "{e}");
+        let e = parse("0, tripod, 0.04, 0.02, 0, 0, 1, 0, 0, x, 0, 0\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("body_shift_y_m"), "{e}");
+    }
 }

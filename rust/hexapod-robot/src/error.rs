@@ -288,7 +288,7 @@ pub enum Error {
     /// A stdin line: a key that is not a command's.
     #[error(
         "unknown key {key:?}: expected gait, step_size, step_height, direction, direction_deg, \
-         turn, frequency, vx, vy, yaw"
+         turn, frequency, body_height, body_shift, foot_radial, foot_tangential, vx, vy, yaw"
     )]
     LineKey {
         /// The key.
@@ -302,13 +302,15 @@ pub enum Error {
         /// The value as written.
         value: String,
     },
-    /// A stdin line: a per-leg key with neither one nor six values.
-    #[error("{key} has {given} values: give one or six")]
+    /// A stdin line: a key with the wrong number of values.
+    #[error("{key} has {given} values: give {expected}")]
     LineValues {
         /// The key.
         key: String,
         /// Values given.
         given: usize,
+        /// How many it takes.
+        expected: &'static str,
     },
     /// A command-line value or another input, named by `name`.
     #[error("{name}: {reason}")]

@@ -3,7 +3,7 @@
 //! | `type` | fields |
 //! |---|---|
 //! | `start` | `t`, `loop_hz`, `baud`, `ids` (18, joint order `3·leg + joint`), `signs`, `offsets_rad` (18 each, the config's servo map), `geometry` (the config's geometry, TOML text) |
-//! | `cycle` | `t` \[s], `i` (cycle), `phase` (`pose`, `walk`, `settle`), `command` {`gait`, `step_size` (6) \[m], `step_height` (6) \[m], `direction` \[rad], `turn`, `frequency` \[Hz]}, `cpg_phase` (6, the CPG phase θ of each leg \[rad]), `estimate` {`contact` (6, 1 or 0), `odometry` (v_x, v_y [m/s], yaw rate [rad/s])}: the observation's state estimate from the latest readings after the cycle's reads (`hexapod_core::estimate`), `task` (v_x, v_y [m/s], yaw rate [rad/s]: the task command of a policy, `hexapod replay` only, walk cycles), `goals` (18 × [position ticks, moving speed units], joint order), `clamped` (joints clamped this cycle), `held` (only when some are: joints whose goal was not sent, a reset servo until its re-initialisation or for good, or an id more than one servo answers; their `goals` entry is the controller's), `reads` (list of {`id`, `position`, `speed`, `load`, `error`} or {`id`, `voltage`, `temperature`, `error`} or {`id`, `torque` (Torque Enable, 0 or 1), `error`} or {`id`, `missed`: true}) |
+//! | `cycle` | `t` \[s], `i` (cycle), `phase` (`pose`, `walk`, `settle`), `command` {`gait` (a name `Gait::by_name` reads), `step_size` (6) \[m], `step_height` (6) \[m], `direction` \[rad], `turn`, `frequency` \[Hz], `body_height` \[m], `body_shift` (x, y) \[m], `foot_radial` (6) \[m], `foot_tangential` (6) \[m]}, `posture` (15, the posture in force in `hexapod_core::controller::posture::POSTURE_NAMES` order, walk cycles), `cpg_phase` (6, the CPG phase θ of each leg \[rad]), `estimate` {`contact` (6, 1 or 0), `odometry` (v_x, v_y [m/s], yaw rate [rad/s])}: the observation's state estimate from the latest readings after the cycle's reads (`hexapod_core::estimate`), `task` (v_x, v_y [m/s], yaw rate [rad/s]: the task command of a policy, `hexapod replay` only, walk cycles), `goals` (18 × [position ticks, moving speed units], joint order), `clamped` (joints clamped this cycle), `held` (only when some are: joints whose goal was not sent, a reset servo until its re-initialisation or for good, or an id more than one servo answers; their `goals` entry is the controller's), `reads` (list of {`id`, `position`, `speed`, `load`, `error`} or {`id`, `voltage`, `temperature`, `error`} or {`id`, `torque` (Torque Enable, 0 or 1), `error`} or {`id`, `missed`: true}) |
 //! | `sysid` | `signs`, `offsets_rad` (18 each, the config's servo map), `legs`, `base_deg` (3), `amplitude_deg`, `max_speed_rad_s`, `chirp_s`, `chirp_hz` (2), `steps`, `step_hold_s` (`hexapod sysid`) |
 //! | `cycle` of `phase` `sysid` | as `cycle` (no `command`), `t` the time the goals were sent, and each read with its time `t` |
 //! | `event` | `t`, `what` (`start`, `stop`, `watchdog`, `fault`, `reset` (a servo found reset), `recovered`, `recovery failed`, `clamp`, `torque`, `rejected`, `derate` and `restore` (the thermal guard), `bus stall`), `detail` |
@@ -178,12 +178,21 @@ fn write_cycle(
     put(o, joints.clamped)?;
     if let CycleKind::Walk { ctl, estimate, .. } = kind {
         let cmd = ctl.command();
-        o.write_all(b",\"command\":{\"direction\":")?;
+        let p = &cmd.posture;
+        o.write_all(b",\"command\":{\"body_height\":")?;
+        put(o, &p.body_height_m)?;
+        o.write_all(b",\"body_shift\":")?;
+        put(o, &p.body_shift_m)?;
+        o.write_all(b",\"direction\":")?;
         put(o, &cmd.direction_rad)?;
+        o.write_all(b",\"foot_radial\":")?;
+        put(o, &p.foot_radial_m)?;
+        o.write_all(b",\"foot_tangential\":")?;
+        put(o, &p.foot_tangential_m)?;
         o.write_all(b",\"frequency\":")?;
         put(o, &cmd.frequency_hz)?;
         o.write_all(b",\"gait\":")?;
-        put(o, cmd.gait.kind().name())?;
+        put(o, cmd.gait.label().as_str())?;
         o.write_all(b",\"step_height\":")?;
         put(o, &cmd.step_height_m)?;
         o.write_all(b",\"step_size\":")?;
@@ -217,6 +226,10 @@ fn write_cycle(
     put(o, &i)?;
     o.write_all(b",\"phase\":")?;
     put(o, phase.name())?;
+    if let CycleKind::Walk { ctl, .. } = kind {
+        o.write_all(b",\"posture\":")?;
+        put(o, &ctl.posture().to_array())?;
+    }
     o.write_all(b",\"reads\":[")?;
     let timed = match kind {
         CycleKind::Walk { .. } => reads.len(),
@@ -380,7 +393,11 @@ mod tests {
                     "gait": "tripod", "step_size": cmd.step_size_m,
                     "step_height": cmd.step_height_m, "direction": 0.25,
                     "turn": -0.1, "frequency": 1.5,
+                    "body_height": 0.0, "body_shift": [0.0, 0.0],
+                    "foot_radial": [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                    "foot_tangential": [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
                 },
+                "posture": ctl.posture().to_array(),
                 "cpg_phase": ctl.cpg().phase(),
                 "estimate": {"contact": [1, 0, 1, 0, 1, 1], "odometry": [0.1, -0.02, 0.3]},
                 "goals": goals.iter().map(|g| [g.1, g.2]).collect::<Vec<_>>(),

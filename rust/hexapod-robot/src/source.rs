@@ -176,6 +176,18 @@ fn number(key: &str, v: &str) -> Result<f64, Error> {
     }
 }
 
+fn two(key: &str, v: &str) -> Result<[f64; 2], Error> {
+    let parts: Vec<&str> = v.split(',').collect();
+    match parts.as_slice() {
+        [x, y] => Ok([number(key, x)?, number(key, y)?]),
+        _ => Err(Error::LineValues {
+            key: key.into(),
+            given: parts.len(),
+            expected: "two (x,y)",
+        }),
+    }
+}
+
 fn six(key: &str, v: &str) -> Result<[f64; 6], Error> {
     let parts: Vec<&str> = v.split(',').collect();
     match parts.len() {
@@ -190,6 +202,7 @@ fn six(key: &str, v: &str) -> Result<[f64; 6], Error> {
         n => Err(Error::LineValues {
             key: key.into(),
             given: n,
+            expected: "one or six",
         }),
     }
 }
@@ -234,6 +247,10 @@ pub fn apply_line(
             "direction_deg" => c.direction_rad = number(key, v)?.to_radians(),
             "turn" => c.turn = number(key, v)?,
             "frequency" => c.frequency_hz = number(key, v)?,
+            "body_height" => c.posture.body_height_m = number(key, v)?,
+            "body_shift" => c.posture.body_shift_m = two(key, v)?,
+            "foot_radial" => c.posture.foot_radial_m = six(key, v)?,
+            "foot_tangential" => c.posture.foot_tangential_m = six(key, v)?,
             "vx" => t[0] = number(key, v)?,
             "vy" => t[1] = number(key, v)?,
             "yaw" => t[2] = number(key, v)?,
@@ -449,6 +466,43 @@ mod tests {
         .unwrap();
         assert!((cmd.direction_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
         assert_eq!(cmd.step_size_m[3], 0.01);
+    }
+
+    #[test]
+    fn posture_keys_set_the_posture_and_out_of_reach_changes_nothing() {
+        let ctl = Controller::paper().unwrap();
+        let mut cmd = Command::default();
+        let mut task = [0.0; 3];
+        apply_line(
+            "gait=four_leg:LF+LM body_height=-0.01 body_shift=-0.02,-0.03 foot_radial=0,0,0.01,0.01,-0.02,0 foot_tangential=0.01",
+            &ctl,
+            &mut cmd,
+            &mut task,
+        )
+        .unwrap();
+        assert_eq!(cmd.gait.parked(), Some([0, 1]));
+        assert_eq!(cmd.posture.body_height_m, -0.01);
+        assert_eq!(cmd.posture.body_shift_m, [-0.02, -0.03]);
+        assert_eq!(cmd.posture.foot_radial_m[4], -0.02);
+        assert_eq!(cmd.posture.foot_tangential_m, [0.01; 6]);
+        let before = cmd;
+        let e = apply_line("body_shift=0.01", &ctl, &mut cmd, &mut task).unwrap_err();
+        assert_eq!(e.to_string(), "body_shift has 1 values: give two (x,y)");
+        let e = apply_line("body_shift=0.5,0", &ctl, &mut cmd, &mut task).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("command.posture.body_shift_m[0] = 0.5"),
+            "{e}"
+        );
+        let e = apply_line(
+            "step_size=0.08 step_height=0.06 body_height=-0.03 foot_radial=0.05",
+            &ctl,
+            &mut cmd,
+            &mut task,
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("out of reach"), "{e}");
+        assert_eq!(cmd, before);
     }
 
     /// An endless run of one byte: a client that sends no newline.

@@ -556,4 +556,35 @@ mod tests {
             })
             .is_ok());
     }
+
+    #[test]
+    fn fit_posture_scales_an_unreachable_posture_into_reach() {
+        let c = Controller::paper().unwrap();
+        let mut far = Posture {
+            body_height_m: -0.03,
+            ..Posture::default()
+        };
+        far.foot_radial_m = [0.05; NUM_LEGS];
+        let cmd = Command {
+            step_size_m: [0.08; NUM_LEGS],
+            step_height_m: [0.06; NUM_LEGS],
+            ..walking(far)
+        };
+        assert!(c.check_command(&cmd).is_err());
+        let fit = c.fit_posture(&cmd);
+        assert!(c.check_command(&fit).is_ok());
+        // The same direction, shorter, and nothing else changed.
+        let k = fit.posture.body_height_m / far.body_height_m;
+        assert!(k > 0.0 && k < 1.0, "{k}");
+        assert_eq!(fit.posture.foot_radial_m[3], k * 0.05);
+        assert_eq!((fit.step_size_m, fit.gait), (cmd.step_size_m, cmd.gait));
+        // A reachable posture is kept as it is; a command wrong elsewhere stays wrong.
+        let ok = walking(shifted());
+        assert_eq!(c.fit_posture(&ok), ok);
+        let bad = Command {
+            frequency_hz: 9.0,
+            ..walking(shifted())
+        };
+        assert!(c.check_command(&c.fit_posture(&bad)).is_err());
+    }
 }

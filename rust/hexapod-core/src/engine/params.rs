@@ -455,7 +455,8 @@ pub struct StepOutcome {
     /// Electrical energy of the episode so far / (m g distance) (0 before the body has
     /// moved).
     pub cost_of_transport: f64,
-    /// Index of the gait in force in [`GaitKind::BUILT_IN`](crate::gait::GaitKind::BUILT_IN) (4: a custom gait).
+    /// Index of the gait in force in [`POSTURE_GAITS`](crate::action::POSTURE_GAITS): the
+    /// built-in gaits of Table 2, then 4 for the four-leg gait (5: a custom gait).
     pub gait: usize,
 }
 
