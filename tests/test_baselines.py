@@ -300,8 +300,8 @@ def test_a_baselines_action_decodes_to_its_command(mode: str):
             want = "four_leg:LR+RF+RM+RR" if mode == "per_leg_posture" else v
             assert got[k] == want
         else:
-            np.testing.assert_allclose(np.broadcast_to(got[k], np.shape(got[k])),
-                                       np.broadcast_to(v, np.shape(got[k])), atol=1e-12)  # fmt: skip
+            shape = np.shape(got[k])
+            np.testing.assert_allclose(got[k], np.broadcast_to(v, shape), atol=1e-12)
 
 
 def test_the_damage_rule_finds_the_lost_legs_and_walks_the_four_leg_gait():

@@ -142,7 +142,7 @@ def test_a_posture_changing_script_gives_the_same_goal_bytes_and_stays_in_the_li
 ):
     """Posture changes and the four-leg gait reach the servos exactly as the simulation
     computes them, every goal inside its joint's tick range."""
-    script = """# t, gait, step, height, direction, turn, frequency, height, shift x, y, radial, tangential
+    script = """# t, gait, step, height, direction, turn, frequency, body h, x, y, radial, tang.
 0.0, tripod, 0.04, 0.03, 0.0, 0.0, 1.0
 0.5, tripod, 0.04, 0.03, 0.0, 0.0, 1.0, -0.01, 0.02, -0.02, -0.02, 0.0
 1.2, four_leg:LF+LM, 0.03, 0.03, 0.0, 0.0, 1.0, 0.0, -0.03, -0.03, -0.03, 0.01

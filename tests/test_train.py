@@ -360,6 +360,14 @@ def test_evaluate_writes_the_report_across_runs(tiny_run: Path, tmp_path: Path):
     assert rep["oracle"]["flat"]["gait"] in ("wave", "tetrapod", "rice", "tripod")
     rec = rep["recovery"]
     assert rec["cases"] == ["0", "1"] and rec["seeds"] == 2
+    # The intact case runs too, out of the table: every share is measured against it.
+    assert all("none" not in t for t in rec["table"].values())
+    assert any(r["case"] == "none" for rows in rec["rows"].values() for r in rows)
+    for label, got in rec["retained"].items():
+        intact = np.mean([r["share"] for r in rec["rows"][label] if r["case"] == "none"])
+        one = np.mean([r["share"] for r in rec["rows"][label] if r["case"] == "0"])
+        assert got["0"] == pytest.approx(100 * one / intact)
+    assert rec["retained"], "no controller walked intact"
     assert set(rec["table"]) == labels - {"warm_start@tiny", "warm_start@tiny_twin"} | fixed
     shares = [u for u in rep["gait_use"]["flat"] if None not in u.values()]
     assert shares and all(abs(sum(u.values()) - 1.0) < 1e-9 for u in shares)
@@ -570,6 +578,32 @@ def test_the_failure_aware_teacher_switches_gait_once_a_leg_has_failed():
     # The labels are the baselines' actions on the observations seen.
     assert np.array_equal(targets[6][0], fallback.predict(raw[6][0])[0])
     assert np.array_equal(targets[2][1], expert.predict(raw[2][1])[0])
+
+
+def test_the_damage_teacher_labels_with_the_lost_legs_it_is_told():
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from hexapod_env.baselines import DamageTeacher, make_baseline
+    from hexapod_env.envs.cpg_env import HexapodCPGEnv
+    from train.vec_env import NativeVecEnv
+    from train.warm_start import collect
+
+    kwargs = {
+        "action_mode": "per_leg_posture", "failed_legs": (3, 4), "failure_time_s": 0.5,
+        "max_episode_s": 2.0,
+    }  # fmt: skip
+    venv = VecNormalize(NativeVecEnv("HexapodCPG-v0", 2, kwargs))
+    ref = HexapodCPGEnv(**kwargs)
+    teacher = DamageTeacher(ref)
+    raw, targets, _, _ = collect(
+        venv, make_baseline("tripod", ref), teacher, 16, 0.0, np.random.default_rng(0)
+    )
+    # Before the failure the expert's tripod, after it the four-leg gait (score 4) parking
+    # the failed legs, with their step sizes at the bottom of the range.
+    assert all(int(np.argmax(a[:5])) == 3 for a in targets[2])
+    assert all(int(np.argmax(a[:5])) == 4 for a in targets[7])
+    assert np.array_equal(targets[7][0], teacher.predict_for(raw[7][0], (3, 4))[0])
+    assert targets[7][0][5 + 3] == targets[7][0][5 + 4] == -1.0
 
 
 def test_the_failure_aware_teacher_refuses_envs_that_hide_the_failed_legs():

@@ -76,6 +76,19 @@ def compare(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
             return sum(v >= need for v in r["recovery"]["table"][p].values())
 
         out["recovery"] = {"a": [passed(a, p) for p in pa], "b": [passed(b, p) for p in pb]}
+        sa = a["recovery"].get("retained_summary", {})
+        sb = b["recovery"].get("retained_summary", {})
+        if all(p in sa for p in pa) and all(p in sb for p in pb):
+            for key in ("median_pair_retained_pct", "median_neighbour_retained_pct"):
+                xa = [sa[p][key] for p in pa]
+                xb = [sb[p][key] for p in pb]
+                d, h = welch(xa, xb)
+                out["recovery"][key] = {
+                    "a": float(np.mean(xa)),
+                    "b": float(np.mean(xb)),
+                    "diff": d,
+                    "ci95": h,
+                }
     return out
 
 
@@ -115,6 +128,16 @@ def markdown(c: dict[str, Any]) -> str:
     if "recovery" in c:
         r = c["recovery"]
         lines += ["", f"Leg-failure cases passed per run: A {r['a']}, B {r['b']}."]
+        rows = [
+            ("median_pair_retained_pct", "median speed retained, two legs lost [%]"),
+            (
+                "median_neighbour_retained_pct",
+                "median speed retained, two neighbouring legs lost [%]",
+            ),
+        ]
+        if all(k in r for k, _ in rows):
+            lines += ["", "| leg loss | A | B | A − B |", "|---|---|---|---|"]
+            lines += [f"| {label} | {cell(r[k], 1)} |" for k, label in rows]
     return "\n".join(lines) + "\n"
 
 

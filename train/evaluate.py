@@ -87,7 +87,7 @@ from train.protocol import (
     failure_kwargs,
 )
 from train.runs import DEFAULT_MODEL
-from train.scoring import collect, grid_table, json_default, recovery_table
+from train.scoring import INTACT_CASE, collect, grid_table, json_default, recovery_table
 
 __all__ = [
     "CALIBRATED",
@@ -244,8 +244,11 @@ def evaluate(
     cases = recovery_cases if recovery_cases is not None else FAILURE_CASES
     extra = dict(FAILURE_EXTRA if failure_extra is None else failure_extra)
     case_names = {c: "+".join(str(x) for x in c) for c in cases}
+    # The intact case too: the speed each controller keeps is measured against it.
+    case_names[()] = INTACT_CASE
     if recovery:
-        chunks = [cases[i : i + 7] for i in range(0, len(cases), 7)]
+        run_cases = [(), *cases]
+        chunks = [run_cases[i : i + 7] for i in range(0, len(run_cases), 7)]
         jobs += [
             {
                 "kind": "recovery",

@@ -385,6 +385,28 @@ def markdown(rep: dict[str, Any]) -> str:
             )
             + " |"
         )
+        if r.get("retained"):
+            held = [c for c in ctrls if c in r["retained"]]
+            summ = r["retained_summary"]
+            lines += [
+                "",
+                "Speed retained: the mean share of the command held over the last "
+                f"{r['window_s']:g} s, over that of the same controller on the same seeds with "
+                "every leg working, in percent.",
+                "",
+                "| legs | " + " | ".join(held) + " |",
+                "|---|" + "---|" * len(held),
+            ]
+            for case in r["cases"]:
+                cells = [f"{r['retained'][c].get(case, float('nan')):.0f}" for c in held]
+                lines.append(f"| {case} | " + " | ".join(cells) + " |")
+            for key, name in (
+                ("median_pair_retained_pct", "median, two legs lost"),
+                ("median_neighbour_retained_pct", "median, two neighbouring legs lost"),
+            ):
+                lines.append(
+                    f"| **{name}** | " + " | ".join(f"**{summ[c][key]:.0f}**" for c in held) + " |"
+                )
     lines += [
         "",
         "![tracking](tracking.png)",

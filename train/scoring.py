@@ -130,6 +130,10 @@ def grid_table(
     }
 
 
+#: The recovery rows' name of the case with every leg working.
+INTACT_CASE = "none"
+
+
 def recovery_table(
     results: list[dict[str, Any]],
     cases: list[tuple[int, ...]],
@@ -138,7 +142,10 @@ def recovery_table(
     key: str,
     extra: dict[str, Any],
 ) -> dict[str, Any]:
-    """Seeds recovered per case and controller (``train.episodes.recovered``)."""
+    """Seeds recovered per case and controller (``train.episodes.recovered``), and with the
+    intact case's rows (``INTACT_CASE``) the speed retained per case: the mean share of the
+    command held over the case's seeds divided by that of the intact case, in percent, with
+    its median over the two-leg cases and over the neighbouring two-leg cases."""
     table: dict[str, dict[str, int]] = {}
     rows: dict[str, list[dict[str, Any]]] = {}
     for res in results:
@@ -146,9 +153,40 @@ def recovery_table(
             continue
         t = table.setdefault(res["label"], {case_names[c]: 0 for c in cases})
         for r in res["rows"]:
-            t[r["case"]] += int(r["recovered"])
+            if r["case"] in t:
+                t[r["case"]] += int(r["recovered"])
         rows.setdefault(res["label"], []).extend(res["rows"])
+    retained: dict[str, dict[str, float]] = {}
+    summary: dict[str, dict[str, float]] = {}
+    pairs = [case_names[c] for c in cases if len(c) == 2]
+    neighbours = [case_names[c] for c in cases if len(c) == 2 and (c[1] - c[0]) % 6 in (1, 5)]
+    for label, rs in rows.items():
+        share: dict[str, list[float]] = {}
+        for r in rs:
+            share.setdefault(r["case"], []).append(float(r["share"]))
+        intact = float(np.mean(share[INTACT_CASE])) if INTACT_CASE in share else 0.0
+        if intact <= 0:  # a controller that does not walk intact keeps no share of it
+            continue
+        retained[label] = {
+            case_names[c]: 100.0 * float(np.mean(share[case_names[c]])) / intact
+            for c in cases
+            if case_names[c] in share
+        }
+        got = retained[label]
+        summary[label] = {
+            "intact_share": intact,
+            "median_pair_retained_pct": float(np.median([got[c] for c in pairs if c in got]))
+            if pairs
+            else float("nan"),
+            "median_neighbour_retained_pct": float(
+                np.median([got[c] for c in neighbours if c in got])
+            )
+            if neighbours
+            else float("nan"),
+        }
     return {
+        "retained": retained,
+        "retained_summary": summary,
         "cases": [case_names[c] for c in cases],
         "table": table,
         "rows": rows,
