@@ -33,5 +33,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     sim_path = out / "sim.json"
     sim = json.loads(sim_path.read_text()) if sim_path.exists() else None
     claims(out, slip, sim)
-    print(f"wrote {out}/fig06.png … fig12.png, foot_slip.png, paper.json, claims.md")
+    from hexapod_env.paper.stability import write as stability
+
+    stability(out)
+    print(f"wrote {out}/fig06.png … fig12.png, foot_slip.png, paper.json, claims.md, stability.md")
     return 0
