@@ -128,6 +128,14 @@ class HexapodCPGEnv(gym.Env):
     The gait changes only when the new best score beats the current gait's score by
     ``gait_hysteresis``, so noise cannot chatter; the CPG's smooth transition does the switch.
 
+    ``action_mode="per_leg_posture"`` (35 entries; ``hexapod_core::action``): 0–4 gait scores
+    (wave, tetrapod, rice, tripod, four_leg: the four-leg gait parking the two legs with the
+    shortest steps), 5–10 step sizes, 11–16 step heights, 17–19 direction, turn, frequency,
+    then the posture (docs/architecture.md, "Posture"): 20 body height (linear onto ±30 mm),
+    21–22 body shift x, y (× 60 mm), 23–28 radial foot placement (linear onto ±50 mm), 29–34
+    tangential foot placement (× 60 mm). A posture out of reach is scaled towards the paper's
+    stance until it is reachable.
+
     Observation space (``Box(-1e3, 1e3)``, float64)
     -----------------------------------------------
     The core's observation (``hexapod_core::observation``: what the robot can sense), then the
@@ -232,7 +240,7 @@ class HexapodCPGEnv(gym.Env):
     | keyword | default | meaning |
     |---|---|---|
     | ``spec`` | ``None`` | a pipeline spec (TOML text or ``.toml`` file) under the keywords |
-    | ``action_mode`` | ``"per_leg"`` | ``"shared"``: one step size and height for all legs |
+    | ``action_mode`` | ``"per_leg"`` | ``"shared"``: one step size and height for all legs; ``"per_leg_posture"``: with the four-leg gait and the posture |
     | ``step_size_range`` | ``(0.0, 0.08)`` | step sizes the action maps onto [m] |
     | ``step_height_range`` | ``(0.0, 0.05)`` | step heights the action maps onto [m] |
     | ``frequency_range`` | ``(0.5, 2.0)`` | frequencies the action maps onto [Hz] |
