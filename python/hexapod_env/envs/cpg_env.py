@@ -240,7 +240,7 @@ class HexapodCPGEnv(gym.Env):
     | keyword | default | meaning |
     |---|---|---|
     | ``spec`` | ``None`` | a pipeline spec (TOML text or ``.toml`` file) under the keywords |
-    | ``action_mode`` | ``"per_leg"`` | ``"shared"``: one step size and height for all legs; ``"per_leg_posture"``: with the four-leg gait and the posture |
+    | ``action_mode`` | ``"per_leg"`` | ``"shared"``: one step and height; ``"per_leg_posture"`` |
     | ``step_size_range`` | ``(0.0, 0.08)`` | step sizes the action maps onto [m] |
     | ``step_height_range`` | ``(0.0, 0.05)`` | step heights the action maps onto [m] |
     | ``frequency_range`` | ``(0.5, 2.0)`` | frequencies the action maps onto [Hz] |
