@@ -315,6 +315,11 @@ def test_the_env_and_the_robot_runtime_decode_actions_by_the_table(mode):
         got = {
             k: getattr(v, "tolist", lambda v=v: v)() for k, v in env.batch.engine.command(0).items()
         }
+        # These tables have no posture: the command's stays the paper's stance.
+        posture = [
+            got.pop(k) for k in ("body_height", "body_shift", "foot_radial", "foot_tangential")
+        ]
+        assert posture == [0.0, [0.0] * 2, [0.0] * 6, [0.0] * 6]
         assert got == want
         assert rust.decode(a.astype(np.float64)) == got
         gait = want["gait"]

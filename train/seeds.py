@@ -54,6 +54,10 @@ TEST_BLOCKS = {
     "ablation robust_tripod's, for their paired comparison (both designs fixed before "
     "either report; the ablation reported by version 0.3.0's code, whose simulation is "
     "0.2.0's bit for bit)",
+    3: "version 0.3.0 with the posture (unreleased): the robust_posture preset's three-seed "
+    "report with the damage rule, and the robust preset's policies reported again beside it, "
+    "for their paired comparison (scripts/posture.sh; both designs and the damage rule fixed "
+    "before either report)",
 }
 #: The block ``train.evaluate`` uses unless told another: the main job's.
 DEFAULT_TEST_BLOCK = 1

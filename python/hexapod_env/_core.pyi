@@ -355,6 +355,20 @@ class RobotRuntime:
     def period(self) -> float: ...
     @property
     def action_len(self) -> int: ...
+    def encode_action(
+        self,
+        gait: str | None = None,
+        step_size: _SixFloats | None = None,
+        step_height: _SixFloats | None = None,
+        direction: float | None = None,
+        turn: float | None = None,
+        frequency: float | None = None,
+        *,
+        body_height: float | None = None,
+        body_shift: Sequence[float] | None = None,
+        foot_radial: _SixFloats | None = None,
+        foot_tangential: _SixFloats | None = None,
+    ) -> _FloatArray: ...
     @property
     def observation_len(self) -> int: ...
     @property

@@ -121,7 +121,7 @@ class FixedGaitBaseline:
 
     def action(self, command: dict[str, Any]) -> npt.NDArray[np.float32]:
         """The action of the env's table that decodes to ``command`` (the core's encoder)."""
-        return self.env.batch.engine.encode_action(**command).astype(np.float32)
+        return self.env.encode_action(command)
 
     def predict(
         self,

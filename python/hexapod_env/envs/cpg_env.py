@@ -358,6 +358,11 @@ class HexapodCPGEnv(gym.Env):
         self._renderer = Renderer(render_mode, width, height)
         self._reset_done = False
 
+    def encode_action(self, command: dict[str, Any]) -> npt.NDArray[np.float32]:
+        """The action of this env's table that decodes to ``command`` (``Controller.set_command``'s
+        keywords; the core's encoder, ``BatchEngine.encode_action``)."""
+        return self.batch.engine.encode_action(**command).astype(np.float32)
+
     # ---------------------------------------------------------------- gym API
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None

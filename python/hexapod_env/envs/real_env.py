@@ -115,6 +115,11 @@ class RealHexapodEnv(gym.Env):  # type: ignore[type-arg]
             raise ValueError(f"task command {cmd.tolist()} is not finite")
         self._task = cmd
 
+    def encode_action(self, command: dict[str, Any]) -> npt.NDArray[np.float32]:
+        """The action of this env's table that decodes to ``command`` (the core's encoder,
+        as the simulated env's)."""
+        return self.runtime.encode_action(**command).astype(np.float32)
+
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Array, dict[str, Any]]:

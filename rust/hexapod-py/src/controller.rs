@@ -138,6 +138,37 @@ impl PostureFields<'_> {
     }
 }
 
+/// Every `set_command` keyword, for the encoders of `BatchEngine` and `RobotRuntime`.
+pub(crate) struct CommandFields<'a, 'py> {
+    pub(crate) gait: Option<&'a str>,
+    pub(crate) step_size: Option<Bound<'py, PyAny>>,
+    pub(crate) step_height: Option<Bound<'py, PyAny>>,
+    pub(crate) direction: Option<Bound<'py, PyAny>>,
+    pub(crate) turn: Option<Bound<'py, PyAny>>,
+    pub(crate) frequency: Option<Bound<'py, PyAny>>,
+    pub(crate) posture: PostureFields<'py>,
+}
+
+/// The action of `spec`'s table that decodes to the command of `f` (fields not given: the
+/// default command).
+pub(crate) fn encode<'py>(
+    py: Python<'py>,
+    spec: &hexapod_core::action::ActionSpec,
+    f: CommandFields<'_, '_>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let c = apply_fields(
+        Command::default(),
+        f.gait,
+        f.step_size,
+        f.step_height,
+        f.direction,
+        f.turn,
+        f.frequency,
+        f.posture,
+    )?;
+    Ok(PyArray1::from_vec(py, spec.encode(&c)))
+}
+
 /// One tick's outputs as flat buffers, appended per controller.
 #[derive(Default)]
 struct Buffers {

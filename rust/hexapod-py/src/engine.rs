@@ -258,22 +258,21 @@ impl PyBatchEngine {
         foot_radial: Option<Bound<'_, PyAny>>,
         foot_tangential: Option<Bound<'_, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let c = crate::controller::apply_fields(
-            hexapod_core::controller::Command::default(),
+        let fields = crate::controller::CommandFields {
             gait,
             step_size,
             step_height,
             direction,
             turn,
             frequency,
-            crate::controller::PostureFields {
+            posture: crate::controller::PostureFields {
                 body_height,
                 body_shift,
                 foot_radial,
                 foot_tangential,
             },
-        )?;
-        Ok(PyArray1::from_vec(py, self.params.action.encode(&c)))
+        };
+        crate::controller::encode(py, &self.params.action, fields)
     }
 
     /// Entries of an observation (the core's, then the task command).
