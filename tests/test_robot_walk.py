@@ -352,6 +352,19 @@ def test_bad_config_and_flags_are_refused_with_the_field(tmp_path: Path):
     )
     assert r.returncode == 1
     assert "flags: command.step_size_m[0] = 0.2 is out of range: allowed 0 ..= 0.08" in r.stderr
+    cfg = str(config(tmp_path))
+    r = hexapod("walk", "--body-shift", "0.5,0", "--port", "/dev/null", "--config", cfg)
+    assert r.returncode == 1
+    assert "command.posture.body_shift_m[0] = 0.5 is out of range: allowed -0.06 ..= 0.06" in (
+        r.stderr
+    )
+    r = hexapod("walk", "--foot-radial", "0.01,0.02", "--port", "/dev/null", "--config", cfg)
+    assert r.returncode != 0 and "expected one or six comma-separated numbers" in r.stderr
+    r = hexapod(
+        "walk", "--body-height", "-0.03", "--foot-radial", "0.05", "--step-size", "0.08",
+        "--step-height", "0.06", "--port", "/dev/null", "--config", cfg,
+    )  # fmt: skip
+    assert r.returncode == 1 and "stride out of reach" in r.stderr, r.stderr
 
 
 def test_a_robot_log_replays_in_mujoco(emu: Emu, tmp_path: Path):

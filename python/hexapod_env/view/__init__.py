@@ -29,10 +29,11 @@ where its source does not know it (a robot log has no body pose, contacts or rew
 | ``ROOT/load/{joint}`` | load [fraction of the stall torque, signed] |
 | ``ROOT/voltage/{joint}``, ``ROOT/temperature/{joint}`` | [V], [°C] |
 | ``ROOT/cpg/phase/{LF…RF}`` | the CPG phase θ of each leg [rad, 0 … 2π] |
-| ``ROOT/gait`` | the gait (index in ``gait_names()``: wave, tetrapod, rice, tripod); |
+| ``ROOT/gait`` | the gait (index in ``gait_names()``: wave, tetrapod, rice, tripod; 4: four-leg); |
 |  | ``ROOT/gait/switch`` the switches as text |
 | ``ROOT/command/step_size/{leg}``, ``…/step_height/{leg}`` [m], ``…/direction`` [rad], |
-|  | ``…/turn``, ``…/frequency`` [Hz]: the CPG command |
+|  | ``…/turn``, ``…/frequency`` [Hz]: the CPG command; its posture: ``…/body_height`` [m], |
+|  | ``…/body_shift/{x,y}``, ``…/foot_radial/{leg}``, ``…/foot_tangential/{leg}`` [m] |
 | ``ROOT/velocity/{vx,vy,yaw}/command``, ``…/measured`` | task command against the measured |
 |  | velocity [m/s, rad/s] (the robot: the task command of a policy only) |
 | ``ROOT/clamped`` | joints clamped per cycle, and the clamped joints as text when they change |

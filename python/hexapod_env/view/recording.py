@@ -253,7 +253,12 @@ def write_run(rec: Any, root: str, run: Run, geometry: RobotGeometry, stand_y: f
             _scalars(rec, f"{root}/cpg/phase/{name}", t, np.mod(run.cpg_phase[:, leg], 2 * math.pi))
     if run.gait is not None:
         names = gait_names()
-        index = np.array([names.index(g) if g in names else np.nan for g in run.gait])
+        index = np.array(
+            [
+                names.index(g) if g in names else len(names) if g.startswith("four_leg") else np.nan
+                for g in run.gait
+            ]
+        )
         _scalars(rec, f"{root}/gait", t, index)
         switches = [
             (float(t[k]), "INFO", f"gait {run.gait[k - 1] if k else '-'} -> {run.gait[k]}")
@@ -265,8 +270,13 @@ def write_run(rec: Any, root: str, run: Run, geometry: RobotGeometry, stand_y: f
         for key in ("step_size", "step_height"):
             for leg, name in enumerate(LEGS):
                 _scalars(rec, f"{root}/command/{key}/{name}", t, run.command[key][:, leg])
-        for key in ("direction", "turn", "frequency"):
+        for key in ("direction", "turn", "frequency", "body_height"):
             _scalars(rec, f"{root}/command/{key}", t, run.command[key])
+        for i, axis in enumerate(("x", "y")):
+            _scalars(rec, f"{root}/command/body_shift/{axis}", t, run.command["body_shift"][:, i])
+        for key in ("foot_radial", "foot_tangential"):
+            for leg, name in enumerate(LEGS):
+                _scalars(rec, f"{root}/command/{key}/{name}", t, run.command[key][:, leg])
     for label, v in (("command", run.task), ("measured", run.velocity)):
         if v is not None:
             for i, axis in enumerate(("vx", "vy", "yaw")):

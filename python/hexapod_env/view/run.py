@@ -57,8 +57,14 @@ class Run:
 
 #: The CPG command's keys, the same in a log's ``command`` and the controller's dict.
 COMMAND_KEYS = ("step_size", "step_height", "direction", "turn", "frequency")
+#: The posture's keys and their shapes (a log written before the posture has none: zero).
+POSTURE_KEYS = {"body_height": (), "body_shift": (2,), "foot_radial": (6,), "foot_tangential": (6,)}
 
 
 def command_arrays(commands: list[dict[str, Any]]) -> dict[str, Array]:
-    """The CPG commands of a run (a log's or the controller's) as arrays over time."""
-    return {k: np.array([c[k] for c in commands], dtype=float) for k in COMMAND_KEYS}
+    """The CPG commands of a run (a log's or the controller's) as arrays over time, with
+    the commanded posture."""
+    out = {k: np.array([c[k] for c in commands], dtype=float) for k in COMMAND_KEYS}
+    for k, shape in POSTURE_KEYS.items():
+        out[k] = np.array([c.get(k, np.zeros(shape)) for c in commands], dtype=float)
+    return out

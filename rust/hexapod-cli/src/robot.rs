@@ -124,17 +124,20 @@ pub struct CommandArgs {
     foot_tangential: [f64; 6],
 }
 
-/// `X,Y` as two numbers.
-fn parse_pair(v: &str) -> Result<[f64; 2], String> {
-    let xs: Vec<f64> = v
-        .split(',')
+/// Comma-separated numbers.
+fn numbers(v: &str) -> Result<Vec<f64>, String> {
+    v.split(',')
         .map(|t| {
             t.trim()
                 .parse::<f64>()
                 .map_err(|_| format!("{t:?} is not a number"))
         })
-        .collect::<Result<_, _>>()?;
-    match xs.as_slice() {
+        .collect()
+}
+
+/// `X,Y` as two numbers.
+fn parse_pair(v: &str) -> Result<[f64; 2], String> {
+    match numbers(v)?.as_slice() {
         [x, y] => Ok([*x, *y]),
         _ => Err(format!("{v:?}: expected two comma-separated numbers X,Y")),
     }
@@ -142,15 +145,7 @@ fn parse_pair(v: &str) -> Result<[f64; 2], String> {
 
 /// One number for all six legs, or six comma-separated.
 fn parse_legs(v: &str) -> Result<[f64; 6], String> {
-    let xs: Vec<f64> = v
-        .split(',')
-        .map(|t| {
-            t.trim()
-                .parse::<f64>()
-                .map_err(|_| format!("{t:?} is not a number"))
-        })
-        .collect::<Result<_, _>>()?;
-    match xs.as_slice() {
+    match numbers(v)?.as_slice() {
         [x] => Ok([*x; 6]),
         [a, b, c, d, e, f] => Ok([*a, *b, *c, *d, *e, *f]),
         _ => Err(format!(
