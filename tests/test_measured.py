@@ -82,3 +82,32 @@ def test_the_robust_ablation_figures_are_those_of_its_compare_json():
     assert f"{_pm(lost['diff'], lost['ci95'], 3)} m/s with a limp leg" in readme
     assert c["recovery"] == {"a": [15, 15, 15], "b": [12, 8, 10]}
     assert "against\n12, 8 and 10" in results and "recovered against 8–12" in readme
+
+
+def test_the_posture_figures_are_those_of_their_report_and_compare_json():
+    """docs/results.md's and the README's leg-loss figures come from
+    results/posture_report/ (its compare.json and metrics.json)."""
+    c = json.loads((ROOT / "results/posture_report/compare.json").read_text())
+    m = json.loads((ROOT / "results/posture_report/metrics.json").read_text())
+    results = (ROOT / "docs" / "results.md").read_text()
+    readme = (ROOT / "README.md").read_text()
+    r = c["recovery"]
+    near, pairs = r["median_neighbour_retained_pct"], r["median_pair_retained_pct"]
+    assert f"**{_pm(near['diff'], near['ci95'], 1)}**" in results
+    assert f"| {_pm(pairs['diff'], pairs['ci95'], 1)} |" in results
+    assert r["a"] == [20, 18, 18] and r["b"] == [15, 15, 15]
+    assert f"{near['b']:.1f} %" in results and f"against {near['b']:.0f} %" in readme
+    flat, fail = c["scenarios"]["flat"], c["scenarios"]["leg_failure"]
+    fv = flat["velocity_rmse"]
+    assert f"| flat: velocity RMSE [m/s] | {_pm(fv['diff'], fv['ci95'], 4)} |" in results
+    cot = flat["cost_of_transport"]
+    assert f"| flat: cost of transport | {_pm(cot['diff'], cot['ci95'], 2)} |" in results
+    v = fail["velocity_rmse"]
+    assert f"**{_pm(v['diff'], v['ci95'], 4)}**" in results
+    # The per-run medians and the baselines' of the report.
+    s = m["recovery"]["retained_summary"]
+    runs = [s[f"policy@ppo_robust_posture_s{k}"] for k in range(3)]
+    got = ", ".join(f"{x['median_neighbour_retained_pct']:.0f}" for x in runs)
+    assert f"({got})" in results
+    assert f"{s['damage_rule']['median_neighbour_retained_pct']:.1f} %" in results
+    assert f"{s['damage_rule']['median_pair_retained_pct']:.1f} %" in results

@@ -63,7 +63,10 @@ SHARED = '[action]\nmode = "shared"\n'
     ("spec", "message"),
     [
         ("[action]\nmode = 5\n", "policy pipeline_spec: malformed TOML"),
-        ("[action]\nmode = 'both'\n", "unknown variant `both`, expected one of `per_leg`, `shared`, `per_leg_posture`"),
+        (
+            "[action]\nmode = 'both'\n",
+            "unknown variant `both`, expected one of `per_leg`, `shared`, `per_leg_posture`",
+        ),
         ("[timings]\nticks_per_step = 0\n", "timings.ticks_per_step = 0 is out of range"),
         ("[timings]\nticks_per_step = 1000000000\n", "ticks_per_step = 1000000000 is out of"),
         (
