@@ -387,6 +387,9 @@ impl Controller {
         let psi_rate = cpg.psi_rate();
         let (sin_t, cos_t) = cpg.phase_sin_cos();
         let (sin_p, cos_p) = cpg.psi_sin_cos();
+        // The posture's rate as a posture, once per tick (None while it is still).
+        let posture_rate = (self.posture_rate != [0.0; POSTURE_LEN])
+            .then(|| Posture::from_array(&self.posture_rate));
         for leg in 0..NUM_LEGS {
             let osc = LegOscillator {
                 theta: cpg.phase()[leg],
@@ -403,8 +406,8 @@ impl Controller {
             let sp = step_point_trig(&self.params.trajectory, &osc, trig);
             let neutral = self.neutral[leg] + self.posture.foot_offset(leg, self.mount[leg]);
             let (p, mut v) = foot(&neutral, &self.heading[leg], &sp);
-            if self.posture_rate != [0.0; POSTURE_LEN] {
-                v += Posture::from_array(&self.posture_rate).foot_offset(leg, self.mount[leg]);
+            if let Some(rate) = &posture_rate {
+                v += rate.foot_offset(leg, self.mount[leg]);
             }
             let (q, trig, report) = self.geometry.solve(leg, self.mount[leg], &p);
             let qd = self.geometry.velocities(&trig, &v);
