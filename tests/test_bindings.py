@@ -139,31 +139,33 @@ def test_batch_rejects_a_bad_command_for_all_and_names_the_controller():
 
 
 def test_batch_releases_the_gil():
-    """A Python thread keeps running while a batch steps: its longest pause during the step
-    stays well below the step's duration (it would equal it if the GIL were held)."""
+    """A Python thread runs while a batch steps: it stamps the clock in the middle half of
+    the step, which it cannot do if the step holds the GIL (the step would run to its end
+    first). No duration is bounded, so a loaded machine does not change the verdict."""
     batch = BatchController(40000)
     batch.set_command(step_size=0.04, step_height=0.02)
     stamps: list[float] = []
     stop = threading.Event()
+    spinning = threading.Event()
 
     def spin() -> None:
         while not stop.is_set():
             stamps.append(time.perf_counter())
+            spinning.set()
 
     t = threading.Thread(target=spin)
     t.start()
     try:
-        time.sleep(0.01)
+        assert spinning.wait(timeout=20.0)
         t0 = time.perf_counter()
         batch.step(0.02)
         t1 = time.perf_counter()
     finally:
         stop.set()
         t.join()
-    inside = [x for x in stamps if t0 <= x <= t1]
-    gaps = np.diff([t0, *inside, t1])
-    assert t1 - t0 > 0.03, t1 - t0
-    assert gaps.max() < 0.5 * (t1 - t0), (gaps.max(), t1 - t0)
+    quarter = 0.25 * (t1 - t0)
+    middle = [x for x in stamps if t0 + quarter <= x <= t1 - quarter]
+    assert middle, (t1 - t0, len(stamps))
 
 
 def test_cpg_network_interface():

@@ -7,7 +7,7 @@ import os
 import signal
 import subprocess
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -53,6 +53,15 @@ def emulator(tmp_path: Path) -> Iterator[Emulator]:
     assert not link.exists(), "the link is removed on exit"
 
 
+def wait_until(done: Callable[[], bool], what: str, timeout: float = 20.0) -> None:
+    """Polls ``done`` until it holds; the timeout bounds a hang, it times nothing."""
+    deadline = time.monotonic() + timeout
+    while not done():
+        if time.monotonic() > deadline:
+            pytest.fail(f"{what} after {timeout} s")
+        time.sleep(0.01)
+
+
 def open_sdk(path: str) -> tuple[PortHandler, PacketHandler]:
     port = PortHandler(path)
     assert port.openPort()
@@ -76,9 +85,10 @@ def test_sdk_pings_reads_writes_and_sync_writes_the_emulator(emulator: Emulator)
         # Out of range: the servo answers with the range error bit and keeps its goal.
         result, error = ph.write2ByteTxRx(port, 3, 30, 1500)
         assert (result, error) == (COMM_SUCCESS, 0x08)
-        time.sleep(0.8)  # 288 ticks at 300 units (682 ticks/s)
-        pos, result, _ = ph.read2ByteTxRx(port, 3, 36)
-        assert (pos, result) == (800, COMM_SUCCESS)
+        # The servo moves 288 ticks at 300 units (682 ticks/s) to its goal and
+        # stops there: Moving (address 46) is 0.
+        wait_until(lambda: ph.read2ByteTxRx(port, 3, 36)[:2] == (800, COMM_SUCCESS), "not at 800")
+        assert ph.read1ByteTxRx(port, 3, 46)[:2] == (0, COMM_SUCCESS)
         sync = GroupSyncWrite(port, ph, 30, 4)
         for dxl_id in range(1, 19):
             goal, speed = 300 + 10 * dxl_id, 100 + dxl_id
@@ -121,11 +131,11 @@ def test_sdk_bytes_equal_the_drivers(emulator: Emulator) -> None:
         sdk_operations(port, ph)
     finally:
         port.closePort()
-    time.sleep(0.2)
-    sent = emulator.packets("rx")
     expected = [
         line.split("|")[1].strip()
         for line in PACKETS.read_text().splitlines()
         if line.strip() and not line.startswith("#")
     ]
-    assert sent == expected
+    # The record is written after each packet: wait for all of them, then compare.
+    wait_until(lambda: len(emulator.packets("rx")) >= len(expected), "too few packets recorded")
+    assert emulator.packets("rx") == expected

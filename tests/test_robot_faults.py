@@ -74,9 +74,10 @@ def test_a_servo_fault_before_the_start_refuses_it_before_any_torque(
 
 
 def test_a_servo_that_overheats_mid_walk_stops_the_gait(tmp_path: Path):
-    """Servo 8 turns 75 °C hot 5 s after the emulator started (the start takes ~2 s): its
-    overheating alarm bit or its temperature reading stops the gait, naming it."""
-    with emulator(tmp_path, "--hot", "8:75@5") as e:
+    """Servo 8 turns 75 °C hot once the bus has carried 150 SYNC_WRITEs (3 s into the walk,
+    however loaded the machine is): its overheating alarm bit or its temperature reading
+    stops the gait, naming it."""
+    with emulator(tmp_path, "--hot", "8:75@150") as e:
         r, log = walk_on(e, tmp_path, "8")
         assert r.returncode == 3, r.stderr
         assert re.search(
@@ -98,9 +99,10 @@ def test_a_servo_that_overheats_mid_walk_stops_the_gait(tmp_path: Path):
 
 
 def test_a_servo_that_stops_answering_stops_the_gait_and_the_rest_settle(tmp_path: Path):
-    """Servo 8 answers the start and then falls silent (the emulator mutes it 5 s after
-    it started): the gait stops with the servo named, the others settle in stance."""
-    with emulator(tmp_path, "--mute", "8@5") as e:
+    """Servo 8 answers the start and then falls silent (the emulator mutes it once the bus
+    has carried 150 SYNC_WRITEs): the gait stops with the servo named, the others settle in
+    stance."""
+    with emulator(tmp_path, "--mute", "8@150") as e:
         r, log = walk_on(e, tmp_path, "8")
         assert r.returncode == 3, r.stderr
         assert "stopped by a fault: servo 8 (LR femur): no reply to" in r.stderr

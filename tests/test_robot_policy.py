@@ -233,7 +233,7 @@ def test_real_env_faults_arrive_as_values_with_the_servo_the_reading_and_the_lim
         assert f.kind == "status" and f.alarms == ["overheating"]
     assert str(f) == f.message and f.message in str(refused.value)
 
-    with emulator(tmp_path, "--mute", "8@4") as e:
+    with emulator(tmp_path, "--mute", "8@100") as e:
         env = RealHexapodEnv(config=config(tmp_path), port=e.path, action_mode="shared")
         obs, _ = env.reset()
         env.set_task_command(0.06, 0.0, 0.0)

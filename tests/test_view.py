@@ -150,8 +150,9 @@ def test_a_robot_log_becomes_a_recording_with_its_entities_rows_and_times(
 
 
 def test_a_fault_shows_in_the_text_log_at_its_time(tmp_path: Path):
-    """Servo 8 falls silent mid-walk (test_robot_faults.py has the runtime's side)."""
-    with emulator(tmp_path, "--mute", "8@5") as e:
+    """Servo 8 falls silent mid-walk, after 150 SYNC_WRITEs (test_robot_faults.py has the
+    runtime's side)."""
+    with emulator(tmp_path, "--mute", "8@150") as e:
         r, log = walk_on(e, tmp_path, "8")
     assert r.returncode == 3, r.stderr
     fault = next(x for x in read_log(log) if x["type"] == "event" and x["what"] == "fault")

@@ -21,7 +21,9 @@ mod thermal_args;
 
 use clap::{Args, Parser, Subcommand};
 use hexapod_core::kinematics::RobotGeometry;
-use hexapod_emulator::emulator::{BrownOut, BusStall, Emulator, Faults, HotServo, ServoReset};
+use hexapod_emulator::emulator::{
+    BrownOut, BusStall, Emulator, Faults, HotServo, ServoMute, ServoReset,
+};
 use hexapod_emulator::pty::{serve_with, Pty, ServeOptions};
 use hexapod_emulator::truth::{Hand, TruthParams};
 use std::io::Write;
@@ -89,14 +91,16 @@ struct EmulateArgs {
     /// Answer nothing at all.
     #[arg(long)]
     silent: bool,
-    /// One servo runs hot, `ID:CELSIUS` or `ID:CELSIUS@SECONDS` (from that time on), e.g.
-    /// `7:75`: at or above its Temperature Limit (70 °C by default) it reports overheating
-    /// and turns its torque off.
+    /// One servo runs hot, `ID:CELSIUS` (from the start) or `ID:CELSIUS@SYNCS` (once the bus
+    /// has carried SYNCS SYNC_WRITEs; the runtime sends one a cycle), e.g. `7:75@100`: at or
+    /// above its Temperature Limit (70 °C by default) it reports overheating and turns its
+    /// torque off.
     #[arg(long, value_parser = parse_hot)]
     hot: Option<HotServo>,
-    /// One servo stops answering after some seconds, `ID@SECONDS`, e.g. `7@2.5`.
+    /// One servo stops answering once the bus has carried SYNCS SYNC_WRITEs, `ID@SYNCS`,
+    /// e.g. `7@125`.
     #[arg(long, value_parser = parse_mute)]
-    mute: Option<(u8, f64)>,
+    mute: Option<ServoMute>,
     /// One servo resets once the bus has carried SYNCS SYNC_WRITEs (the runtime sends one a
     /// cycle), `ID@SYNCS`, e.g. `8@500`: torque off, RAM registers at their defaults, EEPROM
     /// kept. Repeat for more.
@@ -212,30 +216,6 @@ fn id_and_value(text: &str, sep: char, what: &str, lo: f64, hi: f64) -> Result<(
     Ok((id, v))
 }
 
-fn parse_hot(text: &str) -> Result<HotServo, String> {
-    let (spec, after_s) = match text.split_once('@') {
-        Some((spec, t)) => (
-            spec,
-            t.trim()
-                .parse::<f64>()
-                .ok()
-                .filter(|t| (0.0..=1.0e6).contains(t))
-                .ok_or_else(|| format!("{text:?}: SECONDS must be a number in 0 ..= 1000000"))?,
-        ),
-        None => (text, 0.0),
-    };
-    let (id, celsius) = id_and_value(spec, ':', "CELSIUS", 0.0, 255.0)?;
-    Ok(HotServo {
-        id,
-        celsius,
-        after_s,
-    })
-}
-
-fn parse_mute(text: &str) -> Result<(u8, f64), String> {
-    id_and_value(text, '@', "SECONDS", 0.0, 1.0e6)
-}
-
 /// Largest SYNC_WRITE count of a scheduled fault (over 230 days at 50 Hz).
 const MAX_SYNCS: u64 = 1_000_000_000;
 
@@ -261,6 +241,27 @@ fn parse_servo_reset(text: &str) -> Result<ServoReset, String> {
     Ok(ServoReset {
         id,
         after_syncs: syncs(n, "SYNCS", text)?,
+    })
+}
+
+fn parse_hot(text: &str) -> Result<HotServo, String> {
+    let (spec, after_syncs) = match text.split_once('@') {
+        Some((spec, n)) => (spec, syncs(n, "SYNCS", text)?),
+        None => (text, 0),
+    };
+    let (id, celsius) = id_and_value(spec, ':', "CELSIUS", 0.0, 255.0)?;
+    Ok(HotServo {
+        id,
+        celsius,
+        after_syncs,
+    })
+}
+
+fn parse_mute(text: &str) -> Result<ServoMute, String> {
+    let r = parse_servo_reset(text)?;
+    Ok(ServoMute {
+        id: r.id,
+        after_syncs: r.after_syncs,
     })
 }
 
@@ -525,6 +526,41 @@ mod tests {
             ("3+-1", "LENGTH must be a whole number"),
         ] {
             let e = parse_stall(bad).unwrap_err();
+            assert!(e.contains(why), "{bad}: {e}");
+        }
+    }
+
+    #[test]
+    fn hot_and_mute_are_scheduled_by_sync_writes_and_bad_ones_name_the_part() {
+        assert_eq!(
+            parse_hot("8:75@150"),
+            Ok(HotServo {
+                id: 8,
+                celsius: 75.0,
+                after_syncs: 150
+            })
+        );
+        assert_eq!(parse_hot("8:67").map(|h| h.after_syncs), Ok(0));
+        assert_eq!(
+            parse_mute("8@125"),
+            Ok(ServoMute {
+                id: 8,
+                after_syncs: 125
+            })
+        );
+        for (bad, why) in [
+            ("8:75@2.5", "SYNCS must be a whole number"),
+            ("8:300", "CELSIUS must be a number in 0 ..= 255"),
+            ("8", "expected ID:CELSIUS"),
+        ] {
+            let e = parse_hot(bad).unwrap_err();
+            assert!(e.contains(why), "{bad}: {e}");
+        }
+        for (bad, why) in [
+            ("8@2.5", "SYNCS must be a whole number"),
+            ("8", "expected ID@SYNCS"),
+        ] {
+            let e = parse_mute(bad).unwrap_err();
             assert!(e.contains(why), "{bad}: {e}");
         }
     }

@@ -19,6 +19,8 @@ mod thermal_tests;
 mod update;
 
 pub use bus::Emulator;
-pub use faults::{BrownOut, BusStall, Faults, HotServo, ResetCause, ResetRecord, ServoReset};
+pub use faults::{
+    BrownOut, BusStall, Faults, HotServo, ResetCause, ResetRecord, ServoMute, ServoReset,
+};
 pub use instructions::{Event, Reply};
 pub use servo::Servo;

@@ -9,7 +9,7 @@
 mod common;
 
 use common::{events, read_log, temp_path, Bus, Cycles};
-use hexapod_emulator::emulator::{BusStall, Faults};
+use hexapod_emulator::emulator::{BusStall, Faults, ServoMute};
 use hexapod_robot::config::RobotConfig;
 use hexapod_robot::log::TelemetryLog;
 use hexapod_robot::runtime::{Outcome, Runtime};
@@ -141,9 +141,12 @@ fn a_stall_past_the_grace_ends_the_run_as_a_bus_stall() {
 
 #[test]
 fn one_silent_servo_is_still_a_servo_fault() {
-    // Servo 8 falls silent 4 s into the emulated time (the start takes about 2 s).
+    // Servo 8 falls silent 100 cycles into the walk.
     let faults = Faults {
-        mute: Some((8, 4.0)),
+        mute: Some(ServoMute {
+            id: 8,
+            after_syncs: 100,
+        }),
         ..Faults::default()
     };
     let (outcome, lines) = walk("one", faults, 5.0, 1500);

@@ -1,4 +1,5 @@
-//! Injected faults ([`Faults`], [`HotServo`], [`ServoReset`], [`BrownOut`], [`BusStall`]), the replies
+//! Injected faults ([`Faults`], [`HotServo`], [`ServoMute`], [`ServoReset`], [`BrownOut`],
+//! [`BusStall`]), each scheduled at a bus event (a SYNC_WRITE count), not at a time; the replies
 //! they drop, corrupt or delay, the resets on their bus events, and the record of each reset
 //! ([`ResetRecord`]).
 
@@ -22,8 +23,8 @@ pub struct Faults {
     pub silent: bool,
     /// One servo that runs hot (the others stay at 32 °C).
     pub hot: Option<HotServo>,
-    /// This servo stops answering once the emulated time reaches this many seconds.
-    pub mute: Option<(u8, f64)>,
+    /// One servo that stops answering at a bus event.
+    pub mute: Option<ServoMute>,
     /// Servos that reset (torque off, RAM registers at their defaults, EEPROM kept), each
     /// at its bus event.
     pub resets: Vec<ServoReset>,
@@ -135,18 +136,28 @@ impl ResetRecord {
     }
 }
 
-/// A servo whose temperature is `celsius` once the emulated time reaches `after_s` (32 °C
-/// before): at or above its Temperature Limit it raises the overheating alarm and, as its
-/// Shutdown register says (the default does), turns its torque off; the alarm clears when it
-/// is cooler again.
+/// A servo whose temperature is `celsius` once the bus has carried `after_syncs`
+/// SYNC_WRITEs (32 °C before; 0: from the start): at or above its Temperature Limit it
+/// raises the overheating alarm and, as its Shutdown register says (the default does),
+/// turns its torque off; the alarm clears when it is cooler again.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HotServo {
     /// Servo id.
     pub id: u8,
-    /// Its temperature [°C].
+    /// Its temperature \[°C].
     pub celsius: f64,
-    /// From this emulated time on \[s].
-    pub after_s: f64,
+    /// SYNC_WRITEs received before it turns hot.
+    pub after_syncs: u64,
+}
+
+/// A servo that answers nothing once the bus has carried `after_syncs` SYNC_WRITEs (0: it
+/// never answers); it still takes what is sent.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ServoMute {
+    /// Servo id.
+    pub id: u8,
+    /// SYNC_WRITEs received before it falls silent.
+    pub after_syncs: u64,
 }
 
 impl Emulator {

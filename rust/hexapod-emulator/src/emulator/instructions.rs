@@ -31,8 +31,10 @@ impl Emulator {
         self.parser.push(bytes);
         let mut events = Vec::new();
         while let Some(frame) = self.parser.next_frame() {
-            let muted =
-                matches!(self.faults.mute, Some((id, t)) if id == frame.id && self.clock_s >= t);
+            let muted = self
+                .faults
+                .mute
+                .is_some_and(|m| m.id == frame.id && self.syncs >= m.after_syncs);
             let (reply, off_read) = self.execute(&frame);
             let unchanged = off_read.and(reply.as_ref()).map(|r| r.bytes.clone());
             let reply = reply.filter(|_| !muted).and_then(|r| self.inject(r));

@@ -210,9 +210,12 @@ fn a_hot_servo_shuts_down_and_a_muted_one_falls_silent() {
             hot: Some(HotServo {
                 id: 2,
                 celsius: 75.0,
-                after_s: 0.0,
+                after_syncs: 0,
             }),
-            mute: Some((1, 0.5)),
+            mute: Some(ServoMute {
+                id: 1,
+                after_syncs: 2,
+            }),
             ..Faults::default()
         },
     );
@@ -235,11 +238,16 @@ fn a_hot_servo_shuts_down_and_a_muted_one_falls_silent() {
     one(&mut e, protocol::write(2, 11, &[80]).unwrap());
     e.advance(0.01);
     assert_eq!(e.servo(2).unwrap().error_bits(), 0);
-    // Servo 1 answers until 0.5 s of emulated time, then never again; servo 2 still does.
+    // Servo 1 answers until the bus has carried two SYNC_WRITEs, however much time has
+    // passed, then never again; servo 2 still does.
+    e.advance(10.0);
+    sync_goals(&mut e, &[1, 2], 600);
     assert!(one(&mut e, protocol::ping(1).unwrap()).is_some());
-    e.advance(0.5);
+    sync_goals(&mut e, &[1, 2], 600);
     assert_eq!(one(&mut e, protocol::ping(1).unwrap()), None);
     assert!(one(&mut e, protocol::ping(2).unwrap()).is_some());
+    // It still takes what is sent: the second SYNC_WRITE's goal.
+    assert_eq!(e.servo(1).unwrap().get(&control_table::GOAL_POSITION), 600);
 }
 
 #[test]

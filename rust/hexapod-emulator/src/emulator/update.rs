@@ -139,7 +139,7 @@ impl Emulator {
             let id = s.id();
             // A `--hot` servo's temperature, else the thermal model's (if it is on).
             let temperature = hot
-                .filter(|h| h.id == id && self.clock_s >= h.after_s)
+                .filter(|h| h.id == id && self.syncs >= h.after_syncs)
                 .map(|h| h.celsius)
                 .or_else(|| {
                     let t = self.truth.as_ref()?;
