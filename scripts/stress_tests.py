@@ -1,0 +1,144 @@
+"""Run the tests that touch the wall clock many times in a row beside a CPU load, and record
+every verdict.
+
+    .venv/bin/python scripts/stress_tests.py [--runs 20] [--hogs 2] [--out results/stress_tests]
+    .venv/bin/python scripts/stress_tests.py --runs 2 --whole   # bash scripts/test.sh, twice
+
+The load is ``--hogs`` processes that spin on the CPU for the whole run (what
+``stress --cpu N`` does), so every test shares the cores with them. The tests are those
+whose outcome could depend on how fast the machine runs: the robot runtime on the emulated
+bus (faults mid-walk, the walk, the reliability run, the viewer's fault), the SDK
+conformance, the GIL release, and the Rust bus, watchdog and stall tests. A run passes when
+every one of them passes. ``--whole`` runs the test command itself instead (about twice its
+unloaded time each) and writes under ``OUT/whole``. Writes ``OUT/stress_tests.json`` (each
+run's verdict, duration and the failures' last lines) and ``OUT/manifest.json``. It is a
+soak, not part of the test command.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing as mp
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
+from hexapod_env.manifest import Manifest  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: The pytest node ids that touch the wall clock.
+PYTESTS = [
+    "tests/test_robot_faults.py",
+    "tests/test_robot_walk.py",
+    "tests/test_reliability.py",
+    "tests/test_view.py::test_a_fault_shows_in_the_text_log_at_its_time",
+    "tests/test_dynamixel_sdk.py",
+    "tests/test_bindings.py::test_batch_releases_the_gil",
+]
+#: The Rust test binaries that touch the wall clock: (package, test target).
+RUST_TESTS = [
+    ("hexapod-emulator", "bus_on_emulator"),
+    ("hexapod-robot", "replay_watchdog"),
+    ("hexapod-robot", "bus_stall"),
+]
+#: A bound on one command, so that a hang ends the run as a failure (not a timing).
+COMMAND_TIMEOUT_S = 3600.0
+
+
+def _spin(stop: Any) -> None:
+    x = 0
+    while not stop.is_set():
+        for _ in range(100_000):
+            x = (x * 1103515245 + 12345) & 0xFFFFFFFF
+
+
+def _commands(whole: bool) -> list[list[str]]:
+    if whole:
+        return [["bash", "scripts/test.sh"]]
+    python = sys.executable
+    cmds = [[python, "-m", "pytest", "-q", "-W", "error", "-p", "no:cacheprovider", *PYTESTS]]
+    for package, target in RUST_TESTS:
+        cmds.append(["cargo", "test", "--release", "-q", "-p", package, "--test", target])
+    return cmds
+
+
+def _run(cmd: list[str]) -> dict[str, Any]:
+    t0 = time.monotonic()
+    try:
+        r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=COMMAND_TIMEOUT_S)
+        code, out = r.returncode, (r.stdout + r.stderr)
+    except subprocess.TimeoutExpired as e:
+        code, out = -1, f"hung: no end after {e.timeout} s"
+    return {
+        "command": " ".join(Path(cmd[0]).name if i == 0 else c for i, c in enumerate(cmd)),
+        "exit": code,
+        "seconds": round(time.monotonic() - t0, 1),
+        "tail": [] if code == 0 else out.strip().splitlines()[-30:],
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--runs", type=int, default=20)
+    p.add_argument("--hogs", type=int, default=2, help="CPU-spinning processes beside")
+    p.add_argument("--whole", action="store_true", help="run bash scripts/test.sh instead")
+    p.add_argument("--out", type=Path, default=ROOT / "results" / "stress_tests")
+    a = p.parse_args(argv)
+    if a.runs < 1 or a.hogs < 0:
+        p.error(f"--runs = {a.runs} must be ≥ 1 and --hogs = {a.hogs} ≥ 0")
+    manifest = Manifest.start(seeds=[], sources=["tests/*.py", "rust/**/tests/*.rs"])
+    # The Rust test binaries are built before the load starts, so that the runs time tests,
+    # not compilation.
+    if not a.whole:
+        for package, target in RUST_TESTS:
+            subprocess.run(
+                ["cargo", "test", "--release", "--no-run", "-q", "-p", package, "--test", target],
+                cwd=ROOT,
+                check=True,
+            )
+    stop = mp.Event()
+    hogs = [mp.Process(target=_spin, args=(stop,), daemon=True) for _ in range(a.hogs)]
+    for h in hogs:
+        h.start()
+    runs = []
+    try:
+        for k in range(a.runs):
+            steps = [_run(c) for c in _commands(a.whole)]
+            ok = all(s["exit"] == 0 for s in steps)
+            runs.append({"run": k, "passed": ok, "load": list(os.getloadavg()), "steps": steps})
+            print(
+                f"run {k + 1}/{a.runs}: {'pass' if ok else 'FAIL'} "
+                f"({sum(s['seconds'] for s in steps):.0f} s, load {os.getloadavg()[0]:.1f})",
+                flush=True,
+            )
+    finally:
+        stop.set()
+        for h in hogs:
+            h.join(timeout=10)
+    passed = sum(r["passed"] for r in runs)
+    result = {
+        "whole": a.whole,
+        "hogs": a.hogs,
+        "runs": a.runs,
+        "passed": passed,
+        "tests": ["bash scripts/test.sh"]
+        if a.whole
+        else PYTESTS + [f"{p}::{t}" for p, t in RUST_TESTS],
+        "run_results": runs,
+    }
+    out = a.out / "whole" if a.whole else a.out
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "stress_tests.json").write_text(json.dumps(result, indent=2) + "\n")
+    manifest.finish(out)
+    print(f"{passed}/{a.runs} runs passed beside {a.hogs} CPU hogs: {out / 'stress_tests.json'}")
+    return 0 if passed == a.runs else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
