@@ -239,6 +239,22 @@ def test_errors_name_the_field_value_and_range(tmp_path):
     with pytest.raises(ValueError, match="direction must be a float"):
         ctl.set_command(direction="north")
     assert ctl.command["turn"] == 0.0
+    # One keyword vocabulary for the command, its encoders included: a misspelt keyword is
+    # refused naming the allowed ones, a number given as a string is refused, and neither
+    # changes the command.
+    before = repr(ctl.command)
+    step_size = ctl.command["step_size"].tolist()
+    with pytest.raises(TypeError, match=r'"step_sise".*allowed gait, step_size, step_height'):
+        ctl.set_command(step_size=0.04, step_sise=0.04)
+    with pytest.raises(ValueError, match="step_size must be a float or six floats, got '0.04'"):
+        ctl.set_command(step_size="0.04")
+    with pytest.raises(ValueError, match="gait must be a gait name, got 3"):
+        ctl.set_command(gait=3)
+    assert repr(ctl.command) == before
+    # None keeps a field, as an absent keyword does.
+    ctl.set_command(gait="wave", step_size=None)
+    assert ctl.command["gait"] == "wave"
+    assert ctl.command["step_size"].tolist() == step_size
     with pytest.raises(OSError, match="cannot read"):
         RobotGeometry.from_toml(tmp_path / "missing.toml")
     bad = tmp_path / "bad.toml"

@@ -2,7 +2,7 @@
 
 from collections.abc import Sequence
 from os import PathLike
-from typing import Any, NotRequired, TypedDict, final
+from typing import Any, NotRequired, TypedDict, Unpack, final
 
 import numpy as np
 import numpy.typing as npt
@@ -87,6 +87,21 @@ class _CommandDict(TypedDict):
     body_shift: list[float]
     foot_radial: list[float]
     foot_tangential: list[float]
+
+class _CommandFields(TypedDict, total=False):
+    """The keywords of one command (``Controller.set_command``, the encoders); a field not
+    given, or None, keeps its value. Lengths in metres, angles in radians."""
+
+    gait: str | None
+    step_size: _SixFloats | None
+    step_height: _SixFloats | None
+    direction: float | None
+    turn: float | None
+    frequency: float | None
+    body_height: float | None
+    body_shift: Sequence[float] | None
+    foot_radial: _SixFloats | None
+    foot_tangential: _SixFloats | None
 
 def gait_names() -> list[str]: ...
 def gait_table(name: str) -> tuple[list[float], float, float]: ...
@@ -204,20 +219,7 @@ class Controller:
         max_step_height: float | None = None,
         mu_yaw: float | None = None,
     ) -> Controller: ...
-    def set_command(
-        self,
-        gait: str | None = None,
-        step_size: _SixFloats | None = None,
-        step_height: _SixFloats | None = None,
-        direction: float | None = None,
-        turn: float | None = None,
-        frequency: float | None = None,
-        *,
-        body_height: float | None = None,
-        body_shift: Sequence[float] | None = None,
-        foot_radial: _SixFloats | None = None,
-        foot_tangential: _SixFloats | None = None,
-    ) -> None: ...
+    def set_command(self, **fields: Unpack[_CommandFields]) -> None: ...
     def step(self, dt: float) -> _TickResult: ...
     def stability_margin(
         self,
@@ -355,20 +357,7 @@ class RobotRuntime:
     def period(self) -> float: ...
     @property
     def action_len(self) -> int: ...
-    def encode_action(
-        self,
-        gait: str | None = None,
-        step_size: _SixFloats | None = None,
-        step_height: _SixFloats | None = None,
-        direction: float | None = None,
-        turn: float | None = None,
-        frequency: float | None = None,
-        *,
-        body_height: float | None = None,
-        body_shift: Sequence[float] | None = None,
-        foot_radial: _SixFloats | None = None,
-        foot_tangential: _SixFloats | None = None,
-    ) -> _FloatArray: ...
+    def encode_action(self, **fields: Unpack[_CommandFields]) -> _FloatArray: ...
     @property
     def observation_len(self) -> int: ...
     @property
@@ -469,20 +458,7 @@ class BatchEngine:
     def __len__(self) -> int: ...
     @property
     def action_len(self) -> int: ...
-    def encode_action(
-        self,
-        gait: str | None = None,
-        step_size: _SixFloats | None = None,
-        step_height: _SixFloats | None = None,
-        direction: float | None = None,
-        turn: float | None = None,
-        frequency: float | None = None,
-        *,
-        body_height: float | None = None,
-        body_shift: Sequence[float] | None = None,
-        foot_radial: _SixFloats | None = None,
-        foot_tangential: _SixFloats | None = None,
-    ) -> _FloatArray: ...
+    def encode_action(self, **fields: Unpack[_CommandFields]) -> _FloatArray: ...
     @property
     def observation_len(self) -> int: ...
     @property

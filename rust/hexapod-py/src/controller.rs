@@ -62,110 +62,98 @@ fn build(
     Controller::new(g, servos, params).py()
 }
 
-/// `base` with the given fields replaced (the keywords of `Controller.set_command`).
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn apply_fields(
+/// The keywords of one command, in the order the stubs list them: the fields of
+/// [`Command`] and of its [`Posture`] (`Controller.set_command`, `BatchEngine.encode_action`,
+/// `RobotRuntime.encode_action`).
+pub(crate) const COMMAND_KEYWORDS: [&str; 10] = [
+    "gait",
+    "step_size",
+    "step_height",
+    "direction",
+    "turn",
+    "frequency",
+    "body_height",
+    "body_shift",
+    "foot_radial",
+    "foot_tangential",
+];
+
+/// `base` with the fields given as keywords replaced: `gait` a name, `step_size`,
+/// `step_height`, `foot_radial` and `foot_tangential` a float or six \[m], `direction`
+/// \[rad], `turn`, `frequency` \[Hz] and `body_height` \[m] a float, `body_shift` (x, y)
+/// \[m]. A keyword not among [`COMMAND_KEYWORDS`] raises `TypeError` naming `what` and the
+/// allowed ones; a bad value raises `ValueError` naming the field.
+pub(crate) fn command_from_kwargs(
     base: Command,
-    gait: Option<&str>,
-    step_size: Option<Bound<'_, PyAny>>,
-    step_height: Option<Bound<'_, PyAny>>,
-    direction: Option<Bound<'_, PyAny>>,
-    turn: Option<Bound<'_, PyAny>>,
-    frequency: Option<Bound<'_, PyAny>>,
-    posture: PostureFields<'_>,
+    kwargs: Option<&Bound<'_, PyDict>>,
+    what: &str,
 ) -> PyResult<Command> {
     let mut c = base;
-    posture.apply(&mut c.posture)?;
-    if let Some(g) = gait {
-        c.gait = Gait::by_name(g).py()?;
-    }
-    if let Some(v) = step_size {
-        c.step_size_m = six(&v, "step_size")?;
-    }
-    if let Some(v) = step_height {
-        c.step_height_m = six(&v, "step_height")?;
-    }
-    if let Some(v) = direction {
-        c.direction_rad = float(&v, "direction")?;
-    }
-    if let Some(v) = turn {
-        c.turn = float(&v, "turn")?;
-    }
-    if let Some(v) = frequency {
-        c.frequency_hz = float(&v, "frequency")?;
+    let Some(kwargs) = kwargs else {
+        return Ok(c);
+    };
+    for (key, v) in kwargs.iter() {
+        let key: String = key.extract()?;
+        if v.is_none() {
+            continue;
+        }
+        let p = &mut c.posture;
+        match key.as_str() {
+            "gait" => {
+                let name: String = v.extract().map_err(|_| {
+                    value_error(format!(
+                        "gait must be a gait name, got {}",
+                        v.repr().map(|r| r.to_string()).unwrap_or_default()
+                    ))
+                })?;
+                c.gait = Gait::by_name(&name).py()?;
+            }
+            "step_size" => c.step_size_m = six(&v, "step_size")?,
+            "step_height" => c.step_height_m = six(&v, "step_height")?,
+            "direction" => c.direction_rad = float(&v, "direction")?,
+            "turn" => c.turn = float(&v, "turn")?,
+            "frequency" => c.frequency_hz = float(&v, "frequency")?,
+            "body_height" => p.body_height_m = float(&v, "body_height")?,
+            "body_shift" => p.body_shift_m = body_shift(&v)?,
+            "foot_radial" => p.foot_radial_m = six(&v, "foot_radial")?,
+            "foot_tangential" => p.foot_tangential_m = six(&v, "foot_tangential")?,
+            other => {
+                return Err(pyo3::exceptions::PyTypeError::new_err(format!(
+                    "{what}() got an unexpected keyword argument {other:?}: allowed {}",
+                    COMMAND_KEYWORDS.join(", ")
+                )))
+            }
+        }
     }
     Ok(c)
 }
 
-/// The posture keywords of `set_command`: body height [m], body shift (x, y) [m], radial
-/// and tangential foot placements (a float or six values) [m].
-#[derive(Default)]
-pub(crate) struct PostureFields<'py> {
-    pub(crate) body_height: Option<Bound<'py, PyAny>>,
-    pub(crate) body_shift: Option<Bound<'py, PyAny>>,
-    pub(crate) foot_radial: Option<Bound<'py, PyAny>>,
-    pub(crate) foot_tangential: Option<Bound<'py, PyAny>>,
-}
-
-impl PostureFields<'_> {
-    fn apply(&self, p: &mut Posture) -> PyResult<()> {
-        if let Some(v) = &self.body_height {
-            p.body_height_m = float(v, "body_height")?;
-        }
-        if let Some(v) = &self.body_shift {
-            let xy: Vec<Bound<'_, PyAny>> = v
-                .try_iter()
-                .and_then(|it| it.collect::<PyResult<Vec<_>>>())
-                .map_err(|_| value_error(format!("body_shift = {v}: expected (x, y) in metres")))?;
-            if xy.len() != 2 {
-                return Err(value_error(format!(
-                    "body_shift = {v}: expected 2 values (x, y), got {}",
-                    xy.len()
-                )));
-            }
-            p.body_shift_m = [
-                float(&xy[0], "body_shift[0]")?,
-                float(&xy[1], "body_shift[1]")?,
-            ];
-        }
-        if let Some(v) = &self.foot_radial {
-            p.foot_radial_m = six(v, "foot_radial")?;
-        }
-        if let Some(v) = &self.foot_tangential {
-            p.foot_tangential_m = six(v, "foot_tangential")?;
-        }
-        Ok(())
+/// A body shift (x, y) \[m].
+fn body_shift(v: &Bound<'_, PyAny>) -> PyResult<[f64; 2]> {
+    let xy: Vec<Bound<'_, PyAny>> = v
+        .try_iter()
+        .and_then(|it| it.collect::<PyResult<Vec<_>>>())
+        .map_err(|_| value_error(format!("body_shift = {v}: expected (x, y) in metres")))?;
+    if xy.len() != 2 {
+        return Err(value_error(format!(
+            "body_shift = {v}: expected 2 values (x, y), got {}",
+            xy.len()
+        )));
     }
+    Ok([
+        float(&xy[0], "body_shift[0]")?,
+        float(&xy[1], "body_shift[1]")?,
+    ])
 }
 
-/// Every `set_command` keyword, for the encoders of `BatchEngine` and `RobotRuntime`.
-pub(crate) struct CommandFields<'a, 'py> {
-    pub(crate) gait: Option<&'a str>,
-    pub(crate) step_size: Option<Bound<'py, PyAny>>,
-    pub(crate) step_height: Option<Bound<'py, PyAny>>,
-    pub(crate) direction: Option<Bound<'py, PyAny>>,
-    pub(crate) turn: Option<Bound<'py, PyAny>>,
-    pub(crate) frequency: Option<Bound<'py, PyAny>>,
-    pub(crate) posture: PostureFields<'py>,
-}
-
-/// The action of `spec`'s table that decodes to the command of `f` (fields not given: the
-/// default command).
+/// The action of `spec`'s table that decodes to the command of the keywords (those not
+/// given: the default command's), for the encoders of `BatchEngine` and `RobotRuntime`.
 pub(crate) fn encode<'py>(
     py: Python<'py>,
     spec: &hexapod_core::action::ActionSpec,
-    f: CommandFields<'_, '_>,
+    kwargs: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    let c = apply_fields(
-        Command::default(),
-        f.gait,
-        f.step_size,
-        f.step_height,
-        f.direction,
-        f.turn,
-        f.frequency,
-        f.posture,
-    )?;
+    let c = command_from_kwargs(Command::default(), kwargs, "encode_action")?;
     Ok(PyArray1::from_vec(py, spec.encode(&c)))
 }
 
@@ -321,36 +309,9 @@ impl PyController {
     /// body), `body_shift` (x, y) [m], `foot_radial` and `foot_tangential` [m] (a float or
     /// six values). A rejected command raises `ValueError` naming the field, the value and
     /// the range, and changes nothing.
-    #[pyo3(signature = (gait=None, step_size=None, step_height=None, direction=None, turn=None, frequency=None, *, body_height=None, body_shift=None, foot_radial=None, foot_tangential=None))]
-    #[allow(clippy::too_many_arguments)]
-    fn set_command(
-        &mut self,
-        gait: Option<&str>,
-        step_size: Option<Bound<'_, PyAny>>,
-        step_height: Option<Bound<'_, PyAny>>,
-        direction: Option<Bound<'_, PyAny>>,
-        turn: Option<Bound<'_, PyAny>>,
-        frequency: Option<Bound<'_, PyAny>>,
-        body_height: Option<Bound<'_, PyAny>>,
-        body_shift: Option<Bound<'_, PyAny>>,
-        foot_radial: Option<Bound<'_, PyAny>>,
-        foot_tangential: Option<Bound<'_, PyAny>>,
-    ) -> PyResult<()> {
-        let c = apply_fields(
-            *self.inner.command(),
-            gait,
-            step_size,
-            step_height,
-            direction,
-            turn,
-            frequency,
-            PostureFields {
-                body_height,
-                body_shift,
-                foot_radial,
-                foot_tangential,
-            },
-        )?;
+    #[pyo3(signature = (**fields))]
+    fn set_command(&mut self, fields: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
+        let c = command_from_kwargs(*self.inner.command(), fields, "set_command")?;
         self.inner.set_command(&c).py()
     }
 

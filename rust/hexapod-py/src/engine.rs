@@ -242,36 +242,12 @@ impl PyBatchEngine {
     /// `Controller.set_command` keywords (fields not given: the default command), as a
     /// float64 array: score 1 for the gait, −1 for the others, every other entry the
     /// inverse of its mapping, clipped to [-1, 1].
-    #[pyo3(signature = (gait=None, step_size=None, step_height=None, direction=None, turn=None, frequency=None, *, body_height=None, body_shift=None, foot_radial=None, foot_tangential=None))]
-    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (**fields))]
     fn encode_action<'py>(
         &self,
         py: Python<'py>,
-        gait: Option<&str>,
-        step_size: Option<Bound<'_, PyAny>>,
-        step_height: Option<Bound<'_, PyAny>>,
-        direction: Option<Bound<'_, PyAny>>,
-        turn: Option<Bound<'_, PyAny>>,
-        frequency: Option<Bound<'_, PyAny>>,
-        body_height: Option<Bound<'_, PyAny>>,
-        body_shift: Option<Bound<'_, PyAny>>,
-        foot_radial: Option<Bound<'_, PyAny>>,
-        foot_tangential: Option<Bound<'_, PyAny>>,
+        fields: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let fields = crate::controller::CommandFields {
-            gait,
-            step_size,
-            step_height,
-            direction,
-            turn,
-            frequency,
-            posture: crate::controller::PostureFields {
-                body_height,
-                body_shift,
-                foot_radial,
-                foot_tangential,
-            },
-        };
         crate::controller::encode(py, &self.params.action, fields)
     }
 

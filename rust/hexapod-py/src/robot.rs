@@ -244,36 +244,12 @@ impl PyRobotRuntime {
 
     /// An action of the spec's table that decodes to the command of the given
     /// `Controller.set_command` keywords, as `BatchEngine.encode_action`.
-    #[pyo3(signature = (gait=None, step_size=None, step_height=None, direction=None, turn=None, frequency=None, *, body_height=None, body_shift=None, foot_radial=None, foot_tangential=None))]
-    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (**fields))]
     fn encode_action<'py>(
         &self,
         py: Python<'py>,
-        gait: Option<&str>,
-        step_size: Option<Bound<'_, PyAny>>,
-        step_height: Option<Bound<'_, PyAny>>,
-        direction: Option<Bound<'_, PyAny>>,
-        turn: Option<Bound<'_, PyAny>>,
-        frequency: Option<Bound<'_, PyAny>>,
-        body_height: Option<Bound<'_, PyAny>>,
-        body_shift: Option<Bound<'_, PyAny>>,
-        foot_radial: Option<Bound<'_, PyAny>>,
-        foot_tangential: Option<Bound<'_, PyAny>>,
+        fields: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let fields = crate::controller::CommandFields {
-            gait,
-            step_size,
-            step_height,
-            direction,
-            turn,
-            frequency,
-            posture: crate::controller::PostureFields {
-                body_height,
-                body_shift,
-                foot_radial,
-                foot_tangential,
-            },
-        };
         crate::controller::encode(py, self.io.action_spec(), fields)
     }
 
