@@ -14,17 +14,16 @@ from pathlib import Path
 
 from hexapod_env import RobotGeometry
 from hexapod_env.core import JOINT_NAMES, LEG_NAMES
-from hexapod_env.envs.servo_model import ServoParams
+from hexapod_env.envs.servo_model import SimServoParams
 
 LEGS = LEG_NAMES
 FOOT_RADIUS = 0.01
 # Masses [kg] and centres (fraction of the link) of the links, mjcf/README.md.
 BASE_MASS = 0.878
 LINK_MASS = {"coxa": (0.0646, 0.8), "femur": (0.0746, 0.8), "tibia": (0.020, 0.5)}
-# The servos: the defaults of the env's servo parameters, which are the model's by this
-# (kp: the stall torque at 9°, compliance slope 32; damping: stall torque / no-load speed;
-# armature: ~1e-7 kg·m² × 254²; the force range: the stall torque).
-SERVO = ServoParams()
+# The servos: the core's SimServoParams defaults, which are the model's by this (their
+# reasons: rust/hexapod-core/src/servo/sim.rs).
+SERVO = SimServoParams()
 KP = SERVO.kp_nm_rad
 DAMPING = SERVO.damping_nm_s_rad
 ARMATURE = SERVO.armature_kg_m2

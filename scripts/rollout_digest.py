@@ -7,7 +7,8 @@ rewards, terminations and info values, bit for bit.
 Three configurations, each a native vector env of 4 envs seeded 0-3 for N steps (default
 300, with automatic resets) under uniform random actions from a fixed stream: the default
 env; rough ground with domain randomisation, command latency and an observation delay; and
-a leg that fails mid-episode with pushes and the IMU block.
+a leg that fails mid-episode with pushes and the IMU block; and fitted servo parameters
+whose set-points go through the speed limit, the backlash and the delay.
 """
 
 from __future__ import annotations
@@ -39,6 +40,14 @@ CONFIGS: dict[str, dict[str, Any]] = {
         "push_time_range": [1.0, 3.0],
         "use_imu": True,
         "max_episode_s": 6.0,
+    },
+    "servo_filter": {
+        "servo_params": {
+            "kp_nm_rad": 12.0,
+            "max_speed_rad_s": 4.0,
+            "backlash_rad": 0.01,
+            "delay_s": 0.005,
+        },
     },
 }
 

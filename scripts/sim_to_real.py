@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from hexapod_env.envs.servo_model import ServoParams
+from hexapod_env.envs.servo_model import SimServoParams
 from hexapod_env.log_replay import replay_log
 from hexapod_env.sysid import FITTED, errors_ticks, fit, read_sysid_log, summary
 
@@ -167,7 +167,7 @@ def main(argv: list[str] | None = None) -> int:
         "train_before": summary(result.before),
         "train_after": summary(result.after),
     }
-    defaults = ServoParams()
+    defaults = SimServoParams()
     before = errors_ticks(held, defaults)
     after = errors_ticks(held, result.params)
     b, f = summary(before), summary(after)

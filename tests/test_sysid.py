@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hexapod_env.envs.servo_model import ServoParams
+from hexapod_env.envs.servo_model import SimServoParams
 from hexapod_env.sysid import fit, main, read_sysid_log, summary
 from robot_harness import HEXAPOD, config, emulator, hexapod, read_log
 
@@ -50,7 +50,7 @@ def test_the_excitation_is_bounded_and_its_fit_reduces_the_error(tmp_path: Path)
     assert summary(r.after)["p95"] < summary(r.before)["p95"]
     out = tmp_path / "servo.toml"
     assert main([str(log), "--out", str(out), "--max-evaluations", "3"]) == 0
-    assert isinstance(ServoParams.load(out), ServoParams)
+    assert isinstance(SimServoParams.load(out), SimServoParams)
 
 
 def test_a_fault_stops_the_excitation(tmp_path: Path):

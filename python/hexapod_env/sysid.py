@@ -20,7 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -32,7 +32,7 @@ from scipy.optimize import least_squares
 
 from hexapod_env.ax12 import CENTER_TICK, MAX_TICK, RAD_PER_TICK
 from hexapod_env.core import JOINT_NAMES, LEG_NAMES, SimServos
-from hexapod_env.envs.servo_model import ServoParams, SetpointFilter
+from hexapod_env.envs.servo_model import SetpointFilter, SimServoParams, apply_to_model
 from hexapod_env.envs.terrain import model_path
 
 Array = npt.NDArray[np.float64]
@@ -191,10 +191,10 @@ class StandSim:
         self.data = mujoco.MjData(self.model)
         self.rollout = rollout.Rollout(nthread=0)
 
-    def run(self, log: SysidLog, params: ServoParams) -> Array:
+    def run(self, log: SysidLog, params: SimServoParams) -> Array:
         """The simulated joint angles at every read of ``log`` [joint-frame ticks]."""
         m, d = self.model, self.data
-        params.apply(m)
+        apply_to_model(params, m)
         mujoco.mj_resetData(m, d)
         q0 = (log.goals[0].astype(float) - CENTER_TICK) * RAD_PER_TICK
         d.qpos[:] = q0
@@ -239,7 +239,7 @@ class StandSim:
         return CENTER_TICK + out / RAD_PER_TICK
 
 
-def errors_ticks(log: SysidLog, params: ServoParams, sim: StandSim | None = None) -> Array:
+def errors_ticks(log: SysidLog, params: SimServoParams, sim: StandSim | None = None) -> Array:
     """Simulated minus logged present position at every read [ticks]."""
     s = sim if sim is not None else StandSim()
     return s.run(log, params) - log.read_ticks
@@ -249,13 +249,13 @@ def errors_ticks(log: SysidLog, params: ServoParams, sim: StandSim | None = None
 class FitResult:
     """The fitted parameters and the errors before and after [ticks]."""
 
-    params: ServoParams
+    params: SimServoParams
     before: Array
     after: Array
     evaluations: int
 
 
-def _to_x(p: ServoParams) -> Array:
+def _to_x(p: SimServoParams) -> Array:
     return np.array([getattr(p, name) for name in FITTED], dtype=float)
 
 
@@ -274,20 +274,20 @@ FIT_SCALE = np.array([5.0, 0.1, 0.005, 0.02, 1.0, 0.005, 0.005])
 
 
 def fit(
-    log: SysidLog, start: ServoParams | None = None, max_evaluations: int = MAX_EVALUATIONS
+    log: SysidLog, start: SimServoParams | None = None, max_evaluations: int = MAX_EVALUATIONS
 ) -> FitResult:
     """Least squares (scipy's trust-region reflective, soft-L1 loss against outliers such as
     a read taken mid-cycle) of the simulated positions to the logged ones."""
-    p0 = start if start is not None else ServoParams()
+    p0 = start if start is not None else SimServoParams()
     sim = StandSim()
-    base = {f.name: getattr(p0, f.name) for f in fields(ServoParams)}
+    base = p0.as_dict()
 
-    def params_of(x: Array) -> ServoParams:
+    def params_of(x: Array) -> SimServoParams:
         d = dict(base)
         for name, v in zip(FITTED, x, strict=True):
             lo, hi = FIT_BOUNDS[name]
             d[name] = float(min(max(v, lo), hi))
-        return ServoParams(**d)
+        return SimServoParams(**d)
 
     def residual(x: Array) -> Array:
         return errors_ticks(log, params_of(x), sim)
@@ -338,7 +338,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     a.out.write_text(header + r.params.to_toml())
     print(header, end="")
-    for k, v in asdict(r.params).items():
+    for k, v in r.params.as_dict().items():
         print(f"{k} = {v:.6g}")
     return 0
 

@@ -25,7 +25,7 @@ from hexapod_env.core import LEG_NAMES, BatchEngine, gait_names
 from hexapod_env.envs.options import check_keywords, split_options
 from hexapod_env.envs.randomization import JOINTS_PER_LEG, ModelVariation
 from hexapod_env.envs.scenarios import EpisodeEvents, draw, push_velocity
-from hexapod_env.envs.servo_model import ServoParams, SetpointFilter
+from hexapod_env.envs.servo_model import SetpointFilter, SimServoParams, apply_to_model
 from hexapod_env.envs.tasks import REWARD_NAMES, TASK_COMMAND_LEN, sample_command
 from hexapod_env.envs.terrain import build_model, slope_tan
 
@@ -76,7 +76,7 @@ class HexapodBatch:
             raise ValueError(f"num_envs = {num_envs} is out of range: allowed 1 ..= 100000")
         # Opt-in servo parameters (hexapod_env.envs.servo_model); None: the model's own.
         servo_spec = kwargs.pop("servo_params", None)
-        self.servo_params = ServoParams.load(servo_spec) if servo_spec is not None else None
+        self.servo_params = SimServoParams.load(servo_spec) if servo_spec is not None else None
         check_keywords(kwargs)
         engine_kwargs, self.options = split_options(dict(kwargs))
         o = self.options
@@ -84,7 +84,7 @@ class HexapodBatch:
         self.models = [build_model(o.terrain, o.slope_deg, o.rough_height) for _ in range(self.n)]
         if self.servo_params is not None:
             for m in self.models:
-                self.servo_params.apply(m)
+                apply_to_model(self.servo_params, m)
         m0 = self.models[0]
         self.mass = float(m0.body_subtreemass[m0.body("base").id])
         self.state_size = mujoco.mj_stateSize(m0, STATE_SPEC)
@@ -324,7 +324,7 @@ class HexapodBatch:
             raise ValueError(f"setpoints must be a finite (k, {m.nu}) array, got {sp.shape}")
         if self.servo_filter is not None:
             sp = sp.copy()
-            self.servo_filter.apply(sp[None], slice(i, i + 1))
+            self.servo_filter.apply(sp[None], i)
         states = np.empty((1, sp.shape[0], self.state_size))
         rollout.Rollout(nthread=0).rollout(
             [m], [self._scratch[0]], self.state0[i : i + 1], sp[None], state=states

@@ -17,12 +17,15 @@
 //!
 //! - [`map`]: the servo map and the angle/speed encoding;
 //! - [`bank`]: the simulated servos ([`ServoBank`]);
-//! - [`sensors`]: what simulated servos report ([`readings_from_joints`], [`ServoReadings`]).
+//! - [`sensors`]: what simulated servos report ([`readings_from_joints`], [`ServoReadings`]);
+//! - [`sim`]: the simulated servo's physics ([`SimServoParams`], [`SetpointFilter`]).
 
 pub mod bank;
 pub mod map;
 pub mod sensors;
+pub mod sim;
 
 pub use bank::ServoBank;
 pub use map::{JointServo, ServoClamp, ServoGoal, ServoMap, ServoParams};
 pub use sensors::{readings_from_joints, ServoReadings};
+pub use sim::{SetpointFilter, SimServoField, SimServoParams, SIM_SERVO_FIELDS};

@@ -16,6 +16,7 @@ mod kinematics;
 mod policy;
 mod robot;
 mod servo;
+mod sim_servo;
 
 use hexapod_core::gait::{Gait, GaitKind};
 use pyo3::prelude::*;
@@ -45,6 +46,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<controller::PyController>()?;
     m.add_class::<controller::PyBatchController>()?;
     m.add_class::<servo::PySimServos>()?;
+    m.add_class::<sim_servo::PySimServoParams>()?;
+    m.add_class::<sim_servo::PySetpointFilter>()?;
     m.add_class::<engine::PyBatchEngine>()?;
     m.add_function(wrap_pyfunction!(engine::pipeline_spec, m)?)?;
     m.add_function(wrap_pyfunction!(engine::pipeline_spec_difference, m)?)?;
