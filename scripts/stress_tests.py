@@ -8,9 +8,9 @@ The load is ``--hogs`` processes that spin on the CPU for the whole run (what
 ``stress --cpu N`` does), so every test shares the cores with them. The tests are those
 whose outcome could depend on how fast the machine runs: the robot runtime on the emulated
 bus (faults mid-walk, the walk, the reliability run, the viewer's fault), the SDK
-conformance, the GIL release, and the Rust bus, watchdog and stall tests. A run passes when
-every one of them passes. ``--whole`` runs the test command itself instead (about twice its
-unloaded time each) and writes under ``OUT/whole``. Writes ``OUT/stress_tests.json`` (each
+conformance, the GIL release, and the Rust bus, watchdog, stall, servo-reset and
+thermal-guard walks. A run passes when every one of them passes. ``--whole`` runs the test
+command itself instead (about twice its unloaded time each) and writes under ``OUT/whole``. Writes ``OUT/stress_tests.json`` (each
 run's verdict, duration and the failures' last lines) and ``OUT/manifest.json``. It is a
 soak, not part of the test command.
 """
@@ -46,6 +46,8 @@ RUST_TESTS = [
     ("hexapod-emulator", "bus_on_emulator"),
     ("hexapod-robot", "replay_watchdog"),
     ("hexapod-robot", "bus_stall"),
+    ("hexapod-robot", "servo_resets"),
+    ("hexapod-robot", "thermal_guard"),
 ]
 #: A bound on one command, so that a hang ends the run as a failure (not a timing).
 COMMAND_TIMEOUT_S = 3600.0
@@ -102,16 +104,39 @@ def main(argv: list[str] | None = None) -> int:
                 cwd=ROOT,
                 check=True,
             )
+    out = a.out / "whole" if a.whole else a.out
+    out.mkdir(parents=True, exist_ok=True)
+    tests = ["bash scripts/test.sh"] if a.whole else PYTESTS + [f"{p}::{t}" for p, t in RUST_TESTS]
+    runs: list[dict[str, Any]] = []
+
+    def write(finished: bool) -> int:
+        """Writes what has run so far (after every run, so that a run cut short still
+        leaves its verdicts); returns the number passed."""
+        passed = sum(r["passed"] for r in runs)
+        result = {
+            "whole": a.whole,
+            "hogs": a.hogs,
+            "runs_planned": a.runs,
+            "runs_done": len(runs),
+            "passed": passed,
+            "finished": finished,
+            "tests": tests,
+            "run_results": runs,
+        }
+        (out / "stress_tests.json").write_text(json.dumps(result, indent=2) + "\n")
+        return passed
+
     stop = mp.Event()
     hogs = [mp.Process(target=_spin, args=(stop,), daemon=True) for _ in range(a.hogs)]
     for h in hogs:
         h.start()
-    runs = []
     try:
         for k in range(a.runs):
             steps = [_run(c) for c in _commands(a.whole)]
             ok = all(s["exit"] == 0 for s in steps)
             runs.append({"run": k, "passed": ok, "load": list(os.getloadavg()), "steps": steps})
+            write(finished=False)
+            manifest.finish(out)
             print(
                 f"run {k + 1}/{a.runs}: {'pass' if ok else 'FAIL'} "
                 f"({sum(s['seconds'] for s in steps):.0f} s, load {os.getloadavg()[0]:.1f})",
@@ -121,20 +146,7 @@ def main(argv: list[str] | None = None) -> int:
         stop.set()
         for h in hogs:
             h.join(timeout=10)
-    passed = sum(r["passed"] for r in runs)
-    result = {
-        "whole": a.whole,
-        "hogs": a.hogs,
-        "runs": a.runs,
-        "passed": passed,
-        "tests": ["bash scripts/test.sh"]
-        if a.whole
-        else PYTESTS + [f"{p}::{t}" for p, t in RUST_TESTS],
-        "run_results": runs,
-    }
-    out = a.out / "whole" if a.whole else a.out
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "stress_tests.json").write_text(json.dumps(result, indent=2) + "\n")
+    passed = write(finished=True)
     manifest.finish(out)
     print(f"{passed}/{a.runs} runs passed beside {a.hogs} CPU hogs: {out / 'stress_tests.json'}")
     return 0 if passed == a.runs else 1
