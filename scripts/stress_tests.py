@@ -10,9 +10,9 @@ whose outcome could depend on how fast the machine runs: the robot runtime on th
 bus (faults mid-walk, the walk, the reliability run, the viewer's fault), the SDK
 conformance, the GIL release, and the Rust bus, watchdog, stall, servo-reset and
 thermal-guard walks. A run passes when every one of them passes. ``--whole`` runs the test
-command itself instead (about twice its unloaded time each) and writes under ``OUT/whole``. Writes ``OUT/stress_tests.json`` (each
-run's verdict, duration and the failures' last lines) and ``OUT/manifest.json``. It is a
-soak, not part of the test command.
+command itself instead (about twice its unloaded time each) and writes under ``OUT/whole``.
+Writes ``OUT/stress_tests.json`` (each run's verdict, duration and the failures' last
+lines) and ``OUT/manifest.json``. It is a soak, not part of the test command.
 """
 
 from __future__ import annotations
