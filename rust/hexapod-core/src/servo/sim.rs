@@ -266,6 +266,12 @@ impl SetpointFilter {
     pub fn new(params: &SimServoParams, n: usize, nu: usize, physics_dt: f64) -> Result<Self> {
         params.validate()?;
         in_range(|| "physics_dt".to_owned(), physics_dt, 1e-5, 0.1)?;
+        if nu == 0 {
+            return Err(Error::InvalidConfig {
+                field: "nu".to_owned(),
+                reason: "a filter needs at least one servo".to_owned(),
+            });
+        }
         let steps = params.delay_s / physics_dt;
         let whole = steps.floor();
         let size = whole as usize + 2;
@@ -449,5 +455,6 @@ mod tests {
         assert_eq!(f.played(1).unwrap(), &[0.0]);
         assert!(f.apply(2, &mut [0.0]).is_err());
         assert!(f.reset(0, &[0.0, 1.0]).is_err());
+        assert!(SetpointFilter::new(&p, 1, 0, dt).is_err());
     }
 }
