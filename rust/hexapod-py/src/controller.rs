@@ -1,6 +1,6 @@
 //! `Controller` and `BatchController`: wrap `hexapod_core::controller::Controller`.
 
-use crate::convert::{fixed, float, six};
+use crate::convert::{describe, fixed, float, six};
 use crate::cpg::params as cpg_params;
 use crate::error::{value_error, IntoPy};
 use crate::kinematics::PyRobotGeometry;
@@ -101,10 +101,7 @@ pub(crate) fn command_from_kwargs(
         match key.as_str() {
             "gait" => {
                 let name: String = v.extract().map_err(|_| {
-                    value_error(format!(
-                        "gait must be a gait name, got {}",
-                        v.repr().map(|r| r.to_string()).unwrap_or_default()
-                    ))
+                    value_error(format!("gait must be a gait name, got {}", describe(&v)))
                 })?;
                 c.gait = Gait::by_name(&name).py()?;
             }

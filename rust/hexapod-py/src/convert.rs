@@ -46,7 +46,8 @@ pub fn float(value: &Bound<'_, PyAny>, name: &str) -> PyResult<f64> {
         .map_err(|_| value_error(format!("{name} must be a float, got {}", describe(value))))
 }
 
-fn describe(value: &Bound<'_, PyAny>) -> String {
+/// A value as its repr, for error messages.
+pub(crate) fn describe(value: &Bound<'_, PyAny>) -> String {
     value
         .repr()
         .map(|r| r.to_string())
