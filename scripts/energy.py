@@ -149,7 +149,7 @@ def main(argv: list[str] | None = None) -> int:
     res["servo_bandwidth_hz"] = bw
     for name, standing, seconds in (("standing", True, 5.0), ("walking", False, a.walk_s)):
         env.reset(seed=0)
-        steps = int(round(seconds / env.unwrapped.batch.policy_dt))
+        steps = int(round(seconds / env.unwrapped.batch.policy_dt_s))
         x = record(env, steps, standing)
         m = env.model
         damping = float(m.dof_damping[m.jnt_dofadr[m.actuator_trnid[0, 0]]])

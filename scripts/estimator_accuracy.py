@@ -69,8 +69,8 @@ def episode(
     policy = CalibratedGaitBaseline(env, gait, yaw_gain=1.0 if turn else None)
     env.reset(seed=seed)
     obs = env.pin_command(command)
-    steps = round(seconds / env.policy_dt)
-    skip = round(SKIP_S / env.policy_dt)
+    steps = round(seconds / env.policy_dt_s)
+    skip = round(SKIP_S / env.policy_dt_s)
     rows: dict[str, list[np.ndarray]] = {"est_c": [], "true_c": [], "est_v": [], "true_v": []}
     for t in range(steps):
         action, _ = policy.predict(obs)

@@ -39,7 +39,7 @@ def test_the_calibration_ships_in_the_package_and_covers_every_gait():
             "left",
             "right",
         }
-        lo, hi = HexapodCPGEnv().frequency_range
+        lo, hi = HexapodCPGEnv().frequency_range_hz
         assert all(lo <= f <= hi for f in t["frequency_hz"]), g
     rule = cal["speed_rule"]
     assert len(rule["gaits"]) == len(rule["thresholds_mps"]) + 1
@@ -137,12 +137,12 @@ def _held_speed(base, env, vx: float, seconds: float = 8.0) -> float:
     obs, _ = env.reset(seed=seeds.CALIBRATION.start)
     i = env.command_index
     vel = []
-    for k in range(round(seconds / env.policy_dt)):
+    for k in range(round(seconds / env.policy_dt_s)):
         obs = np.array(obs)
         obs[i : i + 3] = [vx, 0.0, 0.0]
         obs, _, term, _, info = env.step(base.predict(obs)[0])
         assert not term
-        if k * env.policy_dt >= seconds / 2:
+        if k * env.policy_dt_s >= seconds / 2:
             vel.append(info["velocity"][0])
     return float(np.mean(vel))
 

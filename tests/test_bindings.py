@@ -255,6 +255,18 @@ def test_errors_name_the_field_value_and_range(tmp_path):
     ctl.set_command(gait="wave", step_size=None)
     assert ctl.command["gait"] == "wave"
     assert ctl.command["step_size"].tolist() == step_size
+    # The batch's keywords are the same, with the same refusals.
+    batch = BatchController(2)
+    before = repr(batch.command(1))
+    with pytest.raises(TypeError, match=r'BatchController.set_command.*"stepsize".*allowed gait'):
+        batch.set_command(turn=0.5, stepsize=0.04)
+    with pytest.raises(ValueError, match="step_size = '0.04': expected numbers, got str"):
+        batch.set_command(step_size="0.04")
+    with pytest.raises(ValueError, match="gait must be a name or 2 names, got 3"):
+        batch.set_command(gait=3)
+    assert repr(batch.command(1)) == before
+    batch.set_command(gait=["wave", "rice"], turn=None)
+    assert [batch.command(k)["gait"] for k in range(2)] == ["wave", "rice"]
     with pytest.raises(OSError, match="cannot read"):
         RobotGeometry.from_toml(tmp_path / "missing.toml")
     bad = tmp_path / "bad.toml"
@@ -320,9 +332,15 @@ def test_the_env_and_the_robot_runtime_decode_actions_by_the_table(mode):
     from hexapod_env.envs.cpg_env import HexapodCPGEnv
 
     ranges = ((0.01, 0.07), (0.0, 0.05), (0.6, 1.8))
-    env = HexapodCPGEnv(action_mode=mode, step_size_range=ranges[0], frequency_range=ranges[2])
+    env = HexapodCPGEnv(action_mode=mode, step_size_range_m=ranges[0], frequency_range_hz=ranges[2])
     env.reset(seed=0)
-    rust = ActionDecoder(mode, *ranges, 0.1)
+    rust = ActionDecoder(
+        action_mode=mode,
+        step_size_range_m=ranges[0],
+        step_height_range_m=ranges[1],
+        frequency_range_hz=ranges[2],
+        gait_hysteresis=0.1,
+    )
     rng = np.random.default_rng(5)
     gaits, gait = set(), "tripod"
     for _ in range(2000):

@@ -87,14 +87,14 @@ def test_gait_hysteresis_stops_chatter():
 
 def test_constructor_arguments_are_checked_at_construction():
     cases = {
-        "physics_dt": {"physics_dt": 0.0},
-        "policy_dt": {"policy_dt": -0.1},
-        "step_size_range": {"step_size_range": (0.0, 1.0)},
+        "physics_dt_s": {"physics_dt_s": 0.0},
+        "ticks_per_step": {"ticks_per_step": 0},
+        "step_size_range_m": {"step_size_range_m": (0.0, 1.0)},
         "friction_range": {"friction_range": (-1.0, -1.0)},
         "action_mode": {"action_mode": 5},
         "command_speed_range": {"command_speed_range": (0.2, 0.1)},
         "max_episode_s": {"max_episode_s": float("nan")},
-        "control_dt": {"control_dt": 0.003},
+        "control_dt_s": {"control_dt_s": 0.003},
     }
     for name, kwargs in cases.items():
         with pytest.raises(ValueError, match=name):
@@ -117,7 +117,7 @@ def walk(env, policy, seconds):
     obs, _ = env.reset(seed=1)
     d = env.data
     start = d.qpos[:2].copy()
-    for _ in range(round(seconds / env.policy_dt)):
+    for _ in range(round(seconds / env.policy_dt_s)):
         action, _ = policy.predict(obs)
         obs, _, term, _, _ = env.step(action)
         assert not term, "fell"

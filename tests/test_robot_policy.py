@@ -41,7 +41,7 @@ def test_replay_runs_an_exported_policy_on_the_robot(emu: Emu, tmp_path: Path):
     assert r.returncode == 0, r.stderr
     assert "policy: 20 actions" in r.stderr or "policy: 21 actions" in r.stderr, r.stderr
     walk = [c for c in read_log(log) if c["type"] == "cycle" and c["phase"] == "walk"]
-    # A new command every 5 cycles (policy_dt 0.1 s at 50 Hz), decoded from the action.
+    # A new command every 5 cycles (policy_dt_s 0.1 s at 50 Hz), decoded from the action.
     changes = [k for k in range(1, len(walk)) if walk[k]["command"] != walk[k - 1]["command"]]
     assert changes and all(k % 5 == 0 for k in changes), changes
     # Decoded with the env's ranges: step sizes in [0, 0.08] m, frequency in [0.5, 2] Hz.

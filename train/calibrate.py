@@ -105,18 +105,18 @@ def _hold(args: tuple[str, float, float, float, float]) -> dict[str, Any]:
     return {k: getattr(m, k) for k in m.__dataclass_fields__}
 
 
-def step_reward(m: dict[str, Any], weights: dict[str, float], policy_dt: float) -> float:
+def step_reward(m: dict[str, Any], weights: dict[str, float], policy_dt_s: float) -> float:
     """The reward a policy step earns holding ``m`` when the command equals its mean."""
     return (
         weights["velocity"] * math.exp(-(m["v_spread_mps"] ** 2) / KERNEL_WIDTHS["velocity"])
         + weights["yaw"] * math.exp(-(m["yaw_spread_radps"] ** 2) / KERNEL_WIDTHS["yaw"])
-        - weights["energy"] * m["power_w"] * policy_dt
+        - weights["energy"] * m["power_w"] * policy_dt_s
         + m["stability"]
     )
 
 
 def schedule(
-    rows: list[dict[str, Any]], weights: dict[str, float], policy_dt: float
+    rows: list[dict[str, Any]], weights: dict[str, float], policy_dt_s: float
 ) -> list[tuple[float, float, float]]:
     """(target speed, frequency, step size) of one gait's forward sweep (module doc, 1)."""
     freqs = sorted({r["frequency_hz"] for r in rows})
@@ -124,7 +124,7 @@ def schedule(
     options: list[list[tuple[float, float] | None]] = []
     for f in freqs:
         pts = sorted(
-            (r["step_size_m"], r["vx_mps"], step_reward(r, weights, policy_dt))
+            (r["step_size_m"], r["vx_mps"], step_reward(r, weights, policy_dt_s))
             for r in rows
             if r["frequency_hz"] == f and not r["fell"]
         )
@@ -359,7 +359,7 @@ def calibrate(
     from train.protocol import SCENARIOS
 
     ref = HexapodCPGEnv()
-    weights, policy_dt = getattr(ref, "weights", REWARD_WEIGHTS), ref.policy_dt
+    weights, policy_dt_s = getattr(ref, "weights", REWARD_WEIGHTS), ref.policy_dt_s
     ref.close()
     gaits = gait_names()
     t0 = time.monotonic()
@@ -386,7 +386,7 @@ def calibrate(
             fwd = [r for r in mine[g] if r["motion"] == "forward"]
             for nu_min in MIN_FREQUENCIES_HZ:
                 sched = schedule(
-                    [r for r in fwd if r["frequency_hz"] >= nu_min], weights, policy_dt
+                    [r for r in fwd if r["frequency_hz"] >= nu_min], weights, policy_dt_s
                 )
                 if sched:
                     candidates[g][nu_min] = tables(g, sched, mine[g])

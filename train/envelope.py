@@ -109,8 +109,8 @@ def hold(
     action = action_for(env, command)
     settle = max(SETTLE_MIN_S, SETTLE_PERIODS / frequency_hz)
     measure = max(MEASURE_MIN_S, MEASURE_PERIODS / frequency_hz)
-    n_settle = round(settle / env.policy_dt)
-    n_measure = round(measure / env.policy_dt)
+    n_settle = round(settle / env.policy_dt_s)
+    n_measure = round(measure / env.policy_dt_s)
     env.reset(seed=seed)
     vel, energy, stab, fell = [], 0.0, [], False
     for k in range(n_settle + n_measure):
@@ -142,7 +142,7 @@ def hold(
         yaw_rate_radps=float(mean[2]),
         v_spread_mps=float(np.sqrt(np.mean(np.sum((v[:, :2] - mean[:2]) ** 2, axis=1)))),
         yaw_spread_radps=float(np.sqrt(np.mean((v[:, 2] - mean[2]) ** 2))),
-        power_w=energy / max(len(vel) * env.policy_dt, 1e-9),
+        power_w=energy / max(len(vel) * env.policy_dt_s, 1e-9),
         stability=float(np.mean(stab)) if stab else float("nan"),
         slip_ratio=float(along / foot_speed) if foot_speed > 0 else float("nan"),
         fell=fell,

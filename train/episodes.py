@@ -90,7 +90,7 @@ def episode(
     while not done:
         action, _ = ctl.predict(obs, deterministic=True)
         obs, r, term, trunc, info = env.step(action)
-        t += env.policy_dt
+        t += env.policy_dt_s
         ret += float(r)
         cmds.append(np.asarray(info["command"], dtype=np.float64))
         vels.append(np.asarray(info["velocity"], dtype=np.float64))
@@ -152,7 +152,7 @@ def run_job(job: dict[str, Any]) -> dict[str, Any]:
         ctl = controller(job["source"], env)
         out["scenario"] = job["scenario"]
         out["mass"] = float(env.mass)
-        out["policy_dt"] = float(env.policy_dt)
+        out["policy_dt_s"] = float(env.policy_dt_s)
         out["episodes"] = [scenario_record(episode(env, ctl, s)) for s in job["seeds"]]
     elif job["kind"] == "grid":
         env = make_env({**job["env_kwargs"], "max_episode_s": GRID_EPISODE_S})
@@ -216,7 +216,7 @@ def video(job: dict[str, Any]) -> str:
         done = term or trunc
     env.close()
     path = Path(job["out"]) / f"{job['label'].replace('@', '_')}.gif"
-    imageio.mimsave(path, frames, duration=1000 * env.policy_dt, loop=0)
+    imageio.mimsave(path, frames, duration=1000 * env.policy_dt_s, loop=0)
     return str(path)
 
 

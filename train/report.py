@@ -83,7 +83,7 @@ def summarise(res: dict[str, Any]) -> dict[str, Any]:
         k = int(sel.sum())
         # None: no policy step was commanded at these speeds.
         use.append({g: float((gaits[sel] == g).sum() / k) if k else None for g in gait_names()})
-        path = float(reached[sel].sum()) * res["policy_dt"]
+        path = float(reached[sel].sum()) * res["policy_dt_s"]
         cot.append(float(step_energy[sel].sum()) / (weight * path) if k and path > 0 else None)
     return {
         "episodes": len(returns),

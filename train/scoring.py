@@ -82,7 +82,7 @@ def collect(
                 )
             pooled = {
                 "mass": by_scenario[(policies[0], s)]["mass"],
-                "policy_dt": by_scenario[(policies[0], s)]["policy_dt"],
+                "policy_dt_s": by_scenario[(policies[0], s)]["policy_dt_s"],
                 "episodes": [e for p in policies for e in by_scenario[(p, s)]["episodes"]],
             }
             rep["gait_use"][s] = report.summarise(pooled)["gait_use"]

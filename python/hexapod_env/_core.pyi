@@ -41,6 +41,7 @@ __all__ = [
     "pipeline_spec",
     "pipeline_spec_difference",
     "robot_spec_difference",
+    "spec_keywords",
 ]
 
 _FloatArray = npt.NDArray[np.float64]
@@ -104,6 +105,54 @@ class _CommandFields(TypedDict, total=False):
     body_shift: Sequence[float] | None
     foot_radial: _SixFloats | None
     foot_tangential: _SixFloats | None
+
+class _BatchCommandFields(TypedDict, total=False):
+    """The keywords of ``BatchController.set_command``: those of one command, each one value
+    for every controller or one per controller."""
+
+    gait: str | Sequence[str] | None
+    step_size: npt.ArrayLike | None
+    step_height: npt.ArrayLike | None
+    direction: npt.ArrayLike | None
+    turn: npt.ArrayLike | None
+    frequency: npt.ArrayLike | None
+    body_height: npt.ArrayLike | None
+    body_shift: npt.ArrayLike | None
+    foot_radial: npt.ArrayLike | None
+    foot_tangential: npt.ArrayLike | None
+
+class _ActionKeywords(TypedDict, total=False):
+    """The ``[action]`` keywords of the pipeline spec (``spec_keywords()``); None keeps the
+    spec's value."""
+
+    action_mode: str | None
+    step_size_range_m: tuple[float, float] | None
+    step_height_range_m: tuple[float, float] | None
+    frequency_range_hz: tuple[float, float] | None
+    gait_hysteresis: float | None
+
+class _SpecKeywords(_ActionKeywords, total=False):
+    """Every keyword of the pipeline spec (``spec_keywords()``): the value fields of its
+    ``[action]``, ``[timings]`` and ``[task]`` tables and ``use_imu``, by their field names;
+    None keeps the spec's value."""
+
+    use_imu: bool | None
+    control_dt_s: float | None
+    physics_dt_s: float | None
+    ticks_per_step: int | None
+    substeps: int | None
+    w_velocity: float | None
+    w_yaw: float | None
+    w_energy: float | None
+    w_stability: float | None
+    w_fall: float | None
+    velocity_width: float | None
+    yaw_width: float | None
+    height_scale: float | None
+    fall_height_m: float | None
+    fall_tilt_rad: float | None
+    slope_tan: float | None
+    stall_torque_nm: float | None
 
 def gait_names() -> list[str]: ...
 def gait_table(name: str) -> tuple[list[float], float, float]: ...
@@ -303,7 +352,7 @@ class SimServoParams:
 @final
 class SetpointFilter:
     def __new__(
-        cls, params: SimServoParams, n: int, nu: int, physics_dt: float
+        cls, params: SimServoParams, n: int, nu: int, physics_dt_s: float
     ) -> SetpointFilter: ...
     def reset(self, i: int, q: Sequence[float] | _FloatArray) -> None: ...
     def apply(self, setpoints: _FloatArray, env: int = 0) -> None: ...
@@ -320,14 +369,14 @@ class SimServos:
     ) -> SimServos: ...
     def follow(self, goals: npt.NDArray[np.uint16], dt: float, substeps: int) -> _FloatArray: ...
     def drive(
-        self, controller: Controller, ticks: int, control_dt: float, dt: float, substeps: int
+        self, controller: Controller, ticks: int, control_dt_s: float, dt: float, substeps: int
     ) -> _FloatArray: ...
     def readings(
         self,
         angles: _FloatArray,
         velocities: _FloatArray,
         torques: _FloatArray,
-        stall_torque: float | None = None,
+        stall_torque_nm: float | None = None,
     ) -> _Readings: ...
 
 class _Decoded(TypedDict):
@@ -357,11 +406,8 @@ class _DamagePosture(_Margin):
 class ActionDecoder:
     def __new__(
         cls,
-        action_mode: str | None = None,
-        step_size_range: tuple[float, float] | None = None,
-        step_height_range: tuple[float, float] | None = None,
-        frequency_range: tuple[float, float] | None = None,
-        gait_hysteresis: float | None = None,
+        spec: str | None = None,
+        **fields: Unpack[_ActionKeywords],
     ) -> ActionDecoder: ...
     def decode(self, action: Sequence[float] | _FloatArray) -> _Decoded: ...
 
@@ -452,20 +498,7 @@ class BatchController:
         mu_yaw: float | None = None,
     ) -> BatchController: ...
     def __len__(self) -> int: ...
-    def set_command(
-        self,
-        gait: str | Sequence[str] | None = None,
-        step_size: npt.ArrayLike | None = None,
-        step_height: npt.ArrayLike | None = None,
-        direction: npt.ArrayLike | None = None,
-        turn: npt.ArrayLike | None = None,
-        frequency: npt.ArrayLike | None = None,
-        *,
-        body_height: npt.ArrayLike | None = None,
-        body_shift: npt.ArrayLike | None = None,
-        foot_radial: npt.ArrayLike | None = None,
-        foot_tangential: npt.ArrayLike | None = None,
-    ) -> None: ...
+    def set_command(self, **fields: Unpack[_BatchCommandFields]) -> None: ...
     def step(self, dt: float) -> _TickResult: ...
     def command(self, k: int) -> _CommandDict: ...
 
@@ -484,27 +517,7 @@ class BatchEngine:
         mass: float,
         geometry: RobotGeometry | None = None,
         spec: str | None = None,
-        action_mode: str | None = None,
-        step_size_range: tuple[float, float] | None = None,
-        step_height_range: tuple[float, float] | None = None,
-        frequency_range: tuple[float, float] | None = None,
-        gait_hysteresis: float | None = None,
-        physics_dt: float | None = None,
-        control_dt: float | None = None,
-        policy_dt: float | None = None,
-        use_imu: bool | None = None,
-        w_velocity: float | None = None,
-        w_yaw: float | None = None,
-        w_energy: float | None = None,
-        w_stability: float | None = None,
-        w_fall: float | None = None,
-        velocity_width: float | None = None,
-        yaw_width: float | None = None,
-        height_scale: float | None = None,
-        fall_height: float | None = None,
-        fall_tilt: float | None = None,
-        slope_tan: float | None = None,
-        stall_torque: float | None = None,
+        **fields: Unpack[_SpecKeywords],
     ) -> BatchEngine: ...
     @staticmethod
     def defaults() -> dict[str, Any]: ...
@@ -561,5 +574,6 @@ class BatchEngine:
     def phase(self, env: int) -> _FloatArray: ...
 
 def pipeline_spec(text: str = "") -> str: ...
+def spec_keywords() -> list[str]: ...
 def pipeline_spec_difference(a: str, b: str) -> str | None: ...
 def robot_spec_difference(config: str | PathLike[str] | None, spec: str) -> str | None: ...

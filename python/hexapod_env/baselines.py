@@ -103,10 +103,10 @@ class FixedGaitBaseline:
         """The command of foot speed ``s`` [m/s] at frequency ``nu`` [Hz] (clipped to the
         env's range): step size ``s · duty / ν``, raising ν where that exceeds the largest
         step size."""
-        lo_f, hi_f = self.env.frequency_range
+        lo_f, hi_f = self.env.frequency_range_hz
         nu = float(np.clip(nu, lo_f, hi_f))
         a = s * self.duty / nu
-        a_max = self.env.step_size_range[1]
+        a_max = self.env.step_size_range_m[1]
         if a > a_max:
             nu = float(np.clip(s * self.duty / a_max, lo_f, hi_f))
             a = min(a_max, s * self.duty / nu)
@@ -287,7 +287,7 @@ class ClosedLoopGaitBaseline(CalibratedGaitBaseline):
                 raise ValueError(f"gains[{k!r}] = {v}: expected a finite number >= 0")
         st = env.observation_structure
         self._odometry = slice(*st["odometry"])
-        self.dt = float(env.policy_dt)
+        self.dt = float(env.policy_dt_s)
         self.reset()
 
     def reset(self) -> None:

@@ -18,6 +18,7 @@ from hexapod_env._core import (
     pipeline_spec,
     pipeline_spec_difference,
     robot_spec_difference,
+    spec_keywords,
 )
 
 #: The legs (LF LM LR RR RM RF) and a leg's joints (coxa femur tibia), in the core's order.
@@ -46,4 +47,5 @@ __all__ = [
     "pipeline_spec",
     "pipeline_spec_difference",
     "robot_spec_difference",
+    "spec_keywords",
 ]

@@ -101,12 +101,12 @@ def action(env: HexapodCPGEnv, c: Command) -> Array:
     a[GAITS.index(c.gait)] = 1.0
     size = np.broadcast_to(np.asarray(c.step_size, dtype=np.float64), (6,))
     height = np.broadcast_to(np.asarray(c.step_height, dtype=np.float64), (6,))
-    a[4:10] = [_inv(s, *env.step_size_range) for s in size]
-    a[10:16] = [_inv(h, *env.step_height_range) for h in height]
+    a[4:10] = [_inv(s, *env.step_size_range_m) for s in size]
+    a[10:16] = [_inv(h, *env.step_height_range_m) for h in height]
     d = math.remainder(c.direction, 2.0 * math.pi)
     a[16] = d / math.pi
     a[17] = c.turn
-    a[18] = _inv(c.frequency, *env.frequency_range)
+    a[18] = _inv(c.frequency, *env.frequency_range_hz)
     if not np.all(np.abs(a) <= 1.0 + 1e-12):
         raise ValueError(f"command {c} is outside the env's action ranges")
     return a
@@ -251,9 +251,9 @@ def run(
     env.reset(seed=seed)
     probe = Probe(env)
     trace = Trace()
-    steps = round(seconds / env.policy_dt)
+    steps = round(seconds / env.policy_dt_s)
     for k in range(steps):
-        _, _, terminated, _, _ = env.step(action(env, schedule(k * env.policy_dt)))
+        _, _, terminated, _, _ = env.step(action(env, schedule(k * env.policy_dt_s)))
         probe.record(trace, env.batch.states[0])
         if terminated:
             trace.fell = True

@@ -103,16 +103,16 @@ class HexapodBatch:
         #: The resolved pipeline spec as TOML (run folders and policy files carry it).
         self.spec_toml: str = self.engine.spec
         for m in self.models:
-            m.opt.timestep = self.spec["physics_dt"]
+            m.opt.timestep = self.spec["physics_dt_s"]
         self.options.check(self.engine.ticks_per_step)
         self.variations = [ModelVariation(m, o.disabled_legs) for m in self.models]
         self.datas = [mujoco.MjData(m) for m in self.models]
         self._stale = np.zeros(self.n, dtype=bool)
         self.home = m0.key("home").id
         self.foot_geoms = [m0.geom(f"{leg}_foot").id for leg in LEGS]
-        self.physics_dt = float(self.spec["physics_dt"])
+        self.physics_dt_s = float(self.spec["physics_dt_s"])
         self.use_imu = bool(self.spec["use_imu"])
-        self.policy_dt = self.engine.ticks_per_step * float(self.spec["control_dt"])
+        self.policy_dt_s = self.engine.ticks_per_step * float(self.spec["control_dt_s"])
         self.command_index = self.engine.command_index
         self.obs_len = self.engine.observation_len + (PRIVILEGED_LEN if o.privileged_obs else 0)
         #: The observation's slices, name → (start, stop), as Gymnasium's MuJoCo envs give them.
@@ -127,7 +127,7 @@ class HexapodBatch:
         self.action_len = self.engine.action_len
         sp = self.servo_params
         self.servo_filter = (
-            SetpointFilter(sp, self.n, m0.nu, self.physics_dt)
+            SetpointFilter(sp, self.n, m0.nu, self.physics_dt_s)
             if sp is not None and sp.filters_setpoints
             else None
         )
@@ -280,8 +280,8 @@ class HexapodBatch:
         # 0): a state time that did not advance by the step's length is a divergence, as a
         # non-finite state is (the core checks that).
         advanced = self.states[:, -1, 0] - self.state0[:, 0]
-        diverged_by_reset = np.abs(advanced - self.policy_dt) > 0.5 * self.physics_dt
-        self.time += self.policy_dt
+        diverged_by_reset = np.abs(advanced - self.policy_dt_s) > 0.5 * self.physics_dt_s
+        self.time += self.policy_dt_s
         for i in np.flatnonzero(self.time >= self.next_resample):
             self._sample_command(int(i))
         final = self.states[:, -1]

@@ -107,11 +107,11 @@ class HexapodCPGEnv(gym.Env):
     observations, rewards and terminations, bit for bit, as this env seeded ``s``.
 
     A policy chooses the CPG command of the paper's controller (gait, per-leg step size and
-    step height, direction of travel, turning, frequency) every ``policy_dt``; the Rust core
-    turns it into AX-12A servo goals at the servo command rate ``control_dt`` (50 Hz, like the
+    step height, direction of travel, turning, frequency) every ``policy_dt_s``; the Rust core
+    turns it into AX-12A servo goals at the servo command rate ``control_dt_s`` (50 Hz, like the
     robot runtime); the simulated servos (``hexapod_core::servo::ServoBank``, the same model as
     the emulated bus) move their set-points towards the goals at the commanded moving speed,
-    and MuJoCo's position actuators follow the set-points every ``physics_dt``.
+    and MuJoCo's position actuators follow the set-points every ``physics_dt_s``.
 
     Action space (``Box(-1, 1)``; values outside are clipped; NaN, inf, another shape or a
     non-numeric dtype raise ``ValueError``)
@@ -119,11 +119,11 @@ class HexapodCPGEnv(gym.Env):
     | index (per_leg) | index (shared) | meaning | mapping from [-1, 1] |
     |---|---|---|---|
     | 0–3 | 0–3 | gait scores: wave, tetrapod, rice, tripod | argmax with hysteresis (below) |
-    | 4–9 | 4 | step size per leg (shared: one for all) | linear onto ``step_size_range`` [m] |
-    | 10–15 | 5 | step height per leg (shared: one) | linear onto ``step_height_range`` [m] |
+    | 4–9 | 4 | step size per leg (shared: one for all) | linear onto ``step_size_range_m`` [m] |
+    | 10–15 | 5 | step height per leg (shared: one) | linear onto ``step_height_range_m`` [m] |
     | 16 | 6 | direction of travel | × π [rad], 0 = forward, π/2 = left |
     | 17 | 7 | turn | × 1 (−1 right on the spot … +1 left) |
-    | 18 | 8 | frequency | linear onto ``frequency_range`` [Hz] |
+    | 18 | 8 | frequency | linear onto ``frequency_range_hz`` [Hz] |
 
     The gait changes only when the new best score beats the current gait's score by
     ``gait_hysteresis``, so noise cannot chatter; the CPG's smooth transition does the switch.
@@ -214,8 +214,8 @@ class HexapodCPGEnv(gym.Env):
 
     Episode end
     -----------
-    Terminated on a fall (body below ``fall_height`` above the ground, or tilted beyond
-    ``fall_tilt``) or a diverging simulation (``info["sim_diverged"] = True``); truncated
+    Terminated on a fall (body below ``fall_height_m`` above the ground, or tilted beyond
+    ``fall_tilt_rad``) or a diverging simulation (``info["sim_diverged"] = True``); truncated
     after ``max_episode_s``.
 
     Arguments
@@ -234,20 +234,22 @@ class HexapodCPGEnv(gym.Env):
     | ``height`` | ``360`` | rendered height [px] |
     | ``stepper`` | ``"rollout"`` | ``"loop"``: one ``mj_step`` per set-point (the reference) |
 
-    The core's engine (``BatchEngine.defaults()``; the pipeline spec,
-    ``hexapod_core::spec``, lays its values under the other keywords):
+    The pipeline spec's keywords (``spec_keywords()``, each the name of a field of the spec,
+    ``hexapod_core::spec``; defaults: ``BatchEngine.defaults()``). They are laid over
+    ``spec``, field by field; ``task.slope_tan`` follows ``terrain``:
 
     | keyword | default | meaning |
     |---|---|---|
     | ``spec`` | ``None`` | a pipeline spec (TOML text or ``.toml`` file) under the keywords |
     | ``action_mode`` | ``"per_leg"`` | ``"shared"``: one step and height; ``"per_leg_posture"`` |
-    | ``step_size_range`` | ``(0.0, 0.08)`` | step sizes the action maps onto [m] |
-    | ``step_height_range`` | ``(0.0, 0.05)`` | step heights the action maps onto [m] |
-    | ``frequency_range`` | ``(0.5, 2.0)`` | frequencies the action maps onto [Hz] |
+    | ``step_size_range_m`` | ``(0.0, 0.08)`` | step sizes the action maps onto [m] |
+    | ``step_height_range_m`` | ``(0.0, 0.05)`` | step heights the action maps onto [m] |
+    | ``frequency_range_hz`` | ``(0.5, 2.0)`` | frequencies the action maps onto [Hz] |
     | ``gait_hysteresis`` | ``0.1`` | score margin of a gait switch |
-    | ``physics_dt`` | ``0.002`` | MuJoCo's step [s] |
-    | ``control_dt`` | ``0.02`` | servo command period [s] |
-    | ``policy_dt`` | ``0.1`` | policy step [s], a multiple of ``control_dt`` |
+    | ``control_dt_s`` | ``0.02`` | servo command period [s] |
+    | ``physics_dt_s`` | ``0.002`` | MuJoCo's step [s] |
+    | ``ticks_per_step`` | ``5`` | servo commands per policy step (0.1 s) |
+    | ``substeps`` | ``10`` | MuJoCo steps per servo command (follows the two periods) |
     | ``use_imu`` | ``False`` | add the IMU block to the observation |
     | ``w_velocity`` | ``1.0`` | weight of ``reward_velocity`` |
     | ``w_yaw`` | ``0.5`` | weight of ``reward_yaw`` |
@@ -257,8 +259,9 @@ class HexapodCPGEnv(gym.Env):
     | ``velocity_width`` | ``0.005625`` | kernel width of ``reward_velocity`` [(m/s)²] |
     | ``yaw_width`` | ``0.04`` | kernel width of ``reward_yaw`` [(rad/s)²] |
     | ``height_scale`` | ``100.0`` | scale of the height error in ``reward_stability`` [1/m] |
-    | ``fall_height`` | ``0.04`` | a fall: body lower above the ground [m] |
-    | ``fall_tilt`` | ``math.pi / 3`` | a fall: body tilted further [rad] (60°) |
+    | ``fall_height_m`` | ``0.04`` | a fall: body lower above the ground [m] |
+    | ``fall_tilt_rad`` | ``math.pi / 3`` | a fall: body tilted further [rad] (60°) |
+    | ``stall_torque_nm`` | ``1.5`` | stall torque, the load register's full scale [N·m] |
 
     The env's options (``envs.options.EnvOptions``):
 
@@ -338,7 +341,7 @@ class HexapodCPGEnv(gym.Env):
         self.options = b.options
         self.model, self.data = b.models[0], b.datas[0]
         self.mass = b.mass
-        self.policy_dt = b.policy_dt
+        self.policy_dt_s = b.policy_dt_s
         #: Physics steps per control tick.
         self.substeps = b.engine.physics_steps // b.engine.ticks_per_step
         self.command_index = b.command_index
@@ -347,9 +350,9 @@ class HexapodCPGEnv(gym.Env):
         self.observation_structure = b.observation_structure
         spec = b.spec
         self.action_mode: str = spec["action_mode"]
-        self.step_size_range: tuple[float, float] = spec["step_size_range"]
-        self.step_height_range: tuple[float, float] = spec["step_height_range"]
-        self.frequency_range: tuple[float, float] = spec["frequency_range"]
+        self.step_size_range_m: tuple[float, float] = spec["step_size_range_m"]
+        self.step_height_range_m: tuple[float, float] = spec["step_height_range_m"]
+        self.frequency_range_hz: tuple[float, float] = spec["frequency_range_hz"]
         self.gait_hysteresis: float = spec["gait_hysteresis"]
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(b.action_len,), dtype=np.float32)
         self.observation_space = gym.spaces.Box(

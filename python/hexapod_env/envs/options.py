@@ -9,28 +9,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from hexapod_env.core import spec_keywords
 from hexapod_env.envs.randomization import Randomization
 from hexapod_env.envs.scenarios import Scenario
-from hexapod_env.envs.tasks import REWARD_KEYS
 from hexapod_env.envs.terrain import TERRAINS
 
-#: Keywords handed to the core's engine unchanged (defaults: ``BatchEngine.defaults()``).
-ACTION_MODES = ("per_leg", "shared", "per_leg_posture")
-ENGINE_KEYS = (
-    "spec",
-    "action_mode",
-    "step_size_range",
-    "step_height_range",
-    "frequency_range",
-    "gait_hysteresis",
-    "physics_dt",
-    "control_dt",
-    "policy_dt",
-    "use_imu",
-    *REWARD_KEYS,
-    "fall_height",
-    "fall_tilt",
-)
+#: Keywords handed to the core's engine unchanged: ``spec`` and the pipeline spec's keywords,
+#: each the name of a spec field (``spec_keywords()``; defaults: ``BatchEngine.defaults()``),
+#: but ``slope_tan``, which the env sets from ``terrain`` and ``slope_deg``.
+ENGINE_KEYS = ("spec", *(k for k in spec_keywords() if k != "slope_tan"))
 #: The randomisation keywords and the ``Randomization`` field each sets.
 RANDOMIZATION_KEYS = {
     "friction_range": "friction",
@@ -115,11 +102,6 @@ def split_options(
     engine = {k: kwargs.pop(k) for k in ENGINE_KEYS if k in kwargs}
     if "spec" in engine:
         engine["spec"] = read_spec(engine["spec"])
-    if "action_mode" in engine and engine["action_mode"] not in ACTION_MODES:
-        raise ValueError(
-            f"action_mode = {engine['action_mode']!r}: expected 'per_leg', 'shared' or "
-            "'per_leg_posture'"
-        )
     randomization = Randomization(
         **{field: kwargs.pop(key) for key, field in RANDOMIZATION_KEYS.items() if key in kwargs}
     )

@@ -16,7 +16,7 @@ stop sequences, fault handling.
   reason, with the ``ServoFault`` as ``.fault``, before any torque is on); later calls
   settle in the stance. The task command comes from ``set_task_command`` (default
   ``task_command``), not from a random draw.
-- ``step(action)``: the command runs for ``policy_dt`` (the spec's ``ticks_per_step`` cycles
+- ``step(action)``: the command runs for ``policy_dt_s`` (the spec's ``ticks_per_step`` cycles
   of the config's loop rate). An action with NaN or infinite entries, or of the wrong
   length, raises ``ValueError`` naming the entry and changes nothing. The robot measures no
   reward: ``reward`` is 0.0 and ``info`` says so. A servo fault ends the episode
@@ -82,16 +82,16 @@ class RealHexapodEnv(gym.Env):  # type: ignore[type-arg]
             None if log is None else os.fspath(log),
             text,
         )
-        self.control_dt: float = self.runtime.period
+        self.control_dt_s: float = self.runtime.period
         self.ticks: int = self.runtime.ticks_per_step
-        self.policy_dt = self.control_dt * self.ticks
+        self.policy_dt_s = self.control_dt_s * self.ticks
         self.max_episode_s = max_episode_s
         # The action table, under the simulated env's attribute names (the baselines read them).
         table = self.runtime.action_table
         self.action_mode: str = table["action_mode"]
-        self.step_size_range: tuple[float, float] = tuple(table["step_size_range"])
-        self.step_height_range: tuple[float, float] = tuple(table["step_height_range"])
-        self.frequency_range: tuple[float, float] = tuple(table["frequency_range"])
+        self.step_size_range_m: tuple[float, float] = tuple(table["step_size_range_m"])
+        self.step_height_range_m: tuple[float, float] = tuple(table["step_height_range_m"])
+        self.frequency_range_hz: tuple[float, float] = tuple(table["frequency_range_hz"])
         self.gait_hysteresis: float = table["gait_hysteresis"]
         self.action_space = gym.spaces.Box(
             -1.0, 1.0, shape=(self.runtime.action_len,), dtype=np.float32
@@ -139,7 +139,7 @@ class RealHexapodEnv(gym.Env):  # type: ignore[type-arg]
             raise RuntimeError("call reset() first: it runs the start sequence")
         a = np.asarray(action, dtype=np.float64).reshape(-1)
         obs, fault = self.runtime.step(a, self._task.tolist())
-        self._time += self.policy_dt
+        self._time += self.policy_dt_s
         truncated = self._time >= self.max_episode_s - 1e-9
         return obs, 0.0, fault is not None, truncated and fault is None, self._info(fault)
 

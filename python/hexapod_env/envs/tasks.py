@@ -1,7 +1,7 @@
 """The task: the velocity command an episode asks the robot to follow, and the reward for
 following it. The reward terms are computed by the core's policy-step engine
-(``hexapod_core::engine::TaskParams``); their weights and kernel widths are env keywords
-(``REWARD_KEYS``) whose defaults are the core's, ``BatchEngine.defaults()``."""
+(``hexapod_core::engine::TaskParams``); their weights and kernel widths are env keywords, the
+``[task]`` fields of the pipeline spec (``spec_keywords()``), whose defaults are the core's."""
 
 from __future__ import annotations
 
@@ -19,18 +19,6 @@ TASK_COMMAND_SLICE = BatchEngine.observation_structure(False)["task_command"]
 TASK_COMMAND_LEN = TASK_COMMAND_SLICE[1] - TASK_COMMAND_SLICE[0]
 #: The reward terms, in the order of the core's step statistics (each also in ``info``).
 REWARD_NAMES = BatchEngine.reward_names()
-#: The reward's keywords: one weight per term, the kernel widths of the tracking terms and
-#: the scale of the height error (defaults: ``BatchEngine.defaults()``).
-REWARD_KEYS = (
-    "w_velocity",
-    "w_yaw",
-    "w_energy",
-    "w_stability",
-    "w_fall",
-    "velocity_width",
-    "yaw_width",
-    "height_scale",
-)
 
 
 def sample_command(

@@ -72,7 +72,7 @@ class HexapodCPGVectorEnv(VectorEnv):
         )
         self.action_space = gym.vector.utils.batch_space(self.single_action_space, b.n)
         self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, b.n)
-        self.policy_dt = b.policy_dt
+        self.policy_dt_s = b.policy_dt_s
         self.command_index = b.command_index
         #: The observation's slices, name → (start, stop) (``HexapodCPGEnv``'s).
         self.observation_structure = b.observation_structure

@@ -146,7 +146,7 @@ def replay_cycles(
     body position ``base_xyz`` (n, 3), its orientation ``base_quat`` (n, 4, w x y z), the
     foot contacts ``contacts`` (n, 6) and the times ``t``."""
     dt = 1.0 / float(start["loop_hz"])
-    env = HexapodCPGEnv(control_dt=dt, policy_dt=dt, **env_kwargs)
+    env = HexapodCPGEnv(control_dt_s=dt, ticks_per_step=1, **env_kwargs)
     env.reset(seed=0)
     # The goals are in the robot's ticks: its servo map turns them into joint angles.
     signs, offsets = servo_map_of(start)

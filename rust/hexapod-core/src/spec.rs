@@ -17,6 +17,12 @@
 //! [task]        # crate::engine::TaskParams: reward weights and widths, fall test
 //! ```
 //!
+//! Overrides are laid over a spec as a table of the same layout ([`PipelineSpec::overlay`]), or
+//! as flat keywords ([`PipelineSpec::with_keywords`]): each keyword is the name of a value
+//! field of `[action]`, `[timings]` or `[task]`, or `use_imu` (the one exception: `action.mode`
+//! is `action_mode`), listed by [`keywords`]. When an overlay sets `timings.physics_dt_s` or
+//! `timings.control_dt_s` but not `timings.substeps`, `substeps` follows their ratio.
+//!
 //! [`PipelineSpec::validate`] checks each part and that the action table's ranges fit inside
 //! the command limits. [`PipelineSpec::first_difference`] names the first field where two
 //! specs disagree: the robot refuses a policy whose spec differs from its own config there.
@@ -35,6 +41,15 @@
 //! // The text round-trips.
 //! let again = PipelineSpec::from_toml(&spec.to_toml()?)?;
 //! assert_eq!(again, spec);
+//!
+//! // Keywords are the field names; each default stays in its struct.
+//! let fast = PipelineSpec::default().with_keywords([
+//!     ("physics_dt_s", toml::Value::Float(0.004)),
+//!     ("step_size_range_m", toml::Value::Array(vec![0.0.into(), 0.05.into()])),
+//! ])?;
+//! assert_eq!(fast.timings.substeps, 5); // 0.02 s / 0.004 s
+//! assert_eq!(fast.action.step_size_range_m, (0.0, 0.05));
+//! assert!(PipelineSpec::default().with_keywords([("step_size_range", 0.1.into())]).is_err());
 //! # Ok::<(), hexapod_core::Error>(())
 //! ```
 
@@ -128,6 +143,304 @@ impl PipelineSpec {
     }
 }
 
+/// The sections whose value fields are keywords, and `use_imu` at the top.
+const KEYWORD_SECTIONS: [&str; 3] = ["action", "timings", "task"];
+
+/// A keyword of [`PipelineSpec::with_keywords`] and the field it sets.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SpecKeyword {
+    /// The keyword (the field's name; `action_mode` for `action.mode`).
+    pub name: String,
+    /// The section of the field (`""` for `use_imu`).
+    pub section: &'static str,
+    /// The field's name in its section.
+    pub field: String,
+}
+
+impl SpecKeyword {
+    /// The field's dotted path (`action.step_size_range_m`).
+    pub fn path(&self) -> String {
+        if self.section.is_empty() {
+            self.field.clone()
+        } else {
+            format!("{}.{}", self.section, self.field)
+        }
+    }
+}
+
+/// Every keyword: `use_imu`, then the sections' fields, each section's in alphabetical
+/// order. Read from the default spec's serialised fields, so that the list cannot drift from
+/// the structs.
+pub fn keywords() -> Vec<SpecKeyword> {
+    let mut out = vec![SpecKeyword {
+        name: "use_imu".into(),
+        section: "",
+        field: "use_imu".into(),
+    }];
+    let Ok(toml::Value::Table(spec)) = toml::Value::try_from(PipelineSpec::default()) else {
+        return out;
+    };
+    for section in KEYWORD_SECTIONS {
+        let Some(toml::Value::Table(fields)) = spec.get(section) else {
+            continue;
+        };
+        for (field, value) in fields {
+            if value.is_table() {
+                continue;
+            }
+            let name = if section == "action" && field == "mode" {
+                "action_mode".to_owned()
+            } else {
+                field.clone()
+            };
+            out.push(SpecKeyword {
+                name,
+                section,
+                field: field.clone(),
+            });
+        }
+    }
+    out
+}
+
+impl PipelineSpec {
+    /// This spec with `overrides` (a table of the spec's layout, any subset of its fields)
+    /// laid over it, then validated. An unknown field or a value of the wrong type is refused
+    /// with its dotted path, and `self` is unchanged. `timings.substeps` follows
+    /// `control_dt_s / physics_dt_s` when either is overridden and it is not.
+    pub fn overlay(&self, overrides: &toml::Table) -> Result<Self> {
+        let toml::Value::Table(mut base) =
+            toml::Value::try_from(self).map_err(|e| Error::Toml(e.to_string()))?
+        else {
+            return Err(Error::Toml("the spec did not serialise to a table".into()));
+        };
+        let original = base.clone();
+        merge(&mut base, overrides, "")?;
+        let mut spec = match parse(base) {
+            Ok(spec) => spec,
+            Err(e) => return Err(name_the_field(&original, overrides).unwrap_or(e)),
+        };
+        let timings = overrides.get("timings").and_then(toml::Value::as_table);
+        if let Some(t) = timings {
+            let periods = t.contains_key("physics_dt_s") || t.contains_key("control_dt_s");
+            if periods && !t.contains_key("substeps") {
+                let s = spec.timings;
+                spec.timings = StepTimings::from_periods(
+                    s.physics_dt_s,
+                    s.control_dt_s,
+                    s.control_dt_s * s.ticks_per_step as f64,
+                )?;
+            }
+        }
+        spec.validate()?;
+        Ok(spec)
+    }
+
+    /// This spec with flat keywords ([`keywords`]) laid over it ([`Self::overlay`]). An
+    /// unknown keyword is refused with the list of the known ones.
+    pub fn with_keywords<K: AsRef<str>>(
+        &self,
+        values: impl IntoIterator<Item = (K, toml::Value)>,
+    ) -> Result<Self> {
+        let known = keywords();
+        let mut table = toml::Table::new();
+        for (name, value) in values {
+            let name = name.as_ref();
+            let Some(k) = known.iter().find(|k| k.name == name) else {
+                let names: Vec<&str> = known.iter().map(|k| k.name.as_str()).collect();
+                return Err(Error::InvalidConfig {
+                    field: name.into(),
+                    reason: format!(
+                        "{name} is not a keyword of the spec: allowed {}",
+                        names.join(", ")
+                    ),
+                });
+            };
+            if k.section.is_empty() {
+                table.insert(k.field.clone(), value);
+            } else {
+                let section = table
+                    .entry(k.section)
+                    .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+                if let toml::Value::Table(t) = section {
+                    t.insert(k.field.clone(), value);
+                }
+            }
+        }
+        self.overlay(&table).map_err(|e| in_keywords(e, &known))
+    }
+
+    /// The value of every keyword ([`keywords`]) in this spec, in its order.
+    pub fn keyword_values(&self) -> Result<Vec<(String, toml::Value)>> {
+        let spec = toml::Value::try_from(self).map_err(|e| Error::Toml(e.to_string()))?;
+        let mut out = Vec::new();
+        for k in keywords() {
+            let v = if k.section.is_empty() {
+                spec.get(&k.field)
+            } else {
+                spec.get(k.section).and_then(|s| s.get(&k.field))
+            };
+            if let Some(v) = v {
+                out.push((k.name, v.clone()));
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// `e` with a field's dotted path (`action.mode`, `action.step_size_range_m[1]`) replaced
+/// by the keyword that sets it (`action_mode`, `step_size_range_m[1]`), since keywords are
+/// what the caller gave.
+fn in_keywords(e: Error, known: &[SpecKeyword]) -> Error {
+    // The keyword of a dotted path, and its renaming.
+    let rename = |field: &str| {
+        known.iter().find_map(|k| {
+            let path = k.path();
+            let rest = field.strip_prefix(path.as_str())?;
+            (rest.is_empty() || rest.starts_with('['))
+                .then(|| (path, format!("{}{rest}", k.name), k.name.clone()))
+        })
+    };
+    match e {
+        Error::InvalidConfig { field, reason } => match rename(&field) {
+            Some((path, field, name)) => Error::InvalidConfig {
+                field,
+                reason: reason.replace(&path, &name),
+            },
+            None => Error::InvalidConfig { field, reason },
+        },
+        Error::OutOfRange {
+            field,
+            value,
+            min,
+            max,
+        } => Error::OutOfRange {
+            field: rename(&field).map_or(field, |(_, f, _)| f),
+            value,
+            min,
+            max,
+        },
+        other => other,
+    }
+}
+
+/// Lays `top` over `base`: tables merge field by field, any other value replaces the field's
+/// value if it has the field's type (an integer where a float is: the float), else an error
+/// names the field's dotted path. A field `base` does not have is left for the parser to
+/// refuse.
+fn merge(base: &mut toml::Table, top: &toml::Table, path: &str) -> Result<()> {
+    for (k, v) in top {
+        let p = if path.is_empty() {
+            k.clone()
+        } else {
+            format!("{path}.{k}")
+        };
+        match (base.get_mut(k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(t)) => merge(b, t, &p)?,
+            (Some(old), new) => *old = typed(old, new, &p)?,
+            (None, new) => {
+                base.insert(k.clone(), new.clone());
+            }
+        }
+    }
+    Ok(())
+}
+
+fn parse(table: toml::Table) -> Result<PipelineSpec> {
+    toml::Value::Table(table)
+        .try_into()
+        .map_err(|e: toml::de::Error| Error::Toml(e.message().to_owned()))
+}
+
+/// The error of the first field of `overrides` that the parser refuses alone over `base`,
+/// naming its dotted path (a parser's message, such as an unknown variant, names none).
+fn name_the_field(base: &toml::Table, overrides: &toml::Table) -> Option<Error> {
+    let mut leaves = Vec::new();
+    collect_leaves(overrides, &mut Vec::new(), &mut leaves);
+    for (keys, value) in leaves {
+        let mut one = value.clone();
+        for k in keys.iter().rev() {
+            let mut t = toml::Table::new();
+            t.insert(k.clone(), one);
+            one = toml::Value::Table(t);
+        }
+        let mut b = base.clone();
+        if let toml::Value::Table(one) = one {
+            if merge(&mut b, &one, "").is_err() {
+                continue;
+            }
+        }
+        if let Err(e) = parse(b) {
+            let path = keys.join(".");
+            let why = match e {
+                Error::Toml(m) => m,
+                other => other.to_string(),
+            };
+            return Some(Error::InvalidConfig {
+                field: path.clone(),
+                reason: format!("{path} = {value}: {}", why.trim()),
+            });
+        }
+    }
+    None
+}
+
+fn collect_leaves(
+    t: &toml::Table,
+    keys: &mut Vec<String>,
+    out: &mut Vec<(Vec<String>, toml::Value)>,
+) {
+    for (k, v) in t {
+        keys.push(k.clone());
+        match v {
+            toml::Value::Table(inner) => collect_leaves(inner, keys, out),
+            leaf => out.push((keys.clone(), leaf.clone())),
+        }
+        keys.pop();
+    }
+}
+
+/// `new` in the type of `old` (the field at `path`), or the error naming both.
+fn typed(old: &toml::Value, new: &toml::Value, path: &str) -> Result<toml::Value> {
+    use toml::Value as V;
+    let wrong = || Error::InvalidConfig {
+        field: path.into(),
+        reason: format!("{path} = {new}: expected {}", describe(old)),
+    };
+    match (old, new) {
+        (V::Float(_), V::Integer(i)) => Ok(V::Float(*i as f64)),
+        (V::Array(a), V::Array(b)) => {
+            if a.len() != b.len() {
+                return Err(wrong());
+            }
+            a.iter()
+                .zip(b)
+                .enumerate()
+                .map(|(i, (x, y))| typed(x, y, &format!("{path}[{i}]")))
+                .collect::<Result<Vec<_>>>()
+                .map(V::Array)
+        }
+        (a, b) if std::mem::discriminant(a) == std::mem::discriminant(b) => Ok(b.clone()),
+        _ => Err(wrong()),
+    }
+}
+
+/// A field's type, for errors: `a float`, `2 floats`, ….
+fn describe(v: &toml::Value) -> String {
+    match v {
+        toml::Value::Float(_) => "a number".into(),
+        toml::Value::Integer(_) => "an integer".into(),
+        toml::Value::Boolean(_) => "a bool".into(),
+        toml::Value::String(_) => "a string".into(),
+        toml::Value::Array(a) => match a.first() {
+            Some(x) => format!("{} values, each {}", a.len(), describe(x)),
+            None => "an empty list".into(),
+        },
+        toml::Value::Table(_) => "a table".into(),
+        toml::Value::Datetime(_) => "a date".into(),
+    }
+}
+
 fn difference(path: &str, a: &toml::Value, b: &toml::Value) -> Option<String> {
     match (a, b) {
         (toml::Value::Table(x), toml::Value::Table(y)) => {
@@ -159,6 +472,109 @@ mod tests {
     use crate::action::ActionMode;
 
     #[test]
+    fn keywords_are_the_engine_sections_value_fields() {
+        let names: Vec<String> = keywords().into_iter().map(|k| k.name).collect();
+        for n in [
+            "use_imu",
+            "action_mode",
+            "step_size_range_m",
+            "frequency_range_hz",
+            "gait_hysteresis",
+            "physics_dt_s",
+            "control_dt_s",
+            "ticks_per_step",
+            "substeps",
+            "w_velocity",
+            "fall_height_m",
+            "stall_torque_nm",
+        ] {
+            assert!(names.iter().any(|x| x == n), "{n} missing from {names:?}");
+        }
+        assert!(
+            !names.iter().any(|x| x == "posture" || x == "mode"),
+            "{names:?}"
+        );
+        let values = PipelineSpec::default().keyword_values().unwrap();
+        assert_eq!(values.len(), names.len());
+    }
+
+    #[test]
+    fn an_overlay_sets_what_it_names_and_keeps_the_rest() {
+        let d = PipelineSpec::default();
+        let s = d
+            .with_keywords([
+                ("action_mode", toml::Value::from("shared")),
+                ("w_velocity", toml::Value::from(2)),
+                ("use_imu", toml::Value::from(true)),
+            ])
+            .unwrap();
+        assert_eq!(s.action.mode, ActionMode::Shared);
+        assert_eq!(s.task.w_velocity, 2.0);
+        assert!(s.use_imu);
+        assert_eq!(s.action.step_size_range_m, d.action.step_size_range_m);
+        assert_eq!(s.cpg, d.cpg);
+        // control_dt_s alone: substeps follows; ticks_per_step stays.
+        let s = d
+            .with_keywords([("control_dt_s", toml::Value::from(0.01))])
+            .unwrap();
+        assert_eq!((s.timings.substeps, s.timings.ticks_per_step), (5, 5));
+        let mut t = toml::Table::new();
+        t.insert("cpg".into(), toml::toml! { alpha = 20.0 }.into());
+        assert_eq!(d.overlay(&t).unwrap().cpg.alpha, 20.0);
+    }
+
+    #[test]
+    fn an_overlay_refuses_unknown_fields_wrong_types_and_bad_ratios() {
+        let d = PipelineSpec::default();
+        let e = d
+            .with_keywords([("step_size_range", toml::Value::from(0.1))])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("step_size_range is not a keyword") && e.contains("step_size_range_m"),
+            "{e}"
+        );
+        let e = d
+            .with_keywords([("gait_hysteresis", toml::Value::from("0.1"))])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("gait_hysteresis: gait_hysteresis = \"0.1\": expected a number"),
+            "{e}"
+        );
+        let e = d
+            .with_keywords([("action_mode", toml::Value::from("sideways"))])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("action_mode: action_mode = \"sideways\": unknown variant"),
+            "{e}"
+        );
+        let e = d
+            .with_keywords([("control_dt_s", toml::Value::from(0.003))])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("whole multiple"), "{e}");
+        let e = d
+            .with_keywords([(
+                "step_size_range_m",
+                toml::Value::Array(vec![0.0.into(), 0.5.into()]),
+            )])
+            .unwrap_err()
+            .to_string();
+        // Keywords name the keyword (and its index), the overlay the spec's dotted path.
+        assert!(e.contains("step_size_range_m[1] = 0.5 is out of"), "{e}");
+        assert!(!e.contains("action."), "{e}");
+        let mut t = toml::Table::new();
+        t.insert("cpg".into(), toml::toml! { alfa = 20.0 }.into());
+        assert!(d.overlay(&t).unwrap_err().to_string().contains("alfa"));
+        let mut t = toml::Table::new();
+        t.insert("action".into(), toml::toml! { mode = 5 }.into());
+        let e = d.overlay(&t).unwrap_err().to_string();
+        assert!(e.contains("action.mode = 5: expected a string"), "{e}");
+    }
+
+    #[test]
     fn round_trips_through_toml_and_defaults_are_the_parts_defaults() {
         let d = PipelineSpec::default();
         assert_eq!(d.engine_params(), EngineParams::default());
@@ -180,7 +596,7 @@ mod tests {
         let e = PipelineSpec::from_toml("[action]\nstep_size_range_m = [0.0, 0.5]\n")
             .unwrap_err()
             .to_string();
-        assert!(e.contains("action.step_size_range[1]"), "{e}");
+        assert!(e.contains("action.step_size_range_m[1]"), "{e}");
         let e = PipelineSpec::from_toml("[cpg]\nalpha = -1.0\n")
             .unwrap_err()
             .to_string();

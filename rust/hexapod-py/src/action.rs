@@ -2,7 +2,8 @@
 //! runtime applies to a replayed policy's actions (tested equal to the env's).
 
 use crate::error::IntoPy;
-use hexapod_core::action::{ActionDecoder, ActionSpec};
+use hexapod_core::action::ActionDecoder;
+use hexapod_core::spec::PipelineSpec;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -14,33 +15,18 @@ pub struct PyActionDecoder {
 
 #[pymethods]
 impl PyActionDecoder {
+    /// The decoder of the action table of `spec` (TOML; default: the core's) with the
+    /// `[action]` keywords given (`action_mode`, `step_size_range_m`, …) laid over it.
     #[new]
-    #[pyo3(signature = (action_mode=None, step_size_range=None, step_height_range=None, frequency_range=None, gait_hysteresis=None))]
-    fn new(
-        action_mode: Option<&str>,
-        step_size_range: Option<(f64, f64)>,
-        step_height_range: Option<(f64, f64)>,
-        frequency_range: Option<(f64, f64)>,
-        gait_hysteresis: Option<f64>,
-    ) -> PyResult<Self> {
-        let d = ActionSpec::default();
-        let mode = match action_mode {
-            None => d.mode,
-            Some(name) => crate::engine::mode(name)?,
+    #[pyo3(signature = (spec=None, **fields))]
+    fn new(spec: Option<&str>, fields: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let base = match spec {
+            Some(text) => PipelineSpec::from_toml(text).py()?,
+            None => PipelineSpec::default(),
         };
-        let step_size_range = step_size_range.unwrap_or(d.step_size_range_m);
-        let step_height_range = step_height_range.unwrap_or(d.step_height_range_m);
-        let frequency_range = frequency_range.unwrap_or(d.frequency_range_hz);
-        let gait_hysteresis = gait_hysteresis.unwrap_or(d.gait_hysteresis);
+        let spec = crate::spec::overlay(&base, fields, Some(&["action"]))?;
         Ok(PyActionDecoder {
-            inner: ActionDecoder::new(ActionSpec {
-                mode,
-                step_size_range_m: step_size_range,
-                step_height_range_m: step_height_range,
-                frequency_range_hz: frequency_range,
-                gait_hysteresis,
-                posture: d.posture,
-            }),
+            inner: ActionDecoder::new(spec.action),
         })
     }
 

@@ -114,15 +114,18 @@ pub(crate) fn command_from_kwargs(
             "body_shift" => p.body_shift_m = body_shift(&v)?,
             "foot_radial" => p.foot_radial_m = six(&v, "foot_radial")?,
             "foot_tangential" => p.foot_tangential_m = six(&v, "foot_tangential")?,
-            other => {
-                return Err(pyo3::exceptions::PyTypeError::new_err(format!(
-                    "{what}() got an unexpected keyword argument {other:?}: allowed {}",
-                    COMMAND_KEYWORDS.join(", ")
-                )))
-            }
+            other => return Err(unexpected_keyword(what, other)),
         }
     }
     Ok(c)
+}
+
+/// The `TypeError` of a keyword of `what` that is not among [`COMMAND_KEYWORDS`].
+fn unexpected_keyword(what: &str, key: &str) -> PyErr {
+    pyo3::exceptions::PyTypeError::new_err(format!(
+        "{what}() got an unexpected keyword argument {key:?}: allowed {}",
+        COMMAND_KEYWORDS.join(", ")
+    ))
 }
 
 /// A body shift (x, y) \[m].
@@ -568,83 +571,87 @@ impl PyBatchController {
     /// (n, 2); `foot_radial`, `foot_tangential`: like `step_size`. All `n` commands are
     /// checked before any is applied; a `ValueError` names the controller, the field, the
     /// value and the range.
-    #[pyo3(signature = (gait=None, step_size=None, step_height=None, direction=None, turn=None, frequency=None, *, body_height=None, body_shift=None, foot_radial=None, foot_tangential=None))]
-    #[allow(clippy::too_many_arguments)]
-    fn set_command(
-        &mut self,
-        py: Python<'_>,
-        gait: Option<Bound<'_, PyAny>>,
-        step_size: Option<Bound<'_, PyAny>>,
-        step_height: Option<Bound<'_, PyAny>>,
-        direction: Option<Bound<'_, PyAny>>,
-        turn: Option<Bound<'_, PyAny>>,
-        frequency: Option<Bound<'_, PyAny>>,
-        body_height: Option<Bound<'_, PyAny>>,
-        body_shift: Option<Bound<'_, PyAny>>,
-        foot_radial: Option<Bound<'_, PyAny>>,
-        foot_tangential: Option<Bound<'_, PyAny>>,
-    ) -> PyResult<()> {
+    #[pyo3(signature = (**fields))]
+    fn set_command(&mut self, py: Python<'_>, fields: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
         let n = self.inner.len();
         let mut cmds: Vec<Command> = self.inner.commands();
-        if let Some(g) = gait {
-            let names: Vec<String> = if let Ok(one) = g.extract::<String>() {
-                vec![one; n]
-            } else {
-                g.extract()?
-            };
-            if names.len() != n {
-                return Err(value_error(format!(
-                    "gait must be a name or {n} names, got {}",
-                    names.len()
-                )));
+        let Some(fields) = fields else {
+            return Ok(());
+        };
+        for (key, v) in fields.iter() {
+            let key: String = key.extract()?;
+            if v.is_none() {
+                continue;
             }
-            for (c, name) in cmds.iter_mut().zip(&names) {
-                c.gait = Gait::by_name(name).py()?;
-            }
-        }
-        if let Some(v) = step_size {
-            for (c, row) in cmds.iter_mut().zip(per_leg(py, &v, n, "step_size")?) {
-                c.step_size_m = row;
-            }
-        }
-        if let Some(v) = step_height {
-            for (c, row) in cmds.iter_mut().zip(per_leg(py, &v, n, "step_height")?) {
-                c.step_height_m = row;
-            }
-        }
-        if let Some(v) = direction {
-            for (c, x) in cmds.iter_mut().zip(per_robot(py, &v, n, "direction")?) {
-                c.direction_rad = x;
-            }
-        }
-        if let Some(v) = turn {
-            for (c, x) in cmds.iter_mut().zip(per_robot(py, &v, n, "turn")?) {
-                c.turn = x;
-            }
-        }
-        if let Some(v) = frequency {
-            for (c, x) in cmds.iter_mut().zip(per_robot(py, &v, n, "frequency")?) {
-                c.frequency_hz = x;
-            }
-        }
-        if let Some(v) = body_height {
-            for (c, x) in cmds.iter_mut().zip(per_robot(py, &v, n, "body_height")?) {
-                c.posture.body_height_m = x;
-            }
-        }
-        if let Some(v) = body_shift {
-            for (c, xy) in cmds.iter_mut().zip(per_robot_xy(py, &v, n)?) {
-                c.posture.body_shift_m = xy;
-            }
-        }
-        if let Some(v) = foot_radial {
-            for (c, row) in cmds.iter_mut().zip(per_leg(py, &v, n, "foot_radial")?) {
-                c.posture.foot_radial_m = row;
-            }
-        }
-        if let Some(v) = foot_tangential {
-            for (c, row) in cmds.iter_mut().zip(per_leg(py, &v, n, "foot_tangential")?) {
-                c.posture.foot_tangential_m = row;
+            let c = cmds.iter_mut();
+            match key.as_str() {
+                "gait" => {
+                    let names: Vec<String> = if let Ok(one) = v.extract::<String>() {
+                        vec![one; n]
+                    } else {
+                        v.extract().map_err(|_| {
+                            value_error(format!(
+                                "gait must be a name or {n} names, got {}",
+                                describe(&v)
+                            ))
+                        })?
+                    };
+                    if names.len() != n {
+                        return Err(value_error(format!(
+                            "gait must be a name or {n} names, got {}",
+                            names.len()
+                        )));
+                    }
+                    for (c, name) in c.zip(&names) {
+                        c.gait = Gait::by_name(name).py()?;
+                    }
+                }
+                "step_size" => {
+                    for (c, row) in c.zip(per_leg(py, &v, n, "step_size")?) {
+                        c.step_size_m = row;
+                    }
+                }
+                "step_height" => {
+                    for (c, row) in c.zip(per_leg(py, &v, n, "step_height")?) {
+                        c.step_height_m = row;
+                    }
+                }
+                "direction" => {
+                    for (c, x) in c.zip(per_robot(py, &v, n, "direction")?) {
+                        c.direction_rad = x;
+                    }
+                }
+                "turn" => {
+                    for (c, x) in c.zip(per_robot(py, &v, n, "turn")?) {
+                        c.turn = x;
+                    }
+                }
+                "frequency" => {
+                    for (c, x) in c.zip(per_robot(py, &v, n, "frequency")?) {
+                        c.frequency_hz = x;
+                    }
+                }
+                "body_height" => {
+                    for (c, x) in c.zip(per_robot(py, &v, n, "body_height")?) {
+                        c.posture.body_height_m = x;
+                    }
+                }
+                "body_shift" => {
+                    for (c, xy) in c.zip(per_robot_xy(py, &v, n)?) {
+                        c.posture.body_shift_m = xy;
+                    }
+                }
+                "foot_radial" => {
+                    for (c, row) in c.zip(per_leg(py, &v, n, "foot_radial")?) {
+                        c.posture.foot_radial_m = row;
+                    }
+                }
+                "foot_tangential" => {
+                    for (c, row) in c.zip(per_leg(py, &v, n, "foot_tangential")?) {
+                        c.posture.foot_tangential_m = row;
+                    }
+                }
+                other => return Err(unexpected_keyword("BatchController.set_command", other)),
             }
         }
         self.inner.set_commands(&cmds).py()

@@ -5,14 +5,14 @@
 
 use crate::error::{value_error, IntoPy};
 use crate::kinematics::PyRobotGeometry;
-use hexapod_core::action::{ActionMode, ActionSpec};
+use hexapod_core::action::ActionSpec;
 use hexapod_core::engine::{
     imu_reading, Actuators, BatchEngine, EngineParams, PolicyStep, StateLayout, StepOutcome,
-    StepTimings, TaskParams, REWARD_TERM_NAMES, TASK_COMMAND_LEN,
+    REWARD_TERM_NAMES, TASK_COMMAND_LEN,
 };
 use hexapod_core::kinematics::RobotGeometry;
 use hexapod_core::observation::ObservationLayout;
-use hexapod_core::spec::PipelineSpec;
+use hexapod_core::spec::{keywords, PipelineSpec};
 use hexapod_core::NUM_JOINTS;
 use numpy::{
     PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3,
@@ -23,14 +23,6 @@ use pyo3::types::PyDict;
 
 /// Columns of the `stats` array `finish` writes, one row per robot.
 const STATS_LEN: usize = StepOutcome::STATS_NAMES.len();
-
-pub(crate) fn mode(name: &str) -> PyResult<ActionMode> {
-    ActionMode::by_name(name).map_err(|_| {
-        value_error(format!(
-            "action_mode = {name:?}: expected 'per_leg', 'shared' or 'per_leg_posture'"
-        ))
-    })
-}
 
 fn actuators(a: PyReadonlyArray2<'_, f64>) -> PyResult<Actuators> {
     let v = a.as_array();
@@ -52,42 +44,20 @@ fn actuators(a: PyReadonlyArray2<'_, f64>) -> PyResult<Actuators> {
     })
 }
 
-/// The action table's keywords with their values in `a`, into `out`.
+/// The action table's keywords (`action_mode`, `step_size_range_m`, `step_height_range_m`,
+/// `frequency_range_hz`, `gait_hysteresis`) with their values in `a`, into `out`.
 pub(crate) fn action_items(out: &Bound<'_, PyDict>, a: &ActionSpec) -> PyResult<()> {
-    out.set_item("action_mode", a.mode.name())?;
-    out.set_item("step_size_range", a.step_size_range_m)?;
-    out.set_item("step_height_range", a.step_height_range_m)?;
-    out.set_item("frequency_range", a.frequency_range_hz)?;
-    out.set_item("gait_hysteresis", a.gait_hysteresis)?;
-    Ok(())
-}
-
-/// Every keyword of the engine with its value in `p`.
-fn params_dict<'py>(py: Python<'py>, p: &EngineParams) -> PyResult<Bound<'py, PyDict>> {
-    let out = PyDict::new(py);
-    action_items(&out, &p.action)?;
-    out.set_item("physics_dt", p.timings.physics_dt_s)?;
-    out.set_item("control_dt", p.timings.control_dt_s)?;
-    out.set_item("policy_dt", p.timings.policy_dt_s())?;
-    out.set_item("use_imu", p.use_imu)?;
-    let k = p.task;
-    for (name, v) in [
-        ("w_velocity", k.w_velocity),
-        ("w_yaw", k.w_yaw),
-        ("w_energy", k.w_energy),
-        ("w_stability", k.w_stability),
-        ("w_fall", k.w_fall),
-        ("velocity_width", k.velocity_width),
-        ("yaw_width", k.yaw_width),
-        ("height_scale", k.height_scale),
-        ("fall_height", k.fall_height_m),
-        ("fall_tilt", k.fall_tilt_rad),
-        ("slope_tan", k.slope_tan),
-        ("stall_torque", k.stall_torque_nm),
-    ] {
-        out.set_item(name, v)?;
+    let spec = PipelineSpec {
+        action: *a,
+        ..PipelineSpec::default()
+    };
+    let all = crate::spec::keyword_dict(out.py(), &spec)?;
+    for k in keywords().into_iter().filter(|k| k.section == "action") {
+        if let Some(v) = all.get_item(&k.name)? {
+            out.set_item(&k.name, v)?;
+        }
     }
-    Ok(out)
+    Ok(())
 }
 
 /// N simulated robots' policy steps (action decoding, CPG controller, command latency,
@@ -117,9 +87,10 @@ impl PyBatchEngine {
 impl PyBatchEngine {
     /// `n` robots of `geometry` (default: the paper's), for a physics model with `nq`
     /// positions, `nv` velocities and state rows of `state_size` entries, whose bodies
-    /// weigh `mass` [kg]. Every other keyword overrides one default of the core.
+    /// weigh `mass` [kg]. `spec` is a pipeline spec's TOML (default: the core's), and every
+    /// other keyword is a spec keyword (`spec_keywords()`) laid over it.
     #[new]
-    #[pyo3(signature = (n, *, nq, nv, state_size, mass, geometry=None, spec=None, action_mode=None, step_size_range=None, step_height_range=None, frequency_range=None, gait_hysteresis=None, physics_dt=None, control_dt=None, policy_dt=None, use_imu=None, w_velocity=None, w_yaw=None, w_energy=None, w_stability=None, w_fall=None, velocity_width=None, yaw_width=None, height_scale=None, fall_height=None, fall_tilt=None, slope_tan=None, stall_torque=None))]
+    #[pyo3(signature = (n, *, nq, nv, state_size, mass, geometry=None, spec=None, **fields))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         n: usize,
@@ -129,72 +100,18 @@ impl PyBatchEngine {
         mass: f64,
         geometry: Option<PyRobotGeometry>,
         spec: Option<&str>,
-        action_mode: Option<&str>,
-        step_size_range: Option<(f64, f64)>,
-        step_height_range: Option<(f64, f64)>,
-        frequency_range: Option<(f64, f64)>,
-        gait_hysteresis: Option<f64>,
-        physics_dt: Option<f64>,
-        control_dt: Option<f64>,
-        policy_dt: Option<f64>,
-        use_imu: Option<bool>,
-        w_velocity: Option<f64>,
-        w_yaw: Option<f64>,
-        w_energy: Option<f64>,
-        w_stability: Option<f64>,
-        w_fall: Option<f64>,
-        velocity_width: Option<f64>,
-        yaw_width: Option<f64>,
-        height_scale: Option<f64>,
-        fall_height: Option<f64>,
-        fall_tilt: Option<f64>,
-        slope_tan: Option<f64>,
-        stall_torque: Option<f64>,
+        fields: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         if n == 0 || n > 100_000 {
             return Err(value_error(format!(
                 "num_envs = {n} is out of range: allowed 1 ..= 100000"
             )));
         }
-        let mut base = match spec {
+        let base = match spec {
             Some(text) => PipelineSpec::from_toml(text).py()?,
             None => PipelineSpec::default(),
         };
-        let t = base.timings;
-        if physics_dt.is_some() || control_dt.is_some() || policy_dt.is_some() {
-            base.timings = StepTimings::from_periods(
-                physics_dt.unwrap_or(t.physics_dt_s),
-                control_dt.unwrap_or(t.control_dt_s),
-                policy_dt.unwrap_or(t.policy_dt_s()),
-            )
-            .py()?;
-        }
-        let a = base.action;
-        base.action = ActionSpec {
-            mode: action_mode.map(mode).transpose()?.unwrap_or(a.mode),
-            step_size_range_m: step_size_range.unwrap_or(a.step_size_range_m),
-            step_height_range_m: step_height_range.unwrap_or(a.step_height_range_m),
-            frequency_range_hz: frequency_range.unwrap_or(a.frequency_range_hz),
-            gait_hysteresis: gait_hysteresis.unwrap_or(a.gait_hysteresis),
-            posture: a.posture,
-        };
-        let k = base.task;
-        base.task = TaskParams {
-            w_velocity: w_velocity.unwrap_or(k.w_velocity),
-            w_yaw: w_yaw.unwrap_or(k.w_yaw),
-            w_energy: w_energy.unwrap_or(k.w_energy),
-            w_stability: w_stability.unwrap_or(k.w_stability),
-            w_fall: w_fall.unwrap_or(k.w_fall),
-            velocity_width: velocity_width.unwrap_or(k.velocity_width),
-            yaw_width: yaw_width.unwrap_or(k.yaw_width),
-            height_scale: height_scale.unwrap_or(k.height_scale),
-            fall_height_m: fall_height.unwrap_or(k.fall_height_m),
-            fall_tilt_rad: fall_tilt.unwrap_or(k.fall_tilt_rad),
-            slope_tan: slope_tan.unwrap_or(k.slope_tan),
-            stall_torque_nm: stall_torque.unwrap_or(k.stall_torque_nm),
-        };
-        base.use_imu = use_imu.unwrap_or(base.use_imu);
-        base.validate().py()?;
+        let base = crate::spec::overlay(&base, fields, None)?;
         let params = base.engine_params();
         let g: RobotGeometry = geometry.map(|g| g.inner).unwrap_or_default();
         let controller = base.controller(&g).py()?;
@@ -209,16 +126,16 @@ impl PyBatchEngine {
         })
     }
 
-    /// The core's defaults of every keyword, as a dict.
+    /// The core's default of every spec keyword, as a dict.
     #[staticmethod]
     fn defaults<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        params_dict(py, &EngineParams::default())
+        crate::spec::keyword_dict(py, &PipelineSpec::default())
     }
 
-    /// The resolved parameters (every keyword with the value in force), as a dict.
+    /// Every spec keyword with the value in force, as a dict.
     #[getter]
     fn resolved<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        params_dict(py, &self.params)
+        crate::spec::keyword_dict(py, &self.spec)
     }
 
     /// The resolved pipeline spec (`hexapod_core::spec`), as TOML.
@@ -467,6 +384,13 @@ impl PyBatchEngine {
             .ok_or_else(|| value_error(format!("env = {env} is out of range")))?;
         Ok(PyArray1::from_slice(py, e.controller().cpg().phase()))
     }
+}
+
+/// The spec keywords (`BatchEngine`'s and the env's keywords that set the pipeline spec), in
+/// the core's order.
+#[pyfunction]
+pub fn spec_keywords() -> Vec<String> {
+    keywords().into_iter().map(|k| k.name).collect()
 }
 
 /// A pipeline spec (TOML) checked and written out with every default filled in;

@@ -17,6 +17,7 @@ mod policy;
 mod robot;
 mod servo;
 mod sim_servo;
+mod spec;
 
 use hexapod_core::gait::{Gait, GaitKind};
 use pyo3::prelude::*;
@@ -50,6 +51,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<sim_servo::PySetpointFilter>()?;
     m.add_class::<engine::PyBatchEngine>()?;
     m.add_function(wrap_pyfunction!(engine::pipeline_spec, m)?)?;
+    m.add_function(wrap_pyfunction!(engine::spec_keywords, m)?)?;
     m.add_function(wrap_pyfunction!(engine::pipeline_spec_difference, m)?)?;
     m.add_function(wrap_pyfunction!(robot::robot_spec_difference, m)?)?;
     m.add_class::<policy::PyPolicy>()?;

@@ -221,8 +221,8 @@ impl PyRobotRuntime {
         self.io.observation_len()
     }
 
-    /// The action table: `action_mode`, `step_size_range`, `step_height_range`,
-    /// `frequency_range`, `gait_hysteresis` (the simulated env's attributes of those names).
+    /// The action table: `action_mode`, `step_size_range_m`, `step_height_range_m`,
+    /// `frequency_range_hz`, `gait_hysteresis` (the simulated env's attributes of those names).
     #[getter]
     fn action_table<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let out = PyDict::new(py);

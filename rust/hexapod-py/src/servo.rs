@@ -99,16 +99,16 @@ impl PySimServos {
     }
 
     /// One policy step of the simulation in one call: `ticks` controller ticks of
-    /// `control_dt` [s], after each the set-points follow that tick's goals for `substeps`
+    /// `control_dt_s` [s], after each the set-points follow that tick's goals for `substeps`
     /// steps of `dt` [s]. Returns the set-points after every step, (ticks · substeps, 18)
-    /// [rad]: the same as `follow(controller.step(control_dt)["servo_goals"], dt, substeps)`
+    /// [rad]: the same as `follow(controller.step(control_dt_s)["servo_goals"], dt, substeps)`
     /// per tick, without a dict per tick.
     fn drive<'py>(
         &mut self,
         py: Python<'py>,
         controller: &mut PyController,
         ticks: usize,
-        control_dt: f64,
+        control_dt_s: f64,
         dt: f64,
         substeps: usize,
     ) -> PyResult<Bound<'py, PyAny>> {
@@ -124,7 +124,7 @@ impl PySimServos {
         let mut out = Vec::with_capacity(ticks * substeps * NUM_JOINTS);
         let mut angles = [0.0; NUM_JOINTS];
         for _ in 0..ticks {
-            controller.inner.tick(control_dt, &mut tick).py()?;
+            controller.inner.tick(control_dt_s, &mut tick).py()?;
             for _ in 0..substeps {
                 self.bank
                     .follow(&self.map, &tick.servo_goals, dt, &mut angles);
@@ -138,16 +138,16 @@ impl PySimServos {
 
     /// What the servos report for joint angles [rad], velocities [rad/s] and torques [N·m]:
     /// a dict of (18,) uint16 arrays position, speed, load.
-    #[pyo3(signature = (angles, velocities, torques, stall_torque=None))]
+    #[pyo3(signature = (angles, velocities, torques, stall_torque_nm=None))]
     fn readings<'py>(
         &self,
         py: Python<'py>,
         angles: PyReadonlyArray1<'_, f64>,
         velocities: PyReadonlyArray1<'_, f64>,
         torques: PyReadonlyArray1<'_, f64>,
-        stall_torque: Option<f64>,
+        stall_torque_nm: Option<f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let stall_torque = stall_torque.unwrap_or(ax12::STALL_TORQUE_NM);
+        let stall_torque = stall_torque_nm.unwrap_or(ax12::STALL_TORQUE_NM);
         let r = readings_from_joints(
             &self.map,
             &fixed(angles, "angles")?,

@@ -186,8 +186,8 @@ impl PySimServoParams {
     }
 }
 
-/// The set-point path of `params` for `n` envs of `nu` servos stepped every `physics_dt`
-/// [s]: a speed limit, then the backlash's play, then the delay (linear between physics
+/// The set-point path of `params` for `n` envs of `nu` servos stepped every
+/// `physics_dt_s` [s]: a speed limit, then the backlash's play, then the delay (linear between physics
 /// steps). Each env keeps its own history.
 #[pyclass(name = "SetpointFilter", module = "hexapod_env._core")]
 pub struct PySetpointFilter {
@@ -197,14 +197,14 @@ pub struct PySetpointFilter {
 #[pymethods]
 impl PySetpointFilter {
     #[new]
-    fn new(params: &PySimServoParams, n: usize, nu: usize, physics_dt: f64) -> PyResult<Self> {
+    fn new(params: &PySimServoParams, n: usize, nu: usize, physics_dt_s: f64) -> PyResult<Self> {
         if n == 0 || n > 100_000 || nu == 0 || nu > 1000 {
             return Err(value_error(format!(
                 "n = {n} and nu = {nu} must be in 1 ..= 100000 and 1 ..= 1000"
             )));
         }
         Ok(PySetpointFilter {
-            inner: SetpointFilter::new(&params.inner, n, nu, physics_dt).py()?,
+            inner: SetpointFilter::new(&params.inner, n, nu, physics_dt_s).py()?,
         })
     }
 

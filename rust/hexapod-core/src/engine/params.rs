@@ -21,9 +21,9 @@ pub struct StepTimings {
     pub control_dt_s: f64,
     /// Physics step \[s].
     pub physics_dt_s: f64,
-    /// Controller ticks per policy step (`policy_dt / control_dt`).
+    /// Controller ticks per policy step (`policy_dt_s / control_dt_s`).
     pub ticks_per_step: usize,
-    /// Physics steps per controller tick (`control_dt / physics_dt`).
+    /// Physics steps per controller tick (`control_dt_s / physics_dt_s`).
     pub substeps: usize,
 }
 
@@ -40,13 +40,18 @@ impl Default for StepTimings {
 }
 
 impl StepTimings {
-    /// The timings of `physics_dt`, `control_dt` and `policy_dt` \[s]: `control_dt` must be a
-    /// whole multiple of `physics_dt` and `policy_dt` of `control_dt`.
+    /// The timings of `physics_dt_s`, `control_dt_s` and `policy_dt_s` \[s]: `control_dt_s` must be a
+    /// whole multiple of `physics_dt_s` and `policy_dt_s` of `control_dt_s`.
     pub fn from_periods(physics_dt_s: f64, control_dt_s: f64, policy_dt_s: f64) -> Result<Self> {
-        in_range(|| "physics_dt".into(), physics_dt_s, 1e-5, 0.1)?;
-        in_range(|| "control_dt".into(), control_dt_s, physics_dt_s, 1.0)?;
+        in_range(|| "timings.physics_dt_s".into(), physics_dt_s, 1e-5, 0.1)?;
         in_range(
-            || "policy_dt".into(),
+            || "timings.control_dt_s".into(),
+            control_dt_s,
+            physics_dt_s,
+            1.0,
+        )?;
+        in_range(
+            || "policy_dt_s".into(),
             policy_dt_s,
             control_dt_s,
             MAX_POLICY_DT_S,
@@ -67,8 +72,14 @@ impl StepTimings {
         let t = StepTimings {
             control_dt_s,
             physics_dt_s,
-            substeps: whole(("control_dt", control_dt_s), ("physics_dt", physics_dt_s))?,
-            ticks_per_step: whole(("policy_dt", policy_dt_s), ("control_dt", control_dt_s))?,
+            substeps: whole(
+                ("timings.control_dt_s", control_dt_s),
+                ("timings.physics_dt_s", physics_dt_s),
+            )?,
+            ticks_per_step: whole(
+                ("policy_dt_s", policy_dt_s),
+                ("timings.control_dt_s", control_dt_s),
+            )?,
         };
         t.validate()?;
         Ok(t)
@@ -366,19 +377,19 @@ impl EngineParams {
         let h_max = controller.params().trajectory.max_step_height_m;
         let ranges = [
             (
-                "action.step_size_range",
+                "action.step_size_range_m",
                 a.step_size_range_m,
                 0.0,
                 limits.max_step_size_m,
             ),
             (
-                "action.step_height_range",
+                "action.step_height_range_m",
                 a.step_height_range_m,
                 0.0,
                 h_max,
             ),
             (
-                "action.frequency_range",
+                "action.frequency_range_hz",
                 a.frequency_range_hz,
                 limits.frequency_range_hz.0,
                 limits.frequency_range_hz.1,

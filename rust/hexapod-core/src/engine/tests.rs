@@ -121,7 +121,7 @@ fn action_ranges_must_fit_the_command_limits_and_timings_must_divide() {
     let mut p = EngineParams::default();
     p.action.step_size_range_m = (0.0, 1.0);
     let e = PolicyStep::new(c.clone(), p, 1.8).unwrap_err().to_string();
-    assert!(e.contains("action.step_size_range[1]"), "{e}");
+    assert!(e.contains("action.step_size_range_m[1]"), "{e}");
     let mut p = EngineParams::default();
     p.action.frequency_range_hz = (0.01, 2.0);
     assert!(PolicyStep::new(c, p, 1.8).is_err());
@@ -129,7 +129,7 @@ fn action_ranges_must_fit_the_command_limits_and_timings_must_divide() {
         .unwrap_err()
         .to_string();
     assert!(
-        e.contains("control_dt = 0.003 must be a whole multiple of physics_dt"),
+        e.contains("timings.control_dt_s = 0.003 must be a whole multiple of timings.physics_dt_s"),
         "{e}"
     );
     assert!(StepTimings::from_periods(0.0, 0.02, 0.1).is_err());

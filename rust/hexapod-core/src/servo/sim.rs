@@ -261,23 +261,23 @@ pub struct SetpointFilter {
 }
 
 impl SetpointFilter {
-    /// The filter for `n` envs of `nu` servos stepped every `physics_dt` \[s] (each env at
+    /// The filter for `n` envs of `nu` servos stepped every `physics_dt_s` \[s] (each env at
     /// rest at 0 until [`SetpointFilter::reset`]).
-    pub fn new(params: &SimServoParams, n: usize, nu: usize, physics_dt: f64) -> Result<Self> {
+    pub fn new(params: &SimServoParams, n: usize, nu: usize, physics_dt_s: f64) -> Result<Self> {
         params.validate()?;
-        in_range(|| "physics_dt".to_owned(), physics_dt, 1e-5, 0.1)?;
+        in_range(|| "physics_dt_s".to_owned(), physics_dt_s, 1e-5, 0.1)?;
         if nu == 0 {
             return Err(Error::InvalidConfig {
                 field: "nu".to_owned(),
                 reason: "a filter needs at least one servo".to_owned(),
             });
         }
-        let steps = params.delay_s / physics_dt;
+        let steps = params.delay_s / physics_dt_s;
         let whole = steps.floor();
         let size = whole as usize + 2;
         Ok(SetpointFilter {
             nu,
-            step_rad: params.max_speed_rad_s * physics_dt,
+            step_rad: params.max_speed_rad_s * physics_dt_s,
             half_gap_rad: 0.5 * params.backlash_rad,
             whole: whole as usize,
             frac: steps - whole,
