@@ -24,6 +24,7 @@
 //! [controller.cpg]          # the pipeline spec's controller (hexapod_core::spec): CPG,
 //! [controller.trajectory]   # trajectory and command limits; default: the core's
 //! [controller.limits]
+//! [controller.estimator]    # the contact and odometry estimate of the observation
 //! [action]                  # the action table a replayed policy must use (mode,
 //!                           # step_size_range_m, ...); default: the policy's own
 //! ```
@@ -126,7 +127,7 @@ pub struct RobotConfig {
     /// Servos (`None`: ids 1–18 leg-major, sign +1, offset 0, the geometry's limits).
     pub servos: Option<ServoMap>,
     /// The controller: `[controller.cpg]`, `[controller.trajectory]`, `[controller.limits]`,
-    /// the controller part of the pipeline spec (`hexapod_core::spec`); every field defaults
+    /// `[controller.estimator]`, the controller part of the pipeline spec (`hexapod_core::spec`); every field defaults
     /// to the core's. A replayed policy whose spec differs is refused, naming the field.
     pub controller: ControllerParams,
     /// The action table (`[action]`, `hexapod_core::action::ActionSpec`) a replayed policy
@@ -314,13 +315,14 @@ impl RobotConfig {
     }
 
     /// The robot's pipeline spec for a policy trained with `trained`: the policy's, with
-    /// this config's controller, servo encoding and (if it has one) action table laid over
+    /// this config's controller (its estimator included), servo encoding and (if it has one) action table laid over
     /// it. A policy runs here only if the two agree ([`PipelineSpec::first_difference`]).
     pub fn pipeline_spec(&self, trained: &PipelineSpec) -> PipelineSpec {
         PipelineSpec {
             cpg: self.controller.cpg,
             trajectory: self.controller.trajectory,
             limits: self.controller.limits,
+            estimator: self.controller.estimator,
             servo: self.servo_map().params,
             action: self.action.unwrap_or(trained.action),
             ..*trained
@@ -362,6 +364,24 @@ mod tests {
         assert!(toml::from_str::<RobotConfig>("lop_hz = 5.0").is_err());
         let e = toml::from_str::<RobotConfig>("stop = \"drop\"").unwrap_err();
         assert!(e.to_string().contains("hold"), "{e}");
+    }
+
+    #[test]
+    fn a_policy_whose_estimator_differs_from_the_configs_is_refused_naming_the_field() {
+        use hexapod_core::spec::PipelineSpec;
+        let cfg = RobotConfig::default();
+        let trained = PipelineSpec::default();
+        assert_eq!(trained.first_difference(&cfg.pipeline_spec(&trained)), None);
+        // The runtime estimates contact with the config's estimator: a policy trained with
+        // another sees other observations, so the two specs must differ there.
+        let mut other = trained;
+        other.estimator.contact_height_m = 0.02;
+        let d = other
+            .first_difference(&cfg.pipeline_spec(&other))
+            .expect("a difference");
+        assert!(d.contains("estimator.contact_height_m"), "{d}");
+        let cfg = RobotConfig::parse("[controller.estimator]\ncontact_height_m = 0.02\n").unwrap();
+        assert_eq!(other.first_difference(&cfg.pipeline_spec(&other)), None);
     }
 
     #[test]
