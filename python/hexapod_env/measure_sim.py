@@ -39,7 +39,7 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 import numpy.typing as npt  # noqa: E402
 
-from hexapod_env.core import Controller, gait_names  # noqa: E402
+from hexapod_env.core import BatchEngine, Controller, gait_names  # noqa: E402
 from hexapod_env.envs.batch import LEGS, STATE_SPEC  # noqa: E402
 from hexapod_env.envs.cpg_env import HexapodCPGEnv  # noqa: E402
 
@@ -51,6 +51,8 @@ CONTACT_N = 1.0
 STEP_M, HEIGHT_M, FREQ_HZ = 0.05, 0.03, 1.0
 #: Settling time before anything is measured [s].
 SETTLE_S = 3.0
+#: MuJoCo's step, at which every state is recorded [s]: the pipeline spec's default.
+PHYSICS_DT_S = float(BatchEngine.defaults()["physics_dt_s"])
 
 
 def commit_id(exclude: Path | None = None) -> str:
@@ -91,25 +93,28 @@ class Command:
     frequency: float = FREQ_HZ
 
 
-def _inv(x: float, lo: float, hi: float) -> float:
-    return 2.0 * (x - lo) / (hi - lo) - 1.0
-
-
 def action(env: HexapodCPGEnv, c: Command) -> Array:
-    """The per-leg action that decodes to ``c`` (the inverse of the env's action table)."""
-    a = np.full(19, -1.0)
-    a[GAITS.index(c.gait)] = 1.0
+    """The action of the env's table that decodes to ``c`` (the core's encoder); a command
+    outside the env's action ranges is refused, where the encoder would clamp it."""
     size = np.broadcast_to(np.asarray(c.step_size, dtype=np.float64), (6,))
     height = np.broadcast_to(np.asarray(c.step_height, dtype=np.float64), (6,))
-    a[4:10] = [_inv(s, *env.step_size_range_m) for s in size]
-    a[10:16] = [_inv(h, *env.step_height_range_m) for h in height]
-    d = math.remainder(c.direction, 2.0 * math.pi)
-    a[16] = d / math.pi
-    a[17] = c.turn
-    a[18] = _inv(c.frequency, *env.frequency_range_hz)
-    if not np.all(np.abs(a) <= 1.0 + 1e-12):
-        raise ValueError(f"command {c} is outside the env's action ranges")
-    return a
+    for name, values, (lo, hi) in (
+        ("step_size", size, env.step_size_range_m),
+        ("step_height", height, env.step_height_range_m),
+        ("frequency", np.array([c.frequency]), env.frequency_range_hz),
+    ):
+        if not np.all((values >= lo) & (values <= hi)):
+            raise ValueError(
+                f"command {c} is outside the env's action ranges: {name} in [{lo}, {hi}]"
+            )
+    return env.batch.engine.encode_action(
+        gait=c.gait,
+        step_size=size.tolist(),
+        step_height=height.tolist(),
+        direction=c.direction,
+        turn=c.turn,
+        frequency=c.frequency,
+    )
 
 
 def make_env(stance_profile: str = "linear") -> HexapodCPGEnv:
@@ -290,7 +295,7 @@ def slip_study() -> dict[str, Any]:
         for gait in GAITS:
             tr = run(lambda t, g=gait: Command(gait=g), seconds, profile)
             a = tr.arrays()
-            r = stance_slip(a, SETTLE_S, seconds, 0.002, FREQ_HZ)
+            r = stance_slip(a, SETTLE_S, seconds, PHYSICS_DT_S, FREQ_HZ)
             r["fell"] = tr.fell
             out[f"{profile}/{gait}"] = r
     return out
@@ -406,9 +411,9 @@ def per_leg_study() -> dict[str, Any]:
     ctl = Controller()
     ctl.set_command(gait="tripod", step_size=list(PER_LEG_SIZE), step_height=list(PER_LEG_HEIGHT))
     targets = []
-    for k in range(round(seconds / 0.002)):
-        o = ctl.step(0.002)
-        if k * 0.002 >= SETTLE_S:
+    for k in range(round(seconds / PHYSICS_DT_S)):
+        o = ctl.step(PHYSICS_DT_S)
+        if k * PHYSICS_DT_S >= SETTLE_S:
             targets.append(o["foot_positions"])
     tgt = np.array(targets)
     legs = []

@@ -183,7 +183,7 @@ fn inv(x: f64, (lo, hi): (f64, f64)) -> f64 {
 
 impl ActionSpec {
     /// An action that decodes to `command` (up to the clipping of values outside the
-    /// ranges): score 1 for the command's gait and −1 for the others, every other entry
+    /// ranges, and with the direction wrapped into [−π, π]): score 1 for the command's gait and −1 for the others, every other entry
     /// the inverse of its mapping. A shared mode takes leg 0's step size and height.
     /// The baselines act through it, so they speak the policy's action table.
     pub fn encode(&self, command: &Command) -> Vec<f64> {
@@ -198,7 +198,16 @@ impl ActionSpec {
         let legs = mode.step_entries();
         out.extend((0..legs).map(|i| inv(command.step_size_m[i], self.step_size_range_m)));
         out.extend((0..legs).map(|i| inv(command.step_height_m[i], self.step_height_range_m)));
-        out.push(command.direction_rad / PI);
+        // An angle outside [−π, π] is wrapped (the action's entry spans one turn); one
+        // inside, ±π included, is kept as it is.
+        let d = command.direction_rad;
+        out.push(
+            if d.abs() > PI {
+                crate::angle::wrap_pi(d)
+            } else {
+                d
+            } / PI,
+        );
         out.push(command.turn);
         out.push(inv(command.frequency_hz, self.frequency_range_hz));
         if mode.posture_entries() > 0 {
@@ -513,6 +522,20 @@ mod tests {
             }
             assert!((got.direction_rad - 0.5).abs() < 1e-15);
             assert!((got.frequency_hz - 1.25).abs() < 1e-15);
+        }
+        // A direction past ±π is wrapped into the action's one turn; ±π itself is kept.
+        let spec = ActionSpec::default();
+        for (d, want) in [(5.0 * PI / 3.0, -PI / 3.0), (-1.5 * PI, 0.5 * PI), (PI, PI)] {
+            let c = Command {
+                direction_rad: d,
+                ..Command::default()
+            };
+            let got = ActionDecoder::new(spec).decode(&spec.encode(&c)).unwrap();
+            assert!(
+                (got.direction_rad - want).abs() < 1e-12,
+                "{d}: {}",
+                got.direction_rad
+            );
         }
         assert_eq!(
             ActionMode::by_name("per_leg_posture").unwrap(),
