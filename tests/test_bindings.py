@@ -219,7 +219,7 @@ def test_traditional_and_leader_locked_variants():
     cons = measure_transition("tripod", "tetrapod", 1.0, variant="consensus")
     assert cons["settle_s"] < 0.55 < 0.95 < cons["bound_s"]
     assert CpgNetwork("rice", 1.0, variant="consensus").variant == "consensus"
-    with pytest.raises(ValueError, match="unknown cpg variant"):
+    with pytest.raises(ValueError, match=r"variant = \"hopf\": unknown variant .*expected one of"):
         CpgNetwork(variant="hopf")
 
 

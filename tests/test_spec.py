@@ -74,3 +74,66 @@ def test_the_spec_sets_the_physics_and_policy_periods():
     assert env.batch.states.shape[1] == 25  # five ticks of five 4 ms steps
     with pytest.raises(ValueError, match="timings.substeps"):
         HexapodCPGEnv(spec="[timings]\nphysics_dt_s = 0.004\n")
+
+
+def _typed_dict_keys(name: str) -> set[str]:
+    """The keys of a TypedDict of ``_core.pyi``, its bases' included."""
+    import ast
+    from pathlib import Path
+
+    import hexapod_env
+
+    tree = ast.parse((Path(hexapod_env.__file__).parent / "_core.pyi").read_text())
+    classes = {n.name: n for n in tree.body if isinstance(n, ast.ClassDef)}
+    node = classes[name]
+    keys = {
+        s.target.id
+        for s in node.body
+        if isinstance(s, ast.AnnAssign) and isinstance(s.target, ast.Name)
+    }
+    for base in node.bases:
+        if isinstance(base, ast.Name) and base.id in classes:
+            keys |= _typed_dict_keys(base.id)
+    return keys
+
+
+def test_the_stubs_keywords_are_the_specs_fields():
+    """The keyword TypedDicts of the stubs list exactly the fields the core takes."""
+    import tomllib
+
+    from hexapod_env.core import Controller, CpgNetwork, spec_keywords
+
+    spec = tomllib.loads(pipeline_spec())
+    fields = {
+        sec: {k for k, v in spec[sec].items() if not isinstance(v, dict)}
+        for sec in ("action", "cpg", "trajectory")
+    }
+    assert _typed_dict_keys("_SpecKeywords") == set(spec_keywords())
+    action = {"action_mode" if k == "mode" else k for k in fields["action"]}
+    assert _typed_dict_keys("_ActionKeywords") == action
+    assert _typed_dict_keys("_CpgKeywords") == fields["cpg"]
+    assert _typed_dict_keys("_ControllerKeywords") == fields["cpg"] | fields["trajectory"]
+    # Each is taken, and a field of another section is refused, naming the allowed ones.
+    Controller(alpha=12.0, max_substep_s=0.002, max_step_height_m=0.05, yaw_damping=2.0)
+    CpgNetwork("rice", 1.0, damping=2.0, integrator="heun")
+    with pytest.raises(TypeError, match=r'"max_substep".*allowed .*max_substep_s'):
+        Controller(max_substep=0.002)
+    with pytest.raises(TypeError, match=r'"stance_profile": allowed alpha, .*variant$'):
+        CpgNetwork(stance_profile="cubic")
+    with pytest.raises(ValueError, match=r'integrator = "rk5"'):
+        Controller(integrator="rk5")
+    # A controller built from a spec takes its controller part.
+    ctl = Controller(spec='[trajectory]\nstance_profile = "cubic"\n', mu_yaw=4.0)
+    assert ctl is not None
+
+
+def test_a_spec_can_be_a_dict_of_its_tables():
+    as_dict = HexapodCPGEnv(spec={"action": {"mode": "shared", "frequency_range_hz": [0.5, 1.5]}})
+    as_text = HexapodCPGEnv(spec=SHARED)
+    assert pipeline_spec_difference(as_dict.batch.spec_toml, as_text.batch.spec_toml) is None
+    with pytest.raises(ValueError, match="action.mode = 5: expected a string"):
+        pipeline_spec({"action": {"mode": 5}})
+    with pytest.raises(ValueError, match="alfa"):
+        pipeline_spec({"cpg": {"alfa": 1.0}})
+    with pytest.raises(ValueError, match="expected TOML text, the path of a .toml file or a dict"):
+        HexapodCPGEnv(spec=5)

@@ -1,6 +1,6 @@
 """Type stubs of the Rust extension module ``hexapod_env._core`` (checked by mypy.stubtest)."""
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from os import PathLike
 from typing import Any, NotRequired, TypedDict, Unpack, final
 
@@ -106,6 +106,31 @@ class _CommandFields(TypedDict, total=False):
     foot_radial: _SixFloats | None
     foot_tangential: _SixFloats | None
 
+class _CpgKeywords(TypedDict, total=False):
+    """The ``[cpg]`` fields of the pipeline spec (``hexapod_core::cpg::CpgParams``); None
+    keeps the core's default."""
+
+    variant: str | None
+    alpha: float | None
+    coupling: float | None
+    coupling_amplitude_ref: float | None
+    lock_gain: float | None
+    mu_a: float | None
+    mu_c: float | None
+    damping: float | None
+    integrator: str | None
+    max_substep_s: float | None
+
+class _ControllerKeywords(_CpgKeywords, total=False):
+    """The ``[cpg]`` and ``[trajectory]`` fields of the pipeline spec; None keeps the
+    core's default."""
+
+    max_step_height_m: float | None
+    stance_profile: str | None
+    mu_yaw: float | None
+    yaw_damping: float | None
+    height_blend_amplitude_m: float | None
+
 class _BatchCommandFields(TypedDict, total=False):
     """The keywords of ``BatchController.set_command``: those of one command, each one value
     for every controller or one per controller."""
@@ -163,11 +188,8 @@ def measure_transition(
     duration: float = 8.0,
     dt: float = 0.001,
     *,
-    variant: str | None = None,
-    alpha: float | None = None,
-    coupling: float | None = None,
-    lock_gain: float | None = None,
     perturb: float = 0.0,
+    **fields: Unpack[_CpgKeywords],
 ) -> _Transition: ...
 
 @final
@@ -176,16 +198,9 @@ class CpgNetwork:
         cls,
         gait: str | None = None,
         frequency: float | None = None,
-        alpha: float | None = None,
-        variant: str | None = None,
-        coupling: float | None = None,
-        phases: _SixFloats | None = None,
         *,
-        lock_gain: float | None = None,
-        mu_a: float | None = None,
-        mu_c: float | None = None,
-        integrator: str | None = None,
-        max_substep: float | None = None,
+        phases: _SixFloats | None = None,
+        **fields: Unpack[_CpgKeywords],
     ) -> CpgNetwork: ...
     def set_gait(self, name: str) -> None: ...
     def set_frequency(self, hz: _SixFloats) -> None: ...
@@ -258,17 +273,8 @@ class Controller:
         cls,
         geometry: RobotGeometry | None = None,
         *,
-        variant: str | None = None,
-        alpha: float | None = None,
-        coupling: float | None = None,
-        lock_gain: float | None = None,
-        mu_a: float | None = None,
-        mu_c: float | None = None,
-        integrator: str | None = None,
-        max_substep: float | None = None,
-        stance_profile: str | None = None,
-        max_step_height: float | None = None,
-        mu_yaw: float | None = None,
+        spec: str | None = None,
+        **fields: Unpack[_ControllerKeywords],
     ) -> Controller: ...
     def set_command(self, **fields: Unpack[_CommandFields]) -> None: ...
     def step(self, dt: float) -> _TickResult: ...
@@ -485,17 +491,8 @@ class BatchController:
         n: int,
         geometry: RobotGeometry | None = None,
         *,
-        variant: str | None = None,
-        alpha: float | None = None,
-        coupling: float | None = None,
-        lock_gain: float | None = None,
-        mu_a: float | None = None,
-        mu_c: float | None = None,
-        integrator: str | None = None,
-        max_substep: float | None = None,
-        stance_profile: str | None = None,
-        max_step_height: float | None = None,
-        mu_yaw: float | None = None,
+        spec: str | None = None,
+        **fields: Unpack[_ControllerKeywords],
     ) -> BatchController: ...
     def __len__(self) -> int: ...
     def set_command(self, **fields: Unpack[_BatchCommandFields]) -> None: ...
@@ -543,6 +540,8 @@ class BatchEngine:
     def observation_structure(use_imu: bool = False) -> dict[str, tuple[int, int]]: ...
     @staticmethod
     def reward_names() -> list[str]: ...
+    @staticmethod
+    def gait_labels() -> list[str]: ...
     def reset(
         self, env: int, qpos: _FloatArray, actuators_: _FloatArray, latency_ticks: int
     ) -> None: ...
@@ -573,7 +572,7 @@ class BatchEngine:
     def command(self, env: int) -> _CommandDict: ...
     def phase(self, env: int) -> _FloatArray: ...
 
-def pipeline_spec(text: str = "") -> str: ...
+def pipeline_spec(spec: str | Mapping[str, Any] | None = None) -> str: ...
 def spec_keywords() -> list[str]: ...
 def pipeline_spec_difference(a: str, b: str) -> str | None: ...
 def robot_spec_difference(config: str | PathLike[str] | None, spec: str) -> str | None: ...

@@ -5,11 +5,12 @@ randomisation and scenario keywords), their checks, and the pipeline spec."""
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from hexapod_env.core import spec_keywords
+from hexapod_env.core import pipeline_spec, spec_keywords
 from hexapod_env.envs.randomization import Randomization
 from hexapod_env.envs.scenarios import Scenario
 from hexapod_env.envs.terrain import TERRAINS
@@ -117,15 +118,20 @@ def split_options(
 
 
 def read_spec(spec: Any) -> str | None:
-    """A pipeline spec (``hexapod_core::spec``) given as TOML text or as the path of a TOML
-    file (``.toml``); ``None`` for the core's defaults."""
+    """A pipeline spec (``hexapod_core::spec``) given as TOML text, as the path of a TOML
+    file (``.toml``) or as a dict of its tables (``{"cpg": {"alpha": 12.0}}``, laid over the
+    core's defaults); ``None`` for the core's defaults."""
     if spec is None:
         return None
     if isinstance(spec, Path) or (isinstance(spec, str) and spec.endswith(".toml")):
         return Path(spec).read_text()
     if isinstance(spec, str):
         return spec
-    raise ValueError(f"spec = {spec!r}: expected TOML text or the path of a .toml file")
+    if isinstance(spec, Mapping):
+        return pipeline_spec(dict(spec))
+    raise ValueError(
+        f"spec = {spec!r}: expected TOML text, the path of a .toml file or a dict of its tables"
+    )
 
 
 def check_keywords(kwargs: dict[str, Any]) -> None:

@@ -62,7 +62,7 @@ def fig06(out: Path) -> None:
 
 def fig08(out: Path) -> None:
     """Fig. 8: step size 5 → 70 mm and height 10 → 50 mm at once, μa = μc = 3."""
-    ctl = Controller(max_step_height=0.06)
+    ctl = Controller(max_step_height_m=0.06)
     ctl.set_command(gait="tripod", step_size=0.005, step_height=0.01, frequency=1.0)
     dt = 0.005
     neutral = ctl.geometry.neutral_foot(0)

@@ -200,7 +200,7 @@ def euler_35ms(nu: float = 1.0, dt: float = 0.035) -> dict[str, dict[str, float]
             for b in GAITS:
                 if a == b:
                     continue
-                net = CpgNetwork(a, nu, integrator="euler", max_substep=dt, **kw)
+                net = CpgNetwork(a, nu, integrator="euler", max_substep_s=dt, **kw)
                 net.set_gait(b)
                 last_bad, t = 0.0, 0.0
                 for _ in range(round(8.0 / dt)):

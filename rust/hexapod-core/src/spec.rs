@@ -33,7 +33,7 @@
 //! // Fields left out keep their defaults; unknown fields are refused.
 //! let spec = PipelineSpec::from_toml("[timings]\nticks_per_step = 10\n")?;
 //! spec.validate()?;
-//! assert_eq!(spec.timings.ticks_per_step, 10); // the default: 5 ticks of 0.02 s
+//! assert_eq!(spec.timings.ticks_per_step, 10); // 10 servo commands a policy step (default 5)
 //! let diff = spec.first_difference(&PipelineSpec::default());
 //! assert!(diff.is_some_and(|d| d.contains("ticks_per_step")));
 //! assert!(PipelineSpec::from_toml("[timings]\nticks = 5\n").is_err());
@@ -168,19 +168,28 @@ impl SpecKeyword {
     }
 }
 
-/// Every keyword: `use_imu`, then the sections' fields, each section's in alphabetical
-/// order. Read from the default spec's serialised fields, so that the list cannot drift from
-/// the structs.
+/// Every keyword: `use_imu`, then the fields of `[action]`, `[timings]` and `[task]`
+/// ([`section_keywords`]). Read from the default spec's serialised fields, so that the list
+/// cannot drift from the structs.
 pub fn keywords() -> Vec<SpecKeyword> {
     let mut out = vec![SpecKeyword {
         name: "use_imu".into(),
         section: "",
         field: "use_imu".into(),
     }];
+    out.extend(section_keywords(&KEYWORD_SECTIONS));
+    out
+}
+
+/// The value fields of `sections` as keywords, each section's in alphabetical order; a
+/// keyword is its field's name (`action_mode` for `action.mode`). `["cpg", "trajectory"]`
+/// gives the controller's keywords of the bindings.
+pub fn section_keywords(sections: &[&'static str]) -> Vec<SpecKeyword> {
+    let mut out = Vec::new();
     let Ok(toml::Value::Table(spec)) = toml::Value::try_from(PipelineSpec::default()) else {
         return out;
     };
-    for section in KEYWORD_SECTIONS {
+    for &section in sections {
         let Some(toml::Value::Table(fields)) = spec.get(section) else {
             continue;
         };
@@ -209,6 +218,14 @@ impl PipelineSpec {
     /// with its dotted path, and `self` is unchanged. `timings.substeps` follows
     /// `control_dt_s / physics_dt_s` when either is overridden and it is not.
     pub fn overlay(&self, overrides: &toml::Table) -> Result<Self> {
+        let spec = self.merged(overrides)?;
+        spec.validate()?;
+        Ok(spec)
+    }
+
+    /// [`Self::overlay`] without the final [`Self::validate`]: for a caller that checks only
+    /// the part it uses (a controller checks its own parameters).
+    pub fn merged(&self, overrides: &toml::Table) -> Result<Self> {
         let toml::Value::Table(mut base) =
             toml::Value::try_from(self).map_err(|e| Error::Toml(e.to_string()))?
         else {
@@ -232,7 +249,6 @@ impl PipelineSpec {
                 )?;
             }
         }
-        spec.validate()?;
         Ok(spec)
     }
 
@@ -243,6 +259,19 @@ impl PipelineSpec {
         values: impl IntoIterator<Item = (K, toml::Value)>,
     ) -> Result<Self> {
         let known = keywords();
+        let spec = self.with_fields(&known, values)?;
+        spec.validate().map_err(|e| in_keywords(e, &known))?;
+        Ok(spec)
+    }
+
+    /// This spec with the keywords `values`, each one of `known`, laid over it
+    /// ([`Self::merged`]: not validated as a whole). An unknown keyword is refused with the
+    /// list of `known`, and an error names the keyword rather than the field's path.
+    pub fn with_fields<K: AsRef<str>>(
+        &self,
+        known: &[SpecKeyword],
+        values: impl IntoIterator<Item = (K, toml::Value)>,
+    ) -> Result<Self> {
         let mut table = toml::Table::new();
         for (name, value) in values {
             let name = name.as_ref();
@@ -267,7 +296,7 @@ impl PipelineSpec {
                 }
             }
         }
-        self.overlay(&table).map_err(|e| in_keywords(e, &known))
+        self.merged(&table).map_err(|e| in_keywords(e, known))
     }
 
     /// The value of every keyword ([`keywords`]) in this spec, in its order.

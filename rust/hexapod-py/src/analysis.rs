@@ -12,9 +12,10 @@ use pyo3::types::PyDict;
 /// `duration` [s] in steps of `dt`. `perturb` moves leg k's initial phase by k · perturb
 /// [rad] (the traditional network sits on an unstable equilibrium in exact gait phases).
 /// Returns settle_s (NaN if never settled), bound_s, min_rate, max_rate [rad/s] and
-/// invalid_turning_points, as defined in `hexapod_core::analysis`.
+/// invalid_turning_points, as defined in `hexapod_core::analysis`. The other keywords are
+/// the `[cpg]` fields of the pipeline spec (`variant`, `alpha`, `coupling`, …).
 #[pyfunction]
-#[pyo3(signature = (start, to, frequency, duration=8.0, dt=0.001, *, variant=None, alpha=None, coupling=None, lock_gain=None, perturb=0.0))]
+#[pyo3(signature = (start, to, frequency, duration=8.0, dt=0.001, *, perturb=0.0, **fields))]
 #[allow(clippy::too_many_arguments)]
 pub fn measure_transition<'py>(
     py: Python<'py>,
@@ -23,13 +24,10 @@ pub fn measure_transition<'py>(
     frequency: f64,
     duration: f64,
     dt: f64,
-    variant: Option<&str>,
-    alpha: Option<f64>,
-    coupling: Option<f64>,
-    lock_gain: Option<f64>,
     perturb: f64,
+    fields: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let p = cpg_params(variant, alpha, coupling, lock_gain, None, None, None, None)?;
+    let p = cpg_params(fields)?;
     let g0 = Gait::by_name(start).py()?;
     let g1 = Gait::by_name(to).py()?;
     let mut net = CpgNetwork::new(p, g0, frequency).py()?;

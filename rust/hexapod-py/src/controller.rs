@@ -1,65 +1,35 @@
 //! `Controller` and `BatchController`: wrap `hexapod_core::controller::Controller`.
 
 use crate::convert::{describe, fixed, float, six};
-use crate::cpg::params as cpg_params;
 use crate::error::{value_error, IntoPy};
 use crate::kinematics::PyRobotGeometry;
-use hexapod_core::controller::{
-    BatchController, Command, Controller, ControllerParams, Posture, TickOutput,
-};
+use hexapod_core::controller::{BatchController, Command, Controller, Posture, TickOutput};
 use hexapod_core::gait::Gait;
 use hexapod_core::kinematics::RobotGeometry;
 use hexapod_core::observation::{self, ImuReading, ObservationLayout};
-use hexapod_core::servo::{ServoMap, ServoReadings};
-use hexapod_core::trajectory::{StanceProfile, TrajectoryParams};
+use hexapod_core::servo::ServoReadings;
+use hexapod_core::spec::PipelineSpec;
 use hexapod_core::{JOINTS_PER_LEG, NUM_JOINTS, NUM_LEGS};
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-/// Builds a controller from the Python keyword arguments.
-#[allow(clippy::too_many_arguments)]
+/// The controller of `spec` (TOML; default: the core's) on `geometry` (default: the
+/// paper's), with the `[cpg]` and `[trajectory]` keywords in `fields` laid over the spec
+/// (the spec's field names: `variant`, `alpha`, `max_substep_s`, `stance_profile`,
+/// `max_step_height_m`, `mu_yaw`, …).
 fn build(
     geometry: Option<PyRobotGeometry>,
-    variant: Option<&str>,
-    alpha: Option<f64>,
-    coupling: Option<f64>,
-    lock_gain: Option<f64>,
-    mu_a: Option<f64>,
-    mu_c: Option<f64>,
-    integrator: Option<&str>,
-    max_substep: Option<f64>,
-    stance_profile: Option<&str>,
-    max_step_height: Option<f64>,
-    mu_yaw: Option<f64>,
+    spec: Option<&str>,
+    fields: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Controller> {
-    let t = TrajectoryParams::default();
-    let g: RobotGeometry = geometry.map(|g| g.inner).unwrap_or_default();
-    let servos = ServoMap::for_geometry(&g);
-    let params = ControllerParams {
-        cpg: cpg_params(
-            variant,
-            alpha,
-            coupling,
-            lock_gain,
-            mu_a,
-            mu_c,
-            integrator,
-            max_substep,
-        )?,
-        trajectory: TrajectoryParams {
-            stance_profile: stance_profile
-                .map(StanceProfile::by_name)
-                .transpose()
-                .py()?
-                .unwrap_or(t.stance_profile),
-            max_step_height_m: max_step_height.unwrap_or(t.max_step_height_m),
-            mu_yaw: mu_yaw.unwrap_or(t.mu_yaw),
-            ..t
-        },
-        ..ControllerParams::default()
+    let base = match spec {
+        Some(text) => PipelineSpec::from_toml(text).py()?,
+        None => PipelineSpec::default(),
     };
-    Controller::new(g, servos, params).py()
+    let spec = crate::spec::overlay_sections(&base, fields, &["cpg", "trajectory"])?;
+    let g: RobotGeometry = geometry.map(|g| g.inner).unwrap_or_default();
+    spec.controller(&g).py()
 }
 
 /// The keywords of one command, in the order the stubs list them: the fields of
@@ -269,36 +239,17 @@ pub struct PyController {
 #[pymethods]
 impl PyController {
     #[new]
-    #[pyo3(signature = (geometry=None, *, variant=None, alpha=None, coupling=None, lock_gain=None, mu_a=None, mu_c=None, integrator=None, max_substep=None, stance_profile=None, max_step_height=None, mu_yaw=None))]
-    #[allow(clippy::too_many_arguments)]
+    /// A controller of `geometry` (default: the paper's) with the controller of `spec` (a
+    /// pipeline spec's TOML; default: the core's), the `[cpg]` and `[trajectory]` keywords
+    /// (`variant`, `alpha`, `max_substep_s`, `stance_profile`, `max_step_height_m`, …) laid
+    /// over it.
+    #[pyo3(signature = (geometry=None, *, spec=None, **fields))]
     fn new(
         geometry: Option<PyRobotGeometry>,
-        variant: Option<&str>,
-        alpha: Option<f64>,
-        coupling: Option<f64>,
-        lock_gain: Option<f64>,
-        mu_a: Option<f64>,
-        mu_c: Option<f64>,
-        integrator: Option<&str>,
-        max_substep: Option<f64>,
-        stance_profile: Option<&str>,
-        max_step_height: Option<f64>,
-        mu_yaw: Option<f64>,
+        spec: Option<&str>,
+        fields: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
-        let inner = build(
-            geometry,
-            variant,
-            alpha,
-            coupling,
-            lock_gain,
-            mu_a,
-            mu_c,
-            integrator,
-            max_substep,
-            stance_profile,
-            max_step_height,
-            mu_yaw,
-        )?;
+        let inner = build(geometry, spec, fields)?;
         Ok(PyController { inner })
     }
 
@@ -524,37 +475,15 @@ fn per_robot(py: Python<'_>, v: &Bound<'_, PyAny>, n: usize, name: &str) -> PyRe
 #[pymethods]
 impl PyBatchController {
     #[new]
-    #[pyo3(signature = (n, geometry=None, *, variant=None, alpha=None, coupling=None, lock_gain=None, mu_a=None, mu_c=None, integrator=None, max_substep=None, stance_profile=None, max_step_height=None, mu_yaw=None))]
-    #[allow(clippy::too_many_arguments)]
+    /// `n` controllers, each as `Controller(geometry, spec=spec, **fields)`.
+    #[pyo3(signature = (n, geometry=None, *, spec=None, **fields))]
     fn new(
         n: usize,
         geometry: Option<PyRobotGeometry>,
-        variant: Option<&str>,
-        alpha: Option<f64>,
-        coupling: Option<f64>,
-        lock_gain: Option<f64>,
-        mu_a: Option<f64>,
-        mu_c: Option<f64>,
-        integrator: Option<&str>,
-        max_substep: Option<f64>,
-        stance_profile: Option<&str>,
-        max_step_height: Option<f64>,
-        mu_yaw: Option<f64>,
+        spec: Option<&str>,
+        fields: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
-        let one = build(
-            geometry,
-            variant,
-            alpha,
-            coupling,
-            lock_gain,
-            mu_a,
-            mu_c,
-            integrator,
-            max_substep,
-            stance_profile,
-            max_step_height,
-            mu_yaw,
-        )?;
+        let one = build(geometry, spec, fields)?;
         Ok(PyBatchController {
             inner: BatchController::new(one, n).py()?,
         })

@@ -2,59 +2,22 @@
 
 use crate::convert::{float, six};
 use crate::error::{value_error, IntoPy};
-use hexapod_core::cpg::{CpgNetwork, CpgParams, Integrator, Variant};
+use hexapod_core::cpg::{CpgNetwork, CpgParams};
 use hexapod_core::gait::Gait;
+use hexapod_core::spec::PipelineSpec;
 use hexapod_core::NUM_LEGS;
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-/// Parses an integrator name.
-pub fn integrator(name: &str) -> PyResult<Integrator> {
-    match name {
-        "rk4" => Ok(Integrator::Rk4),
-        "heun" => Ok(Integrator::Heun),
-        "euler" => Ok(Integrator::Euler),
-        _ => Err(value_error(format!(
-            "unknown integrator {name:?}: expected one of rk4, heun, euler"
-        ))),
-    }
-}
-
-/// Builds CPG parameters from the Python keyword arguments; one left out (None) keeps the
-/// core's default (`CpgParams::default`), so the defaults live there only.
-#[allow(clippy::too_many_arguments)]
-pub fn params(
-    variant: Option<&str>,
-    alpha: Option<f64>,
-    coupling: Option<f64>,
-    lock_gain: Option<f64>,
-    mu_a: Option<f64>,
-    mu_c: Option<f64>,
-    integrator_name: Option<&str>,
-    max_substep: Option<f64>,
-) -> PyResult<CpgParams> {
-    let d = CpgParams::default();
-    let p = CpgParams {
-        variant: variant
-            .map(Variant::by_name)
-            .transpose()
-            .py()?
-            .unwrap_or(d.variant),
-        alpha: alpha.unwrap_or(d.alpha),
-        coupling: coupling.unwrap_or(d.coupling),
-        lock_gain: lock_gain.unwrap_or(d.lock_gain),
-        mu_a: mu_a.unwrap_or(d.mu_a),
-        mu_c: mu_c.unwrap_or(d.mu_c),
-        integrator: integrator_name
-            .map(integrator)
-            .transpose()?
-            .unwrap_or(d.integrator),
-        max_substep_s: max_substep.unwrap_or(d.max_substep_s),
-        ..d
-    };
-    p.validate().py()?;
-    Ok(p)
+/// The CPG parameters of the `[cpg]` keywords in `fields` (the pipeline spec's field names:
+/// `variant`, `alpha`, `coupling`, `lock_gain`, `mu_a`, `mu_c`, `damping`, `integrator`,
+/// `max_substep_s`, …); one left out (or None) keeps the core's default, so the defaults
+/// live there only.
+pub fn params(fields: Option<&Bound<'_, PyDict>>) -> PyResult<CpgParams> {
+    let spec = crate::spec::overlay_sections(&PipelineSpec::default(), fields, &["cpg"])?;
+    spec.cpg.validate().py()?;
+    Ok(spec.cpg)
 }
 
 /// One change of a `simulate` event.
@@ -118,20 +81,15 @@ impl PyCpgNetwork {
 #[pymethods]
 impl PyCpgNetwork {
     #[new]
-    #[pyo3(signature = (gait=None, frequency=None, alpha=None, variant=None, coupling=None, phases=None, *, lock_gain=None, mu_a=None, mu_c=None, integrator=None, max_substep=None))]
-    #[allow(clippy::too_many_arguments)]
+    /// A network walking `gait` at `frequency` [Hz] (default: the standing command's), its
+    /// phases set to `phases` if given; the other keywords are the `[cpg]` fields of the
+    /// pipeline spec (`variant`, `alpha`, `coupling`, `integrator`, `max_substep_s`, …).
+    #[pyo3(signature = (gait=None, frequency=None, *, phases=None, **fields))]
     fn new(
         gait: Option<&str>,
         frequency: Option<f64>,
-        alpha: Option<f64>,
-        variant: Option<&str>,
-        coupling: Option<f64>,
         phases: Option<Bound<'_, PyAny>>,
-        lock_gain: Option<f64>,
-        mu_a: Option<f64>,
-        mu_c: Option<f64>,
-        integrator: Option<&str>,
-        max_substep: Option<f64>,
+        fields: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         let standing = hexapod_core::controller::Command::default();
         let gait = match gait {
@@ -139,16 +97,7 @@ impl PyCpgNetwork {
             None => standing.gait,
         };
         let frequency = frequency.unwrap_or(standing.frequency_hz);
-        let p = params(
-            variant,
-            alpha,
-            coupling,
-            lock_gain,
-            mu_a,
-            mu_c,
-            integrator,
-            max_substep,
-        )?;
+        let p = params(fields)?;
         let mut inner = CpgNetwork::new(p, gait, frequency).py()?;
         if let Some(ph) = phases {
             inner.set_phases(six(&ph, "phases")?).py()?;

@@ -225,6 +225,18 @@ impl PyBatchEngine {
         REWARD_TERM_NAMES.to_vec()
     }
 
+    /// The gait labels by the step statistics' gait index
+    /// (`hexapod_core::action::POSTURE_GAITS`, then `custom`).
+    #[staticmethod]
+    fn gait_labels() -> Vec<&'static str> {
+        let mut out: Vec<&'static str> = hexapod_core::action::POSTURE_GAITS
+            .iter()
+            .map(|g| g.name())
+            .collect();
+        out.push(hexapod_core::gait::GaitKind::Custom.name());
+        out
+    }
+
     /// Starts robot `env`'s episode from its qpos (25) with its `actuators` ((6, 18): gain,
     /// bias0, bias1, bias2, force_lo, force_hi) and `latency_ticks` of command latency.
     fn reset(
@@ -393,12 +405,28 @@ pub fn spec_keywords() -> Vec<String> {
     keywords().into_iter().map(|k| k.name).collect()
 }
 
-/// A pipeline spec (TOML) checked and written out with every default filled in;
-/// `ValueError` naming the field for a bad one.
+/// A pipeline spec checked and written out as TOML with every default filled in: `spec` is
+/// TOML text, or a dict of the spec's layout (`{"cpg": {"alpha": 12.0}}`) laid over the
+/// defaults. `ValueError` naming the field for a bad one.
 #[pyfunction]
-#[pyo3(signature = (text=""))]
-pub fn pipeline_spec(text: &str) -> PyResult<String> {
-    PipelineSpec::from_toml(text).py()?.to_toml().py()
+#[pyo3(signature = (spec=None))]
+pub fn pipeline_spec(spec: Option<&Bound<'_, PyAny>>) -> PyResult<String> {
+    let Some(spec) = spec else {
+        return PipelineSpec::default().to_toml().py();
+    };
+    if let Ok(text) = spec.extract::<&str>() {
+        return PipelineSpec::from_toml(text).py()?.to_toml().py();
+    }
+    let Ok(d) = spec.cast::<PyDict>() else {
+        return Err(value_error(format!(
+            "spec = {}: expected TOML text or a dict of the spec's tables",
+            crate::convert::describe(spec)
+        )));
+    };
+    let toml::Value::Table(table) = crate::spec::toml_value(d.as_any(), "spec")? else {
+        return Err(value_error("spec: expected a dict".to_owned()));
+    };
+    PipelineSpec::default().overlay(&table).py()?.to_toml().py()
 }
 
 /// The first field where two pipeline specs (TOML) differ, with both values; `None` if

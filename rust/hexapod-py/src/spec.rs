@@ -4,7 +4,7 @@
 
 use crate::convert::describe;
 use crate::error::IntoPy;
-use hexapod_core::spec::{keywords, PipelineSpec};
+use hexapod_core::spec::{keywords, section_keywords, PipelineSpec, SpecKeyword};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
@@ -12,32 +12,54 @@ use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 /// `base` with the spec keywords in `fields` laid over it (a value of None keeps the field).
 /// `sections` limits the keywords to those of some sections (`""` for `use_imu`); an unknown
 /// keyword is a `TypeError` listing the allowed ones, a bad value a `ValueError` naming it.
+/// The spec is validated as a whole.
 pub fn overlay(
     base: &PipelineSpec,
     fields: Option<&Bound<'_, PyDict>>,
     sections: Option<&[&str]>,
 ) -> PyResult<PipelineSpec> {
-    let allowed: Vec<String> = keywords()
+    let allowed: Vec<SpecKeyword> = keywords()
         .into_iter()
         .filter(|k| sections.is_none_or(|s| s.contains(&k.section)))
-        .map(|k| k.name)
         .collect();
-    let mut values = Vec::new();
-    if let Some(d) = fields {
-        for (k, v) in d.iter() {
-            let name: String = k.extract()?;
-            if !allowed.contains(&name) {
-                return Err(PyTypeError::new_err(format!(
-                    "unexpected keyword {name:?}: allowed {}",
-                    allowed.join(", ")
-                )));
-            }
-            if !v.is_none() {
-                values.push((name.clone(), toml_value(&v, &name)?));
-            }
+    base.with_keywords(values(fields, &allowed)?).py()
+}
+
+/// `base` with the keywords of `sections` in `fields` laid over it, not validated as a
+/// whole: the caller checks the part it builds (`Controller` its parameters).
+pub fn overlay_sections(
+    base: &PipelineSpec,
+    fields: Option<&Bound<'_, PyDict>>,
+    sections: &[&'static str],
+) -> PyResult<PipelineSpec> {
+    let allowed = section_keywords(sections);
+    base.with_fields(&allowed, values(fields, &allowed)?).py()
+}
+
+/// The keyword values of `fields` as TOML, None left out; a keyword not among `allowed` is
+/// a `TypeError` listing them.
+fn values(
+    fields: Option<&Bound<'_, PyDict>>,
+    allowed: &[SpecKeyword],
+) -> PyResult<Vec<(String, toml::Value)>> {
+    let mut out = Vec::new();
+    let Some(d) = fields else {
+        return Ok(out);
+    };
+    for (k, v) in d.iter() {
+        let name: String = k.extract()?;
+        if !allowed.iter().any(|a| a.name == name) {
+            let names: Vec<&str> = allowed.iter().map(|a| a.name.as_str()).collect();
+            return Err(PyTypeError::new_err(format!(
+                "unexpected keyword {name:?}: allowed {}",
+                names.join(", ")
+            )));
+        }
+        if !v.is_none() {
+            out.push((name.clone(), toml_value(&v, &name)?));
         }
     }
-    base.with_keywords(values).py()
+    Ok(out)
 }
 
 /// The keyword values of `spec` as a dict (ranges as tuples), in the core's order.
