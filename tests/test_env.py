@@ -406,3 +406,29 @@ def test_a_refused_reset_leaves_the_env_as_it_was(seed):
     assert np.array_equal(got[0], want[0]) and got[1] == want[1]
     env.close()
     twin.close()
+
+
+def test_the_docstrings_posture_ranges_are_the_specs():
+    """The posture entries' ranges the docstring names are the pipeline spec's
+    ``[action.posture]``, in millimetres."""
+    import re
+    import tomllib
+
+    from hexapod_env.core import pipeline_spec
+
+    p = tomllib.loads(pipeline_spec())["action"]["posture"]
+    doc = " ".join((HexapodCPGEnv.__doc__ or "").split())
+    named = {
+        m.group(1): float(m.group(2))
+        for m in re.finditer(
+            r"(body height|body shift x, y|radial foot placement|tangential "
+            r"foot placement) \((?:linear onto ±|× )(\d+) mm\)",
+            doc,
+        )
+    }
+    lo, hi = p["body_height_range_m"]
+    assert -lo == hi and named["body height"] == 1e3 * hi
+    assert named["body shift x, y"] == 1e3 * p["max_body_shift_m"]
+    lo, hi = p["foot_radial_range_m"]
+    assert -lo == hi and named["radial foot placement"] == 1e3 * hi
+    assert named["tangential foot placement"] == 1e3 * p["max_foot_tangential_m"]

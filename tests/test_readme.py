@@ -27,6 +27,19 @@ def _shell_lines(text: str) -> list[str]:
     return lines
 
 
+def _inline_commands(text: str) -> list[str]:
+    """The commands named in the README's text (`` `hexapod scan` ``, `` `python -m …` ``,
+    `` `bash scripts/…` ``, `` `cargo …` ``), spelt as the ```sh blocks spell them."""
+    out = []
+    for span in re.findall(r"`((?:bash scripts/|python -m |hexapod |cargo )[^`]*)`", text):
+        if span.startswith("python -m "):
+            span = ".venv/bin/" + span
+        elif span.startswith("hexapod "):
+            span = "target/release/" + span
+        out.append(span)
+    return sorted(set(out))
+
+
 def test_readme_is_short():
     n = len(README.read_text().splitlines())
     assert n <= MAX_LINES, f"README.md has {n} lines, at most {MAX_LINES}: move detail to docs/"
@@ -52,6 +65,15 @@ def test_the_readme_names_commands_of_every_kind():
 
 @pytest.mark.parametrize("command", _shell_lines(README.read_text()))
 def test_each_readme_command_exists_and_answers_help(command: str):
+    _check_command(command)
+
+
+@pytest.mark.parametrize("command", _inline_commands(README.read_text()))
+def test_each_command_the_readme_text_names_exists_and_answers_help(command: str):
+    _check_command(command)
+
+
+def _check_command(command: str) -> None:
     argv = shlex.split(command)
     if argv[0] == "bash":
         script = ROOT / argv[1]

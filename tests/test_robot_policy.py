@@ -185,6 +185,17 @@ def test_the_robot_and_the_simulation_decode_an_action_sequence_to_the_same_comm
             assert cycle["command"] == want, (k, cycle["command"], want)
     assert all(robot == simulated for robot, simulated in gaits)
     assert len({g for g, _ in gaits}) > 1  # the sequence switches gaits
+    # The goal bytes the robot sent are the core controller's for those commands, tick for
+    # tick (the simulation's servos are driven by the same controller).
+    from hexapod_env.core import Controller
+
+    ctl = Controller()
+    dt = sim.batch.engine.resolved["control_dt_s"]
+    for k, want in enumerate(sim_commands):
+        ctl.set_command(**want)
+        for j, cycle in enumerate(walk[k * env.ticks : (k + 1) * env.ticks]):
+            goals = ctl.step(dt)["servo_goals"].tolist()
+            assert cycle["goals"] == goals, (k, j)
 
 
 def test_real_env_reset_refuses_a_start_with_a_servo_fault(tmp_path: Path):

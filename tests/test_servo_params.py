@@ -183,3 +183,24 @@ def test_a_robot_config_points_to_its_servo_params(tmp_path: Path):
     cfg.write_text("sim_servo_params = 3\n")
     with pytest.raises(ValueError, match="sim_servo_params = 3"):
         servo_params_of_config(cfg)
+
+
+def test_the_python_tick_conversions_are_the_cores_servo_map():
+    """``hexapod_env.ax12``'s ticks ↔ angles (unrounded, for logs and views) round to what
+    the core's servo map reports, with signs and offsets that are not the default."""
+    from hexapod_env.ax12 import angles_to_ticks, ticks_to_angles
+    from hexapod_env.core import SimServos
+
+    rng = np.random.default_rng(2)
+    signs = rng.choice([-1.0, 1.0], 18)
+    # Calibration-sized offsets, of the sign that keeps each joint's limits (the tibia's
+    # reaches the end of the servo's travel) inside the servo's travel.
+    offsets = rng.uniform(0.0, 0.03, 18)
+    offsets[2::3] *= signs[2::3]
+    angles = rng.uniform(-0.8, 0.8, 18)
+    servos = SimServos(angles, signs=signs, offsets_rad=offsets)
+    zero = np.zeros(18)
+    reported = servos.readings(angles, zero, zero)["position"].astype(np.float64)
+    ticks = angles_to_ticks(angles, signs, offsets)
+    np.testing.assert_array_equal(np.rint(ticks), reported)
+    np.testing.assert_allclose(ticks_to_angles(ticks, signs, offsets), angles, atol=1e-12)

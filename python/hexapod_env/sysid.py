@@ -31,7 +31,7 @@ from mujoco import rollout
 from scipy.optimize import least_squares
 
 from hexapod_env.ax12 import CENTER_TICK, MAX_TICK, RAD_PER_TICK
-from hexapod_env.core import JOINT_NAMES, LEG_NAMES, SimServos
+from hexapod_env.core import JOINT_NAMES, LEG_NAMES, BatchEngine, SimServos
 from hexapod_env.envs.servo_model import SetpointFilter, SimServoParams, apply_to_model
 from hexapod_env.envs.terrain import model_path
 
@@ -57,8 +57,8 @@ FITTED = (
 )
 #: The simulation state the rollout records (time first, then qpos).
 STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
-#: Physics step of the fit [s] (the env's).
-PHYSICS_DT = 0.002
+#: Physics step of the fit [s]: the env's, the pipeline spec's default.
+PHYSICS_DT = float(BatchEngine.defaults()["physics_dt_s"])
 LEGS = LEG_NAMES
 JOINTS = JOINT_NAMES
 

@@ -31,9 +31,8 @@ from hexapod_env.envs.terrain import build_model, slope_tan
 
 Array = npt.NDArray[np.float64]
 GAITS = gait_names()
-#: The ``info`` gait labels by the stats' gait index (``hexapod_core::action::POSTURE_GAITS``,
-#: then a custom gait).
-_GAIT_LABELS = np.array([*GAITS, "four_leg", "custom"], dtype=object)
+#: The ``info`` gait labels by the stats' gait index (the core's, ``BatchEngine.gait_labels``).
+_GAIT_LABELS = np.array(BatchEngine.gait_labels(), dtype=object)
 #: The legs in the core's order (``hexapod_env.core.LEG_NAMES``).
 LEGS = LEG_NAMES
 #: What a rollout carries from step to step.

@@ -4,7 +4,7 @@ The spec (action and observation spaces, rewards, starting state, episode end, e
 argument and its default) is the docstring of ``HexapodCPGEnv``; the modules it is built
 from: ``batch`` (the step it shares with the vector env), ``options`` (the keywords),
 ``tasks`` (task commands and rewards), ``terrain``, ``randomization``, ``scenarios``,
-``servo_model``, ``action``.
+``servo_model``.
 """
 
 from __future__ import annotations

@@ -9,12 +9,13 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
+from hexapod_env.core import JOINT_NAMES
 from hexapod_env.envs.terrain import rough_field
 
 Array = npt.NDArray[np.float64]
 Range = tuple[float, float] | None
 #: Servos per leg (the actuators of leg ``l`` are ``3 l … 3 l + 2``).
-JOINTS_PER_LEG = 3
+JOINTS_PER_LEG = len(JOINT_NAMES)
 
 
 @dataclass(frozen=True)

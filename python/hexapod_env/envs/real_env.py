@@ -101,7 +101,11 @@ class RealHexapodEnv(gym.Env):  # type: ignore[type-arg]
         #: block, the task command last (the robot has no IMU and no privileged block).
         self.observation_structure: dict[str, tuple[int, int]] = dict(OBSERVATION_STRUCTURE)
         self.command_index, obs_len = OBSERVATION_STRUCTURE["task_command"]
-        assert obs_len == self.runtime.observation_len
+        if obs_len != self.runtime.observation_len:
+            raise RuntimeError(
+                f"the observation layout ends at {obs_len}, the runtime's observation has "
+                f"{self.runtime.observation_len} entries: the extension and the package differ"
+            )
         self.observation_space = gym.spaces.Box(
             -OBS_BOUND, OBS_BOUND, shape=(obs_len,), dtype=np.float64
         )

@@ -27,9 +27,12 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from hexapod_env.core import JOINT_NAMES, LEG_NAMES
+
 Array = npt.NDArray[np.float64]
-LEGS = 6
-JOINTS = 18
+#: Legs and servos (the core's).
+LEGS = len(LEG_NAMES)
+JOINTS = LEGS * len(JOINT_NAMES)
 
 
 def _pair(name: str, v: Any, lo: float, hi: float) -> tuple[float, float]:

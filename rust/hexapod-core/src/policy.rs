@@ -327,7 +327,7 @@ impl Policy {
         self.layers.last().map_or(0, |l| l.out.len())
     }
 
-    /// A metadata string of the file (`env_id`, `env_kwargs`, `algo`, …).
+    /// A metadata string of the file (`env_id`, `pipeline_spec`, `algo`, …).
     pub fn metadata(&self, key: &str) -> Option<&str> {
         self.metadata.get(key).map(String::as_str)
     }
