@@ -15,9 +15,12 @@ OUT="${1:-out/posture}"
 ROBUST="${2:-out/robust}"
 STAGE="${3:-all}"
 BLOCK=3  # the ledger of train/seeds.py
+# The committed report this script reproduces on its block (a changed design takes a fresh
+# block, BLOCK, of train/seeds.py; the reason is then ignored).
+REUSE="a reproduction of results/posture_report (scripts/posture.sh)"
 bash scripts/setup.sh
 M=(.venv/bin/python -m hexapod_env.manifest)
-COMMON=(--scenarios flat leg_failure --episodes 20 --test-block "$BLOCK" --no-grid --no-video)
+COMMON=(--scenarios flat leg_failure --episodes 20 --test-block "$BLOCK" --reuse-test-block "$REUSE" --no-grid --no-video)
 if [[ "$STAGE" == all || "$STAGE" == train ]]; then
   for s in 0 1 2; do
     .venv/bin/python -m train.train --algo ppo --preset robust_posture --seed "$s" \

@@ -14,6 +14,9 @@ cd "$(dirname "$0")/.."
 OUT="${1:-out/quick}"
 STAGE="${2:-all}"
 BLOCK=1
+# The committed report this script reproduces on its block (a changed design takes a fresh
+# block, BLOCK, of train/seeds.py; the reason is then ignored).
+REUSE="a reproduction of results/quick_preset (scripts/quick.sh)"
 bash scripts/setup.sh
 if ldconfig -p 2>/dev/null | grep -q 'libEGL_mesa.so.0'; then
   export MUJOCO_GL=egl
@@ -27,7 +30,7 @@ fi
 if [[ "$STAGE" == all || "$STAGE" == evaluate ]]; then
   "${M[@]}" begin "$OUT/report" --command "bash scripts/quick.sh $OUT evaluate" --seeds 0 1 2
   .venv/bin/python -m train.evaluate --runs "$OUT"/ppo_quick_s0 "$OUT"/ppo_quick_s1 "$OUT"/ppo_quick_s2 \
-    --episodes 20 --test-block "$BLOCK" --out "$OUT/report" --no-video
+    --episodes 20 --test-block "$BLOCK" --reuse-test-block "$REUSE" --out "$OUT/report" --no-video
   "${M[@]}" end "$OUT/report"
 fi
 if [[ "$STAGE" == all || "$STAGE" == train_tripod ]]; then
@@ -38,7 +41,7 @@ fi
 if [[ "$STAGE" == all || "$STAGE" == evaluate_tripod ]]; then
   "${M[@]}" begin "$OUT/report_tripod" --command "bash scripts/quick.sh $OUT evaluate_tripod" --seeds 0 1 2
   .venv/bin/python -m train.evaluate --runs "$OUT"/ppo_quick_tripod_s0 "$OUT"/ppo_quick_tripod_s1 "$OUT"/ppo_quick_tripod_s2 \
-    --episodes 20 --test-block "$BLOCK" --controllers policy warm_start --out "$OUT/report_tripod" --no-video \
+    --episodes 20 --test-block "$BLOCK" --reuse-test-block "$REUSE" --controllers policy warm_start --out "$OUT/report_tripod" --no-video \
     --no-recovery  # the quick preset never trains with a failed leg: the ablation compares tracking
   "${M[@]}" end "$OUT/report_tripod"
 fi

@@ -12,6 +12,9 @@ cd "$(dirname "$0")/.."
 OUT="${1:-out/robust}"
 STAGE="${2:-all}"
 BLOCK=2  # the ledger of train/seeds.py
+# The committed report this script reproduces on its block (a changed design takes a fresh
+# block, BLOCK, of train/seeds.py; the reason is then ignored).
+REUSE="a reproduction of results/robust_report (scripts/robust.sh)"
 bash scripts/setup.sh
 if ldconfig -p 2>/dev/null | grep -q 'libEGL_mesa.so.0'; then
   export MUJOCO_GL=egl
@@ -33,13 +36,13 @@ fi
 if [[ "$STAGE" == all || "$STAGE" == evaluate ]]; then
   "${M[@]}" begin "$OUT/report" --command "bash scripts/robust.sh $OUT evaluate" --seeds 0 1 2
   .venv/bin/python -m train.evaluate --runs "$OUT"/ppo_robust_s0 "$OUT"/ppo_robust_s1 "$OUT"/ppo_robust_s2 \
-    --scenarios all --episodes 20 --test-block "$BLOCK" --out "$OUT/report" "${VIDEO[@]}"
+    --scenarios all --episodes 20 --test-block "$BLOCK" --reuse-test-block "$REUSE" --out "$OUT/report" "${VIDEO[@]}"
   "${M[@]}" end "$OUT/report"
 fi
 if [[ "$STAGE" == all || "$STAGE" == evaluate_tripod ]]; then
   "${M[@]}" begin "$OUT/report_tripod" --command "bash scripts/robust.sh $OUT evaluate_tripod" --seeds 0 1 2
   .venv/bin/python -m train.evaluate --runs "$OUT"/ppo_robust_tripod_s0 "$OUT"/ppo_robust_tripod_s1 "$OUT"/ppo_robust_tripod_s2 \
-    --scenarios all --episodes 20 --test-block "$BLOCK" --controllers policy warm_start \
+    --scenarios all --episodes 20 --test-block "$BLOCK" --reuse-test-block "$REUSE" --controllers policy warm_start \
     --out "$OUT/report_tripod" --no-video
   "${M[@]}" end "$OUT/report_tripod"
 fi

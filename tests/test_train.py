@@ -103,10 +103,53 @@ def test_seed_ranges_are_disjoint_and_the_blocks_lie_in_validation():
     assert seeds.test_block(0) == range(10_000, 11_000)
     assert seeds.test_block(9) == range(19_000, 20_000)
     assert all(seeds.test_block(k)[-1] in seeds.TEST for k in seeds.TEST_BLOCKS)
-    assert seeds.DEFAULT_TEST_BLOCK in seeds.TEST_BLOCKS
+    # The default block is the first one the ledger has not recorded; a recorded one is
+    # refused without the reason of its reuse.
+    free = seeds.free_test_block()
+    assert free not in seeds.TEST_BLOCKS and all(k in seeds.TEST_BLOCKS for k in range(free))
+    assert seeds.check_test_block(free) is None
+    assert seeds.check_test_block(free, "ignored: the block is fresh") is None
+    refused = rf"test block 1 is in the ledger .*--test-block {free}"
+    with pytest.raises(seeds.SeedError, match=refused):
+        seeds.check_test_block(1)
+    with pytest.raises(seeds.SeedError, match="--reuse-test-block REASON"):
+        seeds.check_test_block(1, "  ")
+    assert seeds.check_test_block(1, "a reproduction") == "a reproduction"
     with pytest.raises(seeds.SeedError, match="test block = 10: expected 0 ..= 9"):
         seeds.test_block(10)
     assert seeds.ESTIMATOR.start in seeds.VALIDATION and seeds.ESTIMATOR[-1] in seeds.VALIDATION
+
+
+def test_evaluate_refuses_a_block_of_the_ledger_without_a_reason(tiny_run: Path, tmp_path: Path):
+    r = _run("train.evaluate", "--run", str(tiny_run), "--test-block=2", f"--out={tmp_path}")
+    assert r.returncode != 0 and "test block 2 is in the ledger" in r.stderr, r.stderr
+    assert not (tmp_path / "report.md").exists()
+
+
+def test_every_committed_report_used_a_block_of_the_ledger():
+    """A committed report's test seeds lie in one block, and the ledger records it."""
+    root = Path(__file__).resolve().parents[1] / "results"
+    reports = sorted(root.glob("**/metrics.json"))
+    checked = 0
+    for path in reports:
+        meta = json.loads(path.read_text()).get("meta", {})
+        if "seeds" not in meta or not meta["seeds"]:
+            continue  # not a train.evaluate report
+        test = [s for s in meta["seeds"] if s in seeds.TEST]
+        assert test == meta["seeds"], path
+        block = (test[0] - seeds.TEST.start) // seeds.TEST_BLOCK_SIZE
+        assert all(s in seeds.test_block(block) for s in test), path
+        assert meta.get("test_block", block) == block, path
+        assert block in seeds.TEST_BLOCKS, (path, block)
+        checked += 1
+    assert checked >= 8
+
+
+def test_the_docs_ledger_table_lists_the_ledgers_blocks():
+    text = (Path(__file__).resolve().parents[1] / "docs" / "training.md").read_text()
+    rows = re.findall(r"^\| (\d+) \| (\d+) 000 … \|", text, flags=re.M)
+    assert {int(k) for k, _ in rows} == set(seeds.TEST_BLOCKS)
+    assert all(int(k) + 10 == int(start) for k, start in rows)
 
 
 def test_train_refuses_a_seed_outside_the_training_range(tmp_path: Path):
@@ -341,8 +384,11 @@ def test_evaluate_writes_the_report_across_runs(tiny_run: Path, tmp_path: Path):
     fixed = gaits | {"speed_rule"} | {f"{g}_closed_loop" for g in gaits}
     assert set(rep["summary"]) == labels | fixed
     assert rep["scenario_kwargs"]["heavy"] == {"mass_scale_range": [1.3, 1.3]}
-    # The default test block of train/seeds.py's ledger.
-    assert rep["meta"]["seeds"] == [11_000, 11_001] and rep["meta"]["test_block"] == 1
+    # The default test block: the first one train/seeds.py's ledger has not recorded.
+    free = seeds.free_test_block()
+    start = seeds.test_block(free).start
+    assert rep["meta"]["seeds"] == [start, start + 1] and rep["meta"]["test_block"] == free
+    assert rep["meta"]["test_block_reuse"] is None and "A reused block" not in text
     cl = rep["best_closed_loop"]["flat"]
     assert cl in {f"{g}_closed_loop" for g in gaits}
     dv = rep["paired"]["flat"]["closed_loop_velocity_rmse"]

@@ -189,10 +189,16 @@ def evaluate(
     failure_extra: dict[str, Any] | None = None,
     oracle_episodes: int = ORACLE_EPISODES,
     rerun: bool = False,
-    test_block: int = seeds.DEFAULT_TEST_BLOCK,
+    test_block: int | None = None,
+    reuse_test_block: str | None = None,
 ) -> dict[str, Any]:
     """Runs every job and writes the report to ``out`` (the module docstring); the arguments
-    are the command's options. ``failure_extra=None``: ``FAILURE_EXTRA``."""
+    are the command's options. ``failure_extra=None``: ``FAILURE_EXTRA``. ``test_block=None``:
+    the first block not in the ledger; a block of the ledger needs ``reuse_test_block``, the
+    reason this report may reuse it (``seeds.check_test_block``)."""
+    if test_block is None:
+        test_block = seeds.free_test_block()
+    reuse = seeds.check_test_block(test_block, reuse_test_block)
     out.mkdir(parents=True, exist_ok=True)
     names = controllers or ["policy", "warm_start", *CALIBRATED, *CLOSED_LOOP]
     scen = dict(
@@ -316,7 +322,10 @@ def evaluate(
         "episodes": episodes,
         "seeds": test_seeds,
         "test_block": test_block,
-        "test_block_use": seeds.TEST_BLOCKS.get(test_block, "not in the ledger"),
+        "test_block_use": seeds.TEST_BLOCKS.get(
+            test_block, "not yet in the ledger: record this report there when it is committed"
+        ),
+        "test_block_reuse": reuse,
         "videos": made,
         "which": which,
         "policy_file": policy_file,
@@ -389,7 +398,15 @@ def main(argv: list[str] | None = None) -> int:
         "--test-block",
         type=int,
         default=default["test_block"],
-        help="test block of train/seeds.py (its ledger, TEST_BLOCKS, says which is whose)",
+        help="test block of train/seeds.py (its ledger, TEST_BLOCKS, says which is whose; "
+        "default: the first block not in it)",
+    )
+    p.add_argument(
+        "--reuse-test-block",
+        metavar="REASON",
+        default=None,
+        help="report on a block of the ledger, saying why (a reproduction of its report); "
+        "the report's header says the block is reused",
     )
     p.add_argument(
         "--rerun",
@@ -466,6 +483,7 @@ def main(argv: list[str] | None = None) -> int:
         oracle_episodes=a.oracle_episodes,
         rerun=a.rerun,
         test_block=a.test_block,
+        reuse_test_block=a.reuse_test_block,
     )
     print((out / "report.md").read_text())
     return 0

@@ -245,7 +245,13 @@ def markdown(rep: dict[str, Any]) -> str:
         f"{meta['episodes']} test episodes per controller and scenario, seeds "
         f"{meta['seeds'][0]} … {meta['seeds'][-1]} (test block {meta.get('test_block', 0)} of "
         f"`train/seeds.py`: {meta.get('test_block_use', '')}; the same episodes for every "
-        "controller).",
+        "controller)."
+        + (
+            f" **A reused block**: this report reuses test block {meta['test_block']}, "
+            f"because: {meta['test_block_reuse']}."
+            if meta.get("test_block_reuse")
+            else ""
+        ),
         "",
         "Baselines: the calibrated fixed gaits and speed rule (`python/hexapod_env/baselines.py`, "
         "tables fitted on validation seeds by `train.calibrate`); `*_uncalibrated`: the "

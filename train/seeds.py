@@ -15,8 +15,11 @@ another selection was made on (``EVAL_DURING_TRAINING``, ``CALIBRATION``, ``ORAC
 
 The test range is split into blocks of ``TEST_BLOCK_SIZE`` seeds (``test_block``). A block
 serves one report of one design: once anything changes after a report has been seen, the
-next report takes a fresh block. ``TEST_BLOCKS`` is the ledger of the blocks used and for
-what; ``train.evaluate --test-block K`` picks one (default ``DEFAULT_TEST_BLOCK``).
+next report takes a fresh block. ``TEST_BLOCKS`` is the ledger of the blocks committed
+reports used and for what. ``train.evaluate --test-block K`` picks one (default: the first
+block not in the ledger, ``free_test_block()``), and refuses a block of the ledger unless
+told why the report may reuse it (``--reuse-test-block REASON``: a reproduction of that
+block's report, say); the report's header then says that the block is reused, and why.
 """
 
 from __future__ import annotations
@@ -59,8 +62,6 @@ TEST_BLOCKS = {
     "for their paired comparison (scripts/posture.sh; both designs and the damage rule fixed "
     "before either report)",
 }
-#: The block ``train.evaluate`` uses unless told another: the main job's.
-DEFAULT_TEST_BLOCK = 1
 
 
 class SeedError(ValueError):
@@ -81,6 +82,32 @@ def test_block(k: int) -> range:
         raise SeedError(f"test block = {k}: expected 0 ..= {n - 1}")
     start = TEST.start + k * TEST_BLOCK_SIZE
     return range(start, start + TEST_BLOCK_SIZE)
+
+
+def free_test_block() -> int:
+    """The first test block no committed report used (not in ``TEST_BLOCKS``)."""
+    n = len(TEST) // TEST_BLOCK_SIZE
+    for k in range(n):
+        if k not in TEST_BLOCKS:
+            return k
+    raise SeedError(f"every one of the {n} test blocks is in the ledger (train/seeds.py)")
+
+
+def check_test_block(k: int, reuse: str | None = None) -> str | None:
+    """Test block ``k`` for a new report: refused (``SeedError``) if a committed report used
+    it, unless ``reuse`` says why this report may reuse it. Returns the reason of a reuse
+    (None for a fresh block)."""
+    test_block(k)
+    if k not in TEST_BLOCKS:
+        return None
+    if not reuse or not reuse.strip():
+        raise SeedError(
+            f"test block {k} is in the ledger of train/seeds.py ({TEST_BLOCKS[k]}). A block "
+            f"serves one report of one design: take a fresh one (--test-block "
+            f"{free_test_block()}), or say why this report may reuse it "
+            "(--reuse-test-block REASON, e.g. a reproduction of that report)"
+        )
+    return reuse.strip()
 
 
 def check_training_seed(seed: int, n_envs: int = 1) -> None:
