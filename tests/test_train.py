@@ -124,6 +124,35 @@ def test_evaluate_refuses_a_block_of_the_ledger_without_a_reason(tiny_run: Path,
     r = _run("train.evaluate", "--run", str(tiny_run), "--test-block=2", f"--out={tmp_path}")
     assert r.returncode != 0 and "test block 2 is in the ledger" in r.stderr, r.stderr
     assert not (tmp_path / "report.md").exists()
+    # With the reason (as scripts/main.sh gives it), the report says that the block is reused.
+    small = ["--episodes=2", "--no-grid", "--no-recovery", "--no-video", "--workers=1"]
+    reason = "a reproduction of the block's report"
+    r = _run(
+        "train.evaluate",
+        "--run",
+        str(tiny_run),
+        "--test-block",
+        "1",
+        "--reuse-test-block",
+        reason,
+        f"--out={tmp_path}",
+        "--scenarios",
+        "flat",
+        "--controllers",
+        "policy",
+        *small,
+    )
+    assert r.returncode == 0, r.stderr
+    assert (
+        f"this report reuses test block 1, because: {reason}."
+        in (tmp_path / "report.md").read_text()
+    )
+    meta = json.loads((tmp_path / "metrics.json").read_text())["meta"]
+    assert (meta["test_block"], meta["test_block_reuse"], meta["seeds"]) == (
+        1,
+        reason,
+        [11_000, 11_001],
+    )
 
 
 def test_every_committed_report_used_a_block_of_the_ledger():
