@@ -120,3 +120,55 @@ def test_the_sim_verdicts_follow_the_data():
         r["lift_m"] = r["step_height_m"]
     assert "holds for the lift** (criterion" in sim_section(ideal)
     assert "partly holds for the lift" not in sim_section(ideal)
+
+
+def test_each_sim_verdict_can_be_any_verdict():
+    """Omnidirectional walking, Fig. 7 and Fig. 9 follow ``verdict``: all cases meeting the
+    criterion hold, half partly, fewer do not."""
+    import copy
+
+    from hexapod_env.paper.measures import GAITS
+    from hexapod_env.paper.sim_claims import sim_section
+
+    base = json.loads((ROOT / "docs" / "measured" / "sim.json").read_text())
+
+    def calm(sim: dict) -> dict:
+        sim = copy.deepcopy(sim)
+        for r in sim["omni"].values():
+            r.update(fell=False, direction_error_deg=1.0, speed_m_s=0.1)
+        for fig in ("fig7", "fig9"):
+            for r in sim[fig].values():
+                r["fell"] = False
+                r["during"].update(roll_max_deg=0.5, pitch_max_deg=0.5)
+        return sim
+
+    ideal = calm(base)
+    text = sim_section(ideal)
+    assert "(δ ≠ 0, eq. 25): **holds**" in text
+    assert f"{len(GAITS)} of {len(GAITS)} gaits meet it" in text
+    assert "stable during the transition*:\n  **holds in simulation**" in text
+    assert "**holds in simulation for the one transition measured**" in text
+    # Half the gaits fall once; one of the two Fig. 7 transitions tilts; Fig. 9's run falls.
+    half = calm(base)
+    for g in GAITS[: len(GAITS) // 2]:
+        next(r for k, r in half["omni"].items() if k.startswith(f"{g}/"))["fell"] = True
+    first = next(iter(half["fig7"].values()))
+    first["during"]["roll_max_deg"] = 3.0
+    half["fig9"]["1 -> 1.5 Hz mid-transition"]["fell"] = True
+    text = sim_section(half)
+    assert "(δ ≠ 0, eq. 25): **partly holds**" in text
+    assert "**partly holds in simulation** (criterion, per transition" in text
+    assert "**does not hold in simulation for the one transition measured**" in text
+    # Every gait off course; every Fig. 7 transition falls.
+    none = calm(base)
+    for r in none["omni"].values():
+        r["direction_error_deg"] = 9.0
+    for r in none["fig7"].values():
+        r["fell"] = True
+    text = sim_section(none)
+    assert "(δ ≠ 0, eq. 25): **does not hold**" in text and "0 of" in text
+    assert "**does not hold in simulation** (criterion, per transition" in text
+    # The reference run at a constant frequency is not a case of the claim.
+    ref = calm(base)
+    ref["fig9"]["constant 1 Hz"]["fell"] = True
+    assert "**holds in simulation for the one transition measured**" in sim_section(ref)

@@ -91,17 +91,34 @@ def sim_section(sim: dict[str, Any]) -> str:
         / max(omni[f"{g}/{d}"]["speed_m_s"] for d in degs)
         for g in GAITS
     )
-    omni_ok = nan_free and omni_falls == 0 and omni_err < 5.0 and omni_spread < 0.1
-    tilt_f7 = max(
-        max(r["during"]["roll_max_deg"], r["during"]["pitch_max_deg"]) for r in sim["fig7"].values()
+    # One case per gait: no fall, every direction error below 5°, speeds within 10 %.
+    omni_met = sum(
+        all(math.isfinite(omni[f"{g}/{d}"]["speed_m_s"]) for d in degs)
+        and not any(omni[f"{g}/{d}"]["fell"] for d in degs)
+        and max(abs(omni[f"{g}/{d}"]["direction_error_deg"]) for d in degs) < 5.0
+        and 1
+        - min(omni[f"{g}/{d}"]["speed_m_s"] for d in degs)
+        / max(omni[f"{g}/{d}"]["speed_m_s"] for d in degs)
+        < 0.1
+        for g in GAITS
     )
-    f7_ok = falls_f7 == 0 and tilt_f7 < 2.0
+    omni_word = verdict(omni_met, len(GAITS)) if nan_free else "does not hold"
+
+    def _tilt(r: dict[str, Any]) -> float:
+        return max(r["during"]["roll_max_deg"], r["during"]["pitch_max_deg"])
+
+    # One case per transition: no fall and a tilt below 2° through it.
+    tilt_f7 = max(_tilt(r) for r in sim["fig7"].values())
+    f7_met = sum(not r["fell"] and _tilt(r) < 2.0 for r in sim["fig7"].values())
+    f7_word = verdict(f7_met, len(sim["fig7"]))
     f9 = sim["fig9"]
     f9_falls = sum(bool(r["fell"]) for r in f9.values())
-    tilt_f9 = max(
-        max(r["during"]["roll_max_deg"], r["during"]["pitch_max_deg"]) for r in f9.values()
-    )
-    f9_ok = f9_falls == 0 and tilt_f9 < 2.0
+    tilt_f9 = max(_tilt(r) for r in f9.values())
+    # The claim is about the runs that change the frequency; the constant one is the reference.
+    changing = {k: r for k, r in f9.items() if not k.startswith("constant")}
+    f9_met = sum(not r["fell"] and _tilt(r) < 2.0 for r in changing.values())
+    f9_word = verdict(f9_met, len(changing))
+    f9_runs = "the one transition" if len(changing) == 1 else f"the {len(changing)} transitions"
     stride_word = verdict(sum(e <= 0.1 for e in stride_errs), len(legs))
     lift_word = verdict(lift_met, len(legs))
     # The frequency change's run against the same transition at a constant frequency.
@@ -161,29 +178,30 @@ percentile over the window, "unstable" the share of the window with a negative m
 {h_slip}
 {slip_rows}
 
-- *Omnidirectional walking* (δ ≠ 0, eq. 25): **{"holds" if omni_ok else "does not hold"}**
-  (criterion: no fall, every direction error below 5°, each gait's speed within 10 % over
-  all δ). Measure: δ = 0, 30, …, 330° for each gait, 4 s each; speed reached and direction
-  error of the mean velocity in the body's yaw frame: largest error {omni_err:.1f}°,
-  {omni_falls} falls, speeds within {100 * omni_spread:.0f} % per gait. Figure:
-  `sim_omni.png`.
+- *Omnidirectional walking* (δ ≠ 0, eq. 25): **{omni_word}** (criterion, per gait: no
+  fall, every direction error below 5°, the gait's speed within 10 % over all δ;
+  {omni_met} of {len(GAITS)} gaits meet it). Measure: δ = 0, 30, …, 330° for each gait, 4 s
+  each; speed reached and direction error of the mean velocity in the body's yaw frame:
+  largest error {omni_err:.1f}°, {omni_falls} falls, speeds within
+  {100 * omni_spread:.0f} % per gait. Figure: `sim_omni.png`.
 
 | gait | speed over all δ [m/s] | largest direction error [°] | mean [°] | falls |
 |---|---|---|---|---|
 {chr(10).join(omni_rows)}
 
 - *Fig. 7: tetrapod → tripod and tripod → rice while walking, stable during the transition*:
-  **{"holds" if f7_ok else "does not hold"} in simulation** (criterion: no fall and body
-  tilt below 2° through the transition; measured {falls_f7} falls, largest tilt
-  {tilt_f7:.2f}°). Measure: body speed, height, roll, pitch and stability margin 3 s before
-  the switch, 2 s from it, and 3 s after. Figure: `sim_fig7.png`.
+  **{f7_word} in simulation** (criterion, per transition: no fall and body tilt below 2°
+  through it; {f7_met} of {len(sim["fig7"])} meet it; measured {falls_f7} falls, largest
+  tilt {tilt_f7:.2f}°). Measure: body speed, height, roll, pitch and stability margin 3 s
+  before the switch, 2 s from it, and 3 s after. Figure: `sim_fig7.png`.
 
 {h_f7}
 {chr(10).join(f7_rows)}
 
 - *Fig. 9: "changing the gait while changing the velocity has no effect"* (in physics):
-  **{"holds" if f9_ok else "does not hold"} in simulation for the one transition measured**
-  (the same criterion as Fig. 7; {f9_falls} falls, largest tilt {tilt_f9:.2f}°), which does
+  **{f9_word} in simulation for {f9_runs} measured** (the same
+  criterion as Fig. 7; {f9_met} of {len(changing)} meet it; {f9_falls} falls, largest tilt
+  {tilt_f9:.2f}°), which does
   not show that the change has no effect: the largest tilt per run is
   {", ".join(f"{k.replace('->', '→')} {v:.2f}°" for k, v in f9_tilts.items())}. Measure:
   rice → tripod at 1 Hz with the frequency raised to 1.5 Hz half a period after the switch,
