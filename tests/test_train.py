@@ -85,6 +85,12 @@ def test_train_writes_a_complete_run_folder(tiny_run: Path):
     # Where it came from: the commit it was trained at (this checkout's).
     assert re.fullmatch("[0-9a-f]{7,40}", ev["commit"]) and isinstance(ev["dirty"], bool)
     assert len(ev["load_average_end"]) == 3
+    # Its wall time by phase (scripts/bench_train.py): every phase, none negative; this run
+    # warm-starts, collects, updates and evaluates.
+    ph = ev["phases_s"]
+    assert set(ph) == {"setup", "warm_start", "collect", "update", "eval", "checkpoint", "final"}
+    assert min(ph.values()) >= 0.0
+    assert all(ph[k] > 0.0 for k in ("warm_start", "collect", "update", "eval")), ph
     assert load_run(tiny_run, "final").model.num_timesteps == 512
     # The warm start is the policy before RL: no RL step taken.
     assert load_run(tiny_run, "warm_start").model.num_timesteps == 0

@@ -244,6 +244,13 @@ def _train_locked(
     from train.warm_start import warm_start
 
     torch.set_num_threads(1)
+    t_setup = time.monotonic()
+    # Wall time per phase [s] (evaluation.json's phases_s; scripts/bench_train.py reads it):
+    # set-up, warm start, collection (env steps, policy inference, the adapter), PPO
+    # updates, evaluations during training, checkpoints, and the final saves.
+    phases = dict.fromkeys(
+        ("setup", "warm_start", "collect", "update", "eval", "checkpoint", "final"), 0.0
+    )
     commit, dirty = source_state()
     workers = None
     if env_workers is not None or envs_per_worker is not None:
@@ -298,6 +305,7 @@ def _train_locked(
         clip_obs=norm.get("clip_obs", 10.0),
     )
     t0 = time.monotonic()
+    phases["setup"] = t0 - t_setup
     warm: dict[str, float] = {}
     if checkpoint is not None:
         done_steps, model_file, stats, _ = checkpoint
@@ -319,7 +327,9 @@ def _train_locked(
         done_steps = 0
         ws = hp.get("warm_start")
         if ws:
+            t_ws = time.monotonic()
             warm = warm_start(model, venv, env_kwargs, seed=seed, **ws)
+            phases["warm_start"] = time.monotonic() - t_ws
             print(f"warm start from {ws['baseline']}: {warm}", flush=True)
             # The behaviour-cloned policy before RL: the report's warm-start-only row.
             _save_pair(
@@ -342,8 +352,10 @@ def _train_locked(
 
         def _on_step(self) -> bool:
             if self.n_calls % self.save_freq == 0:
+                t = time.monotonic()
                 (out / "checkpoints").mkdir(exist_ok=True)
                 _save_pair(model, venv, *checkpoint_files(out, self.num_timesteps))
+                phases["checkpoint"] += time.monotonic() - t
             return True
 
     class SeededEval(EvalCallback):
@@ -389,16 +401,45 @@ def _train_locked(
             self.eval_freq, self.n_calls = freq, calls
 
         def _on_step(self) -> bool:
+            t = time.monotonic()
             if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
                 self.eval_env.env_method("restart")
             go_on = super()._on_step()
             partial = Path(str(self.log_path))
             if partial.exists():
                 atomic_save(out / "eval" / "evaluations.npz", partial.rename)
+            phases["eval"] += time.monotonic() - t
             return go_on
+
+    class PhaseClock(BaseCallback):
+        """Splits model.learn's wall time into collection (rollout start to end, less the
+        evaluations and checkpoints inside it) and updates (the rest). Reads the clock only."""
+
+        def __init__(self) -> None:
+            super().__init__()
+            self.start = self.rollout = self.inside = 0.0
+
+        def _on_training_start(self) -> None:
+            self.start = time.monotonic()
+
+        def _on_rollout_start(self) -> None:
+            self.rollout = time.monotonic()
+            self.inside = phases["eval"] + phases["checkpoint"]
+
+        def _on_rollout_end(self) -> None:
+            inside = phases["eval"] + phases["checkpoint"] - self.inside
+            phases["collect"] += time.monotonic() - self.rollout - inside
+
+        def _on_step(self) -> bool:
+            return True
+
+        def _on_training_end(self) -> None:
+            learn = time.monotonic() - self.start
+            phases["update"] = learn - phases["collect"] - phases["eval"] - phases["checkpoint"]
 
     callbacks = CallbackList(
         [
+            PhaseClock(),  # first: its clock starts before the first evaluation
             SeededEval(
                 eval_env,
                 callback_on_new_best=SaveOnBest(),
@@ -420,6 +461,7 @@ def _train_locked(
             reset_num_timesteps=not resume,
             tb_log_name=cfg["algo"],
         )
+    t_final = time.monotonic()
     _save_pair(model, venv, out / "model.zip", out / "vecnormalize.pkl")
     if not (out / "best_model.zip").exists():
         _save_pair(model, venv, out / "best_model.zip", out / "best_vecnormalize.pkl")
@@ -428,6 +470,10 @@ def _train_locked(
         warm_start=warm,
         timesteps=int(model.num_timesteps),
         wall_time_s=round(time.monotonic() - t0, 1),
+        phases_s={
+            **{k: round(v, 4) for k, v in phases.items()},
+            "final": round(time.monotonic() - t_final, 4),
+        },
         cpus=os.cpu_count(),
         # The code it was trained with: the commit at the start, and whether the tree
         # differed from it.
