@@ -126,6 +126,9 @@ def training(preset: str, timesteps: int | None) -> dict[str, Any]:
         "timesteps": int(ev["timesteps"]),
         "process_wall_s": round(wall, 1),
         "phases_s": ev["phases_s"],
+        # What it learnt, to compare with another training of the same preset and seed.
+        "warm_start": ev["warm_start"],
+        "evaluations": [round(e["mean_return"], 6) for e in ev["evaluations"]],
     }
 
 
