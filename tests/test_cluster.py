@@ -9,9 +9,11 @@ the cluster is stopped at the end of the module; every wait is bounded.
 import json
 import os
 import re
+import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from pathlib import Path
@@ -156,6 +158,20 @@ def test_env_actors_on_both_nodes_equal_the_local_vector_env_bit_for_bit(nodes):
         local.close()
 
 
+def _until_dead(actor: object) -> None:
+    """Waits until a killed actor's calls fail (``ray.kill`` only sends the kill)."""
+    import ray
+
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        try:
+            ray.get(actor.node_id.remote(), timeout=60)  # type: ignore[attr-defined]
+        except ray.exceptions.RayActorError:
+            return
+        time.sleep(0.05)
+    pytest.fail("a killed env actor still answers after 120 s")
+
+
 def test_a_dead_env_actor_is_recreated_and_its_envs_flagged(nodes):
     import ray
 
@@ -169,6 +185,7 @@ def test_a_dead_env_actor_is_recreated_and_its_envs_flagged(nodes):
         venv.step_async(actions)
         before, _, _, _ = venv.step_wait()
         ray.kill(venv._actors[1])  # its process dies, as with a lost node
+        _until_dead(venv._actors[1])  # the kill is asynchronous: the next step must meet it
         venv.step_async(actions)
         obs, rewards, dones, infos = venv.step_wait()
         assert [i[RESTARTED] for i in infos] == [False, False, True, True]
@@ -428,18 +445,42 @@ def test_a_sweep_spreads_over_both_nodes_resumes_and_builds_the_report(nodes, tm
     assert metrics["policy"]["flat"]["runs"] == 4
 
 
+def _first_checkpoint(name: str, sweep: Sweep) -> Path:
+    """Waits until trial ``name``'s run folder (``train.sweep.trial``'s temporary folder)
+    holds its first checkpoint: the trial is then mid-training, whatever the log's lag."""
+    pattern = f"hexapod-trial-*/{name}/checkpoints/model_*_steps.zip"
+    while time.monotonic() < sweep.deadline:
+        found = sorted(Path(tempfile.gettempdir()).glob(pattern))
+        if found:
+            return found[0]
+        if sweep.proc.poll() is not None:
+            break
+        time.sleep(0.05)
+    sweep.kill()
+    pytest.fail(f"trial {name} wrote no checkpoint:\n{sweep.output()}")
+
+
 def test_losing_the_second_node_mid_sweep_retries_its_trial_on_the_head(nodes, tmp_path):
+    """The second node is removed while its trial trains (past its first checkpoint, with
+    seven eighths of its steps to go): the trial fails there and is retried on a node that
+    survived."""
     out = tmp_path / "lost"
-    sweep = Sweep(nodes.address, out, "--seeds=0-1", "--no-report", "--max-failures=2")
+    sweep = Sweep(
+        nodes.address, out, "--seeds=0-1", "--no-report", "--max-failures=2", "--timesteps=2048"
+    )
     removed = nodes.second.node_id
     try:
         line = sweep.wait_for(f"started on node {removed}")
         lost = re.search(r"trial (\S+) started on node", line).group(1)
+        _first_checkpoint(lost, sweep)
         nodes.cluster.remove_node(nodes.second)
         rc = sweep.finish()
     finally:
         sweep.kill()
         nodes.add_second()
+    # The killed trial's temporary folder outlives it.
+    for left in Path(tempfile.gettempdir()).glob(f"hexapod-trial-*/{lost}"):
+        shutil.rmtree(left.parent, ignore_errors=True)
     assert rc == 0, sweep.output()
     ledger = json.loads((out / "sweep.json").read_text())
     entry = ledger["trials"][lost]
