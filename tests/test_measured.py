@@ -111,3 +111,14 @@ def test_the_posture_figures_are_those_of_their_report_and_compare_json():
     assert f"({got})" in results
     assert f"{s['damage_rule']['median_neighbour_retained_pct']:.1f} %" in results
     assert f"{s['damage_rule']['median_pair_retained_pct']:.1f} %" in results
+
+
+def test_the_reproduction_docs_quote_results_reproduction():
+    """docs/training.md's reproduction figures are those of results/reproduction."""
+    r = json.loads((ROOT / "results" / "reproduction" / "reproduction.json").read_text())
+    text = " ".join((ROOT / "docs" / "training.md").read_text().split())
+    assert all(r["training_equal"].values()), r
+    assert r["report_values_equal"] == r["report_values"], r
+    assert f"all {r['report_values']} values its report shares" in text
+    assert f"a fresh clone at {r['run_commit']}" in text
+    assert f"the committed quick preset ({r['committed_commit']})" in text
