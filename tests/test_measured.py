@@ -122,3 +122,29 @@ def test_the_reproduction_docs_quote_results_reproduction():
     assert f"all {r['report_values']} values its report shares" in text
     assert f"a fresh clone at {r['run_commit']}" in text
     assert f"the committed quick preset ({r['committed_commit']})" in text
+
+
+def test_the_training_throughput_docs_quote_results_bench_train():
+    """docs/training.md's training-throughput figures are those of results/bench_train."""
+    d = json.loads((ROOT / "results" / "bench_train" / "bench_train.json").read_text())
+    e, t, s = d["env_only"], d["training"], d["summary"]
+    text = " ".join((ROOT / "docs" / "training.md").read_text().split())
+    share = s["share"]
+    for quoted in (
+        f"commit {d['commit']}",
+        f"training of {t['timesteps']} env steps took {s['total_s']:.0f} s",
+        f"collecting experience {100 * share['collect']:.0f} %",
+        f"the evaluations during training {100 * share['eval']:.0f} %",
+        f"warm start {100 * share['warm_start']:.0f} %",
+        f"the PPO updates {100 * share['update']:.1f} %",
+        f"Its {s['steps_per_s']['end_to_end']:.0f} env steps per second are "
+        f"{s['over_native']['end_to_end']:.2f} of the {e['native_steps_per_s']:.0f}",
+        f"at `n_envs` {e['n_envs']}",
+        f"`VecNormalize`) steps {e['stack_steps_per_s']:.0f} alone",
+        f"rollout buffer, {s['steps_per_s']['collect']:.0f}.",
+    ):
+        assert quoted in text, quoted
+    # The benchmark's training is the committed quick preset's seed 0 (the clock only reads).
+    ref = json.loads((ROOT / "results/quick_preset/runs/ppo_quick_s0/evaluation.json").read_text())
+    assert t["evaluations"] == [round(x["mean_return"], 6) for x in ref["evaluations"]]
+    assert t["warm_start"] == ref["warm_start"]
