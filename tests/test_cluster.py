@@ -445,12 +445,18 @@ def test_a_sweep_spreads_over_both_nodes_resumes_and_builds_the_report(nodes, tm
     assert metrics["policy"]["flat"]["runs"] == 4
 
 
-def _first_checkpoint(name: str, sweep: Sweep) -> Path:
-    """Waits until trial ``name``'s run folder (``train.sweep.trial``'s temporary folder)
-    holds its first checkpoint: the trial is then mid-training, whatever the log's lag."""
+def _checkpoints(name: str) -> set[Path]:
+    """The checkpoints of trial ``name``'s run folders (``train.sweep.trial``'s temporary
+    folders; a killed trial's outlives it)."""
     pattern = f"hexapod-trial-*/{name}/checkpoints/model_*_steps.zip"
+    return set(Path(tempfile.gettempdir()).glob(pattern))
+
+
+def _first_checkpoint(name: str, sweep: Sweep, before: set[Path]) -> Path:
+    """Waits until trial ``name`` has written a checkpoint that was not there ``before``:
+    the trial is then mid-training, whatever the log's lag."""
     while time.monotonic() < sweep.deadline:
-        found = sorted(Path(tempfile.gettempdir()).glob(pattern))
+        found = sorted(_checkpoints(name) - before)
         if found:
             return found[0]
         if sweep.proc.poll() is not None:
@@ -465,6 +471,7 @@ def test_losing_the_second_node_mid_sweep_retries_its_trial_on_the_head(nodes, t
     seven eighths of its steps to go): the trial fails there and is retried on a node that
     survived."""
     out = tmp_path / "lost"
+    before = _checkpoints("ppo_quick_s0") | _checkpoints("ppo_quick_s1")
     sweep = Sweep(
         nodes.address, out, "--seeds=0-1", "--no-report", "--max-failures=2", "--timesteps=2048"
     )
@@ -472,15 +479,15 @@ def test_losing_the_second_node_mid_sweep_retries_its_trial_on_the_head(nodes, t
     try:
         line = sweep.wait_for(f"started on node {removed}")
         lost = re.search(r"trial (\S+) started on node", line).group(1)
-        _first_checkpoint(lost, sweep)
+        _first_checkpoint(lost, sweep, before)
         nodes.cluster.remove_node(nodes.second)
         rc = sweep.finish()
     finally:
         sweep.kill()
         nodes.add_second()
-    # The killed trial's temporary folder outlives it.
-    for left in Path(tempfile.gettempdir()).glob(f"hexapod-trial-*/{lost}"):
-        shutil.rmtree(left.parent, ignore_errors=True)
+    # The killed trial's temporary folder outlives it: remove the one this test made.
+    for left in _checkpoints(lost) - before:
+        shutil.rmtree(left.parents[2], ignore_errors=True)
     assert rc == 0, sweep.output()
     ledger = json.loads((out / "sweep.json").read_text())
     entry = ledger["trials"][lost]

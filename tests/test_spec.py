@@ -101,7 +101,7 @@ def test_the_stubs_keywords_are_the_specs_fields():
     """The keyword TypedDicts of the stubs list exactly the fields the core takes."""
     import tomllib
 
-    from hexapod_env.core import Controller, CpgNetwork, spec_keywords
+    from hexapod_env.core import BatchController, Controller, CpgNetwork, spec_keywords
 
     spec = tomllib.loads(pipeline_spec())
     fields = {
@@ -122,9 +122,22 @@ def test_the_stubs_keywords_are_the_specs_fields():
         CpgNetwork(stance_profile="cubic")
     with pytest.raises(ValueError, match=r'integrator = "rk5"'):
         Controller(integrator="rk5")
+    # A value out of range is named by its keyword, as the engine's are.
+    with pytest.raises(ValueError, match=r"^alpha = -1 is out of range"):
+        Controller(alpha=-1.0)
+    with pytest.raises(ValueError, match=r"^max_step_height_m = 5 is out of range"):
+        BatchController(2, max_step_height_m=5.0)
+    # With a period given, substeps follows it, and ticks_per_step keeps its own name.
+    with pytest.raises(ValueError, match=r"^ticks_per_step = 0 is out of range"):
+        HexapodCPGEnv(control_dt_s=0.01, ticks_per_step=0)
     # A controller built from a spec takes its controller part.
-    ctl = Controller(spec='[trajectory]\nstance_profile = "cubic"\n', mu_yaw=4.0)
-    assert ctl is not None
+    cubic = Controller(spec='[trajectory]\nstance_profile = "cubic"\n', mu_yaw=4.0)
+    linear = Controller(mu_yaw=4.0)
+    for c in (cubic, linear):
+        c.set_command(gait="tripod", step_size=0.05, frequency=1.0)
+    a = [cubic.step(0.01)["foot_positions"] for _ in range(60)]
+    b = [linear.step(0.01)["foot_positions"] for _ in range(60)]
+    assert any((x != y).any() for x, y in zip(a, b, strict=True))  # the spec's profile took
 
 
 def test_a_spec_can_be_a_dict_of_its_tables():

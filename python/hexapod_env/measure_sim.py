@@ -102,6 +102,7 @@ def action(env: HexapodCPGEnv, c: Command) -> Array:
         ("step_size", size, env.step_size_range_m),
         ("step_height", height, env.step_height_range_m),
         ("frequency", np.array([c.frequency]), env.frequency_range_hz),
+        ("turn", np.array([c.turn]), (-1.0, 1.0)),
     ):
         if not np.all((values >= lo) & (values <= hi)):
             raise ValueError(

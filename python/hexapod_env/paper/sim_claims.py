@@ -112,10 +112,10 @@ def sim_section(sim: dict[str, Any]) -> str:
     f7_met = sum(not r["fell"] and _tilt(r) < 2.0 for r in sim["fig7"].values())
     f7_word = verdict(f7_met, len(sim["fig7"]))
     f9 = sim["fig9"]
-    f9_falls = sum(bool(r["fell"]) for r in f9.values())
-    tilt_f9 = max(_tilt(r) for r in f9.values())
     # The claim is about the runs that change the frequency; the constant one is the reference.
     changing = {k: r for k, r in f9.items() if not k.startswith("constant")}
+    f9_falls = sum(bool(r["fell"]) for r in changing.values())
+    tilt_f9 = max(_tilt(r) for r in changing.values())
     f9_met = sum(not r["fell"] and _tilt(r) < 2.0 for r in changing.values())
     f9_word = verdict(f9_met, len(changing))
     f9_runs = "the one transition" if len(changing) == 1 else f"the {len(changing)} transitions"

@@ -241,12 +241,11 @@ impl PipelineSpec {
         if let Some(t) = timings {
             let periods = t.contains_key("physics_dt_s") || t.contains_key("control_dt_s");
             if periods && !t.contains_key("substeps") {
+                // The two periods' ratio only (a policy period of one tick): ticks_per_step
+                // stays the spec's, which validate() checks under its own name.
                 let s = spec.timings;
-                spec.timings = StepTimings::from_periods(
-                    s.physics_dt_s,
-                    s.control_dt_s,
-                    s.control_dt_s * s.ticks_per_step as f64,
-                )?;
+                let t = StepTimings::from_periods(s.physics_dt_s, s.control_dt_s, s.control_dt_s)?;
+                spec.timings.substeps = t.substeps;
             }
         }
         Ok(spec)
@@ -320,7 +319,7 @@ impl PipelineSpec {
 /// `e` with a field's dotted path (`action.mode`, `action.step_size_range_m[1]`) replaced
 /// by the keyword that sets it (`action_mode`, `step_size_range_m[1]`), since keywords are
 /// what the caller gave.
-fn in_keywords(e: Error, known: &[SpecKeyword]) -> Error {
+pub fn in_keywords(e: Error, known: &[SpecKeyword]) -> Error {
     // The keyword of a dotted path, and its renaming.
     let rename = |field: &str| {
         known.iter().find_map(|k| {

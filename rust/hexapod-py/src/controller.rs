@@ -29,7 +29,10 @@ fn build(
     };
     let spec = crate::spec::overlay_sections(&base, fields, &["cpg", "trajectory"])?;
     let g: RobotGeometry = geometry.map(|g| g.inner).unwrap_or_default();
-    spec.controller(&g).py()
+    let known = hexapod_core::spec::section_keywords(&["cpg", "trajectory"]);
+    spec.controller(&g)
+        .map_err(|e| hexapod_core::spec::in_keywords(e, &known))
+        .py()
 }
 
 /// The keywords of one command, in the order the stubs list them: the fields of

@@ -16,7 +16,11 @@ use pyo3::types::{PyDict, PyList};
 /// live there only.
 pub fn params(fields: Option<&Bound<'_, PyDict>>) -> PyResult<CpgParams> {
     let spec = crate::spec::overlay_sections(&PipelineSpec::default(), fields, &["cpg"])?;
-    spec.cpg.validate().py()?;
+    let known = hexapod_core::spec::section_keywords(&["cpg"]);
+    spec.cpg
+        .validate()
+        .map_err(|e| hexapod_core::spec::in_keywords(e, &known))
+        .py()?;
     Ok(spec.cpg)
 }
 
