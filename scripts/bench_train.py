@@ -122,7 +122,8 @@ def training(preset: str, timesteps: int | None) -> dict[str, Any]:
         wall = time.monotonic() - t
         ev = json.loads((out / "evaluation.json").read_text())
     return {
-        "command": [*cmd[1:-3], "RUN", *cmd[-2:]] if timesteps is None else cmd[1:],
+        # The run folder is a temporary one: RUN.
+        "command": [*cmd[1 : cmd.index("--out") + 1], "RUN", *cmd[cmd.index("--out") + 2 :]],
         "timesteps": int(ev["timesteps"]),
         "process_wall_s": round(wall, 1),
         "phases_s": ev["phases_s"],
