@@ -142,6 +142,7 @@ def test_the_training_throughput_docs_quote_results_bench_train():
         f"at `n_envs` {e['n_envs']}",
         f"`VecNormalize`) steps {e['stack_steps_per_s']:.0f} alone",
         f"rollout buffer, {s['steps_per_s']['collect']:.0f}.",
+        f"spread from {min(e['native_rounds']):.0f} to {max(e['native_rounds']):.0f} env steps",
     ):
         assert quoted in text, quoted
     # The benchmark's training is the committed quick preset's seed 0 (the clock only reads).
