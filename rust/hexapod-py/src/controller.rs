@@ -93,6 +93,13 @@ pub(crate) fn command_from_kwargs(
     Ok(c)
 }
 
+/// Sets one field of each command from the per-controller `values` (one per command).
+fn assign<T>(cmds: &mut [Command], values: Vec<T>, set: impl Fn(&mut Command, T)) {
+    for (c, x) in cmds.iter_mut().zip(values) {
+        set(c, x);
+    }
+}
+
 /// The `TypeError` of a keyword of `what` that is not among [`COMMAND_KEYWORDS`].
 fn unexpected_keyword(what: &str, key: &str) -> PyErr {
     pyo3::exceptions::PyTypeError::new_err(format!(
@@ -515,7 +522,7 @@ impl PyBatchController {
             if v.is_none() {
                 continue;
             }
-            let c = cmds.iter_mut();
+            let c = &mut cmds;
             match key.as_str() {
                 "gait" => {
                     let names: Vec<String> = if let Ok(one) = v.extract::<String>() {
@@ -534,55 +541,29 @@ impl PyBatchController {
                             names.len()
                         )));
                     }
-                    for (c, name) in c.zip(&names) {
-                        c.gait = Gait::by_name(name).py()?;
-                    }
+                    let gaits = names
+                        .iter()
+                        .map(|name| Gait::by_name(name).py())
+                        .collect::<PyResult<Vec<_>>>()?;
+                    assign(c, gaits, |c, g| c.gait = g);
                 }
-                "step_size" => {
-                    for (c, row) in c.zip(per_leg(py, &v, n, "step_size")?) {
-                        c.step_size_m = row;
-                    }
-                }
-                "step_height" => {
-                    for (c, row) in c.zip(per_leg(py, &v, n, "step_height")?) {
-                        c.step_height_m = row;
-                    }
-                }
-                "direction" => {
-                    for (c, x) in c.zip(per_robot(py, &v, n, "direction")?) {
-                        c.direction_rad = x;
-                    }
-                }
-                "turn" => {
-                    for (c, x) in c.zip(per_robot(py, &v, n, "turn")?) {
-                        c.turn = x;
-                    }
-                }
-                "frequency" => {
-                    for (c, x) in c.zip(per_robot(py, &v, n, "frequency")?) {
-                        c.frequency_hz = x;
-                    }
-                }
-                "body_height" => {
-                    for (c, x) in c.zip(per_robot(py, &v, n, "body_height")?) {
-                        c.posture.body_height_m = x;
-                    }
-                }
-                "body_shift" => {
-                    for (c, xy) in c.zip(per_robot_xy(py, &v, n)?) {
-                        c.posture.body_shift_m = xy;
-                    }
-                }
-                "foot_radial" => {
-                    for (c, row) in c.zip(per_leg(py, &v, n, "foot_radial")?) {
-                        c.posture.foot_radial_m = row;
-                    }
-                }
-                "foot_tangential" => {
-                    for (c, row) in c.zip(per_leg(py, &v, n, "foot_tangential")?) {
-                        c.posture.foot_tangential_m = row;
-                    }
-                }
+                "step_size" => assign(c, per_leg(py, &v, n, &key)?, |c, x| c.step_size_m = x),
+                "step_height" => assign(c, per_leg(py, &v, n, &key)?, |c, x| c.step_height_m = x),
+                "direction" => assign(c, per_robot(py, &v, n, &key)?, |c, x| c.direction_rad = x),
+                "turn" => assign(c, per_robot(py, &v, n, &key)?, |c, x| c.turn = x),
+                "frequency" => assign(c, per_robot(py, &v, n, &key)?, |c, x| c.frequency_hz = x),
+                "body_height" => assign(c, per_robot(py, &v, n, &key)?, |c, x| {
+                    c.posture.body_height_m = x
+                }),
+                "body_shift" => assign(c, per_robot_xy(py, &v, n)?, |c, x| {
+                    c.posture.body_shift_m = x
+                }),
+                "foot_radial" => assign(c, per_leg(py, &v, n, &key)?, |c, x| {
+                    c.posture.foot_radial_m = x
+                }),
+                "foot_tangential" => assign(c, per_leg(py, &v, n, &key)?, |c, x| {
+                    c.posture.foot_tangential_m = x
+                }),
                 other => return Err(unexpected_keyword("BatchController.set_command", other)),
             }
         }
