@@ -554,42 +554,30 @@ mod tests {
     #[test]
     fn an_overlay_refuses_unknown_fields_wrong_types_and_bad_ratios() {
         let d = PipelineSpec::default();
-        let e = d
-            .with_keywords([("step_size_range", toml::Value::from(0.1))])
-            .unwrap_err()
-            .to_string();
+        let refused = |name: &str, value: toml::Value| {
+            d.with_keywords([(name, value)]).unwrap_err().to_string()
+        };
+        let e = refused("step_size_range", toml::Value::from(0.1));
         assert!(
             e.contains("step_size_range is not a keyword") && e.contains("step_size_range_m"),
             "{e}"
         );
-        let e = d
-            .with_keywords([("gait_hysteresis", toml::Value::from("0.1"))])
-            .unwrap_err()
-            .to_string();
+        let e = refused("gait_hysteresis", toml::Value::from("0.1"));
         assert!(
             e.contains("gait_hysteresis: gait_hysteresis = \"0.1\": expected a number"),
             "{e}"
         );
-        let e = d
-            .with_keywords([("action_mode", toml::Value::from("sideways"))])
-            .unwrap_err()
-            .to_string();
+        let e = refused("action_mode", toml::Value::from("sideways"));
         assert!(
             e.contains("action_mode: action_mode = \"sideways\": unknown variant"),
             "{e}"
         );
-        let e = d
-            .with_keywords([("control_dt_s", toml::Value::from(0.003))])
-            .unwrap_err()
-            .to_string();
+        let e = refused("control_dt_s", toml::Value::from(0.003));
         assert!(e.contains("whole multiple"), "{e}");
-        let e = d
-            .with_keywords([(
-                "step_size_range_m",
-                toml::Value::Array(vec![0.0.into(), 0.5.into()]),
-            )])
-            .unwrap_err()
-            .to_string();
+        let e = refused(
+            "step_size_range_m",
+            toml::Value::Array(vec![0.0.into(), 0.5.into()]),
+        );
         // Keywords name the keyword (and its index), the overlay the spec's dotted path.
         assert!(e.contains("step_size_range_m[1] = 0.5 is out of"), "{e}");
         assert!(!e.contains("action."), "{e}");
