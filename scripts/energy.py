@@ -12,10 +12,10 @@ servos' electrical power instead, ``ax12::power``) (``τ`` with the actuator's
 velocity term when ``kv_nm_s_rad`` is set). Reported: the mean power
 standing and walking [W], the cost of transport ``E / (m g d)``, the share of the joint
 speed's and the torque's variance above the servo's bandwidth (Welch spectra), the largest
-peak above it, and the AX-12A's rated figures. Writes ``simreal/energy.json`` and
-``simreal/energy.md`` (or ``--out``)::
+peak above it, and the AX-12A's rated figures. Writes ``results/energy/energy.json`` and
+``results/energy/energy.md`` (or ``--out``)::
 
-    .venv/bin/python scripts/energy.py [--servo-params FILE] [--out simreal/energy]
+    .venv/bin/python scripts/energy.py [--servo-params FILE] [--out results/energy/energy]
 """
 
 from __future__ import annotations
@@ -133,7 +133,7 @@ def analyse(
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--servo-params", type=Path, default=None)
-    p.add_argument("--out", type=Path, default=ROOT / "simreal" / "energy")
+    p.add_argument("--out", type=Path, default=ROOT / "results" / "energy" / "energy")
     p.add_argument("--walk-s", type=float, default=20.0)
     a = p.parse_args(argv)
     kw: dict[str, Any] = {} if a.servo_params is None else {"servo_params": str(a.servo_params)}

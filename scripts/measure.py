@@ -1,7 +1,7 @@
 """Regenerates every figure docs/performance.md quotes (no training), into one file.
 
     bash scripts/measure.sh          # set-up, builds, then this script
-    .venv/bin/python scripts/measure.py [--out docs/measured] [--skip-sim]
+    .venv/bin/python scripts/measure.py [--out results/measure] [--skip-sim]
 
 Writes ``OUT/measure.json`` (every figure, the commit it ran at, the machine's core count
 and how long each part took) and, through ``python -m hexapod_env.paper --sim``, the paper's
@@ -157,7 +157,7 @@ def replay_watchdog() -> dict[str, float]:
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__)
-    p.add_argument("--out", type=Path, default=ROOT / "docs" / "measured")
+    p.add_argument("--out", type=Path, default=ROOT / "results" / "measure")
     p.add_argument("--skip-sim", action="store_true", help="paper figures without MuJoCo")
     a = p.parse_args()
     out: Path = a.out

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Every figure docs/performance.md quotes (no training), regenerated into docs/measured/
+# Every figure docs/performance.md quotes (no training), regenerated into results/measure/
 # (measure.json with the commit it ran at, the paper's figures and claims.md): about 10
 # minutes on this project's 2-core machine after the set-up. Arguments go to
 # scripts/measure.py (--out DIR, --skip-sim). HEXAPOD_SKIP_SETUP=1 uses .venv as it is.

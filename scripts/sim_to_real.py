@@ -13,7 +13,7 @@ simulation's defaults, on a wire timed at 1 Mbps. This script, with the robot co
    on the held-out RM log with the defaults and with the fit, the fitted parameters next to
    the truth's nearest equivalents, and the replay comparison before and after.
 
-Writes ``simreal/results.json``, ``simreal/results.md`` and ``simreal/servo_params_fitted.toml``::
+Writes ``results/sim_to_real/results.json``, ``results/sim_to_real/results.md`` and ``results/sim_to_real/servo_params_fitted.toml``::
 
     .venv/bin/python scripts/sim_to_real.py [--hexapod target/release/hexapod]
 """
@@ -40,7 +40,7 @@ from hexapod_env.log_replay import replay_log
 from hexapod_env.sysid import FITTED, errors_ticks, fit, read_sysid_log, summary
 
 ROOT = Path(__file__).resolve().parents[1]
-OUT = ROOT / "simreal"
+OUT = ROOT / "results" / "sim_to_real"
 TICK = 300.0 / 1024.0 * math.pi / 180.0
 #: The robot config of every run (missed replies are tolerated on a loaded machine: the
 #: loop's own figures say how many there were).
@@ -117,7 +117,7 @@ def truth_equivalents(t: dict[str, float]) -> dict[str, float | None]:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--hexapod", type=Path, default=ROOT / "target" / "release" / "hexapod")
-    p.add_argument("--truth", type=Path, default=OUT / "truth_hidden.toml")
+    p.add_argument("--truth", type=Path, default=ROOT / "simreal" / "truth_hidden.toml")
     p.add_argument("--loop-s", type=float, default=60.0)
     p.add_argument("--max-evaluations", type=int, default=120)
     a = p.parse_args(argv)

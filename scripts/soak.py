@@ -1,5 +1,5 @@
 """Soak and benchmark runs of the robot runtime, larger than the test command's, against the
-emulated AX-12A bus; writes their figures to scripts/soak_results.json.
+emulated AX-12A bus; writes their figures to results/soak/soak.json.
 
 ``.venv/bin/python scripts/soak.py [--repeats 3] [--soak-s 120] [--commands 1000000]``
 (after ``cargo build --release -p hexapod-cli``):
@@ -32,7 +32,7 @@ from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 HEXAPOD = ROOT / "target" / "release" / "hexapod"
-OUT = Path(__file__).resolve().parent / "soak_results.json"
+OUT = Path(__file__).resolve().parents[1] / "results" / "soak" / "soak.json"
 WALK_S = "10"
 WARM_UP_S = 20.0
 # Bus-fault runs: a read fails after its retry 13 % of the time at 20 % drop + 20 % corrupt,

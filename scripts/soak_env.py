@@ -1,6 +1,6 @@
 """The simulated env under hostile actions, and its memory over a long run.
 
-    .venv/bin/python scripts/soak_env.py [--steps 100000] [--out results/soak_env.json]
+    .venv/bin/python scripts/soak_env.py [--steps 100000] [--out results/soak_env/soak_env.json]
 
 Steps the native vector env (16 envs, the robust preset's options: rough ground,
 randomisation, payload, pushes, random leg failures) for ``--steps`` env steps with hostile
@@ -83,7 +83,7 @@ def malformed(rng: np.random.Generator, k: int) -> object:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--steps", type=int, default=100_000)
-    p.add_argument("--out", type=Path, default=Path("results/soak_env.json"))
+    p.add_argument("--out", type=Path, default=Path("results/soak_env/soak_env.json"))
     a = p.parse_args()
     commit = head_commit()  # at the start: the code that runs
     venv = HexapodCPGVectorEnv(N, **KWARGS)

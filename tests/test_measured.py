@@ -1,11 +1,11 @@
-"""docs/performance.md and docs/robot.md quote docs/measured/measure.json and claims.md
+"""docs/performance.md and docs/robot.md quote results/measure/measure.json and claims.md
 as scripts/measure.sh wrote them."""
 
 import json
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-MEASURED = ROOT / "docs" / "measured"
+MEASURED = ROOT / "results" / "measure"
 
 
 def test_performance_figures_are_those_of_measure_json():

@@ -103,7 +103,7 @@ def test_the_sim_verdicts_follow_the_data():
 
     from hexapod_env.paper.sim_claims import sim_section
 
-    sim = json.loads((ROOT / "docs" / "measured" / "sim.json").read_text())
+    sim = json.loads((ROOT / "results" / "measure" / "sim.json").read_text())
     legs = sim["per_leg"]["legs"]
     met = sum(abs(r["lift_m"] / r["step_height_m"] - 1) <= 0.1 for r in legs)
     text = sim_section(sim)
@@ -130,7 +130,7 @@ def test_each_sim_verdict_can_be_any_verdict():
     from hexapod_env.paper.measures import GAITS
     from hexapod_env.paper.sim_claims import sim_section
 
-    base = json.loads((ROOT / "docs" / "measured" / "sim.json").read_text())
+    base = json.loads((ROOT / "results" / "measure" / "sim.json").read_text())
 
     def calm(sim: dict) -> dict:
         sim = copy.deepcopy(sim)

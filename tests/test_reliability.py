@@ -4,7 +4,7 @@ random commands against a shadow controller (rust/hexapod-robot/tests/random_com
 a failing policy (rust/hexapod-robot/tests/replay_watchdog.rs), a port that vanishes,
 invalid and huge stdin lines and a refused start (tests/test_robot_walk.py,
 tests/test_robot_faults.py). The larger runs
-are scripts/soak.py; its figures are in scripts/soak_results.json."""
+are scripts/soak.py; its figures are in results/soak/soak.json."""
 
 import json
 import struct

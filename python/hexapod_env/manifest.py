@@ -11,6 +11,9 @@ A shell producer brackets its work with the command line instead::
     python -m hexapod_env.manifest begin OUT --command "bash scripts/quick.sh" --seeds 0 1 2
     ...
     python -m hexapod_env.manifest end OUT
+
+With ``producer=`` (``--producer``), the source paths come from that producer's entry in
+``results/producers.toml``, the registry ``scripts/reproduce.sh`` runs.
 """
 
 from __future__ import annotations
@@ -26,6 +29,9 @@ from dataclasses import asdict, dataclass, field
 from importlib import metadata
 from pathlib import Path
 from typing import Any
+
+#: The registry of producers (module doc), in a checkout of the repository.
+PRODUCERS = Path(__file__).resolve().parents[2] / "results" / "producers.toml"
 
 #: The packages whose versions a figure may depend on.
 PACKAGES = ("mujoco", "numpy", "gymnasium", "stable-baselines3", "torch", "scipy")
@@ -74,6 +80,24 @@ def _versions() -> dict[str, str]:
     return out
 
 
+def producer_sources(name: str, registry: Path = PRODUCERS) -> list[str]:
+    """The source globs of producer ``name`` in ``registry``, each ``@group`` expanded from
+    its ``[globs]`` table. ``KeyError`` naming the allowed producers when it has none."""
+    import tomllib
+
+    table = tomllib.loads(registry.read_text())
+    producers = table.get("producer", {})
+    if name not in producers:
+        raise KeyError(f"producer {name!r} is not in {registry.name}; allowed: {sorted(producers)}")
+    out: list[str] = []
+    for src in producers[name].get("sources", []):
+        group = src[1:] if src.startswith("@") else None
+        for item in table["globs"][group] if group is not None else [src]:
+            if item not in out:
+                out.append(item)
+    return out
+
+
 @dataclass
 class Manifest:
     """What a producer records of its run (module doc)."""
@@ -91,11 +115,19 @@ class Manifest:
     finished: str = ""
     #: Anything the fields above cannot say (e.g. a manifest written after the run).
     note: str = ""
+    #: The producer's name in ``results/producers.toml``, if it has one.
+    producer: str = ""
 
     @classmethod
-    def start(cls, seeds: list[int], sources: list[str] | None = None) -> Manifest:
+    def start(
+        cls, seeds: list[int], sources: list[str] | None = None, producer: str = ""
+    ) -> Manifest:
         """The manifest of a run starting now, with the `seeds` it uses and the `sources`
-        (paths or globs) its figures depend on."""
+        (paths or globs) its figures depend on; with `producer`, its registry's sources
+        follow them."""
+        sources = list(sources or [])
+        if producer:
+            sources += [s for s in producer_sources(producer) if s not in sources]
         commit, dirty = source_state()
         return cls(
             # The interpreter's own arguments too (``-m module``), not the script's path.
@@ -107,7 +139,8 @@ class Manifest:
             started=time.strftime("%Y-%m-%dT%H:%M:%S%z"),
             seeds=list(seeds),
             packages=_versions(),
-            sources=list(sources or []),
+            sources=sources,
+            producer=producer,
         )
 
     def finish(self, out_dir: Path) -> Path:
@@ -127,10 +160,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--command", help="the producer's command line (begin)")
     p.add_argument("--seeds", type=int, nargs="*", default=[], help="seeds it uses (begin)")
     p.add_argument("--sources", nargs="*", default=[], help="source paths or globs (begin)")
+    p.add_argument("--producer", default="", help="its name in results/producers.toml (begin)")
     a = p.parse_args(argv)
     path = a.out / "manifest.json"
     if a.stage == "begin":
-        m = Manifest.start(a.seeds, a.sources)
+        try:
+            m = Manifest.start(a.seeds, a.sources, a.producer)
+        except KeyError as e:
+            print(f"error: {e.args[0]}", file=sys.stderr)
+            return 2
         if a.command:
             m.command = a.command.split()
         a.out.mkdir(parents=True, exist_ok=True)

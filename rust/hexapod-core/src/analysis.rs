@@ -1,5 +1,5 @@
 //! Measuring gait transitions and static stability: settle time, its ratio to the time-optimal bound, phase-rate
-//! extremes and invalid turning points, as the paper's claims are stated (docs/measured/claims.md).
+//! extremes and invalid turning points, as the paper's claims are stated (results/measure/claims.md).
 //!
 //! Definitions:
 //! - **transition time**: the first time after the switch from which the largest pairwise
