@@ -13,7 +13,8 @@ simulation's defaults, on a wire timed at 1 Mbps. This script, with the robot co
    on the held-out RM log with the defaults and with the fit, the fitted parameters next to
    the truth's nearest equivalents, and the replay comparison before and after.
 
-Writes ``results/sim_to_real/results.json``, ``results/sim_to_real/results.md`` and ``results/sim_to_real/servo_params_fitted.toml``::
+Writes ``results.json``, ``results.md`` and ``servo_params_fitted.toml`` into
+``results/sim_to_real/``::
 
     .venv/bin/python scripts/sim_to_real.py [--hexapod target/release/hexapod]
 """

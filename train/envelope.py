@@ -1,7 +1,8 @@
 """Each gait's reachable envelope: forward, backward, sideways and turning speed against
 frequency and step size, measured open-loop in MuJoCo.
 
-``python -m train.envelope --out results/envelope/envelope.json [--md results/envelope/envelope.md]``
+``python -m train.envelope --out results/envelope/envelope.json``
+``[--md results/envelope/envelope.md]``
 
 One measurement holds one CPG command (gait, step size, step height, direction of travel,
 turn, frequency) from the start of an episode: after ``settle`` (the CPG's transition from the
