@@ -153,6 +153,20 @@ class Manifest:
         return path
 
 
+def changed_sources(manifest: dict[str, Any], extra: list[str] | None = None) -> list[str]:
+    """The files under the manifest's source globs (and ``extra``) that differ between its
+    commit and the checkout's working tree: empty when its figures are current.
+    ``ValueError`` when the commit is not in the checkout's history."""
+    commit = str(manifest.get("commit", "")).split("+")[0]
+    if _git("cat-file", "-e", f"{commit}^{{commit}}") == "unknown" or not commit:
+        raise ValueError(f"commit {commit!r} is not in this checkout's history")
+    globs = list(dict.fromkeys([*manifest.get("sources", []), *(extra or [])]))
+    if not globs:
+        return []
+    out = _git("diff", "--name-only", commit, "--", *(f":(glob){g}" for g in globs))
+    return [line for line in out.splitlines() if line]
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m hexapod_env.manifest", description=__doc__)
     p.add_argument("stage", choices=["begin", "end"])

@@ -1,0 +1,133 @@
+"""Regenerates the committed figures by target, or smoke-tests every producer.
+
+    bash scripts/reproduce.sh --list              # the targets, their producers and minutes
+    bash scripts/reproduce.sh measure bench       # regenerate those targets' figures
+    bash scripts/reproduce.sh --smoke [--keep D]  # every producer at a tiny size
+
+The producers, their commands, smoke commands, output folders and sources are those of
+``results/producers.toml``. A full run writes into the committed folders (``results/…``),
+each with its ``manifest.json``. ``--smoke`` runs every producer's ``smoke`` command with
+``OUT`` replaced by a folder of its own under a temporary directory (or ``--keep D``), and
+fails unless each exits 0 and leaves a ``manifest.json`` naming that producer; it writes
+nothing under ``results/``. The test command runs ``--smoke``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import subprocess
+import sys
+import tempfile
+import time
+import tomllib
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+REGISTRY = ROOT / "results" / "producers.toml"
+
+
+def producers(registry: Path = REGISTRY) -> dict[str, dict[str, Any]]:
+    """The registry's producers by name, in file order."""
+    return dict(tomllib.loads(registry.read_text())["producer"])
+
+
+def targets(table: dict[str, dict[str, Any]]) -> dict[str, list[str]]:
+    """The producers of each target, in file order."""
+    out: dict[str, list[str]] = {}
+    for name, p in table.items():
+        out.setdefault(p["target"], []).append(name)
+    return out
+
+
+def _run(name: str, command: str, timeout_s: float) -> tuple[int, float, str]:
+    t0 = time.monotonic()
+    try:
+        r = subprocess.run(
+            shlex.split(command),
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            timeout=timeout_s,
+        )
+        code, tail = r.returncode, (r.stdout + r.stderr)[-1500:]
+    except subprocess.TimeoutExpired:
+        code, tail = -1, f"{name}: no end after {timeout_s:.0f} s"
+    return code, time.monotonic() - t0, tail
+
+
+def smoke(table: dict[str, dict[str, Any]], base: Path, only: list[str]) -> int:
+    """Runs every producer's smoke command (or those in ``only``) under ``base``."""
+    failed: list[str] = []
+    total = 0.0
+    for name, p in table.items():
+        if only and name not in only:
+            continue
+        out = base / name
+        out.mkdir(parents=True, exist_ok=True)
+        code, seconds, tail = _run(name, p["smoke"].replace("OUT", str(out)), 600.0)
+        total += seconds
+        problem = ""
+        manifest = out / "manifest.json"
+        if code != 0:
+            problem = f"exit {code}"
+        elif not manifest.is_file():
+            problem = f"no manifest.json in {out}"
+        elif json.loads(manifest.read_text()).get("producer") != name:
+            problem = f"{manifest} does not name producer {name!r}"
+        print(f"smoke {name}: {'ok' if not problem else 'FAILED, ' + problem} ({seconds:.1f} s)")
+        if problem:
+            failed.append(name)
+            print(tail, file=sys.stderr)
+    print(f"smoke: {len(failed)} of the producers failed; {total:.0f} s in all")
+    return 1 if failed else 0
+
+
+def full(table: dict[str, dict[str, Any]], names: list[str]) -> int:
+    """Runs the full command of every producer of the targets ``names``."""
+    by_target = targets(table)
+    unknown = [n for n in names if n not in by_target]
+    if unknown:
+        print(f"error: unknown target {unknown}; allowed: {sorted(by_target)}", file=sys.stderr)
+        return 2
+    for target in names:
+        for name in by_target[target]:
+            p = table[name]
+            print(f"{target}/{name}: {p['command']} (about {p['minutes']} min)", flush=True)
+            code = subprocess.run(shlex.split(p["command"]), cwd=ROOT).returncode
+            if code != 0:
+                print(f"error: {name} exited {code}", file=sys.stderr)
+                return code
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("targets", nargs="*", help="targets to regenerate (see --list)")
+    p.add_argument("--list", action="store_true", help="print the targets and producers")
+    p.add_argument("--smoke", action="store_true", help="every producer at a tiny size")
+    p.add_argument("--only", nargs="+", default=[], help="with --smoke: these producers")
+    p.add_argument("--keep", type=Path, help="with --smoke: write under this folder")
+    a = p.parse_args(argv)
+    table = producers()
+    if a.list or (not a.smoke and not a.targets):
+        for target, names in targets(table).items():
+            minutes = sum(table[n]["minutes"] for n in names)
+            print(f"{target} (about {minutes} min): {', '.join(names)}")
+        return 0
+    if a.smoke:
+        unknown = [n for n in a.only if n not in table]
+        if unknown:
+            print(f"error: unknown producer {unknown}; allowed: {list(table)}", file=sys.stderr)
+            return 2
+        if a.keep is not None:
+            return smoke(table, a.keep.resolve(), a.only)
+        with tempfile.TemporaryDirectory(prefix="hexapod_smoke_") as tmp:
+            return smoke(table, Path(tmp), a.only)
+    return full(table, a.targets)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,119 @@
+"""The committed figures' provenance: every folder under results/ belongs to a producer of
+results/producers.toml and holds its manifest; every manifest's commit is an ancestor of
+HEAD; a manifest whose sources changed after its commit is listed in results/stale.toml
+(and only then); every results/ path the docs name exists."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from hexapod_env.manifest import changed_sources, producer_sources
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "results"
+REGISTRY = tomllib.loads((RESULTS / "producers.toml").read_text())
+PRODUCERS: dict[str, dict] = REGISTRY["producer"]
+STALE: dict[str, dict] = tomllib.loads((RESULTS / "stale.toml").read_text())
+MANIFESTS = sorted(RESULTS.rglob("manifest.json"))
+
+
+def _history() -> str:
+    """Why the checkout cannot answer history questions, or "" when it can."""
+    r = subprocess.run(
+        ["git", "rev-parse", "--is-shallow-repository"], cwd=ROOT, capture_output=True, text=True
+    )
+    if r.returncode != 0:
+        return "not a git checkout"
+    return "a shallow clone: the manifests' commits are not in it" if "true" in r.stdout else ""
+
+
+needs_history = pytest.mark.skipif(bool(_history()), reason=_history() or "has history")
+FIELDS = ("command", "commit", "dirty", "machine", "sources", "seeds", "packages", "producer")
+
+
+def _owner(folder: Path) -> str:
+    """The producer whose output folder holds ``folder``."""
+    rel = folder.relative_to(ROOT).as_posix()
+    owners = [n for n, p in PRODUCERS.items() if rel == p["out"] or rel.startswith(p["out"] + "/")]
+    assert owners, f"{rel} is in no producer's out folder in results/producers.toml"
+    return owners[0]
+
+
+def test_every_results_folder_is_a_registered_producers_with_its_manifest():
+    outs = {p["out"] for p in PRODUCERS.values()}
+    folders = {d.relative_to(ROOT).as_posix() for d in RESULTS.iterdir() if d.is_dir()}
+    assert folders <= outs, f"unregistered output folders: {sorted(folders - outs)}"
+    for name, p in PRODUCERS.items():
+        assert (ROOT / p["out"]).is_dir(), f"{name}: {p['out']} does not exist"
+        assert (ROOT / p["out"] / "manifest.json").is_file(), f"{name}: no manifest.json"
+        assert p["target"] and p["command"] and "OUT" in p["smoke"] and p["minutes"] > 0, name
+        assert producer_sources(name), name
+    loose = [f.name for f in RESULTS.iterdir() if f.is_file()]
+    assert sorted(loose) == ["producers.toml", "stale.toml"], loose
+
+
+def test_every_group_a_producer_names_exists():
+    for name, p in PRODUCERS.items():
+        for src in p["sources"]:
+            if src.startswith("@"):
+                assert src[1:] in REGISTRY["globs"], f"{name}: no glob group {src}"
+
+
+@needs_history
+@pytest.mark.parametrize("path", MANIFESTS, ids=lambda p: p.parent.relative_to(ROOT).as_posix())
+def test_a_manifest_names_its_producer_and_a_commit_of_this_history(path: Path):
+    m = json.loads(path.read_text())
+    missing = [f for f in FIELDS if f not in m]
+    # A manifest written by an older version of the helper has no producer field.
+    assert not [f for f in missing if f != "producer"], missing
+    if m.get("producer"):
+        assert m["producer"] == _owner(path.parent)
+    commit = m["commit"].split("+")[0]
+    r = subprocess.run(
+        ["git", "merge-base", "--is-ancestor", commit, "HEAD"], cwd=ROOT, capture_output=True
+    )
+    assert r.returncode == 0, f"{path}: commit {commit} is not an ancestor of HEAD"
+    if not m.get("machine"):
+        assert "Written after the run" in m.get("note", ""), f"{path}: no machine, no note"
+
+
+@needs_history
+def test_results_stale_toml_lists_exactly_the_figures_whose_sources_changed():
+    """A manifest is stale when a file under its sources (its own list and its producer's
+    in the registry) differs between its commit and the working tree."""
+    stale: dict[str, list[str]] = {}
+    for path in MANIFESTS:
+        m = json.loads(path.read_text())
+        changed = changed_sources(m, producer_sources(_owner(path.parent)))
+        if changed:
+            stale[path.parent.relative_to(ROOT).as_posix()] = changed
+    unlisted = {k: v[:5] for k, v in stale.items() if k not in STALE}
+    assert not unlisted, f"stale figures missing from results/stale.toml: {unlisted}"
+    current = sorted(set(STALE) - set(stale))
+    assert not current, f"listed in results/stale.toml but current (remove them): {current}"
+    for folder, entry in STALE.items():
+        assert len(entry.get("reason", "")) > 20, f"{folder}: give a reason"
+        m = json.loads((ROOT / folder / "manifest.json").read_text())
+        assert m["commit"].startswith(entry["since"]), (folder, entry["since"], m["commit"])
+        target = PRODUCERS[_owner(ROOT / folder)]["target"]
+        assert entry["regenerate"] == f"bash scripts/reproduce.sh {target}", folder
+
+
+def test_every_results_path_the_docs_name_exists():
+    docs = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+    docs += sorted(RESULTS.rglob("README.md"))
+    missing = []
+    for doc in docs:
+        for ref in re.findall(r"results/[\w./-]*[\w/]", doc.read_text()):
+            ref = ref.rstrip(".")
+            if "*" in ref or "<" in ref:
+                continue
+            if not (ROOT / ref).exists() and not (doc.parent / ref).exists():
+                missing.append(f"{doc.relative_to(ROOT)}: {ref}")
+    assert not missing, missing
