@@ -54,6 +54,8 @@ def test_every_results_folder_is_a_registered_producers_with_its_manifest():
         assert (ROOT / p["out"] / "manifest.json").is_file(), f"{name}: no manifest.json"
         assert p["target"] and p["command"] and "OUT" in p["smoke"] and p["minutes"] > 0, name
         assert producer_sources(name), name
+        for extra in p.get("also", []):
+            assert (ROOT / extra).is_file(), f"{name}: {extra} does not exist"
     loose = [f.name for f in RESULTS.iterdir() if f.is_file()]
     assert sorted(loose) == ["producers.toml", "stale.toml"], loose
 
@@ -117,3 +119,14 @@ def test_every_results_path_the_docs_name_exists():
             if not (ROOT / ref).exists() and not (doc.parent / ref).exists():
                 missing.append(f"{doc.relative_to(ROOT)}: {ref}")
     assert not missing, missing
+
+
+def test_every_relative_link_of_the_docs_resolves():
+    docs = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+    docs += sorted(RESULTS.rglob("README.md")) + sorted((ROOT / "policies").glob("*.md"))
+    broken = []
+    for doc in docs:
+        for target in re.findall(r"\]\(([^)#\s]+)", doc.read_text()):
+            if "://" not in target and not (doc.parent / target).exists():
+                broken.append(f"{doc.relative_to(ROOT)}: {target}")
+    assert not broken, broken
