@@ -3,6 +3,7 @@ SB3's SubprocVecEnv, side by side in one run; the native vector env against a ba
 ``mujoco.rollout`` of the same physics; memory per env.
 
     .venv/bin/python scripts/bench_env.py [--rounds 7] [--steps 40] [--out results/bench_env]
+    .venv/bin/python scripts/bench_env.py --smoke --out DIR   # every configuration, tiny
 
 Every configuration is built once, then measured in ``--rounds`` rounds, each a block of
 ``--steps`` policy steps per configuration in turn, so that a slow spell of the machine hits
@@ -20,7 +21,11 @@ Peak memory per env: the peak resident size of a process that builds the native 
 of 17 envs and steps it, minus that of a process with one env, over 16 (each in a fresh
 interpreter).
 
-Writes ``OUT.json`` (every figure, the machine's core count and the commit) and ``OUT.md``.
+Writes ``OUT/bench_env.json`` (every figure, the machine's core count and the commit),
+``OUT/bench_env.md`` and ``OUT/manifest.json``. ``--smoke`` checks that every configuration
+still builds and steps, in seconds: one round of 2 steps, one warm-up step, one worker for
+AsyncVectorEnv and SubprocVecEnv (each SubprocVecEnv worker imports torch), and the peak
+memory from 2 envs against 1; its figures mean nothing.
 """
 
 from __future__ import annotations
@@ -42,6 +47,7 @@ from mujoco import rollout
 import hexapod_env  # noqa: F401  (registers the env)
 from hexapod_env.envs.cpg_env import HexapodCPGEnv
 from hexapod_env.envs.vector_env import HexapodCPGVectorEnv
+from hexapod_env.manifest import Manifest
 
 Stepper = Callable[[int], None]
 
@@ -161,38 +167,49 @@ def peak_rss_kib(n: int) -> int:
     return int(out.stdout.strip().splitlines()[-1])
 
 
-def commit() -> str:
-    try:
-        return subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True
-        ).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-
-
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__)
-    p.add_argument("--rounds", type=int, default=7)
-    p.add_argument("--steps", type=int, default=40, help="policy steps per block")
-    p.add_argument("--out", type=Path, default=Path("results/bench_env"))
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument("--rounds", type=int, default=7, help="interleaved rounds (default 7)")
+    p.add_argument("--steps", type=int, default=40, help="policy steps per block (default 40)")
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("results/bench_env"),
+        help="output folder: bench_env.json, bench_env.md, manifest.json "
+        "(default results/bench_env)",
+    )
+    p.add_argument(
+        "--smoke",
+        action="store_true",
+        help="a tiny run of every configuration (module doc); sets --rounds 1 --steps 2",
+    )
     a = p.parse_args()
+    if a.smoke:
+        a.rounds, a.steps = 1, 2
+    if a.rounds < 1 or a.steps < 1:
+        p.error(f"--rounds = {a.rounds}, --steps = {a.steps}: each must be at least 1")
+    warm_up, workers, big = (1, 1, 2) if a.smoke else (5, 2, 17)
+    man = Manifest.start(seeds=[0], producer="bench_env")
     # First, while this process is small: Linux keeps the parent's peak RSS across the
     # child's exec, so a child started from a large parent would report the parent's peak.
-    rss1, rss17 = peak_rss_kib(1), peak_rss_kib(17)
+    rss1, rss_big = peak_rss_kib(1), peak_rss_kib(big)
     record: list[Any] = []
     run16, venv16 = native(16, record)
+    w = f"{workers} worker{'s' if workers > 1 else ''}"
     configs: dict[str, tuple[int, Stepper]] = {
         "single env (1 core)": (1, single()),
         "native vector env, N = 2": (2, native(2)[0]),
         "native vector env, N = 8": (8, native(8)[0]),
         "native vector env, N = 16": (16, run16),
-        "AsyncVectorEnv, 2 workers": (2, async_env(2)),
-        "SubprocVecEnv, 2 workers": (2, subproc(2)),
+        f"AsyncVectorEnv, {w}": (workers, async_env(workers)),
+        f"SubprocVecEnv, {w}": (workers, subproc(workers)),
     }
     # Warm up every configuration (first rollouts, page faults, worker start-up), and fill
     # the recording the bare rollout replays.
     for _, run in configs.values():
-        run(5)
+        run(warm_up)
     record.clear()
     rates: dict[str, list[float]] = {name: [] for name in configs}
     rates["bare rollout of the N = 16 physics"] = []
@@ -215,7 +232,7 @@ def main() -> None:
     vec16 = median["native vector env, N = 16"]
     bare_rate = median["bare rollout of the N = 16 physics"]
     result = {
-        "commit": commit(),
+        "commit": man.commit,
         "cores": os.cpu_count(),
         "rounds": a.rounds,
         "steps_per_block": a.steps,
@@ -223,11 +240,13 @@ def main() -> None:
         "env_steps_per_s_all": rates,
         "ratio_to_single_env": {k: v / base for k, v in median.items()},
         "native16_step_cost_over_bare_rollout": bare_rate / vec16,
-        "peak_rss_kib": {"1 env": rss1, "17 envs": rss17},
-        "peak_memory_per_env_mib": (rss17 - rss1) / 16 / 1024,
+        "peak_rss_kib": {"1 env": rss1, f"{big} envs": rss_big},
+        "peak_memory_per_env_mib": (rss_big - rss1) / (big - 1) / 1024,
     }
-    a.out.parent.mkdir(parents=True, exist_ok=True)
-    a.out.with_suffix(".json").write_text(json.dumps(result, indent=2) + "\n")
+    if a.smoke:
+        result["smoke"] = True
+    a.out.mkdir(parents=True, exist_ok=True)
+    (a.out / "bench_env.json").write_text(json.dumps(result, indent=2) + "\n")
     lines = [
         f"`{' '.join(['.venv/bin/python', 'scripts/bench_env.py', *sys.argv[1:]])}` at commit "
         f"{result['commit']}, {result['cores']} cores; median of {a.rounds} interleaved rounds "
@@ -243,9 +262,10 @@ def main() -> None:
         f"Native vector env (N = 16) step cost / bare rollout of the same physics: "
         f"{result['native16_step_cost_over_bare_rollout']:.3f}.",
         f"Peak memory per env: {result['peak_memory_per_env_mib']:.2f} MiB "
-        f"(peak RSS {rss1 / 1024:.0f} MiB with 1 env, {rss17 / 1024:.0f} MiB with 17).",
+        f"(peak RSS {rss1 / 1024:.0f} MiB with 1 env, {rss_big / 1024:.0f} MiB with {big}).",
     ]
-    a.out.with_suffix(".md").write_text("\n".join(lines) + "\n")
+    (a.out / "bench_env.md").write_text("\n".join(lines) + "\n")
+    man.finish(a.out)
     print("\n".join(lines))
 
 

@@ -3,6 +3,7 @@ vector env (``train/vec_env.py``) at equal cores, the overhead per step, and the
 cost, on this machine; with them, a paper estimate for clusters of 16-core nodes.
 
     .venv/bin/python scripts/bench_ray.py [--rounds 7] [--steps 40] [--out results/bench_ray]
+    .venv/bin/python scripts/bench_ray.py --smoke --out DIR   # every path, tiny
 
 Needs the cluster extra. It starts a Ray instance here (``--address local``: loopback only,
 one CPU per core) and measures, through stable-baselines3's ``VecEnv`` interface
@@ -27,7 +28,13 @@ The estimate for N nodes of 16 cores, one actor of 16 envs per core (the robust 
 400 000 env steps; SB3 steps, then updates, on one process): per env step, the envs' physics
 on ``16 N`` cores at the measured per-core rate of the actors, plus the head's serial work
 (SB3's own work per step, measured on envs that cost nothing, and a bare Ray round trip per
-actor of 16 envs) and the update. Writes ``OUT.json`` and ``OUT.md``.
+actor of 16 envs) and the update. Writes ``OUT/bench_ray.json``, ``OUT/bench_ray.md`` and
+``OUT/manifest.json``.
+
+``--smoke`` runs every configuration, the round trip, the learner and the estimate at a tiny
+size, to check that they still run: one round of 2 vector steps after one warm-up step, 10
+round trips, and a learner of 2 envs, 16 vector steps per rollout, one epoch of one batch;
+its figures mean nothing.
 """
 
 from __future__ import annotations
@@ -36,7 +43,6 @@ import argparse
 import json
 import os
 import statistics
-import subprocess
 import sys
 import time
 from collections.abc import Callable
@@ -48,11 +54,14 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from hexapod_env.manifest import Manifest  # noqa: E402
 from train import cluster  # noqa: E402
 
 ENV_ID = "HexapodCPG-v0"
 NODE_CORES = 16
 ROBUST_STEPS = 400_000
+#: The learner's hyperparameters in a smoke run (over the robust preset's).
+SMOKE_LEARNER = {"n_envs": 2, "n_steps": 16, "batch_size": 32, "n_epochs": 1}
 
 
 def _stepper(venv: Any) -> Callable[[int], None]:
@@ -68,11 +77,16 @@ def _stepper(venv: Any) -> Callable[[int], None]:
     return run
 
 
-def _rates(configs: dict[str, tuple[Callable[[int], None], int]], rounds: int, steps: int) -> Any:
+def _rates(
+    configs: dict[str, tuple[Callable[[int], None], int]],
+    rounds: int,
+    steps: int,
+    warm_up: int = 3,
+) -> Any:
     """Median env steps per second and seconds per vector step of each configuration."""
     times: dict[str, list[float]] = {k: [] for k in configs}
     for run, _ in configs.values():
-        run(3)  # warm-up
+        run(warm_up)
     for _ in range(rounds):
         for name, (run, _) in configs.items():
             t0 = time.perf_counter()
@@ -159,9 +173,10 @@ def _echo(ray: Any, obs_len: int, n: int, calls: int = 300) -> float:
     return statistics.median(times)
 
 
-def _learner(kwargs: dict[str, Any]) -> dict[str, float]:
-    """PPO with the robust preset's hyperparameters on the local vector env: collection and
-    update time per env step (medians over the rollouts after the first)."""
+def _learner(kwargs: dict[str, Any], overrides: dict[str, Any] | None = None) -> dict[str, float]:
+    """PPO with the robust preset's hyperparameters (and ``overrides``) on the local vector
+    env: collection and update time per env step (medians over the rollouts after the
+    first)."""
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
@@ -171,7 +186,7 @@ def _learner(kwargs: dict[str, Any]) -> dict[str, float]:
     from train.vec_env import NativeVecEnv
 
     torch.set_num_threads(1)
-    hp = load_hyperparams("ppo", ENV_ID, "robust")
+    hp = {**load_hyperparams("ppo", ENV_ID, "robust"), **(overrides or {})}
     n = int(hp["n_envs"])
     venv = VecNormalize(NativeVecEnv(ENV_ID, n, {**hp["env_kwargs"], **kwargs}), **hp["normalize"])
     model = PPO(env=venv, seed=0, device="cpu", verbose=0, **algo_kwargs(hp))
@@ -230,11 +245,6 @@ def _estimate(per_core: float, head_s: float, update_s: float) -> list[dict[str,
     return rows
 
 
-def _commit() -> str:
-    r = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True)
-    return r.stdout.decode().strip()
-
-
 def _busy() -> str:
     load = os.getloadavg()
     return f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} at the start"
@@ -242,11 +252,28 @@ def _busy() -> str:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("--rounds", type=int, default=7)
-    p.add_argument("--steps", type=int, default=40)
-    p.add_argument("--out", type=Path, default=ROOT / "results" / "bench_ray")
+    p.add_argument("--rounds", type=int, default=7, help="rounds per phase (default 7)")
+    p.add_argument("--steps", type=int, default=40, help="vector steps per round (default 40)")
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=ROOT / "results" / "bench_ray",
+        help="output folder: bench_ray.json, bench_ray.md, manifest.json "
+        "(default results/bench_ray)",
+    )
     p.add_argument("--note", default="", help="a remark recorded with the figures")
+    p.add_argument(
+        "--smoke",
+        action="store_true",
+        help="every path at a tiny size (module doc); sets --rounds 1 --steps 2",
+    )
     a = p.parse_args(argv)
+    if a.smoke:
+        a.rounds, a.steps = 1, 2
+    if a.rounds < 1 or a.steps < 1:
+        p.error(f"--rounds = {a.rounds}, --steps = {a.steps}: each must be at least 1")
+    warm_up, echo_calls = (1, 10) if a.smoke else (3, 300)
+    man = Manifest.start(seeds=[0], producer="bench_ray")
     cores = os.cpu_count() or 1
     busy = _busy()
     ray = cluster.connect("local")
@@ -264,7 +291,9 @@ def main(argv: list[str] | None = None) -> int:
         spread_name: RayVecEnv(ENV_ID, cores, per, kwargs, cpus_per_worker=1),
         "local N=8, 1 thread": NativeVecEnv(ENV_ID, 8, kwargs, num_threads=1),
     }
-    rates = _rates({k: (_stepper(v), v.num_envs) for k, v in phase1.items()}, a.rounds, a.steps)
+    rates = _rates(
+        {k: (_stepper(v), v.num_envs) for k, v in phase1.items()}, a.rounds, a.steps, warm_up
+    )
     for v in phase1.values():
         v.close()
     phase2 = {
@@ -272,13 +301,15 @@ def main(argv: list[str] | None = None) -> int:
         "ray 1x16": RayVecEnv(ENV_ID, 1, 16, kwargs, cpus_per_worker=cores),
     }
     rates.update(
-        _rates({k: (_stepper(v), v.num_envs) for k, v in phase2.items()}, a.rounds, a.steps)
+        _rates(
+            {k: (_stepper(v), v.num_envs) for k, v in phase2.items()}, a.rounds, a.steps, warm_up
+        )
     )
     for v in phase2.values():
         v.close()
-    echo_s = _echo(ray, phase2["ray 1x16"].observation_space.shape[0], 16)
+    echo_s = _echo(ray, phase2["ray 1x16"].observation_space.shape[0], 16, echo_calls)
     ray.shutdown()
-    learner = _learner({})
+    learner = _learner({}, SMOKE_LEARNER if a.smoke else None)
 
     local = rates["local N=16"]
     spread = rates[spread_name]
@@ -291,7 +322,7 @@ def main(argv: list[str] | None = None) -> int:
     # and one bare Ray round trip per actor of 16 envs.
     head_s = learner["sb3_s_per_env_step"] + echo_s / 16
     result = {
-        "commit": _commit(),
+        "commit": man.commit,
         "cores": cores,
         "machine": busy + (f"; {a.note}" if a.note else ""),
         "rounds": a.rounds,
@@ -308,10 +339,14 @@ def main(argv: list[str] | None = None) -> int:
         "head_us_per_env_step": round(head_s * 1e6, 1),
         "estimate_16_core_nodes": _estimate(per_core, head_s, learner["update_s_per_env_step"]),
     }
-    a.out.parent.mkdir(parents=True, exist_ok=True)
-    a.out.with_suffix(".json").write_text(json.dumps(result, indent=2) + "\n")
-    a.out.with_suffix(".md").write_text(_markdown(result, spread_name=spread_name))
-    print(a.out.with_suffix(".md").read_text())
+    if a.smoke:
+        result["smoke"] = True
+    a.out.mkdir(parents=True, exist_ok=True)
+    (a.out / "bench_ray.json").write_text(json.dumps(result, indent=2) + "\n")
+    md = _markdown(result, spread_name=spread_name)
+    (a.out / "bench_ray.md").write_text(md)
+    man.finish(a.out)
+    print(md)
     return 0
 
 

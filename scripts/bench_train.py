@@ -3,6 +3,7 @@ env alone steps, in one run on one machine.
 
     .venv/bin/python scripts/bench_train.py [--preset quick] [--timesteps N] [--rounds 5]
         [--steps 400] [--out results/bench_train]
+    .venv/bin/python scripts/bench_train.py --smoke --out DIR   # every step, tiny
 
 1. Env only, at the preset's ``n_envs`` and ``env_kwargs``: the native vector env
    (``HexapodCPGVectorEnv``) and the stack training steps (the SB3 adapter of
@@ -17,7 +18,10 @@ env alone steps, in one run on one machine.
    alone and of collection alone, each over the env-only rate.
 
 Writes ``OUT/bench_train.json``, ``OUT/bench_train.md`` and ``OUT/manifest.json``. A
-benchmark, not a test: run it alone on the machine.
+benchmark, not a test: run it alone on the machine. ``--smoke`` runs every step at a tiny
+size, to check that they still run: one env-only round of 5 vector steps, and a training of
+256 env steps with the overrides of ``SMOKE`` (a warm start of 64 steps, one epoch,
+evaluations of one 2 s episode); its figures mean nothing.
 """
 
 from __future__ import annotations
@@ -41,13 +45,27 @@ from hexapod_env.manifest import Manifest  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 #: The training's phases, in the order of the table.
 PHASES = ("setup", "warm_start", "collect", "update", "eval", "checkpoint", "final")
+#: A smoke run's overrides of the preset (``train.train --set``), on top of its 256 env steps.
+SMOKE = [
+    "--set=n_steps=64",
+    "--set=batch_size=64",
+    "--set=n_epochs=1",
+    "--set=warm_start.steps=64",
+    "--set=warm_start.epochs=1",
+    "--set=eval_freq=128",
+    "--set=eval_episodes=1",
+    "--set=checkpoint_freq=128",
+    "--set=env_kwargs.max_episode_s=2.0",
+]
 
 
-def preset_config(preset: str) -> dict[str, Any]:
-    """The preset's resolved hyperparameters (``train.config.resolve``)."""
-    from train.config import resolve
+def preset_config(preset: str, sets: list[str] | None = None) -> dict[str, Any]:
+    """The preset's resolved hyperparameters (``train.config.resolve``), with the overrides
+    of ``--set KEY=YAML`` items ``sets``."""
+    from train.config import cli_overrides, resolve
 
-    return resolve("ppo", "HexapodCPG-v0", preset, 0, None)["hyperparams"]
+    overrides = cli_overrides([x.removeprefix("--set=") for x in sets or []], None)
+    return resolve("ppo", "HexapodCPG-v0", preset, 0, overrides or None)["hyperparams"]
 
 
 def env_only(hp: dict[str, Any], rounds: int, steps: int) -> dict[str, Any]:
@@ -97,8 +115,9 @@ def env_only(hp: dict[str, Any], rounds: int, steps: int) -> dict[str, Any]:
     }
 
 
-def training(preset: str, timesteps: int | None) -> dict[str, Any]:
-    """The preset's training in a fresh process; its evaluation.json's timings."""
+def training(preset: str, timesteps: int | None, sets: list[str] | None = None) -> dict[str, Any]:
+    """The preset's training in a fresh process (with the ``--set`` items ``sets``); its
+    evaluation.json's timings."""
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "run"
         cmd = [
@@ -117,6 +136,7 @@ def training(preset: str, timesteps: int | None) -> dict[str, Any]:
         ]
         if timesteps is not None:
             cmd += ["--timesteps", str(timesteps)]
+        cmd += sets or []
         t = time.monotonic()
         subprocess.run(cmd, cwd=ROOT, check=True, stdout=subprocess.DEVNULL)
         wall = time.monotonic() - t
@@ -191,26 +211,34 @@ def markdown(doc: dict[str, Any]) -> str:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--preset", default="quick")
+    p.add_argument("--preset", default="quick", help="a preset of train/hyperparams/ppo.yml")
     p.add_argument("--timesteps", type=int, help="the training's budget (default: the preset's)")
-    p.add_argument("--rounds", type=int, default=5)
-    p.add_argument("--steps", type=int, default=400, help="vector steps per env-only block")
-    p.add_argument("--out", type=Path, default=ROOT / "results" / "bench_train")
+    p.add_argument("--rounds", type=int, default=5, help="env-only rounds (default 5)")
+    p.add_argument(
+        "--steps", type=int, default=400, help="vector steps per env-only block (default 400)"
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=ROOT / "results" / "bench_train",
+        help="output folder: bench_train.json, bench_train.md, manifest.json "
+        "(default results/bench_train)",
+    )
+    p.add_argument(
+        "--smoke",
+        action="store_true",
+        help="every step at a tiny size (module doc); sets --rounds 1 --steps 5 --timesteps 256",
+    )
     a = p.parse_args()
+    sets = SMOKE if a.smoke else []
+    if a.smoke:
+        a.rounds, a.steps, a.timesteps = 1, 5, 256
     if a.rounds < 1 or a.steps < 1:
         p.error(f"--rounds = {a.rounds}, --steps = {a.steps}: each must be at least 1")
-    man = Manifest.start(
-        seeds=[0],
-        sources=[
-            "train/*.py",
-            "train/hyperparams/*.yml",
-            "python/hexapod_env/**/*.py",
-            "rust/**/*.rs",
-        ],
-    )
-    hp = preset_config(a.preset)
+    man = Manifest.start(seeds=[0], producer="bench_train")
+    hp = preset_config(a.preset, sets)
     env = env_only(hp, a.rounds, a.steps)
-    train = training(a.preset, a.timesteps)
+    train = training(a.preset, a.timesteps, sets)
     doc = {
         "preset": a.preset,
         "command": ["python", "scripts/bench_train.py", *sys.argv[1:]],
@@ -220,6 +248,8 @@ def main() -> None:
         "training": train,
         "summary": summarise(env, train),
     }
+    if a.smoke:
+        doc["smoke"] = True
     man.finish(a.out)
     doc["load_start"], doc["load_end"] = man.load_start, man.load_end
     (a.out / "bench_train.json").write_text(json.dumps(doc, indent=2) + "\n")

@@ -1,7 +1,7 @@
 """Energy plausibility of the simulated servos: do they chatter, and is the walking power
 one an AX-12A can give?
 
-For the default servos (and for any ``--servo-params`` file) on flat ground:
+For the default servos and for each ``--servo-params`` file, on flat ground:
 
 - standing: 5 s holding the ``home`` pose (constant set-points);
 - walking: 20 s of the calibrated tripod baseline at a held 0.1 m/s forward command;
@@ -12,10 +12,16 @@ servos' electrical power instead, ``ax12::power``) (``τ`` with the actuator's
 velocity term when ``kv_nm_s_rad`` is set). Reported: the mean power
 standing and walking [W], the cost of transport ``E / (m g d)``, the share of the joint
 speed's and the torque's variance above the servo's bandwidth (Welch spectra), the largest
-peak above it, and the AX-12A's rated figures. Writes ``results/energy/energy.json`` and
-``results/energy/energy.md`` (or ``--out``)::
+peak above it, and the AX-12A's rated figures. Into the folder ``--out`` (default
+``results/energy``) it writes, per servo model, ``NAME.json`` and ``NAME.md``: ``energy``
+for the default servos, ``energy_X`` for a file ``servo_params_X.toml`` (or ``X.toml``);
+and ``manifest.json``. By default both committed models, the default servos and
+``simreal/servo_params_back_emf.toml`` (``energy.*``, ``energy_back_emf.*``)::
 
-    .venv/bin/python scripts/energy.py [--servo-params FILE] [--out results/energy/energy]
+    .venv/bin/python scripts/energy.py [--servo-params default|FILE ...] [--walk-s 20]
+        [--out results/energy]
+
+A smoke run, ``--walk-s 2``, takes seconds.
 """
 
 from __future__ import annotations
@@ -33,6 +39,7 @@ from scipy.signal import welch
 from hexapod_env.ax12 import NO_LOAD_SPEED_RAD_S, STALL_TORQUE_NM
 from hexapod_env.baselines import make_baseline
 from hexapod_env.envs.cpg_env import HexapodCPGEnv
+from hexapod_env.manifest import Manifest
 
 ROOT = Path(__file__).resolve().parents[1]
 #: AX-12A, e-manual: stall current 1.5 A at 12 V (the stall torque and the no-load speed:
@@ -42,6 +49,18 @@ STALL_CURRENT_A, SUPPLY_V = 1.5, 12.0
 MAX_MECHANICAL_W = STALL_TORQUE_NM * NO_LOAD_SPEED_RAD_S / 4.0
 #: Frequencies above which a joint's motion counts as chatter [Hz].
 BANDS_HZ = (10.0, 25.0)
+#: ``--servo-params``' word for the default servos.
+DEFAULT = "default"
+#: The servo models of the committed figures (``results/energy``).
+COMMITTED = (DEFAULT, "simreal/servo_params_back_emf.toml")
+
+
+def output_name(servo_params: str) -> str:
+    """The stem of a servo model's outputs: ``energy`` for the default servos,
+    ``energy_X`` for ``…/servo_params_X.toml`` (or ``…/X.toml``)."""
+    if servo_params == DEFAULT:
+        return "energy"
+    return "energy_" + Path(servo_params).stem.removeprefix("servo_params_")
 
 
 def servo_bandwidth_hz(env: HexapodCPGEnv) -> float:
@@ -130,24 +149,20 @@ def analyse(
     return out
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__)
-    p.add_argument("--servo-params", type=Path, default=None)
-    p.add_argument("--out", type=Path, default=ROOT / "results" / "energy" / "energy")
-    p.add_argument("--walk-s", type=float, default=20.0)
-    a = p.parse_args(argv)
-    kw: dict[str, Any] = {} if a.servo_params is None else {"servo_params": str(a.servo_params)}
+def energy(servo_params: Path | None, walk_s: float) -> dict[str, Any]:
+    """The figures of one servo model: the default servos (``None``) or a parameter file."""
+    kw: dict[str, Any] = {} if servo_params is None else {"servo_params": str(servo_params)}
     res: dict[str, Any] = {
         "servo_params": None
-        if a.servo_params is None
-        else str(a.servo_params.resolve().relative_to(ROOT))
+        if servo_params is None
+        else str(servo_params.resolve().relative_to(ROOT))
     }
     env = HexapodCPGEnv(**kw)
     dt = float(env.model.opt.timestep)
     mass = float(env.unwrapped.batch.mass)
     bw = servo_bandwidth_hz(env)
     res["servo_bandwidth_hz"] = bw
-    for name, standing, seconds in (("standing", True, 5.0), ("walking", False, a.walk_s)):
+    for name, standing, seconds in (("standing", True, 5.0), ("walking", False, walk_s)):
         env.reset(seed=0)
         steps = int(round(seconds / env.unwrapped.batch.policy_dt_s))
         x = record(env, steps, standing)
@@ -160,10 +175,45 @@ def main(argv: list[str] | None = None) -> int:
         "max_mechanical_w_18": 18 * MAX_MECHANICAL_W,
         "stall_electrical_w_per_servo": SUPPLY_V * STALL_CURRENT_A,
     }
-    a.out.parent.mkdir(parents=True, exist_ok=True)
-    a.out.with_suffix(".json").write_text(json.dumps(res, indent=2) + "\n")
-    a.out.with_suffix(".md").write_text(markdown(res))
-    print(markdown(res))
+    return res
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument(
+        "--servo-params",
+        nargs="+",
+        default=list(COMMITTED),
+        metavar="default|FILE",
+        help="the servo models: 'default' (the default servos) or a servo parameter file, "
+        f"each written as NAME.json/.md (module doc); default: {' '.join(COMMITTED)}",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=ROOT / "results" / "energy",
+        help="output folder (default results/energy)",
+    )
+    p.add_argument(
+        "--walk-s", type=float, default=20.0, help="seconds of walking per model (default 20)"
+    )
+    a = p.parse_args(argv)
+    names = [output_name(sp) for sp in a.servo_params]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        p.error(f"--servo-params: two models would write {', '.join(twice)}")
+    if a.walk_s <= 0:
+        p.error(f"--walk-s = {a.walk_s}: must be positive")
+    man = Manifest.start(seeds=[0], producer="energy")
+    a.out.mkdir(parents=True, exist_ok=True)
+    for sp, name in zip(a.servo_params, names, strict=True):
+        res = energy(None if sp == DEFAULT else Path(sp), a.walk_s)
+        (a.out / f"{name}.json").write_text(json.dumps(res, indent=2) + "\n")
+        (a.out / f"{name}.md").write_text(markdown(res))
+        print(markdown(res))
+    man.finish(a.out)
     return 0
 
 

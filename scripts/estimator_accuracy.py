@@ -14,7 +14,8 @@ the yaw-rate RMSE [rad/s], and the contact precision and recall.
 
 The seeds are validation seeds (``train.seeds.ESTIMATOR``); the estimator's thresholds were
 chosen on other episodes (training seed 3, nominal robot, flat ground). Writes
-``results/estimator/metrics.json``, ``report.md`` and ``manifest.json``::
+``metrics.json``, ``report.md`` and ``manifest.json`` into ``--out`` (default
+``results/estimator``); a smoke run, ``--episodes 1 --seconds 2.5``, takes seconds::
 
     .venv/bin/python -m scripts.estimator_accuracy [--episodes 4] [--seconds 8] [--out DIR]
 """
@@ -109,12 +110,20 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--episodes", type=int, default=4, help="episodes (seeds) per case")
     p.add_argument("--seconds", type=float, default=8.0, help="length of an episode [s]")
-    p.add_argument("--out", type=Path, default=Path("results/estimator"))
-    a = p.parse_args()
-    seeds = take(ESTIMATOR, a.episodes)
-    manifest = Manifest.start(
-        seeds, sources=["rust/hexapod-core/src/estimate.rs", "scripts/estimator_accuracy.py"]
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("results/estimator"),
+        help="output folder: metrics.json, report.md, manifest.json (default results/estimator)",
     )
+    a = p.parse_args()
+    if a.episodes < 1 or a.seconds <= SKIP_S:
+        p.error(
+            f"--episodes = {a.episodes}, --seconds = {a.seconds:g}: at least 1 episode, longer "
+            f"than the {SKIP_S:g} s left out at the start"
+        )
+    seeds = take(ESTIMATOR, a.episodes)
+    manifest = Manifest.start(seeds, producer="estimator")
     env = HexapodCPGEnv(privileged_obs=True, **RANDOMIZATION)
     cases: list[dict[str, Any]] = []
     pooled: list[dict[str, np.ndarray]] = []

@@ -1,11 +1,12 @@
 """Regenerates every figure docs/performance.md quotes (no training), into one file.
 
     bash scripts/measure.sh          # set-up, builds, then this script
-    .venv/bin/python scripts/measure.py [--out results/measure] [--skip-sim]
+    .venv/bin/python scripts/measure.py [--out results/measure] [--skip-sim] [--smoke]
 
 Writes ``OUT/measure.json`` (every figure, the commit it ran at, the machine's core count
-and how long each part took) and, through ``python -m hexapod_env.paper --sim``, the paper's
-figures, ``paper.json``, ``sim.json`` and ``claims.md`` into OUT. Parts:
+and how long each part took), ``OUT/manifest.json`` and, through
+``python -m hexapod_env.paper --sim``, the paper's figures, ``paper.json``, ``sim.json``,
+``claims.md`` and ``stability.md`` into OUT. Parts:
 
 - ``paper``: the CPG's claims and the MuJoCo measurements (``hexapod_env.paper``);
 - ``tick``, ``policy``, ``packets``: the criterion medians of the Rust benches [ns];
@@ -16,6 +17,13 @@ figures, ``paper.json``, ``sim.json`` and ``claims.md`` into OUT. Parts:
   the log's summary line;
 - ``log_replay``: that 100 Hz log replayed in MuJoCo (``hexapod_env.log_replay``);
 - ``replay_watchdog``: how long after a policy's last valid action the gait stops.
+
+``--smoke`` runs every part at a tiny size, as a check of the script (its figures mean
+nothing): the paper's figures without MuJoCo, claims.md and paper.json
+(``python -m hexapod_env.paper --smoke``), criterion's shortest runs (into a temporary
+folder, not target/criterion), 0.1 s per bench_batch.py rate, 0.5 s per emulator rate, 1 s
+walks with the robot config's fastest move to the stance (``pose_speed_rad_s = 3``); the
+replay watchdog's test has no smaller size.
 """
 
 from __future__ import annotations
@@ -33,18 +41,12 @@ from typing import Any
 
 import numpy as np
 
+from hexapod_env.manifest import Manifest
+
 ROOT = Path(__file__).resolve().parents[1]
 TARGET = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
 HEXAPOD = TARGET / "release" / "hexapod"
 PY = sys.executable
-
-
-def sh(*cmd: str, cwd: Path = ROOT, timeout: float = 1800) -> str:
-    """Runs ``cmd``; its stdout, or ``RuntimeError`` with its stderr."""
-    r = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=timeout)
-    if r.returncode != 0:
-        raise RuntimeError(f"{' '.join(cmd)} failed ({r.returncode}):\n{r.stderr[-2000:]}")
-    return r.stdout
 
 
 def commit_id(out: Path) -> str:
@@ -57,27 +59,71 @@ def commit_id(out: Path) -> str:
     return head + ("+dirty" if dirty else "")
 
 
-def criterion(package: str, bench: str) -> dict[str, float]:
-    """Runs one criterion bench (1 s warm-up, 3 s of samples); medians [ns] by bench id."""
+#: The size of the parts [s]: criterion's warm-up and samples, each bench_batch.py rate,
+#: each emulator rate, each walk (and what the walks' robot config adds); the smoke's
+#: (module doc).
+FULL = {
+    "warm_up_s": "1",
+    "measure_s": "3",
+    "batch_s": "3",
+    "emulator_s": "3",
+    "walk_s": "10",
+    "config": "",
+}
+SMOKE = {
+    "warm_up_s": "0.01",
+    "measure_s": "0.01",
+    "batch_s": "0.1",
+    "emulator_s": "0.5",
+    "walk_s": "1",
+    "config": "pose_speed_rad_s = 3.0\n",
+}
+
+
+def sh(
+    *cmd: str, cwd: Path = ROOT, timeout: float = 1800, env: dict[str, str] | None = None
+) -> str:
+    """Runs ``cmd`` (with ``env`` added to the environment); its stdout, or ``RuntimeError``
+    with its stderr."""
+    r = subprocess.run(
+        cmd, cwd=cwd, capture_output=True, text=True, timeout=timeout,
+        env=None if env is None else {**os.environ, **env},
+    )  # fmt: skip
+    if r.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed ({r.returncode}):\n{r.stderr[-2000:]}")
+    return r.stdout
+
+
+def criterion(
+    package: str, bench: str, size: dict[str, str] = FULL, home: Path | None = None
+) -> dict[str, float]:
+    """Runs one criterion bench (``size``'s warm-up and sample seconds: 1 s and 3 s);
+    medians [ns] by bench id. With ``home``, criterion writes there (``CRITERION_HOME``), not
+    under target/criterion, and the smoke's fewest samples, resamples and no plots."""
+    quick = ["--sample-size", "10", "--nresamples", "1000", "--noplot"] if home else []
     sh(
         "cargo", "bench", "-q", "-p", package, "--bench", bench, "--",
-        "--warm-up-time", "1", "--measurement-time", "3",
+        "--warm-up-time", size["warm_up_s"], "--measurement-time", size["measure_s"], *quick,
+        env=None if home is None else {"CRITERION_HOME": str(home)},
     )  # fmt: skip
     out: dict[str, float] = {}
-    root = TARGET / "criterion"
+    root = TARGET / "criterion" if home is None else home
     for est in root.glob("**/new/estimates.json"):
         bench_id = str(est.parent.parent.relative_to(root))
         out[bench_id] = float(json.loads(est.read_text())["median"]["point_estimate"])
     return out
 
 
-def batch_controller() -> dict[str, float]:
-    """M leg-ticks per second of ``BatchController(1024)`` per tick length and integrator."""
+def batch_controller(size: dict[str, str] = FULL) -> dict[str, float]:
+    """M leg-ticks per second of ``BatchController(1024)`` per tick length and integrator,
+    each measured for ``size``'s seconds (3 s)."""
     out = {}
+    seconds = size["batch_s"]
     for dt, integrator in (("0.001", "rk4"), ("0.005", "rk4"), ("0.02", "rk4"), ("0.001", "euler")):
         text = sh(
-            PY, "scripts/bench_batch.py", "--dt", dt, "--seconds", "3", "--integrator", integrator
-        )
+            PY, "scripts/bench_batch.py", "--dt", dt, "--seconds", seconds,
+            "--integrator", integrator,
+        )  # fmt: skip
         m = re.search(r"([\d.]+) M leg-ticks/s", text)
         if m is None:
             raise RuntimeError(f"bench_batch.py printed no rate: {text}")
@@ -85,13 +131,14 @@ def batch_controller() -> dict[str, float]:
     return out
 
 
-def emulator_rate() -> dict[str, float]:
-    """Cycles per second over the emulated bus with 2 and 4 reads per cycle."""
+def emulator_rate(size: dict[str, str] = FULL) -> dict[str, float]:
+    """Cycles per second over the emulated bus with 2 and 4 reads per cycle, each for
+    ``size``'s seconds (3 s)."""
     out = {}
     for reads in ("2", "4"):
         text = sh(
             "cargo", "run", "-q", "--release", "-p", "hexapod-emulator",
-            "--example", "emulator_rate", "--", reads, "3",
+            "--example", "emulator_rate", "--", reads, size["emulator_s"],
         )  # fmt: skip
         m = re.search(r"(\d+) cycles/s .* (\d+) reads/s", text)
         if m is None:
@@ -101,8 +148,11 @@ def emulator_rate() -> dict[str, float]:
     return out
 
 
-def walk_on_emulator(tmp: Path, loop_hz: int) -> tuple[dict[str, Any], Path]:
-    """``hexapod walk`` for 10 s at ``loop_hz`` against ``hexapod emulate``: the summary."""
+def walk_on_emulator(
+    tmp: Path, loop_hz: int, size: dict[str, str] = FULL
+) -> tuple[dict[str, Any], Path]:
+    """``hexapod walk`` for ``size``'s seconds (10 s) at ``loop_hz`` against
+    ``hexapod emulate``: the summary."""
     emu = subprocess.Popen(
         [str(HEXAPOD), "emulate"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
@@ -110,11 +160,11 @@ def walk_on_emulator(tmp: Path, loop_hz: int) -> tuple[dict[str, Any], Path]:
         assert emu.stdout is not None
         port = emu.stdout.readline().strip()
         cfg = tmp / f"robot_{loop_hz}.toml"
-        cfg.write_text(f"loop_hz = {loop_hz}.0\n")
+        cfg.write_text(f"loop_hz = {loop_hz}.0\n" + size["config"])
         log = tmp / f"walk_{loop_hz}.jsonl"
         sh(
-            str(HEXAPOD), "walk", "--port", port, "--config", str(cfg), "--duration", "10",
-            "--log", str(log),
+            str(HEXAPOD), "walk", "--port", port, "--config", str(cfg),
+            "--duration", size["walk_s"], "--log", str(log),
         )  # fmt: skip
     finally:
         emu.terminate()
@@ -155,13 +205,20 @@ def replay_watchdog() -> dict[str, float]:
     raise RuntimeError(f"replay_watchdog printed no latency: {text[-500:]}")
 
 
-def main() -> int:
-    p = argparse.ArgumentParser(description=__doc__)
-    p.add_argument("--out", type=Path, default=ROOT / "results" / "measure")
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument("--out", type=Path, default=ROOT / "results" / "measure", help="output folder")
     p.add_argument("--skip-sim", action="store_true", help="paper figures without MuJoCo")
-    a = p.parse_args()
+    p.add_argument(
+        "--smoke", action="store_true", help="every part at a tiny size, as a check (module doc)"
+    )
+    a = p.parse_args(argv)
+    manifest = Manifest.start(seeds=[], producer="measure")
     out: Path = a.out
     out.mkdir(parents=True, exist_ok=True)
+    size = SMOKE if a.smoke else FULL
     res: dict[str, Any] = {"commit": commit_id(out), "cpu_count": os.cpu_count(), "seconds": {}}
 
     def part(name: str, f: Any) -> None:
@@ -173,19 +230,21 @@ def main() -> int:
     # Relative to the repository (the commands run there): no machine path in the output.
     rel = out.resolve().relative_to(ROOT) if out.resolve().is_relative_to(ROOT) else out
     paper_args = ["-m", "hexapod_env.paper", "--out", str(rel)]
-    part("paper", lambda: sh(PY, *paper_args, *([] if a.skip_sim else ["--sim"])).strip())
-    part("tick", lambda: criterion("hexapod-core", "tick"))
-    part("policy", lambda: criterion("hexapod-core", "policy"))
-    part("packets", lambda: criterion("dynamixel", "packets"))
-    part("batch_controller", batch_controller)
-    part("emulator_rate", emulator_rate)
+    sim = ["--smoke"] if a.smoke else [] if a.skip_sim else ["--sim"]
+    part("paper", lambda: sh(PY, *paper_args, *sim).strip())
     with tempfile.TemporaryDirectory() as tmp:
+        home = Path(tmp) / "criterion" if a.smoke else None
+        part("tick", lambda: criterion("hexapod-core", "tick", size, home))
+        part("policy", lambda: criterion("hexapod-core", "policy", size, home))
+        part("packets", lambda: criterion("dynamixel", "packets", size, home))
+        part("batch_controller", lambda: batch_controller(size))
+        part("emulator_rate", lambda: emulator_rate(size))
         logs: dict[int, Path] = {}
 
         def loops() -> dict[str, Any]:
             r = {}
             for hz in (50, 100):
-                r[f"{hz} Hz"], logs[hz] = walk_on_emulator(Path(tmp), hz)
+                r[f"{hz} Hz"], logs[hz] = walk_on_emulator(Path(tmp), hz, size)
             return r
 
         part("robot_loop", loops)
@@ -199,6 +258,7 @@ def main() -> int:
     ):
         res[name] = {k: v for k, v in res[name].items() if k.startswith(prefixes)}
     (out / "measure.json").write_text(json.dumps(res, indent=1, sort_keys=True) + "\n")
+    manifest.finish(out)
     print(f"wrote {out / 'measure.json'} ({sum(res['seconds'].values()):.0f} s)")
     return 0
 

@@ -4,15 +4,18 @@ placement every 0.5 s and switches between the tripod and the four-leg gait, run
 ``hexapod walk --script`` against ``hexapod emulate``. Measures from the telemetry log the
 loop rate of the walk cycles (cycles per second of log time, and the longest gap between
 two cycles), and checks every goal the runtime sent against its joint's tick range
-(the geometry's joint limits through the default servo map). Writes
-results/posture_walk/posture_walk.json and its manifest.
+(the geometry's joint limits through the default servo map). Writes OUT/posture_walk.json
+and its manifest (OUT: ``--out``, default results/posture_walk).
 
-``.venv/bin/python scripts/posture_walk.py`` (after ``cargo build --release -p hexapod-cli``);
-about 15 s.
+``.venv/bin/python scripts/posture_walk.py [--out DIR] [--smoke]`` (after
+``cargo build --release -p hexapod-cli``); about 15 s. ``--smoke`` walks 2 s (four postures)
+with the robot config's fastest move to the stance (``pose_speed_rad_s = 3``), as a check of
+the script in about 5 s.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import signal
 import subprocess
@@ -29,6 +32,8 @@ ROOT = Path(__file__).resolve().parents[1]
 HEXAPOD = ROOT / "target" / "release" / "hexapod"
 OUT = ROOT / "results" / "posture_walk"
 WALK_S = 10.0
+#: The smoke's walk [s] and robot config (module doc).
+SMOKE_WALK_S, SMOKE_CONFIG = 2.0, "pose_speed_rad_s = 3.0\n"
 #: Postures cycled through (body height, shift x, shift y, radial, tangential [m]) and the
 #: gait of each, every CHANGE_S.
 POSTURES = [
@@ -42,9 +47,9 @@ CHANGE_S = 0.5
 CONTROL_HZ = 50.0
 
 
-def script() -> str:
+def script(walk_s: float = WALK_S) -> str:
     lines = ["# t, gait, step, height, direction, turn, frequency, body h, x, y, radial, tang."]
-    for k in range(int(WALK_S / CHANGE_S)):
+    for k in range(int(walk_s / CHANGE_S)):
         gait, p = POSTURES[k % len(POSTURES)]
         step = 0.03 if gait.startswith("four_leg") else 0.04
         lines.append(
@@ -63,12 +68,22 @@ def goal_limits() -> list[tuple[int, int]]:
     ]
 
 
-def main() -> int:
-    manifest = Manifest.start([], sources=["rust/hexapod-robot", "rust/hexapod-core"])
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--out", type=Path, default=OUT, help="output folder")
+    p.add_argument(
+        "--smoke",
+        action="store_true",
+        help=f"a {SMOKE_WALK_S:g} s walk with a faster move to the stance, as a check",
+    )
+    a = p.parse_args(argv)
+    out: Path = a.out
+    walk_s = SMOKE_WALK_S if a.smoke else WALK_S
+    manifest = Manifest.start([], producer="posture_walk")
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
-        (tmp / "walk.csv").write_text(script())
-        (tmp / "robot.toml").write_text("")
+        (tmp / "walk.csv").write_text(script(walk_s))
+        (tmp / "robot.toml").write_text(SMOKE_CONFIG if a.smoke else "")
         emu = subprocess.Popen(
             [str(HEXAPOD), "emulate"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
         )
@@ -77,7 +92,7 @@ def main() -> int:
         try:
             r = subprocess.run(
                 [str(HEXAPOD), "walk", "--port", port, "--config", str(tmp / "robot.toml")]
-                + ["--script", str(tmp / "walk.csv"), "--duration", str(WALK_S)]
+                + ["--script", str(tmp / "walk.csv"), "--duration", str(walk_s)]
                 + ["--log", str(tmp / "log.jsonl")],
                 capture_output=True,
                 text=True,
@@ -99,7 +114,7 @@ def main() -> int:
     postures = {tuple(c["command"]["body_shift"]) + (c["command"]["gait"],) for c in cycles}
     res: dict[str, Any] = {
         "exit_code": r.returncode,
-        "walk_s": WALK_S,
+        "walk_s": walk_s,
         "walk_cycles": len(cycles),
         "rate_hz": float((len(t) - 1) / (t[-1] - t[0])) if len(t) > 1 else 0.0,
         "target_rate_hz": CONTROL_HZ,
@@ -111,11 +126,12 @@ def main() -> int:
         "distinct_commanded_postures": len(postures),
     }
     res["passed"] = bool(r.returncode == 0 and outside == 0 and res["rate_hz"] >= 0.98 * CONTROL_HZ)
-    OUT.mkdir(parents=True, exist_ok=True)
-    (OUT / "posture_walk.json").write_text(json.dumps(res, indent=1) + "\n")
-    manifest.finish(OUT)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "posture_walk.json").write_text(json.dumps(res, indent=1) + "\n")
+    manifest.finish(out)
     print(json.dumps(res, indent=1))
-    return 0 if res["passed"] else 1
+    # A smoke checks that the producer runs; its rate at that size depends on the load.
+    return 0 if res["passed"] or a.smoke else 1
 
 
 if __name__ == "__main__":

@@ -6,9 +6,14 @@
 # the default scenarios, cost of transport, the leg-failure table, return); then the paired
 # comparison of the two designs: what gait selection adds.
 #   bash scripts/quick.sh [OUT] [STAGE]   # OUT defaults to out/quick; STAGE: all (default),
-#                                         # train, evaluate, train_tripod, evaluate_tripod, compare
+#                                         # train, evaluate, train_tripod, evaluate_tripod, compare,
+#                                         # smoke
 # About 80 minutes on 2 cores (each training about 8, each report about 20). Each stage writes a manifest (hexapod_env.manifest) beside its
-# outputs.
+# outputs, for the producer quick_preset of results/producers.toml.
+# STAGE smoke runs every stage at a tiny size into OUT, for the test command: one training seed
+# of each preset for a few hundred env steps (TINY), their `train.evaluate --smoke` reports (on
+# validation seeds, outside the ledger of test blocks) and the comparison, with a manifest in
+# OUT too. HEXAPOD_SKIP_SETUP=1 uses .venv as it is (no scripts/setup.sh).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT="${1:-out/quick}"
@@ -17,36 +22,61 @@ BLOCK=1
 # The committed report this script reproduces on its block (a changed design takes a fresh
 # block, BLOCK, of train/seeds.py; the reason is then ignored).
 REUSE="a reproduction of results/quick_preset (scripts/quick.sh)"
-bash scripts/setup.sh
+if [ "${HEXAPOD_SKIP_SETUP:-0}" != 1 ]; then
+  bash scripts/setup.sh
+fi
 if ldconfig -p 2>/dev/null | grep -q 'libEGL_mesa.so.0'; then
   export MUJOCO_GL=egl
 fi
 M=(.venv/bin/python -m hexapod_env.manifest)
-if [[ "$STAGE" == all || "$STAGE" == train ]]; then
-  for s in 0 1 2; do
-    .venv/bin/python -m train.train --algo ppo --preset quick --seed "$s" --out "$OUT/ppo_quick_s$s" --no-progress --overwrite
+P=(--producer quick_preset)
+SEEDS=(0 1 2)
+TINY=()   # extra training options (the smoke's)
+SMOKE=()  # extra report options (the smoke's)
+if [[ "$STAGE" == smoke ]]; then
+  SEEDS=(0)
+  TINY=(--timesteps 256 --set n_envs=1 --set n_steps=128 --set batch_size=64 --set n_epochs=1
+    --set warm_start.steps=64 --set warm_start.epochs=1 --set eval_freq=256 --set eval_episodes=1
+    --set checkpoint_freq=256 --set env_kwargs.max_episode_s=2.0)
+  SMOKE=(--smoke)
+  "${M[@]}" begin "$OUT" "${P[@]}" --command "bash scripts/quick.sh $OUT smoke" --seeds "${SEEDS[@]}"
+fi
+# Whether stage $1 runs; the name a manifest gives it ($1, or smoke).
+runs() { [[ "$STAGE" == all || "$STAGE" == smoke || "$STAGE" == "$1" ]]; }
+named() { if [[ "$STAGE" == smoke ]]; then echo smoke; else echo "$1"; fi; }
+RUNS=() RUNS_TRIPOD=()
+for s in "${SEEDS[@]}"; do
+  RUNS+=("$OUT/ppo_quick_s$s")
+  RUNS_TRIPOD+=("$OUT/ppo_quick_tripod_s$s")
+done
+if runs train; then
+  for s in "${SEEDS[@]}"; do
+    .venv/bin/python -m train.train --algo ppo --preset quick --seed "$s" --out "$OUT/ppo_quick_s$s" --no-progress --overwrite "${TINY[@]}"
   done
 fi
-if [[ "$STAGE" == all || "$STAGE" == evaluate ]]; then
-  "${M[@]}" begin "$OUT/report" --command "bash scripts/quick.sh $OUT evaluate" --seeds 0 1 2
-  .venv/bin/python -m train.evaluate --runs "$OUT"/ppo_quick_s0 "$OUT"/ppo_quick_s1 "$OUT"/ppo_quick_s2 \
-    --episodes 20 --test-block "$BLOCK" --reuse-test-block "$REUSE" --out "$OUT/report" --no-video
+if runs evaluate; then
+  "${M[@]}" begin "$OUT/report" "${P[@]}" --command "bash scripts/quick.sh $OUT $(named evaluate)" --seeds "${SEEDS[@]}"
+  .venv/bin/python -m train.evaluate --runs "${RUNS[@]}" \
+    --episodes 20 --test-block "$BLOCK" --reuse-test-block "$REUSE" --out "$OUT/report" --no-video "${SMOKE[@]}"
   "${M[@]}" end "$OUT/report"
 fi
-if [[ "$STAGE" == all || "$STAGE" == train_tripod ]]; then
-  for s in 0 1 2; do
-    .venv/bin/python -m train.train --algo ppo --preset quick_tripod --seed "$s" --out "$OUT/ppo_quick_tripod_s$s" --no-progress --overwrite
+if runs train_tripod; then
+  for s in "${SEEDS[@]}"; do
+    .venv/bin/python -m train.train --algo ppo --preset quick_tripod --seed "$s" --out "$OUT/ppo_quick_tripod_s$s" --no-progress --overwrite "${TINY[@]}"
   done
 fi
-if [[ "$STAGE" == all || "$STAGE" == evaluate_tripod ]]; then
-  "${M[@]}" begin "$OUT/report_tripod" --command "bash scripts/quick.sh $OUT evaluate_tripod" --seeds 0 1 2
-  .venv/bin/python -m train.evaluate --runs "$OUT"/ppo_quick_tripod_s0 "$OUT"/ppo_quick_tripod_s1 "$OUT"/ppo_quick_tripod_s2 \
+if runs evaluate_tripod; then
+  "${M[@]}" begin "$OUT/report_tripod" "${P[@]}" --command "bash scripts/quick.sh $OUT $(named evaluate_tripod)" --seeds "${SEEDS[@]}"
+  .venv/bin/python -m train.evaluate --runs "${RUNS_TRIPOD[@]}" \
     --episodes 20 --test-block "$BLOCK" --reuse-test-block "$REUSE" --controllers policy warm_start --out "$OUT/report_tripod" --no-video \
-    --no-recovery  # the quick preset never trains with a failed leg: the ablation compares tracking
+    --no-recovery "${SMOKE[@]}"  # the quick preset never trains with a failed leg: the ablation compares tracking
   "${M[@]}" end "$OUT/report_tripod"
 fi
-if [[ "$STAGE" == all || "$STAGE" == compare ]]; then
+if runs compare; then
   .venv/bin/python -m train.compare "$OUT/report/metrics.json" "$OUT/report_tripod/metrics.json" \
     --out "$OUT/compare.md"
+fi
+if [[ "$STAGE" == smoke ]]; then
+  "${M[@]}" end "$OUT"
 fi
 echo "reports: $OUT/report/report.md, $OUT/report_tripod/report.md, $OUT/compare.md"

@@ -4,12 +4,13 @@
     bash scripts/reproduce.sh measure bench       # regenerate those targets' figures
     bash scripts/reproduce.sh --smoke [--keep D]  # every producer at a tiny size
 
-The producers, their commands, smoke commands, output folders and sources are those of
-``results/producers.toml``. A full run writes into the committed folders (``results/…``),
-each with its ``manifest.json``. ``--smoke`` runs every producer's ``smoke`` command with
-``OUT`` replaced by a folder of its own under a temporary directory (or ``--keep D``), and
-fails unless each exits 0 and leaves a ``manifest.json`` naming that producer; it writes
-nothing under ``results/``. The test command runs ``--smoke``.
+The producers, their commands (run by ``bash -c`` from the repository's root), smoke
+commands, output folders and sources are those of ``results/producers.toml``. A full run
+writes into the committed folders (``results/…``), each with its ``manifest.json``.
+``--smoke`` runs every producer's ``smoke`` command with ``OUT`` replaced by a folder of its
+own under a temporary directory (or ``--keep D``), and fails unless each exits 0 and leaves
+a ``manifest.json`` naming that producer; it writes nothing under ``results/``. The test
+command runs ``--smoke``.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ import sys
 import tempfile
 import time
 import tomllib
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -46,7 +48,7 @@ def _run(name: str, command: str, timeout_s: float) -> tuple[int, float, str]:
     t0 = time.monotonic()
     try:
         r = subprocess.run(
-            shlex.split(command),
+            ["bash", "-c", command],
             cwd=ROOT,
             capture_output=True,
             text=True,
@@ -58,30 +60,40 @@ def _run(name: str, command: str, timeout_s: float) -> tuple[int, float, str]:
     return code, time.monotonic() - t0, tail
 
 
-def smoke(table: dict[str, dict[str, Any]], base: Path, only: list[str]) -> int:
-    """Runs every producer's smoke command (or those in ``only``) under ``base``."""
+def _smoke_one(name: str, p: dict[str, Any], base: Path) -> tuple[str, float, str]:
+    """One producer's smoke: its problem ("" when none), seconds and output's tail."""
+    out = base / name
+    out.mkdir(parents=True, exist_ok=True)
+    command = p["smoke"].replace("OUT", shlex.quote(str(out)))
+    code, seconds, tail = _run(name, command, 600.0)
+    manifest = out / "manifest.json"
+    problem = ""
+    if code != 0:
+        problem = f"exit {code}"
+    elif not manifest.is_file():
+        problem = f"no manifest.json in {out}"
+    elif json.loads(manifest.read_text()).get("producer") != name:
+        problem = f"{manifest} does not name producer {name!r}"
+    return problem, seconds, tail
+
+
+def smoke(table: dict[str, dict[str, Any]], base: Path, only: list[str], jobs: int) -> int:
+    """Runs every producer's smoke command (or those in ``only``) under ``base``, ``jobs``
+    at a time."""
+    names = [n for n in table if not only or n in only]
+    t0 = time.monotonic()
     failed: list[str] = []
-    total = 0.0
-    for name, p in table.items():
-        if only and name not in only:
-            continue
-        out = base / name
-        out.mkdir(parents=True, exist_ok=True)
-        code, seconds, tail = _run(name, p["smoke"].replace("OUT", str(out)), 600.0)
-        total += seconds
-        problem = ""
-        manifest = out / "manifest.json"
-        if code != 0:
-            problem = f"exit {code}"
-        elif not manifest.is_file():
-            problem = f"no manifest.json in {out}"
-        elif json.loads(manifest.read_text()).get("producer") != name:
-            problem = f"{manifest} does not name producer {name!r}"
-        print(f"smoke {name}: {'ok' if not problem else 'FAILED, ' + problem} ({seconds:.1f} s)")
-        if problem:
-            failed.append(name)
-            print(tail, file=sys.stderr)
-    print(f"smoke: {len(failed)} of the producers failed; {total:.0f} s in all")
+    with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+        futures = {n: pool.submit(_smoke_one, n, table[n], base) for n in names}
+        for name in names:
+            problem, seconds, tail = futures[name].result()
+            verdict = "ok" if not problem else "FAILED, " + problem
+            print(f"smoke {name}: {verdict} ({seconds:.1f} s)", flush=True)
+            if problem:
+                failed.append(name)
+                print(tail, file=sys.stderr)
+    wall = time.monotonic() - t0
+    print(f"smoke: {len(names) - len(failed)} of {len(names)} producers ok in {wall:.0f} s")
     return 1 if failed else 0
 
 
@@ -96,7 +108,7 @@ def full(table: dict[str, dict[str, Any]], names: list[str]) -> int:
         for name in by_target[target]:
             p = table[name]
             print(f"{target}/{name}: {p['command']} (about {p['minutes']} min)", flush=True)
-            code = subprocess.run(shlex.split(p["command"]), cwd=ROOT).returncode
+            code = subprocess.run(["bash", "-c", p["command"]], cwd=ROOT).returncode
             if code != 0:
                 print(f"error: {name} exited {code}", file=sys.stderr)
                 return code
@@ -110,6 +122,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--smoke", action="store_true", help="every producer at a tiny size")
     p.add_argument("--only", nargs="+", default=[], help="with --smoke: these producers")
     p.add_argument("--keep", type=Path, help="with --smoke: write under this folder")
+    p.add_argument("--jobs", type=int, default=2, help="with --smoke: producers at a time")
     a = p.parse_args(argv)
     table = producers()
     if a.list or (not a.smoke and not a.targets):
@@ -123,9 +136,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"error: unknown producer {unknown}; allowed: {list(table)}", file=sys.stderr)
             return 2
         if a.keep is not None:
-            return smoke(table, a.keep.resolve(), a.only)
+            return smoke(table, a.keep.resolve(), a.only, a.jobs)
         with tempfile.TemporaryDirectory(prefix="hexapod_smoke_") as tmp:
-            return smoke(table, Path(tmp), a.only)
+            return smoke(table, Path(tmp), a.only, a.jobs)
     return full(table, a.targets)
 
 

@@ -6,15 +6,19 @@ baselines', per scenario), value for value.
 
     .venv/bin/python scripts/reproduction.py [--run out/runs/ppo_quick_s0]
         [--out results/reproduction]
+    .venv/bin/python scripts/reproduction.py --smoke --out DIR
 
 Writes ``OUT/reproduction.json`` (the counts of equal values, the largest difference of the
-others, the two commits) and ``OUT/manifest.json``.
+others, the two commits) and ``OUT/manifest.json``. ``--smoke`` trains nothing: it compares
+a copy of the committed run's files (``OUT/smoke_run/ppo_quick_s0``) with the committed
+quick preset, and exits 1 unless every value is equal.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import sys
 from pathlib import Path
 from typing import Any
@@ -72,17 +76,58 @@ def compare(run: Path) -> dict[str, Any]:
     }
 
 
-def main() -> None:
+def committed_copy(folder: Path, name: str = "ppo_quick_s0") -> Path:
+    """A run folder under ``folder`` holding the committed run ``name``'s evaluation and
+    the committed report's metrics: what a perfect reproduction writes."""
+    run = folder / name
+    (run / "report").mkdir(parents=True, exist_ok=True)
+    shutil.copy(COMMITTED / "runs" / name / "evaluation.json", run / "evaluation.json")
+    shutil.copy(COMMITTED / "metrics.json", run / "report" / "metrics.json")
+    return run
+
+
+def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--run", type=Path, default=ROOT / "out" / "runs" / "ppo_quick_s0")
-    p.add_argument("--out", type=Path, default=ROOT / "results" / "reproduction")
+    p.add_argument(
+        "--run",
+        type=Path,
+        default=ROOT / "out" / "runs" / "ppo_quick_s0",
+        help="the main job's run folder, with its report/ (default out/runs/ppo_quick_s0)",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=ROOT / "results" / "reproduction",
+        help="output folder: reproduction.json, manifest.json (default results/reproduction)",
+    )
+    p.add_argument(
+        "--smoke",
+        action="store_true",
+        help="compare a copy of the committed run with the committed preset (module doc)",
+    )
     a = p.parse_args()
-    man = Manifest.start(seeds=[0], sources=["results/quick_preset/**/*.json"])
-    doc = compare(a.run)
-    man.finish(a.out)
+    man = Manifest.start(
+        seeds=[0], sources=["results/quick_preset/**/*.json"], producer="reproduction"
+    )
+    run = committed_copy(a.out / "smoke_run") if a.smoke else a.run
+    for need in (run / "evaluation.json", run / "report" / "metrics.json"):
+        if not need.is_file():
+            p.error(f"{need} does not exist: run bash scripts/main.sh first (module doc)")
+    doc = compare(run)
+    if a.smoke:
+        doc["smoke"] = True
+    a.out.mkdir(parents=True, exist_ok=True)
     (a.out / "reproduction.json").write_text(json.dumps(doc, indent=2) + "\n")
+    man.finish(a.out)
     print(json.dumps(doc, indent=2))
+    perfect = all(doc["training_equal"].values()) and (
+        doc["report_values"] > 0 and doc["report_values_equal"] == doc["report_values"]
+    )
+    if a.smoke and not perfect:
+        print("error: the committed run differs from itself", file=sys.stderr)
+        return 1
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

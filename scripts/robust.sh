@@ -5,8 +5,15 @@
 # calibrated open-loop baselines, the closed-loop baselines and the oracle in every named
 # scenario, with the 21-case leg-failure table; then the paired comparison of the two.
 #   bash scripts/robust.sh [OUT] [STAGE]   # OUT defaults to out/robust; STAGE: all (default),
-#                                          # train, evaluate, train_tripod, evaluate_tripod, compare
-# The reports land in OUT/report/ and OUT/report_tripod/, the comparison in OUT/compare.md.
+#                                          # train, evaluate, train_tripod, evaluate_tripod, compare,
+#                                          # smoke
+# The reports land in OUT/report/ and OUT/report_tripod/, the comparison in OUT/compare.md;
+# each report's manifest (hexapod_env.manifest) is for the producer robust_report of
+# results/producers.toml.
+# STAGE smoke runs every stage at a tiny size into OUT, for the test command: one training seed
+# of each preset for a few hundred env steps (TINY), their `train.evaluate --smoke` reports (on
+# validation seeds, outside the ledger of test blocks) and the comparison, with a manifest in
+# OUT too. HEXAPOD_SKIP_SETUP=1 uses .venv as it is (no scripts/setup.sh).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT="${1:-out/robust}"
@@ -15,7 +22,9 @@ BLOCK=2  # the ledger of train/seeds.py
 # The committed report this script reproduces on its block (a changed design takes a fresh
 # block, BLOCK, of train/seeds.py; the reason is then ignored).
 REUSE="a reproduction of results/robust_report (scripts/robust.sh)"
-bash scripts/setup.sh
+if [ "${HEXAPOD_SKIP_SETUP:-0}" != 1 ]; then
+  bash scripts/setup.sh
+fi
 if ldconfig -p 2>/dev/null | grep -q 'libEGL_mesa.so.0'; then
   export MUJOCO_GL=egl
   VIDEO=()
@@ -23,31 +32,55 @@ else
   VIDEO=(--no-video)
 fi
 M=(.venv/bin/python -m hexapod_env.manifest)
-if [[ "$STAGE" == all || "$STAGE" == train ]]; then
-  for s in 0 1 2; do
-    .venv/bin/python -m train.train --algo ppo --preset robust --seed "$s" --out "$OUT/ppo_robust_s$s" --no-progress --overwrite
+P=(--producer robust_report)
+SEEDS=(0 1 2)
+TINY=()   # extra training options (the smoke's)
+SMOKE=()  # extra report options (the smoke's)
+if [[ "$STAGE" == smoke ]]; then
+  SEEDS=(0)
+  TINY=(--timesteps 256 --set n_envs=1 --set n_steps=128 --set batch_size=64 --set n_epochs=1
+    --set warm_start.steps=64 --set warm_start.epochs=1 --set warm_start.dagger_epochs=1
+    --set eval_freq=256 --set eval_episodes=1 --set checkpoint_freq=256
+    --set env_kwargs.max_episode_s=2.0)
+  SMOKE=(--smoke)
+  "${M[@]}" begin "$OUT" "${P[@]}" --command "bash scripts/robust.sh $OUT smoke" --seeds "${SEEDS[@]}"
+fi
+# Whether stage $1 runs; the name a manifest gives it ($1, or smoke).
+runs() { [[ "$STAGE" == all || "$STAGE" == smoke || "$STAGE" == "$1" ]]; }
+named() { if [[ "$STAGE" == smoke ]]; then echo smoke; else echo "$1"; fi; }
+RUNS=() RUNS_TRIPOD=()
+for s in "${SEEDS[@]}"; do
+  RUNS+=("$OUT/ppo_robust_s$s")
+  RUNS_TRIPOD+=("$OUT/ppo_robust_tripod_s$s")
+done
+if runs train; then
+  for s in "${SEEDS[@]}"; do
+    .venv/bin/python -m train.train --algo ppo --preset robust --seed "$s" --out "$OUT/ppo_robust_s$s" --no-progress --overwrite "${TINY[@]}"
   done
 fi
-if [[ "$STAGE" == all || "$STAGE" == train_tripod ]]; then
-  for s in 0 1 2; do
-    .venv/bin/python -m train.train --algo ppo --preset robust_tripod --seed "$s" --out "$OUT/ppo_robust_tripod_s$s" --no-progress --overwrite
+if runs train_tripod; then
+  for s in "${SEEDS[@]}"; do
+    .venv/bin/python -m train.train --algo ppo --preset robust_tripod --seed "$s" --out "$OUT/ppo_robust_tripod_s$s" --no-progress --overwrite "${TINY[@]}"
   done
 fi
-if [[ "$STAGE" == all || "$STAGE" == evaluate ]]; then
-  "${M[@]}" begin "$OUT/report" --command "bash scripts/robust.sh $OUT evaluate" --seeds 0 1 2
-  .venv/bin/python -m train.evaluate --runs "$OUT"/ppo_robust_s0 "$OUT"/ppo_robust_s1 "$OUT"/ppo_robust_s2 \
-    --scenarios all --episodes 20 --test-block "$BLOCK" --reuse-test-block "$REUSE" --out "$OUT/report" "${VIDEO[@]}"
+if runs evaluate; then
+  "${M[@]}" begin "$OUT/report" "${P[@]}" --command "bash scripts/robust.sh $OUT $(named evaluate)" --seeds "${SEEDS[@]}"
+  .venv/bin/python -m train.evaluate --runs "${RUNS[@]}" \
+    --scenarios all --episodes 20 --test-block "$BLOCK" --reuse-test-block "$REUSE" --out "$OUT/report" "${VIDEO[@]}" "${SMOKE[@]}"
   "${M[@]}" end "$OUT/report"
 fi
-if [[ "$STAGE" == all || "$STAGE" == evaluate_tripod ]]; then
-  "${M[@]}" begin "$OUT/report_tripod" --command "bash scripts/robust.sh $OUT evaluate_tripod" --seeds 0 1 2
-  .venv/bin/python -m train.evaluate --runs "$OUT"/ppo_robust_tripod_s0 "$OUT"/ppo_robust_tripod_s1 "$OUT"/ppo_robust_tripod_s2 \
+if runs evaluate_tripod; then
+  "${M[@]}" begin "$OUT/report_tripod" "${P[@]}" --command "bash scripts/robust.sh $OUT $(named evaluate_tripod)" --seeds "${SEEDS[@]}"
+  .venv/bin/python -m train.evaluate --runs "${RUNS_TRIPOD[@]}" \
     --scenarios all --episodes 20 --test-block "$BLOCK" --reuse-test-block "$REUSE" --controllers policy warm_start \
-    --out "$OUT/report_tripod" --no-video
+    --out "$OUT/report_tripod" --no-video "${SMOKE[@]}"
   "${M[@]}" end "$OUT/report_tripod"
 fi
-if [[ "$STAGE" == all || "$STAGE" == compare ]]; then
+if runs compare; then
   .venv/bin/python -m train.compare "$OUT/report/metrics.json" "$OUT/report_tripod/metrics.json" \
     --out "$OUT/compare.md"
+fi
+if [[ "$STAGE" == smoke ]]; then
+  "${M[@]}" end "$OUT"
 fi
 echo "report: $OUT/report/report.md"

@@ -13,10 +13,15 @@ simulation's defaults, on a wire timed at 1 Mbps. This script, with the robot co
    on the held-out RM log with the defaults and with the fit, the fitted parameters next to
    the truth's nearest equivalents, and the replay comparison before and after.
 
-Writes ``results.json``, ``results.md`` and ``servo_params_fitted.toml`` into
-``results/sim_to_real/``::
+Writes ``results.json``, ``results.md``, ``servo_params_fitted.toml`` and the run's
+``manifest.json`` into OUT (``--out``, default ``results/sim_to_real/``)::
 
-    .venv/bin/python scripts/sim_to_real.py [--hexapod target/release/hexapod]
+    .venv/bin/python scripts/sim_to_real.py [--hexapod target/release/hexapod] [--out DIR]
+
+``--smoke`` checks the script in about 20 s (its figures mean nothing): a 1 s loop,
+excitations of 1.2 s chirps and one step per joint (the 5 s a fit takes at least), a 1 s walk
+for the replay, 2 fit evaluations, and the robot config's fastest move to the base pose
+(``pose_speed_rad_s = 3``); ``--loop-s`` and ``--max-evaluations`` given still win.
 """
 
 from __future__ import annotations
@@ -38,6 +43,7 @@ import numpy as np
 
 from hexapod_env.envs.servo_model import SimServoParams
 from hexapod_env.log_replay import replay_log
+from hexapod_env.manifest import Manifest
 from hexapod_env.sysid import FITTED, errors_ticks, fit, read_sysid_log, summary
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -48,6 +54,13 @@ TICK = 300.0 / 1024.0 * math.pi / 180.0
 CONFIG = "loop_hz = 100.0\nmax_missed_replies = 50\n"
 FIT_ARGS = ["--legs", "LF", "--max-speed", "6", "--amplitude-deg", "12", "--chirp-s", "8"]
 HELD_OUT_ARGS = ["--legs", "RM", "--max-speed", "5", "--amplitude-deg", "18", "--chirp-s", "6"]
+#: The length of the walk for the replay [s].
+REPLAY_S = 10.0
+#: The smoke's sizes (module doc): the loop [s], fit evaluations, the replay's walk [s], the
+#: excitations' chirps and steps, and what the robot config adds.
+SMOKE_LOOP_S, SMOKE_EVALUATIONS, SMOKE_REPLAY_S = 1.0, 2, 1.0
+SMOKE_CHIRP_S, SMOKE_STEPS = "1.2", "1"
+SMOKE_CONFIG = "pose_speed_rad_s = 3.0\n"
 
 
 class Emulator:
@@ -78,6 +91,13 @@ def run(hexapod: Path, truth: Path, cfg: Path, *args: str) -> subprocess.Complet
         )
     finally:
         emu.close()
+
+
+def smoke_excitation(args: list[str]) -> list[str]:
+    """``hexapod sysid``'s `args` with the smoke's chirps and steps (module doc)."""
+    out = list(args)
+    out[out.index("--chirp-s") + 1] = SMOKE_CHIRP_S
+    return [*out, "--steps", SMOKE_STEPS]
 
 
 def loop_figures(log: Path) -> dict[str, Any]:
@@ -117,16 +137,48 @@ def truth_equivalents(t: dict[str, float]) -> dict[str, float | None]:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__)
-    p.add_argument("--hexapod", type=Path, default=ROOT / "target" / "release" / "hexapod")
-    p.add_argument("--truth", type=Path, default=ROOT / "simreal" / "truth_hidden.toml")
-    p.add_argument("--loop-s", type=float, default=60.0)
-    p.add_argument("--max-evaluations", type=int, default=120)
+    p.add_argument(
+        "--hexapod",
+        type=Path,
+        default=ROOT / "target" / "release" / "hexapod",
+        help="the hexapod binary",
+    )
+    p.add_argument(
+        "--truth",
+        type=Path,
+        default=ROOT / "simreal" / "truth_hidden.toml",
+        help="the emulator's hidden ground truth",
+    )
+    p.add_argument("--loop-s", type=float, help="length of the 100 Hz loop [s] (60; smoke 1)")
+    p.add_argument(
+        "--max-evaluations", type=int, help="the fit's evaluations at most (120; smoke 2)"
+    )
+    p.add_argument("--out", type=Path, default=OUT, help="output folder")
+    p.add_argument(
+        "--smoke", action="store_true", help="a check of the script in seconds (module doc)"
+    )
     a = p.parse_args(argv)
-    work = Path(tempfile.mkdtemp(prefix="sim_to_real_"))
+    if a.loop_s is None:
+        a.loop_s = SMOKE_LOOP_S if a.smoke else 60.0
+    if a.max_evaluations is None:
+        a.max_evaluations = SMOKE_EVALUATIONS if a.smoke else 120
+    manifest = Manifest.start(seeds=[], producer="sim_to_real")
+    with tempfile.TemporaryDirectory(prefix="sim_to_real_") as work:
+        code = measure(a, Path(work))
+    if code == 0:
+        manifest.finish(a.out)
+    return code
+
+
+def measure(a: argparse.Namespace, work: Path) -> int:
+    """The steps of the module doc, with the logs in ``work``; writes into ``a.out``."""
+    out: Path = a.out
+    config = CONFIG + (SMOKE_CONFIG if a.smoke else "")
+    replay_s = SMOKE_REPLAY_S if a.smoke else REPLAY_S
     cfg = work / "robot.toml"
-    cfg.write_text(CONFIG)
+    cfg.write_text(config)
     started = time.time()
-    res: dict[str, Any] = {"truth_file": str(a.truth.relative_to(ROOT)), "config": CONFIG}
+    res: dict[str, Any] = {"truth_file": str(a.truth.relative_to(ROOT)), "config": config}
 
     # 1. The loop on the timed wire.
     walk60 = work / "walk60.jsonl"
@@ -139,7 +191,10 @@ def main(argv: list[str] | None = None) -> int:
 
     # 2. Excitations.
     logs = {}
-    for name, args in (("fit", FIT_ARGS), ("held_out", HELD_OUT_ARGS)):
+    excitations = {"fit": FIT_ARGS, "held_out": HELD_OUT_ARGS}
+    if a.smoke:
+        excitations = {k: smoke_excitation(v) for k, v in excitations.items()}
+    for name, args in excitations.items():
         log = work / f"sysid_{name}.jsonl"
         r = run(a.hexapod, a.truth, cfg, "sysid", *args, "--log", str(log))
         if r.returncode != 0:
@@ -150,7 +205,7 @@ def main(argv: list[str] | None = None) -> int:
 
     # 3. A walk for the replay.
     walk10 = work / "walk10.jsonl"
-    r = run(a.hexapod, a.truth, cfg, "walk", "--duration", "10", "--log", str(walk10))
+    r = run(a.hexapod, a.truth, cfg, "walk", "--duration", f"{replay_s:g}", "--log", str(walk10))
     if r.returncode != 0:
         print(r.stderr, file=sys.stderr)
         return 1
@@ -192,7 +247,8 @@ def main(argv: list[str] | None = None) -> int:
         }
         for n in FITTED
     }
-    (OUT / "servo_params_fitted.toml").write_text(
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "servo_params_fitted.toml").write_text(
         "# python scripts/sim_to_real.py: fitted to hexapod sysid on simreal/truth_hidden.toml\n"
         + result.params.to_toml()
     )
@@ -209,8 +265,8 @@ def main(argv: list[str] | None = None) -> int:
         }
     res["replay_walk_10s"] = rep
     res["wall_s"] = time.time() - started
-    (OUT / "results.json").write_text(json.dumps(res, indent=2) + "\n")
-    (OUT / "results.md").write_text(markdown(res))
+    (out / "results.json").write_text(json.dumps(res, indent=2) + "\n")
+    (out / "results.md").write_text(markdown(res))
     print(markdown(res))
     return 0
 

@@ -1,6 +1,6 @@
 """The simulated env under hostile actions, and its memory over a long run.
 
-    .venv/bin/python scripts/soak_env.py [--steps 100000] [--out results/soak_env/soak_env.json]
+    .venv/bin/python scripts/soak_env.py [--steps 100000] [--out results/soak_env]
 
 Steps the native vector env (16 envs, the robust preset's options: rough ground,
 randomisation, payload, pushes, random leg failures) for ``--steps`` env steps with hostile
@@ -10,20 +10,22 @@ non-numeric dtype), which must raise ``ValueError`` and leave every env as it wa
 vector env steps every good batch and no bad one, and the two must stay equal bit for bit.
 Counts any other exception, non-finite observation or reward, diverged simulation and
 MuJoCo warning, and samples the resident set every 5000 env steps; the growth is taken
-after a warm-up of the first 10 000 env steps.
+after a warm-up of the first 10 000 env steps. Writes ``OUT/soak_env.json`` and
+``OUT/manifest.json``; a smoke run, ``--steps 800`` (50 batches: one malformed, no
+resident-set sample), takes seconds.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import subprocess
 import time
 from pathlib import Path
 
 import numpy as np
 
 from hexapod_env.envs.vector_env import HexapodCPGVectorEnv
+from hexapod_env.manifest import Manifest
 
 N = 16
 KWARGS = {
@@ -46,15 +48,6 @@ def rss_kib() -> int:
         if line.startswith("VmRSS:"):
             return int(line.split()[1])
     return -1
-
-
-def head_commit() -> str:
-    try:
-        return subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True
-        ).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
 
 
 def hostile(rng: np.random.Generator) -> np.ndarray:
@@ -81,11 +74,23 @@ def malformed(rng: np.random.Generator, k: int) -> object:
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__)
-    p.add_argument("--steps", type=int, default=100_000)
-    p.add_argument("--out", type=Path, default=Path("results/soak_env/soak_env.json"))
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument(
+        "--steps", type=int, default=100_000, help="env steps, all envs together (default 1e5)"
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("results/soak_env"),
+        help="output folder: soak_env.json, manifest.json (default results/soak_env)",
+    )
     a = p.parse_args()
-    commit = head_commit()  # at the start: the code that runs
+    if a.steps < 1:
+        p.error(f"--steps = {a.steps}: must be at least 1")
+    man = Manifest.start(seeds=[0], producer="soak_env")
+    commit = man.commit  # at the start: the code that runs
     venv = HexapodCPGVectorEnv(N, **KWARGS)
     twin = HexapodCPGVectorEnv(N, **KWARGS)
     venv.reset(seed=0)
@@ -143,8 +148,9 @@ def main() -> None:
         "rss_kib": rss,
         "rss_growth_after_warm_up": growth,
     }
-    a.out.parent.mkdir(parents=True, exist_ok=True)
-    a.out.write_text(json.dumps(result, indent=2) + "\n")
+    a.out.mkdir(parents=True, exist_ok=True)
+    (a.out / "soak_env.json").write_text(json.dumps(result, indent=2) + "\n")
+    man.finish(a.out)
     print(json.dumps({k: v for k, v in result.items() if k != "rss_kib"}, indent=2))
 
 

@@ -5,12 +5,14 @@ two walks of the default command (tripod, 4 cm steps, 3 cm high, 1 Hz), one with
 ``--walk-s`` seconds (default 600). Passes when the unguarded walk stops at
 ``max_temperature_c`` (a temperature fault, exit code 3) and the guarded one walks the whole
 time with 0 thermal shutdowns (overheating alarms in the emulator) and every temperature read
-below the limit. Writes results/soak_heat/soak_heat.json and its manifest.
+below the limit. Writes OUT/soak_heat.json and its manifest (OUT: ``--out``, default
+results/soak_heat).
 
-``.venv/bin/python scripts/soak_heat.py [--walk-s 600] [--heat-scale 20]``
+``.venv/bin/python scripts/soak_heat.py [--walk-s 600] [--heat-scale 20] [--out DIR]``
 (after ``cargo build --release -p hexapod-cli``); about twice ``--walk-s`` in all. A quick
 check of the script itself: ``--walk-s 25 --time-scale 30 --hexapod target/debug/hexapod``
-(the model 30 times faster; it writes the same file).
+(the model 30 times faster; it writes the same file), or ``--smoke``: ``--walk-s 3
+--time-scale 100`` (about 12 s; flags given still win).
 
 The servos on the emulator's stand carry no body weight: ``--heat-scale 20`` (the copper
 loss of the stand's walk × 20, about 3.8 W for a femur, a standing robot's load) makes the
@@ -35,6 +37,8 @@ ROOT = Path(__file__).resolve().parents[1]
 HEXAPOD = ROOT / "target" / "release" / "hexapod"
 OUT = Path(__file__).resolve().parent.parent / "results" / "soak_heat"
 MAX_TEMPERATURE_C = 65.0
+#: The smoke's walk length [s] and thermal time scale (module doc).
+SMOKE_WALK_S, SMOKE_TIME_SCALE = 3.0, 100.0
 THERMAL = re.compile(r"thermal: (\d+) overheating alarms, hottest servo (\d+) at ([-\d.]+) °C")
 
 
@@ -92,17 +96,32 @@ def walk(tmp: Path, name: str, guard: bool, a: argparse.Namespace) -> dict[str, 
     }
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--walk-s", type=float, default=600.0)
-    ap.add_argument("--heat-scale", type=float, default=20.0)
-    ap.add_argument("--time-scale", type=float, default=1.0, help="only for a quick check")
-    ap.add_argument("--hexapod", type=Path, default=HEXAPOD)
+    ap.add_argument("--walk-s", type=float, help="longest length of each walk [s] (600; smoke 3)")
+    ap.add_argument(
+        "--heat-scale", type=float, default=20.0, help="the emulator's copper loss × this"
+    )
+    ap.add_argument(
+        "--time-scale",
+        type=float,
+        help="the thermal model this many times faster, only for a quick check (1; smoke 100)",
+    )
+    ap.add_argument("--hexapod", type=Path, default=HEXAPOD, help="the hexapod binary")
     ap.add_argument("--out", type=Path, default=OUT, help="output folder")
-    a = ap.parse_args()
+    ap.add_argument(
+        "--smoke",
+        action="store_true",
+        help="a check of the script in about 12 s: --walk-s 3 --time-scale 100 unless given",
+    )
+    a = ap.parse_args(argv)
+    if a.walk_s is None:
+        a.walk_s = SMOKE_WALK_S if a.smoke else 600.0
+    if a.time_scale is None:
+        a.time_scale = SMOKE_TIME_SCALE if a.smoke else 1.0
     from hexapod_env.manifest import Manifest
 
-    m = Manifest.start(seeds=[], sources=["rust/hexapod-robot/src/runtime/thermal.rs"])
+    m = Manifest.start(seeds=[], producer="soak_heat")
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         off = walk(tmp, "unguarded", False, a)
@@ -129,7 +148,8 @@ def main() -> None:
     (a.out / "soak_heat.json").write_text(json.dumps(result, indent=2) + "\n")
     m.finish(a.out)
     print(json.dumps(result, indent=2))
-    raise SystemExit(0 if result["passed"] else 1)
+    # A smoke checks that the producer runs; its verdict at that size depends on the load.
+    raise SystemExit(0 if result["passed"] or a.smoke else 1)
 
 
 if __name__ == "__main__":

@@ -3,6 +3,7 @@ every verdict.
 
     .venv/bin/python scripts/stress_tests.py [--runs 20] [--hogs 2] [--out results/stress_tests]
     .venv/bin/python scripts/stress_tests.py --runs 2 --whole   # bash scripts/test.sh, twice
+    .venv/bin/python scripts/stress_tests.py --smoke --out DIR  # a check, in seconds
 
 The load is ``--hogs`` processes that spin on the CPU for the whole run (what
 ``stress --cpu N`` does), so every test shares the cores with them. The tests are those
@@ -12,7 +13,9 @@ conformance, the GIL release, and the Rust bus, watchdog, stall, servo-reset and
 thermal-guard walks. A run passes when every one of them passes. ``--whole`` runs the test
 command itself instead (about twice its unloaded time each) and writes under ``OUT/whole``.
 Writes ``OUT/stress_tests.json`` (each run's verdict, duration and the failures' last
-lines) and ``OUT/manifest.json``. It is a soak, not part of the test command.
+lines) and ``OUT/manifest.json``. It is a soak, not part of the test command. ``--smoke``
+checks the script itself: one run, no hogs (unless ``--runs``/``--hogs`` say otherwise),
+one fast pytest node and one fast Rust test target (``SMOKE_PYTESTS``, ``SMOKE_RUST_TESTS``).
 """
 
 from __future__ import annotations
@@ -49,6 +52,9 @@ RUST_TESTS = [
     ("hexapod-robot", "servo_resets"),
     ("hexapod-robot", "thermal_guard"),
 ]
+#: The smoke's tests (module doc): fast ones among those above.
+SMOKE_PYTESTS = ["tests/test_bindings.py::test_batch_releases_the_gil"]
+SMOKE_RUST_TESTS = [("hexapod-robot", "replay_watchdog")]
 #: A bound on one command, so that a hang ends the run as a failure (not a timing).
 COMMAND_TIMEOUT_S = 3600.0
 
@@ -60,12 +66,14 @@ def _spin(stop: Any) -> None:
             x = (x * 1103515245 + 12345) & 0xFFFFFFFF
 
 
-def _commands(whole: bool) -> list[list[str]]:
+def _commands(
+    whole: bool, pytests: list[str] = PYTESTS, rust_tests: list[tuple[str, str]] = RUST_TESTS
+) -> list[list[str]]:
     if whole:
         return [["bash", "scripts/test.sh"]]
     python = sys.executable
-    cmds = [[python, "-m", "pytest", "-q", "-W", "error", "-p", "no:cacheprovider", *PYTESTS]]
-    for package, target in RUST_TESTS:
+    cmds = [[python, "-m", "pytest", "-q", "-W", "error", "-p", "no:cacheprovider", *pytests]]
+    for package, target in rust_tests:
         cmds.append(["cargo", "test", "--release", "-q", "-p", package, "--test", target])
     return cmds
 
@@ -87,18 +95,33 @@ def _run(cmd: list[str]) -> dict[str, Any]:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--runs", type=int, default=20)
-    p.add_argument("--hogs", type=int, default=2, help="CPU-spinning processes beside")
+    p.add_argument("--runs", type=int, help="runs of every test (20; smoke 1)")
+    p.add_argument("--hogs", type=int, help="CPU-spinning processes beside (2; smoke 0)")
     p.add_argument("--whole", action="store_true", help="run bash scripts/test.sh instead")
-    p.add_argument("--out", type=Path, default=ROOT / "results" / "stress_tests")
+    p.add_argument(
+        "--out", type=Path, default=ROOT / "results" / "stress_tests", help="output folder"
+    )
+    p.add_argument(
+        "--smoke",
+        action="store_true",
+        help="a check of the script: one fast pytest node and one fast Rust test target",
+    )
     a = p.parse_args(argv)
+    if a.smoke and a.whole:
+        p.error("--smoke runs two fast tests, --whole the test command: not both")
+    if a.runs is None:
+        a.runs = 1 if a.smoke else 20
+    if a.hogs is None:
+        a.hogs = 0 if a.smoke else 2
     if a.runs < 1 or a.hogs < 0:
         p.error(f"--runs = {a.runs} must be ≥ 1 and --hogs = {a.hogs} ≥ 0")
-    manifest = Manifest.start(seeds=[], sources=["tests/*.py", "rust/**/tests/*.rs"])
+    pytests = SMOKE_PYTESTS if a.smoke else PYTESTS
+    rust_tests = SMOKE_RUST_TESTS if a.smoke else RUST_TESTS
+    manifest = Manifest.start(seeds=[], producer="stress_tests")
     # The Rust test binaries are built before the load starts, so that the runs time tests,
     # not compilation.
     if not a.whole:
-        for package, target in RUST_TESTS:
+        for package, target in rust_tests:
             subprocess.run(
                 ["cargo", "test", "--release", "--no-run", "-q", "-p", package, "--test", target],
                 cwd=ROOT,
@@ -106,7 +129,7 @@ def main(argv: list[str] | None = None) -> int:
             )
     out = a.out / "whole" if a.whole else a.out
     out.mkdir(parents=True, exist_ok=True)
-    tests = ["bash scripts/test.sh"] if a.whole else PYTESTS + [f"{p}::{t}" for p, t in RUST_TESTS]
+    tests = ["bash scripts/test.sh"] if a.whole else pytests + [f"{p}::{t}" for p, t in rust_tests]
     runs: list[dict[str, Any]] = []
 
     def write(finished: bool) -> int:
@@ -132,7 +155,7 @@ def main(argv: list[str] | None = None) -> int:
         h.start()
     try:
         for k in range(a.runs):
-            steps = [_run(c) for c in _commands(a.whole)]
+            steps = [_run(c) for c in _commands(a.whole, pytests, rust_tests)]
             ok = all(s["exit"] == 0 for s in steps)
             runs.append({"run": k, "passed": ok, "load": list(os.getloadavg()), "steps": steps})
             write(finished=False)

@@ -31,7 +31,11 @@ NUMBER = re.compile(r"(?<![\w.])[−-]?\d+\.\d+(?![\w.]*\d)")
 
 #: Decimal numbers that are not measured figures, by document: {number: why}.
 NOT_FIGURES: dict[str, dict[str, str]] = {
-    "README.md": {"3.11": "the Python version"},
+    "README.md": {
+        "3.11": "the Python version",
+        "4.1": "the time of the main job's Fig. 10 gait switch, an input",
+        "0.5": "the lowest frequency of the main job's transition table, an input",
+    },
     "docs/architecture.md": {
         "0.111": "the AX-12A's speed unit [rpm]",
         "1.0": "the e-manual's stall torque",

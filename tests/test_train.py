@@ -98,7 +98,7 @@ def test_train_writes_a_complete_run_folder(tiny_run: Path):
 
 def test_seed_ranges_are_disjoint_and_the_blocks_lie_in_validation():
     assert seeds.disjoint()
-    for block in (seeds.EVAL_DURING_TRAINING, seeds.CALIBRATION, seeds.ORACLE):
+    for block in seeds.VALIDATION_BLOCKS:
         assert block.start in seeds.VALIDATION and block[-1] in seeds.VALIDATION
     assert seeds.take(seeds.TEST, 3) == [10_000, 10_001, 10_002]
     with pytest.raises(seeds.SeedError):

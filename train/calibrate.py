@@ -36,11 +36,20 @@ Per gait (``docs/baselines.md`` describes the fit and its figures):
 
 Every episode is reset with a seed of the validation range (``train/seeds.py``), never a
 test seed.
+
+With ``--measurements FILE`` (``results/calibration/measurements.json`` for the committed
+calibration), ``manifest.json`` (``hexapod_env.manifest``, the producer ``calibration`` of
+``results/producers.toml``) is written beside it; without, none. ``--smoke`` is a tiny
+calibration through every stage, for the test command (``SMOKE``: one frequency, two step
+sizes and short holds, one lowest frequency, two yaw gains, one held speed, the first two
+scenarios, 1 episode per tuning, check and oracle, each of ``SMOKE_EPISODE_S``); give it
+``--out`` and ``--measurements`` in a temporary folder (it refuses the package's file).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import itertools
 import json
 import math
@@ -52,8 +61,10 @@ from typing import Any
 
 import numpy as np
 
+from hexapod_env.baselines import CALIBRATION_FILE
 from hexapod_env.core import BatchEngine, gait_names, gait_table
 from hexapod_env.envs.options import EnvOptions
+from hexapod_env.manifest import Manifest
 from train import seeds
 from train.envelope import STEP_HEIGHT_M, hold
 from train.protocol import ORACLE_EPISODES
@@ -95,12 +106,52 @@ FALL_COST = 1.0
 MAX_HEADING_ERROR_RAD = 0.5
 
 
-def _hold(args: tuple[str, float, float, float, float]) -> dict[str, Any]:
+@dataclasses.dataclass(frozen=True)
+class Sizes:
+    """What ``calibrate`` sweeps and how long its episodes are: the module's constants
+    (``FULL``), or the smoke's (``SMOKE``)."""
+
+    frequencies_hz: tuple[float, ...] = FREQUENCIES_HZ
+    step_sizes_m: tuple[float, ...] = STEP_SIZES_M
+    #: Settle and measure times of a hold [s] (None: ``train.envelope.hold``'s).
+    hold_settle_s: float | None = None
+    hold_measure_s: float | None = None
+    min_frequencies_hz: tuple[float, ...] = MIN_FREQUENCIES_HZ
+    yaw_gains: tuple[float, ...] = YAW_GAINS
+    held_speeds_mps: tuple[float, ...] = HELD_SPEEDS_MPS
+    #: Length of a held-command episode [s] (None: ``train.episodes.GRID_EPISODE_S``).
+    held_episode_s: float | None = None
+    #: How many of ``train.protocol.SCENARIOS`` the oracle runs (None: all).
+    scenarios: int | None = None
+    #: Env kwargs of every tuning, check and oracle episode (their length).
+    env_kwargs: tuple[tuple[str, Any], ...] = ()
+
+
+FULL = Sizes()
+#: Length of a smoke calibration's tuning, check and oracle episodes [s].
+SMOKE_EPISODE_S = 2.0
+SMOKE = Sizes(
+    frequencies_hz=(1.0,),
+    step_sizes_m=(0.04, 0.08),
+    hold_settle_s=1.0,
+    hold_measure_s=1.0,
+    min_frequencies_hz=(1.0,),
+    yaw_gains=(0.0, 1.0),
+    held_speeds_mps=(0.06,),
+    held_episode_s=3.0,
+    scenarios=2,
+    env_kwargs=(("max_episode_s", SMOKE_EPISODE_S),),
+)
+
+
+def _hold(
+    args: tuple[str, float, float, float, float, float | None, float | None],
+) -> dict[str, Any]:
     from hexapod_env.envs.cpg_env import HexapodCPGEnv
 
-    gait, step, freq, direction, turn = args
+    gait, step, freq, direction, turn, settle_s, measure_s = args
     env = HexapodCPGEnv()
-    m = hold(env, gait, step, freq, direction, turn)
+    m = hold(env, gait, step, freq, direction, turn, settle_s=settle_s, measure_s=measure_s)
     env.close()
     return {k: getattr(m, k) for k in m.__dataclass_fields__}
 
@@ -275,16 +326,18 @@ def tracking_cost(run: dict[str, Any]) -> float:
 
 
 def held_job(job: dict[str, Any]) -> dict[str, Any]:
-    """Held commands of one baseline (module doc, 5): per speed, the RMS over the four
-    directions of the mean velocity's error, and the per-step velocity RMSE."""
+    """Held commands of one baseline (module doc, 5): per speed (``job["speeds"]``, default
+    ``HELD_SPEEDS_MPS``), the RMS over the four directions of the mean velocity's error, and
+    the per-step velocity RMSE; episodes of ``job["episode_s"]`` (default
+    ``train.episodes.GRID_EPISODE_S``)."""
     from hexapod_env.baselines import make_baseline
     from hexapod_env.envs.cpg_env import HexapodCPGEnv
     from train.episodes import GRID_EPISODE_S, GRID_SETTLE_S, episode
 
-    env = HexapodCPGEnv(max_episode_s=GRID_EPISODE_S)
+    env = HexapodCPGEnv(max_episode_s=job.get("episode_s") or GRID_EPISODE_S)
     ctl = make_baseline(job["name"], env, job["calibration"])
     bias, rmse = {}, {}
-    for v in HELD_SPEEDS_MPS:
+    for v in job.get("speeds", HELD_SPEEDS_MPS):
         err, mean_err = [], []
         for direction, _ in list(TABLE_MOTIONS.values())[:4]:
             ep = episode(
@@ -352,12 +405,16 @@ def calibrate(
     check_episodes: int,
     oracle_episodes: int,
     measurements: Path | None = None,
+    sizes: Sizes = FULL,
 ) -> dict[str, Any]:
     """Every stage of the module doc; ``measurements``: stage 1's rows are read from this
-    JSON file when it exists (a previous run's), else measured and written there."""
+    JSON file when it exists (a previous run's), else measured and written there; ``sizes``:
+    what is swept (``FULL``: the module's constants; ``SMOKE``)."""
     from hexapod_env.envs.cpg_env import HexapodCPGEnv
     from train.protocol import SCENARIOS
 
+    scenarios = dict(list(SCENARIOS.items())[: sizes.scenarios])
+    episode_kwargs = dict(sizes.env_kwargs)
     ref = HexapodCPGEnv()
     weights, policy_dt_s = getattr(ref, "weights", REWARD_WEIGHTS), ref.policy_dt_s
     ref.close()
@@ -368,8 +425,11 @@ def calibrate(
         if measurements is not None and measurements.is_file():
             rows = json.loads(measurements.read_text())["measurements"]
         else:
-            grid = list(itertools.product(gaits, TABLE_MOTIONS, FREQUENCIES_HZ, STEP_SIZES_M))
-            jobs1 = [(g, a, f, *TABLE_MOTIONS[m]) for g, m, f, a in grid]
+            grid = list(
+                itertools.product(gaits, TABLE_MOTIONS, sizes.frequencies_hz, sizes.step_sizes_m)
+            )
+            timing = (sizes.hold_settle_s, sizes.hold_measure_s)
+            jobs1 = [(g, a, f, *TABLE_MOTIONS[m], *timing) for g, m, f, a in grid]
             rows = pool.map(_hold, jobs1, chunksize=8)
             for r, (g, m, _, _) in zip(rows, grid, strict=True):
                 r["gait"], r["motion"] = g, m
@@ -384,7 +444,7 @@ def calibrate(
         candidates: dict[str, dict[float, dict[str, Any]]] = {g: {} for g in gaits}
         for g in gaits:
             fwd = [r for r in mine[g] if r["motion"] == "forward"]
-            for nu_min in MIN_FREQUENCIES_HZ:
+            for nu_min in sizes.min_frequencies_hz:
                 sched = schedule(
                     [r for r in fwd if r["frequency_hz"] >= nu_min], weights, policy_dt_s
                 )
@@ -399,7 +459,7 @@ def calibrate(
                     "name": g,
                     "tuning": [g, key],
                     "calibration": {"step_height_m": STEP_HEIGHT_M, "gaits": {g: t}},
-                    "env_kwargs": {},
+                    "env_kwargs": dict(episode_kwargs),
                     "seeds": tune_seeds,
                 }
                 for g, per in options.items()
@@ -418,14 +478,15 @@ def calibrate(
                     str(k): round(tracking_cost(by_nu[(g, k)]), 4) for k in candidates[g]
                 }
             }
-        by_gain = tune({g: {k: dict(chosen[g], yaw_gain=k) for k in YAW_GAINS} for g in gaits})
+        gains = sizes.yaw_gains
+        by_gain = tune({g: {k: dict(chosen[g], yaw_gain=k) for k in gains} for g in gaits})
         best_runs = {}
         for g in gaits:
-            k = min(YAW_GAINS, key=lambda k: tracking_cost(by_gain[(g, k)]))
+            k = min(gains, key=lambda k: tracking_cost(by_gain[(g, k)]))
             chosen[g]["yaw_gain"] = k
             best_runs[g] = by_gain[(g, k)]
             tuning[g]["yaw_gain"] = {
-                str(k): round(tracking_cost(by_gain[(g, k)]), 4) for k in YAW_GAINS
+                str(k): round(tracking_cost(by_gain[(g, k)]), 4) for k in gains
             }
         cal: dict[str, Any] = {"version": 1, "step_height_m": STEP_HEIGHT_M, "gaits": chosen}
         print(f"tuning ({time.monotonic() - t0:.0f} s)", flush=True)
@@ -435,19 +496,27 @@ def calibrate(
         check_seeds = seeds.take(seeds.CALIBRATION, tune_episodes + check_episodes)[tune_episodes:]
         names = [*gaits, "speed_rule"]
         jobs5 = [
-            {"name": n, "calibration": cal, "env_kwargs": {}, "seeds": check_seeds}
+            {
+                "name": n,
+                "calibration": cal,
+                "env_kwargs": dict(episode_kwargs),
+                "seeds": check_seeds,
+            }
             for n in [*names, *(f"{n}_uncalibrated" for n in names)]
         ]
         checked = pool.map(episode_job, jobs5, chunksize=1)
         held_seed = check_seeds[0]
-        held = {
-            h["name"]: h
-            for h in pool.map(
-                held_job,
-                [{"name": j["name"], "calibration": cal, "seed": held_seed} for j in jobs5],
-                chunksize=1,
-            )
-        }
+        jobs_held = [
+            {
+                "name": j["name"],
+                "calibration": cal,
+                "seed": held_seed,
+                "speeds": sizes.held_speeds_mps,
+                "episode_s": sizes.held_episode_s,
+            }
+            for j in jobs5
+        ]
+        held = {h["name"]: h for h in pool.map(held_job, jobs_held, chunksize=1)}
         check = {
             c["name"]: {
                 "return_mean": round(c["return_mean"], 2),
@@ -463,13 +532,19 @@ def calibrate(
         # 6. Oracle per scenario.
         oracle_seeds = seeds.take(seeds.ORACLE, oracle_episodes)
         jobs6 = [
-            {"name": g, "scenario": s, "calibration": cal, "env_kwargs": kw, "seeds": oracle_seeds}
-            for s, kw in SCENARIOS.items()
+            {
+                "name": g,
+                "scenario": s,
+                "calibration": cal,
+                "env_kwargs": {**episode_kwargs, **kw},
+                "seeds": oracle_seeds,
+            }
+            for s, kw in scenarios.items()
             for g in gaits
         ]
         orc = pool.map(episode_job, jobs6, chunksize=1)
     oracle = {}
-    for s, kw in SCENARIOS.items():
+    for s, kw in scenarios.items():
         mine = {o["name"]: round(o["return_mean"], 2) for o in orc if o["scenario"] == s}
         oracle[s] = {"env_kwargs": kw, "gait": max(mine, key=lambda g: mine[g]), "returns": mine}
     cal["oracle"] = oracle
@@ -494,22 +569,51 @@ def main(argv: list[str] | None = None) -> int:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--out", type=Path, required=True, help="calibration JSON to write")
-    p.add_argument("--workers", type=int, default=2)
-    p.add_argument("--tune-episodes", type=int, default=8)
-    p.add_argument("--check-episodes", type=int, default=10)
-    p.add_argument("--oracle-episodes", type=int, default=ORACLE_EPISODES)
+    p.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    p.add_argument("--tune-episodes", type=int, default=8, help="stages 3 and 4 (default 8)")
+    p.add_argument("--check-episodes", type=int, default=10, help="stage 5 (default 10)")
+    p.add_argument(
+        "--oracle-episodes",
+        type=int,
+        default=ORACLE_EPISODES,
+        help=f"stage 6 (default {ORACLE_EPISODES})",
+    )
     p.add_argument(
         "--measurements",
         type=Path,
-        help="JSON of stage 1's measurements: read when it exists, else written",
+        help="JSON of stage 1's measurements: read when it exists, else written; the run's "
+        "manifest.json is written beside it",
+    )
+    p.add_argument(
+        "--smoke",
+        action="store_true",
+        help="a tiny calibration through every stage (module doc); sets the episodes of "
+        "stages 3 to 6 to 1",
     )
     a = p.parse_args(argv)
-    cal = calibrate(a.workers, a.tune_episodes, a.check_episodes, a.oracle_episodes, a.measurements)
+    if a.smoke:
+        if a.out.resolve() == CALIBRATION_FILE:
+            p.error(f"--smoke would replace the package's calibration {CALIBRATION_FILE}")
+        a.tune_episodes = a.check_episodes = a.oracle_episodes = 1
+    used = seeds.take(seeds.CALIBRATION, a.tune_episodes + a.check_episodes)
+    manifest = Manifest.start(
+        used + seeds.take(seeds.ORACLE, a.oracle_episodes), producer="calibration"
+    )
+    cal = calibrate(
+        a.workers,
+        a.tune_episodes,
+        a.check_episodes,
+        a.oracle_episodes,
+        a.measurements,
+        SMOKE if a.smoke else FULL,
+    )
     cal["command"] = "python -m train.calibrate " + " ".join(
         argv if argv is not None else sys.argv[1:]
     )
     a.out.parent.mkdir(parents=True, exist_ok=True)
     a.out.write_text(json.dumps(cal, indent=1) + "\n")
+    if a.measurements is not None:
+        manifest.finish(a.measurements.parent)
     print(
         json.dumps(
             {"speed_rule": cal["speed_rule"], "oracle": cal["oracle"], **cal["fit"]}, indent=1

@@ -13,7 +13,13 @@ leg working (the intact case), in percent.
 every option in ``GRID`` over all 21 cases, the choice the largest median speed retained
 over the fifteen two-leg cases (ties: more cases recovered), written with every
 candidate's figures to ``DIR/tune.json`` and ``tune.md`` and its options to
-``hexapod_env.baselines.DAMAGE_RULE_PATH``, each with the manifest of the run.
+``hexapod_env.baselines.DAMAGE_RULE_PATH``, each with the manifest of the run
+(``DIR/manifest.json``, the producer ``damage`` of ``results/producers.toml``).
+
+``tune --smoke`` is the same at a tiny size, for the test command: the first
+``SMOKE_CANDIDATES`` options of ``GRID``, the intact case and ``SMOKE_CASES`` only, episodes
+of ``SMOKE_EPISODE_S`` with the legs failing at ``SMOKE_FAILURE_S``; it writes the options
+to ``DIR/damage_rule.json``, never to the package's file.
 """
 
 from __future__ import annotations
@@ -48,6 +54,13 @@ GRID: dict[str, list[Any]] = {
 }
 #: The env the rule is tuned in: the posture action mode, otherwise the env's defaults.
 TUNE_ENV = {"action_mode": "per_leg_posture"}
+#: A smoke tuning (``tune --smoke``, module doc): how many candidates of ``GRID``, the
+#: failure cases (one pair of legs, so that the median over pairs has one), the episodes'
+#: length and the failure's time [s].
+SMOKE_CANDIDATES = 2
+SMOKE_CASES: list[tuple[int, ...]] = [(0, 1)]
+SMOKE_EPISODE_S = 2.0
+SMOKE_FAILURE_S = 0.5
 
 
 def case_name(legs: tuple[int, ...]) -> str:
@@ -55,11 +68,17 @@ def case_name(legs: tuple[int, ...]) -> str:
 
 
 def recovery_rows(
-    source: dict[str, Any], env_kwargs: dict[str, Any], seed_list: list[int], pool: Any
+    source: dict[str, Any],
+    env_kwargs: dict[str, Any],
+    seed_list: list[int],
+    pool: Any,
+    failure_cases: list[tuple[int, ...]] = FAILURE_CASES,
+    extra: dict[str, Any] = FAILURE_EXTRA,
 ) -> list[dict[str, Any]]:
-    """Every case (and the intact one) of one controller: rows of case, seed, recovered and
-    share (``train.episodes.run_job``)."""
-    cases: list[tuple[int, ...]] = [(), *FAILURE_CASES]
+    """Every case of ``failure_cases`` (and the intact one) of one controller: rows of case,
+    seed, recovered and share (``train.episodes.run_job``); ``extra``: the env kwargs a case
+    adds to its failed legs (``train.protocol.failure_kwargs``)."""
+    cases: list[tuple[int, ...]] = [(), *failure_cases]
     chunks = [cases[i : i + 4] for i in range(0, len(cases), 4)]
     jobs = [
         {
@@ -67,9 +86,7 @@ def recovery_rows(
             "label": "damage",
             "source": source,
             "env_kwargs": env_kwargs,
-            "cases": [
-                (case_name(c), failure_kwargs(c, "failed_legs", dict(FAILURE_EXTRA))) for c in ch
-            ],
+            "cases": [(case_name(c), failure_kwargs(c, "failed_legs", dict(extra))) for c in ch],
             "seeds": seed_list,
         }
         for ch in chunks
@@ -103,21 +120,31 @@ def retained(rows: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
-def tune(episodes: int, out: Path, workers: int | None = None) -> dict[str, Any]:
+def tune(
+    episodes: int, out: Path, workers: int | None = None, smoke: bool = False
+) -> dict[str, Any]:
+    """The tuning of the module doc into ``out``; ``smoke``: at the smoke size (module doc)."""
     seed_list = seeds.take(seeds.DAMAGE, episodes)
-    manifest = Manifest.start(seed_list, sources=["python/hexapod_env/baselines.py"])
+    manifest = Manifest.start(seed_list, producer="damage")
     keys = list(GRID)
     candidates = [dict(zip(keys, v, strict=True)) for v in itertools.product(*GRID.values())]
+    cases, extra, rule_path = FAILURE_CASES, FAILURE_EXTRA, DAMAGE_RULE_PATH
+    if smoke:
+        candidates = candidates[:SMOKE_CANDIDATES]
+        cases, rule_path = SMOKE_CASES, out / DAMAGE_RULE_PATH.name
+        # A case's kwargs are laid over the recovery protocol's: shorter episodes.
+        extra = {**extra, "failure_time_s": SMOKE_FAILURE_S, "max_episode_s": SMOKE_EPISODE_S}
     results = []
     ctx = mp.get_context("forkserver")
     with ctx.Pool(workers or os.cpu_count() or 1) as pool:
         for opts in candidates:
             source = {"kind": "baseline", "name": "damage_rule", "options": opts}
-            summary = retained(recovery_rows(source, TUNE_ENV, seed_list, pool))
+            rows = recovery_rows(source, TUNE_ENV, seed_list, pool, cases, extra)
+            summary = retained(rows)
             results.append({"options": opts, **summary})
             print(
                 f"{opts}: median retained {summary['median_pair_retained_pct']:.1f} %, "
-                f"{summary['cases_passed']}/21 passed",
+                f"{summary['cases_passed']}/{len(cases)} passed",
                 flush=True,
             )
     best = max(results, key=lambda r: (r["median_pair_retained_pct"], r["cases_passed"]))
@@ -145,11 +172,11 @@ def tune(episodes: int, out: Path, workers: int | None = None) -> dict[str, Any]
         mark = " **(chosen)**" if r is best else ""
         lines.append(
             f"| {o['gait']} | {o['posture_scale']} | {o['four_leg']} | "
-            f"{r['median_pair_retained_pct']:.1f} %{mark} | {r['cases_passed']}/21 |"
+            f"{r['median_pair_retained_pct']:.1f} %{mark} | {r['cases_passed']}/{len(cases)} |"
         )
     (out / "tune.md").write_text("\n".join(lines) + "\n")
     manifest.finish(out)
-    DAMAGE_RULE_PATH.write_text(
+    rule_path.write_text(
         json.dumps(
             {
                 "options": best["options"],
@@ -167,12 +194,21 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m train.damage", description=__doc__.split("\n\n")[0])
     sub = p.add_subparsers(dest="cmd", required=True)
     t = sub.add_parser("tune", help="tune the damage rule on the validation block seeds.DAMAGE")
-    t.add_argument("--episodes", type=int, default=5)
-    t.add_argument("--out", type=Path, default=Path("results/damage"))
-    t.add_argument("--workers", type=int, default=None)
+    t.add_argument("--episodes", type=int, default=5, help="seeds per case (default 5)")
+    t.add_argument(
+        "--out", type=Path, default=Path("results/damage"), help="default results/damage"
+    )
+    t.add_argument("--workers", type=int, default=None, help="processes (default: every core)")
+    t.add_argument(
+        "--smoke",
+        action="store_true",
+        help=f"a tiny tuning (module doc): {SMOKE_CANDIDATES} candidates, one two-leg case, "
+        f"{SMOKE_EPISODE_S:g} s episodes; the options go to OUT/{DAMAGE_RULE_PATH.name}, not "
+        "to the package",
+    )
     a = p.parse_args(argv)
     if a.cmd == "tune":
-        tune(a.episodes, a.out, a.workers)
+        tune(a.episodes, a.out, a.workers, a.smoke)
     return 0
 
 

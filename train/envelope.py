@@ -4,6 +4,11 @@ frequency and step size, measured open-loop in MuJoCo.
 ``python -m train.envelope --out results/envelope/envelope.json``
 ``[--md results/envelope/envelope.md]``
 
+writes the measurements (and the table) and ``manifest.json`` (``hexapod_env.manifest``, the
+producer ``envelope`` of ``results/producers.toml``) in the folder of ``--out``. A smoke run
+(the test command's) is the same at one frequency and one step size:
+``--frequencies 1 --step-sizes 0.04 --out OUT/envelope.json --md OUT/envelope.md``.
+
 One measurement holds one CPG command (gait, step size, step height, direction of travel,
 turn, frequency) from the start of an episode: after ``settle`` (the CPG's transition from the
 starting tripod and the body's acceleration, at least ``SETTLE_PERIODS`` periods) the body's
@@ -97,8 +102,12 @@ def hold(
     seed: int = seeds.CALIBRATION.start,
     foot_radius_m: float = FOOT_RADIUS_M,
     motion: str = "",
+    settle_s: float | None = None,
+    measure_s: float | None = None,
 ) -> Measurement:
-    """Holds one command from reset and measures the body's steady velocity."""
+    """Holds one command from reset and measures the body's steady velocity: after
+    ``settle_s``, over ``measure_s`` (None: the module doc's, ``SETTLE_PERIODS`` and
+    ``MEASURE_PERIODS`` with their least seconds)."""
     command = {
         "gait": gait,
         "step_size": step_size_m,
@@ -108,8 +117,8 @@ def hold(
         "frequency": frequency_hz,
     }
     action = action_for(env, command)
-    settle = max(SETTLE_MIN_S, SETTLE_PERIODS / frequency_hz)
-    measure = max(MEASURE_MIN_S, MEASURE_PERIODS / frequency_hz)
+    settle = max(SETTLE_MIN_S, SETTLE_PERIODS / frequency_hz) if settle_s is None else settle_s
+    measure = max(MEASURE_MIN_S, MEASURE_PERIODS / frequency_hz) if measure_s is None else measure_s
     n_settle = round(settle / env.policy_dt_s)
     n_measure = round(measure / env.policy_dt_s)
     env.reset(seed=seed)
@@ -250,12 +259,32 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m train.envelope", description=__doc__)
     p.add_argument("--out", type=Path, required=True, help="JSON of every measurement")
     p.add_argument("--md", type=Path, help="also a Markdown table")
-    p.add_argument("--gaits", nargs="+", default=gait_names(), choices=gait_names())
-    p.add_argument("--motions", nargs="+", default=list(MOTIONS), choices=list(MOTIONS))
-    p.add_argument("--frequencies", nargs="+", type=float, default=list(FREQUENCIES_HZ))
-    p.add_argument("--step-sizes", nargs="+", type=float, default=list(STEP_SIZES_M))
-    p.add_argument("--workers", type=int, default=1)
+    p.add_argument(
+        "--gaits", nargs="+", default=gait_names(), choices=gait_names(), help="default: all"
+    )
+    p.add_argument(
+        "--motions", nargs="+", default=list(MOTIONS), choices=list(MOTIONS), help="default: all"
+    )
+    p.add_argument(
+        "--frequencies",
+        nargs="+",
+        type=float,
+        default=list(FREQUENCIES_HZ),
+        help=f"CPG frequencies [Hz] (default {' '.join(map(str, FREQUENCIES_HZ))})",
+    )
+    p.add_argument(
+        "--step-sizes",
+        nargs="+",
+        type=float,
+        default=list(STEP_SIZES_M),
+        help=f"step sizes [m] (default {' '.join(map(str, STEP_SIZES_M))})",
+    )
+    p.add_argument("--workers", type=int, default=1, help="processes (default 1)")
     a = p.parse_args(argv)
+    from hexapod_env.manifest import Manifest
+
+    # Every measurement is reset with the first calibration seed (``hold``).
+    manifest = Manifest.start(seeds=[seeds.CALIBRATION.start], producer="envelope")
     t0 = time.monotonic()
     rows = sweep(a.gaits, a.motions, a.frequencies, a.step_sizes, workers=a.workers)
     env = envelope(rows)
@@ -265,6 +294,7 @@ def main(argv: list[str] | None = None) -> int:
     a.out.write_text(json.dumps({**doc, "envelope": env, "measurements": rows}) + "\n")
     if a.md:
         a.md.write_text(markdown(rows, env, cmd))
+    manifest.finish(a.out.parent)
     print(json.dumps(env, indent=1))
     return 0
 

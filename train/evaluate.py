@@ -43,6 +43,24 @@ With ``--rerun`` (the viz extra), a Rerun recording of the first test episode of
 controller in every scenario (``DIR/rerun/LABEL_SCENARIO.rrd``, ``hexapod_env.view``): body
 trajectory, foot contacts, commanded against measured velocity, gait, reward terms; view
 one with ``rerun FILE.rrd``.
+
+``--baselines-only --out DIR`` also writes ``DIR/manifest.json`` (``hexapod_env.manifest``)
+for the producer ``baselines_report`` of ``results/producers.toml``, or the one
+``--producer NAME`` names (which writes it for a report of runs too; the scripts/*.sh
+reports bracket theirs with ``python -m hexapod_env.manifest begin/end`` instead).
+
+``--smoke`` shrinks the report to the smallest one that still runs every table, for the
+test command (a moved example or a renamed flag fails there in seconds): the first
+``SMOKE_SCENARIOS`` of its scenarios, ``SMOKE_EPISODES`` episodes of ``SMOKE_EPISODE_S`` per
+controller and scenario, the one-command grid ``SMOKE_GRID``, the recovery table over the
+intact case and ``SMOKE_RECOVERY_CASES`` with one seed and ``SMOKE_RECOVERY_S`` episodes (the
+legs failing at ``SMOKE_FAILURE_S``), one oracle episode, and of the videos (unless
+``--no-video``) the first controller's, ``SMOKE_VIDEO_S`` long; every other option
+(controllers, the failure key, the Rerun recordings) as given. Its episodes are reset with
+the seeds of ``SMOKE_SEEDS``, validation seeds that no block of ``train/seeds.py`` claims,
+never test seeds: a smoke report is no report, so the ledger of test blocks is neither
+checked nor named (``--test-block`` and ``--reuse-test-block`` are ignored) and no committed
+report can be one (their test seeds are checked against the ledger).
 """
 
 # The command and its jobs are here; what it runs (scenarios, baselines, grid, failure cases)
@@ -69,6 +87,7 @@ import yaml
 
 from hexapod_env.baselines import BASELINES, GAITS
 from hexapod_env.envs.options import EnvOptions
+from hexapod_env.manifest import Manifest
 from train import report, seeds
 from train.episodes import ENV_ID, recording, run_job, video
 from train.protocol import (
@@ -98,6 +117,29 @@ __all__ = [
     "main",
     "oracle_choice",
 ]
+
+#: Episodes per controller and scenario of a smoke report (``--smoke``, module doc), their
+#: length [s], and how many of the report's scenarios it runs (the first ones).
+SMOKE_EPISODES = 2
+SMOKE_EPISODE_S = 1.0
+SMOKE_SCENARIOS = 2
+#: The smoke report's command grid: speed shares, directions [rad], yaw-rate shares (the
+#: full grid's ``GRID_SPEED_SHARES``, ``GRID_DIRECTIONS``, ``GRID_YAW_SHARES``).
+SMOKE_GRID: tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]] = (
+    (0.6,),
+    (0.0,),
+    (0.0,),
+)
+#: The smoke report's recovery cases (one pair of neighbouring legs, so that every median
+#: of the table has a case), its episodes' length and when the legs fail [s].
+SMOKE_RECOVERY_CASES: list[tuple[int, ...]] = [(0, 1)]
+SMOKE_RECOVERY_S = 2.0
+SMOKE_FAILURE_S = 0.5
+#: Seconds of the video of a smoke report (one: the first controller's).
+SMOKE_VIDEO_S = 0.5
+#: The seeds of a smoke report: ``train/seeds.py``'s validation block for it (module doc);
+#: outside the test range, so outside its ledger.
+SMOKE_SEEDS = seeds.SMOKE
 
 
 #: Options of the policy's action decoding only: the baselines and the oracle run without them
@@ -191,14 +233,24 @@ def evaluate(
     rerun: bool = False,
     test_block: int | None = None,
     reuse_test_block: str | None = None,
+    smoke: bool = False,
+    producer: str | None = None,
 ) -> dict[str, Any]:
     """Runs every job and writes the report to ``out`` (the module docstring); the arguments
     are the command's options. ``failure_extra=None``: ``FAILURE_EXTRA``. ``test_block=None``:
     the first block not in the ledger; a block of the ledger needs ``reuse_test_block``, the
-    reason this report may reuse it (``seeds.check_test_block``)."""
-    if test_block is None:
-        test_block = seeds.free_test_block()
-    reuse = seeds.check_test_block(test_block, reuse_test_block)
+    reason this report may reuse it (``seeds.check_test_block``). ``smoke``: the seeds of
+    ``SMOKE_SEEDS``, the grid ``SMOKE_GRID`` and the first controller's video only, the
+    ledger untouched and ``test_block`` ignored (the other sizes are the caller's: ``main``'s
+    ``--smoke`` sets them).
+    ``producer``: also ``out/manifest.json`` for that producer of ``results/producers.toml``."""
+    if smoke:
+        block, test_block, reuse = SMOKE_SEEDS, None, None
+    else:
+        if test_block is None:
+            test_block = seeds.free_test_block()
+        reuse = seeds.check_test_block(test_block, reuse_test_block)
+        block = seeds.test_block(test_block)
     out.mkdir(parents=True, exist_ok=True)
     names = controllers or ["policy", "warm_start", *CALIBRATED, *CLOSED_LOOP]
     scen = dict(
@@ -211,7 +263,6 @@ def evaluate(
     def kwargs_of(source: dict[str, Any]) -> dict[str, Any]:
         return env_kwargs_for(source, env_kwargs)
 
-    block = seeds.test_block(test_block)
     test_seeds = seeds.take(block, episodes)
     jobs: list[dict[str, Any]] = [
         {
@@ -229,11 +280,14 @@ def evaluate(
     speed_hi = float(env_kwargs.get("command_speed_range", EnvOptions.command_speed_range)[1])
     yaw_range = env_kwargs.get("command_yaw_range", EnvOptions.command_yaw_range)
     yaw_hi = float(np.max(np.abs(yaw_range)))
-    grid_speeds = [round(f * speed_hi, 4) for f in GRID_SPEED_SHARES]
-    grid_yaws = [round(f * yaw_hi, 4) for f in GRID_YAW_SHARES]
+    speed_shares, directions, yaw_shares = (
+        SMOKE_GRID if smoke else (GRID_SPEED_SHARES, GRID_DIRECTIONS, GRID_YAW_SHARES)
+    )
+    grid_speeds = [round(f * speed_hi, 4) for f in speed_shares]
+    grid_yaws = [round(f * yaw_hi, 4) for f in yaw_shares]
     commands = [
         (v * math.cos(d), v * math.sin(d), w)
-        for v, d, w in itertools.product(grid_speeds, GRID_DIRECTIONS, grid_yaws)
+        for v, d, w in itertools.product(grid_speeds, directions, grid_yaws)
     ]
     if grid:
         jobs += [
@@ -268,6 +322,9 @@ def evaluate(
             if not label.startswith("warm_start")
             for chunk in chunks
         ]
+    # Every seed of the block the episodes are reset with (scenarios, grid, recovery).
+    used = max(episodes, len(commands) if grid else 0, recovery_seeds if recovery else 0)
+    manifest = Manifest.start(seeds.take(block, used), producer=producer) if producer else None
     ctx = mp.get_context("forkserver")
     with ctx.Pool(workers or os.cpu_count() or 1) as pool:
         # The oracle is chosen on validation episodes before any test episode runs.
@@ -288,7 +345,8 @@ def evaluate(
                     "seconds": video_seconds,
                     "out": str(out / "videos"),
                 }
-                for label, source in src.items()
+                # A smoke report renders the first controller's video only.
+                for label, source in list(src.items())[: 1 if smoke else None]
             ]
             made = pool.map(video, vjobs, chunksize=1)
         recordings: list[str] = []
@@ -311,6 +369,7 @@ def evaluate(
     rep = collect(results, src, scen, oracle, test_seeds)
     if grid:
         rep["grid"] = grid_table(results, grid_speeds, grid_yaws)
+        rep["grid"]["directions"] = list(directions)
     if recovery:
         rep["recovery"] = recovery_table(
             results, cases, case_names, recovery_seeds, failure_key, extra
@@ -322,7 +381,12 @@ def evaluate(
         "episodes": episodes,
         "seeds": test_seeds,
         "test_block": test_block,
-        "test_block_use": seeds.TEST_BLOCKS.get(
+        "test_block_use": (
+            f"none, a smoke report (train.evaluate --smoke) on the validation seeds of "
+            f"SMOKE_SEEDS ({SMOKE_SEEDS.start} …), not a report: never commit it"
+        )
+        if smoke
+        else seeds.TEST_BLOCKS.get(
             test_block, "not yet in the ledger: record this report there when it is committed"
         ),
         "test_block_reuse": reuse,
@@ -335,6 +399,8 @@ def evaluate(
     report.plots(out, rep)
     (out / "report.md").write_text(report.markdown(rep))
     (out / "metrics.json").write_text(json.dumps(rep, indent=1, default=json_default))
+    if manifest is not None:
+        manifest.finish(out)
     return rep
 
 
@@ -417,6 +483,23 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--env-kwargs", type=yaml.safe_load, default={}, help="env options (--baselines-only)"
     )
+    p.add_argument(
+        "--producer",
+        metavar="NAME",
+        help="write OUT/manifest.json for this producer of results/producers.toml (default "
+        "with --baselines-only: baselines_report; else none)",
+    )
+    p.add_argument(
+        "--smoke",
+        action="store_true",
+        help=f"the smallest report that runs every table (module doc): the first "
+        f"{SMOKE_SCENARIOS} scenarios, {SMOKE_EPISODES} episodes of {SMOKE_EPISODE_S:g} s, a "
+        "one-command grid, one recovery case and seed, one oracle episode, one short video "
+        "(the first controller's, unless --no-video), on the validation "
+        f"seeds {SMOKE_SEEDS.start} … (no test block: --test-block and --reuse-test-block "
+        "are ignored); overrides --episodes, --recovery-seeds, --recovery-cases and "
+        "--oracle-episodes",
+    )
     a = p.parse_args(argv)
     runs = []
     for r in [*a.run, *a.runs]:  # a quoted glob ("runs/ppo_quick_s*") is expanded here
@@ -429,10 +512,20 @@ def main(argv: list[str] | None = None) -> int:
             p.error("--baselines-only takes no runs and needs --out")
         names = [c for c in (a.controllers or []) if c not in ("policy", "warm_start")]
         a.controllers = names or [*CALIBRATED, *CLOSED_LOOP]
+        a.producer = a.producer or "baselines_report"
     elif not runs:
         p.error("give --run DIR or --runs DIR [DIR ...] (or --baselines-only)")
     elif a.env_kwargs:
         p.error("--env-kwargs is for --baselines-only: a run brings its own env options")
+    if a.producer:
+        from hexapod_env.manifest import producer_sources
+
+        try:
+            producer_sources(a.producer)
+        except KeyError as e:
+            p.error(f"--producer: {e.args[0]}")
+    if a.smoke:
+        a.episodes, a.recovery_seeds, a.oracle_episodes = SMOKE_EPISODES, 1, 1
     if a.episodes < 2:
         p.error(f"--episodes = {a.episodes}: at least 2 (the interval needs a spread)")
     if a.policy and len(runs) > 1:
@@ -447,6 +540,8 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:
         p.error(f"--scenarios {unknown}: known are {', '.join(known)}")
     scen = {s: known[s] for s in dict.fromkeys(names)}
+    if a.smoke:
+        scen = dict(list(scen.items())[:SMOKE_SCENARIOS])
     if a.video_scenario not in known:
         p.error(f"--video-scenario {a.video_scenario!r}: known are {', '.join(known)}")
     try:
@@ -462,13 +557,23 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     out = a.out or (runs[0] / "report" if len(runs) == 1 else runs[0].parent / "report")
     cases = FAILURE_CASES[: a.recovery_cases] if a.recovery_cases else None
+    env_kwargs, extra, video_s = kwargs[0], a.failure_extra, default["video_seconds"]
+    if a.smoke:
+        env_kwargs = {**env_kwargs, "max_episode_s": SMOKE_EPISODE_S}
+        cases = SMOKE_RECOVERY_CASES
+        # A failure case's kwargs are laid over the recovery protocol's: shorter episodes.
+        extra = dict(FAILURE_EXTRA if extra is None else extra, max_episode_s=SMOKE_RECOVERY_S)
+        if "failure_time_s" in extra:
+            extra["failure_time_s"] = SMOKE_FAILURE_S
+        video_s = SMOKE_VIDEO_S
     evaluate(
         runs,
         out,
-        kwargs[0],
+        env_kwargs,
         a.episodes,
         a.workers,
         not a.no_video,
+        video_seconds=video_s,
         video_scenario=a.video_scenario,
         controllers=a.controllers,
         scenarios=scen,
@@ -479,11 +584,13 @@ def main(argv: list[str] | None = None) -> int:
         recovery_seeds=a.recovery_seeds,
         recovery_cases=cases,
         failure_key=a.failure_key,
-        failure_extra=a.failure_extra,
+        failure_extra=extra,
         oracle_episodes=a.oracle_episodes,
         rerun=a.rerun,
         test_block=a.test_block,
         reuse_test_block=a.reuse_test_block,
+        smoke=a.smoke,
+        producer=a.producer,
     )
     print((out / "report.md").read_text())
     return 0

@@ -40,6 +40,9 @@ ESTIMATOR = range(23_000, 24_000)
 #: Validation block: the leg-loss episodes that tune the damage rule
 #: (``hexapod_env.baselines.DamageRuleBaseline``, ``train.damage``).
 DAMAGE = range(24_000, 25_000)
+#: Validation block: the episodes of a smoke report (``train.evaluate --smoke``), which is
+#: no report and claims no test block.
+SMOKE = range(29_000, 30_000)
 
 
 #: Seeds of a test block.
@@ -119,7 +122,17 @@ def check_training_seed(seed: int, n_envs: int = 1) -> None:
         )
 
 
+#: The validation range's blocks, each for one use.
+VALIDATION_BLOCKS = (EVAL_DURING_TRAINING, CALIBRATION, ORACLE, ESTIMATOR, DAMAGE, SMOKE)
+
+
 def disjoint() -> bool:
-    """True when the three ranges share no seed (tested)."""
+    """True when the three ranges share no seed, and neither do the validation blocks, each
+    inside the validation range (tested)."""
     sets = [set(TRAINING), set(VALIDATION), set(TEST)]
-    return all(not (a & b) for i, a in enumerate(sets) for b in sets[i + 1 :])
+    blocks = [set(b) for b in VALIDATION_BLOCKS]
+    return (
+        all(not (a & b) for i, a in enumerate(sets) for b in sets[i + 1 :])
+        and all(not (a & b) for i, a in enumerate(blocks) for b in blocks[i + 1 :])
+        and all(b <= sets[1] for b in blocks)
+    )

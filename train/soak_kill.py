@@ -1,6 +1,6 @@
 """Kill a training at random moments, resume it, and check that nothing of the run is lost.
 
-    .venv/bin/python -m train.soak_kill [--kills 20] [--seed 0] [--out results/soak_kill]
+    .venv/bin/python -m train.soak_kill [--kills 20] [--seed 0] [--out results/soak_kill] [--smoke]
 
 Each cycle trains a small PPO run (the quick preset at a tiny size, with a checkpoint every
 256 env steps) in a subprocess and sends it SIGKILL at a random moment: within a second after
@@ -10,7 +10,9 @@ It then runs ``train.train --resume`` to the end and checks the folder
 (:func:`run_problems`): every zip archive whole, every statistics file loadable, no partial
 file left, the evaluation log strictly increasing, ``evaluation.json`` readable and the final
 model loadable at the run's full number of env steps. Writes ``OUT/soak_kill.json`` and its
-manifest. ``tests/test_train.py`` runs two cycles of it in the test command.
+manifest (the producer ``soak_kill`` of ``results/producers.toml``). ``tests/test_train.py``
+runs two cycles of it in the test command. ``--smoke`` (``--kills 1 --smoke``, the test
+command's) trains ``SMOKE_STEPS`` env steps instead, k drawn from 0 … ``SMOKE_MAX_CHECKPOINT``.
 """
 
 from __future__ import annotations
@@ -36,11 +38,8 @@ ROOT = Path(__file__).resolve().parent.parent
 #: The run each cycle trains and kills: 2048 env steps, a checkpoint and an evaluation every
 #: 256 (about 10 s of training on one core).
 TOTAL_STEPS = 2048
-TRAIN_ARGS = [
-    "--algo=ppo",
-    "--preset=quick",
-    "--seed=5",
-    f"--timesteps={TOTAL_STEPS}",
+#: Its options but its length (``train_args``).
+TINY_ARGS = [
     "--set=n_envs=1",
     "--set=n_steps=256",
     "--set=batch_size=64",
@@ -53,8 +52,19 @@ TRAIN_ARGS = [
     "--set=env_kwargs.max_episode_s=2.0",
     "--no-progress",
 ]
+
+
+def train_args(total_steps: int) -> list[str]:
+    """The options of the run each cycle trains, ``total_steps`` env steps long."""
+    return ["--algo=ppo", "--preset=quick", "--seed=5", f"--timesteps={total_steps}", *TINY_ARGS]
+
+
 #: The largest k of "the k-th checkpoint": the run writes TOTAL_STEPS / 256 = 8.
 MAX_CHECKPOINT = 6
+#: The smoke's run (``--smoke``): 512 env steps, two checkpoints, k at most 1 (the kill
+#: lands before the run ends).
+SMOKE_STEPS = 512
+SMOKE_MAX_CHECKPOINT = 1
 #: How long a cycle may take before it counts as hung (a generous bound, not a timing).
 CYCLE_TIMEOUT_S = 900.0
 
@@ -115,12 +125,14 @@ def run_problems(run: Path, total_steps: int = TOTAL_STEPS) -> list[str]:
     return problems
 
 
-def kill_and_resume(run: Path, k: int, delay_s: float) -> dict[str, Any]:
-    """Trains into ``run`` (a folder that does not exist yet), SIGKILLs it ``delay_s`` after
-    its k-th checkpoint (0: its config) appears, resumes it to the end and checks it. Returns
-    the cycle's record."""
+def kill_and_resume(
+    run: Path, k: int, delay_s: float, total_steps: int = TOTAL_STEPS
+) -> dict[str, Any]:
+    """Trains into ``run`` (a folder that does not exist yet) for ``total_steps``, SIGKILLs it
+    ``delay_s`` after its k-th checkpoint (0: its config) appears, resumes it to the end and
+    checks it. Returns the cycle's record."""
     deadline = time.monotonic() + CYCLE_TIMEOUT_S
-    first = _train(f"--out={run}", "--overwrite", *TRAIN_ARGS)
+    first = _train(f"--out={run}", "--overwrite", *train_args(total_steps))
     event = _event_file(run, k)
     killed = False
     while first.poll() is None and time.monotonic() < deadline:
@@ -134,7 +146,7 @@ def kill_and_resume(run: Path, k: int, delay_s: float) -> dict[str, Any]:
     killed = killed and first.returncode == -signal.SIGKILL
     resumed = _train(f"--out={run}", "--resume", "--no-progress")
     out, _ = resumed.communicate(timeout=max(deadline - time.monotonic(), 1.0))
-    problems = run_problems(run) if resumed.returncode == 0 else [out[-2000:]]
+    problems = run_problems(run, total_steps) if resumed.returncode == 0 else [out[-2000:]]
     return {
         "k": k,
         "delay_s": round(delay_s, 3),
@@ -148,13 +160,21 @@ def kill_and_resume(run: Path, k: int, delay_s: float) -> dict[str, Any]:
     }
 
 
-def soak(out_dir: Path, kills: int, seed: int) -> dict[str, Any]:
+def soak(
+    out_dir: Path,
+    kills: int,
+    seed: int,
+    total_steps: int = TOTAL_STEPS,
+    max_checkpoint: int = MAX_CHECKPOINT,
+) -> dict[str, Any]:
+    """``kills`` cycles of ``kill_and_resume`` in ``out_dir``, k and the delay drawn from
+    ``seed``; their records and counts."""
     rng = random.Random(seed)
     cycles = []
     for i in range(kills):
-        k, delay = rng.randint(0, MAX_CHECKPOINT), rng.random()
+        k, delay = rng.randint(0, max_checkpoint), rng.random()
         run = out_dir / f"run_{i}"  # a new folder: no file of an earlier cycle can stand in
-        rec = kill_and_resume(run, k, delay)
+        rec = kill_and_resume(run, k, delay, total_steps)
         shutil.rmtree(run, ignore_errors=True)
         cycles.append(rec)
         print(json.dumps({"cycle": i, **rec}), flush=True)
@@ -169,15 +189,24 @@ def soak(out_dir: Path, kills: int, seed: int) -> dict[str, Any]:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m train.soak_kill", description=__doc__)
-    p.add_argument("--kills", type=int, default=20)
+    p.add_argument("--kills", type=int, default=20, help="kill-and-resume cycles (default 20)")
     p.add_argument("--seed", type=int, default=0, help="seed of the kill moments")
-    p.add_argument("--out", type=Path, default=ROOT / "results" / "soak_kill")
+    p.add_argument(
+        "--out", type=Path, default=ROOT / "results" / "soak_kill", help="default results/soak_kill"
+    )
+    p.add_argument(
+        "--smoke",
+        action="store_true",
+        help=f"runs of {SMOKE_STEPS} env steps, killed after checkpoint k <= "
+        f"{SMOKE_MAX_CHECKPOINT} (module doc)",
+    )
     a = p.parse_args(argv)
     from hexapod_env.manifest import Manifest
 
-    m = Manifest.start(seeds=[a.seed], sources=["train/train.py", "train/durable.py"])
+    m = Manifest.start(seeds=[a.seed], producer="soak_kill")
+    size = (SMOKE_STEPS, SMOKE_MAX_CHECKPOINT) if a.smoke else (TOTAL_STEPS, MAX_CHECKPOINT)
     with tempfile.TemporaryDirectory(prefix="hexapod-soak-kill-") as work:
-        result = soak(Path(work), a.kills, a.seed)
+        result = soak(Path(work), a.kills, a.seed, *size)
     a.out.mkdir(parents=True, exist_ok=True)
     (a.out / "soak_kill.json").write_text(json.dumps(result, indent=2) + "\n")
     m.finish(a.out)

@@ -38,9 +38,10 @@ PACKAGES = ("mujoco", "numpy", "gymnasium", "stable-baselines3", "torch", "scipy
 
 
 def _git(*args: str) -> str:
+    """``git ARGS`` in the repository this module is part of (wherever the caller runs)."""
     try:
         return subprocess.run(
-            ["git", *args], capture_output=True, text=True, check=True
+            ["git", *args], cwd=PRODUCERS.parents[1], capture_output=True, text=True, check=True
         ).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"

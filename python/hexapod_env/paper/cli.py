@@ -18,7 +18,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--sim", action="store_true", help="also run the MuJoCo measurements (a few minutes)"
     )
+    parser.add_argument(
+        "--smoke",
+        action="store_true",
+        help="a check of the command in seconds: the figures and a smaller stability.md, "
+        "without claims.md and paper.json (their transitions take longer)",
+    )
     args = parser.parse_args(argv)
+    if args.smoke and args.sim:
+        parser.error("--smoke runs no MuJoCo measurements: leave out --sim")
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     if args.sim:
@@ -30,11 +38,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     fig09(out)
     figs10_12(out)
     slip = foot_slip(out)
-    sim_path = out / "sim.json"
-    sim = json.loads(sim_path.read_text()) if sim_path.exists() else None
-    claims(out, slip, sim)
+    if not args.smoke:
+        sim_path = out / "sim.json"
+        sim = json.loads(sim_path.read_text()) if sim_path.exists() else None
+        claims(out, slip, sim)
     from hexapod_env.paper.stability import write as stability
 
-    stability(out)
-    print(f"wrote {out}/fig06.png … fig12.png, foot_slip.png, paper.json, claims.md, stability.md")
+    # The folder's manifest is its producer's (scripts/measure.py), not the stability's.
+    stability(out, smoke=args.smoke, manifest=False)
+    written = "" if args.smoke else " paper.json, claims.md,"
+    print(f"wrote {out}/fig06.png … fig12.png, foot_slip.png,{written} stability.md")
     return 0

@@ -8,7 +8,9 @@ edge of the convex hull of the feet in stance, negative outside, over one second
 seconds of settling; lost legs carry nothing. Walk: 40 mm steps, 30 mm high, 1 Hz, forward.
 
 ``python -m hexapod_env.paper.stability --out DIR`` writes ``stability.json``, ``stability.md``
-and the run's manifest to DIR (``python -m hexapod_env.paper`` writes them beside its figures).
+and the run's manifest to DIR (``python -m hexapod_env.paper`` writes the first two beside its
+figures). ``--smoke`` measures the intact gaits and one pair of lost legs only (a check of the
+command, in about a second).
 """
 
 from __future__ import annotations
@@ -47,10 +49,12 @@ def _damage(gait: str, lost: tuple[int, ...]) -> tuple[dict[str, Any], dict[str,
     return posture, _margin(gait, lost, posture)
 
 
-def measure() -> dict[str, Any]:
+def measure(smoke: bool = False) -> dict[str, Any]:
+    """The margins of the module doc; with `smoke`, of the first pair of lost legs only."""
     intact = {g: _margin(g, ()) for g in ("wave", "tetrapod", "rice", "tripod")}
     pairs = {}
-    for lost in itertools.combinations(range(6), 2):
+    lost_pairs = list(itertools.combinations(range(6), 2))
+    for lost in lost_pairs[:1] if smoke else lost_pairs:
         name = "+".join(LEG_NAMES[i] for i in lost)
         four = f"four_leg:{lost[0]}+{lost[1]}"
         posture, with_posture = _damage(four, lost)
@@ -96,14 +100,17 @@ def markdown(r: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write(out: Path) -> dict[str, Any]:
-    """Measures and writes stability.json, stability.md and the manifest to ``out``."""
-    manifest = Manifest.start([], sources=["rust/hexapod-core/src/analysis.rs"])
-    r = measure()
+def write(out: Path, smoke: bool = False, manifest: bool = True) -> dict[str, Any]:
+    """Measures (``smoke``: see `measure`) and writes stability.json, stability.md and, with
+    `manifest`, the manifest to ``out`` (a caller writing its own manifest there passes
+    ``manifest=False``)."""
+    m = Manifest.start([], producer="stability") if manifest else None
+    r = measure(smoke)
     out.mkdir(parents=True, exist_ok=True)
     (out / "stability.json").write_text(json.dumps(r, indent=1) + "\n")
     (out / "stability.md").write_text(markdown(r))
-    manifest.finish(out)
+    if m is not None:
+        m.finish(out)
     return r
 
 
@@ -111,9 +118,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(
         prog="python -m hexapod_env.paper.stability", description=__doc__.split("\n\n")[0]
     )
-    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--out", type=Path, required=True, help="output folder")
+    p.add_argument(
+        "--smoke", action="store_true", help="the intact gaits and one lost pair only (a check)"
+    )
     a = p.parse_args(argv)
-    write(a.out)
+    write(a.out, smoke=a.smoke)
     print(f"wrote {a.out}/stability.md")
     return 0
 
