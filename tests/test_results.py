@@ -57,7 +57,7 @@ def test_every_results_folder_is_a_registered_producers_with_its_manifest():
         for extra in p.get("also", []):
             assert (ROOT / extra).is_file(), f"{name}: {extra} does not exist"
     loose = [f.name for f in RESULTS.iterdir() if f.is_file()]
-    assert sorted(loose) == ["producers.toml", "stale.toml"], loose
+    assert sorted(loose) == ["README.md", "producers.toml", "stale.toml"], loose
 
 
 def test_every_group_a_producer_names_exists():
