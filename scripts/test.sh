@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Every test of the project: formatting, lints, the Rust workspace's tests, the Python tests.
+# Every test of the project: formatting, lints, the Rust workspace's tests, the Python tests,
+# and every producer of a committed figure at a smoke size.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
@@ -23,3 +24,5 @@ if ldconfig -p 2>/dev/null | grep -q 'libEGL_mesa.so.0'; then
   export MUJOCO_GL=egl
 fi
 .venv/bin/python -m pytest -W error
+echo "== every producer of a committed figure, at a smoke size (scripts/reproduce.sh --smoke)"
+HEXAPOD_SKIP_SETUP=1 bash scripts/reproduce.sh --smoke
