@@ -25,10 +25,14 @@ STAGE="${3:-all}"
 if [[ $# -eq 2 && "$ROBUST" == smoke ]]; then
   STAGE=smoke
 fi
-BLOCK=3  # the ledger of train/seeds.py
-# The committed report this script reproduces on its block (a changed design takes a fresh
-# block, BLOCK, of train/seeds.py; the reason is then ignored).
-REUSE="a reproduction of results/posture_report (scripts/posture.sh)"
+# The test block (train/seeds.py): 3, the ledger's block of the committed report this
+# script reproduces, is declared a reuse; a changed design takes a fresh block,
+# `BLOCK=N bash scripts/posture.sh`, and is then no reuse.
+BLOCK="${BLOCK:-3}"
+REUSE=()
+if [ "$BLOCK" = 3 ]; then
+  REUSE=(--reuse-test-block "a reproduction of results/posture_report (scripts/posture.sh)")
+fi
 if [ "${HEXAPOD_SKIP_SETUP:-0}" != 1 ]; then
   bash scripts/setup.sh
 fi
@@ -47,7 +51,7 @@ if [[ "$STAGE" == smoke ]]; then
   SMOKE=(--smoke)
   "${M[@]}" begin "$OUT" "${P[@]}" --command "bash scripts/posture.sh $OUT smoke" --seeds "${SEEDS[@]}"
 fi
-COMMON=(--scenarios flat leg_failure --episodes 20 --test-block "$BLOCK" --reuse-test-block "$REUSE" --no-grid --no-video "${SMOKE[@]}")
+COMMON=(--scenarios flat leg_failure --episodes 20 --test-block "$BLOCK" "${REUSE[@]}" --no-grid --no-video "${SMOKE[@]}")
 # Whether stage $1 runs; the command a manifest records for it.
 runs() { [[ "$STAGE" == all || "$STAGE" == smoke || "$STAGE" == "$1" ]]; }
 command_of() {

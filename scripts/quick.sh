@@ -18,10 +18,14 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT="${1:-out/quick}"
 STAGE="${2:-all}"
-BLOCK=1
-# The committed report this script reproduces on its block (a changed design takes a fresh
-# block, BLOCK, of train/seeds.py; the reason is then ignored).
-REUSE="a reproduction of results/quick_preset (scripts/quick.sh)"
+# The test block (train/seeds.py): 1, the ledger's block of the committed report this
+# script reproduces, is declared a reuse; a changed design takes a fresh block,
+# `BLOCK=N bash scripts/quick.sh`, and is then no reuse.
+BLOCK="${BLOCK:-1}"
+REUSE=()
+if [ "$BLOCK" = 1 ]; then
+  REUSE=(--reuse-test-block "a reproduction of results/quick_preset (scripts/quick.sh)")
+fi
 if [ "${HEXAPOD_SKIP_SETUP:-0}" != 1 ]; then
   bash scripts/setup.sh
 fi
@@ -57,7 +61,7 @@ fi
 if runs evaluate; then
   "${M[@]}" begin "$OUT/report" "${P[@]}" --command "bash scripts/quick.sh $OUT $(named evaluate)" --seeds "${SEEDS[@]}"
   .venv/bin/python -m train.evaluate --runs "${RUNS[@]}" \
-    --episodes 20 --test-block "$BLOCK" --reuse-test-block "$REUSE" --out "$OUT/report" --no-video "${SMOKE[@]}"
+    --episodes 20 --test-block "$BLOCK" "${REUSE[@]}" --out "$OUT/report" --no-video "${SMOKE[@]}"
   "${M[@]}" end "$OUT/report"
 fi
 if runs train_tripod; then
@@ -68,7 +72,7 @@ fi
 if runs evaluate_tripod; then
   "${M[@]}" begin "$OUT/report_tripod" "${P[@]}" --command "bash scripts/quick.sh $OUT $(named evaluate_tripod)" --seeds "${SEEDS[@]}"
   .venv/bin/python -m train.evaluate --runs "${RUNS_TRIPOD[@]}" \
-    --episodes 20 --test-block "$BLOCK" --reuse-test-block "$REUSE" --controllers policy warm_start --out "$OUT/report_tripod" --no-video \
+    --episodes 20 --test-block "$BLOCK" "${REUSE[@]}" --controllers policy warm_start --out "$OUT/report_tripod" --no-video \
     --no-recovery "${SMOKE[@]}"  # the quick preset never trains with a failed leg: the ablation compares tracking
   "${M[@]}" end "$OUT/report_tripod"
 fi

@@ -18,10 +18,14 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT="${1:-out/robust}"
 STAGE="${2:-all}"
-BLOCK=2  # the ledger of train/seeds.py
-# The committed report this script reproduces on its block (a changed design takes a fresh
-# block, BLOCK, of train/seeds.py; the reason is then ignored).
-REUSE="a reproduction of results/robust_report (scripts/robust.sh)"
+# The test block (train/seeds.py): 2, the ledger's block of the committed report this
+# script reproduces, is declared a reuse; a changed design takes a fresh block,
+# `BLOCK=N bash scripts/robust.sh`, and is then no reuse.
+BLOCK="${BLOCK:-2}"
+REUSE=()
+if [ "$BLOCK" = 2 ]; then
+  REUSE=(--reuse-test-block "a reproduction of results/robust_report (scripts/robust.sh)")
+fi
 if [ "${HEXAPOD_SKIP_SETUP:-0}" != 1 ]; then
   bash scripts/setup.sh
 fi
@@ -66,13 +70,13 @@ fi
 if runs evaluate; then
   "${M[@]}" begin "$OUT/report" "${P[@]}" --command "bash scripts/robust.sh $OUT $(named evaluate)" --seeds "${SEEDS[@]}"
   .venv/bin/python -m train.evaluate --runs "${RUNS[@]}" \
-    --scenarios all --episodes 20 --test-block "$BLOCK" --reuse-test-block "$REUSE" --out "$OUT/report" "${VIDEO[@]}" "${SMOKE[@]}"
+    --scenarios all --episodes 20 --test-block "$BLOCK" "${REUSE[@]}" --out "$OUT/report" "${VIDEO[@]}" "${SMOKE[@]}"
   "${M[@]}" end "$OUT/report"
 fi
 if runs evaluate_tripod; then
   "${M[@]}" begin "$OUT/report_tripod" "${P[@]}" --command "bash scripts/robust.sh $OUT $(named evaluate_tripod)" --seeds "${SEEDS[@]}"
   .venv/bin/python -m train.evaluate --runs "${RUNS_TRIPOD[@]}" \
-    --scenarios all --episodes 20 --test-block "$BLOCK" --reuse-test-block "$REUSE" --controllers policy warm_start \
+    --scenarios all --episodes 20 --test-block "$BLOCK" "${REUSE[@]}" --controllers policy warm_start \
     --out "$OUT/report_tripod" --no-video "${SMOKE[@]}"
   "${M[@]}" end "$OUT/report_tripod"
 fi
