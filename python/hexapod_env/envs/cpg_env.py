@@ -240,7 +240,7 @@ class HexapodCPGEnv(gym.Env):
 
     | keyword | default | meaning |
     |---|---|---|
-    | ``spec`` | ``None`` | a pipeline spec (TOML text or ``.toml`` file) under the keywords |
+    | ``spec`` | ``None`` | a spec under the keywords: TOML text, a ``.toml`` file or a dict |
     | ``action_mode`` | ``"per_leg"`` | ``"shared"``: one step and height; ``"per_leg_posture"`` |
     | ``step_size_range_m`` | ``(0.0, 0.08)`` | step sizes the action maps onto [m] |
     | ``step_height_range_m`` | ``(0.0, 0.05)`` | step heights the action maps onto [m] |
