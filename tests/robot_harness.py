@@ -22,7 +22,30 @@ ROOT = Path(__file__).resolve().parents[1]
 # HEXAPOD_BIN: another build of the binary (e.g. an older commit's, to see a test fail).
 HEXAPOD = Path(os.environ.get("HEXAPOD_BIN", ROOT / "target" / "release" / "hexapod"))
 SYNC_WRITE, WRITE, READ = 0x83, 0x03, 0x02
-FAST = "latency_us = 2000\n"  # the default; a loaded machine can delay a pty reply by 1 ms
+#: The adapter latency [µs] added to every reply timeout (`latency_us`) in the configs
+#: written here unless told: the robot config's default.
+DEFAULT_LATENCY_US = 2000
+#: The latency [µs] of the tests whose verdict a late reply would change (the walk, pose
+#: and fault tests on the emulated bus; the margin of the Rust runtime tests too,
+#: rust/hexapod-robot/tests/common/mod.rs `TEST_LATENCY_US`). The emulator is a process on
+#: a shared machine, not a servo, and a loaded 2-core machine can wake it more than 2 ms
+#: late; the runtime rightly counts a late reply as a missed read (a fault after
+#: `max_missed_replies` in a row, a servo a scan calls missing, an ID-collision probe that
+#: fails). The 50 Hz cycle bounds the margin: a read starts only if its reply timeout and
+#: the wait for a late reply fit in the cycle's budget (0.98 ms of SYNC_WRITE + 2 × (0.7 ms +
+#: latency) ≤ 18 ms), so reads start in the first 5.6 ms of a cycle (about 9 a cycle on the
+#: emulator, 17 at 2 ms; at 7.8 ms none would fit), and a retry within the cycle (three
+#: timeouts) only in its first 0.9 ms. Tests that count reads or retries within the
+#: cycle's budget (the dropped and corrupt replies, the recordings' reads per joint) keep
+#: the default.
+TEST_LATENCY_US = 5000
+#: The latency [µs] of a test that never runs the loop (a scan, a start it refuses): the
+#: scan's and the start's reads and probes are not timed by the cycle, so nothing bounds the
+#: margin but the test's length; the bus driver's default (rust/dynamixel/src/bus.rs). A
+#: probe needs a reply to one of its PINGs (a collision: to every one) within the reply
+#: timeout, and a loaded 2-core machine delays up to about 2 % of the emulator's replies by
+#: more than 5 ms, far fewer by 20 ms. The same as the Rust tests' `UNTIMED_LATENCY_US`.
+UNTIMED_LATENCY_US = 20000
 
 
 @dataclass
@@ -68,9 +91,11 @@ def emulator(tmp_path: Path, *faults: str) -> Iterator[Emu]:
         e.proc.communicate(timeout=10)
 
 
-def config(tmp_path: Path, extra: str = "") -> Path:
+def config(tmp_path: Path, extra: str = "", latency_us: int = DEFAULT_LATENCY_US) -> Path:
+    """The test's robot config, tmp_path/robot.toml: `latency_us`, then the TOML lines
+    `extra`."""
     p = tmp_path / "robot.toml"
-    p.write_text(FAST + extra)
+    p.write_text(f"latency_us = {latency_us}\n" + extra)
     return p
 
 
@@ -83,13 +108,19 @@ def hexapod(
 
 
 def walk_on(
-    e: Emu, tmp_path: Path, seconds: str, *extra: str, cfg: str = ""
+    e: Emu,
+    tmp_path: Path,
+    seconds: str,
+    *extra: str,
+    cfg: str = "",
+    latency_us: int = DEFAULT_LATENCY_US,
 ) -> tuple[subprocess.CompletedProcess, Path]:
     """`hexapod walk` on the emulated bus for `seconds` with the test config (plus the TOML
-    lines `cfg`), logging to tmp_path/tele.jsonl; returns the finished process and the
-    log's path."""
+    lines `cfg`; `latency_us` as in `config`), logging to tmp_path/tele.jsonl; returns the
+    finished process and the log's path."""
     log = tmp_path / "tele.jsonl"
-    args = ["--port", e.path, "--config", str(config(tmp_path, cfg)), "--duration", seconds]
+    conf = str(config(tmp_path, cfg, latency_us))
+    args = ["--port", e.path, "--config", conf, "--duration", seconds]
     return hexapod("walk", *args, "--log", str(log), *extra), log
 
 
@@ -201,10 +232,14 @@ def walking_with_step_size(step_size: float) -> Callable[[dict], bool]:
     return lambda c: c["phase"] == "walk" and c["command"]["step_size"][0] == step_size
 
 
-def walk_stdin(e: Emu, tmp_path: Path) -> tuple[subprocess.Popen, Path]:
-    """`hexapod walk --stdin` on the emulated bus (binary pipes), logging to tele.jsonl."""
+def walk_stdin(
+    e: Emu, tmp_path: Path, latency_us: int = DEFAULT_LATENCY_US
+) -> tuple[subprocess.Popen, Path]:
+    """`hexapod walk --stdin` on the emulated bus (binary pipes), logging to tele.jsonl;
+    `latency_us` as in `config`."""
     log = tmp_path / "tele.jsonl"
-    args = ["--port", e.path, "--config", str(config(tmp_path)), "--stdin", "--log", str(log)]
+    conf = str(config(tmp_path, latency_us=latency_us))
+    args = ["--port", e.path, "--config", conf, "--stdin", "--log", str(log)]
     p = subprocess.Popen(
         [str(HEXAPOD), "walk", *args], stdin=subprocess.PIPE, stderr=subprocess.PIPE
     )

@@ -12,6 +12,7 @@ from dynamixel_sdk import COMM_SUCCESS, PacketHandler, PortHandler
 from robot_harness import (
     HEXAPOD,
     SYNC_WRITE,
+    TEST_LATENCY_US,
     WRITE,
     config,
     emulator,
@@ -26,7 +27,7 @@ from robot_harness import (
 
 def test_an_overload_stops_the_gait_is_reported_and_recovered(tmp_path: Path):
     with emulator(tmp_path, "--overload", "7") as e:
-        r, log = walk_on(e, tmp_path, "5")
+        r, log = walk_on(e, tmp_path, "5", latency_us=TEST_LATENCY_US)
         assert r.returncode == 3, r.stderr
         assert "servo 7 (LR coxa): overload" in r.stderr
         lines = read_log(log)
@@ -42,6 +43,11 @@ def test_an_overload_stops_the_gait_is_reported_and_recovered(tmp_path: Path):
 
 def test_dropped_and_corrupt_replies_do_not_stop_the_loop(tmp_path: Path):
     with emulator(tmp_path, "--drop", "0.1", "--corrupt", "0.05", "--seed", "3") as e:
+        # The config's default latency, not TEST_LATENCY_US: the test is the retry of a
+        # dropped or corrupt reply within the cycle, which starts only if three reply
+        # timeouts fit before the cycle's budget (the attempt, the wait for a late reply,
+        # the retry): up to 9.9 ms into the 50 Hz cycle at 2 ms, in its first 0.9 ms only
+        # (so never) at the margin's 5 ms, where each such reply is a miss.
         r, log = walk_on(e, tmp_path, "3")
         assert r.returncode == 0, r.stderr
         lines = read_log(log)
@@ -66,7 +72,7 @@ def test_a_servo_fault_before_the_start_refuses_it_before_any_torque(
     tmp_path: Path, fault: tuple[str, str], message: str
 ):
     with emulator(tmp_path, *fault) as e:
-        r, _ = walk_on(e, tmp_path, "3")
+        r, _ = walk_on(e, tmp_path, "3", latency_us=TEST_LATENCY_US)
         assert r.returncode == 3, r.stderr
         assert f"start refused: {message}" in r.stderr
         assert torque_on_writes(e) == []
@@ -78,7 +84,7 @@ def test_a_servo_that_overheats_mid_walk_stops_the_gait(tmp_path: Path):
     however loaded the machine is): its overheating alarm bit or its temperature reading
     stops the gait, naming it."""
     with emulator(tmp_path, "--hot", "8:75@150") as e:
-        r, log = walk_on(e, tmp_path, "8")
+        r, log = walk_on(e, tmp_path, "8", latency_us=TEST_LATENCY_US)
         assert r.returncode == 3, r.stderr
         assert re.search(
             r"stopped by a fault: servo 8 \(LR femur\): "
@@ -103,7 +109,7 @@ def test_a_servo_that_stops_answering_stops_the_gait_and_the_rest_settle(tmp_pat
     has carried 150 SYNC_WRITEs): the gait stops with the servo named, the others settle in
     stance."""
     with emulator(tmp_path, "--mute", "8@150") as e:
-        r, log = walk_on(e, tmp_path, "8")
+        r, log = walk_on(e, tmp_path, "8", latency_us=TEST_LATENCY_US)
         assert r.returncode == 3, r.stderr
         assert "stopped by a fault: servo 8 (LR femur): no reply to" in r.stderr
         lines = read_log(log)
@@ -130,7 +136,8 @@ def test_a_vanished_port_logs_a_fault_and_the_summary_and_exits_4(tmp_path: Path
     with code 4; the servos, which nothing can reach, hold their last goal."""
     e = start_emulator(tmp_path)
     log = tmp_path / "tele.jsonl"
-    args = ["--port", e.path, "--config", str(config(tmp_path)), "--duration", "30"]
+    cfg = str(config(tmp_path, latency_us=TEST_LATENCY_US))
+    args = ["--port", e.path, "--config", cfg, "--duration", "30"]
     p = subprocess.Popen(
         [str(HEXAPOD), "walk", *args, "--log", str(log)], stderr=subprocess.PIPE, text=True
     )
@@ -161,7 +168,7 @@ def test_a_start_refused_after_torque_on_switches_the_torque_off_again(tmp_path:
             handler.write1ByteTxOnly(port, 10, 16, 1)  # Status Return Level 1: READs only
         finally:
             port.closePort()
-        r, log = walk_on(e, tmp_path, "3")
+        r, log = walk_on(e, tmp_path, "3", latency_us=TEST_LATENCY_US)
         assert r.returncode == 1, r.stderr
         assert "torque off after a refused start" in r.stderr, r.stderr
         assert torque_on_writes(e), "the torque was switched on first"

@@ -15,6 +15,8 @@ from robot_harness import (
     HEXAPOD,
     READ,
     SYNC_WRITE,
+    TEST_LATENCY_US,
+    UNTIMED_LATENCY_US,
     WRITE,
     Emu,
     config,
@@ -33,7 +35,9 @@ from robot_harness import (
 
 
 def test_walk_records_the_start_loop_and_stop_sequences(emu: Emu, tmp_path: Path):
-    r, log = walk_on(emu, tmp_path, "3", "--step-size", "0.05", "--gait", "wave")
+    r, log = walk_on(
+        emu, tmp_path, "3", "--step-size", "0.05", "--gait", "wave", latency_us=TEST_LATENCY_US
+    )
     assert r.returncode == 0, r.stderr
     pk = emu.packets()
     # Start: before anything is written, the present position of every servo is read
@@ -122,7 +126,7 @@ def test_the_same_script_gives_the_same_goal_bytes_on_robot_and_in_simulation(
         "--port",
         emu.path,
         "--config",
-        str(config(tmp_path)),
+        str(config(tmp_path, latency_us=TEST_LATENCY_US)),
         "--script",
         str(path),
         "--duration",
@@ -150,9 +154,9 @@ def test_a_posture_changing_script_gives_the_same_goal_bytes_and_stays_in_the_li
 """
     path = tmp_path / "script.csv"
     path.write_text(script)
+    cfg = str(config(tmp_path, latency_us=TEST_LATENCY_US))
     r = hexapod(
-        "walk", "--port", emu.path, "--config", str(config(tmp_path)), "--script", str(path),
-        "--duration", "2.6",
+        "walk", "--port", emu.path, "--config", cfg, "--script", str(path), "--duration", "2.6",
     )  # fmt: skip
     assert r.returncode == 0, r.stderr
     syncs = [p for p in emu.packets() if p["raw"][4] == SYNC_WRITE][1:]  # after the pose
@@ -179,7 +183,7 @@ def test_a_stalled_stdin_trips_the_watchdog_and_a_new_line_resumes(emu: Emu, tmp
             "--port",
             emu.path,
             "--config",
-            str(config(tmp_path, "watchdog_s = 0.4\n")),
+            str(config(tmp_path, "watchdog_s = 0.4\n", TEST_LATENCY_US)),
             "--stdin",
             "--log",
             str(log),
@@ -225,7 +229,7 @@ def test_a_signal_settles_and_ends_in_the_configured_state(
             "--port",
             emu.path,
             "--config",
-            str(config(tmp_path, f'stop = "{stop}"\n')),
+            str(config(tmp_path, f'stop = "{stop}"\n', TEST_LATENCY_US)),
             "--log",
             str(log),
         ],
@@ -248,7 +252,7 @@ def test_a_signal_settles_and_ends_in_the_configured_state(
 
 
 def test_an_invalid_utf8_line_is_refused_and_the_walk_goes_on(emu: Emu, tmp_path: Path):
-    p, log = walk_stdin(emu, tmp_path)
+    p, log = walk_stdin(emu, tmp_path, TEST_LATENCY_US)
     assert p.stdin is not None
     p.stdin.write(b"gait=tripod step_size=0.05 step_height=0.03\n")
     p.stdin.flush()
@@ -270,7 +274,7 @@ def test_an_invalid_utf8_line_is_refused_and_the_walk_goes_on(emu: Emu, tmp_path
 def test_a_huge_stdin_line_is_refused_unbuffered_with_a_bounded_echo(emu: Emu, tmp_path: Path):
     """A 32 MiB line (over the 4 KiB limit) neither grows the process nor stalls the loop;
     its echo is one short line; the next line is taken."""
-    p, log = walk_stdin(emu, tmp_path)
+    p, log = walk_stdin(emu, tmp_path, TEST_LATENCY_US)
     assert p.stdin is not None
     p.stdin.write(b"gait=tripod step_size=0.05 step_height=0.03\n")
     p.stdin.flush()
@@ -297,7 +301,7 @@ def test_a_huge_stdin_line_is_refused_unbuffered_with_a_bounded_echo(emu: Emu, t
 
 
 def test_pose_and_scan(emu: Emu, tmp_path: Path):
-    cfg = str(config(tmp_path))
+    cfg = str(config(tmp_path, latency_us=TEST_LATENCY_US))
     r = hexapod("scan", "--port", emu.path, "--config", cfg, "--max-id", "25")
     assert r.returncode == 0, r.stderr
     rows = [x for x in r.stdout.splitlines() if "AX-12A" in x]
@@ -320,14 +324,16 @@ def test_pose_and_scan(emu: Emu, tmp_path: Path):
 
 
 def test_scan_flags_missing_ids(tmp_path: Path):
+    # A scan and a refused start: nothing here runs the loop (robot_harness.UNTIMED_LATENCY_US).
+    cfg = str(config(tmp_path, latency_us=UNTIMED_LATENCY_US))
     with emulator(tmp_path, "--ids", "1-5,7-18") as e:
-        r = hexapod("scan", "--port", e.path, "--config", str(config(tmp_path)), "--max-id", "20")
+        r = hexapod("scan", "--port", e.path, "--config", cfg, "--max-id", "20")
         assert r.returncode == 1
         assert "missing ids: [6]" in r.stdout
         # The emulated servo 1 still has the factory registers a brownout leaves behind.
         assert "id 1 has factory-default registers" in r.stdout
         # A start is refused when a servo does not answer, before anything moves.
-        r = hexapod("walk", "--port", e.path, "--config", str(config(tmp_path)), "--duration", "1")
+        r = hexapod("walk", "--port", e.path, "--config", cfg, "--duration", "1")
         assert r.returncode == 1 and "start refused" in r.stderr and "servo 6" in r.stderr
         assert not [p for p in e.packets() if p["raw"][4] in (WRITE, SYNC_WRITE)]
         # Once servo 1 is set up (return delay lowered), it is not taken for a reset servo.
@@ -337,7 +343,7 @@ def test_scan_flags_missing_ids(tmp_path: Path):
             assert PacketHandler(1.0).write1ByteTxRx(port, 1, 5, 0) == (COMM_SUCCESS, 0)
         finally:
             port.closePort()
-        r = hexapod("scan", "--port", e.path, "--config", str(config(tmp_path)), "--max-id", "20")
+        r = hexapod("scan", "--port", e.path, "--config", cfg, "--max-id", "20")
         assert "missing ids: [6]" in r.stdout and "factory-default" not in r.stdout
 
 
@@ -371,7 +377,7 @@ def test_a_robot_log_replays_in_mujoco(emu: Emu, tmp_path: Path):
     from hexapod_env.log_replay import replay_log
     from hexapod_env.log_replay.__main__ import main
 
-    r, log = walk_on(emu, tmp_path, "3", "--step-size", "0.04")
+    r, log = walk_on(emu, tmp_path, "3", "--step-size", "0.04", latency_us=TEST_LATENCY_US)
     assert r.returncode == 0, r.stderr
     out = replay_log(log)
     n = len(out["t"])
@@ -425,7 +431,9 @@ def test_a_log_of_a_robot_with_its_own_signs_and_offsets_replays_like_the_defaul
     for name, cfg in (("default", ""), ("mirrored", _mirrored_servos_toml())):
         folder = tmp_path / name
         folder.mkdir()
-        r, log = walk_on(emu, folder, "3", "--step-size", "0.04", cfg=cfg)
+        r, log = walk_on(
+            emu, folder, "3", "--step-size", "0.04", cfg=cfg, latency_us=TEST_LATENCY_US
+        )
         assert r.returncode == 0, r.stderr
         start, _ = read_log(log)
         runs[name] = (start, replay_log(log))
@@ -449,7 +457,9 @@ def test_the_logged_state_estimate_is_the_cores_of_the_logged_readings(emu: Emu,
     of the readings that the log's reads add up to, number for number."""
     from hexapod_env.core import BatchEngine, RobotGeometry
 
-    r, log = walk_on(emu, tmp_path, "3", "--step-size", "0.05", "--direction", "30")
+    r, log = walk_on(
+        emu, tmp_path, "3", "--step-size", "0.05", "--direction", "30", latency_us=TEST_LATENCY_US
+    )
     assert r.returncode == 0, r.stderr
     lines = read_log(log)
     start = lines[0]

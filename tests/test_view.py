@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from robot_harness import config, emulator, hexapod, policy_file, read_log, walk_on
+from robot_harness import TEST_LATENCY_US, config, emulator, hexapod, policy_file, read_log, walk_on
 
 rr = pytest.importorskip("rerun")
 
@@ -153,7 +153,7 @@ def test_a_fault_shows_in_the_text_log_at_its_time(tmp_path: Path):
     """Servo 8 falls silent mid-walk, after 150 SYNC_WRITEs (test_robot_faults.py has the
     runtime's side)."""
     with emulator(tmp_path, "--mute", "8@150") as e:
-        r, log = walk_on(e, tmp_path, "8")
+        r, log = walk_on(e, tmp_path, "8", latency_us=TEST_LATENCY_US)
     assert r.returncode == 3, r.stderr
     fault = next(x for x in read_log(log) if x["type"] == "event" and x["what"] == "fault")
     out = tmp_path / "fault.rrd"

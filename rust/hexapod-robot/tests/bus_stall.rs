@@ -35,7 +35,7 @@ fn walk(
     let path = temp_path(&format!("bus_stall_{name}.jsonl"));
     let cfg = RobotConfig {
         bus_stall_grace_s: grace_s,
-        ..RobotConfig::default()
+        ..common::robot_config()
     };
     let log = TelemetryLog::create(&path).unwrap();
     let mut rt = Runtime::open(cfg, Some(&bus.path), Some(log)).unwrap();

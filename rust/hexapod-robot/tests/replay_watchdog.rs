@@ -55,7 +55,7 @@ fn a_policy_without_valid_actions_trips_the_watchdog_within_one_policy_period() 
     let log_path = temp_path("replay_watchdog.jsonl");
     let cfg = RobotConfig {
         watchdog_s: WATCHDOG_S,
-        ..RobotConfig::default()
+        ..common::robot_config()
     };
     let period = cfg.period_s();
     let log = TelemetryLog::create(&log_path).unwrap();

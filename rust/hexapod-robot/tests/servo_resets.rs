@@ -49,7 +49,7 @@ fn walk(name: &str, faults: Faults, action: ResetAction, cycles: u64) -> Walk {
     let path = temp_path(&format!("servo_resets_{name}.jsonl"));
     let cfg = RobotConfig {
         on_servo_reset: action,
-        ..RobotConfig::default()
+        ..common::robot_config()
     };
     let log = TelemetryLog::create(&path).unwrap();
     let mut rt = Runtime::open(cfg.clone(), Some(&bus.path), Some(log)).unwrap();
@@ -421,7 +421,8 @@ fn an_id_collision_refuses_the_start_before_any_torque() {
     };
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let bus = Bus::start(faults);
-    let mut rt = Runtime::open(RobotConfig::default(), Some(&bus.path), None).unwrap();
+    // The start only, which the loop's cycle does not time (`common::untimed_config`).
+    let mut rt = Runtime::open(common::untimed_config(), Some(&bus.path), None).unwrap();
     let e = rt.start(&AtomicBool::new(false)).unwrap_err();
     assert!(
         matches!(e, Error::IdCollision { id: 1, start: true }),

@@ -127,7 +127,7 @@ fn walk(name: &str, thermal_guard: bool) -> Walk {
     let path = temp_path(&format!("thermal_guard_{name}.jsonl"));
     let cfg = RobotConfig {
         thermal_guard,
-        ..RobotConfig::default()
+        ..common::robot_config()
     };
     let log = TelemetryLog::create(&path).unwrap();
     let mut rt = Runtime::open(cfg, Some(&bus.path), Some(log)).unwrap();

@@ -1,5 +1,5 @@
-//! An emulated AX-12A bus on a pseudo-terminal, served by a thread of the test, and the
-//! telemetry log read back.
+//! An emulated AX-12A bus on a pseudo-terminal, served by a thread of the test, the tests'
+//! robot config, and the telemetry log read back.
 
 #![allow(dead_code, missing_docs, clippy::unwrap_used, clippy::expect_used)] // test code
 
@@ -7,12 +7,49 @@ use hexapod_core::controller::Command;
 use hexapod_core::gait::Gait;
 use hexapod_emulator::emulator::{Emulator, Faults};
 use hexapod_emulator::pty::{serve, Pty};
+use hexapod_robot::config::RobotConfig;
 use hexapod_robot::runtime::{CommandSource, CycleView, SourceEvent};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::thread::JoinHandle;
+
+/// The runtime tests' adapter latency \[µs], added to every reply timeout: 5 ms, where the
+/// product's default (`RobotConfig::default().latency_us`) is 2 ms. The emulator is a
+/// thread on a shared machine, not a servo: on a loaded 2-core machine the scheduler can
+/// wake it more than 2 ms late, and a late reply is a missed read, which the runtime rightly
+/// counts (a fault after `max_missed_replies` in a row, a failed ID-collision probe). The
+/// margin is bounded by the 50 Hz cycle the tests run at: a read starts only if its reply
+/// timeout and the wait for a late reply fit before the cycle's reserve
+/// (`runtime::telemetry`), 0.98 ms of SYNC_WRITE + 2 × (0.7 ms + latency) ≤ 18 ms, so reads
+/// start in the first 5.6 ms of a cycle (about 9 of them on the emulator, 17 at 2 ms; at
+/// 7.8 ms none would fit), and a missed one still ends inside the cycle.
+pub const TEST_LATENCY_US: u64 = 5_000;
+
+/// The config of the runtime tests: the defaults with [`TEST_LATENCY_US`].
+pub fn robot_config() -> RobotConfig {
+    RobotConfig {
+        latency_us: TEST_LATENCY_US,
+        ..RobotConfig::default()
+    }
+}
+
+/// The adapter latency \[µs] of a test that never runs the loop (a start it refuses): the
+/// start's reads and probes are not timed by the cycle, so nothing bounds the margin but
+/// the test's length, and it is the bus driver's default (`BusConfig::default()`, an FTDI
+/// adapter's 16 ms latency timer and more). An ID-collision probe needs every one of its
+/// PINGs answered (garbled) within the reply timeout, and a loaded 2-core machine delays
+/// up to about 0.5 % of the emulator thread's replies by more than 5 ms, far fewer by 20.
+pub const UNTIMED_LATENCY_US: u64 = 20_000;
+
+/// [`robot_config`] with [`UNTIMED_LATENCY_US`]: for a test that never enters the loop.
+pub fn untimed_config() -> RobotConfig {
+    RobotConfig {
+        latency_us: UNTIMED_LATENCY_US,
+        ..robot_config()
+    }
+}
 
 /// A running emulator; stops when dropped, or hands itself back with [`Bus::finish`].
 pub struct Bus {
