@@ -65,35 +65,18 @@ def hold(job: tuple[float, str, str, float, float]) -> dict[str, Any]:
     dt, gait, motion, freq, step = job
     env = HexapodCPGEnv(physics_dt_s=dt)
     direction, turn = envelope.MOTIONS[motion]
-    command = {
-        "gait": gait,
-        "step_size": step,
-        "step_height": envelope.STEP_HEIGHT_M,
-        "direction": direction,
-        "turn": turn,
-        "frequency": freq,
-    }
-    action = envelope.action_for(env, command)
-    n_settle = round(max(envelope.SETTLE_MIN_S, envelope.SETTLE_PERIODS / freq) / env.policy_dt_s)
-    n_measure = round(
-        max(envelope.MEASURE_MIN_S, envelope.MEASURE_PERIODS / freq) / env.policy_dt_s
-    )
-    env.reset(seed=seeds.CALIBRATION.start)
     model = env.batch.models[0]
     # Each position actuator's joint angle (the state; actuator_length would need mj_forward).
     qadr = model.jnt_qposadr[model.actuator_trnid[:, 0]]
-    vel, tracking, fell = [], [], False
-    for k in range(n_settle + n_measure):
-        _, _, term, _, info = env.step(action)
-        if term:
-            fell = True
-            break
-        if k >= n_settle:
-            vel.append(info["velocity"])
-            d = env.batch.data(0)
-            tracking.append(np.abs(d.ctrl - d.qpos[qadr]) / RAD_PER_TICK)
+    tracking: list[np.ndarray] = []
+
+    def track(env: Any) -> None:
+        d = env.batch.data(0)
+        tracking.append(np.abs(d.ctrl - d.qpos[qadr]) / RAD_PER_TICK)
+
+    m = envelope.hold(env, gait, step, freq, direction, turn, on_measured=track)
     env.close()
-    mean = np.mean(vel, axis=0) if vel else np.full(3, np.nan)
+    mean = np.array([m.vx_mps, m.vy_mps, m.yaw_rate_radps])
     along = (
         float(mean[0] * np.cos(direction) + mean[1] * np.sin(direction))
         if turn == 0.0
@@ -110,7 +93,7 @@ def hold(job: tuple[float, str, str, float, float]) -> dict[str, Any]:
         "yaw_rate_radps": float(mean[2]),
         "along": along,
         "tracking_median_ticks": float(np.median(tracking)) if tracking else float("nan"),
-        "fell": fell,
+        "fell": m.fell,
     }
 
 

@@ -31,6 +31,7 @@ import math
 import multiprocessing as mp
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -104,10 +105,12 @@ def hold(
     motion: str = "",
     settle_s: float | None = None,
     measure_s: float | None = None,
+    on_measured: Callable[[Any], None] | None = None,
 ) -> Measurement:
     """Holds one command from reset and measures the body's steady velocity: after
     ``settle_s``, over ``measure_s`` (None: the module doc's, ``SETTLE_PERIODS`` and
-    ``MEASURE_PERIODS`` with their least seconds)."""
+    ``MEASURE_PERIODS`` with their least seconds). ``on_measured(env)`` after each measured
+    step: what else a caller records."""
     command = {
         "gait": gait,
         "step_size": step_size_m,
@@ -132,6 +135,8 @@ def hold(
             vel.append(info["velocity"])
             energy += float(info["energy"])
             stab.append(float(info["reward_stability"]))
+            if on_measured is not None:
+                on_measured(env)
     v = np.array(vel) if vel else np.full((1, 3), np.nan)
     mean = v.mean(axis=0)
     duty = gait_table(gait)[2]
