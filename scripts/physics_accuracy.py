@@ -13,6 +13,9 @@ measurement, the speed along the commanded motion (the yaw rate for turning), wh
 robot fell, and the servos' tracking: the median over the measurement of |set-point −
 joint angle| of the 18 position actuators at the end of each policy step, in AX-12A ticks.
 
+The same check of the reference against itself, held from another reset seed, is the noise
+floor: how much of a step's error the reset's noise alone would give.
+
 The accuracy check a coarser step passes (each on every held command of the grid):
 
 - the speed along the commanded motion within 3 % of the reference's (of at least
@@ -45,6 +48,8 @@ from hexapod_env.manifest import Manifest  # noqa: E402
 from train import envelope, seeds  # noqa: E402
 
 REFERENCE_DT_S = 0.002
+#: The reset seed of the noise floor's second reference run (the calibration block's second).
+RESEED = seeds.CALIBRATION.start + 1
 #: The relative tolerance on the speed along the commanded motion.
 SPEED_TOLERANCE = 0.03
 #: The tolerance on the tracking's median [ticks].
@@ -58,11 +63,12 @@ FREQUENCIES_HZ = (1.0, 2.0)
 STEP_SIZES_M = (0.04, 0.08)
 
 
-def hold(job: tuple[float, str, str, float, float]) -> dict[str, Any]:
-    """One held command at one physics step: its velocity, tracking and fall."""
+def hold(job: tuple[float, int, str, str, float, float]) -> dict[str, Any]:
+    """One held command at one physics step, from a reset with one seed: its velocity,
+    tracking and fall."""
     from hexapod_env.envs.cpg_env import HexapodCPGEnv
 
-    dt, gait, motion, freq, step = job
+    dt, seed, gait, motion, freq, step = job
     env = HexapodCPGEnv(physics_dt_s=dt)
     direction, turn = envelope.MOTIONS[motion]
     model = env.batch.models[0]
@@ -74,7 +80,7 @@ def hold(job: tuple[float, str, str, float, float]) -> dict[str, Any]:
         d = env.batch.data(0)
         tracking.append(np.abs(d.ctrl - d.qpos[qadr]) / RAD_PER_TICK)
 
-    m = envelope.hold(env, gait, step, freq, direction, turn, on_measured=track)
+    m = envelope.hold(env, gait, step, freq, direction, turn, seed=seed, on_measured=track)
     env.close()
     mean = np.array([m.vx_mps, m.vy_mps, m.yaw_rate_radps])
     along = (
@@ -84,6 +90,7 @@ def hold(job: tuple[float, str, str, float, float]) -> dict[str, Any]:
     )
     return {
         "physics_dt_s": dt,
+        "seed": seed,
         "gait": gait,
         "motion": motion,
         "frequency_hz": freq,
@@ -113,32 +120,44 @@ def compare(ref: dict[str, Any], m: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+def summary(cmp: list[dict[str, Any]]) -> dict[str, Any]:
+    """One step's verdict over its comparisons with the reference."""
+    return {
+        "passes": all(c["passes"] for c in cmp),
+        "commands_passing": sum(c["passes"] for c in cmp),
+        "commands": len(cmp),
+        "speed_rel_error_max": max(c["speed_rel_error"] for c in cmp),
+        "speed_rel_error_median": float(np.median([c["speed_rel_error"] for c in cmp])),
+        "tracking_diff_ticks_max": max(abs(c["tracking_diff_ticks"]) for c in cmp),
+        "new_falls": sum(c["new_fall"] for c in cmp),
+        "comparisons": cmp,
+    }
+
+
 def run(dts: list[float], grid: list[tuple[str, str, float, float]], workers: int) -> Any:
-    jobs = [(dt, *g) for dt in [REFERENCE_DT_S, *dts] for g in grid]
+    """Every held command at the reference, at the reference from another reset (the noise
+    floor: how far the check's measures move with nothing but the reset's noise changed), and
+    at each coarser step; the verdicts per step and the noise floor's."""
+    seed = seeds.CALIBRATION.start
+    runs = [(REFERENCE_DT_S, seed), (REFERENCE_DT_S, RESEED), *((dt, seed) for dt in dts)]
+    jobs = [(dt, s, *g) for dt, s in runs for g in grid]
     if workers <= 1:
         rows = [hold(j) for j in jobs]
     else:
         with mp.get_context("forkserver").Pool(workers) as pool:
             rows = pool.map(hold, jobs, chunksize=2)
     key = lambda r: (r["gait"], r["motion"], r["frequency_hz"], r["step_size_m"])  # noqa: E731
-    ref = {key(r): r for r in rows if r["physics_dt_s"] == REFERENCE_DT_S}
+    ref_rows = [r for r in rows if r["physics_dt_s"] == REFERENCE_DT_S]
+    ref = {key(r): r for r in ref_rows if r["seed"] == seed}
+    noise = summary([{**compare(ref[key(r)], r), **r} for r in ref_rows if r["seed"] == RESEED])
     verdicts = {}
     for dt in dts:
         cmp = [{**compare(ref[key(r)], r), **r} for r in rows if r["physics_dt_s"] == dt]
-        verdicts[str(dt)] = {
-            "passes": all(c["passes"] for c in cmp),
-            "commands_passing": sum(c["passes"] for c in cmp),
-            "commands": len(cmp),
-            "speed_rel_error_max": max(c["speed_rel_error"] for c in cmp),
-            "speed_rel_error_median": float(np.median([c["speed_rel_error"] for c in cmp])),
-            "tracking_diff_ticks_max": max(abs(c["tracking_diff_ticks"]) for c in cmp),
-            "new_falls": sum(c["new_fall"] for c in cmp),
-            "comparisons": cmp,
-        }
-    return rows, verdicts
+        verdicts[str(dt)] = summary(cmp)
+    return rows, verdicts, noise
 
 
-def markdown(verdicts: dict[str, Any], command: str, n: int) -> str:
+def markdown(verdicts: dict[str, Any], noise: dict[str, Any], command: str, n: int) -> str:
     lines = [
         "# The physics step against the 2 ms reference",
         "",
@@ -152,16 +171,24 @@ def markdown(verdicts: dict[str, Any], command: str, n: int) -> str:
         "tracking difference max [ticks] | new falls |",
         "|---|---|---|---|---|---|",
     ]
-    for dt, v in verdicts.items():
+    named = {f"{REFERENCE_DT_S * 1e3:g} ms, reset seed {RESEED} (noise floor)": noise}
+    named |= {f"{float(dt) * 1e3:g} ms": v for dt, v in verdicts.items()}
+    for label, v in named.items():
         lines.append(
-            f"| {float(dt) * 1e3:g} ms | {'yes' if v['passes'] else 'no'} | "
+            f"| {label} | {'yes' if v['passes'] else 'no'} | "
             f"{v['commands_passing']}/{v['commands']} | {v['speed_rel_error_median']:.1%} / "
             f"{v['speed_rel_error_max']:.1%} | {v['tracking_diff_ticks_max']:.2f} | "
             f"{v['new_falls']} |"
         )
-    for dt, v in verdicts.items():
+    lines += [
+        "",
+        f"The noise floor holds every command at {REFERENCE_DT_S * 1e3:g} ms from another "
+        f"reset (seed {RESEED} for {seeds.CALIBRATION.start}): the same check, with only the "
+        "reset's noise changed.",
+    ]
+    for label, v in named.items():
         worst = sorted(v["comparisons"], key=lambda c: -c["speed_rel_error"])[:5]
-        lines += ["", f"Largest speed errors at {float(dt) * 1e3:g} ms:", ""]
+        lines += ["", f"Largest speed errors at {label}:", ""]
         for c in worst:
             lines.append(
                 f"- {c['gait']} {c['motion']} {c['frequency_hz']:g} Hz {c['step_size_m']:g} m: "
@@ -180,24 +207,30 @@ def main(argv: list[str] | None = None) -> int:
     for dt in a.dts:
         if not 0.0 < dt <= 0.02:
             p.error(f"--dts: {dt} is outside (0, 0.02] s")
-    manifest = Manifest.start([seeds.CALIBRATION.start], producer="physics_accuracy")
+    manifest = Manifest.start([seeds.CALIBRATION.start, RESEED], producer="physics_accuracy")
     grid = list(itertools.product(GAITS, MOTIONS, FREQUENCIES_HZ, STEP_SIZES_M))
     dts = a.dts
     if a.smoke:
         grid, dts = [("tripod", "forward", 2.0, 0.04)], [0.004]
-    rows, verdicts = run(dts, grid, 1 if a.smoke else a.workers)
+    rows, verdicts, noise = run(dts, grid, 1 if a.smoke else a.workers)
     a.out.mkdir(parents=True, exist_ok=True)
     command = " ".join([".venv/bin/python", "scripts/physics_accuracy.py", *sys.argv[1:]])
     (a.out / "physics_accuracy.json").write_text(
         json.dumps(
-            {"reference_dt_s": REFERENCE_DT_S, "verdicts": verdicts, "measurements": rows},
+            {
+                "reference_dt_s": REFERENCE_DT_S,
+                "reseed": RESEED,
+                "verdicts": verdicts,
+                "noise_floor": noise,
+                "measurements": rows,
+            },
             indent=1,
         )
         + "\n"
     )
-    (a.out / "physics_accuracy.md").write_text(markdown(verdicts, command, len(grid)))
+    (a.out / "physics_accuracy.md").write_text(markdown(verdicts, noise, command, len(grid)))
     manifest.finish(a.out)
-    print(markdown(verdicts, command, len(grid)))
+    print(markdown(verdicts, noise, command, len(grid)))
     return 0
 
 
