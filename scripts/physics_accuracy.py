@@ -13,8 +13,9 @@ measurement, the speed along the commanded motion (the yaw rate for turning), wh
 robot fell, and the servos' tracking: the median over the measurement of |set-point −
 joint angle| of the 18 position actuators at the end of each policy step, in AX-12A ticks.
 
-The same check of the reference against itself, held from another reset seed, is the noise
-floor: how much of a step's error the reset's noise alone would give.
+The same check of the reference against itself with every body's mass scaled by a draw
+within ±0.1 % (``mass_scale_range``) is the noise floor: how far the check's measures move
+under a perturbation far below what is known of the robot, with the step unchanged.
 
 The accuracy check a coarser step passes (each on every held command of the grid):
 
@@ -48,8 +49,8 @@ from hexapod_env.manifest import Manifest  # noqa: E402
 from train import envelope, seeds  # noqa: E402
 
 REFERENCE_DT_S = 0.002
-#: The reset seed of the noise floor's second reference run (the calibration block's second).
-RESEED = seeds.CALIBRATION.start + 1
+#: The noise floor's perturbation: each body's mass scaled by a draw in this range.
+NOISE_MASS_SCALE = (0.999, 1.001)
 #: The relative tolerance on the speed along the commanded motion.
 SPEED_TOLERANCE = 0.03
 #: The tolerance on the tracking's median [ticks].
@@ -63,13 +64,13 @@ FREQUENCIES_HZ = (1.0, 2.0)
 STEP_SIZES_M = (0.04, 0.08)
 
 
-def hold(job: tuple[float, int, str, str, float, float]) -> dict[str, Any]:
-    """One held command at one physics step, from a reset with one seed: its velocity,
-    tracking and fall."""
+def hold(job: tuple[float, bool, str, str, float, float]) -> dict[str, Any]:
+    """One held command at one physics step, nominal or with the noise floor's perturbed
+    masses: its velocity, tracking and fall."""
     from hexapod_env.envs.cpg_env import HexapodCPGEnv
 
-    dt, seed, gait, motion, freq, step = job
-    env = HexapodCPGEnv(physics_dt_s=dt)
+    dt, perturbed, gait, motion, freq, step = job
+    env = HexapodCPGEnv(physics_dt_s=dt, mass_scale_range=NOISE_MASS_SCALE if perturbed else None)
     direction, turn = envelope.MOTIONS[motion]
     model = env.batch.models[0]
     # Each position actuator's joint angle (the state; actuator_length would need mj_forward).
@@ -80,7 +81,7 @@ def hold(job: tuple[float, int, str, str, float, float]) -> dict[str, Any]:
         d = env.batch.data(0)
         tracking.append(np.abs(d.ctrl - d.qpos[qadr]) / RAD_PER_TICK)
 
-    m = envelope.hold(env, gait, step, freq, direction, turn, seed=seed, on_measured=track)
+    m = envelope.hold(env, gait, step, freq, direction, turn, on_measured=track)
     env.close()
     mean = np.array([m.vx_mps, m.vy_mps, m.yaw_rate_radps])
     along = (
@@ -90,7 +91,7 @@ def hold(job: tuple[float, int, str, str, float, float]) -> dict[str, Any]:
     )
     return {
         "physics_dt_s": dt,
-        "seed": seed,
+        "perturbed": perturbed,
         "gait": gait,
         "motion": motion,
         "frequency_hz": freq,
@@ -135,12 +136,10 @@ def summary(cmp: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def run(dts: list[float], grid: list[tuple[str, str, float, float]], workers: int) -> Any:
-    """Every held command at the reference, at the reference from another reset (the noise
-    floor: how far the check's measures move with nothing but the reset's noise changed), and
-    at each coarser step; the verdicts per step and the noise floor's."""
-    seed = seeds.CALIBRATION.start
-    runs = [(REFERENCE_DT_S, seed), (REFERENCE_DT_S, RESEED), *((dt, seed) for dt in dts)]
-    jobs = [(dt, s, *g) for dt, s in runs for g in grid]
+    """Every held command at the reference, at the reference with perturbed masses (the
+    noise floor), and at each coarser step; the verdicts per step and the noise floor's."""
+    runs = [(REFERENCE_DT_S, False), (REFERENCE_DT_S, True), *((dt, False) for dt in dts)]
+    jobs = [(dt, perturbed, *g) for dt, perturbed in runs for g in grid]
     if workers <= 1:
         rows = [hold(j) for j in jobs]
     else:
@@ -148,11 +147,15 @@ def run(dts: list[float], grid: list[tuple[str, str, float, float]], workers: in
             rows = pool.map(hold, jobs, chunksize=2)
     key = lambda r: (r["gait"], r["motion"], r["frequency_hz"], r["step_size_m"])  # noqa: E731
     ref_rows = [r for r in rows if r["physics_dt_s"] == REFERENCE_DT_S]
-    ref = {key(r): r for r in ref_rows if r["seed"] == seed}
-    noise = summary([{**compare(ref[key(r)], r), **r} for r in ref_rows if r["seed"] == RESEED])
+    ref = {key(r): r for r in ref_rows if not r["perturbed"]}
+    noise = summary([{**compare(ref[key(r)], r), **r} for r in ref_rows if r["perturbed"]])
     verdicts = {}
     for dt in dts:
-        cmp = [{**compare(ref[key(r)], r), **r} for r in rows if r["physics_dt_s"] == dt]
+        cmp = [
+            {**compare(ref[key(r)], r), **r}
+            for r in rows
+            if r["physics_dt_s"] == dt and not r["perturbed"]
+        ]
         verdicts[str(dt)] = summary(cmp)
     return rows, verdicts, noise
 
@@ -171,7 +174,7 @@ def markdown(verdicts: dict[str, Any], noise: dict[str, Any], command: str, n: i
         "tracking difference max [ticks] | new falls |",
         "|---|---|---|---|---|---|",
     ]
-    named = {f"{REFERENCE_DT_S * 1e3:g} ms, reset seed {RESEED} (noise floor)": noise}
+    named = {f"{REFERENCE_DT_S * 1e3:g} ms, masses ±0.1 % (noise floor)": noise}
     named |= {f"{float(dt) * 1e3:g} ms": v for dt, v in verdicts.items()}
     for label, v in named.items():
         lines.append(
@@ -182,9 +185,10 @@ def markdown(verdicts: dict[str, Any], noise: dict[str, Any], command: str, n: i
         )
     lines += [
         "",
-        f"The noise floor holds every command at {REFERENCE_DT_S * 1e3:g} ms from another "
-        f"reset (seed {RESEED} for {seeds.CALIBRATION.start}): the same check, with only the "
-        "reset's noise changed.",
+        f"The noise floor holds every command at {REFERENCE_DT_S * 1e3:g} ms with each body's "
+        f"mass scaled by a draw in {NOISE_MASS_SCALE[0]:g}–{NOISE_MASS_SCALE[1]:g} (reset seed "
+        f"{seeds.CALIBRATION.start}): the same check, under a perturbation far below what is "
+        "known of the robot, with the step unchanged.",
     ]
     for label, v in named.items():
         worst = sorted(v["comparisons"], key=lambda c: -c["speed_rel_error"])[:5]
@@ -207,7 +211,7 @@ def main(argv: list[str] | None = None) -> int:
     for dt in a.dts:
         if not 0.0 < dt <= 0.02:
             p.error(f"--dts: {dt} is outside (0, 0.02] s")
-    manifest = Manifest.start([seeds.CALIBRATION.start, RESEED], producer="physics_accuracy")
+    manifest = Manifest.start([seeds.CALIBRATION.start], producer="physics_accuracy")
     grid = list(itertools.product(GAITS, MOTIONS, FREQUENCIES_HZ, STEP_SIZES_M))
     dts = a.dts
     if a.smoke:
@@ -219,7 +223,7 @@ def main(argv: list[str] | None = None) -> int:
         json.dumps(
             {
                 "reference_dt_s": REFERENCE_DT_S,
-                "reseed": RESEED,
+                "noise_mass_scale": NOISE_MASS_SCALE,
                 "verdicts": verdicts,
                 "noise_floor": noise,
                 "measurements": rows,
