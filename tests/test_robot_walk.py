@@ -17,6 +17,7 @@ from robot_harness import (
     SYNC_WRITE,
     TEST_LATENCY_US,
     UNTIMED_LATENCY_US,
+    UNTIMED_LOOP_HZ,
     WRITE,
     Emu,
     config,
@@ -325,7 +326,8 @@ def test_pose_and_scan(emu: Emu, tmp_path: Path):
 
 def test_scan_flags_missing_ids(tmp_path: Path):
     # A scan and a refused start: nothing here runs the loop (robot_harness.UNTIMED_LATENCY_US).
-    cfg = str(config(tmp_path, latency_us=UNTIMED_LATENCY_US))
+    untimed = f"loop_hz = {UNTIMED_LOOP_HZ}\n"
+    cfg = str(config(tmp_path, untimed, latency_us=UNTIMED_LATENCY_US))
     with emulator(tmp_path, "--ids", "1-5,7-18") as e:
         r = hexapod("scan", "--port", e.path, "--config", cfg, "--max-id", "20")
         assert r.returncode == 1

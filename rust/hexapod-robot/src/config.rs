@@ -34,6 +34,9 @@
 //! naming the first field where they differ.
 
 use crate::error::{Error, Result};
+use crate::runtime::{CYCLE_RESERVE_FRACTION, SYNC_WRITE_ENTRY_BYTES, SYNC_WRITE_OVERHEAD_BYTES};
+use dynamixel::bus::BusConfig;
+use dynamixel::telemetry::Block;
 use hexapod_core::action::ActionSpec;
 use hexapod_core::controller::{Controller, ControllerParams};
 use hexapod_core::kinematics::RobotGeometry;
@@ -262,8 +265,18 @@ impl RobotConfig {
             });
         }
         range("loop_hz", self.loop_hz, 1.0, 200.0)?;
-        range("latency_us", self.latency_us as f64, 0.0, 100_000.0)?;
         range("return_delay_us", self.return_delay_us as f64, 0.0, 508.0)?;
+        // A telemetry read that cannot fit the cycle is never made: the runtime would walk
+        // blind to faults and resets.
+        range(
+            &format!(
+                "latency_us (a telemetry read must fit one cycle at loop_hz = {} and baud = {})",
+                self.loop_hz, self.baud
+            ),
+            self.latency_us as f64,
+            0.0,
+            self.max_latency_us().min(100_000) as f64,
+        )?;
         range("retries", f64::from(self.retries), 0.0, 10.0)?;
         range("health_every", self.health_every as f64, 1.0, 1000.0)?;
         range(
@@ -312,6 +325,30 @@ impl RobotConfig {
         })?;
         spec.validate().map_err(core)?;
         Ok(())
+    }
+
+    /// The largest `latency_us` at which one telemetry read still fits a cycle at this
+    /// `loop_hz`, `baud` and `return_delay_us` \[µs]: the runtime starts a read only if,
+    /// after the cycle's SYNC_WRITE, the whole first attempt (its reply timeout and the wait
+    /// for a late reply, twice the timeout) ends before the cycle's reserve
+    /// (`runtime::telemetry`). At the defaults (50 Hz, 1 Mbaud, 500 µs) it is 7810 µs; below
+    /// about half of it, the Torque Enable watch and a round-robin read both fit every cycle
+    /// even when every reply is missed.
+    pub fn max_latency_us(&self) -> u64 {
+        let bus = BusConfig {
+            baud: self.baud,
+            latency_us: 0,
+            return_delay_us: self.return_delay_us,
+            ..BusConfig::default()
+        };
+        let write_us = bus.wire_time_us(
+            SYNC_WRITE_OVERHEAD_BYTES + SYNC_WRITE_ENTRY_BYTES * hexapod_core::NUM_JOINTS,
+        );
+        let budget_us = 1e6 / self.loop_hz * (1.0 - CYCLE_RESERVE_FRACTION) - write_us;
+        // The largest of the reads the cycle makes (the motion block).
+        let (tx, rx) = Block::Motion.request_reply_bytes();
+        let fixed_us = bus.reply_timeout_us(tx, rx) as f64;
+        (budget_us / 2.0 - fixed_us).floor().max(0.0) as u64
     }
 
     /// The robot's pipeline spec for a policy trained with `trained`: the policy's, with
@@ -364,6 +401,48 @@ mod tests {
         assert!(toml::from_str::<RobotConfig>("lop_hz = 5.0").is_err());
         let e = toml::from_str::<RobotConfig>("stop = \"drop\"").unwrap_err();
         assert!(e.to_string().contains("hold"), "{e}");
+    }
+
+    #[test]
+    fn a_latency_whose_telemetry_read_cannot_fit_the_cycle_is_refused_with_its_bound() {
+        // 50 Hz: 18 ms before the reserve, 0.98 ms of SYNC_WRITE, then twice the reply
+        // timeout of a motion read (0.2 ms on the wire, 0.5 ms return delay, the latency).
+        let cfg = RobotConfig::default();
+        assert_eq!(cfg.max_latency_us(), 7810);
+        for ok in [0, 2_000, 5_000, 7_810] {
+            RobotConfig::parse(&format!("latency_us = {ok}"))
+                .unwrap()
+                .validate()
+                .unwrap();
+        }
+        let e = RobotConfig::parse("latency_us = 7811")
+            .unwrap()
+            .validate()
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "config: latency_us (a telemetry read must fit one cycle at loop_hz = 50 and \
+             baud = 1000000) = 7811 is out of range: allowed 0 ..= 7810"
+        );
+        // A slower loop leaves room for a slow adapter (an FTDI latency timer at 16 ms).
+        let slow = RobotConfig::parse("loop_hz = 20.0\nlatency_us = 16000").unwrap();
+        assert_eq!(slow.max_latency_us(), 21_310);
+        slow.validate().unwrap();
+        // A faster loop, a longer return delay and a slower baud each lower the bound.
+        for (text, bound) in [
+            ("loop_hz = 100.0", 3310),
+            ("return_delay_us = 0", 8310),
+            ("baud = 200000", 5050),
+            // At 57 600 baud the goals' SYNC_WRITE alone takes 17 of the 18 ms.
+            ("baud = 57600", 0),
+        ] {
+            let cfg = RobotConfig::parse(text).unwrap();
+            assert_eq!(cfg.max_latency_us(), bound, "{text}");
+        }
+        // At 200 Hz the cycle holds no read at the default latency.
+        let e = RobotConfig::parse("loop_hz = 200.0").unwrap().validate();
+        assert!(e.unwrap_err().to_string().contains("latency_us"));
     }
 
     #[test]

@@ -140,12 +140,14 @@ pub fn pose_angles(cfg: &RobotConfig, height_m: f64) -> [f64; NUM_JOINTS] {
 }
 
 impl Runtime {
-    /// Opens the port and builds the controller; nothing is sent yet.
+    /// Checks the config ([`RobotConfig::validate`]), opens the port and builds the
+    /// controller; nothing is sent yet.
     pub fn open(
         cfg: RobotConfig,
         port: Option<&str>,
         log: Option<TelemetryLog>,
     ) -> Result<Self, Error> {
+        cfg.validate()?;
         let bus_cfg = BusConfig {
             baud: cfg.baud,
             retries: cfg.retries,
@@ -161,8 +163,9 @@ impl Runtime {
         Self::with_bus(cfg, bus, log)
     }
 
-    /// A runtime on an open bus.
+    /// A runtime on an open bus, once the config passes [`RobotConfig::validate`].
     pub fn with_bus(cfg: RobotConfig, bus: Bus, log: Option<TelemetryLog>) -> Result<Self, Error> {
+        cfg.validate()?;
         let map = cfg.servo_map();
         let ctl = Controller::new(cfg.geometry.clone(), map.clone(), cfg.controller)?;
         let ids: [u8; NUM_JOINTS] = core::array::from_fn(|k| map.joints[k].id);

@@ -43,10 +43,13 @@ pub fn robot_config() -> RobotConfig {
 /// up to about 0.5 % of the emulator thread's replies by more than 5 ms, far fewer by 20.
 pub const UNTIMED_LATENCY_US: u64 = 20_000;
 
-/// [`robot_config`] with [`UNTIMED_LATENCY_US`]: for a test that never enters the loop.
+/// [`robot_config`] with [`UNTIMED_LATENCY_US`] and a 10 Hz loop (the config refuses a
+/// latency at which a telemetry read cannot fit one cycle, `RobotConfig::max_latency_us`:
+/// 7.8 ms at 50 Hz): for a test that never enters the loop.
 pub fn untimed_config() -> RobotConfig {
     RobotConfig {
         latency_us: UNTIMED_LATENCY_US,
+        loop_hz: 10.0,
         ..robot_config()
     }
 }
