@@ -6,7 +6,7 @@ For the default servos and for each ``--servo-params`` file, on flat ground:
 - standing: 5 s holding the ``home`` pose (constant set-points);
 - walking: 20 s of the calibrated tripod baseline at a held 0.1 m/s forward command;
 
-per physics step (500 Hz) the actuator torque ``τ = clip(kp (set-point − q), ±1.5 N·m)``,
+per physics step (400 Hz) the actuator torque ``τ = clip(kp (set-point − q), ±1.5 N·m)``,
 the joint speed ``q̇`` and the gross mechanical measure ``Σ|τ q̇|`` (the env's energy term is the
 servos' electrical power instead, ``ax12::power``) (``τ`` with the actuator's
 velocity term when ``kv_nm_s_rad`` is set). Reported: the mean power

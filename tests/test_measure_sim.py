@@ -7,7 +7,15 @@ import numpy as np
 import pytest
 
 from hexapod_env.core import ActionDecoder
-from hexapod_env.measure_sim import Command, action, make_env, run, stance_slip, support_margin
+from hexapod_env.measure_sim import (
+    PHYSICS_DT_S,
+    Command,
+    action,
+    make_env,
+    run,
+    stance_slip,
+    support_margin,
+)
 
 
 def test_support_margin_inside_outside_and_degenerate():
@@ -53,13 +61,15 @@ def test_stance_profile_reaches_the_core_and_a_bad_one_is_named():
 def test_a_short_walk_is_measured_and_the_profiles_differ():
     cubic = run(lambda t: Command(gait="rice"), 2.0, "cubic").arrays()
     linear = run(lambda t: Command(gait="rice"), 2.0, "linear").arrays()
-    assert cubic["t"].shape == (1000,)
+    # One recorded state per physics step; the second half from 1 s on.
+    n = round(2.0 / PHYSICS_DT_S)
+    assert cubic["t"].shape == (n,)
     # Rice: two legs swing at a time, four stand.
-    share = linear["contact"][500:].mean()
+    share = linear["contact"][n // 2 :].mean()
     assert 0.5 < share < 0.85, share
-    slip = stance_slip(linear, 1.0, 2.0, 0.002, 1.0)
+    slip = stance_slip(linear, 1.0, 2.0, PHYSICS_DT_S, 1.0)
     assert 0.0 < slip["slip_speed_mm_s"] < 100.0
     assert slip["speed_m_s"] > 0.02
     # The stance feet move differently in the body frame with the two profiles.
-    diff = np.abs(cubic["foot_body"][500:, :, 0] - linear["foot_body"][500:, :, 0]).max()
+    diff = np.abs(cubic["foot_body"][n // 2 :, :, 0] - linear["foot_body"][n // 2 :, :, 0]).max()
     assert diff > 0.002, diff

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from hexapod_env import RobotGeometry
-from hexapod_env.core import LEG_NAMES
+from hexapod_env.core import LEG_NAMES, BatchEngine
 
 ROOT = Path(__file__).resolve().parents[1]
 LEGS = LEG_NAMES
@@ -32,7 +32,8 @@ def test_structure(model):
         assert model.sensor(f"{leg}_foot_touch").type == mujoco.mjtSensor.mjSENS_TOUCH
     for name in ("imu_gyro", "imu_accel", "imu_quat"):
         model.sensor(name)
-    assert model.opt.timestep == pytest.approx(0.002)
+    # The model's own step is the core's default physics step (the env sets it anyway).
+    assert model.opt.timestep == BatchEngine.defaults()["physics_dt_s"]
 
 
 def test_forward_kinematics_equals_the_core(model):

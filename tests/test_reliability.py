@@ -70,7 +70,7 @@ SHARED = '[action]\nmode = "shared"\n'
         ("[timings]\nticks_per_step = 0\n", "timings.ticks_per_step = 0 is out of range"),
         ("[timings]\nticks_per_step = 1000000000\n", "ticks_per_step = 1000000000 is out of"),
         (
-            "[timings]\ncontrol_dt_s = 0.01\nsubsteps = 5\n",
+            "[timings]\ncontrol_dt_s = 0.01\nsubsteps = 4\n",
             "trained at timings.control_dt_s = 0.01;",
         ),
         (

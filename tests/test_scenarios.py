@@ -66,7 +66,8 @@ def test_observation_delay_reads_an_older_state():
     obs = env.step(WALK)[0]
     states = env.batch.states[0]
     half_tick = 0.5 * 300.0 / 1024.0 * math.pi / 180.0
-    old = states[-1 - 20, 1 + 7 : 1 + 25]  # two 20 ms ticks of 2 ms steps before the end
+    substeps = round(0.02 / env.batch.physics_dt_s)
+    old = states[-1 - 2 * substeps, 1 + 7 : 1 + 25]  # two 20 ms ticks before the end
     new = states[-1, 1 + 7 : 1 + 25]
     assert np.max(np.abs(obs[:18] - old)) <= half_tick + 1e-9
     assert np.max(np.abs(obs[:18] - new)) > 2 * half_tick

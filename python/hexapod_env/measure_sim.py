@@ -7,7 +7,7 @@ commit it ran at) and the figures ``sim_slip.png``, ``sim_omni.png``, ``sim_fig7
 
 Every run is one ``HexapodCPGEnv`` on flat ground (no randomisation, no scenario) fed a
 fixed CPG command through the env's action table, so the numbers are those of the env a
-policy trains in. After each policy step every recorded physics state (2 ms apart) is
+policy trains in. After each policy step every recorded physics state (one physics step apart) is
 replayed with ``mj_forward`` and measured:
 
 - **contact**: a foot's touch sensor reads more than ``CONTACT_N``;
@@ -131,7 +131,7 @@ def make_env(stance_profile: str = "linear") -> HexapodCPGEnv:
 
 @dataclass
 class Trace:
-    """Per physics step (2 ms) of a run."""
+    """Per physics step (``PHYSICS_DT_S``) of a run."""
 
     t: list[float] = field(default_factory=list)
     contact: list[Array] = field(default_factory=list)

@@ -247,9 +247,9 @@ class HexapodCPGEnv(gym.Env):
     | ``frequency_range_hz`` | ``(0.5, 2.0)`` | frequencies the action maps onto [Hz] |
     | ``gait_hysteresis`` | ``0.1`` | score margin of a gait switch |
     | ``control_dt_s`` | ``0.02`` | servo command period [s] |
-    | ``physics_dt_s`` | ``0.002`` | MuJoCo's step [s] |
+    | ``physics_dt_s`` | ``0.0025`` | MuJoCo's step [s] (``0.002``: the accuracy reference) |
     | ``ticks_per_step`` | ``5`` | servo commands per policy step (0.1 s) |
-    | ``substeps`` | ``10`` | MuJoCo steps per servo command (follows the two periods) |
+    | ``substeps`` | ``8`` | MuJoCo steps per servo command (follows the two periods) |
     | ``use_imu`` | ``False`` | add the IMU block to the observation |
     | ``w_velocity`` | ``1.0`` | weight of ``reward_velocity`` |
     | ``w_yaw`` | ``0.5`` | weight of ``reward_yaw`` |

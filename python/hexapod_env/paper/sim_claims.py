@@ -164,7 +164,7 @@ def sim_section(sim: dict[str, Any]) -> str:
 From `python -m hexapod_env.measure_sim` (commit `{sim["commit"]}`, numbers in `sim.json`).
 The env `HexapodCPG-v0` on flat ground, driven open-loop with fixed CPG commands through its
 action table: 50 mm steps, 30 mm high, 1 Hz unless stated; measured after 3 s of walking on
-every 2 ms physics state. Contact: touch sensor above 1 N. Slip: the horizontal speed of the
+every physics state. Contact: touch sensor above 1 N. Slip: the horizontal speed of the
 foot's material point at the ground, integrated in contact (sliding, not rolling). Stability
 margin: distance of the centre of mass's ground projection inside the support polygon of
 the feet in contact (negative outside, or with fewer than three feet down); p5 is its 5th

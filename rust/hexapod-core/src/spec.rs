@@ -545,7 +545,8 @@ mod tests {
         let s = d
             .with_keywords([("control_dt_s", toml::Value::from(0.01))])
             .unwrap();
-        assert_eq!((s.timings.substeps, s.timings.ticks_per_step), (5, 5));
+        // 0.01 s / 2.5 ms.
+        assert_eq!((s.timings.substeps, s.timings.ticks_per_step), (4, 5));
         let mut t = toml::Table::new();
         t.insert("cpg".into(), toml::toml! { alpha = 20.0 }.into());
         assert_eq!(d.overlay(&t).unwrap().cpg.alpha, 20.0);

@@ -28,13 +28,16 @@ pub struct StepTimings {
 }
 
 impl Default for StepTimings {
-    /// 50 Hz servo commands, 2 ms physics, a policy decision every 0.1 s.
+    /// 50 Hz servo commands, 2.5 ms physics, a policy decision every 0.1 s. The physics
+    /// step is the coarsest that keeps every held command of `scripts/physics_accuracy.py`
+    /// within its check against 2 ms (`results/physics_accuracy/physics_accuracy.md`);
+    /// `physics_dt_s = 0.002` is that reference.
     fn default() -> Self {
         StepTimings {
             control_dt_s: 0.02,
-            physics_dt_s: 0.002,
+            physics_dt_s: 0.0025,
             ticks_per_step: 5,
-            substeps: 10,
+            substeps: 8,
         }
     }
 }
