@@ -2,7 +2,7 @@
 env alone steps, in one run on one machine.
 
     .venv/bin/python scripts/bench_train.py [--preset quick] [--timesteps N] [--rounds 5]
-        [--steps 400] [--out results/bench_train]
+        [--steps 400] [--set KEY=VALUE ...] [--out results/bench_train]
     .venv/bin/python scripts/bench_train.py --smoke --out DIR   # every step, tiny
 
 1. Env only, at the preset's ``n_envs`` and ``env_kwargs``: the native vector env
@@ -11,9 +11,10 @@ env alone steps, in one run on one machine.
    fixed stream, ``--rounds`` blocks of ``--steps`` vector steps, alternating, median
    env steps per second.
 2. The preset's training (``python -m train.train``, seed 0, ``--timesteps`` if given, else
-   the preset's budget) in a fresh process, its wall time split by phase
-   (``evaluation.json``'s ``phases_s``: set-up, warm start, collection, PPO updates,
-   evaluations, checkpoints, final saves).
+   the preset's budget, and ``--set`` overrides of its hyperparameters, as
+   ``train.train --set`` takes them; the env-only step uses them too) in a fresh process,
+   its wall time split by phase (``evaluation.json``'s ``phases_s``: set-up, warm start,
+   collection, PPO updates, evaluations, checkpoints, final saves).
 3. The ratios: the training's env steps per second of its whole wall time, of ``model.learn``
    alone and of collection alone, each over the env-only rate.
 
@@ -174,7 +175,8 @@ def summarise(env: dict[str, Any], train: dict[str, Any]) -> dict[str, Any]:
 def markdown(doc: dict[str, Any]) -> str:
     env, train, s = doc["env_only"], doc["training"], doc["summary"]
     lines = [
-        f"# Training throughput: the `{doc['preset']}` preset",
+        f"# Training throughput: the `{doc['preset']}` preset"
+        + (f" with {', '.join(doc['overrides'])}" if doc.get("overrides") else ""),
         "",
         f"`{' '.join(doc['command'])}` at commit `{doc['commit']}` on {doc['cores']} cores "
         f"(load average {doc['load_start']} at the start, {doc['load_end']} at the end). "
@@ -225,12 +227,19 @@ def main() -> None:
         "(default results/bench_train)",
     )
     p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a hyperparameter of the preset (train.train --set), e.g. n_envs=16",
+    )
+    p.add_argument(
         "--smoke",
         action="store_true",
         help="every step at a tiny size (module doc); sets --rounds 1 --steps 5 --timesteps 256",
     )
     a = p.parse_args()
-    sets = SMOKE if a.smoke else []
+    sets = [*(SMOKE if a.smoke else []), *(f"--set={x}" for x in a.set)]
     if a.smoke:
         a.rounds, a.steps, a.timesteps = 1, 5, 256
     if a.rounds < 1 or a.steps < 1:
@@ -241,6 +250,7 @@ def main() -> None:
     train = training(a.preset, a.timesteps, sets)
     doc = {
         "preset": a.preset,
+        "overrides": a.set,
         "command": ["python", "scripts/bench_train.py", *sys.argv[1:]],
         "commit": man.commit,
         "cores": man.machine["cores"],

@@ -9,7 +9,9 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import pytest
 import yaml
@@ -193,23 +195,62 @@ def test_train_refuses_a_seed_outside_the_training_range(tmp_path: Path):
 
 
 def test_every_evaluation_during_training_meets_the_same_episodes():
-    """The evaluation env is built as train.train builds it (seeded through the vector env);
-    its first evaluation meets the same episodes as every later one, the validation block's.
-    Before the fix the first reset took the vector env's seed instead."""
+    """The evaluation env is built as train.train builds it: env i's episode after every
+    restart is the one a single env reset with the validation block's i-th seed meets."""
     from hexapod_env.envs.cpg_env import HexapodCPGEnv
-    from train.train import ENV_ID, _vec
+    from train.train import ENV_ID, _eval_vec
 
     kwargs = {"max_episode_s": 0.2}
-    venv = _vec(ENV_ID, kwargs, 1, 3 + 1000, eval_seeds=2)
-    i = venv.get_attr("command_index")[0]
+    venv = _eval_vec(ENV_ID, kwargs, 3)
     firsts = []
-    for _ in range(3):  # SeededEval restarts the cycle, then EvalCallback resets
-        venv.env_method("restart")
-        firsts.append(venv.reset()[0, i : i + 3].copy())
+    for _ in range(3):  # SeededEval restarts, then EvalCallback resets
+        venv.restart()
+        firsts.append(venv.reset().copy())
+        venv.step(np.zeros((3, *venv.action_space.shape)))  # a later episode is another
     venv.close()
-    ref = HexapodCPGEnv(**kwargs).reset(seed=seeds.EVAL_DURING_TRAINING.start)[0][i : i + 3]
-    for command in firsts:
-        np.testing.assert_array_equal(command, ref)
+    for i, seed in enumerate(seeds.take(seeds.EVAL_DURING_TRAINING, 3)):
+        ref = HexapodCPGEnv(**kwargs).reset(seed=seed)[0]
+        for obs in firsts:
+            np.testing.assert_array_equal(obs[i], ref)
+
+
+def test_an_evaluation_on_the_vector_env_scores_what_one_env_after_another_scores():
+    """SB3's evaluate_policy on the evaluation env (its episodes side by side) returns the
+    returns and lengths of the same seeded episodes run one after another in one env, for a
+    policy whose action for an env depends on that env's observation alone."""
+    from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    import hexapod_env  # noqa: F401
+    from train.train import ENV_ID, _eval_vec
+
+    kwargs = {"max_episode_s": 1.0}
+    n_act = gym.make(ENV_ID, **kwargs).action_space.shape[0]
+
+    class Elementwise:
+        """Each action entry a fixed function of one observation entry (the same for a batch
+        of envs as for one)."""
+
+        def predict(self, obs: Any, **_: Any) -> tuple[Any, None]:
+            return np.tanh(3.0 * obs[:, :n_act]), None
+
+    venv = _eval_vec(ENV_ID, kwargs, 4)
+    venv.restart()
+    together = evaluate_policy(Elementwise(), venv, 4, return_episode_rewards=True)
+    venv.close()
+    returns, lengths = [], []
+    for seed in seeds.take(seeds.EVAL_DURING_TRAINING, 4):
+        one = DummyVecEnv([lambda: Monitor(gym.make(ENV_ID, **kwargs))])
+        one.seed(seed)
+        r, length = evaluate_policy(Elementwise(), one, 1, return_episode_rewards=True)
+        returns += r
+        lengths += length
+        one.close()
+    assert sorted(zip(together[0], together[1], strict=True)) == sorted(
+        zip(returns, lengths, strict=True)
+    )
+    assert len(set(returns)) == 4  # four different episodes
 
 
 def test_sac_trains_and_exports(tmp_path: Path):

@@ -46,52 +46,46 @@ from train.runs import (
 ENV_ID = "HexapodCPG-v0"
 
 
-def _make_env(env_id: str, kwargs: dict[str, Any], eval_seeds: int = 0) -> Any:
-    def thunk() -> Any:
-        from stable_baselines3.common.monitor import Monitor
-
-        import hexapod_env  # noqa: F401  (registers the env in the worker)
-
-        env = gym.make(env_id, **kwargs)
-        if eval_seeds:
-            env = SeedCycle(env, seeds.take(seeds.EVAL_DURING_TRAINING, eval_seeds))
-        return Monitor(env)
-
-    return thunk
-
-
-class SeedCycle(gym.Wrapper):  # type: ignore[type-arg]
-    """Every reset takes the next of fixed seeds; ``restart()`` starts the cycle again, so
-    every evaluation meets the same episodes and "best" compares like with like. A seed
-    passed to ``reset`` is ignored: the vector env passes its own (``venv.seed``) on the
-    first reset, which made the first evaluation meet another episode than the later ones."""
-
-    def __init__(self, env: gym.Env, seeds: list[int]) -> None:  # type: ignore[type-arg]
-        super().__init__(env)
-        self.seeds, self.i = seeds, 0
-
-    def restart(self) -> None:
-        self.i = 0
-
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
-        seed = self.seeds[self.i % len(self.seeds)]
-        self.i += 1
-        return self.env.reset(seed=seed, options=options)
-
-
-def _vec(env_id: str, kwargs: dict[str, Any], n: int, seed: int, eval_seeds: int = 0) -> Any:
+def _vec(env_id: str, kwargs: dict[str, Any], n: int, seed: int) -> Any:
     """The training envs: the native vector env (train/vec_env.py, every core in one
-    process) for more than one env, SB3's DummyVecEnv for one (and for the evaluation env,
-    whose episodes cycle through fixed seeds)."""
+    process) for more than one env, SB3's DummyVecEnv for one."""
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    if n > 1 and not eval_seeds:
+    if n > 1:
         from train.vec_env import NativeVecEnv
 
         venv: Any = NativeVecEnv(env_id, n, kwargs)
     else:
-        venv = DummyVecEnv([_make_env(env_id, kwargs, eval_seeds) for _ in range(n)])
+
+        def thunk() -> Any:
+            from stable_baselines3.common.monitor import Monitor
+
+            import hexapod_env  # noqa: F401  (registers the env)
+
+            return Monitor(gym.make(env_id, **kwargs))
+
+        venv = DummyVecEnv([thunk])
     venv.seed(seed)
+    return venv
+
+
+def _eval_vec(env_id: str, kwargs: dict[str, Any], episodes: int) -> Any:
+    """The evaluation env: one env of the native vector env per evaluation episode, so that
+    an evaluation's episodes step together on every core. ``restart()`` (called before every
+    evaluation) seeds env ``i``'s next episode with the validation block's ``i``-th seed, so
+    every evaluation meets the same episodes and "best" compares like with like; each env
+    computes what a single env reset with its seed computes, bit for bit
+    (``tests/test_vector_env.py``)."""
+    from train.vec_env import NativeVecEnv
+
+    first = seeds.take(seeds.EVAL_DURING_TRAINING, episodes)[0]
+
+    class EvalVecEnv(NativeVecEnv):
+        def restart(self) -> None:
+            self.seed(first)  # env i: first + i, the block's i-th seed
+
+    venv = EvalVecEnv(env_id, episodes, kwargs)
+    venv.restart()
     return venv
 
 
@@ -298,7 +292,7 @@ def _train_locked(
     norm = dict(hp.get("normalize") or {})
     eval_episodes = int(hp.get("eval_episodes", 5))
     eval_env = VecNormalize(
-        _vec(cfg["env_id"], env_kwargs, 1, seed + 1000, eval_seeds=eval_episodes),
+        _eval_vec(cfg["env_id"], env_kwargs, eval_episodes),
         training=False,
         norm_reward=False,
         norm_obs=norm.get("norm_obs", True),
@@ -403,7 +397,7 @@ def _train_locked(
         def _on_step(self) -> bool:
             t = time.monotonic()
             if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
-                self.eval_env.env_method("restart")
+                self.eval_env.venv.restart()
             go_on = super()._on_step()
             partial = Path(str(self.log_path))
             if partial.exists():

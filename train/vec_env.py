@@ -92,7 +92,7 @@ class NativeVecEnv(VecEnv):
                 d["terminal_observation"] = info["final_obs"][i]
                 d["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
                 d["episode"] = {
-                    "r": float(self._returns[i]),
+                    "r": round(float(self._returns[i]), 6),  # as Monitor rounds it
                     "l": int(self._lengths[i]),
                     "t": round(time.monotonic() - self._t0, 6),
                 }
