@@ -1,5 +1,6 @@
 """The pipeline spec (hexapod_core::spec): one TOML for the simulation and the robot."""
 
+import numpy as np
 import pytest
 
 from hexapod_env.core import BatchEngine, pipeline_spec, pipeline_spec_difference
@@ -74,6 +75,19 @@ def test_the_spec_sets_the_physics_and_policy_periods():
     assert env.batch.states.shape[1] == 25  # five ticks of five 4 ms steps
     with pytest.raises(ValueError, match="timings.substeps"):
         HexapodCPGEnv(spec="[timings]\nphysics_dt_s = 0.004\n")
+
+
+def test_numpy_numbers_are_taken_as_the_python_numbers_they_equal():
+    # A NumPy integer stays an integer, so an integer field takes it; a float field takes it
+    # too, as it takes a Python int.
+    env = HexapodCPGEnv(ticks_per_step=np.int64(4), w_velocity=np.int32(2))
+    assert env.policy_dt_s == pytest.approx(0.08)
+    assert "w_velocity = 2.0" in env.batch.spec_toml
+    assert "ticks_per_step = 4" in env.batch.spec_toml
+    env = HexapodCPGEnv(w_velocity=np.float32(1.5))
+    assert "w_velocity = 1.5" in env.batch.spec_toml
+    with pytest.raises(ValueError, match="ticks_per_step"):
+        HexapodCPGEnv(ticks_per_step=np.float64(4.5))
 
 
 def _typed_dict_keys(name: str) -> set[str]:

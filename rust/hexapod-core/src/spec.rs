@@ -333,7 +333,7 @@ pub fn in_keywords(e: Error, known: &[SpecKeyword]) -> Error {
         Error::InvalidConfig { field, reason } => match rename(&field) {
             Some((path, field, name)) => Error::InvalidConfig {
                 field,
-                reason: reason.replace(&path, &name),
+                reason: replace_path(&reason, &path, &name),
             },
             None => Error::InvalidConfig { field, reason },
         },
@@ -350,6 +350,29 @@ pub fn in_keywords(e: Error, known: &[SpecKeyword]) -> Error {
         },
         other => other,
     }
+}
+
+/// `text` with every whole occurrence of the dotted path `path` replaced by `name`: one not
+/// inside a longer name or path (`timings.substeps` in `timings.substeps_x` or
+/// `a.timings.substeps` stays).
+fn replace_path(text: &str, path: &str, name: &str) -> String {
+    let name_char = |c: char| c.is_alphanumeric() || c == '_';
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(i) = rest.find(path) {
+        let (before, after) = (&rest[..i], &rest[i + path.len()..]);
+        // A longer path goes on with `.name`; a full stop ends a sentence.
+        let longer = after.starts_with(name_char)
+            || after
+                .strip_prefix('.')
+                .is_some_and(|a| a.starts_with(name_char));
+        let whole = !before.ends_with(|c| name_char(c) || c == '.') && !longer;
+        out.push_str(before);
+        out.push_str(if whole { name } else { path });
+        rest = after;
+    }
+    out.push_str(rest);
+    out
 }
 
 /// Lays `top` over `base`: tables merge field by field, any other value replaces the field's
@@ -550,6 +573,20 @@ mod tests {
         let mut t = toml::Table::new();
         t.insert("cpg".into(), toml::toml! { alpha = 20.0 }.into());
         assert_eq!(d.overlay(&t).unwrap().cpg.alpha, 20.0);
+    }
+
+    #[test]
+    fn a_path_in_a_message_is_renamed_only_where_it_stands_whole() {
+        let r = |t: &str| replace_path(t, "timings.substeps", "substeps");
+        assert_eq!(
+            r("timings.substeps (5) must be timings.substeps_x or a.timings.substeps"),
+            "substeps (5) must be timings.substeps_x or a.timings.substeps"
+        );
+        assert_eq!(
+            r("[timings.substeps]: timings.substeps.x, timings.substeps."),
+            "[substeps]: timings.substeps.x, substeps."
+        );
+        assert_eq!(r("no path here"), "no path here");
     }
 
     #[test]

@@ -109,7 +109,11 @@ pub fn toml_value(value: &Bound<'_, PyAny>, name: &str) -> PyResult<toml::Value>
         }
         return Ok(toml::Value::Array(items));
     }
-    // NumPy scalars and other numbers.
+    // NumPy scalars and other numbers: an integer (one with `__index__`, `numpy.int64`)
+    // stays an integer, so that an integer field takes it; anything else numeric is a float.
+    if let Ok(i) = value.extract::<i64>() {
+        return Ok(toml::Value::Integer(i));
+    }
     if let Ok(f) = value.extract::<f64>() {
         return Ok(toml::Value::Float(f));
     }
