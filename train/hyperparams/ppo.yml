@@ -14,16 +14,18 @@
 #   everything else  the algorithm's keyword arguments
 HexapodCPG-v0:
   quick:
-    # Training: 430 s for 180 224 env steps alone on 2 cores, 934-1171 s with other jobs beside it (docs/results.md).
-    total_timesteps: 180000
-    n_envs: 2
+    # 16 envs x 256 steps per update (4096 samples, as 2 x 2048): the same learning per env
+    # step as 2 envs in 0.66 of the wall time (results/n_envs_study); the gain buys 300 000
+    # env steps in about the time 180 000 took on 2 envs.
+    total_timesteps: 300000
+    n_envs: 16
     env_kwargs: {action_mode: shared}
     normalize: {norm_obs: true, norm_reward: true, clip_obs: 10.0, gamma: 0.95}
     warm_start: {baseline: speed_rule_uncalibrated, steps: 16000, epochs: 100, noise: 0.25, learning_rate: 0.001}
     policy: MlpPolicy
     policy_kwargs: {net_arch: {pi: [64, 64], vf: [64, 64]}, activation_fn: tanh, log_std_init: -1.6}
     learning_rate: 0.0001
-    n_steps: 2048
+    n_steps: 256
     batch_size: 512
     n_epochs: 10
     # The policy decides every 0.1 s and the task command changes every 5 s: a 2 s horizon
@@ -43,15 +45,15 @@ HexapodCPG-v0:
     # locked to the tripod (gait_hysteresis 2: scores lie in [-1, 1], so no score ever
     # beats the tripod's by more), and the same teacher (its gait scores go unheeded). What
     # the quick policy gains over it is what gait selection adds.
-    total_timesteps: 180000
-    n_envs: 2
+    total_timesteps: 300000
+    n_envs: 16
     env_kwargs: {action_mode: shared, gait_hysteresis: 2.0}
     normalize: {norm_obs: true, norm_reward: true, clip_obs: 10.0, gamma: 0.95}
     warm_start: {baseline: speed_rule_uncalibrated, steps: 16000, epochs: 100, noise: 0.25, learning_rate: 0.001}
     policy: MlpPolicy
     policy_kwargs: {net_arch: {pi: [64, 64], vf: [64, 64]}, activation_fn: tanh, log_std_init: -1.6}
     learning_rate: 0.0001
-    n_steps: 2048
+    n_steps: 256
     batch_size: 512
     n_epochs: 10
     gamma: 0.95
@@ -65,8 +67,11 @@ HexapodCPG-v0:
     eval_episodes: 10
     checkpoint_freq: 40000
   full:
-    total_timesteps: 2000000
-    n_envs: 2
+    # A long run: 5 M env steps, 16 envs x 256 steps per update. About 2.3 h alone on this
+    # project's 2-core machine (docs/training.md, results/bench_train/full_reduced); on a
+    # Ray cluster with --env-workers, see docs/cluster.md.
+    total_timesteps: 5000000
+    n_envs: 16
     env_kwargs:
       friction_range: [0.6, 1.0]
       mass_scale_range: [0.9, 1.1]
@@ -77,7 +82,7 @@ HexapodCPG-v0:
     policy: MlpPolicy
     policy_kwargs: {net_arch: {pi: [64, 64], vf: [64, 64]}, activation_fn: tanh, log_std_init: -1.2}
     learning_rate: 0.0001
-    n_steps: 2048
+    n_steps: 256
     batch_size: 256
     n_epochs: 10
     gamma: 0.99
