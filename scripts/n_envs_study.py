@@ -1,7 +1,7 @@
 """How many envs should the quick preset step? Learning per wall-clock second of the quick
-preset as it is (2 envs, 2048 steps each per update) against the same preset on 16 envs
-(256 steps each: the same 4096 samples per update), three training seeds each, one training
-at a time on the machine.
+preset on 2 envs (2048 steps each per update) against the same preset on 16 envs (256 steps
+each: the same 4096 samples per update), 180 000 env steps, three training seeds each, one
+training at a time on the machine.
 
     .venv/bin/python scripts/n_envs_study.py [--seeds 0 1 2] [--out results/n_envs_study]
     .venv/bin/python scripts/n_envs_study.py --smoke --out DIR
@@ -35,10 +35,12 @@ sys.path.insert(0, str(ROOT / "python"))
 
 from hexapod_env.manifest import Manifest  # noqa: E402
 
-#: The configurations: a name and its overrides of the quick preset.
+#: The configurations: a name and its overrides of the quick preset (each names all three,
+#: so the study does not move with the preset; 180 000 env steps, the preset's budget when
+#: it ran on 2 envs).
 CONFIGS = {
-    "2 envs × 2048 steps (the preset)": [],
-    "16 envs × 256 steps": ["n_envs=16", "n_steps=256"],
+    "2 envs × 2048 steps": ["n_envs=2", "n_steps=2048", "total_timesteps=180000"],
+    "16 envs × 256 steps": ["n_envs=16", "n_steps=256", "total_timesteps=180000"],
 }
 #: The smoke's overrides (bench_train's): a tiny warm start and evaluation.
 SMOKE = [

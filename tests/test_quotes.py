@@ -193,6 +193,10 @@ def test_the_check_finds_a_figure_that_no_output_holds():
     text, numbers = _outputs("results/bench_env")
     rate = re.search(r"\| native vector env, N = 16 \| (\d+) \|", text)
     assert rate is not None
-    assert _found("0.57", *_outputs("results/bench_train"))
-    assert not _found("0.5712345", *_outputs("results/bench_train"))
+    bench = _outputs("results/bench_train")
+    doc = json.loads((ROOT / "results/bench_train/bench_train.json").read_text())
+    ratio = doc["summary"]["over_native"]
+    shown = f"{ratio['end_to_end']:.3f}"
+    assert _found(shown, *bench)
+    assert not _found(shown + "12345", *bench)
     assert not _found("987654.321", text, numbers)
