@@ -25,12 +25,13 @@ STAGE="${3:-all}"
 if [[ $# -eq 2 && "$ROBUST" == smoke ]]; then
   STAGE=smoke
 fi
-# The test block (train/seeds.py): 3, the ledger's block of the committed report this
-# script reproduces, is declared a reuse; a changed design takes a fresh block,
-# `BLOCK=N bash scripts/posture.sh`, and is then no reuse.
-BLOCK="${BLOCK:-3}"
+# The test block (train/seeds.py): 6, the block of the next report of this design (the
+# 2.5 ms physics step; block 3 served the design before). Once a report on it is
+# committed (and the block is in the ledger), a rerun is declared a reuse; a changed design
+# takes a fresh block, `BLOCK=N bash scripts/posture.sh`, and is then no reuse.
+BLOCK="${BLOCK:-6}"
 REUSE=()
-if [ "$BLOCK" = 3 ]; then
+if [ "$BLOCK" = 6 ]; then
   REUSE=(--reuse-test-block "a reproduction of results/posture_report (scripts/posture.sh)")
 fi
 if [ "${HEXAPOD_SKIP_SETUP:-0}" != 1 ]; then

@@ -18,12 +18,14 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT="${1:-out/quick}"
 STAGE="${2:-all}"
-# The test block (train/seeds.py): 1, the ledger's block of the committed report this
-# script reproduces, is declared a reuse; a changed design takes a fresh block,
+# The test block (train/seeds.py): 4, the block of the next report of this design (the
+# 2.5 ms physics step, the quick preset on 16 envs and 300 000 env steps; block 1 served
+# the design before). Once a report on it is committed (and the block is in the ledger), a
+# rerun is declared a reuse; a changed design takes a fresh block,
 # `BLOCK=N bash scripts/quick.sh`, and is then no reuse.
-BLOCK="${BLOCK:-1}"
+BLOCK="${BLOCK:-4}"
 REUSE=()
-if [ "$BLOCK" = 1 ]; then
+if [ "$BLOCK" = 4 ]; then
   REUSE=(--reuse-test-block "a reproduction of results/quick_preset (scripts/quick.sh)")
 fi
 if [ "${HEXAPOD_SKIP_SETUP:-0}" != 1 ]; then

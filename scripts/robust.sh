@@ -18,12 +18,13 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT="${1:-out/robust}"
 STAGE="${2:-all}"
-# The test block (train/seeds.py): 2, the ledger's block of the committed report this
-# script reproduces, is declared a reuse; a changed design takes a fresh block,
-# `BLOCK=N bash scripts/robust.sh`, and is then no reuse.
-BLOCK="${BLOCK:-2}"
+# The test block (train/seeds.py): 5, the block of the next report of this design (the
+# 2.5 ms physics step; block 2 served the design before). Once a report on it is
+# committed (and the block is in the ledger), a rerun is declared a reuse; a changed design
+# takes a fresh block, `BLOCK=N bash scripts/robust.sh`, and is then no reuse.
+BLOCK="${BLOCK:-5}"
 REUSE=()
-if [ "$BLOCK" = 2 ]; then
+if [ "$BLOCK" = 5 ]; then
   REUSE=(--reuse-test-block "a reproduction of results/robust_report (scripts/robust.sh)")
 fi
 if [ "${HEXAPOD_SKIP_SETUP:-0}" != 1 ]; then
