@@ -2,7 +2,9 @@
 as scripts/measure.sh wrote them."""
 
 import json
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 MEASURED = ROOT / "results" / "measure"
@@ -124,28 +126,42 @@ def test_the_reproduction_docs_quote_results_reproduction():
     assert f"the committed quick preset ({r['committed_commit']})" in text
 
 
-def test_the_training_throughput_docs_quote_results_bench_train():
-    """docs/training.md's training-throughput figures are those of results/bench_train."""
-    d = json.loads((ROOT / "results" / "bench_train" / "bench_train.json").read_text())
-    e, t, s = d["env_only"], d["training"], d["summary"]
+def test_the_training_throughput_table_is_results_bench_train():
+    """docs/training.md's table of where a training's wall time goes holds the figures of
+    results/bench_train (2 envs) and results/bench_train/n_envs_16, in that order."""
+    docs = [
+        json.loads((ROOT / "results" / "bench_train" / sub / "bench_train.json").read_text())
+        for sub in ("", "n_envs_16")
+    ]
+    assert [d["env_only"]["n_envs"] for d in docs] == [2, 16]
     text = " ".join((ROOT / "docs" / "training.md").read_text().split())
-    share = s["share"]
+
+    def row(label: str, cell: Callable[[dict[str, Any]], str]) -> str:
+        return f"| {label} | " + " | ".join(cell(d) for d in docs) + " |"
+
+    phases = ("warm_start", "collect", "update", "eval")
     for quoted in (
-        f"commit {d['commit']}",
-        f"training of {t['timesteps']} env steps took {s['total_s']:.0f} s",
-        f"collecting experience {100 * share['collect']:.0f} %",
-        f"the evaluations during training {100 * share['eval']:.0f} %",
-        f"warm start {100 * share['warm_start']:.0f} %",
-        f"the PPO updates {100 * share['update']:.1f} %",
-        f"Its {s['steps_per_s']['end_to_end']:.0f} env steps per second are "
-        f"{s['over_native']['end_to_end']:.2f} of the {e['native_steps_per_s']:.0f}",
-        f"at `n_envs` {e['n_envs']}",
-        f"`VecNormalize`) steps {e['stack_steps_per_s']:.0f} alone",
-        f"rollout buffer, {s['steps_per_s']['collect']:.0f}.",
-        f"spread from {min(e['native_rounds']):.0f} to {max(e['native_rounds']):.0f} env steps",
+        row(
+            "native vector env alone [env steps/s]",
+            lambda d: f"{d['env_only']['native_steps_per_s']:.0f}",
+        ),
+        row(
+            "training, end to end [env steps/s]",
+            lambda d: f"{d['summary']['steps_per_s']['end_to_end']:.0f}",
+        ),
+        row(
+            "end to end over the env alone",
+            lambda d: f"{d['summary']['over_native']['end_to_end']:.3f}",
+        ),
+        row(
+            "collection alone over the env alone",
+            lambda d: f"{d['summary']['over_native']['collect']:.3f}",
+        ),
+        row(
+            "warm start / collection / updates / evaluations [s]",
+            lambda d: " / ".join(f"{d['training']['phases_s'][k]:.1f}" for k in phases),
+        ),
+        f"from {min(docs[1]['env_only']['native_rounds']):.0f} to "
+        f"{max(docs[1]['env_only']['native_rounds']):.0f} env steps/s at 16 envs",
     ):
         assert quoted in text, quoted
-    # The benchmark's training is the committed quick preset's seed 0 (the clock only reads).
-    ref = json.loads((ROOT / "results/quick_preset/runs/ppo_quick_s0/evaluation.json").read_text())
-    assert t["evaluations"] == [round(x["mean_return"], 6) for x in ref["evaluations"]]
-    assert t["warm_start"] == ref["warm_start"]

@@ -256,7 +256,7 @@ class RayVecEnv(VecEnv):
                     e["terminal_observation"] = np.array(finals[j])
                     e["TimeLimit.truncated"] = bool(truncated[j] and not terminated[j])
                     e["episode"] = {
-                        "r": float(self._returns[i]),
+                        "r": round(float(self._returns[i]), 6),  # as Monitor rounds it
                         "l": int(self._lengths[i]),
                         "t": round(time.monotonic() - self._t0, 6),
                     }
