@@ -37,7 +37,7 @@ from stable_baselines3.common.vec_env.base_vec_env import (
 
 from train.cluster import ClusterError, require_ray
 from train.env_actor import EnvActor
-from train.vec_env import INFO_KEYS
+from train.vec_env import INFO_KEYS, episode_info
 
 #: Allowed numbers of actors and of envs per actor.
 MAX_WORKERS = 1024
@@ -255,11 +255,7 @@ class RayVecEnv(VecEnv):
                 if d[j]:
                     e["terminal_observation"] = np.array(finals[j])
                     e["TimeLimit.truncated"] = bool(truncated[j] and not terminated[j])
-                    e["episode"] = {
-                        "r": round(float(self._returns[i]), 6),  # as Monitor rounds it
-                        "l": int(self._lengths[i]),
-                        "t": round(time.monotonic() - self._t0, 6),
-                    }
+                    e["episode"] = episode_info(self._returns[i], self._lengths[i], self._t0)
                     self._returns[i] = 0.0
                     self._lengths[i] = 0
                 infos[i] = e

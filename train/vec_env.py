@@ -42,6 +42,12 @@ INFO_KEYS = (
 )
 
 
+def episode_info(ret: float, length: int, t0: float) -> dict[str, Any]:
+    """``info["episode"]`` of an episode that ended now, as SB3's ``Monitor`` writes it: the
+    return rounded to 6 decimals, the length, and the time since ``t0`` (``time.monotonic``)."""
+    return {"r": round(float(ret), 6), "l": int(length), "t": round(time.monotonic() - t0, 6)}
+
+
 class NativeVecEnv(VecEnv):
     """``n_envs`` envs of ``env_id`` in one native vector env (``gymnasium.make_vec``)."""
 
@@ -91,11 +97,7 @@ class NativeVecEnv(VecEnv):
             if dones[i]:
                 d["terminal_observation"] = info["final_obs"][i]
                 d["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
-                d["episode"] = {
-                    "r": round(float(self._returns[i]), 6),  # as Monitor rounds it
-                    "l": int(self._lengths[i]),
-                    "t": round(time.monotonic() - self._t0, 6),
-                }
+                d["episode"] = episode_info(self._returns[i], self._lengths[i], self._t0)
                 self._returns[i] = 0.0
                 self._lengths[i] = 0
             infos.append(d)
