@@ -15,7 +15,8 @@ env steps per second, the best and the last evaluation, and the evaluations at e
 steps, so that learning per sample and per second can be read apart. No test seed is used.
 
 Writes ``OUT/n_envs_study.json``, ``OUT/n_envs_study.md`` and ``OUT/manifest.json``.
-``--smoke`` trains 256 env steps per configuration and seed 0 only; its figures mean nothing.
+``--smoke`` trains one rollout per configuration (4096 env steps: the configurations set
+``n_steps``) with seed 0 only, and a tiny warm start and evaluation; its figures mean nothing.
 """
 
 from __future__ import annotations
@@ -33,6 +34,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "python"))
 
+from bench_train import SMOKE as BENCH_TRAIN_SMOKE  # noqa: E402  (scripts/bench_train.py)
+
 from hexapod_env.manifest import Manifest  # noqa: E402
 
 #: The configurations: a name and its overrides of the quick preset (each names all three,
@@ -42,18 +45,8 @@ CONFIGS = {
     "2 envs × 2048 steps": ["n_envs=2", "n_steps=2048", "total_timesteps=180000"],
     "16 envs × 256 steps": ["n_envs=16", "n_steps=256", "total_timesteps=180000"],
 }
-#: The smoke's overrides (bench_train's): a tiny warm start and evaluation.
-SMOKE = [
-    "n_steps=64",
-    "batch_size=64",
-    "n_epochs=1",
-    "warm_start.steps=64",
-    "warm_start.epochs=1",
-    "eval_freq=128",
-    "eval_episodes=1",
-    "checkpoint_freq=128",
-    "env_kwargs.max_episode_s=2.0",
-]
+#: The smoke's overrides: bench_train's (a tiny warm start and evaluation).
+SMOKE = [x.removeprefix("--set=") for x in BENCH_TRAIN_SMOKE]
 
 
 def train_once(sets: list[str], seed: int, timesteps: int | None) -> dict[str, Any]:
@@ -144,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     p.add_argument("--out", type=Path, default=ROOT / "results" / "n_envs_study")
-    p.add_argument("--smoke", action="store_true", help="256 env steps, seed 0")
+    p.add_argument("--smoke", action="store_true", help="one rollout per configuration, seed 0")
     a = p.parse_args(argv)
     seeds = [0] if a.smoke else a.seeds
     manifest = Manifest.start(seeds, producer="n_envs_study")
