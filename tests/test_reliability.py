@@ -166,8 +166,8 @@ MALFORMED_CONFIGS = [
     "max_missed_replies = 0",
     "health_every = 0",
     "latency_us = -5",
-    # A telemetry read must fit one cycle: 7.8 ms at the default 50 Hz.
-    "latency_us = 7811",
+    # A telemetry read must fit one cycle: 7.56 ms at the default 50 Hz.
+    "latency_us = 7561",
     "loop_hz = 200.0",
     "= 5",
     "loop_hz = 50.0\nloop_hz = 60.0",

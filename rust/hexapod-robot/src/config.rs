@@ -45,6 +45,12 @@ use hexapod_core::spec::PipelineSpec;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+/// The time a cycle spends before its first telemetry read, allowed for by
+/// [`RobotConfig::max_latency_us`] \[µs]: the policy step, the controller tick, and the
+/// SYNC_WRITE call's return (the write is then on the wire, counted apart), so that a
+/// latency the config accepts leaves room for a read on a slower host too.
+pub const PRE_READ_ALLOWANCE_US: f64 = 500.0;
+
 /// Baud rates the AX-12A supports (Baud Rate register 1, 3, 4, 7, 9, 16, 34, 103, 207).
 pub const AX12_BAUDS: [u32; 9] = [
     1_000_000, 500_000, 400_000, 250_000, 200_000, 117_647, 57_142, 19_230, 9_615,
@@ -329,9 +335,10 @@ impl RobotConfig {
 
     /// The largest `latency_us` at which one telemetry read still fits a cycle at this
     /// `loop_hz`, `baud` and `return_delay_us` \[µs]: the runtime starts a read only if,
-    /// after the cycle's SYNC_WRITE, the whole first attempt (its reply timeout and the wait
-    /// for a late reply, twice the timeout) ends before the cycle's reserve
-    /// (`runtime::telemetry`). At the defaults (50 Hz, 1 Mbaud, 500 µs) it is 7810 µs; below
+    /// after the cycle's own work ([`PRE_READ_ALLOWANCE_US`]) and its SYNC_WRITE, the whole
+    /// first attempt (its reply timeout and the wait for a late reply, twice the timeout)
+    /// ends before the cycle's reserve (`runtime::telemetry`). At the defaults (50 Hz,
+    /// 1 Mbaud, 500 µs) it is 7560 µs; below
     /// about half of it, the Torque Enable watch and a round-robin read both fit every cycle
     /// even when every reply is missed.
     pub fn max_latency_us(&self) -> u64 {
@@ -344,7 +351,8 @@ impl RobotConfig {
         let write_us = bus.wire_time_us(
             SYNC_WRITE_OVERHEAD_BYTES + SYNC_WRITE_ENTRY_BYTES * hexapod_core::NUM_JOINTS,
         );
-        let budget_us = 1e6 / self.loop_hz * (1.0 - CYCLE_RESERVE_FRACTION) - write_us;
+        let budget_us =
+            1e6 / self.loop_hz * (1.0 - CYCLE_RESERVE_FRACTION) - write_us - PRE_READ_ALLOWANCE_US;
         // The largest of the reads the cycle makes (the motion block).
         let (tx, rx) = Block::Motion.request_reply_bytes();
         let fixed_us = bus.reply_timeout_us(tx, rx) as f64;
@@ -405,17 +413,18 @@ mod tests {
 
     #[test]
     fn a_latency_whose_telemetry_read_cannot_fit_the_cycle_is_refused_with_its_bound() {
-        // 50 Hz: 18 ms before the reserve, 0.98 ms of SYNC_WRITE, then twice the reply
-        // timeout of a motion read (0.2 ms on the wire, 0.5 ms return delay, the latency).
+        // 50 Hz: 18 ms before the reserve, 0.5 ms of the cycle's own work, 0.98 ms of
+        // SYNC_WRITE, then twice the reply timeout of a motion read (0.2 ms on the wire,
+        // 0.5 ms return delay, the latency).
         let cfg = RobotConfig::default();
-        assert_eq!(cfg.max_latency_us(), 7810);
-        for ok in [0, 2_000, 5_000, 7_810] {
+        assert_eq!(cfg.max_latency_us(), 7560);
+        for ok in [0, 2_000, 5_000, 7_560] {
             RobotConfig::parse(&format!("latency_us = {ok}"))
                 .unwrap()
                 .validate()
                 .unwrap();
         }
-        let e = RobotConfig::parse("latency_us = 7811")
+        let e = RobotConfig::parse("latency_us = 7561")
             .unwrap()
             .validate()
             .unwrap_err()
@@ -423,17 +432,17 @@ mod tests {
         assert_eq!(
             e,
             "config: latency_us (a telemetry read must fit one cycle at loop_hz = 50 and \
-             baud = 1000000) = 7811 is out of range: allowed 0 ..= 7810"
+             baud = 1000000) = 7561 is out of range: allowed 0 ..= 7560"
         );
         // A slower loop leaves room for a slow adapter (an FTDI latency timer at 16 ms).
         let slow = RobotConfig::parse("loop_hz = 20.0\nlatency_us = 16000").unwrap();
-        assert_eq!(slow.max_latency_us(), 21_310);
+        assert_eq!(slow.max_latency_us(), 21_060);
         slow.validate().unwrap();
         // A faster loop, a longer return delay and a slower baud each lower the bound.
         for (text, bound) in [
-            ("loop_hz = 100.0", 3310),
-            ("return_delay_us = 0", 8310),
-            ("baud = 200000", 5050),
+            ("loop_hz = 100.0", 3060),
+            ("return_delay_us = 0", 8060),
+            ("baud = 200000", 4800),
             // At 57 600 baud the goals' SYNC_WRITE alone takes 17 of the 18 ms.
             ("baud = 57600", 0),
         ] {

@@ -45,7 +45,7 @@ pub const UNTIMED_LATENCY_US: u64 = 20_000;
 
 /// [`robot_config`] with [`UNTIMED_LATENCY_US`] and a 10 Hz loop (the config refuses a
 /// latency at which a telemetry read cannot fit one cycle, `RobotConfig::max_latency_us`:
-/// 7.8 ms at 50 Hz): for a test that never enters the loop.
+/// 7.56 ms at 50 Hz): for a test that never enters the loop.
 pub fn untimed_config() -> RobotConfig {
     RobotConfig {
         latency_us: UNTIMED_LATENCY_US,
