@@ -3,26 +3,31 @@
 # and every producer of a committed figure at a smoke size.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# Each stage prints the seconds since the start.
+stage() { echo "== $* (at ${SECONDS} s)"; }
 bash scripts/setup.sh
-echo "== cargo fmt --check"
+stage "cargo fmt --check"
 cargo fmt --all -- --check
-echo "== cargo clippy -D warnings"
+stage "cargo clippy -D warnings"
 cargo clippy --workspace --all-targets --quiet -- -D warnings
-echo "== cargo test"
+stage "cargo test"
 cargo test --workspace --release
-echo "== cargo doc, warnings as errors"
+stage "cargo doc, warnings as errors"
 RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --quiet
-echo "== build the hexapod binary (the SDK conformance tests run it)"
+stage "build the hexapod binary (the SDK conformance tests run it)"
 cargo build --release --quiet -p hexapod-cli
-echo "== ruff"
+stage "ruff"
 .venv/bin/ruff check python train tests mjcf scripts
 .venv/bin/ruff format --check python train tests mjcf scripts
-echo "== stubtest (python/hexapod_env/_core.pyi against the built module)"
+stage "stubtest (python/hexapod_env/_core.pyi against the built module)"
 .venv/bin/python -m mypy.stubtest hexapod_env._core
-echo "== pytest"
+stage "pytest"
 if ldconfig -p 2>/dev/null | grep -q 'libEGL_mesa.so.0'; then
   export MUJOCO_GL=egl
 fi
-.venv/bin/python -m pytest -W error
-echo "== every producer of a committed figure, at a smoke size (scripts/reproduce.sh --smoke)"
+# Two workers (pytest-xdist): the tests that touch the wall clock are soaked beside a full CPU
+# load (scripts/stress_tests.py), so they can share the two cores with each other.
+.venv/bin/python -m pytest -W error -n 2
+stage "every producer of a committed figure, at a smoke size (scripts/reproduce.sh --smoke)"
 HEXAPOD_SKIP_SETUP=1 bash scripts/reproduce.sh --smoke
+stage "all passed"
