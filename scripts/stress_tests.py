@@ -10,7 +10,10 @@ The load is ``--hogs`` processes that spin on the CPU for the whole run (what
 whose outcome could depend on how fast the machine runs: the robot runtime on the emulated
 bus (faults mid-walk, the walk, the reliability run, the viewer's fault), the SDK
 conformance, the GIL release, and the Rust bus, watchdog, stall, servo-reset and
-thermal-guard walks. A run passes when every one of them passes. ``--whole`` runs the test
+thermal-guard walks. A run passes when every one of them passes. The Python tests run on
+two workers, as the test command runs them (``pytest -n 2``), and side by side with the
+Rust tests, so that each test shares the cores with the hogs and with other tests: a
+heavier load than the test command's. ``--whole`` runs the test
 command itself instead (about twice its unloaded time each) and writes under ``OUT/whole``.
 Writes ``OUT/stress_tests.json`` (each run's verdict, duration and the failures' last
 lines) and ``OUT/manifest.json``. It is a soak, not part of the test command. ``--smoke``
@@ -27,6 +30,7 @@ import os
 import subprocess
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -66,16 +70,20 @@ def _spin(stop: Any) -> None:
             x = (x * 1103515245 + 12345) & 0xFFFFFFFF
 
 
-def _commands(
+def _groups(
     whole: bool, pytests: list[str] = PYTESTS, rust_tests: list[tuple[str, str]] = RUST_TESTS
-) -> list[list[str]]:
+) -> list[list[list[str]]]:
+    """A run's commands in groups: the groups run side by side, a group's commands one
+    after the other."""
     if whole:
-        return [["bash", "scripts/test.sh"]]
+        return [[["bash", "scripts/test.sh"]]]
     python = sys.executable
-    cmds = [[python, "-m", "pytest", "-q", "-W", "error", "-p", "no:cacheprovider", *pytests]]
-    for package, target in rust_tests:
-        cmds.append(["cargo", "test", "--release", "-q", "-p", package, "--test", target])
-    return cmds
+    pytest = [python, "-m", "pytest", "-q", "-W", "error", "-p", "no:cacheprovider", "-n", "2"]
+    rust = [
+        ["cargo", "test", "--release", "-q", "-p", package, "--test", target]
+        for package, target in rust_tests
+    ]
+    return [[[*pytest, *pytests]], rust]
 
 
 def _run(cmd: list[str]) -> dict[str, Any]:
@@ -155,14 +163,27 @@ def main(argv: list[str] | None = None) -> int:
         h.start()
     try:
         for k in range(a.runs):
-            steps = [_run(c) for c in _commands(a.whole, pytests, rust_tests)]
+            t0 = time.monotonic()
+            groups = _groups(a.whole, pytests, rust_tests)
+            with ThreadPoolExecutor(max_workers=len(groups)) as pool:
+                done = list(pool.map(lambda g: [_run(c) for c in g], groups))
+            steps = [s for group in done for s in group]
             ok = all(s["exit"] == 0 for s in steps)
-            runs.append({"run": k, "passed": ok, "load": list(os.getloadavg()), "steps": steps})
+            seconds = round(time.monotonic() - t0, 1)
+            runs.append(
+                {
+                    "run": k,
+                    "passed": ok,
+                    "seconds": seconds,
+                    "load": list(os.getloadavg()),
+                    "steps": steps,
+                }
+            )
             write(finished=False)
             manifest.finish(out)
             print(
                 f"run {k + 1}/{a.runs}: {'pass' if ok else 'FAIL'} "
-                f"({sum(s['seconds'] for s in steps):.0f} s, load {os.getloadavg()[0]:.1f})",
+                f"({seconds:.0f} s, load {os.getloadavg()[0]:.1f})",
                 flush=True,
             )
     finally:
