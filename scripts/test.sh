@@ -11,7 +11,14 @@ cargo fmt --all -- --check
 stage "cargo clippy -D warnings"
 cargo clippy --workspace --all-targets --quiet -- -D warnings
 stage "cargo test"
-cargo test --workspace --release
+if cargo nextest --version >/dev/null 2>&1; then
+  # cargo-nextest runs the test binaries side by side, each test in its own process;
+  # it leaves out the doctests, which cargo test runs after it.
+  cargo nextest run --workspace --release --no-fail-fast
+  cargo test --workspace --release --doc
+else
+  cargo test --workspace --release
+fi
 stage "cargo doc, warnings as errors"
 RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --quiet
 stage "build the hexapod binary (the SDK conformance tests run it)"
