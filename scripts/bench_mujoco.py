@@ -29,7 +29,6 @@ Writes ``OUT/bench_mujoco.json``, ``OUT/bench_mujoco.md`` and ``OUT/manifest.jso
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from dataclasses import dataclass
@@ -210,13 +209,9 @@ def main(argv: list[str] | None = None) -> int:
     manifest = Manifest.start([0], producer="bench_mujoco")
     rows = measure(configs(), seconds, rounds)
     command = " ".join([".venv/bin/python", "scripts/bench_mujoco.py", *sys.argv[1:]])
-    a.out.mkdir(parents=True, exist_ok=True)
-    (a.out / "bench_mujoco.json").write_text(
-        json.dumps({"mujoco": mujoco.__version__, "rows": rows}, indent=1) + "\n"
-    )
     text = markdown(rows, command)
-    (a.out / "bench_mujoco.md").write_text(text)
-    manifest.finish(a.out)
+    doc = {"mujoco": mujoco.__version__, "rows": rows}
+    manifest.publish(a.out, "bench_mujoco", doc, text, indent=1)
     print(text)
     return 0
 

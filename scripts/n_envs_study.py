@@ -148,11 +148,8 @@ def main(argv: list[str] | None = None) -> int:
         configs[name] = {"overrides": sets, "runs": runs, "summary": summarise(runs)}
     command = " ".join([".venv/bin/python", "scripts/n_envs_study.py", *sys.argv[1:]])
     doc = {"command": command, "seeds": seeds, "configs": configs}
-    a.out.mkdir(parents=True, exist_ok=True)
-    (a.out / "n_envs_study.json").write_text(json.dumps(doc, indent=1) + "\n")
     text = markdown(doc)
-    (a.out / "n_envs_study.md").write_text(text)
-    manifest.finish(a.out)
+    manifest.publish(a.out, "n_envs_study", doc, text, indent=1)
     print(text)
     return 0
 

@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import argparse
 import itertools
-import json
 import multiprocessing as mp
 import sys
 from pathlib import Path
@@ -217,24 +216,17 @@ def main(argv: list[str] | None = None) -> int:
     if a.smoke:
         grid, dts = [("tripod", "forward", 2.0, 0.04)], [0.004]
     rows, verdicts, noise = run(dts, grid, 1 if a.smoke else a.workers)
-    a.out.mkdir(parents=True, exist_ok=True)
     command = " ".join([".venv/bin/python", "scripts/physics_accuracy.py", *sys.argv[1:]])
-    (a.out / "physics_accuracy.json").write_text(
-        json.dumps(
-            {
-                "reference_dt_s": REFERENCE_DT_S,
-                "noise_mass_scale": NOISE_MASS_SCALE,
-                "verdicts": verdicts,
-                "noise_floor": noise,
-                "measurements": rows,
-            },
-            indent=1,
-        )
-        + "\n"
-    )
-    (a.out / "physics_accuracy.md").write_text(markdown(verdicts, noise, command, len(grid)))
-    manifest.finish(a.out)
-    print(markdown(verdicts, noise, command, len(grid)))
+    doc = {
+        "reference_dt_s": REFERENCE_DT_S,
+        "noise_mass_scale": NOISE_MASS_SCALE,
+        "verdicts": verdicts,
+        "noise_floor": noise,
+        "measurements": rows,
+    }
+    text = markdown(verdicts, noise, command, len(grid))
+    manifest.publish(a.out, "physics_accuracy", doc, text, indent=1)
+    print(text)
     return 0
 
 

@@ -126,9 +126,7 @@ def main(argv: list[str] | None = None) -> int:
         "distinct_commanded_postures": len(postures),
     }
     res["passed"] = bool(r.returncode == 0 and outside == 0 and res["rate_hz"] >= 0.98 * CONTROL_HZ)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "posture_walk.json").write_text(json.dumps(res, indent=1) + "\n")
-    manifest.finish(out)
+    manifest.publish(out, "posture_walk", res, indent=1)
     print(json.dumps(res, indent=1))
     # A smoke checks that the producer runs; its rate at that size depends on the load.
     return 0 if res["passed"] or a.smoke else 1

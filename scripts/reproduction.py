@@ -116,9 +116,7 @@ def main() -> int:
     doc = compare(run)
     if a.smoke:
         doc["smoke"] = True
-    a.out.mkdir(parents=True, exist_ok=True)
-    (a.out / "reproduction.json").write_text(json.dumps(doc, indent=2) + "\n")
-    man.finish(a.out)
+    man.publish(a.out, "reproduction", doc)
     print(json.dumps(doc, indent=2))
     perfect = all(doc["training_equal"].values()) and (
         doc["report_values"] > 0 and doc["report_values_equal"] == doc["report_values"]

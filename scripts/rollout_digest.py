@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import hashlib
-import json
 from pathlib import Path
 from typing import Any
 
@@ -115,9 +114,7 @@ def main(argv: list[str] | None = None) -> int:
     if a.npz is not None:
         np.savez_compressed(a.npz, **saved)  # type: ignore[arg-type]
     doc = {"commit": man.commit, "steps": a.steps, "envs": ENVS, "digests": digests}
-    a.out.mkdir(parents=True, exist_ok=True)
-    (a.out / "rollout_digest.json").write_text(json.dumps(doc, indent=2) + "\n")
-    man.finish(a.out)
+    man.publish(a.out, "rollout_digest", doc)
     return 0
 
 

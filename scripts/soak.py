@@ -240,9 +240,7 @@ def main(argv: list[str] | None = None) -> int:
         results["soak"] = soak(tmp, size.soak_s, size.warm_up_s, config)
         print("soak", json.dumps(results["soak"]), flush=True)
     out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "soak.json").write_text(json.dumps(results, indent=2) + "\n")
-    manifest.finish(out)
+    manifest.publish(out, "soak", results)
     print(f"written {out / 'soak.json'}")
     return 0
 

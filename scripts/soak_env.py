@@ -148,9 +148,7 @@ def main() -> None:
         "rss_kib": rss,
         "rss_growth_after_warm_up": growth,
     }
-    a.out.mkdir(parents=True, exist_ok=True)
-    (a.out / "soak_env.json").write_text(json.dumps(result, indent=2) + "\n")
-    man.finish(a.out)
+    man.publish(a.out, "soak_env", result)
     print(json.dumps({k: v for k, v in result.items() if k != "rss_kib"}, indent=2))
 
 

@@ -130,3 +130,21 @@ def test_every_relative_link_of_the_docs_resolves():
             if "://" not in target and not (doc.parent / target).exists():
                 broken.append(f"{doc.relative_to(ROOT)}: {target}")
     assert not broken, broken
+
+
+def test_publish_writes_the_outputs_then_the_manifest(tmp_path: Path):
+    from hexapod_env.manifest import Manifest
+
+    m = Manifest.start([3], producer="bench_mujoco")
+    path = m.publish(tmp_path / "out", "bench", {"rate": 1.5}, "# rate 1.5\n", indent=1)
+    out = tmp_path / "out"
+    assert path == out / "bench.json"
+    assert json.loads(path.read_text()) == {"rate": 1.5}
+    assert (out / "bench.md").read_text() == "# rate 1.5\n"
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["producer"] == "bench_mujoco" and manifest["seeds"] == [3]
+    assert manifest["finished"] and manifest["load_end"]
+    # The manifest comes last: it is never older than the outputs it describes.
+    assert (out / "manifest.json").stat().st_mtime_ns >= path.stat().st_mtime_ns
+    m.publish(tmp_path / "plain", "soak", [1, 2])
+    assert not (tmp_path / "plain" / "soak.md").exists()

@@ -153,6 +153,20 @@ class Manifest:
         path.write_text(json.dumps(asdict(self), indent=2) + "\n")
         return path
 
+    def publish(
+        self, out_dir: Path, name: str, doc: Any, text: str | None = None, indent: int = 2
+    ) -> Path:
+        """Writes a producer's outputs, then its manifest: ``out_dir/name.json`` (``doc``),
+        ``out_dir/name.md`` (``text``, when given) and ``out_dir/manifest.json``
+        (``finish``); returns the JSON file's path."""
+        out_dir.mkdir(parents=True, exist_ok=True)
+        path = out_dir / f"{name}.json"
+        path.write_text(json.dumps(doc, indent=indent) + "\n")
+        if text is not None:
+            (out_dir / f"{name}.md").write_text(text)
+        self.finish(out_dir)
+        return path
+
 
 def changed_sources(manifest: dict[str, Any], extra: list[str] | None = None) -> list[str]:
     """The files under the manifest's source globs (and ``extra``) that differ between its
