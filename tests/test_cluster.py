@@ -29,22 +29,11 @@ pytest.importorskip("ray")
 pytest.importorskip("stable_baselines3")
 
 from train import cluster as cl  # noqa: E402
+from train.config import TINY_SETS  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 #: One tiny train.train run per trial (as tests/test_train.py's TINY).
-TINY_SET = [
-    "--timesteps=512",
-    "--set=n_envs=1",
-    "--set=n_steps=256",
-    "--set=batch_size=64",
-    "--set=n_epochs=1",
-    "--set=warm_start.steps=64",
-    "--set=warm_start.epochs=1",
-    "--set=eval_freq=256",
-    "--set=eval_episodes=1",
-    "--set=checkpoint_freq=256",
-    "--set=env_kwargs.max_episode_s=2.0",
-]
+TINY_SET = ["--timesteps=512", *TINY_SETS]
 REPORT_ARGS = (
     "--episodes=2 --workers=1 --no-grid --no-recovery --no-video --scenarios flat "
     "--oracle-episodes=2 --controllers policy tripod"

@@ -20,24 +20,12 @@ pytest.importorskip("stable_baselines3")
 
 from hexapod_env.core import Policy  # noqa: E402
 from train import seeds  # noqa: E402
+from train.config import TINY_SETS  # noqa: E402
 from train.export import export  # noqa: E402
 from train.runs import RunError, load_run  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
-TINY = [
-    "--timesteps=512",
-    "--set=n_envs=1",
-    "--set=n_steps=256",
-    "--set=batch_size=64",
-    "--set=n_epochs=1",
-    "--set=warm_start.steps=64",
-    "--set=warm_start.epochs=1",
-    "--set=eval_freq=256",
-    "--set=eval_episodes=1",
-    "--set=checkpoint_freq=256",
-    "--set=env_kwargs.max_episode_s=2.0",
-    "--no-progress",
-]
+TINY = ["--timesteps=512", *TINY_SETS, "--no-progress"]
 
 
 def _run(*args: str) -> subprocess.CompletedProcess[str]:

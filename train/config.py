@@ -21,6 +21,22 @@ RUN_KEYS = (
     "eval_episodes",
     "checkpoint_freq",
 )
+#: A tiny training's overrides of a preset (``python -m train.train --set``): one env, one
+#: rollout of 256 env steps per update, one epoch, a warm start of 64 steps, and one
+#: evaluation episode of 2 s and a checkpoint every 256 env steps. What the tests and the
+#: kill soak train (with their own ``--timesteps``): a whole run in seconds.
+TINY_SETS = (
+    "--set=n_envs=1",
+    "--set=n_steps=256",
+    "--set=batch_size=64",
+    "--set=n_epochs=1",
+    "--set=warm_start.steps=64",
+    "--set=warm_start.epochs=1",
+    "--set=eval_freq=256",
+    "--set=eval_episodes=1",
+    "--set=checkpoint_freq=256",
+    "--set=env_kwargs.max_episode_s=2.0",
+)
 
 
 class ConfigError(ValueError):

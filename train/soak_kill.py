@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from train.config import TINY_SETS
 from train.durable import PARTIAL_SUFFIX
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -39,19 +40,7 @@ ROOT = Path(__file__).resolve().parent.parent
 #: 256 (about 10 s of training on one core).
 TOTAL_STEPS = 2048
 #: Its options but its length (``train_args``).
-TINY_ARGS = [
-    "--set=n_envs=1",
-    "--set=n_steps=256",
-    "--set=batch_size=64",
-    "--set=n_epochs=1",
-    "--set=warm_start.steps=64",
-    "--set=warm_start.epochs=1",
-    "--set=eval_freq=256",
-    "--set=eval_episodes=1",
-    "--set=checkpoint_freq=256",
-    "--set=env_kwargs.max_episode_s=2.0",
-    "--no-progress",
-]
+TINY_ARGS = [*TINY_SETS, "--no-progress"]
 
 
 def train_args(total_steps: int) -> list[str]:
