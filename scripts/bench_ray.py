@@ -13,6 +13,8 @@ the machine hits all of them; the median over the rounds is reported):
 
 - ``local N=16``: the native vector env of 16 envs over every core (the training default);
 - ``ray 2x8``: two env actors of 8 envs, one CPU (one rollout thread) each: the same cores;
+- ``local N=32`` and ``ray 2x16``: the same with 16 envs per actor, as the estimate's
+  actors hold (one Ray call then carries twice the physics), in a phase of their own;
 - ``ray 1x16``: one actor of 16 envs with every core, against ``local N=16`` measured beside
   it (a second phase: the actor needs every core), the same work behind one Ray call per
   step, so the difference is the overhead per step;
@@ -40,7 +42,6 @@ its figures mean nothing.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import statistics
 import sys
@@ -285,6 +286,7 @@ def main(argv: list[str] | None = None) -> int:
     kwargs: dict[str, Any] = dict(load_hyperparams("ppo", ENV_ID, "robust")["env_kwargs"])
     per = max(1, 16 // cores)
     spread_name = f"ray {cores}x{per}"
+    wide_name = f"ray {cores}x16"
     # Phase 1 at equal cores; phase 2 (the overhead) needs every core for one actor.
     phase1 = {
         "local N=16": NativeVecEnv(ENV_ID, 16, kwargs),
@@ -295,6 +297,16 @@ def main(argv: list[str] | None = None) -> int:
         {k: (_stepper(v), v.num_envs) for k, v in phase1.items()}, a.rounds, a.steps, warm_up
     )
     for v in phase1.values():
+        v.close()
+    # The same at 16 envs per actor (its own phase: Ray has one CPU per core for actors).
+    wide = {
+        f"local N={16 * cores}": NativeVecEnv(ENV_ID, 16 * cores, kwargs),
+        wide_name: RayVecEnv(ENV_ID, cores, 16, kwargs, cpus_per_worker=1),
+    }
+    rates.update(
+        _rates({k: (_stepper(v), v.num_envs) for k, v in wide.items()}, a.rounds, a.steps, warm_up)
+    )
+    for v in wide.values():
         v.close()
     phase2 = {
         "local N=16 (with ray 1x16)": NativeVecEnv(ENV_ID, 16, kwargs),
@@ -331,26 +343,29 @@ def main(argv: list[str] | None = None) -> int:
         "ray_over_local_at_equal_cores": round(
             spread["env_steps_per_s"] / local["env_steps_per_s"], 3
         ),
+        "ray_over_local_16_envs_per_actor": round(
+            rates[wide_name]["env_steps_per_s"] / rates[f"local N={16 * cores}"]["env_steps_per_s"],
+            3,
+        ),
         "overhead_us_per_vector_step": round(overhead_s * 1e6, 1),
         "overhead_us_per_env_step": round(overhead_s * 1e6 / 16, 2),
         "ray_round_trip_us_no_env": round(echo_s * 1e6, 1),
         "actor_env_steps_per_s_per_core": round(per_core, 1),
         "learner": learner,
         "head_us_per_env_step": round(head_s * 1e6, 1),
+        # What any number of nodes tends to: the head's serial work and the update alone.
+        "head_bound_env_steps_per_s": round(1.0 / (head_s + learner["update_s_per_env_step"]), 1),
         "estimate_16_core_nodes": _estimate(per_core, head_s, learner["update_s_per_env_step"]),
     }
     if a.smoke:
         result["smoke"] = True
-    a.out.mkdir(parents=True, exist_ok=True)
-    (a.out / "bench_ray.json").write_text(json.dumps(result, indent=2) + "\n")
-    md = _markdown(result, spread_name=spread_name)
-    (a.out / "bench_ray.md").write_text(md)
-    man.finish(a.out)
+    md = _markdown(result, spread_name=spread_name, wide_name=wide_name)
+    man.publish(a.out, "bench_ray", result, md)
     print(md)
     return 0
 
 
-def _markdown(r: dict[str, Any], spread_name: str) -> str:
+def _markdown(r: dict[str, Any], spread_name: str, wide_name: str) -> str:
     lines = [
         f"# Ray-actor collection (`scripts/bench_ray.py`, commit {r['commit']})",
         "",
@@ -366,6 +381,8 @@ def _markdown(r: dict[str, Any], spread_name: str) -> str:
     lines += [
         "",
         f"- {spread_name} / local N=16 (equal cores): **{r['ray_over_local_at_equal_cores']:.3f}**",
+        f"- {wide_name} / local N={16 * r['cores']} (equal cores, 16 envs per actor): "
+        f"**{r['ray_over_local_16_envs_per_actor']:.3f}**",
         f"- overhead of one Ray call per vector step (ray 1x16 - local N=16): "
         f"{r['overhead_us_per_vector_step']:.0f} µs per step of 16 envs, "
         f"{r['overhead_us_per_env_step']:.1f} µs per env step; a bare Ray round trip of "
@@ -380,7 +397,8 @@ def _markdown(r: dict[str, Any], spread_name: str) -> str:
         f"{r['head_us_per_env_step']:.0f} µs",
         "",
         "Estimate for nodes of 16 cores (robust preset, 400 000 env steps; collection, then "
-        "the update, on one head process):",
+        "the update, on one head process; any number of nodes stays below 1 / (head + "
+        f"update) = {r['head_bound_env_steps_per_s']:.0f} env steps/s):",
         "",
         "| nodes | cores | collection env steps/s | training env steps/s | robust preset wall "
         "time | head's share |",
