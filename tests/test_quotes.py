@@ -85,7 +85,7 @@ NOT_FIGURES: dict[str, dict[str, str]] = {
         "10": "the leg-failure table's test seeds per case",
     },
     "docs/cluster.md": {
-        "2.60": "the Ray version",
+        "3.11": "the Python version",
         "300": "the env actors' start and step timeouts [s], inputs",
         "25 600": "100 nodes × 16 cores × 16 envs, the estimate's inputs",
         "256": "the robust preset's n_steps, an input",
