@@ -33,7 +33,7 @@ PRODUCERS: dict[str, dict[str, Any]] = tomllib.loads(
 #: A decimal number, or a whole number of two digits or more with its digit groups
 #: (separated by a space, a no-break space or a narrow no-break space).
 NUMBER = re.compile(
-    r"(?<![\w.])[−-]?(?:\d+\.\d+|[1-9]\d{0,2}(?:[ \u00a0\u202f]\d{3})+(?![\d.])|\d{2,})"
+    r"(?<![\w.])[−-]?(?:\d+\.\d+|[1-9]\d{0,2}(?:[ \u00a0\u202f]\d{3})+(?!\.?\d)|\d{2,})"
     r"(?![\w.]*\d)"
 )
 #: References, not figures: the paper's equations, figures, tables, sections and references,
@@ -77,7 +77,7 @@ NOT_FIGURES: dict[str, dict[str, str]] = {
         "95": "the confidence level of the report's intervals [%]",
         "30": "a scenario's payload [%], an input",
         "60": "a scenario's payload [%], an input",
-        "40": "a scenario's delay [ms], an input",
+        "40": "a scenario's delay [ms] and a step size [mm], inputs",
         "80": "a scenario's delay [ms], an input",
         "21": "the leg-failure table's cases: 6 single legs and 15 pairs",
         "14": "the leg-failure episode's length [s], an input",
@@ -113,7 +113,7 @@ NOT_FIGURES: dict[str, dict[str, str]] = {
         "-179": "a heading of the example [°]",
         "358": "the example's turn without the wrap [°]",
         "120": "a reach of the kinematics unit test [mm]",
-        "80": "a height of the kinematics unit test [mm]",
+        "80": "a height of the kinematics unit test [mm], and a parameter κ of the paper",
         "18": "the robot's servo count",
         "1023": "the AX-12A's largest position value",
         "300": "the AX-12A's range [°]",
@@ -133,10 +133,12 @@ NOT_FIGURES: dict[str, dict[str, str]] = {
         "0.4": "the thermal guard's default min_derate",
         "1.0": "the e-manual's torque constant",
         "7560": "RobotConfig::max_latency_us at the defaults, computed (its unit test checks it)",
-        "16": "an FTDI adapter's latency timer [ms]; the cycles between health reads",
+        "16": "an adapter's latency timer [ms]; cycles between health reads; lines per cycle",
         "25": "the loop rate at which a 16 ms adapter fits [Hz], computed",
         "18": "the servo count; the cycles in which a reset is found",
         "70": "the AX-12A's temperature limit [°C]",
+        "55": "the thermal guard's default derate_from_c [°C]",
+        "12": "the e-manual's supply voltage [V]",
         "4096": "the stdin line limit [bytes], an input",
     },
     "docs/sim-to-real.md": {
@@ -179,7 +181,10 @@ SCALES = (1.0, 100.0, 1e3, 1e-3, 1e6, 1e-6)
 def _outputs(folder: str) -> tuple[str, tuple[float, ...]]:
     """The text of a producer folder's outputs (and of its ``also`` files), and every JSON
     number in them, in units of each of ``SCALES``, sorted."""
-    files = [f for f in sorted((ROOT / folder).rglob("*")) if f.is_file()]
+    # Not the manifests: their times, loads and versions are not the figures.
+    files = [
+        f for f in sorted((ROOT / folder).rglob("*")) if f.is_file() and f.name != "manifest.json"
+    ]
     for p in PRODUCERS.values():
         if p["out"] == folder:
             files += [ROOT / f for f in p.get("also", [])]
@@ -226,7 +231,7 @@ def _found(quoted: str, text: str, numbers: tuple[float, ...]) -> bool:
     written = quoted.replace("−", "-").lstrip("-")
     plain = GROUP.sub("", written)
     for form in {written, plain}:
-        if re.search(rf"(?<![\d.]){re.escape(form)}(?![\d])", text):
+        if re.search(rf"(?<![\d.]){re.escape(form)}(?!\.?\d)", text):
             return True
     # Rounded to the quoted digits: within half a unit of its last digit (and a hair more,
     # for a binary float on the boundary).
