@@ -329,7 +329,8 @@ def main(argv: list[str] | None = None) -> int:
         rates["ray 1x16"]["s_per_vector_step"]
         - rates["local N=16 (with ray 1x16)"]["s_per_vector_step"]
     )
-    per_core = spread["env_steps_per_s"] / cores
+    # The estimate's actors hold 16 envs each: their measured rate per core.
+    per_core = rates[wide_name]["env_steps_per_s"] / cores
     # The head's serial work per env step: SB3's own (measured on envs that cost nothing)
     # and one bare Ray round trip per actor of 16 envs.
     head_s = learner["sb3_s_per_env_step"] + echo_s / 16
