@@ -5,20 +5,20 @@ every verdict.
     .venv/bin/python scripts/stress_tests.py --runs 2 --whole   # bash scripts/test.sh, twice
     .venv/bin/python scripts/stress_tests.py --smoke --out DIR  # a check, in seconds
 
-The load is ``--hogs`` processes that spin on the CPU for the whole run (what
-``stress --cpu N`` does), so every test shares the cores with them. The tests are those
-whose outcome could depend on how fast the machine runs: the robot runtime on the emulated
-bus (faults mid-walk, the walk, the reliability run, the viewer's fault), the SDK
-conformance, the GIL release, and the Rust bus, watchdog, stall, servo-reset and
-thermal-guard walks. A run passes when every one of them passes. The Python tests run on
-two workers, as the test command runs them (``pytest -n 2``), and side by side with the
-Rust tests, so that each test shares the cores with the hogs and with other tests: a
-heavier load than the test command's. ``--whole`` runs the test
-command itself instead (about twice its unloaded time each) and writes under ``OUT/whole``.
-Writes ``OUT/stress_tests.json`` (each run's verdict, duration and the failures' last
-lines) and ``OUT/manifest.json``. It is a soak, not part of the test command. ``--smoke``
-checks the script itself: one run, no hogs (unless ``--runs``/``--hogs`` say otherwise),
-one fast pytest node and one fast Rust test target (``SMOKE_PYTESTS``, ``SMOKE_RUST_TESTS``).
+The load is ``--hogs`` processes that spin on the CPU for the whole run (what ``stress --cpu
+N`` does), so every test shares the cores with them. The tests are those whose outcome could
+depend on how fast the machine runs: the robot runtime on the emulated bus (faults mid-walk,
+the walk, the reliability run, the viewer's fault), the SDK conformance, the GIL release,
+and the Rust bus, watchdog, stall, servo-reset and thermal-guard walks. A run passes when
+every one of them passes. The Python tests run on two workers, as the test command runs them
+(``pytest -n 2``), and side by side with the Rust tests, one binary after another: every
+test shares the cores with the hogs and, while the two groups overlap (the Python group ends
+first), with the other group's tests. ``--whole`` runs the test command itself instead
+(about twice its unloaded time each) and writes under ``OUT/whole``. Writes
+``OUT/stress_tests.json`` (each run's verdict, duration and the failures' last lines) and
+``OUT/manifest.json``. It is a soak, not part of the test command. ``--smoke`` checks the
+script itself: one run, no hogs (unless ``--runs``/``--hogs`` say otherwise), one fast
+pytest node and one fast Rust test target (``SMOKE_PYTESTS``, ``SMOKE_RUST_TESTS``).
 """
 
 from __future__ import annotations

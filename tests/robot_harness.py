@@ -47,7 +47,7 @@ TEST_LATENCY_US = 5000
 #: more than 5 ms, far fewer by 20 ms. The same as the Rust tests' `UNTIMED_LATENCY_US`.
 UNTIMED_LATENCY_US = 20000
 #: The loop rate [Hz] of those tests' configs: the config refuses a latency at which a
-#: telemetry read cannot fit one cycle (`RobotConfig::max_latency_us`: 7.8 ms at 50 Hz), and
+#: telemetry read cannot fit one cycle (`RobotConfig::max_latency_us`: 7.56 ms at 50 Hz), and
 #: 20 ms fits a 10 Hz cycle. The same as the Rust tests' `untimed_config`.
 UNTIMED_LOOP_HZ = 10.0
 
