@@ -427,7 +427,11 @@ proptest! {
         }
     }
 
-    /// Numbers in the right fields but any values: an error or a valid geometry.
+    /// Numbers in the right fields but any values: an error or a valid geometry. A valid
+    /// geometry walks, or refuses the walk with the posture out of its reach (a geometry
+    /// whose neutral stance it cannot reach: femur 0.168 m, tibia 0.097 m, body 0.049 m
+    /// high reaches foot_radial_m in 0.003 ..= 0.05 only), never a panic or a non-finite
+    /// angle.
     #[test]
     fn arbitrary_geometry_values_never_panic(l in any_f64(), m in any_f64(), b in any_f64()) {
         let text = format!("femur_m = {l:?}\ntibia_m = {m:?}\nbody_height_m = {b:?}\n")
@@ -435,9 +439,16 @@ proptest! {
         if let Ok(g) = RobotGeometry::from_toml_str(&text) {
             let mut c = Controller::new(g.clone(), ServoMap::for_geometry(&g), ControllerParams::default()).unwrap();
             let mut out = TickOutput::default();
-            c.set_command(&walking(0.04, 0.02)).unwrap();
-            c.tick(0.02, &mut out).unwrap();
-            prop_assert!(out.joint_angles_rad.iter().flatten().all(|x| x.is_finite()));
+            match c.set_command(&walking(0.04, 0.02)) {
+                Ok(()) => {
+                    c.tick(0.02, &mut out).unwrap();
+                    prop_assert!(out.joint_angles_rad.iter().flatten().all(|x| x.is_finite()));
+                }
+                Err(e) => prop_assert!(
+                    matches!(&e, Error::OutOfReach { field, .. } if field.starts_with("command.posture")),
+                    "{e}"
+                ),
+            }
         }
     }
 }
