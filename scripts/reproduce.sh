@@ -4,10 +4,14 @@
 #   bash scripts/reproduce.sh --list            # targets, producers, minutes on 2 cores
 #   bash scripts/reproduce.sh measure soak      # regenerate those targets into results/
 #   bash scripts/reproduce.sh --smoke           # every producer at a tiny size (the test command)
-# HEXAPOD_SKIP_SETUP=1 uses .venv and the build as they are.
+# HEXAPOD_SKIP_SETUP=1 uses .venv and the build as they are; --list does so once .venv exists.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-if [ "${HEXAPOD_SKIP_SETUP:-0}" != 1 ]; then
+skip="${HEXAPOD_SKIP_SETUP:-0}"
+if [ "${1:-}" = --list ] && [ -x .venv/bin/python ]; then
+  skip=1
+fi
+if [ "$skip" != 1 ]; then
   bash scripts/setup.sh
   cargo build --release --quiet -p hexapod-cli
 fi
