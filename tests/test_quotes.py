@@ -5,14 +5,16 @@ A section of a document (a heading of level 1 to 3 and its text) names its sourc
 two digits or more (``323 584`` with its digit groups) of the section's prose and tables
 must appear in one of those folders' outputs: as written in a Markdown, TOML or JSON output,
 or as a JSON number that rounds to it, also after a change of unit (×100 for a percentage,
-×1000 or ÷1000 between s, ms, µs and ns). Not figures, so not checked: code blocks and
-inline code (commands and inputs), link targets, the paper's equation, figure, table,
-section and reference numbers (``eq. (15)``, ``Fig. 10``, ``[31]``), version numbers, part
-names (``AX-12A``) and single digits (counts such as 3 seeds or 6 legs). The other numbers
-that are inputs, not measurements (a parameter, a seed, a figure of the paper), are listed
-in ``NOT_FIGURES`` with the reason, and the list stays exact: an entry that is no longer
-needed fails. The explicit tests of ``tests/test_measured.py`` check the headline figures
-to the digit, key by key; this one checks that no figure is left without an output that holds it.
+×1000 or ÷1000 between s, ms, µs and ns; a whole number only as it is or as a percentage,
+since at the other scales a two-digit number would match by chance). Not figures, so not
+checked: code blocks and inline code (commands and inputs), link targets, the paper's
+equation, figure, table, section and reference numbers (``eq. (15)``, ``Fig. 10``,
+``[31]``), version numbers, part names (``AX-12A``) and single digits (counts such as 3
+seeds or 6 legs). The other numbers that are inputs, not measurements (a parameter, a seed,
+a figure of the paper), are listed in ``NOT_FIGURES`` with the reason, and the list stays
+exact: an entry that is no longer needed fails. The explicit tests of
+``tests/test_measured.py`` check the headline figures to the digit, key by key; this one
+checks that no figure is left without an output that holds it.
 """
 
 from __future__ import annotations
@@ -58,8 +60,11 @@ NOT_FIGURES: dict[str, dict[str, str]] = {
         "1.0": "the e-manual's stall torque",
         "18": "the robot's servo count",
         "35": "the per_leg_posture action table's length, an input",
+        "30": "the posture limits' height range and the minimum foot gap [mm], inputs",
+        "60": "the posture limits' shift ranges [mm], inputs",
     },
     "docs/baselines.md": {
+        "20": "the policy steps of zero contact after which a leg is taken for lost, an input",
         "0.25": "the foot radius R of the paper's rule [m]",
         "2.6": "the largest difference of the damage table's medians",
         "8.0": "a difference of the damage table's medians",
@@ -124,6 +129,8 @@ NOT_FIGURES: dict[str, dict[str, str]] = {
     },
     "docs/performance.md": {
         "980": "a goal packet's wire time, computed from its 98 bytes at 1 Mbps",
+        "98": "a goal packet's length [bytes], computed",
+        "1000": "the random observations of the export's equality check, an input",
     },
     "docs/robot.md": {
         "0.3": "16 cycles at 50 Hz",
@@ -157,6 +164,9 @@ NOT_FIGURES: dict[str, dict[str, str]] = {
         "29 999": "the last validation seed (train/seeds.py)",
         "12 000": "test block 2's first seed (train/seeds.py)",
         "13 000": "test block 3's first seed (train/seeds.py)",
+        "10 000": "the first test seed, test block 0's (train/seeds.py)",
+        "11 000": "test block 1's first seed (train/seeds.py)",
+        "20 000": "the first validation seed (train/seeds.py); the evaluation interval, an input",
     },
     "docs/viewer.md": {
         "0.41": "the Rerun version",
@@ -175,12 +185,17 @@ def _leaves(x: Any) -> list[float]:
 
 
 SCALES = (1.0, 100.0, 1e3, 1e-3, 1e6, 1e-6)
+#: The scales at which a whole number may be a rounded JSON number: as it is, or as a
+#: percentage. At the unit changes, a whole number of two digits would match too much by
+#: chance (any value within 0.0005 of 0.036 gives 36).
+WHOLE_SCALES = (1.0, 100.0)
+Numbers = tuple[tuple[float, float], ...]
 
 
 @cache
-def _outputs(folder: str) -> tuple[str, tuple[float, ...]]:
+def _outputs(folder: str) -> tuple[str, Numbers]:
     """The text of a producer folder's outputs (and of its ``also`` files), and every JSON
-    number in them, in units of each of ``SCALES``, sorted."""
+    number in them, in units of each of ``SCALES``, sorted, each with its scale."""
     # Not the manifests: their times, loads and versions are not the figures.
     files = [
         f for f in sorted((ROOT / folder).rglob("*")) if f.is_file() and f.name != "manifest.json"
@@ -199,7 +214,7 @@ def _outputs(folder: str) -> tuple[str, tuple[float, ...]]:
                 numbers += _leaves(json.loads(text))
             except json.JSONDecodeError:
                 continue
-    return "\n".join(texts), tuple(sorted(abs(x) * k for x in numbers for k in SCALES))
+    return "\n".join(texts), tuple(sorted((abs(x) * k, k) for x in numbers for k in SCALES))
 
 
 def _sections(text: str) -> list[str]:
@@ -227,7 +242,7 @@ def _sources(section: str) -> list[str]:
     return folders
 
 
-def _found(quoted: str, text: str, numbers: tuple[float, ...]) -> bool:
+def _found(quoted: str, text: str, numbers: Numbers) -> bool:
     written = quoted.replace("−", "-").lstrip("-")
     plain = GROUP.sub("", written)
     for form in {written, plain}:
@@ -235,14 +250,20 @@ def _found(quoted: str, text: str, numbers: tuple[float, ...]) -> bool:
             return True
     # Rounded to the quoted digits: within half a unit of its last digit (and a hair more,
     # for a binary float on the boundary).
+    # A whole number only as it is or as a percentage (``WHOLE_SCALES``).
     digits = len(plain.split(".")[1]) if "." in plain else 0
+    scales = SCALES if digits else WHOLE_SCALES
     value, tol = float(plain), 0.5001 * 10.0**-digits
-    i = bisect.bisect_left(numbers, value - tol)
-    return i < len(numbers) and numbers[i] <= value + tol
+    i = bisect.bisect_left(numbers, (value - tol, -1.0))
+    while i < len(numbers) and numbers[i][0] <= value + tol:
+        if numbers[i][1] in scales:
+            return True
+        i += 1
+    return False
 
 
 @cache
-def _corpus(folders: tuple[str, ...]) -> tuple[str, tuple[float, ...]]:
+def _corpus(folders: tuple[str, ...]) -> tuple[str, Numbers]:
     text = "\n".join(_outputs(f)[0] for f in folders)
     return text, tuple(sorted(x for f in folders for x in _outputs(f)[1]))
 
@@ -290,6 +311,11 @@ def test_the_check_finds_a_figure_that_no_output_holds():
     assert _found(shown, *bench)
     assert not _found(shown + "12345", *bench)
     assert not _found("987654.321", text, numbers)
+    # A whole number matches a rounded JSON number as it is or as a percentage, not after
+    # a unit change; a decimal matches at every scale.
+    assert _found("36", "", ((36.2, 1.0),)) and _found("36", "", ((36.0, 100.0),))
+    assert not _found("36", "", ((36.0, 1e3),)) and not _found("36", "", ((36.0, 1e-3),))
+    assert _found("3.6", "", ((3.6, 1e3),))
 
 
 def test_the_check_reads_whole_numbers_with_their_groups_and_leaves_references_out():
