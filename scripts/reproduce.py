@@ -2,6 +2,7 @@
 
     bash scripts/reproduce.sh --list              # the targets, their producers and minutes
     bash scripts/reproduce.sh measure bench       # regenerate those targets' figures
+    bash scripts/reproduce.sh --only stability    # regenerate those producers' figures
     bash scripts/reproduce.sh --smoke [--keep D]  # every producer at a tiny size
 
 The producers, their commands (run by ``bash -c`` from the repository's root), smoke
@@ -10,7 +11,8 @@ writes into the committed folders (``results/…``), each with its ``manifest.js
 ``--smoke`` runs every producer's ``smoke`` command with ``OUT`` replaced by a folder of its
 own under a temporary directory (or ``--keep D``), and fails unless each exits 0 and leaves
 a ``manifest.json`` naming that producer; it writes nothing under ``results/``. The test
-command runs ``--smoke``.
+command runs ``--smoke``. ``--only NAME …`` picks producers instead of whole targets, for a
+full run or a smoke.
 """
 
 from __future__ import annotations
@@ -97,21 +99,23 @@ def smoke(table: dict[str, dict[str, Any]], base: Path, only: list[str], jobs: i
     return 1 if failed else 0
 
 
-def full(table: dict[str, dict[str, Any]], names: list[str]) -> int:
-    """Runs the full command of every producer of the targets ``names``."""
+def full(table: dict[str, dict[str, Any]], names: list[str], only: tuple[str, ...] = ()) -> int:
+    """Runs the full command of every producer of the targets ``names``, then of the
+    producers ``only``."""
     by_target = targets(table)
     unknown = [n for n in names if n not in by_target]
     if unknown:
         print(f"error: unknown target {unknown}; allowed: {sorted(by_target)}", file=sys.stderr)
         return 2
-    for target in names:
-        for name in by_target[target]:
-            p = table[name]
-            print(f"{target}/{name}: {p['command']} (about {p['minutes']} min)", flush=True)
-            code = subprocess.run(["bash", "-c", p["command"]], cwd=ROOT).returncode
-            if code != 0:
-                print(f"error: {name} exited {code}", file=sys.stderr)
-                return code
+    runs = [(t, n) for t in names for n in by_target[t]]
+    runs += [(table[n]["target"], n) for n in only if (table[n]["target"], n) not in runs]
+    for target, name in runs:
+        p = table[name]
+        print(f"{target}/{name}: {p['command']} (about {p['minutes']} min)", flush=True)
+        code = subprocess.run(["bash", "-c", p["command"]], cwd=ROOT).returncode
+        if code != 0:
+            print(f"error: {name} exited {code}", file=sys.stderr)
+            return code
     return 0
 
 
@@ -120,26 +124,26 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("targets", nargs="*", help="targets to regenerate (see --list)")
     p.add_argument("--list", action="store_true", help="print the targets and producers")
     p.add_argument("--smoke", action="store_true", help="every producer at a tiny size")
-    p.add_argument("--only", nargs="+", default=[], help="with --smoke: these producers")
+    p.add_argument("--only", nargs="+", default=[], help="these producers (see --list)")
     p.add_argument("--keep", type=Path, help="with --smoke: write under this folder")
     p.add_argument("--jobs", type=int, default=2, help="with --smoke: producers at a time")
     a = p.parse_args(argv)
     table = producers()
-    if a.list or (not a.smoke and not a.targets):
+    if a.list or (not a.smoke and not a.targets and not a.only):
         for target, names in targets(table).items():
             minutes = sum(table[n]["minutes"] for n in names)
             print(f"{target} (about {minutes} min): {', '.join(names)}")
         return 0
+    unknown = [n for n in a.only if n not in table]
+    if unknown:
+        print(f"error: unknown producer {unknown}; allowed: {list(table)}", file=sys.stderr)
+        return 2
     if a.smoke:
-        unknown = [n for n in a.only if n not in table]
-        if unknown:
-            print(f"error: unknown producer {unknown}; allowed: {list(table)}", file=sys.stderr)
-            return 2
         if a.keep is not None:
             return smoke(table, a.keep.resolve(), a.only, a.jobs)
         with tempfile.TemporaryDirectory(prefix="hexapod_smoke_") as tmp:
             return smoke(table, Path(tmp), a.only, a.jobs)
-    return full(table, a.targets)
+    return full(table, a.targets, tuple(a.only))
 
 
 if __name__ == "__main__":

@@ -148,3 +148,35 @@ def test_publish_writes_the_outputs_then_the_manifest(tmp_path: Path):
     assert (out / "manifest.json").stat().st_mtime_ns >= path.stat().st_mtime_ns
     m.publish(tmp_path / "plain", "soak", [1, 2])
     assert not (tmp_path / "plain" / "soak.md").exists()
+
+
+def _reproduce():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("reproduce", ROOT / "scripts" / "reproduce.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_reproduce_runs_targets_then_the_producers_named_and_stops_at_a_failure(tmp_path):
+    reproduce = _reproduce()
+    log = tmp_path / "log"
+    table = {
+        "a": {"target": "t", "minutes": 1, "command": f"echo a >> {log}"},
+        "b": {"target": "t", "minutes": 1, "command": f"echo b >> {log}"},
+        "c": {"target": "u", "minutes": 1, "command": f"echo c >> {log}"},
+        "d": {"target": "u", "minutes": 1, "command": f"echo d >> {log}; exit 7"},
+    }
+    assert reproduce.full(table, ["t"], ("c", "a")) == 0
+    assert log.read_text().split() == ["a", "b", "c"]
+    log.unlink()
+    assert reproduce.full(table, [], ("d", "c")) == 7
+    assert log.read_text().split() == ["d"]
+    assert reproduce.full(table, ["nope"]) == 2
+
+
+def test_reproduce_refuses_an_unknown_producer(capsys):
+    assert _reproduce().main(["--only", "no_such_producer"]) == 2
+    assert "unknown producer ['no_such_producer']" in capsys.readouterr().err
