@@ -15,7 +15,8 @@ every one of them passes. The Python tests run on two workers, as the test comma
 test shares the cores with the hogs and, while the two groups overlap (the Python group ends
 first), with the other group's tests. ``--whole`` runs the test command itself instead
 (about twice its unloaded time each) and writes under ``OUT/whole``. Writes
-``OUT/stress_tests.json`` (each run's verdict, duration and the failures' last lines) and
+``OUT/stress_tests.json`` (each run's verdict, duration, and for a failed command its last
+lines and the lines that name what failed) and
 ``OUT/manifest.json``. It is a soak, not part of the test command. ``--smoke`` checks the
 script itself: one run, no hogs (unless ``--runs``/``--hogs`` say otherwise), one fast
 pytest node and one fast Rust test target (``SMOKE_PYTESTS``, ``SMOKE_RUST_TESTS``).
@@ -27,6 +28,7 @@ import argparse
 import json
 import multiprocessing as mp
 import os
+import re
 import subprocess
 import sys
 import time
@@ -86,11 +88,31 @@ def _groups(
     return [[[*pytest, *pytests]], rust]
 
 
+#: The lines of a failed command's output that name what failed, wherever they are in it
+#: (pytest's ``FAILED``/``ERROR`` summary, nextest's ``FAIL``, the smoke's ``error:``, the
+#: test command's stage lines).
+FAILURE_LINE = re.compile(
+    r"^(?:FAILED |ERROR |\s*FAIL \[|error|== |smoke: |smoke \S+: FAILED|test result: FAILED)"
+)
+
+
+def _failure_lines(out: str, limit: int = 200) -> list[str]:
+    return [line for line in out.splitlines() if FAILURE_LINE.match(line)][:limit]
+
+
 def _run(cmd: list[str]) -> dict[str, Any]:
     t0 = time.monotonic()
     try:
-        r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=COMMAND_TIMEOUT_S)
-        code, out = r.returncode, (r.stdout + r.stderr)
+        # One stream, in the order the command wrote it, so that the tail is its end.
+        r = subprocess.run(
+            cmd,
+            cwd=ROOT,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            timeout=COMMAND_TIMEOUT_S,
+        )
+        code, out = r.returncode, r.stdout
     except subprocess.TimeoutExpired as e:
         code, out = -1, f"hung: no end after {e.timeout} s"
     return {
@@ -98,6 +120,7 @@ def _run(cmd: list[str]) -> dict[str, Any]:
         "exit": code,
         "seconds": round(time.monotonic() - t0, 1),
         "tail": [] if code == 0 else out.strip().splitlines()[-30:],
+        "failures": [] if code == 0 else _failure_lines(out),
     }
 
 
@@ -184,6 +207,8 @@ def main(argv: list[str] | None = None) -> int:
             print(
                 f"run {k + 1}/{a.runs}: {'pass' if ok else 'FAIL'} "
                 f"({seconds:.0f} s, load {os.getloadavg()[0]:.1f})",
+                *(line for s in steps for line in s["failures"]),
+                sep="\n",
                 flush=True,
             )
     finally:
