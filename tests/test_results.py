@@ -150,14 +150,45 @@ def test_publish_writes_the_outputs_then_the_manifest(tmp_path: Path):
     assert not (tmp_path / "plain" / "soak.md").exists()
 
 
-def _reproduce():
+def _script(name: str):
     import importlib.util
 
-    spec = importlib.util.spec_from_file_location("reproduce", ROOT / "scripts" / "reproduce.py")
+    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
+
+
+def _reproduce():
+    return _script("reproduce")
+
+
+def test_stress_tests_keeps_the_lines_that_name_a_failure_in_their_order():
+    stress = _script("stress_tests")
+    out = "\n".join(
+        [
+            "== pytest (at 900 s)",
+            "tests/test_a.py ....",
+            "FAILED tests/test_a.py::test_b - AssertionError: late",
+            "        PASS [   1.0s] hexapod-robot::x y",
+            "        FAIL [   2.0s] hexapod-robot::servo_resets a_walk",
+            "smoke measure: FAILED, exit -1 (600.0 s)",
+            "smoke soak: ok (80.0 s)",
+            "error: measure exited 1",
+        ]
+    )
+    assert stress._failure_lines(out) == [
+        "== pytest (at 900 s)",
+        "FAILED tests/test_a.py::test_b - AssertionError: late",
+        "        FAIL [   2.0s] hexapod-robot::servo_resets a_walk",
+        "smoke measure: FAILED, exit -1 (600.0 s)",
+        "error: measure exited 1",
+    ]
+    # One stream: what a command writes to stderr after its stdout ends the tail.
+    step = stress._run(["bash", "-c", "echo FAILED first; echo late >&2; exit 3"])
+    assert step["exit"] == 3 and step["tail"] == ["FAILED first", "late"]
+    assert step["failures"] == ["FAILED first"]
 
 
 def test_reproduce_runs_targets_then_the_producers_named_and_stops_at_a_failure(tmp_path):
