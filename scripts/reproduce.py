@@ -12,12 +12,15 @@ writes into the committed folders (``results/…``), each with its ``manifest.js
 own under a temporary directory (or ``--keep D``), and fails unless each exits 0 and leaves
 a ``manifest.json`` naming that producer; it writes nothing under ``results/``. The test
 command runs ``--smoke``. ``--only NAME …`` picks producers instead of whole targets, for a
-full run or a smoke.
+full run or a smoke. A full run orders its producers so that each runs after those it reads
+the written files of (the estimator after the calibration, say), whatever order the targets
+are given in.
 """
 
 from __future__ import annotations
 
 import argparse
+import fnmatch
 import json
 import shlex
 import subprocess
@@ -44,6 +47,38 @@ def targets(table: dict[str, dict[str, Any]]) -> dict[str, list[str]]:
     for name, p in table.items():
         out.setdefault(p["target"], []).append(name)
     return out
+
+
+def inputs_of(table: dict[str, dict[str, Any]], name: str) -> list[str]:
+    """The producers whose written files (``also``: the calibration, the damage rule) are
+    among producer ``name``'s sources, in file order."""
+    groups = tomllib.loads(REGISTRY.read_text()).get("globs", {})
+    globs = [g for src in table[name].get("sources", []) for g in groups.get(src[1:], [src])]
+    return [
+        other
+        for other, p in table.items()
+        if other != name and any(fnmatch.fnmatch(f, g) for f in p.get("also", []) for g in globs)
+    ]
+
+
+def run_order(table: dict[str, dict[str, Any]], names: list[str]) -> list[str]:
+    """``names`` reordered so that a producer runs after those of ``names`` whose written
+    files it reads (``inputs_of``), otherwise in the order given."""
+    done: list[str] = []
+
+    def visit(n: str, path: tuple[str, ...]) -> None:
+        if n in done:
+            return
+        if n in path:
+            raise ValueError(f"producers read each other's files: {' -> '.join((*path, n))}")
+        for m in inputs_of(table, n):
+            if m in names:
+                visit(m, (*path, n))
+        done.append(n)
+
+    for n in names:
+        visit(n, ())
+    return done
 
 
 def _run(name: str, command: str, timeout_s: float) -> tuple[int, float, str]:
@@ -101,17 +136,18 @@ def smoke(table: dict[str, dict[str, Any]], base: Path, only: list[str], jobs: i
 
 def full(table: dict[str, dict[str, Any]], names: list[str], only: tuple[str, ...] = ()) -> int:
     """Runs the full command of every producer of the targets ``names``, then of the
-    producers ``only``."""
+    producers ``only``; a producer after those of them whose written files it reads
+    (``run_order``)."""
     by_target = targets(table)
     unknown = [n for n in names if n not in by_target]
     if unknown:
         print(f"error: unknown target {unknown}; allowed: {sorted(by_target)}", file=sys.stderr)
         return 2
-    runs = [(t, n) for t in names for n in by_target[t]]
-    runs += [(table[n]["target"], n) for n in only if (table[n]["target"], n) not in runs]
-    for target, name in runs:
+    asked = [n for t in names for n in by_target[t]]
+    asked += [n for n in only if n not in asked]
+    for name in run_order(table, asked):
         p = table[name]
-        print(f"{target}/{name}: {p['command']} (about {p['minutes']} min)", flush=True)
+        print(f"{p['target']}/{name}: {p['command']} (about {p['minutes']} min)", flush=True)
         code = subprocess.run(["bash", "-c", p["command"]], cwd=ROOT).returncode
         if code != 0:
             print(f"error: {name} exited {code}", file=sys.stderr)

@@ -211,3 +211,21 @@ def test_reproduce_runs_targets_then_the_producers_named_and_stops_at_a_failure(
 def test_reproduce_refuses_an_unknown_producer(capsys):
     assert _reproduce().main(["--only", "no_such_producer"]) == 2
     assert "unknown producer ['no_such_producer']" in capsys.readouterr().err
+
+
+def test_reproduce_runs_a_producer_after_those_whose_written_files_it_reads():
+    reproduce = _reproduce()
+    table = reproduce.producers()
+    assert reproduce.inputs_of(table, "estimator") == ["calibration"]
+    assert reproduce.inputs_of(table, "baselines_report") == ["calibration", "damage"]
+    assert reproduce.inputs_of(table, "calibration") == []
+    order = reproduce.run_order(table, ["estimator", "energy", "grid_025", "damage", "calibration"])
+    assert order == ["calibration", "estimator", "energy", "damage", "grid_025"]
+    # A producer not asked for is not added.
+    assert reproduce.run_order(table, ["estimator"]) == ["estimator"]
+    loop = {
+        "a": {"sources": ["b.json"], "also": ["a.json"]},
+        "b": {"sources": ["a.json"], "also": ["b.json"]},
+    }
+    with pytest.raises(ValueError, match="a -> b -> a"):
+        reproduce.run_order(loop, ["a", "b"])
