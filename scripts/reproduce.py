@@ -3,6 +3,7 @@
     bash scripts/reproduce.sh --list              # the targets, their producers and minutes
     bash scripts/reproduce.sh measure bench       # regenerate those targets' figures
     bash scripts/reproduce.sh --only stability    # regenerate those producers' figures
+    bash scripts/reproduce.sh --stale [--list]    # regenerate (or name) the stale figures
     bash scripts/reproduce.sh --smoke [--keep D]  # every producer at a tiny size
 
 The producers, their commands (run by ``bash -c`` from the repository's root), smoke
@@ -12,9 +13,11 @@ writes into the committed folders (``results/…``), each with its ``manifest.js
 own under a temporary directory (or ``--keep D``), and fails unless each exits 0 and leaves
 a ``manifest.json`` naming that producer; it writes nothing under ``results/``. The test
 command runs ``--smoke``. ``--only NAME …`` picks producers instead of whole targets, for a
-full run or a smoke. A full run orders its producers so that each runs after those it reads
-the written files of (the estimator after the calibration, say), whatever order the targets
-are given in.
+full run or a smoke; ``--stale`` picks the producers with a stale output (sources changed
+after its manifest's commit, as ``tests/test_results.py`` finds them), so that a
+regeneration cut short goes on where it stopped. A full run orders its producers so that
+each runs after those it reads the written files of (the estimator after the calibration,
+say), whatever order the targets are given in.
 """
 
 from __future__ import annotations
@@ -79,6 +82,27 @@ def run_order(table: dict[str, dict[str, Any]], names: list[str]) -> list[str]:
     for n in names:
         visit(n, ())
     return done
+
+
+def owner(table: dict[str, dict[str, Any]], folder: str) -> str | None:
+    """The producer whose output folder holds ``folder`` (relative to the root)."""
+    owners = [n for n, p in table.items() if f"{folder}/".startswith(f"{p['out']}/")]
+    return owners[0] if owners else None
+
+
+def stale_producers(table: dict[str, dict[str, Any]]) -> list[str]:
+    """The producers with an output whose sources changed after its manifest's commit, or
+    with no manifest, in file order: what a regeneration still has to run."""
+    from hexapod_env.manifest import changed_sources, producer_sources
+
+    stale = {n for n, p in table.items() if not (ROOT / p["out"] / "manifest.json").is_file()}
+    for path in sorted((ROOT / "results").rglob("manifest.json")):
+        name = owner(table, path.parent.relative_to(ROOT).as_posix())
+        if name is None or name in stale:
+            continue
+        if changed_sources(json.loads(path.read_text()), producer_sources(name)):
+            stale.add(name)
+    return [n for n in table if n in stale]
 
 
 def _run(name: str, command: str, timeout_s: float) -> tuple[int, float, str]:
@@ -163,8 +187,20 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--only", nargs="+", default=[], help="these producers (see --list)")
     p.add_argument("--keep", type=Path, help="with --smoke: write under this folder")
     p.add_argument("--jobs", type=int, default=2, help="with --smoke: producers at a time")
+    p.add_argument(
+        "--stale",
+        action="store_true",
+        help="the producers whose figures are stale (with --list: name them, in run order)",
+    )
     a = p.parse_args(argv)
     table = producers()
+    if a.stale:
+        names = run_order(table, stale_producers(table))
+        if a.list:
+            minutes = sum(table[n]["minutes"] for n in names)
+            print(f"stale (about {minutes} min, in run order): {', '.join(names) or 'none'}")
+            return 0
+        a.only = [*a.only, *(n for n in names if n not in a.only)]
     if a.list or (not a.smoke and not a.targets and not a.only):
         for target, names in targets(table).items():
             minutes = sum(table[n]["minutes"] for n in names)

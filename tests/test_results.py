@@ -229,3 +229,13 @@ def test_reproduce_runs_a_producer_after_those_whose_written_files_it_reads():
     }
     with pytest.raises(ValueError, match="a -> b -> a"):
         reproduce.run_order(loop, ["a", "b"])
+
+
+@needs_history
+def test_reproduce_stale_names_the_producers_of_the_stale_figures():
+    reproduce = _reproduce()
+    table = reproduce.producers()
+    expected = {reproduce.owner(table, folder) for folder in STALE}
+    assert set(reproduce.stale_producers(table)) == expected
+    assert reproduce.owner(table, "results/quick_preset/ablation") == "quick_preset"
+    assert reproduce.owner(table, "results/quick_preset_x") is None
