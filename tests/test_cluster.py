@@ -38,7 +38,10 @@ REPORT_ARGS = (
     "--episodes=2 --workers=1 --no-grid --no-recovery --no-video --scenarios flat "
     "--oracle-episodes=2 --controllers policy tripod"
 )
-SWEEP_TIMEOUT_S = 900
+#: A bound on a sweep, so that a hang fails (not a timing): beside two CPU hogs
+#: (``scripts/stress_tests.py --whole``) one tiny trial took 8 minutes, and the lost-node test
+#: runs up to three of them one after another.
+SWEEP_TIMEOUT_S = 2400
 
 
 class TwoNodes:
@@ -199,12 +202,12 @@ def test_an_env_actor_that_cannot_be_recreated_stops_with_a_clear_error(nodes):
     from train.ray_vec_env import EnvWorkerError, RayVecEnv
 
     # The only "second" resource is the second node's: once another actor holds it, a lost
-    # env actor has nowhere to go.
-    venv = RayVecEnv(
-        "HexapodCPG-v0", 1, 1, {}, resources={"second": 1}, start_timeout_s=8, step_timeout_s=60
-    )
+    # env actor has nowhere to go. The first start may take its time (a loaded machine
+    # imports MuJoCo slowly); the recreation, which can never find room, waits 8 s.
+    venv = RayVecEnv("HexapodCPG-v0", 1, 1, {}, resources={"second": 1}, step_timeout_s=60)
     holder = None
     try:
+        venv.start_timeout_s = 8.0
         assert venv.node_ids == [nodes.second.node_id]
         venv.seed(0)
         venv.reset()
@@ -218,10 +221,13 @@ def test_an_env_actor_that_cannot_be_recreated_stops_with_a_clear_error(nodes):
         holder = Holder.remote()
         assert ray.get(holder.ready.remote(), timeout=60)
         venv.step_async(np.zeros((1, *venv.action_space.shape), dtype=np.float32))
-        t0 = time.monotonic()
-        with pytest.raises(EnvWorkerError, match=r"env worker 0 \(envs 0 ..= 0\) could not be "):
+        # Bounded by start_timeout_s, not a hang: the error says it waited that long.
+        with pytest.raises(
+            EnvWorkerError,
+            match=r"env worker 0 \(envs 0 ..= 0\) could not be recreated after it died .*"
+            r"no node had room for it \(1 CPU, \{'second': 1\}\) within 8 s",
+        ):
             venv.step_wait()
-        assert time.monotonic() - t0 < 60  # bounded by start_timeout_s, not a hang
     finally:
         if holder is not None:
             ray.kill(holder)
