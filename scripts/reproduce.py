@@ -196,7 +196,7 @@ def main(argv: list[str] | None = None) -> int:
     table = producers()
     if a.stale:
         names = run_order(table, stale_producers(table))
-        if a.list:
+        if a.list or not (names or a.only or a.targets):
             minutes = sum(table[n]["minutes"] for n in names)
             print(f"stale (about {minutes} min, in run order): {', '.join(names) or 'none'}")
             return 0
