@@ -207,7 +207,6 @@ def test_an_env_actor_that_cannot_be_recreated_stops_with_a_clear_error(nodes):
     venv = RayVecEnv("HexapodCPG-v0", 1, 1, {}, resources={"second": 1}, step_timeout_s=60)
     holder = None
     try:
-        venv.start_timeout_s = 8.0
         assert venv.node_ids == [nodes.second.node_id]
         venv.seed(0)
         venv.reset()
@@ -220,6 +219,7 @@ def test_an_env_actor_that_cannot_be_recreated_stops_with_a_clear_error(nodes):
 
         holder = Holder.remote()
         assert ray.get(holder.ready.remote(), timeout=60)
+        venv.start_timeout_s = 8.0
         venv.step_async(np.zeros((1, *venv.action_space.shape), dtype=np.float32))
         # Bounded by start_timeout_s, not a hang: the error says it waited that long.
         with pytest.raises(
