@@ -39,7 +39,7 @@ REPORT_ARGS = (
     "--oracle-episodes=2 --controllers policy tripod"
 )
 #: A bound on a sweep, so that a hang fails (not a timing): beside two CPU hogs
-#: (``scripts/stress_tests.py --whole``) one tiny trial took 8 minutes, and the lost-node test
+#: (``scripts/stress_tests.py --whole``) one tiny trial took about 8 minutes, and the lost-node test
 #: runs up to three of them one after another.
 SWEEP_TIMEOUT_S = 2400
 
