@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import re
 import subprocess
+import sys
 import tomllib
 from pathlib import Path
 
@@ -156,6 +157,7 @@ def _script(name: str):
     spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module  # a dataclass resolves its annotations through it
     spec.loader.exec_module(module)
     return module
 
@@ -239,3 +241,66 @@ def test_reproduce_stale_names_the_producers_of_the_stale_figures():
     assert set(reproduce.stale_producers(table)) == expected
     assert reproduce.owner(table, "results/quick_preset/ablation") == "quick_preset"
     assert reproduce.owner(table, "results/quick_preset_x") is None
+
+
+def _fake_quick_output(src: Path, seeds: tuple[int, ...]) -> None:
+    for report in ("report", "report_tripod"):
+        (src / report / "videos").mkdir(parents=True)
+        (src / report / "manifest.json").write_text('{"producer": "quick_preset"}')
+        (src / report / "report.md").write_text(f"# {report}\n")
+        (src / report / "videos" / "policy.gif").write_bytes(b"GIF89a")
+        (src / report / "episodes.npz").write_bytes(b"not committed")
+    for s in seeds:
+        for run in (f"ppo_quick_s{s}", f"ppo_quick_tripod_s{s}"):
+            (src / run / "checkpoints").mkdir(parents=True)
+            (src / run / "checkpoints" / "model.zip").write_bytes(b"not committed")
+            for name in ("config.yml", "spec.toml", "evaluation.json"):
+                (src / run / name).write_text(f"{run}/{name}")
+    (src / "compare.md").write_text("# compare\n")
+    (src / "compare.json").write_text("{}")
+
+
+def test_publishing_replaces_a_report_and_keeps_its_readme(tmp_path: Path) -> None:
+    pub = _script("publish_reports")
+    src, dst = tmp_path / "out", tmp_path / "results"
+    _fake_quick_output(src, (0, 1, 2))
+    (dst / "ablation" / "runs" / "old_run").mkdir(parents=True)
+    (dst / "README.md").write_text("by hand")
+    (dst / "ablation" / "README.md").write_text("by hand too")
+    (dst / "old_plot.png").write_bytes(b"from an earlier report")
+    (dst / "ablation" / "runs" / "old_run" / "config.yml").write_text("earlier")
+    written = pub.publish(pub.LAYOUTS["quick"], src, dst)
+    got = sorted(p.relative_to(dst).as_posix() for p in dst.rglob("*") if p.is_file())
+    runs = [
+        f"{into}runs/{run}_s{s}/{name}"
+        for into, run in (("", "ppo_quick"), ("ablation/", "ppo_quick_tripod"))
+        for s in (0, 1, 2)
+        for name in ("config.yml", "evaluation.json", "spec.toml")
+    ]
+    reports = [
+        f"{into}{name}"
+        for into in ("", "ablation/")
+        for name in ("manifest.json", "report.md", "videos/policy.gif")
+    ]
+    expected = ["README.md", "ablation/README.md", "ablation/compare.json", "ablation/compare.md"]
+    assert got == sorted([*expected, *runs, *reports])
+    assert len(written) == len(got) - 2
+    assert (dst / "README.md").read_text() == "by hand"
+    assert (dst / "runs/ppo_quick_s1/spec.toml").read_text() == "ppo_quick_s1/spec.toml"
+
+
+def test_publishing_an_unfinished_run_names_it_and_writes_nothing(tmp_path: Path) -> None:
+    pub = _script("publish_reports")
+    src, dst = tmp_path / "out", tmp_path / "results"
+    _fake_quick_output(src, (0, 1))
+    dst.mkdir()
+    (dst / "report.md").write_text("the committed report")
+    with pytest.raises(FileNotFoundError, match=r"ppo_quick_s2/config\.yml: the run is missing"):
+        pub.publish(pub.LAYOUTS["quick"], src, dst)
+    assert (dst / "report.md").read_text() == "the committed report"
+    assert pub.main(["quick", "--src", str(src), "--dst", str(dst), "--no-ship"]) == 2
+    assert [p.name for p in dst.iterdir()] == ["report.md"]
+    args = ["quick", "--src", str(src), "--dst", str(dst), "--seeds", "0", "1", "--no-ship"]
+    assert pub.main(args) == 0
+    assert not (dst / "runs" / "ppo_quick_s2").exists()
+    assert (dst / "runs" / "ppo_quick_s1" / "evaluation.json").is_file()
