@@ -108,6 +108,15 @@ def test_results_stale_toml_lists_exactly_the_figures_whose_sources_changed():
         assert entry["regenerate"] == f"bash scripts/reproduce.sh {target}", folder
 
 
+def test_a_full_run_measures_anew_what_its_producer_would_read_back():
+    """``train.calibrate --measurements F`` reads F when it exists (a cache for retuning): a
+    regeneration that kept it would recompute the tables from an earlier code's
+    measurements. Every full command that passes one removes it first."""
+    for name, p in PRODUCERS.items():
+        for cached in re.findall(r"--measurements (\S+)", p["command"]):
+            assert f"rm -f {cached} && " in p["command"], (name, p["command"])
+
+
 def test_every_results_path_the_docs_name_exists():
     docs = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
     docs += sorted(RESULTS.rglob("README.md"))
