@@ -51,6 +51,12 @@ def test_the_calibration_ships_in_the_package_and_covers_every_gait():
     # Calibrated on validation seeds only.
     used = [s for pair in cal["fit"]["seeds"].values() for s in pair]
     assert all(s in seeds.VALIDATION for s in used), used
+    # The closed-loop baselines' gains, fitted by the same run to these tables (without
+    # them every `<gait>_closed_loop` walks open-loop).
+    closed = cal["closed_loop"]
+    assert set(closed) >= set(GAITS) and closed["command"] == cal["command"]
+    assert all(set(closed[g]) >= {"kp_velocity", "ki_velocity", "kp_yaw", "ki_yaw"} for g in GAITS)
+    assert all(s in seeds.VALIDATION for s in closed["fit"]["seeds"])
 
 
 def test_every_baseline_is_made_by_name_and_a_bad_name_is_refused():

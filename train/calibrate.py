@@ -33,6 +33,9 @@ Per gait (``docs/baselines.md`` describes the fit and its figures):
    target) and the RMS of the per-step error (which adds the oscillation within a stride).
 6. **Oracle.** On the oracle block, every calibrated gait in every scenario of
    ``train.evaluate``; the best mean return names the oracle's gait per scenario.
+7. **Closed-loop gains.** ``train.closed_loop.tune`` on the tuning episodes, with the tables
+   just fitted: the PI gains of the closed-loop baselines (the file's ``closed_loop``
+   block; without it they would walk open-loop).
 
 Every episode is reset with a seed of the validation range (``train/seeds.py``), never a
 test seed.
@@ -610,6 +613,14 @@ def main(argv: list[str] | None = None) -> int:
     cal["command"] = "python -m train.calibrate " + " ".join(
         argv if argv is not None else sys.argv[1:]
     )
+    # 7. Closed-loop gains, fitted to these tables (module doc).
+    from train import closed_loop
+
+    t0 = time.monotonic()
+    sizes = SMOKE if a.smoke else FULL
+    block = closed_loop.tune(cal, a.tune_episodes, a.workers, dict(sizes.env_kwargs))
+    cal["closed_loop"] = {**block, "command": cal["command"]}
+    print(f"closed loop ({time.monotonic() - t0:.0f} s)", flush=True)
     a.out.parent.mkdir(parents=True, exist_ok=True)
     a.out.write_text(json.dumps(cal, indent=1) + "\n")
     if a.measurements is not None:

@@ -9,7 +9,9 @@ speed, a direction and a yaw rate together), the velocity gains (``VELOCITY_GAIN
 0) are chosen by the tracking cost of ``train.calibrate.tracking_cost``, then the yaw gains
 (``YAW_GAINS``) with the chosen velocity gains; the estimate's filter is ``FILTER_S``. The
 chosen gains and every candidate's cost go into the calibration file's ``closed_loop`` block
-(the calibration's other entries are kept).
+(the calibration's other entries are kept). ``python -m train.calibrate`` runs this tuning as
+its last stage, so the committed calibration always carries gains fitted to its own tables;
+this command re-tunes the gains alone.
 """
 
 from __future__ import annotations
@@ -45,8 +47,11 @@ def gains(velocity: tuple[float, float], yaw: tuple[float, float]) -> dict[str, 
     }
 
 
-def tune(cal: dict[str, Any], episodes: int, workers: int) -> dict[str, Any]:
-    """The ``closed_loop`` block of the calibration ``cal`` (module doc)."""
+def tune(
+    cal: dict[str, Any], episodes: int, workers: int, env_kwargs: dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """The ``closed_loop`` block of the calibration ``cal`` (module doc); ``env_kwargs``:
+    the tuning episodes' env options (a smoke calibration's shorter episodes)."""
     tune_seeds = seeds.take(seeds.CALIBRATION, episodes)
     pool = mp.get_context("forkserver").Pool(workers)
 
@@ -60,7 +65,7 @@ def tune(cal: dict[str, Any], episodes: int, workers: int) -> dict[str, Any]:
                         "name": f"{g}_closed_loop",
                         "tuning": [g, k],
                         "calibration": with_gains,
-                        "env_kwargs": {},
+                        "env_kwargs": dict(env_kwargs or {}),
                         "seeds": tune_seeds,
                     }
                 )
