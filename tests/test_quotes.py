@@ -91,6 +91,7 @@ NOT_FIGURES: dict[str, dict[str, str]] = {
     },
     "docs/cluster.md": {
         "3.11": "the Python version",
+        "2.60": "Ray's version (2.60.0)",
         "300": "the env actors' start and step timeouts [s], inputs",
         "25 600": "100 nodes × 16 cores × 16 envs, the estimate's inputs",
         "256": "the robust preset's n_steps, an input",
