@@ -216,7 +216,10 @@ def main(argv: list[str] | None = None) -> int:
     seeds = list(range(1, size.repeats + 1))
     config = CONFIG + (SMOKE_CONFIG if args.smoke else "")
     manifest = Manifest.start(seeds=seeds, producer="soak")
-    results: dict[str, Any] = {"machine": "2 cores shared with other jobs; medians of repeats"}
+    load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
+    results: dict[str, Any] = {
+        "machine": f"{os.cpu_count()} cores, load average {load} at the start; medians of repeats"
+    }
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         rates: dict[str, Any] = {}
