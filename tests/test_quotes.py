@@ -66,9 +66,6 @@ NOT_FIGURES: dict[str, dict[str, str]] = {
     "docs/baselines.md": {
         "20": "the policy steps of zero contact after which a leg is taken for lost, an input",
         "0.25": "the foot radius R of the paper's rule [m]",
-        "2.6": "the largest difference of the damage table's medians",
-        "8.0": "a difference of the damage table's medians",
-        "17.1": "a difference of the damage table's medians",
         "0.4": "the randomised friction and the yaw range of the commands",
         "0.05": "the slowest held command of the leg-failure episodes [m/s]",
         "0.12": "the fastest held command of the leg-failure episodes [m/s]",
@@ -150,9 +147,6 @@ NOT_FIGURES: dict[str, dict[str, str]] = {
         "4096": "the stdin line limit [bytes], an input",
     },
     "docs/sim-to-real.md": {
-        "11.1": "the hidden truth's supply voltage",
-        "0.57": "the hidden truth's backlash [°]",
-        "1.4": "the e-manual's rotor inertia",
         "0.98": "a goal packet's wire time at 1 Mbps",
         "254": "the AX-12A's gear ratio",
         "59": "the e-manual's no-load speed [rpm]",
