@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import fnmatch
+import functools
 import json
 import shlex
 import subprocess
@@ -52,11 +53,18 @@ def targets(table: dict[str, dict[str, Any]]) -> dict[str, list[str]]:
     return out
 
 
+@functools.cache
+def _groups() -> dict[str, list[str]]:
+    """The registry's ``[globs]`` table (the ``@group`` a source may name)."""
+    return dict(tomllib.loads(REGISTRY.read_text()).get("globs", {}))
+
+
 def inputs_of(table: dict[str, dict[str, Any]], name: str) -> list[str]:
     """The producers whose written files (``also``: the calibration, the damage rule) are
     among producer ``name``'s sources, in file order."""
-    groups = tomllib.loads(REGISTRY.read_text()).get("globs", {})
-    globs = [g for src in table[name].get("sources", []) for g in groups.get(src[1:], [src])]
+    from hexapod_env.manifest import expand_sources
+
+    globs = expand_sources(table[name].get("sources", []), _groups())
     return [
         other
         for other, p in table.items()

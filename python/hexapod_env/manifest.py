@@ -90,10 +90,15 @@ def producer_sources(name: str, registry: Path = PRODUCERS) -> list[str]:
     producers = table.get("producer", {})
     if name not in producers:
         raise KeyError(f"producer {name!r} is not in {registry.name}; allowed: {sorted(producers)}")
+    return expand_sources(producers[name].get("sources", []), table.get("globs", {}))
+
+
+def expand_sources(sources: list[str], groups: dict[str, list[str]]) -> list[str]:
+    """``sources`` with each ``@group`` replaced by its globs in ``groups`` (a registry's
+    ``[globs]`` table), in order, each glob once; ``KeyError`` for an unknown group."""
     out: list[str] = []
-    for src in producers[name].get("sources", []):
-        group = src[1:] if src.startswith("@") else None
-        for item in table["globs"][group] if group is not None else [src]:
+    for src in sources:
+        for item in groups[src[1:]] if src.startswith("@") else [src]:
             if item not in out:
                 out.append(item)
     return out
