@@ -56,27 +56,25 @@ class Layout:
     ship: str = ""
 
 
+def _with_ablation(preset: str, dst: str) -> Layout:
+    """The layout of a preset reported beside its tripod-locked ablation (quick.sh and
+    robust.sh): the report, the ablation's report and the comparison in ``ablation/``, the
+    preset's own runs shipped."""
+    return Layout(
+        f"out/{preset}",
+        dst,
+        (
+            Part("report", f"ppo_{preset}_s{{s}}"),
+            Part("report_tripod", f"ppo_{preset}_tripod_s{{s}}", "ablation"),
+        ),
+        compare_into="ablation",
+        ship=f"ppo_{preset}_s{{s}}",
+    )
+
+
 LAYOUTS = {
-    "quick": Layout(
-        "out/quick",
-        "results/quick_preset",
-        (
-            Part("report", "ppo_quick_s{s}"),
-            Part("report_tripod", "ppo_quick_tripod_s{s}", "ablation"),
-        ),
-        compare_into="ablation",
-        ship="ppo_quick_s{s}",
-    ),
-    "robust": Layout(
-        "out/robust",
-        "results/robust_report",
-        (
-            Part("report", "ppo_robust_s{s}"),
-            Part("report_tripod", "ppo_robust_tripod_s{s}", "ablation"),
-        ),
-        compare_into="ablation",
-        ship="ppo_robust_s{s}",
-    ),
+    "quick": _with_ablation("quick", "results/quick_preset"),
+    "robust": _with_ablation("robust", "results/robust_report"),
     "posture": Layout(
         "out/posture",
         "results/posture_report",
