@@ -26,7 +26,7 @@ STAGE="${2:-all}"
 BLOCK="${BLOCK:-4}"
 REUSE=()
 if [ "$BLOCK" = 4 ]; then
-  REUSE=(--reuse-test-block "a reproduction of results/quick_preset (scripts/quick.sh)")
+  REUSE=(--reuse-test-block "the quick preset's report of block 4 (train/test_blocks.toml): beside the baselines reported there alone, or a reproduction of results/quick_preset")
 fi
 if [ "${HEXAPOD_SKIP_SETUP:-0}" != 1 ]; then
   bash scripts/setup.sh

@@ -464,8 +464,8 @@ def main(argv: list[str] | None = None) -> int:
         "--test-block",
         type=int,
         default=default["test_block"],
-        help="test block of train/seeds.py (its ledger, TEST_BLOCKS, says which is whose; "
-        "default: the first block not in it)",
+        help="test block of train/seeds.py (its ledger, train/test_blocks.toml, says which "
+        "is whose; default: the first block not in it)",
     )
     p.add_argument(
         "--reuse-test-block",

@@ -24,6 +24,9 @@ block's report, say); the report's header then says that the block is reused, an
 
 from __future__ import annotations
 
+import tomllib
+from pathlib import Path
+
 TRAINING = range(0, 10_000)
 TEST = range(10_000, 20_000)
 VALIDATION = range(20_000, 30_000)
@@ -45,26 +48,17 @@ DAMAGE = range(24_000, 25_000)
 SMOKE = range(29_000, 30_000)
 
 
+def _ledger() -> dict[int, str]:
+    """``train/test_blocks.toml``'s blocks, by number."""
+    with (Path(__file__).with_name("test_blocks.toml")).open("rb") as f:
+        return {int(k): str(v) for k, v in tomllib.load(f)["blocks"].items()}
+
+
 #: Seeds of a test block.
 TEST_BLOCK_SIZE = 1000
-#: The ledger: every test block a committed report used, and for which design.
-TEST_BLOCKS = {
-    0: "version 0.1.0: the quick preset's report (the main job); the robust preset's "
-    "report, then the robust preset again after its teacher and DAgger rounds changed "
-    "(two designs on one block, before this ledger existed)",
-    1: "version 0.2.0 (state estimate in the observation, envelope-scaled reward, "
-    "electrical energy, closed-loop baselines): the quick preset's three-seed report "
-    "and its ablation quick_tripod's, for their paired comparison (scripts/quick.sh; both "
-    "designs fixed before either report), and the main job's report of its seed 0",
-    2: "version 0.2.0: the robust preset's three-seed report (scripts/robust.sh) and its "
-    "ablation robust_tripod's, for their paired comparison (both designs fixed before "
-    "either report; the ablation reported by version 0.3.0's code, whose simulation is "
-    "0.2.0's bit for bit)",
-    3: "version 0.3.0 with the posture (unreleased): the robust_posture preset's three-seed "
-    "report with the damage rule, and the robust preset's policies reported again beside it, "
-    "for their paired comparison (scripts/posture.sh; both designs and the damage rule fixed "
-    "before either report)",
-}
+#: The ledger: every test block a committed report used, and for which design
+#: (``train/test_blocks.toml``, a record kept apart from the code).
+TEST_BLOCKS = _ledger()
 
 
 class SeedError(ValueError):
@@ -93,7 +87,7 @@ def free_test_block() -> int:
     for k in range(n):
         if k not in TEST_BLOCKS:
             return k
-    raise SeedError(f"every one of the {n} test blocks is in the ledger (train/seeds.py)")
+    raise SeedError(f"every one of the {n} test blocks is in the ledger (train/test_blocks.toml)")
 
 
 def check_test_block(k: int, reuse: str | None = None) -> str | None:
@@ -105,8 +99,8 @@ def check_test_block(k: int, reuse: str | None = None) -> str | None:
         return None
     if not reuse or not reuse.strip():
         raise SeedError(
-            f"test block {k} is in the ledger of train/seeds.py ({TEST_BLOCKS[k]}). A block "
-            f"serves one report of one design: take a fresh one (--test-block "
+            f"test block {k} is in the ledger of train/test_blocks.toml ({TEST_BLOCKS[k]}). "
+            f"A block serves one report of one design: take a fresh one (--test-block "
             f"{free_test_block()}), or say why this report may reuse it "
             "(--reuse-test-block REASON, e.g. a reproduction of that report)"
         )
