@@ -9,11 +9,9 @@ the cluster is stopped at the end of the module; every wait is bounded.
 import json
 import os
 import re
-import shutil
 import signal
 import subprocess
 import sys
-import tempfile
 import threading
 import time
 from pathlib import Path
@@ -67,10 +65,16 @@ class TwoNodes:
 
 
 @pytest.fixture(scope="module")
-def nodes():
+def nodes(tmp_path_factory):
     import ray
 
+    from train.sweep import HOLD_ENV
+
     assert os.environ[cl.LOOPBACK_ONLY] == "0"
+    # The nodes' processes inherit this: a trial holds at its start while the folder holds
+    # ``hold`` (train.sweep.HOLD_ENV), which only the lost-node test creates.
+    before = os.environ.get(HOLD_ENV)
+    os.environ[HOLD_ENV] = str(tmp_path_factory.mktemp("hold"))
     two = TwoNodes()
     try:
         cl.connect(two.address)
@@ -78,6 +82,10 @@ def nodes():
     finally:
         ray.shutdown()
         two.cluster.shutdown()
+        if before is None:
+            os.environ.pop(HOLD_ENV, None)
+        else:
+            os.environ[HOLD_ENV] = before
 
 
 # ---------------------------------------------------------------------------- versions
@@ -440,49 +448,39 @@ def test_a_sweep_spreads_over_both_nodes_resumes_and_builds_the_report(nodes, tm
     assert metrics["policy"]["flat"]["runs"] == 4
 
 
-def _checkpoints(name: str) -> set[Path]:
-    """The checkpoints of trial ``name``'s run folders (``train.sweep.trial``'s temporary
-    folders; a killed trial's outlives it)."""
-    pattern = f"hexapod-trial-*/{name}/checkpoints/model_*_steps.zip"
-    return set(Path(tempfile.gettempdir()).glob(pattern))
-
-
-def _first_checkpoint(name: str, sweep: Sweep, before: set[Path]) -> Path:
-    """Waits until trial ``name`` has written a checkpoint that was not there ``before``:
-    the trial is then mid-training, whatever the log's lag."""
+def _held(folder: Path, node: str, sweep: Sweep) -> str:
+    """Waits until a trial holds on ``node`` (``train.sweep.HOLD_ENV``); returns its name."""
     while time.monotonic() < sweep.deadline:
-        found = sorted(_checkpoints(name) - before)
+        found = sorted(folder.glob(f"*.{node}.held"))
         if found:
-            return found[0]
+            return found[0].name.split(".")[0]
         if sweep.proc.poll() is not None:
             break
         time.sleep(0.05)
     sweep.kill()
-    pytest.fail(f"trial {name} wrote no checkpoint:\n{sweep.output()}")
+    pytest.fail(f"no trial held on node {node}:\n{sweep.output()}")
 
 
 def test_losing_the_second_node_mid_sweep_retries_its_trial_on_the_head(nodes, tmp_path):
-    """The second node is removed while its trial trains (past its first checkpoint, with
-    seven eighths of its steps to go): the trial fails there and is retried on a node that
+    """The second node is removed while its trial runs there (held at its start, so on any
+    machine before it could finish): the trial fails there and is retried on a node that
     survived."""
+    from train.sweep import HOLD_ENV
+
     out = tmp_path / "lost"
-    before = _checkpoints("ppo_quick_s0") | _checkpoints("ppo_quick_s1")
-    sweep = Sweep(
-        nodes.address, out, "--seeds=0-1", "--no-report", "--max-failures=2", "--timesteps=2048"
-    )
+    hold = Path(os.environ[HOLD_ENV])
+    (hold / "hold").write_text("")
     removed = nodes.second.node_id
+    sweep = Sweep(nodes.address, out, "--seeds=0-1", "--no-report", "--max-failures=2")
     try:
-        line = sweep.wait_for(f"started on node {removed}")
-        lost = re.search(r"trial (\S+) started on node", line).group(1)
-        _first_checkpoint(lost, sweep, before)
+        lost = _held(hold, removed, sweep)
         nodes.cluster.remove_node(nodes.second)
+        (hold / "hold").unlink()
         rc = sweep.finish()
     finally:
+        (hold / "hold").unlink(missing_ok=True)
         sweep.kill()
         nodes.add_second()
-    # The killed trial's temporary folder outlives it: remove the one this test made.
-    for left in _checkpoints(lost) - before:
-        shutil.rmtree(left.parents[2], ignore_errors=True)
     assert rc == 0, sweep.output()
     ledger = json.loads((out / "sweep.json").read_text())
     entry = ledger["trials"][lost]

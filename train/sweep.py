@@ -43,6 +43,7 @@ import subprocess
 import sys
 import tarfile
 import tempfile
+import time
 from pathlib import Path
 from typing import Any
 
@@ -57,6 +58,11 @@ ENV_ID = "HexapodCPG-v0"
 DISTRIBUTIONS = ("loguniform", "uniform", "randint", "choice")
 #: The Tune experiment's folder inside ``--out``.
 TUNE_NAME = "tune"
+#: A hold on trials for tests of a lost node (tests/test_cluster.py): when this environment
+#: variable of the nodes names a folder that holds a file ``hold``, a trial that starts writes
+#: ``<folder>/<name>.<node id>.held`` and waits, before it trains, until ``hold`` is gone, so
+#: that its node can be removed while the trial runs, whatever the speed of the machine.
+HOLD_ENV = "HEXAPOD_TRIAL_HOLD"
 MAX_TRIALS = 10_000
 
 
@@ -176,6 +182,7 @@ def trial(
     node = ray.get_runtime_context().get_node_id()
     name, seed = run_name(algo, preset, config)
     print(f"trial {name} started on node {node}", flush=True)
+    _hold(name, node)
     searched = {k: v for k, v in config.items() if k not in TRIAL_KEYS}
     with tempfile.TemporaryDirectory(prefix="hexapod-trial-") as tmp:
         run = Path(tmp) / name
@@ -196,6 +203,19 @@ def trial(
             "train_wall_time_s": float(evaluation.get("wall_time_s", 0.0)),
         }
     )
+
+
+def _hold(name: str, node: str) -> None:
+    """Waits while ``HOLD_ENV``'s folder holds ``hold``, saying so in ``<name>.<node>.held``."""
+    folder = os.environ.get(HOLD_ENV)
+    if not folder:
+        return
+    gate = Path(folder) / "hold"
+    if not gate.exists():
+        return
+    (Path(folder) / f"{name}.{node}.held").write_text("")
+    while gate.exists():
+        time.sleep(0.05)
 
 
 # ---------------------------------------------------------------------------- the sweep
