@@ -67,8 +67,8 @@ HexapodCPG-v0:
     eval_episodes: 10
     checkpoint_freq: 40000
   full:
-    # A long run: 5 M env steps, 16 envs x 256 steps per update. About 1.9 h alone on this
-    # project's 2-core machine (docs/training.md, results/bench_train/full_reduced); on a
+    # A long run: 5 M env steps, 16 envs x 256 steps per update. Its speed alone on this
+    # project's 2-core machine: results/bench_train/full_reduced (docs/training.md); on a
     # Ray cluster with --env-workers, see docs/cluster.md.
     total_timesteps: 5000000
     n_envs: 16
