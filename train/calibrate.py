@@ -602,13 +602,9 @@ def main(argv: list[str] | None = None) -> int:
     manifest = Manifest.start(
         used + seeds.take(seeds.ORACLE, a.oracle_episodes), producer="calibration"
     )
+    sizes = SMOKE if a.smoke else FULL
     cal = calibrate(
-        a.workers,
-        a.tune_episodes,
-        a.check_episodes,
-        a.oracle_episodes,
-        a.measurements,
-        SMOKE if a.smoke else FULL,
+        a.workers, a.tune_episodes, a.check_episodes, a.oracle_episodes, a.measurements, sizes
     )
     cal["command"] = "python -m train.calibrate " + " ".join(
         argv if argv is not None else sys.argv[1:]
@@ -617,7 +613,6 @@ def main(argv: list[str] | None = None) -> int:
     from train import closed_loop
 
     t0 = time.monotonic()
-    sizes = SMOKE if a.smoke else FULL
     block = closed_loop.tune(cal, a.tune_episodes, a.workers, dict(sizes.env_kwargs))
     cal["closed_loop"] = {**block, "command": cal["command"]}
     print(f"closed loop ({time.monotonic() - t0:.0f} s)", flush=True)
