@@ -560,8 +560,9 @@ def calibrate(
         },
         "tuning_costs": tuning,
         "check": check,
-        "wall_time_s": round(time.monotonic() - t0, 1),
     }
+    # The time goes to the log, not into the package's data: a rerun writes the same file.
+    print(f"calibrated ({time.monotonic() - t0:.0f} s)", flush=True)
     return cal
 
 

@@ -92,8 +92,8 @@ def tune(
     out["fit"] = {
         "seeds": [tune_seeds[0], tune_seeds[-1]],
         "tracking_costs": report,
-        "wall_time_s": round(time.monotonic() - t0, 1),
     }
+    print(f"closed-loop gains tuned ({time.monotonic() - t0:.0f} s)", flush=True)
     return out
 
 
