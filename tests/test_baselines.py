@@ -1,5 +1,6 @@
 """Calibrated fixed CPG baselines: the shipped tables, the fit's pieces, held-command tracking."""
 
+import json
 import math
 
 import numpy as np
@@ -57,6 +58,9 @@ def test_the_calibration_ships_in_the_package_and_covers_every_gait():
     assert set(closed) >= set(GAITS) and closed["command"] == cal["command"]
     assert all(set(closed[g]) >= {"kp_velocity", "ki_velocity", "kp_yaw", "ki_yaw"} for g in GAITS)
     assert all(s in seeds.VALIDATION for s in closed["fit"]["seeds"])
+    # Nothing of the run that made it: a rerun writes the same file, so what reads it stays
+    # current (its wall times are in the log and in results/calibration/manifest.json).
+    assert "wall_time" not in json.dumps(cal)
 
 
 def test_every_baseline_is_made_by_name_and_a_bad_name_is_refused():
