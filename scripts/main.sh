@@ -20,8 +20,8 @@ RUN="$OUT/runs/ppo_quick_s0"
 rm -rf "$RUN"
 .venv/bin/python -m train.train --algo ppo --preset quick --seed 0 --out "$RUN" --overwrite
 # Test block 4, the quick preset's (scripts/quick.sh): the main job reproduces that report's
-# seed 0 (a new design takes a fresh block: train/seeds.py). The reason counts once block 4
-# is in the ledger.
+# seed 0 (a new design takes a fresh block: train/seeds.py), so it declares the reuse of a
+# block of the ledger (train/test_blocks.toml).
 .venv/bin/python -m train.evaluate --run "$RUN" --episodes 20 "${VIDEO[@]}" --test-block 4 \
   --reuse-test-block "the main job reproduces the quick preset's report of block 4 for its seed 0"
 .venv/bin/python -m train.export --run "$RUN"

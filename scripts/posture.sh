@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The leg-loss tables of docs/results.md: the robust_posture preset (train/hyperparams/ppo.yml:
 # the robust preset with the posture actions and the damage rule as its teacher after a
-# failure), trained with three training seeds; its report on test block 3 (train/seeds.py)
+# failure), trained with three training seeds; its report on test block 6 (BLOCK below)
 # against the damage rule and the closed-loop baselines, on flat ground, with a leg failing,
 # and over the 21 leg-failure cases with the speed each controller retains; the robust
 # preset's three policies (ROBUST, trained by scripts/robust.sh) reported again on the same
@@ -25,7 +25,7 @@ STAGE="${3:-all}"
 if [[ $# -eq 2 && "$ROBUST" == smoke ]]; then
   STAGE=smoke
 fi
-# The test block (train/seeds.py): 6, the block of the next report of this design (the
+# The test block (train/seeds.py; the ledger of used blocks is train/test_blocks.toml): 6, the block of the next report of this design (the
 # 2.5 ms physics step; block 3 served the design before). Once a report on it is
 # committed (and the block is in the ledger), a rerun is declared a reuse; a changed design
 # takes a fresh block, `BLOCK=N bash scripts/posture.sh`, and is then no reuse.

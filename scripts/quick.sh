@@ -1,15 +1,16 @@
 #!/usr/bin/env bash
 # The quick-preset tables of docs/results.md: the quick PPO preset (train/hyperparams/ppo.yml) and its
 # ablation with the gait locked to the tripod (quick_tripod), each trained with three training
-# seeds; their reports on test block 1 (train/seeds.py) against the calibrated open-loop
+# seeds; their reports on test block 4 (BLOCK below) against the calibrated open-loop
 # baselines, the closed-loop baselines and the oracle (tracking over the command grid and in
 # the default scenarios, cost of transport, the leg-failure table, return); then the paired
 # comparison of the two designs: what gait selection adds.
 #   bash scripts/quick.sh [OUT] [STAGE]   # OUT defaults to out/quick; STAGE: all (default),
 #                                         # train, evaluate, train_tripod, evaluate_tripod, compare,
 #                                         # smoke
-# About 80 minutes on 2 cores (each training about 8, each report about 20). Each stage writes a manifest (hexapod_env.manifest) beside its
-# outputs, for the producer quick_preset of results/producers.toml.
+# Each stage writes a manifest (hexapod_env.manifest) beside its outputs, with its start and
+# end, for the producer quick_preset of results/producers.toml (which gives the whole run's
+# minutes on 2 cores).
 # STAGE smoke runs every stage at a tiny size into OUT, for the test command: one training seed
 # of each preset for a few hundred env steps (TINY), their `train.evaluate --smoke` reports (on
 # validation seeds, outside the ledger of test blocks) and the comparison, with a manifest in
@@ -18,7 +19,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT="${1:-out/quick}"
 STAGE="${2:-all}"
-# The test block (train/seeds.py): 4, the block of the next report of this design (the
+# The test block (train/seeds.py; the ledger of used blocks is train/test_blocks.toml): 4, the block of the next report of this design (the
 # 2.5 ms physics step, the quick preset on 16 envs and 300 000 env steps; block 1 served
 # the design before). Once a report on it is committed (and the block is in the ledger), a
 # rerun is declared a reuse; a changed design takes a fresh block,

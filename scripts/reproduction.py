@@ -1,5 +1,5 @@
 """Does a main job reproduce the committed quick preset? Compares a run folder of
-``bash scripts/main.sh`` (the quick preset's seed 0, reported on test block 1) with the
+``bash scripts/main.sh`` (the quick preset's seed 0, reported on test block 4) with the
 committed ``results/quick_preset``: the training's warm start and evaluations, and every
 metric of the report's rows the two share (the policy's, the warm start's and the
 baselines', per scenario), value for value.

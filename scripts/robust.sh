@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The gait-selection tables of docs/results.md: the robust PPO preset (train/hyperparams/ppo.yml) and its
 # ablation with the gait locked to the tripod (robust_tripod), each trained with three training
-# seeds; then each one's multi-seed report on test block 2 (train/seeds.py) against the
+# seeds; then each one's multi-seed report on test block 5 (BLOCK below) against the
 # calibrated open-loop baselines, the closed-loop baselines and the oracle in every named
 # scenario, with the 21-case leg-failure table; then the paired comparison of the two.
 #   bash scripts/robust.sh [OUT] [STAGE]   # OUT defaults to out/robust; STAGE: all (default),
@@ -18,7 +18,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT="${1:-out/robust}"
 STAGE="${2:-all}"
-# The test block (train/seeds.py): 5, the block of the next report of this design (the
+# The test block (train/seeds.py; the ledger of used blocks is train/test_blocks.toml): 5, the block of the next report of this design (the
 # 2.5 ms physics step; block 2 served the design before). Once a report on it is
 # committed (and the block is in the ledger), a rerun is declared a reuse; a changed design
 # takes a fresh block, `BLOCK=N bash scripts/robust.sh`, and is then no reuse.
