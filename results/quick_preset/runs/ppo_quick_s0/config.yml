@@ -3,8 +3,8 @@ env_id: HexapodCPG-v0
 preset: quick
 seed: 0
 hyperparams:
-  total_timesteps: 180000
-  n_envs: 2
+  total_timesteps: 300000
+  n_envs: 16
   env_kwargs:
     action_mode: shared
   normalize:
@@ -30,7 +30,7 @@ hyperparams:
     activation_fn: tanh
     log_std_init: -1.6
   learning_rate: 0.0001
-  n_steps: 2048
+  n_steps: 256
   batch_size: 512
   n_epochs: 10
   gamma: 0.95
