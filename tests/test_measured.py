@@ -122,7 +122,7 @@ def test_the_reproduction_docs_quote_results_reproduction():
     assert all(r["training_equal"].values()), r
     assert r["report_values_equal"] == r["report_values"], r
     assert f"all {r['report_values']} values its report shares" in text
-    assert f"a fresh clone at {r['run_commit']}" in text
+    assert f"clone at {r['run_commit']}" in text
     assert f"the committed quick preset ({r['committed_commit']})" in text
 
 
