@@ -147,7 +147,7 @@ NOT_FIGURES: dict[str, dict[str, str]] = {
         "4096": "the stdin line limit [bytes], an input",
     },
     "docs/sim-to-real.md": {
-        "0.98": "a goal packet's wire time at 1 Mbps",
+        "-75": "the system identification's base pose (tibia angle), an input",
         "254": "the AX-12A's gear ratio",
         "59": "the e-manual's no-load speed [rpm]",
         "32": "the AX-12A's compliance slope and punch, defaults",
