@@ -25,10 +25,11 @@ STAGE="${3:-all}"
 if [[ $# -eq 2 && "$ROBUST" == smoke ]]; then
   STAGE=smoke
 fi
-# The test block (train/seeds.py; the ledger of used blocks is train/test_blocks.toml): 6, the block of the next report of this design (the
-# 2.5 ms physics step; block 3 served the design before). Once a report on it is
-# committed (and the block is in the ledger), a rerun is declared a reuse; a changed design
-# takes a fresh block, `BLOCK=N bash scripts/posture.sh`, and is then no reuse.
+# The test block (train/seeds.py; the ledger of used blocks is train/test_blocks.toml): 6,
+# the block of the next report of this design (the 2.5 ms physics step; block 3 served
+# the design before). Once a report on it is committed (and the block is in the ledger), a
+# rerun is declared a reuse; a changed design takes a fresh block,
+# `BLOCK=N bash scripts/posture.sh`, and is then no reuse.
 BLOCK="${BLOCK:-6}"
 REUSE=()
 if [ "$BLOCK" = 6 ]; then

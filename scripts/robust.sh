@@ -18,10 +18,11 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT="${1:-out/robust}"
 STAGE="${2:-all}"
-# The test block (train/seeds.py; the ledger of used blocks is train/test_blocks.toml): 5, the block of the next report of this design (the
-# 2.5 ms physics step; block 2 served the design before). Once a report on it is
-# committed (and the block is in the ledger), a rerun is declared a reuse; a changed design
-# takes a fresh block, `BLOCK=N bash scripts/robust.sh`, and is then no reuse.
+# The test block (train/seeds.py; the ledger of used blocks is train/test_blocks.toml): 5,
+# the block of the next report of this design (the 2.5 ms physics step; block 2 served
+# the design before). Once a report on it is committed (and the block is in the ledger), a
+# rerun is declared a reuse; a changed design takes a fresh block,
+# `BLOCK=N bash scripts/robust.sh`, and is then no reuse.
 BLOCK="${BLOCK:-5}"
 REUSE=()
 if [ "$BLOCK" = 5 ]; then
