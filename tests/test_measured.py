@@ -82,8 +82,8 @@ def test_the_robust_ablation_figures_are_those_of_its_compare_json():
         assert want in results, want
     lost = c["scenarios"]["leg_disabled"]["velocity_rmse"]
     assert f"{_pm(lost['diff'], lost['ci95'], 3)} m/s with a limp leg" in readme
-    assert c["recovery"] == {"a": [15, 15, 15], "b": [12, 8, 10]}
-    assert "against\n12, 8 and 10" in results and "recovered against 8–12" in readme
+    assert c["recovery"]["a"] == [15, 15, 15] and c["recovery"]["b"] == [12, 11, 11]
+    assert "against\n12, 11 and 11" in results and "recovered against 11–12" in readme
 
 
 def test_the_posture_figures_are_those_of_their_report_and_compare_json():
@@ -97,15 +97,18 @@ def test_the_posture_figures_are_those_of_their_report_and_compare_json():
     near, pairs = r["median_neighbour_retained_pct"], r["median_pair_retained_pct"]
     assert f"**{_pm(near['diff'], near['ci95'], 1)}**" in results
     assert f"| {_pm(pairs['diff'], pairs['ci95'], 1)} |" in results
-    assert r["a"] == [20, 18, 18] and r["b"] == [15, 15, 15]
+    assert r["a"] == [19, 21, 21] and r["b"] == [15, 15, 15]
     assert f"{near['b']:.1f} %" in results and f"against {near['b']:.0f} %" in readme
     flat, fail = c["scenarios"]["flat"], c["scenarios"]["leg_failure"]
     fv = flat["velocity_rmse"]
     assert f"| flat: velocity RMSE [m/s] | {_pm(fv['diff'], fv['ci95'], 4)} |" in results
     cot = flat["cost_of_transport"]
     assert f"| flat: cost of transport | {_pm(cot['diff'], cot['ci95'], 2)} |" in results
-    v = fail["velocity_rmse"]
-    assert f"**{_pm(v['diff'], v['ci95'], 4)}**" in results
+    # Bold: the interval excludes 0.
+    for key, digits in (("velocity_rmse", 4), ("return_mean", 1)):
+        d = fail[key]
+        bold = "**" if abs(d["diff"]) > d["ci95"] else ""
+        assert f"| {bold}{_pm(d['diff'], d['ci95'], digits)}{bold} |" in results, key
     # The per-run medians and the baselines' of the report.
     s = m["recovery"]["retained_summary"]
     runs = [s[f"policy@ppo_robust_posture_s{k}"] for k in range(3)]

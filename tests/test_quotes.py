@@ -161,6 +161,8 @@ NOT_FIGURES: dict[str, dict[str, str]] = {
         "13 000": "test block 3's first seed (train/seeds.py)",
         "10 000": "the first test seed, test block 0's (train/seeds.py)",
         "11 000": "test block 1's first seed (train/seeds.py)",
+        "15 000": "test block 5's first seed (train/seeds.py)",
+        "16 000": "test block 6's first seed (train/seeds.py)",
         "20 000": "the first validation seed (train/seeds.py); the evaluation interval, an input",
     },
     "docs/viewer.md": {
