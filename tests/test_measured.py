@@ -60,6 +60,13 @@ def _pm(diff: float, ci: float, digits: int) -> str:
     return f"{sign}{abs(diff):.{digits}f} ± {ci:.{digits}f}"
 
 
+def _cell(d: dict[str, float], digits: int) -> str:
+    """A paired difference ``d`` (its ``diff`` and ``ci95``) as a table cell of
+    docs/results.md: bold when its interval excludes 0."""
+    bold = "**" if abs(d["diff"]) > d["ci95"] else ""
+    return f"{bold}{_pm(d['diff'], d['ci95'], digits)}{bold}"
+
+
 def test_the_robust_ablation_figures_are_those_of_its_compare_json():
     """docs/results.md's and the README's robust-against-ablation figures come from
     results/robust_report/ablation/compare.json."""
@@ -73,12 +80,7 @@ def test_the_robust_ablation_figures_are_those_of_its_compare_json():
         s = c["scenarios"][name]
         v, y = s["velocity_rmse"], s["yaw_rmse"]
         cot, ret = s["cost_of_transport"], s["return_mean"]
-        bold = "**" if name != "flat" else ""
-        want = (
-            f"| {label} | {bold}{_pm(v['diff'], v['ci95'], 4)}{bold} | "
-            f"{bold}{_pm(y['diff'], y['ci95'], 4)}{bold} | {_pm(cot['diff'], cot['ci95'], 1)} | "
-            f"{bold}{_pm(ret['diff'], ret['ci95'], 1)}{bold} |"
-        )
+        want = f"| {label} | {_cell(v, 4)} | {_cell(y, 4)} | {_cell(cot, 1)} | {_cell(ret, 1)} |"
         assert want in results, want
     lost = c["scenarios"]["leg_disabled"]["velocity_rmse"]
     assert f"{_pm(lost['diff'], lost['ci95'], 3)} m/s with a limp leg" in readme
@@ -95,8 +97,8 @@ def test_the_posture_figures_are_those_of_their_report_and_compare_json():
     readme = (ROOT / "README.md").read_text()
     r = c["recovery"]
     near, pairs = r["median_neighbour_retained_pct"], r["median_pair_retained_pct"]
-    assert f"**{_pm(near['diff'], near['ci95'], 1)}**" in results
-    assert f"| {_pm(pairs['diff'], pairs['ci95'], 1)} |" in results
+    assert f"| {_cell(near, 1)} |" in results
+    assert f"| {_cell(pairs, 1)} |" in results
     assert r["a"] == [19, 21, 21] and r["b"] == [15, 15, 15]
     assert f"{near['b']:.1f} %" in results and f"against {near['b']:.0f} %" in readme
     flat, fail = c["scenarios"]["flat"], c["scenarios"]["leg_failure"]
@@ -104,11 +106,8 @@ def test_the_posture_figures_are_those_of_their_report_and_compare_json():
     assert f"| flat: velocity RMSE [m/s] | {_pm(fv['diff'], fv['ci95'], 4)} |" in results
     cot = flat["cost_of_transport"]
     assert f"| flat: cost of transport | {_pm(cot['diff'], cot['ci95'], 2)} |" in results
-    # Bold: the interval excludes 0.
     for key, digits in (("velocity_rmse", 4), ("return_mean", 1)):
-        d = fail[key]
-        bold = "**" if abs(d["diff"]) > d["ci95"] else ""
-        assert f"| {bold}{_pm(d['diff'], d['ci95'], digits)}{bold} |" in results, key
+        assert f"| {_cell(fail[key], digits)} |" in results, key
     # The per-run medians and the baselines' of the report.
     s = m["recovery"]["retained_summary"]
     runs = [s[f"policy@ppo_robust_posture_s{k}"] for k in range(3)]
